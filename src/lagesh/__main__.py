@@ -1,0 +1,3 @@
+from lagesh.cli.main import main
+
+raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Pure analysis: stability, maps, simulation and control (no Qt, no pyplot)."""

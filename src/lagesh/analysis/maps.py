@@ -1,0 +1,171 @@
+"""Stability maps over any two parameters.
+
+A map is computed in chunks of grid rows, each chunk one vectorised call, so
+memory stays bounded whatever the resolution. :func:`iter_stability_map` is
+a generator that yields the fraction done after each chunk (a point where
+the GUI's worker can cancel) and returns the :class:`StabilityMap`;
+:func:`stability_map` just runs it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.stability import check_method, grid_stability
+from lagesh.errors import LageshInputError
+from lagesh.models import GearParameters, check_model, spec
+
+T = TypeVar("T")
+
+#: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
+MAX_MAP_POINTS = 25_000_000
+#: Points per vectorised chunk (bounds the working memory to ≈ 100 MB).
+CHUNK_POINTS = {"routh": 1 << 20, "eigen": 1 << 17}
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """A parameter swept over ``n`` evenly spaced values from ``lo`` to ``hi``."""
+
+    name: str
+    lo: float
+    hi: float
+    n: int
+
+    def __post_init__(self) -> None:
+        s = spec(self.name)
+        if not (np.isfinite(self.lo) and np.isfinite(self.hi)) or not self.lo < self.hi:
+            raise LageshInputError(
+                f"range of {self.name} must have finite MIN < MAX, got {self.lo:g}:{self.hi:g}"
+            )
+        if not isinstance(self.n, (int, np.integer)) or self.n < 2:
+            raise LageshInputError(f"{self.name} needs N ≥ 2 points, got {self.n}")
+        if s.positive and self.lo <= 0:
+            raise LageshInputError(
+                f"{self.name} range starts at {self.lo:g}; allowed: values > 0 ({s.unit})"
+            )
+
+    @property
+    def values(self) -> NDArray[np.float64]:
+        return np.linspace(self.lo, self.hi, int(self.n))
+
+    @classmethod
+    def parse(cls, text: str) -> GridAxis:
+        """Parse ``NAME=MIN:MAX:N``."""
+        name, sep, rng = text.partition("=")
+        parts = rng.split(":")
+        if not sep or len(parts) != 3:
+            raise LageshInputError(f"{text!r} is not NAME=MIN:MAX:N (e.g. V=1:200:400)")
+        spec(name.strip())
+        try:
+            lo, hi = float(parts[0]), float(parts[1])
+            n = int(parts[2])
+        except ValueError:
+            raise LageshInputError(
+                f"{text!r}: MIN and MAX must be numbers and N an integer (e.g. V=1:200:400)"
+            ) from None
+        return cls(name.strip(), lo, hi, n)
+
+    def text(self) -> str:
+        return f"{self.name}={self.lo:g}:{self.hi:g}:{self.n}"
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Stability over a grid: rows follow ``y``, columns follow ``x``."""
+
+    model: str
+    method: str
+    x: GridAxis
+    y: GridAxis
+    fixed: dict[str, float]  #: every other parameter's value
+    stable: NDArray[np.bool_]  #: (ny, nx)
+    unstable_roots: NDArray[np.int16]  #: (ny, nx)
+    max_real: NDArray[np.float64] | None  #: (ny, nx), eigen method only
+    extras: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.stable.size)
+
+    @property
+    def stable_percent(self) -> float:
+        return float(100.0 * np.count_nonzero(self.stable) / self.stable.size)
+
+    @property
+    def x_values(self) -> NDArray[np.float64]:
+        return self.x.values
+
+    @property
+    def y_values(self) -> NDArray[np.float64]:
+        return self.y.values
+
+
+def check_map_request(x: GridAxis, y: GridAxis) -> None:
+    """Refuse a map with the same axis twice or too many points."""
+    if x.name == y.name:
+        raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
+    if x.n * y.n > MAX_MAP_POINTS:
+        raise LageshInputError(
+            f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large; "
+            f"allowed: at most {MAX_MAP_POINTS:,} points"
+        )
+
+
+def iter_stability_map(
+    model: str,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    method: str = "routh",
+) -> Generator[float, None, StabilityMap]:
+    """Compute a stability map chunk by chunk, yielding the fraction done."""
+    check_model(model)
+    check_method(method)
+    check_map_request(x, y)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of a map must be scalars")
+    xs, ys = x.values, y.values
+    # Validate the whole axes once, before any work.
+    spec(x.name).check(xs)
+    spec(y.name).check(ys)
+    stable = np.empty((y.n, x.n), dtype=bool)
+    roots = np.empty((y.n, x.n), dtype=np.int16)
+    max_real = np.empty((y.n, x.n)) if method == "eigen" else None
+    rows = max(1, CHUNK_POINTS[method] // x.n)
+    for start in range(0, y.n, rows):
+        stop = min(y.n, start + rows)
+        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
+        g = grid_stability(model, grid, method)
+        stable[start:stop] = g.stable
+        roots[start:stop] = g.unstable_roots
+        if max_real is not None and g.max_real is not None:
+            max_real[start:stop] = g.max_real
+        yield stop / y.n
+    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    return StabilityMap(model, method, x, y, fixed, stable, roots, max_real)
+
+
+def run(gen: Generator[float, None, T]) -> T:
+    """Drive a progress generator to completion and return its result."""
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
+def stability_map(
+    model: str,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    method: str = "routh",
+) -> StabilityMap:
+    """Stability map of ``model`` over ``x`` × ``y`` with the other parameters fixed."""
+    return run(iter_stability_map(model, params, x, y, method))

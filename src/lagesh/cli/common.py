@@ -1,0 +1,75 @@
+"""Argument helpers shared by the CLI commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Iterable, Sequence
+from typing import Any, NoReturn
+
+import numpy as np
+
+from lagesh.errors import LageshInputError
+from lagesh.models import MODELS, GearParameters, parse_assignment
+from lagesh.project import load_project
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2), no usage dump."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        raise SystemExit(2)
+
+
+def add_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", choices=MODELS, default="1dof",
+                   help="1dof (yaw, 3rd order) or 2dof (yaw + lateral, 5th order); default 1dof")
+
+
+def add_parameters(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
+                   help="set one parameter (repeatable), e.g. --set Fz=10000")
+    p.add_argument("--params", metavar="FILE",
+                   help="read parameters from a LaGeSh project file (--set wins)")
+
+
+def add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def parameters_from(args: argparse.Namespace) -> GearParameters:
+    """Defaults, then the project file's parameters, then each --set."""
+    base = load_project(args.params).parameters if args.params else GearParameters()
+    changes = dict(parse_assignment(a) for a in args.assignments)
+    return base.replace(**changes)
+
+
+def float_list(text: str, what: str) -> list[float]:
+    """Parse ``"1,2,3"`` into floats."""
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise LageshInputError(f"{what} {text!r} must be comma-separated numbers, e.g. 100,300,100") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise LageshInputError(f"{what} {text!r} must be finite comma-separated numbers")
+    return values
+
+
+def complex_pairs(values: Iterable[complex]) -> list[list[float]]:
+    """Poles as JSON-friendly [re, im] pairs."""
+    return [[float(np.real(v)), float(np.imag(v))] for v in values]
+
+
+def emit_json(doc: dict[str, Any]) -> None:
+    sys.stdout.write(json.dumps(doc, allow_nan=True) + "\n")
+
+
+def finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def format_poles(poles: Sequence[complex]) -> str:
+    return "\n".join(f"  {p.real:+.6g} {p.imag:+.6g}j" for p in poles)

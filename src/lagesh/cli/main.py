@@ -1,0 +1,56 @@
+"""Entry point of the ``lagesh`` command.
+
+``lagesh`` alone opens the GUI; ``lagesh COMMAND ...`` runs headless. Bad
+input ends with exit status 2 and one line on stderr; there is never a
+traceback for something the user can fix.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from lagesh import __version__
+from lagesh.cli import commands
+from lagesh.cli.common import Parser
+from lagesh.errors import LageshInputError
+
+#: Modules that each add their subcommands with ``register(subparsers)``.
+COMMAND_MODULES = [commands]
+
+
+def build_parser() -> Parser:
+    parser = Parser(
+        prog="lagesh",
+        description="LaGeSh — landing-gear shimmy analysis. Without a command, opens the GUI.",
+    )
+    parser.add_argument("--version", action="version", version=f"lagesh {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for module in COMMAND_MODULES:
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        from lagesh.gui import run_app  # Qt only when the GUI is wanted
+
+        return run_app()
+    try:
+        return int(args.func(args))
+    except LageshInputError as exc:
+        sys.stderr.write(f"lagesh {args.command}: error: {exc}\n")
+        return 2
+    except MemoryError:
+        sys.stderr.write(f"lagesh {args.command}: error: out of memory; use a smaller grid\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("lagesh: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

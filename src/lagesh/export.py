@@ -1,0 +1,60 @@
+"""CSV export of results (shared by the CLI and the GUI). Writes are atomic."""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.maps import StabilityMap
+from lagesh.analysis.simulation import Simulation
+from lagesh.errors import LageshInputError
+from lagesh.project import write_atomic
+
+
+def write_table(path: str | os.PathLike[str], header: Sequence[str], columns: Sequence[NDArray]) -> None:
+    """Write equal-length columns as CSV with a header row (integers stay integers)."""
+    cols = [np.asarray(c) for c in columns]
+    fmt = ["%d" if np.issubdtype(c.dtype, np.integer) or c.dtype == bool else "%.12g" for c in cols]
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack([c.astype(float) for c in cols]), delimiter=",",
+               fmt=fmt, header=",".join(header), comments="")
+    try:
+        write_atomic(path, buf.getvalue())
+    except OSError as exc:
+        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+def map_columns(result: StabilityMap) -> tuple[list[str], list[NDArray]]:
+    """One row per grid point: x, y, stable (0/1), unstable_roots[, max_real]."""
+    X, Y = np.meshgrid(result.x_values, result.y_values)
+    header = [result.x.name, result.y.name, "stable", "unstable_roots"]
+    cols: list[NDArray] = [X.ravel(), Y.ravel(), result.stable.ravel().astype(int),
+                           result.unstable_roots.ravel().astype(int)]
+    if result.max_real is not None:
+        header.append("max_real")
+        cols.append(result.max_real.ravel())
+    return header, cols
+
+
+def write_map_csv(path: str | os.PathLike[str], result: StabilityMap) -> None:
+    header, cols = map_columns(result)
+    write_table(path, header, cols)
+
+
+def simulation_columns(sim: Simulation) -> tuple[list[str], list[NDArray]]:
+    """Columns t, one per state (psi, dpsi, y1 / psi, dpsi, delta, ddelta, y1)[, M]."""
+    header = ["t", *sim.state_names]
+    cols: list[NDArray] = [sim.t, *sim.states.T]
+    if sim.moment is not None:
+        header.append("M")
+        cols.append(sim.moment)
+    return header, cols
+
+
+def write_simulation_csv(path: str | os.PathLike[str], sim: Simulation) -> None:
+    header, cols = simulation_columns(sim)
+    write_table(path, header, cols)

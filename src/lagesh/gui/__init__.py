@@ -1,0 +1,1 @@
+"""PySide6 desktop shell over the LaGeSh core."""

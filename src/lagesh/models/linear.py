@@ -1,0 +1,163 @@
+"""Linearised shimmy models: state matrices and characteristic polynomials.
+
+Both builders broadcast: any field of :class:`GearParameters` may be an
+array, and the result has that broadcast shape in front of the matrix axes.
+The characteristic polynomial det(sI - A) is computed in closed form from the
+parameters (no matrix is built), which is what makes million-point maps cheap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.models.parameters import STATE_NAMES, GearParameters, check_model
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MatrixEntries:
+    """The non-trivial entries of A, named by row and column (``aRC``).
+
+    1-DOF uses a10, a11, a1y (the ψ'' row) and V, e−a, ayy (the y1 row);
+    2-DOF adds the δ'' row (a30, a32, a33, a3y) and lg in the y1 row.
+    """
+
+    a10: Array | float
+    a11: Array | float
+    a1y: Array | float
+    a30: Array | float
+    a32: Array | float
+    a33: Array | float
+    a3y: Array | float
+    ay0: Array | float
+    ay1: Array | float
+    ay3: Array | float
+    ayy: Array | float
+
+
+def matrix_entries(p: GearParameters) -> MatrixEntries:
+    """Entries of A shared by both models (DESIGN.md §2)."""
+    return MatrixEntries(
+        a10=-p.k_psi / p.Iz,
+        a11=-p.c_psi / p.Iz + p.K / (p.V * p.Iz),
+        a1y=p.Fz * (p.C_m_alpha - p.e * p.C_f_alpha) / (p.Iz * p.sigma),
+        a30=p.Fz * p.e / p.Ix,
+        a32=-p.k_delta / p.Ix,
+        a33=-p.c_delta / p.Ix,
+        a3y=-p.lg * p.Fz * p.C_f_alpha / (p.Ix * p.sigma),
+        ay0=p.V,
+        ay1=p.e - p.a,
+        ay3=p.lg,
+        ayy=-p.V / p.sigma,
+    )
+
+
+def _fill(shape: tuple[int, ...], n: int, entries: dict[tuple[int, int], object]) -> Array:
+    A = np.zeros(shape + (n, n))
+    for (i, j), v in entries.items():
+        A[..., i, j] = v
+    return A
+
+
+def input_matrix(model: str, p: GearParameters) -> Array:
+    """B: the actuator moment acts on the yaw axis (1/Iz in the ψ' row)."""
+    return _input(len(STATE_NAMES[check_model(model)]), p)
+
+
+def _input(n: int, p: GearParameters) -> Array:
+    B = np.zeros(p.shape + (n, 1))
+    B[..., 1, 0] = 1.0 / np.asarray(p.Iz)
+    return B
+
+
+def one_dof_matrices(p: GearParameters) -> tuple[Array, Array]:
+    """A (…, 3, 3) and B (…, 3, 1) of the 1-DOF model, state [ψ, ψ', y1]."""
+    m = matrix_entries(p)
+    shape = p.shape
+    A = _fill(
+        shape,
+        3,
+        {(0, 1): 1.0, (1, 0): m.a10, (1, 1): m.a11, (1, 2): m.a1y,
+         (2, 0): m.ay0, (2, 1): m.ay1, (2, 2): m.ayy},
+    )
+    return A, _input(3, p)
+
+
+def two_dof_matrices(p: GearParameters) -> tuple[Array, Array]:
+    """A (…, 5, 5) and B (…, 5, 1) of the 2-DOF model, state [ψ, ψ', δ, δ', y1]."""
+    m = matrix_entries(p)
+    shape = p.shape
+    A = _fill(
+        shape,
+        5,
+        {(0, 1): 1.0, (1, 0): m.a10, (1, 1): m.a11, (1, 4): m.a1y,
+         (2, 3): 1.0, (3, 0): m.a30, (3, 2): m.a32, (3, 3): m.a33, (3, 4): m.a3y,
+         (4, 0): m.ay0, (4, 1): m.ay1, (4, 3): m.ay3, (4, 4): m.ayy},
+    )
+    return A, _input(5, p)
+
+
+def state_matrices(model: str, p: GearParameters) -> tuple[Array, Array]:
+    """A and B of ``model`` ("1dof" or "2dof")."""
+    if check_model(model) == "1dof":
+        return one_dof_matrices(p)
+    return two_dof_matrices(p)
+
+
+# --- characteristic polynomial in closed form --------------------------------
+# Polynomials are lists of broadcastable coefficient arrays, highest power first.
+Poly = list
+
+
+def _pmul(p: Sequence[object], q: Sequence[object]) -> Poly:
+    out: list[object] = [0.0] * (len(p) + len(q) - 1)
+    for i, a in enumerate(p):
+        for j, b in enumerate(q):
+            out[i + j] = out[i + j] + a * b  # type: ignore[operator]
+    return out
+
+
+def _padd(*polys: Sequence[object]) -> Poly:
+    n = max(len(p) for p in polys)
+    out: list[object] = [0.0] * n
+    for p in polys:
+        for k, c in enumerate(p):
+            idx = n - len(p) + k
+            out[idx] = out[idx] + c  # type: ignore[operator]
+    return out
+
+
+def _pscale(p: Sequence[object], c: object) -> Poly:
+    return [c * a for a in p]  # type: ignore[operator]
+
+
+def characteristic_coefficients(model: str, p: GearParameters) -> Array:
+    """Coefficients of det(sI − A), highest power first, shape (…, n+1).
+
+    Closed form. Writing the yaw equation as P(s)Ψ = a1y·Y with
+    P = s² − a11·s − a10, the lateral one as D(s)Δ = a30·Ψ + a3y·Y with
+    D = s² − a33·s − a32, and the tyre as (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
+
+    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
+    * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
+    """
+    m = matrix_entries(p)
+    P = [1.0, -m.a11, -m.a10]
+    tyre = [1.0, -m.ayy]
+    drive = [m.ay1, m.ay0]  # (e − a)s + V
+    if check_model(model) == "1dof":
+        poly = _padd(_pmul(P, tyre), _pscale(drive, -m.a1y))
+    else:
+        D = [1.0, -m.a33, -m.a32]
+        poly = _padd(
+            _pmul(_pmul(P, D), tyre),
+            _pscale(_pmul(P, [m.ay3, 0.0]), -m.a3y),
+            _pscale(_padd([m.a30 * m.ay3, 0.0], _pmul(D, drive)), -m.a1y),
+        )
+    shape = p.shape
+    return np.stack([np.broadcast_to(np.asarray(c, dtype=float), shape) for c in poly], axis=-1)

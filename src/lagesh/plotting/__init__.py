@@ -1,0 +1,26 @@
+"""Plotting functions shared by the GUI and the CLI's ``--png``.
+
+Each function draws a core result onto matplotlib Axes (or into a Figure it
+is given) and never touches pyplot, so the GUI embeds exactly the figure the
+CLI saves.
+"""
+
+from __future__ import annotations
+
+from lagesh.plotting.thesis import (
+    FIGURE_FORMATS,
+    axis_label,
+    draw_controlled_response,
+    draw_moment,
+    draw_poles,
+    draw_stability_map,
+    draw_time_history,
+    fixed_caption,
+    new_figure,
+    save_figure,
+)
+
+__all__ = [
+    "FIGURE_FORMATS", "axis_label", "draw_controlled_response", "draw_moment", "draw_poles",
+    "draw_stability_map", "draw_time_history", "fixed_caption", "new_figure", "save_figure",
+]

@@ -1,0 +1,118 @@
+"""The LaGeSh project file: a versioned JSON document.
+
+Layout (version 1)::
+
+    {
+      "format": "lagesh-project",
+      "version": 1,
+      "parameters": {"k_psi": 100000.0, "c_psi": 50.0, ...},
+      "settings": {"model": "1dof", "stable_region": {...}, ...}
+    }
+
+``parameters`` holds any subset of the parameter names (missing ones take
+their defaults; unknown names are an error). ``settings`` holds each GUI
+tab's settings; the CLI's ``--params`` reads only ``parameters``. Saving is
+atomic: the document is written to a temporary file in the same folder and
+renamed over the target, so a crash never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lagesh.errors import LageshInputError, ProjectFileError
+from lagesh.models import GearParameters
+
+FORMAT = "lagesh-project"
+VERSION = 1
+SUFFIX = ".lagesh.json"
+
+
+@dataclass(frozen=True)
+class Project:
+    """Parameters plus the GUI's per-tab settings."""
+
+    parameters: GearParameters = field(default_factory=GearParameters)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "parameters": self.parameters.scalar_dict(),
+            "settings": self.settings,
+        }
+
+
+def project_from_json(doc: object, source: str = "project") -> Project:
+    """Validate a decoded JSON document and build a :class:`Project`."""
+    if not isinstance(doc, dict):
+        raise ProjectFileError(f"{source}: not a LaGeSh project (the top level must be an object)")
+    if doc.get("format") != FORMAT:
+        raise ProjectFileError(f"{source}: not a LaGeSh project (\"format\" must be {FORMAT!r})")
+    version = doc.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= VERSION:
+        raise ProjectFileError(
+            f"{source}: unsupported project version {version!r}; this LaGeSh reads 1 to {VERSION}"
+        )
+    values = doc.get("parameters", {})
+    if not isinstance(values, dict):
+        raise ProjectFileError(f"{source}: \"parameters\" must be an object of name: number")
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ProjectFileError(f"{source}: parameter {name} = {v!r} is not a number")
+    settings = doc.get("settings", {})
+    if not isinstance(settings, dict):
+        raise ProjectFileError(f"{source}: \"settings\" must be an object")
+    try:
+        params = GearParameters.from_mapping(values)
+    except LageshInputError as exc:
+        raise ProjectFileError(f"{source}: {exc}") from None
+    return Project(params, settings)
+
+
+def load_project(path: str | os.PathLike[str]) -> Project:
+    """Read and validate a project file; any problem raises :class:`ProjectFileError`."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProjectFileError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProjectFileError(f"{p}: cannot be read ({exc.__class__.__name__}: {exc})") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ProjectFileError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return project_from_json(doc, str(p))
+
+
+def write_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (temporary file + rename)."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def save_project(path: str | os.PathLike[str], project: Project) -> None:
+    """Save ``project`` as JSON, atomically."""
+    try:
+        write_atomic(path, json.dumps(project.to_json(), indent=2, sort_keys=False) + "\n")
+    except OSError as exc:
+        raise ProjectFileError(f"{path}: cannot be saved ({exc.strerror or exc})") from None
