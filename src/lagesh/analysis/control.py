@@ -1,21 +1,48 @@
-"""Active shimmy control: LQR state feedback M = −K·x through python-control.
+"""Active shimmy control: three controller types behind one interface.
 
-The Riccati solver is pinned to scipy (``method="scipy"``) so results are
-the same whether or not slycot is installed.
+Every controller is a linear feedback law on the plant state x and (for
+dynamic controllers) its own state z, the commanded actuator moment being
+M = −gain·[x; z] (see :class:`~lagesh.analysis.simulation.LinearFeedback`):
+
+* **LQR** (:func:`design_lqr`) — state feedback minimising ∫ xᵀQx + R·M² dt,
+  through python-control with the Riccati solver pinned to scipy
+  (``method="scipy"``), so results are the same with or without slycot;
+* **pole placement** (:func:`design_place`) — state feedback placing the
+  closed-loop poles (``ct.place``, scipy's Tits–Yang algorithm; Ackermann's
+  formula for repeated poles, which Tits–Yang cannot place on one input);
+* **PID on the yaw angle** (:func:`design_pid`) —
+  M = −(kp·ψ + ki·∫ψ dt + kd·ψ̇_f) with the filtered derivative
+  ψ̇_f = s/(tf·s + 1)·ψ. Its two states are the integral ∫ψ dt and the
+  filtered angle ψ_f (ψ̇_f = (ψ − ψ_f)/tf); the closed loop is the augmented
+  (n + 2)-state linear system, and poles, simulations and moments all come
+  from it.
+
+:class:`ControllerDesign` is the common result: gain, controller dynamics,
+open- and closed-loop poles, and the closed-loop matrix at any (grid of)
+operating points. :func:`controlled_response` simulates a design (linear or
+nonlinear plant, with actuator limits) against the uncontrolled gear.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
 
 import control as ct
 import numpy as np
+import scipy.linalg
+import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.simulation import Simulation, simulate
+from lagesh.analysis.simulation import Actuator, LinearFeedback, Simulation, simulate
 from lagesh.analysis.stability import marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
+
+ControllerKind = Literal["lqr", "place", "pid"]
+CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("lqr", "place", "pid")
+CONTROLLER_LABELS: dict[str, str] = {"lqr": "LQR", "place": "pole placement", "pid": "PID"}
 
 #: The thesis's weights (DESIGN.md §5).
 DEFAULT_Q: dict[str, tuple[float, ...]] = {
@@ -26,18 +53,92 @@ DEFAULT_R = 0.025
 #: The actuator moment the thesis judges available on the market (Nm).
 MARKET_MOMENT = 3500.0
 
+#: PID defaults: kp (Nm/rad), ki (Nm/(rad s)), kd (Nm s/rad), tf (s). The
+#: derivative term is what damps shimmy (kd ≈ 50 Nm s/rad adds roughly
+#: kd/(2·Iz) = 25 1/s of decay to the ≈ 56 Hz mode); kp stiffens the gear a
+#: little and ki removes a steady yaw offset slowly. They stabilise the
+#: thesis's unstable point (1-DOF, e = 0.1325 m, V = 120 m/s) and its 2-DOF
+#: counterpart with a peak moment well under 3500 Nm for ψ0 = 0.1 rad.
+DEFAULT_PID: dict[str, float] = {"kp": 2000.0, "ki": 1000.0, "kd": 50.0, "tf": 1e-3}
+#: Default pole placement: every open-loop mode damped less than this is
+#: moved to this damping ratio at its own natural frequency.
+DEFAULT_PLACE_DAMPING = 0.3
+PID_STATE_NAMES = ("int_psi", "psi_f")
+
+#: A mode counts as uncontrollable when the PBH matrix [A − λI, B] (B scaled
+#: to ‖A‖) has a smallest singular value below this fraction of ‖A‖.
+UNCONTROLLABLE_RTOL = 1e-10
+#: Achieved poles must match the requested ones to this relative accuracy
+#: (looser for repeated poles, whose sensitivity is ~ eps^(1/multiplicity)).
+PLACE_RTOL = 1e-6
+PLACE_RTOL_REPEATED = 1e-3
+MAX_PID_TF = 1.0  # s
+
 
 @dataclass(frozen=True)
-class StateFeedbackDesign:
-    """A state-feedback gain M = −gain·x and the poles it gives."""
+class ControllerDesign:
+    """A controller designed at one operating point, and the poles it gives.
+
+    The commanded moment is M = −gain·[x; z] (Nm), x the plant state
+    (:data:`~lagesh.models.STATE_NAMES`), z the controller state
+    (``controller_state_names``; empty for state feedback) with
+    z' = controller_a·z + controller_b·x and z(0) = controller_init·x(0).
+    """
 
     model: str
-    kind: str  #: "lqr" (issue 5 adds others)
+    kind: str  #: "lqr", "place" or "pid"
     params: GearParameters
-    gain: NDArray[np.float64]  #: (n,), Nm per state unit
-    open_loop_poles: NDArray[np.complex128]
-    closed_loop_poles: NDArray[np.complex128]
-    settings: dict[str, object]  #: the design inputs (Q, R, ...)
+    gain: NDArray[np.float64]  #: (n + m,), Nm per state unit
+    open_loop_poles: NDArray[np.complex128]  #: plant poles, sorted
+    closed_loop_poles: NDArray[np.complex128]  #: (n + m) poles of the augmented loop, sorted
+    settings: dict[str, object]  #: the design inputs (Q, R / poles / kp, ki, kd, tf)
+    controller_a: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    controller_b: NDArray[np.float64] | None = None  #: (m, n); None: no controller states
+    controller_init: NDArray[np.float64] | None = None  #: (m, n)
+    controller_state_names: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """Human-readable controller type ("LQR", "pole placement", "PID")."""
+        return CONTROLLER_LABELS.get(self.kind, self.kind)
+
+    @property
+    def n_plant(self) -> int:
+        return len(STATE_NAMES[self.model])
+
+    @property
+    def feedback(self) -> LinearFeedback:
+        """The feedback law, as :func:`~lagesh.analysis.simulation.simulate` takes it."""
+        n = self.n_plant
+        if self.controller_b is None:
+            return LinearFeedback.state_feedback(self.gain)
+        init = self.controller_init if self.controller_init is not None else np.zeros_like(self.controller_b)
+        return LinearFeedback(self.gain, self.controller_a, self.controller_b.reshape(-1, n), init,
+                              self.controller_state_names)
+
+    @property
+    def plant_gain(self) -> NDArray[np.float64]:
+        """The part of the gain acting on the plant state x (n,)."""
+        return self.gain[: self.n_plant]
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the closed-loop state [x; z]."""
+        return STATE_NAMES[self.model] + self.controller_state_names
+
+    def closed_loop_matrices(self, params: GearParameters | None = None) -> NDArray[np.float64]:
+        """The closed-loop matrix with this (fixed) controller, (…, n+m, n+m).
+
+        ``params`` defaults to the design point; with array-valued
+        parameters the plant is built over the whole grid by broadcasting.
+        """
+        A, B = state_matrices(self.model, self.params if params is None else params)
+        return self.feedback.closed_loop_matrix(A, B)
+
+    @property
+    def closed_loop_matrix(self) -> NDArray[np.float64]:
+        """The closed-loop matrix at the design point."""
+        return self.closed_loop_matrices()
 
     @property
     def closed_loop_stable(self) -> bool:
@@ -50,8 +151,111 @@ class StateFeedbackDesign:
         return bool(np.all(p.real < -marginal_band(p)))
 
 
-def _sorted(p: NDArray[np.complex128]) -> NDArray[np.complex128]:
+#: The name the thesis-only core used; every design is a ControllerDesign now.
+StateFeedbackDesign = ControllerDesign
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Which controller to design and its inputs (``None``: the defaults).
+
+    One object for the GUI's selector, the CLI and the envelope map.
+    """
+
+    kind: str = "lqr"
+    q: tuple[float, ...] | None = None  #: LQR Q diagonal
+    r: float | None = None  #: LQR input weight
+    poles: tuple[complex, ...] | None = None  #: pole placement (default: damp weak modes)
+    kp: float = DEFAULT_PID["kp"]  #: Nm/rad
+    ki: float = DEFAULT_PID["ki"]  #: Nm/(rad s)
+    kd: float = DEFAULT_PID["kd"]  #: Nm s/rad
+    tf: float = DEFAULT_PID["tf"]  #: s, derivative filter time constant
+
+    def __post_init__(self) -> None:
+        check_kind(self.kind)
+
+
+def check_kind(kind: str) -> str:
+    """Return ``kind`` if it is a controller type, else raise with the allowed list."""
+    if kind not in CONTROLLER_KINDS:
+        raise LageshInputError(f"unknown controller {kind!r}; allowed: {', '.join(CONTROLLER_KINDS)}")
+    return kind
+
+
+def design_controller(model: str, params: GearParameters,
+                      settings: ControllerSettings | None = None) -> ControllerDesign:
+    """Design the controller ``settings`` describes at one operating point."""
+    s = settings or ControllerSettings()
+    if s.kind == "lqr":
+        return design_lqr(model, params, s.q, s.r)
+    if s.kind == "place":
+        return design_place(model, params, s.poles)
+    return design_pid(model, params, kp=s.kp, ki=s.ki, kd=s.kd, tf=s.tf)
+
+
+# --- helpers ------------------------------------------------------------------
+
+
+def sort_poles(p: ArrayLike) -> NDArray[np.complex128]:
+    """Poles sorted by real part (largest first), then imaginary part (largest first)."""
+    p = np.asarray(p, dtype=complex)
     return p[np.lexsort((-p.imag, -p.real))]
+
+
+_sorted = sort_poles  # the old private name
+
+
+def _point(model: str, params: GearParameters) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    check_model(model)
+    if params.shape != ():
+        raise LageshInputError("a controller is designed at one operating point (scalar parameters)")
+    return state_matrices(model, params)
+
+
+def uncontrollable_modes(A: ArrayLike, B: ArrayLike) -> NDArray[np.complex128]:
+    """Eigenvalues of A the input cannot move (PBH test), sorted.
+
+    λ is uncontrollable when [A − λI, B] loses rank; B is scaled to ‖A‖
+    first so the test is independent of the input's units.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[0]
+    scale = max(1.0, float(np.linalg.norm(A, 2)))
+    Bs = B * (scale / max(float(np.linalg.norm(B)), np.finfo(float).tiny))
+    out = []
+    for lam in np.linalg.eigvals(A):
+        s = scipy.linalg.svdvals(np.hstack([A - lam * np.eye(n), Bs]))
+        if s[-1] <= UNCONTROLLABLE_RTOL * scale:
+            out.append(lam)
+    return sort_poles(np.array(out, dtype=complex))
+
+
+def check_stabilisable(A: ArrayLike, B: ArrayLike) -> None:
+    """Raise if an unstable (or marginal) mode of A cannot be moved by the input."""
+    bad = uncontrollable_modes(A, B)
+    bad = bad[bad.real >= -marginal_band(np.linalg.eigvals(np.asarray(A, dtype=float)))]
+    if bad.size:
+        raise LageshInputError(
+            "the plant is not stabilisable at this point: the actuator moment cannot move "
+            f"the mode(s) at {', '.join(_fmt(p) for p in bad)} 1/s"
+        )
+
+
+def pole_distance(a: ArrayLike, b: ArrayLike) -> float:
+    """Largest distance between two equally long pole sets, optimally paired."""
+    a = np.asarray(a, dtype=complex).reshape(-1)
+    b = np.asarray(b, dtype=complex).reshape(-1)
+    d = np.abs(a[:, None] - b[None, :])
+    rows, cols = scipy.optimize.linear_sum_assignment(d)
+    return float(d[rows, cols].max()) if a.size else 0.0
+
+
+def _fmt(p: complex) -> str:
+    return f"{p.real:.6g}{p.imag:+.6g}j" if p.imag else f"{p.real:.6g}"
+
+
+# --- LQR ----------------------------------------------------------------------
 
 
 def check_weights(model: str, q: ArrayLike | None, r: float | None) -> tuple[NDArray[np.float64], float]:
@@ -71,42 +275,289 @@ def check_weights(model: str, q: ArrayLike | None, r: float | None) -> tuple[NDA
     return qd, rr
 
 
-def design_lqr(
-    model: str, params: GearParameters, q: ArrayLike | None = None, r: float | None = None
-) -> StateFeedbackDesign:
-    """LQR gain K = R⁻¹BᵀP minimising ∫ xᵀQx + R·M² dt (Q diagonal)."""
-    qd, rr = check_weights(model, q, r)
-    if params.shape != ():
-        raise LageshInputError("a controller is designed at one operating point (scalar parameters)")
-    A, B = state_matrices(model, params)
+def lqr_gain(A: ArrayLike, B: ArrayLike, q: ArrayLike, r: float) -> NDArray[np.float64]:
+    """LQR gain K = R⁻¹BᵀP (n,) of x' = Ax + BM for diagonal Q = diag(q), scalar R.
+
+    Raises :class:`LageshInputError` for an unstabilisable plant or a
+    Riccati equation without a stabilising solution (e.g. an unstable mode
+    that Q does not see on the imaginary axis).
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    check_stabilisable(A, B)
     try:
-        K, _, _ = ct.lqr(A, B, np.diag(qd), np.array([[rr]]), method="scipy")
+        K, _, _ = ct.lqr(A, B, np.diag(np.asarray(q, dtype=float)), np.array([[float(r)]]),
+                         method="scipy")
     except (ValueError, np.linalg.LinAlgError, ct.ControlArgument) as exc:
         raise LageshInputError(f"LQR design failed at this point: {exc}") from None
-    gain = np.asarray(K, dtype=float).reshape(-1)
-    return StateFeedbackDesign(
+    return np.asarray(K, dtype=float).reshape(-1)
+
+
+def design_lqr(
+    model: str, params: GearParameters, q: ArrayLike | None = None, r: float | None = None
+) -> ControllerDesign:
+    """LQR gain K = R⁻¹BᵀP minimising ∫ xᵀQx + R·M² dt (Q diagonal).
+
+    Parameters
+    ----------
+    model, params
+        The plant at one operating point.
+    q
+        Q's diagonal, one weight per state (default: the thesis's, DESIGN.md §5).
+    r
+        The input weight R > 0 (default 0.025).
+    """
+    qd, rr = check_weights(model, q, r)
+    A, B = _point(model, params)
+    gain = lqr_gain(A, B, qd, rr)
+    return ControllerDesign(
         model=model,
         kind="lqr",
         params=params,
         gain=gain,
-        open_loop_poles=_sorted(np.linalg.eigvals(A)),
-        closed_loop_poles=_sorted(np.linalg.eigvals(A - B @ gain[None, :])),
+        open_loop_poles=sort_poles(np.linalg.eigvals(A)),
+        closed_loop_poles=sort_poles(np.linalg.eigvals(A - B @ gain[None, :])),
         settings={"Q": qd.tolist(), "R": rr},
     )
+
+
+# --- pole placement -------------------------------------------------------------
+
+
+def parse_poles(text: str) -> tuple[complex, ...]:
+    """Parse ``"-50+300j,-50-300j,-400"`` (``i`` accepted for ``j``) into poles."""
+    items = [t.strip().replace(" ", "") for t in text.split(",") if t.strip()]
+    out = []
+    for item in items:
+        try:
+            p = complex(item.replace("i", "j"))
+        except ValueError:
+            raise LageshInputError(
+                f"pole {item!r} is not a number; write poles as a+bj, e.g. -50+300j,-50-300j,-400"
+            ) from None
+        out.append(p)
+    if not out:
+        raise LageshInputError("no poles given; write them as a+bj, e.g. -50+300j,-50-300j,-400")
+    return tuple(out)
+
+
+def _multiplicities(p: NDArray[np.complex128], rtol: float = 1e-9) -> NDArray[np.int64]:
+    scale = max(1.0, float(np.max(np.abs(p))))
+    d = np.abs(p[:, None] - p[None, :]) <= rtol * scale
+    return d.sum(axis=1)
+
+
+def check_poles(n: int, poles: ArrayLike) -> NDArray[np.complex128]:
+    """Validate a requested pole set for an n-state plant; return it conjugate-exact.
+
+    Raises for the wrong count, non-finite values, or complex poles without
+    their conjugate partner (a real gain can only give conjugate pairs).
+    """
+    p = np.asarray(poles, dtype=complex).reshape(-1)
+    if p.size != n:
+        raise LageshInputError(f"pole placement needs exactly {n} poles for this model, got {p.size}")
+    if not np.all(np.isfinite(p)):
+        raise LageshInputError("poles must be finite numbers")
+    scale = max(1.0, float(np.max(np.abs(p))))
+    tol = 1e-9 * scale
+    real = np.abs(p.imag) <= tol
+    upper, lower = sort_poles(p[~real & (p.imag > 0)]), sort_poles(p[~real & (p.imag < 0)])
+    if upper.size != lower.size or np.any(np.abs(upper - np.conj(lower)) > tol):
+        raise LageshInputError(
+            "complex poles must come in conjugate pairs (a real gain can give no other), "
+            f"got {', '.join(_fmt(v) for v in p)}"
+        )
+    return sort_poles(np.concatenate([p[real].real.astype(complex), upper, np.conj(upper)]))
+
+
+def place_gain(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> tuple[NDArray[np.float64], str]:
+    """State-feedback gain K (n,) with eig(A − BK) = ``poles``, and the method used.
+
+    ``ct.place`` (Tits–Yang) normally; Ackermann's formula (``ct.acker``)
+    when a pole is repeated, which Tits–Yang cannot do on a single input.
+    The achieved poles are checked against the request.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    p = check_poles(A.shape[0], poles)
+    bad = uncontrollable_modes(A, B)
+    if bad.size:
+        raise LageshInputError(
+            "the plant is not controllable at this point: the actuator moment cannot move "
+            f"the mode(s) at {', '.join(_fmt(v) for v in bad)} 1/s, so these poles cannot be placed"
+        )
+    repeated = bool(np.any(_multiplicities(p) > 1))
+    method = "ackermann" if repeated else "tits-yang"
+    try:
+        K = ct.acker(A, B, p) if repeated else ct.place(A, B, p)
+    except (ValueError, np.linalg.LinAlgError, ct.ControlArgument) as exc:
+        raise LageshInputError(f"pole placement failed: {exc}") from None
+    gain = np.asarray(K, dtype=float).reshape(-1)
+    achieved = sort_poles(np.linalg.eigvals(A - B @ gain[None, :]))
+    rtol = PLACE_RTOL_REPEATED if repeated else PLACE_RTOL
+    if not np.all(np.isfinite(gain)) or pole_distance(achieved, p) > rtol * max(1.0, float(np.max(np.abs(p)))):
+        raise LageshInputError(
+            "the requested poles cannot be placed accurately at this point (the problem is "
+            f"ill-conditioned: asked {', '.join(_fmt(v) for v in p)}, "
+            f"got {', '.join(_fmt(v) for v in achieved)})"
+        )
+    return gain, method
+
+
+def default_poles(model: str, params: GearParameters,
+                  damping: float = DEFAULT_PLACE_DAMPING) -> tuple[complex, ...]:
+    """A gentle default pole set: damp every weak mode, keep its natural frequency.
+
+    Each open-loop oscillatory pair with damping ratio below ``damping`` is
+    moved to exactly ``damping`` at its own natural frequency |p|; real poles
+    in the right half-plane are mirrored into the left; everything else
+    stays. Moving poles as little as this keeps the actuator moment modest.
+    """
+    if not 0 < damping < 1:
+        raise LageshInputError(f"damping ratio {damping:g}; allowed: 0 < ζ < 1")
+    A, _ = _point(model, params)
+    out: list[complex] = []
+    for p in sort_poles(np.linalg.eigvals(A)):
+        wn = abs(p)
+        if abs(p.imag) > 1e-9 * max(1.0, wn):
+            if -p.real / wn < damping:
+                p = complex(-damping * wn, np.sign(p.imag) * wn * np.sqrt(1 - damping**2))
+        elif p.real >= 0:
+            p = complex(-max(abs(p.real), 1.0), 0.0)
+        out.append(p)
+    return tuple(complex(v) for v in sort_poles(np.array(out)))
+
+
+def design_place(model: str, params: GearParameters,
+                 poles: Sequence[complex] | None = None) -> ControllerDesign:
+    """State feedback placing the closed-loop poles at ``poles`` (1/s).
+
+    Parameters
+    ----------
+    model, params
+        The plant at one operating point.
+    poles
+        n poles (3 for 1-DOF, 5 for 2-DOF), complex ones in conjugate pairs;
+        default :func:`default_poles`.
+
+    Raises
+    ------
+    LageshInputError
+        Wrong count, a non-conjugate set, an uncontrollable plant, or a set
+        that cannot be placed accurately.
+    """
+    A, B = _point(model, params)
+    requested = default_poles(model, params) if poles is None else tuple(poles)
+    gain, method = place_gain(A, B, requested)
+    return ControllerDesign(
+        model=model,
+        kind="place",
+        params=params,
+        gain=gain,
+        open_loop_poles=sort_poles(np.linalg.eigvals(A)),
+        closed_loop_poles=sort_poles(np.linalg.eigvals(A - B @ gain[None, :])),
+        settings={"requested_poles": [[float(p.real), float(p.imag)] for p in
+                                      check_poles(A.shape[0], requested)],
+                  "method": method, "default": poles is None},
+    )
+
+
+# --- PID ----------------------------------------------------------------------
+
+
+def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> LinearFeedback:
+    """The PID M = −(kp·ψ + ki·∫ψ + kd·ψ̇_f) as an augmented linear feedback law.
+
+    Controller state z = [∫ψ dt, ψ_f] with ψ_f' = (ψ − ψ_f)/tf, so
+    ψ̇_f = (ψ − ψ_f)/tf = s/(tf·s + 1)·ψ and
+    M = −[(kp + kd/tf)·ψ + ki·∫ψ − (kd/tf)·ψ_f]. The filter starts at rest on
+    the initial angle (ψ_f(0) = ψ(0)), the integral at 0, so the start
+    carries no derivative kick.
+    """
+    for name, v in (("kp", kp), ("ki", ki), ("kd", kd)):
+        if not np.isfinite(v):
+            raise LageshInputError(f"PID gain {name} = {v:g}; allowed: a finite number")
+    if not (np.isfinite(tf) and 0 < tf <= MAX_PID_TF):
+        raise LageshInputError(
+            f"derivative filter time constant tf = {tf:g} s; allowed: 0 < tf ≤ {MAX_PID_TF:g} s"
+        )
+    n = len(STATE_NAMES[check_model(model)])
+    gain = np.zeros(n + 2)
+    gain[0] = kp + kd / tf
+    gain[n] = ki
+    gain[n + 1] = -kd / tf
+    a = np.array([[0.0, 0.0], [0.0, -1.0 / tf]])
+    b = np.zeros((2, n))
+    b[0, 0] = 1.0
+    b[1, 0] = 1.0 / tf
+    init = np.zeros((2, n))
+    init[1, 0] = 1.0
+    return LinearFeedback(gain, a, b, init, PID_STATE_NAMES)
+
+
+def design_pid(
+    model: str,
+    params: GearParameters,
+    *,
+    kp: float = DEFAULT_PID["kp"],
+    ki: float = DEFAULT_PID["ki"],
+    kd: float = DEFAULT_PID["kd"],
+    tf: float = DEFAULT_PID["tf"],
+) -> ControllerDesign:
+    """PID on the yaw angle with a filtered derivative (see :func:`pid_feedback`).
+
+    Parameters
+    ----------
+    kp, ki, kd
+        Proportional (Nm/rad), integral (Nm/(rad s)) and derivative
+        (Nm s/rad) gains; defaults :data:`DEFAULT_PID`.
+    tf
+        Derivative filter time constant (s), default 1 ms.
+
+    Nothing here guarantees stability: ``closed_loop_stable`` says whether
+    these gains stabilise the gear at this point.
+    """
+    A, B = _point(model, params)
+    fb = pid_feedback(model, kp, ki, kd, tf)
+    Acl = fb.closed_loop_matrix(A, B)
+    return ControllerDesign(
+        model=model,
+        kind="pid",
+        params=params,
+        gain=fb.gain,
+        open_loop_poles=sort_poles(np.linalg.eigvals(A)),
+        closed_loop_poles=sort_poles(np.linalg.eigvals(Acl)),
+        settings={"kp": float(kp), "ki": float(ki), "kd": float(kd), "tf": float(tf)},
+        controller_a=fb.a,
+        controller_b=fb.b,
+        controller_init=fb.init,
+        controller_state_names=fb.state_names,
+    )
+
+
+# --- closed-loop response -------------------------------------------------------
 
 
 @dataclass(frozen=True)
 class ControlledResponse:
     """The same start without and with the controller, and the moment it costs."""
 
-    design: StateFeedbackDesign
+    design: ControllerDesign
     open_loop: Simulation
     closed_loop: Simulation
+    actuator: Actuator = field(default_factory=Actuator)
 
     @property
     def moment(self) -> NDArray[np.float64]:
+        """Delivered actuator moment (Nm) at every sample."""
         assert self.closed_loop.moment is not None
         return self.closed_loop.moment
+
+    @property
+    def commanded_moment(self) -> NDArray[np.float64]:
+        """What the controller asked for, before saturation and rate limit (Nm)."""
+        assert self.closed_loop.commanded_moment is not None
+        return self.closed_loop.commanded_moment
 
     @property
     def peak_index(self) -> int:
@@ -114,27 +565,69 @@ class ControlledResponse:
 
     @property
     def peak_moment(self) -> float:
-        """Largest |M| over the run (Nm)."""
+        """Largest delivered |M| over the run (Nm)."""
         return float(abs(self.moment[self.peak_index]))
 
     @property
     def peak_time(self) -> float:
         return float(self.closed_loop.t[self.peak_index])
 
+    @property
+    def peak_rate(self) -> float:
+        """Largest |dM/dt| of the delivered moment between samples (Nm/s)."""
+        t, m = self.closed_loop.t, self.moment
+        return float(np.max(np.abs(np.diff(m) / np.diff(t)))) if t.size > 1 else 0.0
+
+    @property
+    def limit_reached(self) -> bool:
+        """The commanded moment hit the moment limit (saturation was active)."""
+        lim = self.actuator.moment_limit
+        return lim is not None and bool(np.any(np.abs(self.commanded_moment) >= lim))
+
+    @property
+    def rate_limit_reached(self) -> bool:
+        """The actuator slewed at its rate limit at some sample."""
+        a = self.actuator
+        if a.rate_limit is None:
+            return False
+        free = (saturate_to(self.commanded_moment, a.moment_limit) - self.moment) / a.time_constant
+        return bool(np.any(np.abs(free) >= a.rate_limit))
+
+
+def saturate_to(m: NDArray[np.float64], limit: float | None) -> NDArray[np.float64]:
+    return m if limit is None else np.clip(m, -limit, limit)
+
 
 def controlled_response(
-    design: StateFeedbackDesign,
+    design: ControllerDesign,
     *,
     psi0: float = 0.1,
     t_end: float = 1.0,
     x0: ArrayLike | None = None,
     nonlinear: bool = False,
     moment_limit: float | None = None,
+    rate_limit: float | None = None,
+    actuator: Actuator | None = None,
 ) -> ControlledResponse:
-    """Simulate ``design``'s plant from the same start without and with feedback."""
+    """Simulate ``design``'s plant from the same start without and with the controller.
+
+    Parameters
+    ----------
+    psi0, x0, t_end
+        Initial yaw angle (rad) or full plant state, and run time (s).
+    nonlinear
+        Run both against the nonlinear plant (the design stays linear).
+    moment_limit, rate_limit
+        Actuator saturation (Nm) and slew-rate limit (Nm/s); ``None``: none.
+    actuator
+        Alternatively a full :class:`Actuator` (e.g. another time constant).
+    """
+    if actuator is None:
+        actuator = Actuator(moment_limit=moment_limit, rate_limit=rate_limit)
+    elif moment_limit is not None or rate_limit is not None:
+        raise LageshInputError("give either the limits or an actuator, not both")
     common = {"psi0": psi0, "t_end": t_end, "x0": x0, "nonlinear": nonlinear}
     open_loop = simulate(design.model, design.params, **common)  # type: ignore[arg-type]
-    closed = simulate(
-        design.model, design.params, gain=design.gain, moment_limit=moment_limit, **common  # type: ignore[arg-type]
-    )
-    return ControlledResponse(design, open_loop, closed)
+    closed = simulate(design.model, design.params, feedback=design.feedback,
+                      actuator=actuator, **common)  # type: ignore[arg-type]
+    return ControlledResponse(design, open_loop, closed, actuator)

@@ -1,7 +1,18 @@
-"""Time simulation of the linear and nonlinear shimmy models.
+"""Time simulation of the linear and nonlinear shimmy models, open or closed loop.
+
+A closed loop is a plant (linear or nonlinear) with a linear feedback law
+(:class:`LinearFeedback`): controller states z' = a·z + b·x and a commanded
+moment M = −gain·[x; z]. State feedback (LQR, pole placement) has no
+controller states; a PID has an integrator and a derivative-filter state.
+An optional :class:`Actuator` limits what reaches the gear:
+
+* ``moment_limit`` saturates the commanded moment at ±M_max (static);
+* ``rate_limit`` adds an honest actuator state m (the delivered moment):
+  m' = clip((sat(M) − m)/τ, −Ṁ_max, +Ṁ_max), a first-order actuator of time
+  constant τ whose slew rate is clipped. It starts at rest (m(0) = 0).
 
 Linear runs without actuator limits are propagated exactly with the matrix
-exponential (x_{k+1} = e^{AΔt}·x_k). Nonlinear or saturated runs use
+exponential (x_{k+1} = e^{AΔt}·x_k). Nonlinear or limited runs use
 solve_ivp (DOP853) with tolerances fit for lightly damped ~50 Hz modes.
 """
 
@@ -29,6 +40,90 @@ MAX_T_END = 600.0  # s
 MAX_SAMPLES = 200_001
 #: A state this large means the linear run has diverged beyond meaning.
 DIVERGED = 1e6
+#: Time constant of the actuator model used with a rate limit (s): a
+#: bandwidth of ≈ 800 Hz, far above the ≈ 56 Hz shimmy mode, so the
+#: actuator itself barely changes the designed loop.
+ACTUATOR_TIME_CONSTANT = 2e-4
+
+
+@dataclass(frozen=True)
+class LinearFeedback:
+    """A linear feedback law on the plant state x (n) and controller state z (m).
+
+    z' = a·z + b·x and the commanded moment is M = −gain·[x; z] (Nm).
+    The controller starts at z(0) = init·x(0).
+    """
+
+    gain: NDArray[np.float64]  #: (n + m,)
+    a: NDArray[np.float64]  #: (m, m)
+    b: NDArray[np.float64]  #: (m, n)
+    init: NDArray[np.float64]  #: (m, n)
+    state_names: tuple[str, ...] = ()  #: names of z
+
+    @classmethod
+    def state_feedback(cls, gain: ArrayLike) -> LinearFeedback:
+        """Static state feedback M = −gain·x (no controller states)."""
+        k = np.asarray(gain, dtype=float).reshape(-1)
+        n = k.size
+        return cls(k, np.zeros((0, 0)), np.zeros((0, n)), np.zeros((0, n)), ())
+
+    @property
+    def n_plant(self) -> int:
+        return int(self.b.shape[1])
+
+    @property
+    def n_controller(self) -> int:
+        return int(self.a.shape[0])
+
+    def closed_loop_matrix(self, A: NDArray[np.float64], B: NDArray[np.float64]) -> NDArray[np.float64]:
+        """[[A − B·Kx, −B·Kz], [b, a]] for plant matrices A (…, n, n), B (…, n, 1).
+
+        Broadcasts over the leading axes of A and B (a whole grid at once);
+        the controller itself is fixed.
+        """
+        n, m = self.n_plant, self.n_controller
+        if A.shape[-1] != n:
+            raise LageshInputError(f"feedback is for {n} plant states, the plant has {A.shape[-1]}")
+        lead = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
+        out = np.zeros(lead + (n + m, n + m))
+        out[..., :n, :n] = A - B * self.gain[:n]
+        if m:
+            out[..., :n, n:] = -B * self.gain[n:]
+            out[..., n:, :n] = self.b
+            out[..., n:, n:] = self.a
+        return out
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """What the actuator can deliver: moment saturation and (optionally) slew rate.
+
+    ``None`` means no limit. ``time_constant`` (s) is used only with a
+    ``rate_limit``: that needs an actuator state (see the module docstring).
+    """
+
+    moment_limit: float | None = None  #: Nm
+    rate_limit: float | None = None  #: Nm/s
+    time_constant: float = ACTUATOR_TIME_CONSTANT  #: s
+
+    def __post_init__(self) -> None:
+        for name, value, unit in (("moment limit", self.moment_limit, "Nm"),
+                                  ("rate limit", self.rate_limit, "Nm/s")):
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise LageshInputError(f"{name} {value:g} {unit}; allowed: a finite value > 0")
+        if not (np.isfinite(self.time_constant) and 0 < self.time_constant <= 1.0):
+            raise LageshInputError(
+                f"actuator time constant {self.time_constant:g} s; allowed: 0 < τ ≤ 1 s"
+            )
+
+    @property
+    def limited(self) -> bool:
+        return self.moment_limit is not None or self.rate_limit is not None
+
+    @property
+    def has_state(self) -> bool:
+        """True when the actuator is dynamic (a rate limit is set)."""
+        return self.rate_limit is not None
 
 
 @dataclass(frozen=True)
@@ -38,13 +133,24 @@ class Simulation:
     model: str
     nonlinear: bool
     t: NDArray[np.float64]  #: s
-    states: NDArray[np.float64]  #: (nt, n)
+    states: NDArray[np.float64]  #: (nt, n) plant states
     state_names: tuple[str, ...]
-    moment: NDArray[np.float64] | None = None  #: actuator moment, Nm (controlled runs)
+    moment: NDArray[np.float64] | None = None  #: delivered actuator moment, Nm (controlled runs)
     diverged: bool = False  #: the run was cut where the state exceeded DIVERGED
+    commanded_moment: NDArray[np.float64] | None = None  #: −gain·[x; z] before the actuator, Nm
+    controller_states: NDArray[np.float64] | None = None  #: (nt, m) controller states z
+    controller_state_names: tuple[str, ...] = ()
+    actuator: Actuator | None = None  #: the actuator limits of the run (controlled runs)
 
     def state(self, name: str) -> NDArray[np.float64]:
-        return self.states[:, self.state_names.index(name)]
+        """One plant or controller state's history by name."""
+        if name in self.state_names:
+            return self.states[:, self.state_names.index(name)]
+        if self.controller_states is not None and name in self.controller_state_names:
+            return self.controller_states[:, self.controller_state_names.index(name)]
+        raise LageshInputError(
+            f"no state {name!r}; allowed: {', '.join(self.state_names + self.controller_state_names)}"
+        )
 
 
 def check_run(psi0: float, t_end: float) -> None:
@@ -101,6 +207,17 @@ def saturate(moment: NDArray[np.float64] | float, limit: float | None) -> NDArra
     return m if limit is None else np.clip(m, -limit, limit)
 
 
+def actuator_rate(commanded: NDArray[np.float64] | float, delivered: NDArray[np.float64] | float,
+                  actuator: Actuator) -> NDArray[np.float64]:
+    """dm/dt of the rate-limited actuator (Nm/s), before and after clipping.
+
+    Returns the clipped rate; the unclipped one is (sat(M) − m)/τ.
+    """
+    free = (saturate(commanded, actuator.moment_limit) - np.asarray(delivered)) / actuator.time_constant
+    r = actuator.rate_limit
+    return free if r is None else np.clip(free, -r, r)
+
+
 def simulate(
     model: str,
     params: GearParameters,
@@ -111,49 +228,116 @@ def simulate(
     x0: ArrayLike | None = None,
     gain: ArrayLike | None = None,
     moment_limit: float | None = None,
+    feedback: LinearFeedback | None = None,
+    actuator: Actuator | None = None,
 ) -> Simulation:
     """Simulate ``model`` from ψ0 (or ``x0``) for ``t_end`` seconds.
 
-    With ``gain`` the loop is closed by state feedback M = −gain·x (saturated
-    at ±``moment_limit`` Nm if given) and the moment history is returned.
+    Parameters
+    ----------
+    model, params
+        The plant ("1dof"/"2dof") at one operating point (scalar parameters).
+    psi0, x0
+        Initial yaw angle (rad) with all else 0, or the full initial plant state.
+    t_end
+        Run time (s).
+    nonlinear
+        Simulate the nonlinear plant (saturating tyre, sin/cos kept).
+    gain
+        Shorthand for state feedback M = −gain·x (``feedback`` generalises it).
+    feedback
+        A linear feedback law (state feedback or a dynamic controller such as a PID).
+    moment_limit, actuator
+        Actuator limits: ``moment_limit`` (Nm) is shorthand for
+        ``Actuator(moment_limit=...)``; pass one or the other.
+
+    Returns
+    -------
+    Simulation
+        Plant states; for a controlled run also the controller states, the
+        commanded and the delivered moment (Nm).
     """
     check_model(model)
     check_run(psi0, t_end)
     if params.shape != ():
         raise LageshInputError("a simulation needs scalar parameters")
-    if moment_limit is not None and not (np.isfinite(moment_limit) and moment_limit > 0):
-        raise LageshInputError(f"moment limit {moment_limit:g} Nm; allowed: a finite value > 0")
+    if gain is not None and feedback is not None:
+        raise LageshInputError("give either gain or feedback, not both")
+    if moment_limit is not None and actuator is not None:
+        raise LageshInputError("give either moment_limit or actuator, not both")
+    if actuator is None:
+        actuator = Actuator(moment_limit=moment_limit)
     x_init = initial_state(model, psi0, x0)
     n = x_init.size
-    k = None if gain is None else np.asarray(gain, dtype=float).reshape(-1)
-    if k is not None and k.size != n:
-        raise LageshInputError(f"gain needs {n} entries for the {model} model, got {k.size}")
+    if gain is not None:
+        feedback = LinearFeedback.state_feedback(gain)
+    if feedback is not None and feedback.n_plant != n:
+        raise LageshInputError(
+            f"gain needs {n} plant entries for the {model} model, got {feedback.n_plant}"
+        )
     t = time_grid(t_end)
     A, B = state_matrices(model, params)
-    if not nonlinear and moment_limit is None:
-        Acl = A if k is None else A - B @ k[None, :]
-        x = propagate_linear(Acl, x_init, t)
+    if feedback is None:
+        return _open_loop(model, params, A, t, x_init, nonlinear)
+
+    m = feedback.n_controller
+    z_init = feedback.init @ x_init
+    w_init = np.concatenate([x_init, z_init] + ([np.zeros(1)] if actuator.has_state else []))
+    k = feedback.gain
+    if not nonlinear and not actuator.limited:
+        w = propagate_linear(feedback.closed_loop_matrix(A, B), w_init, t)
     else:
         f_open = nonlinear_rhs(model, params) if nonlinear else None
+        b_col = B[:, 0]
 
-        def rhs(tt: float, xx: NDArray[np.float64]) -> NDArray[np.float64]:
-            m = 0.0 if k is None else saturate(-(k @ xx), moment_limit)
-            if f_open is not None:
-                return f_open(tt, xx, m)
-            return A @ xx + B[:, 0] * m
+        def rhs(tt: float, ww: NDArray[np.float64]) -> NDArray[np.float64]:
+            x, z = ww[:n], ww[n : n + m]
+            cmd = -float(k @ ww[: n + m])
+            if actuator.has_state:
+                delivered = float(ww[n + m])
+                extra = [np.atleast_1d(actuator_rate(cmd, delivered, actuator))]
+            else:
+                delivered = float(saturate(cmd, actuator.moment_limit))
+                extra = []
+            dx = f_open(tt, x, delivered) if f_open is not None else A @ x + b_col * delivered
+            dz = feedback.a @ z + feedback.b @ x
+            return np.concatenate([dx, dz, *extra])
 
-        def blow_up(tt: float, xx: NDArray[np.float64]) -> float:
-            return DIVERGED - float(np.max(np.abs(xx)))
+        w = _integrate(rhs, w_init, t)
+    t, w, diverged = _cut_divergence(t, w)
+    commanded = -(w[:, : n + m] @ k)
+    delivered = w[:, n + m] if actuator.has_state else saturate(commanded, actuator.moment_limit)
+    return Simulation(
+        model, nonlinear, t, w[:, :n], STATE_NAMES[model], delivered, diverged,
+        commanded_moment=commanded,
+        controller_states=w[:, n : n + m],
+        controller_state_names=feedback.state_names,
+        actuator=actuator,
+    )
 
-        blow_up.terminal = True  # type: ignore[attr-defined]
-        sol = scipy.integrate.solve_ivp(
-            rhs, (0.0, t_end), x_init, method="DOP853", t_eval=t,
-            rtol=RTOL, atol=ATOL, max_step=MAX_STEP, events=blow_up,
-        )
-        if sol.status == -1:
-            raise LageshInputError(f"integration failed: {sol.message}")
-        x = np.full((t.size, n), np.nan)
-        x[: sol.y.shape[1]] = sol.y.T
+
+def _integrate(rhs: object, w0: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+    def blow_up(tt: float, ww: NDArray[np.float64]) -> float:
+        return DIVERGED - float(np.max(np.abs(ww)))
+
+    blow_up.terminal = True  # type: ignore[attr-defined]
+    sol = scipy.integrate.solve_ivp(
+        rhs, (0.0, float(t[-1])), w0, method="DOP853", t_eval=t,  # type: ignore[arg-type]
+        rtol=RTOL, atol=ATOL, max_step=MAX_STEP, events=blow_up,
+    )
+    if sol.status == -1:
+        raise LageshInputError(f"integration failed: {sol.message}")
+    w = np.full((t.size, w0.size), np.nan)
+    w[: sol.y.shape[1]] = sol.y.T
+    return w
+
+
+def _open_loop(model: str, params: GearParameters, A: NDArray[np.float64], t: NDArray[np.float64],
+               x_init: NDArray[np.float64], nonlinear: bool) -> Simulation:
+    if nonlinear:
+        f_open = nonlinear_rhs(model, params)
+        x = _integrate(lambda tt, xx: f_open(tt, xx, 0.0), x_init, t)
+    else:
+        x = propagate_linear(A, x_init, t)
     t, x, diverged = _cut_divergence(t, x)
-    moment = None if k is None else saturate(-(x @ k), moment_limit)
-    return Simulation(model, nonlinear, t, x, STATE_NAMES[model], moment, diverged)
+    return Simulation(model, nonlinear, t, x, STATE_NAMES[model], None, diverged)

@@ -1,0 +1,194 @@
+"""Figures of merit of a controller design, and the three types compared.
+
+Definitions (all from the closed-loop run and poles of one design):
+
+* **settling time** of ψ — the time after which |ψ(t)| stays within 2 % of
+  the reference amplitude ψ_ref = |ψ0| (the largest |ψ| if ψ0 = 0). Read
+  on the simulation samples (0.5 ms apart): the first sample after the last
+  one outside the band; ``nan`` if the run ends outside it.
+* **damping ratio of the shimmy mode** — ζ = −Re p/|p| of the least-damped
+  oscillatory closed-loop pole (smallest ζ), with its frequency |Im p|/2π.
+* **peak moment** — the largest delivered |M| (Nm).
+* **converges** — the run did not diverge, the |ψ| envelope over the last
+  10 % of the run is below 1 % of ψ_ref, and it is not growing there (the
+  largest |ψ| in the second half of that window is at most that of the
+  first half). A run too short to decay therefore does not "converge".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lagesh.analysis.control import (
+    CONTROLLER_KINDS,
+    ControlledResponse,
+    ControllerSettings,
+    controlled_response,
+    design_controller,
+)
+from lagesh.analysis.simulation import Simulation
+from lagesh.errors import LageshInputError
+from lagesh.models import GearParameters
+
+SETTLING_BAND = 0.02  #: of ψ_ref
+CONVERGENCE_WINDOW = 0.10  #: last fraction of the run
+CONVERGENCE_BAND = 0.01  #: of ψ_ref
+
+
+def reference_amplitude(sim: Simulation) -> float:
+    """ψ_ref: |ψ(0)|, or the largest |ψ| if the run starts at ψ = 0 (rad)."""
+    psi = np.abs(sim.state("psi"))
+    ref = float(psi[0]) if psi[0] > 0 else float(psi.max())
+    return ref
+
+
+def settling_time(t: ArrayLike, psi: ArrayLike, psi_ref: float, band: float = SETTLING_BAND) -> float:
+    """Time (s) after which |ψ| stays within ``band``·``psi_ref``; nan if it never does."""
+    t = np.asarray(t, dtype=float)
+    a = np.abs(np.asarray(psi, dtype=float))
+    if psi_ref <= 0:
+        return 0.0
+    outside = np.flatnonzero(~(a <= band * psi_ref))
+    if outside.size == 0:
+        return float(t[0])
+    k = int(outside[-1])
+    return float("nan") if k == t.size - 1 else float(t[k + 1])
+
+
+def converges(sim: Simulation, psi_ref: float | None = None) -> bool:
+    """Whether the run settles (module docstring's definition)."""
+    if sim.diverged:
+        return False
+    psi = np.abs(sim.state("psi"))
+    ref = reference_amplitude(sim) if psi_ref is None else psi_ref
+    if not np.all(np.isfinite(psi)):
+        return False
+    if ref <= 0:
+        return True
+    start = int(np.floor((1.0 - CONVERGENCE_WINDOW) * (psi.size - 1)))
+    window = psi[start:]
+    if window.size < 4:
+        return False
+    half = window.size // 2
+    return bool(window.max() < CONVERGENCE_BAND * ref and window[half:].max() <= window[:half].max())
+
+
+def shimmy_mode(poles: ArrayLike) -> tuple[float, float]:
+    """(frequency in Hz, damping ratio) of the least-damped oscillatory pole (nan if none)."""
+    p = np.asarray(poles, dtype=complex)
+    osc = p[p.imag > 1e-9 * max(1.0, float(np.max(np.abs(p))) if p.size else 1.0)]
+    if osc.size == 0:
+        return float("nan"), float("nan")
+    zeta = -osc.real / np.abs(osc)
+    k = int(np.argmin(zeta))
+    return float(abs(osc[k].imag) / (2 * np.pi)), float(zeta[k])
+
+
+@dataclass(frozen=True)
+class FiguresOfMerit:
+    """The numbers an engineer compares controllers by (module docstring)."""
+
+    kind: str
+    label: str
+    closed_loop_stable: bool
+    settling_time: float  #: s (nan: not settled within the run)
+    damping_ratio: float  #: of the closed-loop shimmy mode
+    shimmy_frequency: float  #: Hz, of that mode
+    peak_moment: float  #: Nm
+    peak_time: float  #: s
+    converged: bool
+    limit_reached: bool
+    rate_limit_reached: bool
+    moment_limit: float | None  #: Nm
+    rate_limit: float | None  #: Nm/s
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-friendly dict (nan → None)."""
+        out: dict[str, object] = {}
+        for k, v in self.__dict__.items():
+            out[k] = None if isinstance(v, float) and not np.isfinite(v) else v
+        return out
+
+
+def figures_of_merit(resp: ControlledResponse) -> FiguresOfMerit:
+    """Settling time, shimmy-mode damping, peak moment and convergence of one response."""
+    cl = resp.closed_loop
+    ref = reference_amplitude(cl)
+    freq, zeta = shimmy_mode(resp.design.closed_loop_poles)
+    return FiguresOfMerit(
+        kind=resp.design.kind,
+        label=resp.design.label,
+        closed_loop_stable=resp.design.closed_loop_stable,
+        settling_time=settling_time(cl.t, cl.state("psi"), ref) if not cl.diverged else float("nan"),
+        damping_ratio=zeta,
+        shimmy_frequency=freq,
+        peak_moment=resp.peak_moment,
+        peak_time=resp.peak_time,
+        converged=converges(cl, ref),
+        limit_reached=resp.limit_reached,
+        rate_limit_reached=resp.rate_limit_reached,
+        moment_limit=resp.actuator.moment_limit,
+        rate_limit=resp.actuator.rate_limit,
+    )
+
+
+@dataclass(frozen=True)
+class ControllerComparison:
+    """Several controller types at the same operating point, same start, same actuator."""
+
+    model: str
+    params: GearParameters
+    responses: tuple[ControlledResponse, ...]
+    merits: tuple[FiguresOfMerit, ...]
+
+    @property
+    def open_loop(self) -> Simulation:
+        """The uncontrolled run (the same for every controller)."""
+        return self.responses[0].open_loop
+
+    def table(self) -> list[dict[str, object]]:
+        """One JSON-friendly row per controller: figures of merit, gain, settings."""
+        rows = []
+        for resp, merit in zip(self.responses, self.merits):
+            row = merit.as_dict()
+            row["gain"] = resp.design.gain.tolist()
+            row["settings"] = resp.design.settings
+            rows.append(row)
+        return rows
+
+
+def compare_controllers(
+    model: str,
+    params: GearParameters,
+    settings: Sequence[ControllerSettings] | None = None,
+    *,
+    psi0: float = 0.1,
+    t_end: float = 1.0,
+    nonlinear: bool = False,
+    moment_limit: float | None = None,
+    rate_limit: float | None = None,
+) -> ControllerComparison:
+    """Design each controller (default: LQR, pole placement, PID with their defaults).
+
+    Each design is simulated from the same start with the same actuator, and
+    its :class:`FiguresOfMerit` computed.
+    """
+    chosen = tuple(settings) if settings is not None else tuple(
+        ControllerSettings(kind=k) for k in CONTROLLER_KINDS)
+    if not chosen:
+        raise LageshInputError("nothing to compare: give at least one controller")
+    responses = tuple(
+        controlled_response(design_controller(model, params, s), psi0=psi0, t_end=t_end,
+                            nonlinear=nonlinear, moment_limit=moment_limit, rate_limit=rate_limit)
+        for s in chosen
+    )
+    return ControllerComparison(model, params, responses, tuple(figures_of_merit(r) for r in responses))
+
+
+def merit_array(comparison: ControllerComparison, name: str) -> NDArray[np.float64]:
+    """One figure of merit across the compared controllers (for bar charts)."""
+    return np.array([float(getattr(m, name)) for m in comparison.merits])

@@ -1,0 +1,381 @@
+"""The controller's envelope: is a gain designed at one point safe everywhere else?
+
+:func:`iter_envelope_map` designs a controller once at the base point (the
+fixed parameters, including the base values of the two swept ones), holds
+it fixed, and maps closed-loop stability over the plane. The closed-loop
+matrices of the whole grid are built by broadcasting (plant A, B over the
+grid, controller fixed), then classified
+
+* ``method="routh"`` — by Routh–Hurwitz on their characteristic
+  polynomials, computed in one batched Faddeev–LeVerrier pass after an
+  exact (power-of-two) diagonal balancing, or
+* ``method="eigen"`` — by batched eigenvalues,
+
+in bounded chunks, with no Python loop over points. The open-loop map is
+computed beside it the usual way.
+
+:func:`iter_scheduled_map` is the comparison: an LQR re-designed at every
+point (gain scheduling). That needs one Riccati solution per point, so its
+grid is capped at :data:`MAX_SCHEDULED_POINTS`.
+
+Both are progress generators (yield the fraction done, return the result),
+like :func:`lagesh.analysis.maps.iter_stability_map`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lagesh.analysis.control import (
+    CONTROLLER_LABELS,
+    ControllerDesign,
+    ControllerSettings,
+    check_weights,
+    design_controller,
+    lqr_gain,
+)
+from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, run
+from lagesh.analysis.routh import routh_hurwitz
+from lagesh.analysis.stability import check_method, grid_stability, marginal_band
+from lagesh.errors import LageshInputError
+from lagesh.models import GearParameters, check_model, spec, state_matrices
+
+#: Points per vectorised chunk of closed-loop matrices (≤ 7 × 7 each).
+CHUNK_POINTS = {"routh": 1 << 16, "eigen": 1 << 14}
+#: Largest fixed-gain envelope grid (closed-loop matrices are built per chunk).
+MAX_ENVELOPE_POINTS = 4_000_000
+#: Largest gain-scheduled grid: one Riccati solution (≈ 1 ms) per point.
+MAX_SCHEDULED_POINTS = 40_000
+#: Osborne balancing sweeps before Faddeev–LeVerrier.
+BALANCE_SWEEPS = 6
+
+#: Region codes of :attr:`EnvelopeMap.regions`.
+UNSTABLE_BOTH, DESTABILISED, STABILISED, STABLE_BOTH = 0, 1, 2, 3
+REGION_LABELS: dict[int, str] = {
+    STABLE_BOTH: "stable with and without controller",
+    STABILISED: "stabilised by the controller",
+    DESTABILISED: "destabilised by the controller",
+    UNSTABLE_BOTH: "unstable with the controller (shimmy either way)",
+}
+ENVELOPE_KINDS = ("lqr", "place", "pid", "scheduled-lqr")
+
+
+@dataclass(frozen=True)
+class EnvelopeMap:
+    """Open- and closed-loop stability over a plane for one controller.
+
+    ``closed_loop`` and ``open_loop`` are ordinary :class:`StabilityMap`s
+    over the same grid (rows follow ``y``, columns ``x``).
+    """
+
+    kind: str  #: "lqr", "place", "pid" or "scheduled-lqr"
+    settings: ControllerSettings
+    base: dict[str, float]  #: base (design) values of the two swept parameters
+    design: ControllerDesign | None  #: the fixed design (None when scheduled)
+    open_loop: StabilityMap
+    closed_loop: StabilityMap
+    not_designable: NDArray[np.bool_] | None = None  #: scheduled: no LQR exists there
+    extras: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def model(self) -> str:
+        return self.closed_loop.model
+
+    @property
+    def method(self) -> str:
+        return self.closed_loop.method
+
+    @property
+    def x(self) -> GridAxis:
+        return self.closed_loop.x
+
+    @property
+    def y(self) -> GridAxis:
+        return self.closed_loop.y
+
+    @property
+    def fixed(self) -> dict[str, float]:
+        return self.closed_loop.fixed
+
+    @property
+    def n_points(self) -> int:
+        return self.closed_loop.n_points
+
+    @property
+    def label(self) -> str:
+        if self.kind == "scheduled-lqr":
+            return "gain-scheduled LQR"
+        return f"fixed {CONTROLLER_LABELS[self.kind]}"
+
+    @property
+    def stable_percent(self) -> float:
+        """Closed-loop stable share of the grid (%)."""
+        return self.closed_loop.stable_percent
+
+    @property
+    def open_loop_stable_percent(self) -> float:
+        """Open-loop (uncontrolled) stable share of the grid (%)."""
+        return self.open_loop.stable_percent
+
+    @property
+    def regions(self) -> NDArray[np.int8]:
+        """Per point: 2·closed-loop stable + open-loop stable (see :data:`REGION_LABELS`)."""
+        return (2 * self.closed_loop.stable.astype(np.int8) + self.open_loop.stable).astype(np.int8)
+
+    def region_percent(self) -> dict[int, float]:
+        """Share of the grid (%) of each region code."""
+        r = self.regions
+        return {code: float(100.0 * np.count_nonzero(r == code) / r.size) for code in REGION_LABELS}
+
+    @property
+    def base_in_grid(self) -> bool:
+        bx, by = self.base[self.x.name], self.base[self.y.name]
+        return bool(self.x.lo <= bx <= self.x.hi and self.y.lo <= by <= self.y.hi)
+
+
+def check_envelope_kind(kind: str) -> str:
+    if kind not in ENVELOPE_KINDS:
+        raise LageshInputError(f"unknown controller {kind!r}; allowed: {', '.join(ENVELOPE_KINDS)}")
+    return kind
+
+
+# --- batched characteristic polynomials -------------------------------------------
+
+
+def balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> NDArray[np.float64]:
+    """D⁻¹·M·D with D diagonal powers of two (exact) equalising row and column norms.
+
+    Vectorised Osborne iteration over the leading axes; the eigenvalues (and
+    the characteristic polynomial) are unchanged, only rounding improves.
+    """
+    M = np.array(M, dtype=float, copy=True)
+    n = M.shape[-1]
+    off = ~np.eye(n, dtype=bool)
+    for _ in range(sweeps):
+        for i in range(n):
+            c = np.sum(np.abs(M[..., :, i]) * off[:, i], axis=-1)
+            r = np.sum(np.abs(M[..., i, :]) * off[i, :], axis=-1)
+            ok = (c > 0) & (r > 0)
+            ratio = np.where(ok, r, 1.0) / np.where(ok, c, 1.0)
+            f = np.exp2(np.round(0.5 * np.log2(ratio)))
+            M[..., :, i] *= f[..., None]
+            M[..., i, :] /= f[..., None]
+    return M
+
+
+def characteristic_polynomials(M: ArrayLike) -> NDArray[np.float64]:
+    """Coefficients of det(sI − M), highest power first, for stacked matrices (…, n, n).
+
+    Batched Faddeev–LeVerrier (c_k = −tr(M·M_k)/k, M_{k+1} = M·M_k + c_k·I)
+    on the balanced matrices, scaled by a power of two so their entries are
+    O(1); n ≤ 7 here, where the recurrence is accurate.
+    """
+    B = balance(M)
+    n = B.shape[-1]
+    scale = np.max(np.abs(B), axis=(-2, -1))
+    scale = np.exp2(np.ceil(np.log2(np.where(scale > 0, scale, 1.0))))
+    B = B / scale[..., None, None]
+    coeffs = np.empty(B.shape[:-2] + (n + 1,))
+    coeffs[..., 0] = 1.0
+    Mk = np.broadcast_to(np.eye(n), B.shape).copy()
+    eye = np.eye(n)
+    for k in range(1, n + 1):
+        AM = B @ Mk
+        ck = -np.trace(AM, axis1=-2, axis2=-1) / k
+        coeffs[..., k] = ck
+        Mk = AM + ck[..., None, None] * eye
+    return coeffs * scale[..., None] ** np.arange(n + 1)
+
+
+def classify(Acl: NDArray[np.float64], method: str) -> tuple[NDArray[np.bool_], NDArray[np.int16], NDArray[np.float64] | None]:
+    """(stable, unstable-root count, largest real part or None) of stacked matrices."""
+    if method == "routh":
+        r = routh_hurwitz(characteristic_polynomials(Acl))
+        return r.stable, (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16), None
+    ev = np.linalg.eigvals(Acl)
+    band = marginal_band(ev)[..., None]
+    unstable = np.sum(ev.real >= -band, axis=-1).astype(np.int16)
+    return unstable == 0, unstable, ev.real.max(axis=-1)
+
+
+# --- maps -----------------------------------------------------------------------
+
+
+def _prepare(model: str, params: GearParameters, x: GridAxis, y: GridAxis, method: str,
+             limit: int, what: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    check_model(model)
+    check_method(method)
+    check_map_request(x, y)
+    if x.n * y.n > limit:
+        raise LageshInputError(
+            f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for {what}; "
+            f"allowed: at most {limit:,} points"
+        )
+    if params.shape != ():
+        raise LageshInputError("the base point of an envelope map must be scalar parameters")
+    xs, ys = x.values, y.values
+    spec(x.name).check(xs)
+    spec(y.name).check(ys)
+    return xs, ys
+
+
+def iter_envelope_map(
+    model: str,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    settings: ControllerSettings | None = None,
+    method: str = "routh",
+) -> Generator[float, None, EnvelopeMap]:
+    """Fixed-gain envelope: design at ``params``, map closed-loop stability over x × y.
+
+    Parameters
+    ----------
+    model, params
+        The plant and the base (design) point; ``params`` also fixes every
+        parameter not swept.
+    x, y
+        The swept axes.
+    settings
+        The controller (default LQR with the thesis weights).
+    method
+        "routh" (characteristic polynomials + Routh–Hurwitz) or "eigen".
+
+    Yields the fraction done after each chunk; returns an :class:`EnvelopeMap`.
+    """
+    s = settings or ControllerSettings()
+    xs, ys = _prepare(model, params, x, y, method, MAX_ENVELOPE_POINTS, "an envelope map")
+    design = design_controller(model, params, s)
+    fb = design.feedback
+    cl = _Maps(y.n, x.n, method)
+    ol = _Maps(y.n, x.n, method)
+    rows = max(1, CHUNK_POINTS[method] // x.n)
+    for start in range(0, y.n, rows):
+        stop = min(y.n, start + rows)
+        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
+        A, B = state_matrices(model, grid)
+        cl.put(start, stop, *classify(fb.closed_loop_matrix(A, B), method))
+        g = grid_stability(model, grid, method)
+        ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
+        yield stop / y.n
+    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
+    return EnvelopeMap(
+        kind=s.kind, settings=s, base=base, design=design,
+        open_loop=ol.result(model, method, x, y, fixed),
+        closed_loop=cl.result(model, method, x, y, fixed, {"controller": s.kind}),
+    )
+
+
+def envelope_map(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+                 settings: ControllerSettings | None = None, method: str = "routh") -> EnvelopeMap:
+    """Run :func:`iter_envelope_map` to completion."""
+    return run(iter_envelope_map(model, params, x, y, settings, method))
+
+
+def iter_scheduled_map(
+    model: str,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    q: ArrayLike | None = None,
+    r: float | None = None,
+    method: str = "routh",
+) -> Generator[float, None, EnvelopeMap]:
+    """Gain-scheduled LQR: re-designed at every grid point, closed-loop stability mapped.
+
+    Points where no LQR exists (the plant is not stabilisable there, or the
+    Riccati equation has no stabilising solution) count as closed-loop
+    unstable and are flagged in ``not_designable``. ``method`` applies to the
+    open-loop map; the closed loop is judged by its eigenvalues. At most
+    :data:`MAX_SCHEDULED_POINTS` points (one Riccati solution each). Yields
+    the fraction done after each grid row.
+    """
+    qd, rr = check_weights(model, q, r)
+    xs, ys = _prepare(model, params, x, y, method, MAX_SCHEDULED_POINTS,
+                      "a gain-scheduled LQR map (one Riccati solution per point)")
+    n = qd.size
+    cl = _Maps(y.n, x.n, "eigen")
+    ol = _Maps(y.n, x.n, method)
+    failed = np.zeros((y.n, x.n), dtype=bool)
+    for i in range(y.n):
+        grid = params.replace(**{x.name: xs, y.name: ys[i]})
+        A, B = state_matrices(model, grid)
+        A = np.broadcast_to(A, (x.n, n, n))
+        B = np.broadcast_to(B, (x.n, n, 1))
+        K = np.zeros((x.n, n))
+        for j in range(x.n):
+            try:
+                K[j] = lqr_gain(A[j], B[j], qd, rr)
+            except LageshInputError:
+                failed[i, j] = True
+        stable, unstable, max_real = classify(A - B * K[:, None, :], "eigen")
+        cl.put(i, i + 1, stable & ~failed[i], np.where(failed[i], n, unstable), max_real)
+        g = grid_stability(model, grid, method)
+        ol.put(i, i + 1, g.stable, g.unstable_roots, g.max_real)
+        yield (i + 1) / y.n
+    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
+    s = ControllerSettings(kind="lqr", q=tuple(qd.tolist()), r=rr)
+    return EnvelopeMap(
+        kind="scheduled-lqr", settings=s, base=base, design=None,
+        open_loop=ol.result(model, method, x, y, fixed),
+        closed_loop=cl.result(model, "eigen", x, y, fixed, {"controller": "scheduled-lqr"}),
+        not_designable=failed,
+    )
+
+
+def scheduled_map(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+                  q: ArrayLike | None = None, r: float | None = None,
+                  method: str = "routh") -> EnvelopeMap:
+    """Run :func:`iter_scheduled_map` to completion."""
+    return run(iter_scheduled_map(model, params, x, y, q, r, method))
+
+
+def iter_controller_envelope(
+    model: str,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    kind: str,
+    settings: ControllerSettings | None = None,
+    method: str = "routh",
+) -> Generator[float, None, EnvelopeMap]:
+    """One entry point for the selector: ``kind`` in :data:`ENVELOPE_KINDS`.
+
+    "scheduled-lqr" takes Q and R from ``settings``; the others design
+    ``settings`` (its ``kind`` replaced by ``kind``) once at the base point.
+    """
+    check_envelope_kind(kind)
+    s = settings or ControllerSettings()
+    if kind == "scheduled-lqr":
+        return (yield from iter_scheduled_map(model, params, x, y, s.q, s.r, method))
+    if s.kind != kind:
+        s = ControllerSettings(kind=kind, q=s.q, r=s.r, poles=s.poles, kp=s.kp, ki=s.ki,
+                               kd=s.kd, tf=s.tf)
+    return (yield from iter_envelope_map(model, params, x, y, s, method))
+
+
+class _Maps:
+    """Accumulates one map's arrays chunk by chunk."""
+
+    def __init__(self, ny: int, nx: int, method: str) -> None:
+        self.stable = np.empty((ny, nx), dtype=bool)
+        self.roots = np.empty((ny, nx), dtype=np.int16)
+        self.max_real = np.empty((ny, nx)) if method == "eigen" else None
+
+    def put(self, start: int, stop: int, stable: NDArray[np.bool_], roots: NDArray[np.int16],
+            max_real: NDArray[np.float64] | None) -> None:
+        self.stable[start:stop] = stable
+        self.roots[start:stop] = roots
+        if self.max_real is not None and max_real is not None:
+            self.max_real[start:stop] = max_real
+
+    def result(self, model: str, method: str, x: GridAxis, y: GridAxis, fixed: dict[str, float],
+               extras: dict[str, object] | None = None) -> StabilityMap:
+        return StabilityMap(model, method, x, y, fixed, self.stable, self.roots, self.max_real,
+                            extras or {})
