@@ -62,7 +62,7 @@ MARKET_MOMENT = 3500.0
 DEFAULT_PID: dict[str, float] = {"kp": 2000.0, "ki": 1000.0, "kd": 50.0, "tf": 1e-3}
 #: Default pole placement: every open-loop mode damped less than this is
 #: moved to this damping ratio at its own natural frequency.
-DEFAULT_PLACE_DAMPING = 0.3
+DEFAULT_PLACE_DAMPING = 0.15
 PID_STATE_NAMES = ("int_psi", "psi_f")
 
 #: A mode counts as uncontrollable when the PBH matrix [A − λI, B] (B scaled

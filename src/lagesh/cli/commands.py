@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
-from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, controlled_response, design_lqr
+from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, design_lqr
 from lagesh.analysis.maps import GridAxis, stability_map
 from lagesh.analysis.simulation import simulate
 from lagesh.analysis.stability import METHODS, point_stability
@@ -20,11 +19,14 @@ from lagesh.cli.common import (
     format_poles,
     parameters_from,
 )
+from lagesh.cli.controllers import (
+    add_actuator_options,
+    add_envelope_options,
+    envelope_map_command,
+    report_design,
+)
 from lagesh.export import write_map_csv, write_simulation_csv
 from lagesh.plotting import (
-    draw_controlled_response,
-    draw_moment,
-    draw_poles,
     draw_stability_map,
     draw_time_history,
     new_figure,
@@ -33,6 +35,7 @@ from lagesh.plotting import (
 
 
 def map_command(args: argparse.Namespace) -> int:
+    if getattr(args, "controller", None): return envelope_map_command(args)
     params = parameters_from(args)
     result = stability_map(args.model, params, GridAxis.parse(args.x), GridAxis.parse(args.y),
                            args.method)
@@ -104,34 +107,7 @@ def simulate_command(args: argparse.Namespace) -> int:
 def lqr_command(args: argparse.Namespace) -> int:
     params = parameters_from(args)
     q = float_list(args.q, "--q") if args.q else None
-    design = design_lqr(args.model, params, q, args.r)
-    resp = controlled_response(design, psi0=args.psi0, t_end=args.t_end)
-    if args.png:
-        fig = new_figure(8, 10)
-        a1, a2, a3 = fig.subplots(3, 1)
-        draw_controlled_response(a1, resp)
-        draw_poles(a2, design)
-        draw_moment(a3, resp)
-        save_figure(fig, args.png)
-    doc: dict[str, Any] = {
-        "model": design.model, "Q": design.settings["Q"], "R": design.settings["R"],
-        "gain": design.gain.tolist(),
-        "open_loop_poles": complex_pairs(design.open_loop_poles),
-        "closed_loop_poles": complex_pairs(design.closed_loop_poles),
-        "open_loop_stable": design.open_loop_stable,
-        "closed_loop_stable": design.closed_loop_stable,
-        "peak_moment": resp.peak_moment, "peak_time": resp.peak_time,
-    }
-    if args.json:
-        emit_json(doc)
-    else:
-        print(f"{design.model} LQR, Q = diag({', '.join(f'{v:g}' for v in doc['Q'])}), R = {doc['R']:g}")
-        print("gain K = [" + ", ".join(f"{k:.6g}" for k in design.gain) + "] (M = -K x)")
-        print(f"open loop {'stable' if design.open_loop_stable else 'unstable'}, closed loop "
-              f"{'stable' if design.closed_loop_stable else 'UNSTABLE'}; peak moment "
-              f"{resp.peak_moment:.1f} Nm at t = {resp.peak_time:.4f} s")
-        print("closed-loop poles:\n" + format_poles(design.closed_loop_poles))
-    return 0
+    return report_design(args, design_lqr(args.model, params, q, args.r))
 
 
 def add_run(p: argparse.ArgumentParser, t_end: float) -> None:
@@ -153,6 +129,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--csv", metavar="FILE", help="write every grid point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the map figure (.png, .svg or .pdf)")
     add_json(p)
+    add_envelope_options(p)
     p.set_defaults(func=map_command)
 
     p = sub.add_parser("poles", help="eigenvalues and stability of one operating point")
@@ -179,6 +156,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--r", type=float, default=DEFAULT_R, metavar="R",
                    help=f"input weight R (default {DEFAULT_R:g})")
     add_run(p, 1.0)
+    add_actuator_options(p)
     add_parameters(p)
     p.add_argument("--png", metavar="FILE", help="save response, poles and moment in one figure")
     add_json(p)

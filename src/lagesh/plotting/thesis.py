@@ -104,6 +104,11 @@ def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None) 
     return list(axes)
 
 
+def controller_name(design: StateFeedbackDesign) -> str:
+    """"LQR", "pole placement", "PID" (the design's label)."""
+    return str(getattr(design, "label", design.kind.upper()))
+
+
 def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     """ψ(t) without and with the controller on one axis."""
     ol, cl = resp.open_loop, resp.closed_loop
@@ -113,7 +118,7 @@ def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     ax.set_ylabel(STATE_LABELS["psi"])
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
-    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {resp.design.kind.upper()} controller",
+    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
                  fontsize=10)
 
 
@@ -130,13 +135,15 @@ def draw_poles(ax: Axes, design: StateFeedbackDesign) -> None:
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     verdict = "stable" if design.closed_loop_stable else "UNSTABLE"
-    ax.set_title(f"{MODEL_TITLES[design.model]} — {design.kind.upper()} poles "
+    ax.set_title(f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
                  f"(closed loop {verdict})", fontsize=10)
 
 
 def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) -> None:
     """Actuator moment M(t) with its peak marked (and ±limit if given)."""
     t, m = resp.closed_loop.t, resp.moment
+    if limit is None:
+        limit = resp.actuator.moment_limit
     ax.plot(t, m, color=CLOSED_COLOR, lw=1.0, label="actuator moment")
     k = resp.peak_index
     ax.plot(t[k], m[k], "o", color=OPEN_COLOR, label=f"peak |M| = {resp.peak_moment:.0f} Nm")
@@ -150,5 +157,5 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
-    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {resp.design.kind.upper()} actuator moment",
+    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
                  fontsize=10)

@@ -1,0 +1,372 @@
+"""Controller commands beyond the thesis: place, pid, compare, and ``map --controller``.
+
+Shared with ``lagesh lqr`` (in :mod:`lagesh.cli.commands`): the actuator
+options (``--moment-limit``, ``--rate-limit``, ``--nonlinear``) and the
+report of a design (text, ``--json``, ``--png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from lagesh.analysis.control import (
+    CONTROLLER_KINDS,
+    DEFAULT_PID,
+    DEFAULT_PLACE_DAMPING,
+    DEFAULT_Q,
+    DEFAULT_R,
+    ControlledResponse,
+    ControllerDesign,
+    ControllerSettings,
+    controlled_response,
+    design_pid,
+    design_place,
+    parse_poles,
+)
+from lagesh.analysis.controllers import FiguresOfMerit, compare_controllers, figures_of_merit
+from lagesh.analysis.envelope import (
+    ENVELOPE_KINDS,
+    MAX_SCHEDULED_POINTS,
+    REGION_LABELS,
+    EnvelopeMap,
+    envelope_map,
+    scheduled_map,
+)
+from lagesh.analysis.maps import GridAxis
+from lagesh.cli.common import (
+    add_json,
+    add_model,
+    add_parameters,
+    complex_pairs,
+    emit_json,
+    finite_or_none,
+    float_list,
+    format_poles,
+    parameters_from,
+)
+from lagesh.export import write_table
+from lagesh.plotting import (
+    draw_comparison_figure,
+    draw_controller_figure,
+    draw_envelope,
+    merit_rows,
+    new_figure,
+    save_figure,
+)
+
+# --- options ----------------------------------------------------------------------
+
+
+def add_run_options(p: argparse.ArgumentParser, t_end: float = 1.0) -> None:
+    p.add_argument("--psi0", type=float, default=0.1, metavar="RAD",
+                   help="initial yaw angle in rad (default 0.1)")
+    p.add_argument("--t-end", type=float, default=t_end, metavar="S",
+                   help=f"run time in s (default {t_end:g})")
+
+
+def add_actuator_options(p: argparse.ArgumentParser) -> None:
+    """--moment-limit, --rate-limit, --nonlinear (shared by lqr, place, pid, compare)."""
+    p.add_argument("--moment-limit", type=float, default=None, metavar="NM",
+                   help="saturate the actuator moment at ±NM in the simulation (default: none)")
+    p.add_argument("--rate-limit", type=float, default=None, metavar="NM_PER_S",
+                   help="limit the actuator slew rate (adds a first-order actuator, τ = 0.2 ms; "
+                        "default: none)")
+    p.add_argument("--nonlinear", action="store_true",
+                   help="simulate against the nonlinear plant (saturating tyre, sin/cos kept)")
+
+
+def add_lqr_weights(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--q", metavar="D1,D2,...",
+                   help="LQR Q diagonal (default " + "; ".join(
+                       f"{m}: {','.join(f'{v:g}' for v in q)}" for m, q in DEFAULT_Q.items()) + ")")
+    p.add_argument("--r", type=float, default=DEFAULT_R, metavar="R",
+                   help=f"LQR input weight R (default {DEFAULT_R:g})")
+
+
+def add_place_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--poles", metavar="P1,P2,...",
+                   help="closed-loop poles in 1/s, complex ones as conjugate pairs a+bj; write "
+                        "--poles=-50+300j,-50-300j,-400 (with '='). Default: every open-loop mode "
+                        f"damped less than ζ = {DEFAULT_PLACE_DAMPING:g} moved to ζ = "
+                        f"{DEFAULT_PLACE_DAMPING:g} at its own natural frequency")
+
+
+def add_pid_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--kp", type=float, default=DEFAULT_PID["kp"], metavar="KP",
+                   help=f"proportional gain in Nm/rad (default {DEFAULT_PID['kp']:g})")
+    p.add_argument("--ki", type=float, default=DEFAULT_PID["ki"], metavar="KI",
+                   help=f"integral gain in Nm/(rad s) (default {DEFAULT_PID['ki']:g})")
+    p.add_argument("--kd", type=float, default=DEFAULT_PID["kd"], metavar="KD",
+                   help=f"derivative gain in Nm s/rad (default {DEFAULT_PID['kd']:g})")
+    p.add_argument("--tf", type=float, default=DEFAULT_PID["tf"], metavar="S",
+                   help=f"derivative filter time constant in s (default {DEFAULT_PID['tf']:g})")
+
+
+def add_envelope_options(p: argparse.ArgumentParser) -> None:
+    """``lagesh map`` options for the controller envelope (see :func:`envelope_map_command`)."""
+    p.add_argument("--controller", choices=ENVELOPE_KINDS, default=None,
+                   help="map closed-loop stability with this controller designed once at the base "
+                        "point (the --set values) and held fixed; scheduled-lqr re-designs an LQR "
+                        f"at every point (at most {MAX_SCHEDULED_POINTS:,} points)")
+    add_lqr_weights(p)
+    add_place_options(p)
+    add_pid_options(p)
+
+
+def settings_from(args: argparse.Namespace, kind: str) -> ControllerSettings:
+    """The controller settings the options ask for (``kind`` "scheduled-lqr" → lqr)."""
+    q = tuple(float_list(args.q, "--q")) if getattr(args, "q", None) else None
+    poles = parse_poles(args.poles) if getattr(args, "poles", None) else None
+    return ControllerSettings(
+        kind="lqr" if kind == "scheduled-lqr" else kind,
+        q=q, r=getattr(args, "r", None), poles=poles,
+        kp=getattr(args, "kp", DEFAULT_PID["kp"]), ki=getattr(args, "ki", DEFAULT_PID["ki"]),
+        kd=getattr(args, "kd", DEFAULT_PID["kd"]), tf=getattr(args, "tf", DEFAULT_PID["tf"]),
+    )
+
+
+# --- one design -------------------------------------------------------------------
+
+
+def response_from(args: argparse.Namespace, design: ControllerDesign) -> ControlledResponse:
+    return controlled_response(design, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear,
+                               moment_limit=args.moment_limit, rate_limit=args.rate_limit)
+
+
+def design_document(design: ControllerDesign, resp: ControlledResponse,
+                    merit: FiguresOfMerit) -> dict[str, Any]:
+    """The JSON object of ``lagesh lqr|place|pid --json``."""
+    doc: dict[str, Any] = {"model": design.model, "controller": design.kind}
+    if design.kind == "lqr":
+        doc.update(Q=design.settings["Q"], R=design.settings["R"])
+    elif design.kind == "place":
+        doc.update(requested_poles=design.settings["requested_poles"],
+                   method=design.settings["method"])
+    else:
+        doc.update({k: design.settings[k] for k in ("kp", "ki", "kd", "tf")})
+    doc.update({
+        "gain": design.gain.tolist(),
+        "gain_states": list(design.state_names),
+        "open_loop_poles": complex_pairs(design.open_loop_poles),
+        "closed_loop_poles": complex_pairs(design.closed_loop_poles),
+        "open_loop_stable": design.open_loop_stable,
+        "closed_loop_stable": design.closed_loop_stable,
+        "peak_moment": resp.peak_moment, "peak_time": resp.peak_time,
+        "commanded_peak_moment": float(np.max(np.abs(resp.commanded_moment))),
+        "moment_limit": resp.actuator.moment_limit, "limit_reached": resp.limit_reached,
+        "rate_limit": resp.actuator.rate_limit, "rate_limit_reached": resp.rate_limit_reached,
+        "peak_rate": resp.peak_rate,
+        "converged": merit.converged,
+        "settling_time": finite_or_none(merit.settling_time),
+        "damping_ratio": finite_or_none(merit.damping_ratio),
+        "shimmy_frequency_hz": finite_or_none(merit.shimmy_frequency),
+        "nonlinear": resp.closed_loop.nonlinear,
+        "psi0": float(resp.closed_loop.states[0, 0]),
+        "t_end": float(resp.closed_loop.t[-1]),
+        "diverged": resp.closed_loop.diverged,
+    })
+    return doc
+
+
+def _describe(design: ControllerDesign) -> str:
+    if design.kind == "lqr":
+        q = ", ".join(f"{v:g}" for v in design.settings["Q"])  # type: ignore[attr-defined]
+        return f"{design.model} LQR, Q = diag({q}), R = {design.settings['R']:g}"
+    if design.kind == "place":
+        req = ", ".join(_pole_text(re, im) for re, im in design.settings["requested_poles"])  # type: ignore[attr-defined]
+        how = "default poles" if design.settings.get("default") else "requested poles"
+        return f"{design.model} pole placement ({design.settings['method']}), {how} {req}"
+    s = design.settings
+    return (f"{design.model} PID, kp = {s['kp']:g} Nm/rad, ki = {s['ki']:g} Nm/(rad s), "
+            f"kd = {s['kd']:g} Nm s/rad, tf = {s['tf']:g} s")
+
+
+def _pole_text(re: float, im: float) -> str:
+    return f"{re:.6g}{im:+.6g}j" if im else f"{re:.6g}"
+
+
+def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
+    """Simulate ``design`` with the run/actuator options; print text or JSON, save --png."""
+    resp = response_from(args, design)
+    merit = figures_of_merit(resp)
+    if args.png:
+        fig = new_figure(8, 11)
+        draw_controller_figure(fig, resp, merit)
+        save_figure(fig, args.png)
+    doc = design_document(design, resp, merit)
+    if args.json:
+        emit_json(doc)
+        return 0
+    print(_describe(design))
+    names = ", ".join(design.state_names)
+    print("gain K = [" + ", ".join(f"{k:.6g}" for k in design.gain) + f"] on [{names}] (M = -K x)")
+    print(f"open loop {'stable' if design.open_loop_stable else 'unstable'}, closed loop "
+          f"{'stable' if design.closed_loop_stable else 'UNSTABLE'}; peak moment "
+          f"{resp.peak_moment:.1f} Nm at t = {resp.peak_time:.4f} s")
+    ts = "not within the run" if doc["settling_time"] is None else f"{merit.settling_time:.4f} s"
+    zeta = "—" if doc["damping_ratio"] is None else f"{merit.damping_ratio:.4f}"
+    freq = "—" if doc["shimmy_frequency_hz"] is None else f"{merit.shimmy_frequency:.2f} Hz"
+    print(f"shimmy mode {freq}, damping ratio {zeta}; settling time (2 % of psi0) {ts}; "
+          f"{'nonlinear' if resp.closed_loop.nonlinear else 'linear'} run "
+          f"{'converges' if merit.converged else 'does NOT converge'}")
+    act = resp.actuator
+    if act.moment_limit is not None:
+        print(f"moment limit ±{act.moment_limit:g} Nm "
+              f"{'reached' if resp.limit_reached else 'not reached'} "
+              f"(commanded peak {doc['commanded_peak_moment']:.1f} Nm)")
+    if act.rate_limit is not None:
+        print(f"rate limit {act.rate_limit:g} Nm/s "
+              f"{'reached' if resp.rate_limit_reached else 'not reached'} "
+              f"(peak rate {resp.peak_rate:.4g} Nm/s)")
+    print("closed-loop poles:\n" + format_poles(design.closed_loop_poles))
+    return 0
+
+
+def place_command(args: argparse.Namespace) -> int:
+    params = parameters_from(args)
+    poles = parse_poles(args.poles) if args.poles else None
+    return report_design(args, design_place(args.model, params, poles))
+
+
+def pid_command(args: argparse.Namespace) -> int:
+    params = parameters_from(args)
+    return report_design(args, design_pid(args.model, params, kp=args.kp, ki=args.ki,
+                                          kd=args.kd, tf=args.tf))
+
+
+# --- comparison -------------------------------------------------------------------
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    params = parameters_from(args)
+    settings = [settings_from(args, k) for k in CONTROLLER_KINDS]
+    cmp = compare_controllers(args.model, params, settings, psi0=args.psi0, t_end=args.t_end,
+                              nonlinear=args.nonlinear, moment_limit=args.moment_limit,
+                              rate_limit=args.rate_limit)
+    if args.png:
+        fig = new_figure(8, 11)
+        draw_comparison_figure(fig, cmp)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json({
+            "model": cmp.model, "psi0": args.psi0, "t_end": args.t_end,
+            "nonlinear": args.nonlinear, "moment_limit": args.moment_limit,
+            "rate_limit": args.rate_limit,
+            "open_loop_stable": cmp.responses[0].design.open_loop_stable,
+            "controllers": cmp.table(),
+        })
+        return 0
+    header, rows = merit_rows(cmp)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    print(f"{cmp.model}: open loop "
+          f"{'stable' if cmp.responses[0].design.open_loop_stable else 'unstable'}; "
+          f"psi0 = {args.psi0:g} rad, {args.t_end:g} s "
+          f"{'nonlinear' if args.nonlinear else 'linear'} run"
+          + (f", moment limit ±{args.moment_limit:g} Nm" if args.moment_limit is not None else ""))
+    print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+    for r in rows:
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths)))
+    return 0
+
+
+# --- envelope map -----------------------------------------------------------------
+
+
+def envelope_map_command(args: argparse.Namespace) -> int:
+    """``lagesh map ... --controller KIND``: closed-loop stability over the plane."""
+    params = parameters_from(args)
+    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    kind = args.controller
+    settings = settings_from(args, kind)
+    if kind == "scheduled-lqr":
+        result = scheduled_map(args.model, params, x, y, settings.q, settings.r, args.method)
+    else:
+        result = envelope_map(args.model, params, x, y, settings, args.method)
+    if args.csv:
+        write_envelope_csv(args.csv, result)
+    if args.png:
+        fig = new_figure(8, 6.5)
+        draw_envelope(fig.add_subplot(), result)
+        save_figure(fig, args.png)
+    shares = result.region_percent()
+    if args.json:
+        d = result.design
+        emit_json({
+            "model": result.model, "method": result.method, "controller": result.kind,
+            "x": {"name": x.name, "min": x.lo, "max": x.hi, "n": x.n},
+            "y": {"name": y.name, "min": y.lo, "max": y.hi, "n": y.n},
+            "n_points": result.n_points,
+            "stable_percent": result.stable_percent,
+            "open_loop_stable_percent": result.open_loop_stable_percent,
+            "regions_percent": {REGION_LABELS[c]: v for c, v in shares.items()},
+            "base": result.base,
+            "gain": None if d is None else d.gain.tolist(),
+            "gain_states": None if d is None else list(d.state_names),
+            "closed_loop_stable_at_base": None if d is None else d.closed_loop_stable,
+            "not_designable_points": (None if result.not_designable is None
+                                      else int(np.count_nonzero(result.not_designable))),
+            "fixed": result.fixed,
+        })
+    else:
+        print(f"{result.model} {result.method} map {x.text()} × {y.text()}, {result.label} "
+              f"designed at {', '.join(f'{k} = {v:g}' for k, v in result.base.items())}: "
+              f"{result.stable_percent:.2f} % of {result.n_points} points stable with the "
+              f"controller, {result.open_loop_stable_percent:.2f} % without")
+        for code, v in shares.items():
+            print(f"  {REGION_LABELS[code]}: {v:.2f} %")
+    return 0
+
+
+def write_envelope_csv(path: str, result: EnvelopeMap) -> None:
+    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region."""
+    X, Y = np.meshgrid(result.x.values, result.y.values)
+    write_table(path, [result.x.name, result.y.name, "open_loop_stable", "closed_loop_stable", "region"],
+                [X.ravel(), Y.ravel(), result.open_loop.stable.ravel().astype(int),
+                 result.closed_loop.stable.ravel().astype(int), result.regions.ravel().astype(int)])
+
+
+# --- registration -----------------------------------------------------------------
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("place", help="pole-placement shimmy controller: gain, poles, response, moment",
+                       description="State feedback placing the closed-loop poles (python-control "
+                                   "place). Reports the gain and the achieved poles.")
+    add_model(p)
+    add_place_options(p)
+    add_run_options(p)
+    add_actuator_options(p)
+    add_parameters(p)
+    p.add_argument("--png", metavar="FILE", help="save response, poles and moment in one figure")
+    add_json(p)
+    p.set_defaults(func=place_command)
+
+    p = sub.add_parser("pid", help="PID yaw-angle controller with filtered derivative",
+                       description="M = -(kp psi + ki ∫psi dt + kd psi'_f), psi'_f = s/(tf s + 1) psi; "
+                                   "poles and simulation from the augmented closed loop.")
+    add_model(p)
+    add_pid_options(p)
+    add_run_options(p)
+    add_actuator_options(p)
+    add_parameters(p)
+    p.add_argument("--png", metavar="FILE", help="save response, poles and moment in one figure")
+    add_json(p)
+    p.set_defaults(func=pid_command)
+
+    p = sub.add_parser("compare", help="LQR, pole placement and PID compared at one point",
+                       description="Designs all three controller types (defaults unless given) at "
+                                   "the same operating point and tabulates their figures of merit.")
+    add_model(p)
+    add_lqr_weights(p)
+    add_place_options(p)
+    add_pid_options(p)
+    add_run_options(p)
+    add_actuator_options(p)
+    add_parameters(p)
+    p.add_argument("--png", metavar="FILE", help="save responses, moments and the table")
+    add_json(p)
+    p.set_defaults(func=compare_command)
+

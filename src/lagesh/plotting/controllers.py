@@ -1,0 +1,214 @@
+"""Plots of the controller work beyond the thesis: envelope, actuator limits, comparison.
+
+Like :mod:`lagesh.plotting.thesis`, every function draws a core result on
+Axes (or into a Figure) it is given and never touches pyplot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from lagesh.analysis.control import ControlledResponse
+from lagesh.analysis.controllers import ControllerComparison, FiguresOfMerit
+from lagesh.analysis.envelope import (
+    DESTABILISED,
+    REGION_LABELS,
+    STABILISED,
+    STABLE_BOTH,
+    UNSTABLE_BOTH,
+    EnvelopeMap,
+)
+from lagesh.models import MODEL_TITLES
+from lagesh.plotting.thesis import (
+    CLOSED_COLOR,
+    METHOD_TITLES,
+    OPEN_COLOR,
+    STATE_LABELS,
+    axis_label,
+    draw_controlled_response,
+    draw_poles,
+    fixed_caption,
+)
+
+#: Region colours (index = region code); blue/green/purple/orange stay
+#: distinguishable for the common colour-vision deficiencies.
+REGION_COLORS = {
+    UNSTABLE_BOTH: "#F28E2B",
+    DESTABILISED: "#B07AA1",
+    STABILISED: "#59A14F",
+    STABLE_BOTH: "#A0CBE8",
+}
+#: One colour per controller type in comparisons.
+KIND_COLORS = {"lqr": "#1F77B4", "place": "#2CA02C", "pid": "#9467BD"}
+#: Line styles too, so nearly equal responses (LQR vs placement) stay visible.
+KIND_STYLES = {"lqr": "-", "place": "--", "pid": "-"}
+COMMANDED_COLOR = "0.45"
+LIMIT_COLOR = "0.2"
+
+
+def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
+    """Open- and closed-loop stable regions of ``result`` overlaid on one map.
+
+    Four regions (stable with and without the controller, stabilised by it,
+    destabilised by it, unstable either way), each with its share of the
+    grid in the legend; the base (design) point is starred.
+    """
+    xs, ys = result.x.values, result.y.values
+    codes = sorted(REGION_COLORS)
+    cmap = ListedColormap([REGION_COLORS[c] for c in codes])
+    ax.pcolormesh(xs, ys, result.regions.astype(float), cmap=cmap, vmin=-0.5, vmax=3.5,
+                  shading="nearest", rasterized=True)
+    share = result.region_percent()
+    order = (STABLE_BOTH, STABILISED, DESTABILISED, UNSTABLE_BOTH)
+    handles: list[Patch | Line2D] = [
+        Patch(color=REGION_COLORS[c], label=f"{REGION_LABELS[c]}: {share[c]:.1f} %") for c in order
+    ]
+    bx, by = result.base[result.x.name], result.base[result.y.name]
+    if result.base_in_grid:
+        ax.plot([bx], [by], marker="*", ms=15, color="white", mec="black", mew=1.0, ls="none")
+        handles.append(Line2D([], [], marker="*", ms=12, color="white", mec="black", ls="none",
+                              label=f"design point ({result.x.name} = {bx:g}, {result.y.name} = {by:g})"))
+    ax.set_xlabel(axis_label(result.x.name))
+    ax.set_ylabel(axis_label(result.y.name))
+    ax.set_xlim(xs[0], xs[-1])
+    ax.set_ylim(ys[0], ys[-1])
+    ax.legend(handles=handles, loc="upper right", framealpha=0.9, fontsize=8)
+    how = METHOD_TITLES.get(result.method, result.method)
+    ax.set_title(
+        f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
+        f"closed loop stable {result.stable_percent:.2f} %, open loop "
+        f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
+        + fixed_caption(result.fixed),
+        fontsize=9,
+    )
+
+
+def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
+    """Delivered moment M(t), the commanded one where they differ, limits and peak."""
+    t, m = resp.closed_loop.t, resp.moment
+    act = resp.actuator
+    if act.limited:
+        ax.plot(t, resp.commanded_moment, color=COMMANDED_COLOR, lw=0.8, ls="--",
+                label="commanded moment")
+    ax.plot(t, m, color=CLOSED_COLOR, lw=1.1, label="delivered moment" if act.limited else "actuator moment")
+    k = resp.peak_index
+    ax.plot(t[k], m[k], "o", color=OPEN_COLOR, label=f"peak |M| = {resp.peak_moment:.0f} Nm")
+    ax.annotate(f"{resp.peak_moment:.0f} Nm at {t[k] * 1000:.1f} ms", (t[k], m[k]),
+                xytext=(12, -4), textcoords="offset points", fontsize=9)
+    if act.moment_limit is not None:
+        for sgn in (1, -1):
+            ax.axhline(sgn * act.moment_limit, color=LIMIT_COLOR, ls=":", lw=1.0,
+                       label=f"limit ±{act.moment_limit:.0f} Nm" if sgn > 0 else None)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("moment M (Nm)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    notes = []
+    if act.moment_limit is not None:
+        notes.append("moment limit " + ("reached" if resp.limit_reached else "not reached"))
+    if act.rate_limit is not None:
+        notes.append(f"rate limit {act.rate_limit:.3g} Nm/s "
+                     + ("reached" if resp.rate_limit_reached else "not reached"))
+    title = f"{MODEL_TITLES[resp.design.model]} — {resp.design.label} actuator moment"
+    if notes:
+        title += "\n" + ", ".join(notes)
+    ax.set_title(title, fontsize=10)
+
+
+def draw_controller_figure(fig: Figure, resp: ControlledResponse,
+                           merit: FiguresOfMerit | None = None) -> list[Axes]:
+    """Start, Roots and Moment of one design stacked in ``fig`` (the CLI's ``--png``)."""
+    axes = fig.subplots(3, 1)
+    draw_controlled_response(axes[0], resp)
+    if merit is not None:
+        ts = "—" if not np.isfinite(merit.settling_time) else f"{merit.settling_time:.3f} s"
+        axes[0].set_title(
+            axes[0].get_title() + f"\nsettling time (2 %) {ts}, shimmy-mode damping ratio "
+            f"{merit.damping_ratio:.3f}, " + ("converges" if merit.converged else "does not converge"),
+            fontsize=10,
+        )
+    draw_poles(axes[1], resp.design)
+    draw_actuator_moment(axes[2], resp)
+    return list(axes)
+
+
+def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> None:
+    """ψ(t) without a controller and with each compared controller."""
+    ol = comparison.open_loop
+    ax.plot(ol.t, ol.state("psi"), color=OPEN_COLOR, lw=0.7, alpha=0.7, label="without controller")
+    for resp in comparison.responses:
+        cl = resp.closed_loop
+        ax.plot(cl.t, cl.state("psi"), lw=1.2, color=KIND_COLORS.get(resp.design.kind),
+                ls=KIND_STYLES.get(resp.design.kind, "-"), label=resp.design.label)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(STATE_LABELS["psi"])
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)
+
+
+def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
+    """Delivered actuator moment of each compared controller."""
+    limit = None
+    for resp in comparison.responses:
+        cl = resp.closed_loop
+        ax.plot(cl.t, resp.moment, lw=1.0, color=KIND_COLORS.get(resp.design.kind),
+                ls=KIND_STYLES.get(resp.design.kind, "-"), label=f"{resp.design.label} (peak {resp.peak_moment:.0f} Nm)")
+        limit = resp.actuator.moment_limit
+    if limit is not None:
+        for sgn in (1, -1):
+            ax.axhline(sgn * limit, color=LIMIT_COLOR, ls=":", lw=1.0,
+                       label=f"limit ±{limit:.0f} Nm" if sgn > 0 else None)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("moment M (Nm)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title("actuator moment", fontsize=10)
+
+
+def merit_rows(comparison: ControllerComparison) -> tuple[list[str], list[list[str]]]:
+    """The comparison table as text: (column headers, one row per controller)."""
+    header = ["controller", "closed loop", "settling (2 %)", "shimmy ζ", "shimmy f",
+              "peak |M|", "converges"]
+    rows = []
+    for m in comparison.merits:
+        rows.append([
+            m.label,
+            "stable" if m.closed_loop_stable else "UNSTABLE",
+            "—" if not np.isfinite(m.settling_time) else f"{m.settling_time:.3f} s",
+            "—" if not np.isfinite(m.damping_ratio) else f"{m.damping_ratio:.3f}",
+            "—" if not np.isfinite(m.shimmy_frequency) else f"{m.shimmy_frequency:.1f} Hz",
+            f"{m.peak_moment:.0f} Nm" + (" (limit)" if m.limit_reached else ""),
+            "yes" if m.converged else "no",
+        ])
+    return header, rows
+
+
+def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> None:
+    """The figures of merit of each compared controller as a table on ``ax``."""
+    header, rows = merit_rows(comparison)
+    ax.set_axis_off()
+    table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center")
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    table.auto_set_column_width(list(range(len(header))))
+    table.scale(1.0, 1.4)
+    for (r, _c), cell in table.get_celld().items():
+        if r == 0:
+            cell.set_facecolor("#E8E8E8")
+            cell.set_text_props(weight="bold")
+    ax.set_title("figures of merit", fontsize=10)
+
+
+def draw_comparison_figure(fig: Figure, comparison: ControllerComparison) -> list[Axes]:
+    """Responses, moments and the merit table stacked in ``fig`` (``lagesh compare --png``)."""
+    axes = fig.subplots(3, 1, height_ratios=[3, 3, 1.6])
+    draw_comparison_responses(axes[0], comparison)
+    draw_comparison_moments(axes[1], comparison)
+    draw_merit_table(axes[2], comparison)
+    return list(axes)
