@@ -1,0 +1,477 @@
+"""Critical values of one swept parameter: every stability change, located exactly.
+
+A root of det(sI − A) can reach the imaginary axis in two ways, each with
+an exact polynomial criterion (A's characteristic polynomial is monic):
+
+* **divergence** — a real root passes through s = 0: the constant
+  coefficient c_n changes sign;
+* **Hopf** (flutter, shimmy onset) — a complex pair ±jω crosses the axis:
+  the Hurwitz determinant Δ_{n−1} changes sign with ω² > 0. At such a point
+  the Routh array's s¹ row vanishes and its s² row α·s² + c_n gives
+  ω² = c_n·Δ_{n−3}/Δ_{n−2}.
+
+(Δ_{n−1} also vanishes where two real roots sit at ±r, ω² < 0: that is no
+crossing and is ignored.)
+
+:func:`critical_values` samples both criteria densely over the range,
+brackets every sign change (and every dip of a criterion towards zero, so a
+close pair of crossings or a tangency is not missed), refines all brackets
+at once with a vectorised Illinois/bisection iteration (:func:`refine_brackets`,
+shared with :mod:`lagesh.analysis.boundary`), and then checks with Routh–
+Hurwitz on either side that each crossing really changes stability.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.routh import routh_hurwitz
+from lagesh.errors import LageshInputError
+from lagesh.models import GearParameters, characteristic_coefficients, check_model, spec
+
+Array = NDArray[np.float64]
+KINDS = ("hopf", "divergence")
+#: Bracket width at which refinement stops, relative to the swept range.
+XTOL = 1e-13
+#: Samples of each criterion over the range (uniform; plus a geometric set
+#: near the low end of wide positive ranges such as V = 1…200 m/s).
+SAMPLES = 4001
+#: Where, relative to the range, stability is probed on either side of a crossing.
+PROBE = 1e-7
+
+
+# --- the exact criteria -----------------------------------------------------
+
+
+def _scaled(coeffs: Array) -> tuple[Array, Array]:
+    """Monic coefficients with s rescaled by ω₀ (as :func:`routh.normalise`), and ω₀."""
+    c = coeffs / coeffs[..., :1]
+    n = c.shape[-1] - 1
+    k = np.arange(1, n + 1)
+    w0 = np.max(np.abs(c[..., 1:]) ** (1.0 / k), axis=-1)
+    w0 = np.where(w0 > 0, w0, 1.0)
+    return c / w0[..., None] ** np.arange(n + 1), w0
+
+
+def _hurwitz_minor(a: Array, k: int) -> Array:
+    """Δ_k of monic coefficients ``a`` (…, n+1): closed forms up to 5th order."""
+    n = a.shape[-1] - 1
+    if k <= 0:
+        return np.ones(a.shape[:-1])
+    if n <= 5:
+        c = [a[..., i] if i <= n else np.zeros(a.shape[:-1]) for i in range(6)]
+        d2 = c[1] * c[2] - c[3]
+        if k == 1:
+            return c[1]
+        if k == 2:
+            return d2
+        if k == 3:
+            return c[3] * d2 - c[1] * (c[1] * c[4] - c[5])
+        if k == 4:
+            return d2 * (c[3] * c[4] - c[2] * c[5]) - (c[1] * c[4] - c[5]) ** 2
+    H = np.zeros(a.shape[:-1] + (k, k))
+    for i in range(k):
+        for j in range(k):
+            idx = 2 * j - i + 1
+            if 0 <= idx <= n:
+                H[..., i, j] = a[..., idx]
+    return np.linalg.det(H)
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """The exact crossing criteria at an array of operating points.
+
+    ``divergence`` and ``hopf`` are c_n and Δ_{n−1} of the polynomial after
+    the scaling s → ω₀·s (same signs and zeros as unscaled, but O(1)).
+    """
+
+    divergence: Array  #: c_n (scaled): changes sign where a real root crosses 0
+    hopf: Array  #: Δ_{n−1} (scaled): changes sign where a complex pair crosses the axis
+    omega2: Array  #: ω² (rad²/s²) of the pair on the axis where hopf = 0 (< 0: no crossing)
+
+    def of(self, kind: str) -> Array:
+        return self.divergence if kind == "divergence" else self.hopf
+
+    @property
+    def frequency_hz(self) -> Array:
+        """ω/2π (Hz) where ω² > 0, else nan (meaningful where hopf = 0)."""
+        with np.errstate(invalid="ignore"):
+            return np.where(self.omega2 > 0, np.sqrt(np.abs(self.omega2)) / (2 * np.pi), np.nan)
+
+
+def crossing_criteria(model: str, params: GearParameters) -> Criteria:
+    """Divergence and Hopf criteria of ``model`` at every point held in ``params``."""
+    a, w0 = _scaled(characteristic_coefficients(model, params))
+    n = a.shape[-1] - 1
+    d_n1 = _hurwitz_minor(a, n - 1)
+    d_n2 = _hurwitz_minor(a, n - 2)
+    d_n3 = _hurwitz_minor(a, n - 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        omega2 = a[..., n] * d_n3 / d_n2 * w0**2
+    return Criteria(a[..., n], d_n1, np.where(np.isfinite(omega2), omega2, -1.0))
+
+
+def unstable_count(model: str, params: GearParameters) -> NDArray[np.int16]:
+    """Routh–Hurwitz count of roots in the closed right half-plane (marginal ones count)."""
+    r = routh_hurwitz(characteristic_coefficients(model, params))
+    return (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16)
+
+
+# --- vectorised bracketed root refinement ----------------------------------
+
+
+def refine_brackets(
+    func: Callable[[Array, NDArray[np.intp]], Array],
+    a: Array,
+    b: Array,
+    fa: Array,
+    fb: Array,
+    xtol: Array | float,
+    maxiter: int = 200,
+) -> Array:
+    """Roots of many scalar functions at once, each bracketed by a sign change.
+
+    Illinois (modified regula falsi) steps, with a bisection step whenever
+    the previous step failed to halve the bracket, so the bracket shrinks
+    at least by half every two evaluations and usually much faster.
+
+    Parameters
+    ----------
+    func
+        ``func(x, index)`` evaluates function number ``index[i]`` at
+        ``x[i]`` for all i at once.
+    a, b
+        Bracket ends, shape (m,); ``fa``, ``fb`` the function values there,
+        with ``fa·fb ≤ 0``.
+    xtol
+        Stop when ``|b − a| ≤ xtol`` (scalar or per bracket).
+
+    Returns
+    -------
+    The roots, shape (m,): the bracket end with the smaller |f| once the
+    bracket is below ``xtol`` (or an exact zero).
+    """
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
+    tol = np.broadcast_to(np.asarray(xtol, dtype=float), a.shape).copy()
+    done = (np.abs(b - a) <= tol) | (fa == 0) | (fb == 0)
+    bisect = np.zeros(a.shape, dtype=bool)
+    width = np.abs(b - a)
+    for _ in range(maxiter):
+        idx = np.nonzero(~done)[0]
+        if idx.size == 0:
+            break
+        A, B, FA, FB = a[idx], b[idx], fa[idx], fb[idx]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = B - FB * (B - A) / (FB - FA)
+        lo, hi = np.minimum(A, B), np.maximum(A, B)
+        use_mid = bisect[idx] | ~np.isfinite(x) | (x <= lo) | (x >= hi)
+        x = np.where(use_mid, 0.5 * (A + B), x)
+        fx = np.asarray(func(x, idx), dtype=float)
+        flip = np.sign(fx) != np.sign(FB)  # root between B and x: B becomes the far end
+        # Illinois: when the far end is kept, halve its value so it moves next time.
+        newA = np.where(flip, B, A)
+        newFA = np.where(flip, FB, np.where(use_mid, FA, 0.5 * FA))
+        a[idx], fa[idx], b[idx], fb[idx] = newA, newFA, x, fx
+        new_width = np.abs(x - newA)
+        bisect[idx] = new_width > 0.5 * width[idx]
+        width[idx] = new_width
+        done[idx] = (new_width <= tol[idx]) | (fx == 0)
+    return np.where(np.abs(fb) <= np.abs(fa), b, a)
+
+
+# --- one swept parameter -----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """One place where a root crosses the imaginary axis as the parameter rises."""
+
+    value: float  #: parameter value (its unit)
+    kind: str  #: "hopf" or "divergence"
+    frequency_hz: float  #: ω/2π of the crossing pair (Hopf), nan for divergence
+    unstable_before: int  #: closed-RHP roots just below ``value`` (Routh–Hurwitz)
+    unstable_after: int  #: … just above
+
+    @property
+    def changes_stability(self) -> bool:
+        return (self.unstable_before == 0) != (self.unstable_after == 0)
+
+    @property
+    def direction(self) -> str:
+        """"destabilising" (stable → unstable as the parameter rises), "stabilising",
+        or "mode" (a further root crosses while the gear stays unstable)."""
+        if not self.changes_stability:
+            return "mode"
+        return "destabilising" if self.unstable_before == 0 else "stabilising"
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "value": self.value,
+            "kind": self.kind,
+            "frequency_hz": None if math.isnan(self.frequency_hz) else self.frequency_hz,
+            "direction": self.direction,
+            "unstable_roots_before": self.unstable_before,
+            "unstable_roots_after": self.unstable_after,
+        }
+
+
+@dataclass(frozen=True)
+class CriticalValues:
+    """Every stability change of ``model`` as parameter ``name`` runs from ``lo`` to ``hi``."""
+
+    model: str
+    name: str
+    lo: float
+    hi: float
+    fixed: dict[str, float]  #: every other parameter's value
+    crossings: tuple[Crossing, ...]  #: stability changes, ascending
+    mode_crossings: tuple[Crossing, ...]  #: further crossings inside unstable stretches
+    tangencies: tuple[float, ...]  #: values where a criterion touches zero without a change
+    stable_at_lo: bool
+    stable_at_hi: bool
+    unstable_intervals: tuple[tuple[float, float], ...]  #: [lo, hi] stretches that shimmy
+
+    @property
+    def unit(self) -> str:
+        return spec(self.name).unit
+
+    @property
+    def always_stable(self) -> bool:
+        return not self.unstable_intervals
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "model": self.model,
+            "sweep": {"name": self.name, "min": self.lo, "max": self.hi, "unit": self.unit},
+            "crossings": [c.as_dict() for c in self.crossings],
+            "other_crossings": [c.as_dict() for c in self.mode_crossings],
+            "tangencies": list(self.tangencies),
+            "stable_at_min": self.stable_at_lo,
+            "stable_at_max": self.stable_at_hi,
+            "unstable_intervals": [list(iv) for iv in self.unstable_intervals],
+            "fixed": self.fixed,
+        }
+
+
+def check_sweep_range(name: str, lo: float, hi: float) -> None:
+    """Refuse an unknown parameter, a non-finite or empty range, or values it may not take."""
+    s = spec(name)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+        raise LageshInputError(f"range of {name} must have finite MIN < MAX, got {lo:g}:{hi:g}")
+    if s.positive and lo <= 0:
+        raise LageshInputError(f"{name} range starts at {lo:g}; allowed: values > 0 ({s.unit})")
+
+
+def parse_range(text: str) -> tuple[str, float, float]:
+    """Parse ``NAME=MIN:MAX`` into a checked ``(name, lo, hi)``."""
+    name, sep, rng = text.partition("=")
+    parts = rng.split(":")
+    if not sep or len(parts) != 2:
+        raise LageshInputError(f"{text!r} is not NAME=MIN:MAX (e.g. V=1:200)")
+    name = name.strip()
+    spec(name)
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise LageshInputError(f"{text!r}: MIN and MAX must be numbers (e.g. V=1:200)") from None
+    check_sweep_range(name, lo, hi)
+    return name, lo, hi
+
+
+def sample_points(lo: float, hi: float, n: int = SAMPLES) -> Array:
+    """Uniform samples, plus geometric ones near ``lo`` for wide positive ranges."""
+    t = np.linspace(lo, hi, n)
+    if lo > 0 and hi / lo > 20:
+        t = np.union1d(t, np.geomspace(lo, hi, n // 4))
+    return t
+
+
+def _dips(f: Array) -> NDArray[np.intp]:
+    """Interior samples where |f| has a strict local minimum without a sign change."""
+    s = np.sign(f)
+    af = np.abs(f)
+    i = np.arange(1, f.size - 1)
+    same = (s[i - 1] == s[i]) & (s[i] == s[i + 1]) & (s[i] != 0)
+    return i[same & (af[i] < af[i - 1]) & (af[i] < af[i + 1])]
+
+
+def _golden_min(
+    g: Callable[[Array], Array], a: Array, b: Array, iters: int = 60
+) -> tuple[Array, Array]:
+    """Vectorised golden-section minimisation of g on each [a, b]."""
+    r = (math.sqrt(5) - 1) / 2
+    c, d = b - r * (b - a), a + r * (b - a)
+    gc, gd = g(c), g(d)
+    for _ in range(iters):
+        left = gc < gd
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        c_new = np.where(left, b - r * (b - a), d)
+        d_new = np.where(left, c, a + r * (b - a))
+        g_new = g(np.where(left, c_new, d_new))
+        gc, gd = np.where(left, g_new, gd), np.where(left, gc, g_new)
+        c, d = c_new, d_new
+    x = np.where(gc < gd, c, d)
+    return x, np.minimum(gc, gd)
+
+
+def axis_roots(
+    evaluate: Callable[[Array], Array], t: Array, xtol: float
+) -> tuple[Array, Array]:
+    """Every sign change of a sampled scalar function, refined; plus tangency candidates.
+
+    ``evaluate(t)`` is vectorised. Dips of |f| towards zero between samples
+    are minimised; a dip that crosses zero yields two roots, one that only
+    touches zero (to 1e-12) is returned as a tangency.
+    """
+    f = evaluate(t)
+    s = np.where(f >= 0, 1.0, -1.0)
+    i = np.nonzero(s[:-1] != s[1:])[0]
+    lo, hi, flo, fhi = t[i], t[i + 1], f[i], f[i + 1]
+    tangent = np.empty(0)
+    d = _dips(f)
+    if d.size:
+        sign = s[d]
+        x, gmin = _golden_min(lambda u: sign * evaluate(u), t[d - 1], t[d + 1])
+        cross = gmin < 0
+        touch = ~cross & (gmin <= 1e-12)
+        tangent = x[touch]
+        fx = evaluate(x[cross])
+        lo = np.concatenate([lo, t[d - 1][cross], x[cross]])
+        hi = np.concatenate([hi, x[cross], t[d + 1][cross]])
+        flo = np.concatenate([flo, f[d - 1][cross], fx])
+        fhi = np.concatenate([fhi, fx, f[d + 1][cross]])
+    roots = refine_brackets(lambda x, _idx: evaluate(x), lo, hi, flo, fhi, xtol)
+    return np.sort(roots), tangent
+
+
+def critical_values(
+    model: str,
+    params: GearParameters,
+    name: str,
+    lo: float,
+    hi: float,
+    *,
+    samples: int = SAMPLES,
+) -> CriticalValues:
+    """Every stability change of ``model`` as parameter ``name`` runs over [lo, hi].
+
+    Parameters
+    ----------
+    model
+        "1dof" or "2dof".
+    params
+        The other parameters (scalars); ``name``'s own value is ignored.
+    name, lo, hi
+        The swept parameter and its range (in its unit, e.g. V in m/s).
+    samples
+        Criterion samples over the range used to bracket crossings.
+
+    Returns
+    -------
+    CriticalValues
+        Crossings located to ~1e-13 of the range on the exact criterion
+        (c_n = 0 or Δ_{n−1} = 0), each checked by Routh–Hurwitz just below
+        and above, with the Hopf frequency in Hz, and the unstable intervals.
+    """
+    check_model(model)
+    check_sweep_range(name, lo, hi)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of a sweep must be scalars")
+    if samples < 3:
+        raise LageshInputError(f"samples = {samples}; allowed: at least 3")
+    span = hi - lo
+    t = sample_points(lo, hi, samples)
+
+    def at(values: Array) -> GearParameters:
+        return params.replace(**{name: np.clip(values, lo, hi)})
+
+    found: list[tuple[float, str]] = []
+    tangencies: list[float] = []
+    for kind in KINDS:
+        roots, touch = axis_roots(lambda v, k=kind: crossing_criteria(model, at(v)).of(k),
+                                  t, XTOL * span)
+        if kind == "hopf" and roots.size:
+            roots = roots[crossing_criteria(model, at(roots)).omega2 > 0]
+            touch = touch[crossing_criteria(model, at(touch)).omega2 > 0] if touch.size else touch
+        found.extend((float(r), kind) for r in roots)
+        tangencies.extend(float(x) for x in touch)
+    found.sort()
+    values = np.array([v for v, _ in found])
+    # Probe stability on either side, closer than any neighbouring crossing.
+    gaps = np.diff(np.concatenate([[lo - span], values, [hi + span]]))
+    delta = np.minimum(PROBE * max(span, abs(lo), abs(hi)), 0.25 * np.minimum(gaps[:-1], gaps[1:]))
+    before = unstable_count(model, at(values - delta)) if values.size else np.zeros(0, int)
+    after = unstable_count(model, at(values + delta)) if values.size else np.zeros(0, int)
+    freq = crossing_criteria(model, at(values)).frequency_hz if values.size else np.zeros(0)
+    crossings: list[Crossing] = []
+    others: list[Crossing] = []
+    for k, (v, kind) in enumerate(found):
+        if before[k] == after[k]:
+            tangencies.append(v)  # touched the axis and went back: no change at all
+            continue
+        c = Crossing(v, kind, float(freq[k]) if kind == "hopf" else math.nan,
+                     int(before[k]), int(after[k]))
+        (crossings if c.changes_stability else others).append(c)
+    ends = unstable_count(model, at(np.array([lo, hi])))
+    stable_lo, stable_hi = bool(ends[0] == 0), bool(ends[1] == 0)
+    intervals: list[tuple[float, float]] = []
+    start = None if stable_lo else lo
+    for c in crossings:
+        if c.direction == "destabilising" and start is None:
+            start = c.value
+        elif c.direction == "stabilising" and start is not None:
+            intervals.append((start, c.value))
+            start = None
+    if start is not None:
+        intervals.append((start, hi))
+    fixed = {k: v for k, v in params.scalar_dict(model).items() if k != name}
+    return CriticalValues(
+        model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
+        tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals),
+    )
+
+
+def _fmt(x: float) -> str:
+    """Four significant digits, without an exponent for everyday magnitudes."""
+    if x == 0 or not 1e-4 <= abs(x) < 1e7:
+        return f"{x:.4g}"
+    return f"{x:.{max(0, 3 - math.floor(math.log10(abs(x))))}f}"
+
+
+def describe_unstable_intervals(result: CriticalValues) -> str:
+    """One sentence an engineer reads at a glance, e.g.
+
+    "Shimmies between V = 87.61 and 120.7 m/s (onset at 55.23 Hz); stable elsewhere
+    from 1 to 200 m/s."
+    """
+    n, u = result.name, result.unit
+    if not result.unstable_intervals:
+        return f"Stable for all {n} from {_fmt(result.lo)} to {_fmt(result.hi)} {u}."
+    parts = []
+    for lo, hi in result.unstable_intervals:
+        if lo == result.lo and hi == result.hi:
+            return f"Shimmies for all {n} from {_fmt(lo)} to {_fmt(hi)} {u}."
+        if lo == result.lo:
+            parts.append(f"up to {n} = {_fmt(hi)} {u}")
+        elif hi == result.hi:
+            parts.append(f"from {n} = {_fmt(lo)} {u} upwards")
+        else:
+            parts.append(f"between {n} = {_fmt(lo)} and {_fmt(hi)} {u}")
+    hopf = [c.frequency_hz for c in result.crossings if c.kind == "hopf"]
+    freq = ""
+    if hopf:
+        fr = sorted(hopf)
+        freq = (f" (shimmy at {fr[0]:.1f} Hz)" if fr[-1] - fr[0] < 0.05
+                else f" (shimmy at {fr[0]:.1f}–{fr[-1]:.1f} Hz)")
+    divergence = any(c.kind == "divergence" for c in result.crossings)
+    kind = "diverges or shimmies" if divergence and hopf else ("diverges" if divergence else "shimmies")
+    return (f"{kind.capitalize()} " + "; ".join(parts) + freq
+            + f"; stable elsewhere in {_fmt(result.lo)}–{_fmt(result.hi)} {u}.")

@@ -1,0 +1,425 @@
+"""Nonlinear shimmy: limit cycles and bifurcation diagrams by simulation.
+
+Where the linear model is unstable, the saturating tyre (DESIGN.md §2)
+bounds the motion and it settles on a limit cycle. :func:`limit_cycle`
+simulates the nonlinear model window by window and judges, after each
+window, what the motion is doing:
+
+* **limit cycle** — the peak amplitude of ψ has stopped changing: over the
+  last three windows it changes by less than ``tolerance`` (relative) per
+  window, *and* the change still to come, extrapolated from how fast the
+  changes shrink (Aitken's Δ²), is below ``tolerance`` too. So a slow
+  transient is never reported as a cycle;
+* **decayed** — the amplitude has fallen below ``decay_amplitude``, or the
+  linear model is stable and the envelope already shrinks at the linear
+  decay rate (within 10 %: the motion is then small enough to be linear,
+  and a stable linear motion decays to rest);
+* **not settled** — neither by ``t_max``: reported as such, with the last
+  amplitudes, never as a cycle;
+* **diverged** — |ψ| passed π/2 (outside the model's validity).
+
+Each run starts from ψ = ``psi0`` (default 0.1 rad, all else 0): above
+the cycles these gears reach (a few hundredths of a rad), so the motion
+approaches a cycle from above, where the saturated tyre damps fast, and a
+large stable cycle that coexists with a stable equilibrium (a subcritical
+branch) is found rather than missed. Start small (e.g. 0.005 rad) to see
+only the branch reached from near rest.
+
+The integration is solve_ivp's DOP853 with the tolerances of
+:mod:`lagesh.analysis.simulation` (RTOL, ATOL, MAX_STEP). The right-hand
+side is a float-only transcription of :mod:`lagesh.models.nonlinear`
+(checked against it by the tests), about 4× cheaper per evaluation; that is
+what makes a 50-point sweep fit in a minute.
+
+:func:`iter_bifurcation` sweeps a parameter (speed by default), running
+points in parallel in worker processes and yielding the fraction done after
+each point (a cancel point: closing the generator cancels the points not
+yet started).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from collections.abc import Callable, Generator
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.integrate
+from numpy.typing import NDArray
+
+from lagesh.analysis.critical import CriticalValues, critical_values
+from lagesh.analysis.maps import GridAxis, run
+from lagesh.analysis.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
+from lagesh.analysis.stability import point_stability
+from lagesh.errors import LageshInputError
+from lagesh.models import STATE_NAMES, GearParameters, check_model
+from lagesh.models.nonlinear import ALIGNING_LIMIT, SIDE_FORCE_LIMIT
+
+Array = NDArray[np.float64]
+STATUSES = ("limit cycle", "decayed", "not settled", "diverged")
+#: Most points one bifurcation sweep may have.
+MAX_SWEEP_POINTS = 2000
+
+
+@dataclass(frozen=True)
+class SettleRule:
+    """How long to simulate and when to call the motion settled."""
+
+    psi0: float = 0.1  #: initial yaw angle, rad (all other states 0)
+    window: float = 0.25  #: s, amplitude-comparison window (~14 shimmy periods)
+    t_min: float = 1.0  #: s, simulated before any verdict (initial transient)
+    t_max: float = 30.0  #: s, give up ("not settled") after this
+    tolerance: float = 5e-3  #: relative amplitude change per window, and still to come
+    decay_amplitude: float = 1e-5  #: rad, below this the motion has decayed
+
+    def __post_init__(self) -> None:
+        checks = [
+            (math.isfinite(self.psi0) and 0 < abs(self.psi0) <= math.pi / 4,
+             f"psi0 = {self.psi0:g} rad; allowed: 0 < |psi0| ≤ π/4"),
+            (math.isfinite(self.window) and 0.02 <= self.window <= 10,
+             f"window = {self.window:g} s; allowed: 0.02 … 10 s"),
+            (math.isfinite(self.t_max) and 3 * self.window <= self.t_max <= 600,
+             f"t_max = {self.t_max:g} s; allowed: 3 windows … 600 s"),
+            (math.isfinite(self.t_min) and 0 <= self.t_min < self.t_max,
+             f"t_min = {self.t_min:g} s; allowed: 0 ≤ t_min < t_max"),
+            (math.isfinite(self.tolerance) and 0 < self.tolerance < 0.5,
+             f"tolerance = {self.tolerance:g}; allowed: 0 < tolerance < 0.5"),
+            (math.isfinite(self.decay_amplitude) and self.decay_amplitude > 0,
+             f"decay amplitude = {self.decay_amplitude:g} rad; allowed: > 0"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise LageshInputError(message)
+
+
+@dataclass(frozen=True)
+class LimitCycle:
+    """What the nonlinear motion at one operating point settles to."""
+
+    model: str
+    params: GearParameters
+    status: str  #: one of :data:`STATUSES`
+    amplitude: float  #: rad, ψ amplitude (half peak-to-peak) of the cycle; 0 if decayed, else nan
+    frequency_hz: float  #: Hz, of the cycle (nan unless a limit cycle)
+    last_amplitude: float  #: rad, ψ amplitude in the last window whatever the status
+    t_run: float  #: s simulated
+    window_amplitudes: Array  #: rad, ψ amplitude of each window
+    rule: SettleRule
+    linear_stable: bool
+    linear_max_real: float  #: 1/s, largest real part of the linear model's poles
+    t_last: Array = field(repr=False)  #: s, samples of the last window
+    psi_last: Array = field(repr=False)  #: rad, ψ over the last window
+
+    @property
+    def settled(self) -> bool:
+        return self.status in ("limit cycle", "decayed")
+
+    def describe(self) -> str:
+        """One sentence for a status line."""
+        if self.status == "limit cycle":
+            return (f"settles on a limit cycle: ψ amplitude {self.amplitude:.4g} rad "
+                    f"({math.degrees(self.amplitude):.2f}°) at {self.frequency_hz:.2f} Hz "
+                    f"after {self.t_run:g} s")
+        if self.status == "decayed":
+            return f"decays to rest (checked over {self.t_run:g} s)"
+        if self.status == "diverged":
+            return f"diverges: |ψ| passed π/2 at about {self.t_run:g} s"
+        return (f"not settled after {self.t_run:g} s (ψ amplitude still changing, "
+                f"last {self.last_amplitude:.4g} rad)")
+
+    def as_dict(self) -> dict[str, object]:
+        def num(x: float) -> float | None:
+            return None if math.isnan(x) else float(x)
+
+        return {"status": self.status, "amplitude_rad": num(self.amplitude),
+                "frequency_hz": num(self.frequency_hz), "last_amplitude_rad": self.last_amplitude,
+                "t_run": self.t_run, "linear_stable": self.linear_stable,
+                "linear_max_real": self.linear_max_real}
+
+
+def fast_rhs(model: str, p: GearParameters) -> Callable[[float, Array], Array]:
+    """f(t, x) of the nonlinear model (no actuator moment) on plain floats.
+
+    Same equations as :func:`lagesh.models.nonlinear.nonlinear_rhs`, with
+    math instead of numpy on scalars, which costs a quarter of the time.
+    """
+    v = {k: float(val) for k, val in p.scalar_dict().items()}
+    k_psi, c_psi, Iz, K, Fz = v["k_psi"], v["c_psi"], v["Iz"], v["K"], v["Fz"]
+    Cm, Cf, a, e, V, sg = v["C_m_alpha"], v["C_f_alpha"], v["a"], v["e"], v["V"], v["sigma"]
+    dl, ag = float(SIDE_FORCE_LIMIT), float(ALIGNING_LIMIT)
+    damp = -c_psi + K / V
+    mz_gain = Fz * Cm * ag / math.pi
+    fy_gain = Cf * Fz
+    atan, sin, cos, pi = math.atan, math.sin, math.cos, math.pi
+
+    def tyre(y1: float) -> tuple[float, float]:
+        al = atan(y1 / sg)
+        fy = fy_gain * (dl if al > dl else (-dl if al < -dl else al))
+        mz = mz_gain * sin(pi * al / ag) if abs(al) <= ag else 0.0
+        return fy, mz
+
+    if check_model(model) == "1dof":
+
+        def f1(t: float, x: Array) -> Array:
+            psi, dpsi, y1 = float(x[0]), float(x[1]), float(x[2])
+            fy, mz = tyre(y1)
+            return np.array([
+                dpsi,
+                (-k_psi * psi + damp * dpsi + mz - e * fy) / Iz,
+                -(V / sg) * y1 + V * sin(psi) + (e - a) * dpsi * cos(psi),
+            ])
+
+        return f1
+    k_d, c_d, Ix, lg = v["k_delta"], v["c_delta"], v["Ix"], v["lg"]
+
+    def f2(t: float, x: Array) -> Array:
+        psi, dpsi, delta, ddelta, y1 = (float(x[0]), float(x[1]), float(x[2]),
+                                        float(x[3]), float(x[4]))
+        fy, mz = tyre(y1)
+        return np.array([
+            dpsi,
+            (-k_psi * psi + damp * dpsi + mz - e * fy) / Iz,
+            ddelta,
+            (-k_d * delta - c_d * ddelta - lg * fy * cos(psi) + Fz * e * sin(psi)) / Ix,
+            -(V / sg) * y1 + V * sin(psi) + (e - a) * dpsi * cos(psi) + lg * ddelta * cos(delta),
+        ])
+
+    return f2
+
+
+def peak_amplitude(psi: Array) -> float:
+    """Half the peak-to-peak of ψ, with each extreme refined by a parabola through 3 samples."""
+    if psi.size < 3:
+        return float(np.max(np.abs(psi))) if psi.size else 0.0
+    d = np.diff(psi)
+    i = np.nonzero(d[:-1] * d[1:] < 0)[0] + 1  # interior extremes
+    if i.size == 0:
+        return float(np.max(np.abs(psi)))
+    y0, y1, y2 = psi[i - 1], psi[i], psi[i + 1]
+    den = y0 - 2 * y1 + y2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ext = np.where(den != 0, y1 - 0.125 * (y2 - y0) ** 2 / den, y1)
+    return float(0.5 * (max(ext.max(), psi.max()) - min(ext.min(), psi.min())))
+
+
+def cycle_frequency(t: Array, psi: Array) -> float:
+    """Frequency (Hz) from the upward zero crossings of ψ − mean(ψ) (nan if < 2)."""
+    x = psi - 0.5 * (psi.max() + psi.min())
+    i = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    if i.size < 2:
+        return math.nan
+    tc = t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+    return float((tc.size - 1) / (tc[-1] - tc[0]))
+
+
+def judge(amps: Array, rule: SettleRule, linear_rate: float, linear_stable: bool) -> str | None:
+    """Verdict on the window amplitudes so far, or None to keep simulating."""
+    if amps[-1] < rule.decay_amplitude:
+        return "decayed"
+    if amps.size < 4:
+        return None
+    a1, a2, a3, a4 = amps[-4:]
+    d = np.array([a2 - a1, a3 - a2, a4 - a3])
+    rel = np.abs(d) / np.array([a2, a3, a4])
+    if linear_stable and np.all(d[1:] < 0):
+        rates = np.log(np.array([a3 / a2, a4 / a3])) / rule.window
+        if np.all(np.abs(rates - linear_rate) <= 0.1 * abs(linear_rate)):
+            return "decayed"
+    if np.any(rel > rule.tolerance):
+        return None
+    if d[1] * d[2] > 0 and abs(d[2]) >= abs(d[1]) and rel[2] > 1e-6:
+        return None  # the change is not shrinking: a slow drift, not a cycle
+    if d[1] * d[2] > 0:
+        q = d[2] / d[1]
+        remaining = abs(d[2]) * q / (1 - q) if q < 1 else abs(d[2])
+    else:
+        remaining = abs(d[2])  # changes alternate: measurement-level jitter
+    return "limit cycle" if remaining <= rule.tolerance * a4 else None
+
+
+def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = None) -> LimitCycle:
+    """Simulate the nonlinear model until its motion settles (see the module doc).
+
+    Parameters
+    ----------
+    model
+        "1dof" or "2dof".
+    params
+        One operating point (scalar parameters).
+    rule
+        Start, windows, limits and tolerances (:class:`SettleRule`; defaults if None).
+    """
+    rule = rule or SettleRule()
+    check_model(model)
+    if params.shape != ():
+        raise LageshInputError("a limit-cycle run needs scalar parameters")
+    lin = point_stability(model, params)
+    f = fast_rhs(model, params)
+    x = np.zeros(len(STATE_NAMES[model]))
+    x[0] = rule.psi0
+    n_win = max(8, int(round(rule.window / SAMPLE_DT)))
+    t0, amps = 0.0, []
+    status: str | None = None
+    tw = np.linspace(0.0, rule.window, n_win + 1)
+    psi = np.zeros(1)
+    while status is None:
+        t_eval = t0 + tw
+        sol = scipy.integrate.solve_ivp(f, (t0, t_eval[-1]), x, method="DOP853", t_eval=t_eval,
+                                        rtol=RTOL, atol=ATOL, max_step=MAX_STEP)
+        if sol.status == -1:
+            raise LageshInputError(f"integration failed: {sol.message}")
+        x, psi, tl = sol.y[:, -1], sol.y[0], sol.t
+        t0 = float(sol.t[-1])
+        if not np.all(np.isfinite(psi)) or np.max(np.abs(psi)) > math.pi / 2:
+            status = "diverged"
+            amps.append(float(np.max(np.abs(psi[np.isfinite(psi)])))) if np.any(np.isfinite(psi)) \
+                else amps.append(math.inf)
+            break
+        amps.append(peak_amplitude(psi))
+        if t0 >= rule.t_min - 1e-9:
+            k0 = int(math.ceil(rule.t_min / rule.window - 1e-9))
+            status = judge(np.array(amps[max(0, k0 - 1):]), rule, lin.max_real, lin.stable)
+        if status is None and t0 >= rule.t_max - 1e-9:
+            status = "not settled"
+    amp_arr = np.array(amps)
+    last = float(amp_arr[-1])
+    if status == "limit cycle":
+        amplitude, freq = last, cycle_frequency(tl, psi)
+    elif status == "decayed":
+        amplitude, freq = 0.0, math.nan
+    else:
+        amplitude, freq = math.nan, math.nan
+    return LimitCycle(model, params, status, amplitude, freq, last, t0, amp_arr, rule,
+                      lin.stable, lin.max_real, tl, psi)
+
+
+# --- bifurcation diagram ------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Bifurcation:
+    """Limit-cycle amplitude of ψ along a swept parameter, with the linear stability changes."""
+
+    model: str
+    sweep: GridAxis
+    fixed: dict[str, float]  #: every other parameter's value
+    rule: SettleRule
+    points: tuple[LimitCycle, ...]  #: one per sweep value, in order
+    critical: CriticalValues  #: the linear model's exact stability changes over the range
+
+    @property
+    def values(self) -> Array:
+        return self.sweep.values
+
+    @property
+    def status(self) -> NDArray[np.str_]:
+        return np.array([p.status for p in self.points])
+
+    @property
+    def amplitude(self) -> Array:
+        """rad: cycle amplitude, 0 where decayed, nan where not settled or diverged."""
+        return np.array([p.amplitude for p in self.points])
+
+    @property
+    def last_amplitude(self) -> Array:
+        return np.array([p.last_amplitude for p in self.points])
+
+    @property
+    def frequency_hz(self) -> Array:
+        return np.array([p.frequency_hz for p in self.points])
+
+    @property
+    def linear_stable(self) -> NDArray[np.bool_]:
+        return np.array([p.linear_stable for p in self.points])
+
+    def counts(self) -> dict[str, int]:
+        s = self.status
+        return {k: int(np.count_nonzero(s == k)) for k in STATUSES}
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "model": self.model,
+            "sweep": {"name": self.sweep.name, "min": self.sweep.lo, "max": self.sweep.hi,
+                      "n": self.sweep.n},
+            "psi0": self.rule.psi0,
+            "tolerance": self.rule.tolerance,
+            "t_max": self.rule.t_max,
+            "counts": self.counts(),
+            "points": [{"value": float(v), **p.as_dict()}
+                       for v, p in zip(self.values, self.points)],
+            "linear_crossings": [c.as_dict() for c in self.critical.crossings],
+            "linear_unstable_intervals": [list(iv) for iv in self.critical.unstable_intervals],
+            "fixed": self.fixed,
+        }
+
+
+def _run_point(model: str, params: GearParameters, rule: SettleRule) -> LimitCycle:
+    """One sweep point (module level, so worker processes can unpickle it)."""
+    return limit_cycle(model, params, rule)
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    # forkserver: never fork a process that may run GUI or worker threads.
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+
+def iter_bifurcation(
+    model: str,
+    params: GearParameters,
+    sweep: GridAxis,
+    rule: SettleRule | None = None,
+    workers: int = 2,
+) -> Generator[float, None, Bifurcation]:
+    """Limit cycle at each sweep value, yielding the fraction of points done.
+
+    ``workers`` processes run points in parallel (1: in this process).
+    Closing the generator early cancels the points not yet started.
+    """
+    rule = rule or SettleRule()
+    check_model(model)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of a sweep must be scalars")
+    if sweep.n > MAX_SWEEP_POINTS:
+        raise LageshInputError(
+            f"{sweep.n} sweep points; allowed: at most {MAX_SWEEP_POINTS}")
+    if not isinstance(workers, int) or not 1 <= workers <= 64:
+        raise LageshInputError(f"workers = {workers!r}; allowed: an integer from 1 to 64")
+    values = sweep.values
+    from lagesh.models import spec
+
+    spec(sweep.name).check(values)
+    critical = critical_values(model, params, sweep.name, sweep.lo, sweep.hi)
+    point_params = [params.replace(**{sweep.name: float(v)}) for v in values]
+    results: list[LimitCycle | None] = [None] * len(values)
+    if workers == 1:
+        for k, p in enumerate(point_params):
+            results[k] = _run_point(model, p, rule)
+            yield (k + 1) / len(values)
+    else:
+        pool = _pool(workers)
+        try:
+            futures: dict[Future[LimitCycle], int] = {
+                pool.submit(_run_point, model, p, rule): k for k, p in enumerate(point_params)}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                results[futures[fut]] = fut.result()
+                yield done / len(values)
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+    fixed = {k: v for k, v in params.scalar_dict(model).items() if k != sweep.name}
+    points = tuple(r for r in results if r is not None)
+    return Bifurcation(model, sweep, fixed, rule, points, critical)
+
+
+def bifurcation(
+    model: str,
+    params: GearParameters,
+    sweep: GridAxis,
+    rule: SettleRule | None = None,
+    workers: int = 2,
+) -> Bifurcation:
+    """Run :func:`iter_bifurcation` to completion."""
+    return run(iter_bifurcation(model, params, sweep, rule, workers))
