@@ -1,0 +1,113 @@
+"""Render every LaGeSh tab, after pressing its buttons on the defaults, to PNG files.
+
+Usage::
+
+    QT_QPA_PLATFORM=offscreen python scripts/screenshots.py [--out docs/screenshots]
+
+Writes parameters.png, stable_region.png, stability.png, controller_1dof.png
+and controller_2dof.png (the Start view), plus controller_*_roots.png and
+controller_*_moment.png for the other two controller views. QSettings go to
+a temporary folder, so the user's recent files and window geometry stay
+untouched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+from PySide6.QtCore import QCoreApplication, QEventLoop, QSettings, QTimer  # noqa: E402
+from PySide6.QtWidgets import QApplication, QPushButton  # noqa: E402
+
+from lagesh.gui import MainWindow, create_main_window  # noqa: E402
+from lagesh.gui.tabs import AnalysisTab  # noqa: E402
+
+SIZE = (1280, 860)
+TIMEOUT_MS = 120_000
+
+
+def isolate_settings(folder: str) -> None:
+    QSettings.setDefaultFormat(QSettings.Format.IniFormat)
+    QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope, folder)
+    QCoreApplication.setOrganizationName("LaGeSh-screenshots")
+    QCoreApplication.setApplicationName("LaGeSh-screenshots")
+
+
+def press_and_wait(tab: AnalysisTab, button: QPushButton) -> None:
+    """Click ``button`` and run the event loop until ``tab`` has shown its result."""
+    loop = QEventLoop()
+    failed: list[object] = []
+    tab.resultShown.connect(loop.quit)
+    tab.runner.failed.connect(lambda exc: (failed.append(exc), loop.quit()))
+    timer = QTimer(singleShot=True, interval=TIMEOUT_MS)
+    timer.timeout.connect(loop.quit)
+    timer.start()
+    button.click()
+    if tab.runner.busy:
+        loop.exec()
+    tab.resultShown.disconnect(loop.quit)
+    if failed:
+        raise SystemExit(f"{tab.title}: {button.text()} failed: {failed[0]}")
+    if not timer.isActive():
+        raise SystemExit(f"{tab.title}: {button.text()} gave no result within {TIMEOUT_MS} ms")
+    if tab.message.text():
+        raise SystemExit(f"{tab.title}: {button.text()}: {tab.message.text()}")
+
+
+def shoot(window: MainWindow, path: Path) -> None:
+    app = QApplication.instance()
+    current = window.tab_widget.currentWidget()
+    if isinstance(current, AnalysisTab):
+        current.plot.canvas.draw()
+    for _ in range(3):
+        app.processEvents()
+    if not window.grab().save(str(path)):
+        raise SystemExit(f"cannot write {path}")
+    print(f"wrote {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as settings_dir:
+        isolate_settings(settings_dir)
+        window = create_main_window()
+        window.resize(*SIZE)
+        window.show()
+
+        window.tab_widget.setCurrentWidget(window.tab("parameters"))
+        shoot(window, args.out / "parameters.png")
+
+        region = window.tab("stable_region")
+        window.tab_widget.setCurrentWidget(region)
+        press_and_wait(region, region.routh_button)
+        press_and_wait(region, region.eigen_button)
+        region.pick(0.1325, 120.0)  # the thesis's example unstable point
+        shoot(window, args.out / "stable_region.png")
+
+        stability = window.tab("stability")
+        window.tab_widget.setCurrentWidget(stability)
+        press_and_wait(stability, stability.run_button)
+        shoot(window, args.out / "stability.png")
+
+        for key in ("controller_1dof", "controller_2dof"):
+            tab = window.tab(key)
+            window.tab_widget.setCurrentWidget(tab)
+            for view, suffix in (("roots", "_roots"), ("moment", "_moment"), ("start", "")):
+                press_and_wait(tab, tab.view_buttons[view])
+                shoot(window, args.out / f"{key}{suffix}.png")
+
+        window.shutdown()
+        window.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

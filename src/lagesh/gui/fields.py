@@ -1,0 +1,403 @@
+"""Validated input fields and the forms that group them.
+
+Every number a user types goes through a :class:`NumberField`: parsed in the
+C locale (``1.5``, never ``1,5``; no group separators), checked by the core's
+own rule (``ParameterSpec.check`` and friends), and marked with the dynamic
+property ``invalid`` — which :data:`INVALID_STYLE` paints red — plus a
+message saying what is allowed. A :class:`Form` names a tab's fields, collects
+their values (refusing to hand out any invalid one) and turns them into, and
+back from, the tab's part of the project file.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from PySide6.QtCore import QLocale, QObject, Signal
+from PySide6.QtWidgets import QComboBox, QLineEdit, QWidget
+
+from lagesh.errors import LageshInputError, ProjectFileError
+from lagesh.models import SPECS
+
+#: Painted on any field whose ``invalid`` property is true.
+INVALID_STYLE = """
+QLineEdit[invalid="true"] {
+    border: 2px solid #c62828;
+    border-radius: 2px;
+    background-color: #ffebee;
+    color: #000000;
+}
+"""
+
+#: The C locale with group separators refused: "1,000" is an error, not 1000.
+C_LOCALE = QLocale.c()
+C_LOCALE.setNumberOptions(
+    QLocale.NumberOption.OmitGroupSeparator | QLocale.NumberOption.RejectGroupSeparator
+)
+
+Check = Callable[[float], object]
+Default = Any  # a value, or a zero-argument callable returning one
+
+
+class FieldError(LageshInputError):
+    """One or more input fields hold values that are not allowed."""
+
+    def __init__(self, message: str, fields: Sequence[QWidget] = ()) -> None:
+        super().__init__(message)
+        self.fields = tuple(fields)
+
+
+@dataclass(frozen=True)
+class NumberSpec:
+    """What a number field holds: its name on screen, meaning, unit and rule.
+
+    ``check`` raises :class:`LageshInputError` (with the allowed range in its
+    message) for a value that is not allowed; ``allowed`` is the same rule in
+    words, used when the text is not a number at all.
+    """
+
+    label: str
+    description: str
+    unit: str
+    allowed: str
+    check: Check | None = None
+    integer: bool = False
+
+    @property
+    def tooltip(self) -> str:
+        unit = self.unit or "no unit"
+        return f"{self.label}: {self.description} ({unit}).\nAllowed: {self.allowed}."
+
+
+def parameter_spec(name: str) -> NumberSpec:
+    """The :class:`NumberSpec` of a gear parameter, from its :class:`ParameterSpec`."""
+    s = SPECS[name]
+    return NumberSpec(name, s.description, s.unit, s.allowed, s.check)
+
+
+def format_number(value: float, integer: bool = False) -> str:
+    """Locale-independent text of ``value`` (12 significant digits)."""
+    if integer:
+        return str(int(value))
+    return format(float(value), ".12g")
+
+
+def parse_number(text: str, integer: bool = False) -> float | int | None:
+    """``text`` as a number in the C locale, or ``None`` if it is not one."""
+    t = text.strip()
+    if not t:
+        return None
+    if integer:
+        n, ok = C_LOCALE.toInt(t)
+        return int(n) if ok else None
+    v, ok = C_LOCALE.toDouble(t)
+    return float(v) if ok else None
+
+
+def _resolve(default: Default) -> Any:
+    return default() if callable(default) else default
+
+
+class NumberField(QLineEdit):
+    """A line edit for one number, validated as the user types."""
+
+    #: The user changed the text (not emitted for programmatic changes).
+    edited = Signal()
+    #: The field became valid (True) or invalid (False).
+    validityChanged = Signal(bool)
+
+    def __init__(self, spec: NumberSpec, value: float, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.spec = spec
+        self._external: str | None = None
+        self._error: str | None = None
+        self.setToolTip(spec.tooltip)
+        self.setAccessibleName(f"{spec.label} ({spec.unit})" if spec.unit else spec.label)
+        self.setProperty("invalid", False)
+        self.textEdited.connect(self._on_edited)
+        self.set_value(value)
+
+    # -- value ---------------------------------------------------------------
+    def error(self) -> str | None:
+        """Why the current text is not allowed, or ``None`` if it is."""
+        return self._error
+
+    def is_valid(self) -> bool:
+        return self._error is None
+
+    def value(self) -> float | int:
+        """The checked value; raises :class:`FieldError` if the text is not allowed."""
+        if self._error is not None:
+            raise FieldError(self._error, (self,))
+        v = parse_number(self.text(), self.spec.integer)
+        assert v is not None
+        return v
+
+    def set_value(self, value: float) -> None:
+        """Show ``value`` (clears any mark if it is allowed)."""
+        self._external = None
+        self.setText(format_number(value, self.spec.integer))
+        self.setCursorPosition(0)
+        self._revalidate()
+
+    def set_text(self, text: str) -> None:
+        """Show raw ``text`` (used to restore an edit in progress)."""
+        self._external = None
+        self.setText(text)
+        self._revalidate()
+
+    def set_error(self, message: str) -> None:
+        """Mark the field with a problem found by a cross-field rule (until the form is edited)."""
+        self._external = message
+        self._revalidate()
+
+    def clear_error(self) -> None:
+        """Drop a cross-field problem set by :meth:`set_error`."""
+        if self._external is not None:
+            self._external = None
+            self._revalidate()
+
+    def check_value(self, value: float) -> None:
+        """Raise :class:`LageshInputError` if ``value`` is not allowed here."""
+        s = self.spec
+        if s.integer and value != int(value):
+            raise LageshInputError(f"{s.label} = {value:g} is not a whole number; allowed: {s.allowed}")
+        if not s.integer and not math.isfinite(value):
+            raise LageshInputError(
+                f"{s.label} = {value:g} is not finite; allowed: {s.allowed}"
+                + (f" ({s.unit})" if s.unit else "")
+            )
+        if s.check is not None:
+            s.check(value)
+
+    # -- internals -----------------------------------------------------------
+    def _on_edited(self, _text: str) -> None:
+        self._external = None
+        self._revalidate()
+        self.edited.emit()
+
+    def _compute_error(self) -> str | None:
+        s = self.spec
+        v = parse_number(self.text(), s.integer)
+        if v is None:
+            kind = "a whole number" if s.integer else "a number"
+            unit = f" ({s.unit})" if s.unit else ""
+            return f"{s.label} = {self.text().strip()!r} is not {kind}; allowed: {s.allowed}{unit}"
+        try:
+            self.check_value(v)
+        except LageshInputError as exc:
+            return str(exc)
+        return self._external
+
+    def _revalidate(self) -> None:
+        was_valid = self._error is None
+        self._error = self._compute_error()
+        invalid = self._error is not None
+        if bool(self.property("invalid")) != invalid:
+            self.setProperty("invalid", invalid)
+            self.style().unpolish(self)
+            self.style().polish(self)
+        tip = self.spec.tooltip
+        self.setToolTip(f"{tip}\n\n⚠ {self._error}" if invalid else tip)
+        if was_valid == invalid:
+            self.validityChanged.emit(not invalid)
+
+
+class ChoiceField(QComboBox):
+    """A combo box over fixed keys, shown by their labels."""
+
+    edited = Signal()
+
+    def __init__(
+        self, options: Sequence[tuple[str, str]], value: str, tooltip: str,
+        parent: QWidget | None = None,
+    ) -> None:
+        super().__init__(parent)
+        for key, label in options:
+            self.addItem(label, key)
+        self.setToolTip(tooltip)
+        # Long labels must not widen the input column: show them elided, list them in full.
+        self.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.setMinimumContentsLength(12)
+        self.set_value(value)
+        self.activated.connect(lambda _i: self.edited.emit())
+
+    def keys(self) -> list[str]:
+        return [self.itemData(i) for i in range(self.count())]
+
+    def value(self) -> str:
+        return str(self.currentData())
+
+    def set_value(self, key: str) -> None:
+        i = self.findData(key)
+        if i < 0:
+            raise LageshInputError(f"{key!r} is not one of {', '.join(self.keys())}")
+        self.setCurrentIndex(i)
+
+    def check_value(self, key: object) -> None:
+        if key not in self.keys():
+            raise LageshInputError(f"{key!r}; allowed: {', '.join(map(repr, self.keys()))}")
+
+
+Field = NumberField | ChoiceField
+
+
+class Form(QObject):
+    """A tab's named fields (and sub-forms), with validation and (de)serialisation.
+
+    ``settings()`` gives ``{key: value}`` (sub-forms nested under their key),
+    ``check_settings()`` validates such a dict from a file without changing
+    anything, ``apply()`` shows it. Missing keys take the field's default, which
+    may be a callable (e.g. "the Parameters tab's current value").
+    """
+
+    #: The user edited a field.
+    changed = Signal()
+    #: Some field's validity changed.
+    validityChanged = Signal()
+
+    def __init__(self, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._fields: dict[str, Field] = {}
+        self._defaults: dict[str, Default] = {}
+        self._subforms: dict[str, Form] = {}
+
+    # -- building ------------------------------------------------------------
+    def add(self, key: str, field: Field, default: Default) -> Field:
+        if key in self._fields or key in self._subforms:
+            raise ValueError(f"duplicate form key {key!r}")
+        self._fields[key] = field
+        self._defaults[key] = default
+        field.edited.connect(self._on_field_edited)
+        if isinstance(field, NumberField):
+            field.validityChanged.connect(lambda _ok: self.validityChanged.emit())
+        return field
+
+    def number(self, key: str, spec: NumberSpec, default: Default,
+               parent: QWidget | None = None) -> NumberField:
+        field = NumberField(spec, _resolve(default), parent)
+        self.add(key, field, default)
+        return field
+
+    def choice(self, key: str, options: Sequence[tuple[str, str]], default: Default,
+               tooltip: str, parent: QWidget | None = None) -> ChoiceField:
+        field = ChoiceField(options, _resolve(default), tooltip, parent)
+        self.add(key, field, default)
+        return field
+
+    def subform(self, key: str) -> Form:
+        if key in self._fields or key in self._subforms:
+            raise ValueError(f"duplicate form key {key!r}")
+        sub = Form(self)
+        sub.changed.connect(self.changed)
+        sub.validityChanged.connect(self.validityChanged)
+        self._subforms[key] = sub
+        return sub
+
+    def _on_field_edited(self) -> None:
+        # A cross-field problem (min ≥ max, too many points) may be gone: recheck on the next run.
+        for f in self.number_fields():
+            f.clear_error()
+        self.changed.emit()
+
+    # -- access --------------------------------------------------------------
+    def __getitem__(self, key: str) -> Field:
+        return self._fields[key]
+
+    def field(self, key: str) -> Field:
+        return self._fields[key]
+
+    def keys(self) -> list[str]:
+        return list(self._fields)
+
+    def sub(self, key: str) -> Form:
+        return self._subforms[key]
+
+    def number_fields(self) -> Iterable[NumberField]:
+        for f in self._fields.values():
+            if isinstance(f, NumberField):
+                yield f
+        for sub in self._subforms.values():
+            yield from sub.number_fields()
+
+    def errors(self, keys: Iterable[str] | None = None) -> list[tuple[NumberField, str]]:
+        """(field, message) for every invalid field among ``keys`` (default: all, recursively)."""
+        fields: Iterable[NumberField]
+        if keys is None:
+            fields = self.number_fields()
+        else:
+            fields = [f for k in keys if isinstance(f := self._fields[k], NumberField)]
+        return [(f, e) for f in fields if (e := f.error()) is not None]
+
+    def value(self, key: str) -> Any:
+        return self._fields[key].value()
+
+    def values(self, keys: Iterable[str] | None = None) -> dict[str, Any]:
+        """Values of ``keys`` (default: this form's own fields); any invalid one raises."""
+        keys = list(self._fields if keys is None else keys)
+        bad = self.errors(keys)
+        if bad:
+            raise FieldError("; ".join(e for _, e in bad), [f for f, _ in bad])
+        return {k: self._fields[k].value() for k in keys}
+
+    # -- settings ------------------------------------------------------------
+    def settings(self) -> dict[str, Any]:
+        """Every value (sub-forms nested); raises :class:`FieldError` if any is invalid."""
+        bad = self.errors()
+        if bad:
+            raise FieldError("; ".join(e for _, e in bad), [f for f, _ in bad])
+        out: dict[str, Any] = {k: f.value() for k, f in self._fields.items()}
+        for k, sub in self._subforms.items():
+            out[k] = sub.settings()
+        return out
+
+    def snapshot(self) -> dict[str, Any]:
+        """The raw state of every field (text as typed), for change detection."""
+        out: dict[str, Any] = {
+            k: (f.text() if isinstance(f, NumberField) else f.value())
+            for k, f in self._fields.items()
+        }
+        for k, sub in self._subforms.items():
+            out[k] = sub.snapshot()
+        return out
+
+    def check_settings(self, doc: object, where: str) -> dict[str, Any]:
+        """Validate settings read from a file; raise :class:`ProjectFileError` naming the key.
+
+        Unknown keys are ignored (a newer LaGeSh may have written them).
+        """
+        if not isinstance(doc, Mapping):
+            raise ProjectFileError(f"{where} must be an object, got {type(doc).__name__}")
+        out: dict[str, Any] = {}
+        for key, field in self._fields.items():
+            if key not in doc:
+                continue
+            v = doc[key]
+            try:
+                if isinstance(field, NumberField):
+                    if isinstance(v, bool) or not isinstance(v, (int, float)):
+                        raise LageshInputError(f"{v!r} is not a number")
+                    field.check_value(float(v))
+                    v = int(v) if field.spec.integer else float(v)
+                else:
+                    field.check_value(v)
+            except LageshInputError as exc:
+                raise ProjectFileError(f"{where}.{key}: {exc}") from None
+            out[key] = v
+        for key, sub in self._subforms.items():
+            if key in doc:
+                out[key] = sub.check_settings(doc[key], f"{where}.{key}")
+        return out
+
+    def apply(self, settings: Mapping[str, Any]) -> None:
+        """Show ``settings`` (as returned by :meth:`check_settings`); missing keys → defaults."""
+        for key, field in self._fields.items():
+            field.set_value(settings[key] if key in settings else _resolve(self._defaults[key]))
+        for key, sub in self._subforms.items():
+            sub.apply(settings.get(key, {}))
+
+    def reset(self) -> None:
+        self.apply({})

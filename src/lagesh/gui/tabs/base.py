@@ -1,0 +1,259 @@
+"""What every tab shares: the session, a form, reporting, and (for analyses) a runner.
+
+A tab is a QWidget with a ``key`` (its section in the project file's
+``settings``) and a ``title``. The main window only uses the interface here:
+``settings()``, ``check_settings()``, ``apply_settings()``, ``reset()``,
+``snapshot()`` and ``shutdown()`` — so new tabs need no change to it beyond
+being listed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QScrollArea,
+    QSizePolicy,
+    QVBoxLayout,
+    QWidget,
+)
+
+from lagesh.errors import LageshInputError
+from lagesh.gui.canvas import PlotPanel
+from lagesh.gui.feedback import Feedback
+from lagesh.gui.fields import FieldError, Form, NumberField, parameter_spec
+from lagesh.gui.session import Session
+from lagesh.gui.worker import ProgressPanel, TaskRunner
+from lagesh.models import MODEL_TITLES, MODELS, SPECS
+
+PROBLEM_STYLE = "color: #b71c1c;"
+
+
+@dataclass(frozen=True)
+class TabContext:
+    """What a tab is given: the shared session and the reporting channel."""
+
+    session: Session
+    feedback: Feedback
+
+
+def model_options(models: Sequence[str] = MODELS) -> list[tuple[str, str]]:
+    return [(m, MODEL_TITLES[m]) for m in models]
+
+
+MODEL_TOOLTIP = (
+    "Model: 1-DOF — yaw with an elastic tyre (3rd order); "
+    "2-DOF — yaw and lateral bending (5th order). No unit."
+)
+
+
+def field_label(name: str, text: str | None = None) -> QLabel:
+    """A label ``"e (m)"`` for a parameter, with its description as tooltip."""
+    s = SPECS.get(name)
+    label = QLabel(text or (f"{name} ({s.unit})" if s else name))
+    if s:
+        label.setToolTip(f"{name}: {s.description} ({s.unit})")
+    return label
+
+
+class Tab(QWidget):
+    """Base of all tabs."""
+
+    key: ClassVar[str]
+    title: ClassVar[str]
+
+    #: A result was drawn (the result object).
+    resultShown = Signal(object)
+
+    def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.session = ctx.session
+        self.feedback = ctx.feedback
+        self.form = Form(self)
+        self.message = QLabel()
+        self.message.setWordWrap(True)
+        self.message.setStyleSheet(PROBLEM_STYLE)
+        self.message.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.form.validityChanged.connect(self._show_field_problems)
+
+    # -- project file ----------------------------------------------------------
+    def settings(self) -> dict[str, Any]:
+        """This tab's settings for the project file (raises :class:`FieldError` if invalid)."""
+        return self.form.settings()
+
+    def check_settings(self, doc: object, where: str) -> dict[str, Any]:
+        return self.form.check_settings(doc, where)
+
+    def apply_settings(self, settings: Mapping[str, Any]) -> None:
+        self.form.apply(settings)
+        self.message.clear()
+
+    def reset(self) -> None:
+        self.apply_settings({})
+
+    def snapshot(self) -> dict[str, Any]:
+        return self.form.snapshot()
+
+    def shutdown(self, msecs: int = 10000) -> bool:
+        return True
+
+    def add_model_field(self, layout: QFormLayout, key: str = "model") -> Any:
+        """A model selector that starts from, and follows, the Parameters tab's model."""
+        field = self.form.choice(key, model_options(), default=lambda: self.session.model,
+                                 tooltip=MODEL_TOOLTIP)
+        self.session.modelChanged.connect(field.set_value)
+        label = QLabel("Model")
+        label.setToolTip(MODEL_TOOLTIP)
+        layout.addRow(label, field)
+        return field
+
+    # -- reporting ------------------------------------------------------------
+    def show_problem(self, text: str) -> None:
+        """Show a problem the user can fix, here and in the status bar."""
+        self.message.setText(text)
+        self.feedback.report_problem(f"{self.title}: {text}")
+
+    def report(self, exc: BaseException) -> None:
+        """Show any exception: its message here, and through the feedback channel."""
+        if isinstance(exc, FieldError):
+            for f in exc.fields:
+                f.setFocus()
+                break
+        text = str(exc) if isinstance(exc, LageshInputError) else f"{type(exc).__name__}: {exc}"
+        self.message.setText(text)
+        self.feedback.report_exception(exc, self.title)
+
+    def _show_field_problems(self) -> None:
+        bad = self.form.errors()
+        if bad:
+            self.message.setText(bad[0][1])
+        elif self.message.text():
+            self.message.clear()
+
+
+class AnalysisTab(Tab):
+    """A tab with inputs on the left and a plot on the right, computing off the GUI thread."""
+
+    placeholder: ClassVar[str] = "Press a button on the left to draw a plot."
+    INPUT_WIDTH: ClassVar[int] = 340
+
+    def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
+        super().__init__(ctx, parent)
+        self.runner = TaskRunner(self)
+        self.runner.failed.connect(self.report)
+        self.runner.warned.connect(self.feedback.note)
+        self.runner.cancelled.connect(lambda label: self.feedback.note(f"{label}: cancelled"))
+        self.progress = ProgressPanel(self.runner)
+        self.plot = PlotPanel(self.placeholder)
+        self.plot.exportFailed.connect(self.report)
+        self.plot.exported.connect(lambda p: self.feedback.note(f"exported {p}"))
+        self.summary = QLabel()
+        self.summary.setWordWrap(True)
+        self.summary.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.summary.setSizePolicy(QSizePolicy.Policy.Preferred, QSizePolicy.Policy.Minimum)
+
+        inputs = QWidget()
+        self.inputs = QVBoxLayout(inputs)
+        scroll = QScrollArea()
+        scroll.setWidget(inputs)
+        scroll.setWidgetResizable(True)
+        scroll.setFixedWidth(self.INPUT_WIDTH)
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        self._scroll = scroll
+
+        right = QVBoxLayout()
+        right.addWidget(self.plot, 1)
+        right.addWidget(self.summary)
+        #: Where subclasses add rows under the plot.
+        self.below_plot = right
+        root = QHBoxLayout(self)
+        root.addWidget(scroll)
+        root.addLayout(right, 1)
+
+    def finish_inputs(self) -> None:
+        """Call after adding the inputs: appends progress, messages and a stretch."""
+        self.inputs.addWidget(self.progress)
+        self.inputs.addWidget(self.message)
+        self.inputs.addStretch(1)
+
+    def group(self, title: str, tooltip: str = "") -> QFormLayout:
+        """Add a titled group of rows to the inputs column and return its layout."""
+        box = QGroupBox(title)
+        if tooltip:
+            box.setToolTip(tooltip)
+        layout = QFormLayout(box)
+        layout.setFieldGrowthPolicy(QFormLayout.FieldGrowthPolicy.AllNonFixedFieldsGrow)
+        self.inputs.addWidget(box)
+        return layout
+
+    def collect(self, collector: Callable[[], Any]) -> Any | None:
+        """Run ``collector`` (which reads and checks inputs); on a problem show it, return None."""
+        try:
+            return collector()
+        except LageshInputError as exc:
+            if isinstance(exc, FieldError):
+                for f in exc.fields:
+                    f.setFocus()
+                    break
+            self.show_problem(str(exc))
+            return None
+
+    def start(self, gen_func: Callable[..., Any], *args: Any, label: str,
+              on_done: Callable[[Any], None], **kwargs: Any) -> None:
+        """Start a task on this tab's runner (superseding any running one)."""
+        self.message.clear()
+        self.runner.start(gen_func, *args, label=label, on_done=on_done, **kwargs)
+
+    def shutdown(self, msecs: int = 10000) -> bool:
+        return self.runner.shutdown(msecs)
+
+
+class OperatingPoint:
+    """Fields for the parameters a tab lets you set locally (default e, V, Fz).
+
+    They start from the Parameters tab and follow every change made there;
+    editing them here changes only this tab. All other parameters come from
+    the Parameters tab.
+    """
+
+    NAMES: ClassVar[tuple[str, ...]] = ("e", "V", "Fz")
+    TOOLTIP = ("These values start from the Parameters tab and follow its changes; "
+               "editing them here changes this tab only. All other parameters are "
+               "taken from the Parameters tab.")
+
+    def __init__(self, form: Form, session: Session, layout: QFormLayout,
+                 names: Iterable[str] = NAMES) -> None:
+        self.form = form
+        self.session = session
+        self.names = tuple(names)
+        self.fields: dict[str, NumberField] = {}
+        for name in self.names:
+            f = form.number(name, parameter_spec(name), default=lambda n=name: session.value(n))
+            self.fields[name] = f
+            layout.addRow(field_label(name), f)
+        session.parameterChanged.connect(self._follow)
+
+    def _follow(self, name: str, value: float) -> None:
+        if name in self.fields:
+            self.fields[name].set_value(value)
+
+    def values(self) -> dict[str, float]:
+        """The local values (raises :class:`FieldError` if any is invalid)."""
+        return self.form.values(self.names)
+
+    def set_values(self, values: Mapping[str, float]) -> None:
+        for name, v in values.items():
+            if name in self.fields:
+                self.fields[name].set_value(v)
+
+    def parameters(self, model: str) -> Any:
+        """Session parameters for ``model`` with this tab's local values applied."""
+        local = self.values()
+        return self.session.parameters(model, exclude=local).replace(**local)
