@@ -449,29 +449,32 @@ def _fmt(x: float) -> str:
 def describe_unstable_intervals(result: CriticalValues) -> str:
     """One sentence an engineer reads at a glance, e.g.
 
-    "Shimmies between V = 87.61 and 120.7 m/s (onset at 55.23 Hz); stable elsewhere
-    from 1 to 200 m/s."
+    "Shimmies between V = 87.67 and 120.7 m/s (55.1–56.4 Hz); stable elsewhere in 1–200 m/s."
+
+    Each unstable stretch is called "shimmies" when a Hopf crossing bounds
+    it and "diverges" when only divergence crossings do.
     """
     n, u = result.name, result.unit
     if not result.unstable_intervals:
-        return f"Stable for all {n} from {_fmt(result.lo)} to {_fmt(result.hi)} {u}."
+        return f"Stable for all {n} from {result.lo:g} to {result.hi:g} {u}."
     parts = []
     for lo, hi in result.unstable_intervals:
+        ends = [c for c in result.crossings if c.value in (lo, hi)]
+        hopf = [c.frequency_hz for c in ends if c.kind == "hopf"]
+        verb = "shimmies" if hopf or not ends else "diverges"
         if lo == result.lo and hi == result.hi:
-            return f"Shimmies for all {n} from {_fmt(lo)} to {_fmt(hi)} {u}."
-        if lo == result.lo:
-            parts.append(f"up to {n} = {_fmt(hi)} {u}")
+            where = f"for all {n} from {lo:g} to {hi:g} {u}"
+        elif lo == result.lo:
+            where = f"up to {n} = {_fmt(hi)} {u}"
         elif hi == result.hi:
-            parts.append(f"from {n} = {_fmt(lo)} {u} upwards")
+            where = f"from {n} = {_fmt(lo)} {u} upwards"
         else:
-            parts.append(f"between {n} = {_fmt(lo)} and {_fmt(hi)} {u}")
-    hopf = [c.frequency_hz for c in result.crossings if c.kind == "hopf"]
-    freq = ""
-    if hopf:
-        fr = sorted(hopf)
-        freq = (f" (shimmy at {fr[0]:.1f} Hz)" if fr[-1] - fr[0] < 0.05
-                else f" (shimmy at {fr[0]:.1f}–{fr[-1]:.1f} Hz)")
-    divergence = any(c.kind == "divergence" for c in result.crossings)
-    kind = "diverges or shimmies" if divergence and hopf else ("diverges" if divergence else "shimmies")
-    return (f"{kind.capitalize()} " + "; ".join(parts) + freq
-            + f"; stable elsewhere in {_fmt(result.lo)}–{_fmt(result.hi)} {u}.")
+            where = f"between {n} = {_fmt(lo)} and {_fmt(hi)} {u}"
+        if hopf:
+            f0, f1 = min(hopf), max(hopf)
+            where += f" ({f0:.1f} Hz)" if f1 - f0 < 0.05 else f" ({f0:.1f}–{f1:.1f} Hz)"
+        parts.append(f"{verb} {where}")
+    text = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
+    if result.unstable_intervals == ((result.lo, result.hi),):
+        return text[0].upper() + text[1:] + "."
+    return text[0].upper() + text[1:] + f"; stable elsewhere in {result.lo:g}–{result.hi:g} {u}."

@@ -36,14 +36,21 @@ from lagesh.plotting import (
 
 def map_command(args: argparse.Namespace) -> int:
     if getattr(args, "controller", None): return envelope_map_command(args)
+    from lagesh.analysis.boundary import map_boundary
+    from lagesh.plotting.beyond import draw_boundaries
+
     params = parameters_from(args)
     result = stability_map(args.model, params, GridAxis.parse(args.x), GridAxis.parse(args.y),
                            args.method)
+    # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
+    boundary = map_boundary(result) if args.png or args.json else None
     if args.csv:
         write_map_csv(args.csv, result)
     if args.png:
         fig = new_figure(8, 6)
-        draw_stability_map(fig.add_subplot(), result)
+        ax = fig.add_subplot()
+        draw_stability_map(ax, result)
+        draw_boundaries(ax, boundary)
         save_figure(fig, args.png)
     if args.json:
         emit_json({
@@ -51,7 +58,7 @@ def map_command(args: argparse.Namespace) -> int:
             "x": {"name": result.x.name, "min": result.x.lo, "max": result.x.hi, "n": result.x.n},
             "y": {"name": result.y.name, "min": result.y.lo, "max": result.y.hi, "n": result.y.n},
             "n_points": result.n_points, "stable_percent": result.stable_percent,
-            "fixed": result.fixed,
+            "fixed": result.fixed, "boundary": boundary.summary(),
         })
     else:
         print(f"{result.model} {result.method} map {result.x.text()} × {result.y.text()}: "

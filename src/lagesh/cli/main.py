@@ -11,12 +11,12 @@ import sys
 from collections.abc import Sequence
 
 from lagesh import __version__
-from lagesh.cli import commands, controllers
+from lagesh.cli import beyond, commands, controllers
 from lagesh.cli.common import Parser
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
-COMMAND_MODULES = [commands, controllers]
+COMMAND_MODULES = [commands, controllers, beyond]
 
 
 def build_parser() -> Parser:
