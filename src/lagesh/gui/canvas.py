@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg, NavigationToolbar2QT
 from matplotlib.figure import Figure
@@ -33,7 +33,7 @@ _FORMAT_FILTERS = {
 class NavigationToolbar(NavigationToolbar2QT):
     """matplotlib's toolbar without its save button (the panel offers exports instead)."""
 
-    toolitems = [t for t in NavigationToolbar2QT.toolitems if t[0] != "Save"]
+    toolitems: ClassVar[list[tuple]] = [t for t in NavigationToolbar2QT.toolitems if t[0] != "Save"]
 
 
 class PlotPanel(QWidget):
@@ -129,7 +129,7 @@ class PlotPanel(QWidget):
     def _report(self, action: Callable[[str], None], path: str) -> None:
         try:
             action(path)
-        except Exception as exc:  # the owning tab shows it to the user
+        except Exception as exc:  # noqa: BLE001 — the owning tab shows it to the user
             self.exportFailed.emit(exc)
 
     def _sync_actions(self) -> None:

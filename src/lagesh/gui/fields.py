@@ -79,10 +79,11 @@ def parameter_spec(name: str) -> NumberSpec:
 
 
 def format_number(value: float, integer: bool = False) -> str:
-    """Locale-independent text of ``value`` (12 significant digits)."""
+    """Locale-independent text of ``value`` that parses back to exactly the same float."""
     if integer:
         return str(int(value))
-    return format(float(value), ".12g")
+    text = repr(float(value))  # the shortest exact round trip
+    return text[:-2] if text.endswith(".0") else text
 
 
 def parse_number(text: str, integer: bool = False) -> float | int | None:

@@ -298,7 +298,8 @@ class MainWindow(QMainWindow):
 
     def shutdown(self, msecs: int = 10000) -> bool:
         """Stop every tab's computations and wait for their threads."""
-        return all([tab.shutdown(msecs) for tab in self.tabs])
+        done = [tab.shutdown(msecs) for tab in self.tabs]  # every tab, even if one times out
+        return all(done)
 
     def closeEvent(self, event: QCloseEvent) -> None:
         if not self.confirm_discard("close"):

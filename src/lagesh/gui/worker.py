@@ -117,7 +117,8 @@ class TaskRunner(QObject):
             raise RuntimeError("this runner has been shut down")
         was_busy = self.busy
         self._drop_current()
-        make = thread_worker(gen_func, start_thread=False, ignore_errors=True)
+        make = thread_worker(gen_func, start_thread=False, ignore_errors=True,
+                             worker_class=GeneratorWorker)  # TypeError for a plain function
         worker = make(*args, **kwargs)
         task = _Task(self, worker, label, on_done)
         self._current = task
@@ -166,7 +167,7 @@ class TaskRunner(QObject):
         self._current = None
         try:
             task.on_done(value)
-        except Exception as exc:  # a drawing or reporting bug must still reach the user
+        except Exception as exc:  # noqa: BLE001 — a drawing bug must still reach the user
             self.failed.emit(exc)
         else:
             self.succeeded.emit(task.label)
@@ -230,7 +231,7 @@ class ProgressPanel(QWidget):
     def _on_progress(self, fraction: float) -> None:
         if 0.0 < fraction < 1.0:
             self.bar.setRange(0, 1000)
-            self.bar.setValue(int(round(1000 * fraction)))
+            self.bar.setValue(round(1000 * fraction))
             self.label.setText(f"{self.runner.current_label}… {100 * fraction:.0f} %")
 
     def _on_busy(self, busy: bool) -> None:

@@ -81,7 +81,9 @@ class Tab(QWidget):
         self.message.setWordWrap(True)
         self.message.setStyleSheet(PROBLEM_STYLE)
         self.message.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        # After every edit the message shows the first invalid field's problem (or nothing).
         self.form.validityChanged.connect(self._show_field_problems)
+        self.form.changed.connect(self._show_field_problems)
 
     # -- project file ----------------------------------------------------------
     def settings(self) -> dict[str, Any]:

@@ -18,15 +18,20 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QStackedWidget, QWidget
 
-from lagesh.analysis.control import MARKET_MOMENT, ControlledResponse, controlled_response
+from lagesh.analysis.control import (
+    MARKET_MOMENT,
+    ControlledResponse,
+    ControllerSettings,
+    controlled_response,
+    design_controller,
+)
 from lagesh.export import write_table
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.gui.tabs.controller_types import (
     CONTROLLER_BY_KEY,
     CONTROLLER_TYPES,
-    STATE_INFO,
     ControllerEditor,
-    gain_unit,
+    gain_text,
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, T_END_SPEC
 from lagesh.gui.worker import one_step
@@ -90,18 +95,16 @@ VIEW_BY_KEY = {v.key: v for v in CONTROLLER_VIEWS}
 class ControllerRequest:
     """Everything one design-and-simulate needs (equal requests share one result)."""
 
-    controller: str
+    controller: ControllerSettings
     model: str
     params: GearParameters
-    inputs: tuple[tuple[str, Any], ...]
     psi0: float
     t_end: float
 
 
 def design_and_respond(req: ControllerRequest) -> ControlledResponse:
     """Worker task body: design the controller, then run the open and closed loop."""
-    ctype = CONTROLLER_BY_KEY[req.controller]
-    design = ctype.design(req.model, req.params, **dict(req.inputs))
+    design = design_controller(req.model, req.params, req.controller)
     return controlled_response(design, psi0=req.psi0, t_end=req.t_end)
 
 
@@ -179,10 +182,9 @@ class ControllerTab(AnalysisTab):
 
     def request(self) -> ControllerRequest:
         v = self.form.values(["psi0", "t_end"])
-        inputs = self.editor.inputs()
+        controller = self.editor.controller_settings()
         params = self.point.parameters(self.model)
-        return ControllerRequest(self.type_field.value(), self.model, params,
-                                 tuple(sorted(inputs.items())), v["psi0"], v["t_end"])
+        return ControllerRequest(controller, self.model, params, v["psi0"], v["t_end"])
 
     def show_view(self, key: str) -> None:
         """Design (if the inputs changed) and draw the view ``key`` ("start", "roots", "moment")."""
@@ -193,7 +195,7 @@ class ControllerTab(AnalysisTab):
         if self._cached is not None and self._cached[0] == req:
             self._draw(view, self._cached[1])
             return
-        ctype = CONTROLLER_BY_KEY[req.controller]
+        ctype = CONTROLLER_BY_KEY[req.controller.kind]
         self.start(one_step, design_and_respond, req, label=f"{ctype.label} design and simulation",
                    on_done=lambda resp: self._on_response(req, view, resp))
 
@@ -208,15 +210,14 @@ class ControllerTab(AnalysisTab):
         self.plot.draw(lambda fig: view.draw(fig, resp),
                        lambda path: write_table(path, header, columns))
         d = resp.design
-        states = resp.closed_loop.state_names
-        gains = ", ".join(f"{STATE_INFO[s][0]}: {k:.5g} {gain_unit(s)}" for s, k in zip(states, d.gain))
+        gains = ", ".join(gain_text(s, k) for s, k in zip(d.state_names, d.gain))
         self.gain_label.setText(f"<b>Gain K</b> (M = −K·x) — {gains}")
         ol = "stable" if d.open_loop_stable else "unstable"
         cl_colour = "#1b5e20" if d.closed_loop_stable else "#b71c1c"
         cl = "stable" if d.closed_loop_stable else "UNSTABLE"
         within = "within" if resp.peak_moment <= MARKET_MOMENT else "ABOVE"
         self.summary.setText(
-            f"<b>{MODEL_TITLES[d.model]}, {d.kind.upper()}:</b> open loop {ol} "
+            f"<b>{MODEL_TITLES[d.model]}, {d.label}:</b> open loop {ol} "
             f"(largest real part {d.open_loop_poles.real.max():+.4g} 1/s), closed loop "
             f"<span style='color:{cl_colour}'><b>{cl}</b></span> "
             f"(largest real part {d.closed_loop_poles.real.max():+.4g} 1/s). "

@@ -1,29 +1,24 @@
 """Controller types offered by the controller tabs.
 
-Each :class:`ControllerType` couples an editor (its input fields, on a
-sub-form of the tab so they are validated and saved like every other input)
-with a pure design function that runs in the worker thread and returns a
-:class:`~lagesh.analysis.control.StateFeedbackDesign`. Only types that work
-are listed in :data:`CONTROLLER_TYPES`; adding one is adding an entry here.
+Each :class:`ControllerType` names a core controller kind and its editor:
+the input fields (on a sub-form of the tab, so they are validated and saved
+like every other input) that produce the core's
+:class:`~lagesh.analysis.control.ControllerSettings`. The design itself is
+:func:`lagesh.analysis.control.design_controller`, run in the worker thread.
+Only types with an editor here are offered; adding one (pole placement, PID)
+is an editor class and an entry in :data:`CONTROLLER_TYPES`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 from PySide6.QtWidgets import QFormLayout, QLabel, QWidget
 
-from lagesh.analysis.control import (
-    DEFAULT_Q,
-    DEFAULT_R,
-    StateFeedbackDesign,
-    check_weights,
-    design_lqr,
-)
+from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, ControllerSettings, check_weights
 from lagesh.gui.fields import Form, NumberSpec
-from lagesh.models import STATE_NAMES, GearParameters
+from lagesh.models import STATE_NAMES
 
 #: On-screen symbol, meaning and unit of each state.
 STATE_INFO: dict[str, tuple[str, str, str]] = {
@@ -35,10 +30,13 @@ STATE_INFO: dict[str, tuple[str, str, str]] = {
 }
 
 
-def gain_unit(state: str) -> str:
-    """Unit of the feedback gain on ``state`` (moment per state unit)."""
-    unit = STATE_INFO[state][2]
-    return {"rad": "Nm/rad", "rad/s": "Nm s/rad", "m": "Nm/m"}[unit]
+def gain_text(state: str, gain: float) -> str:
+    """``"ψ: 3410 Nm/rad"`` — a feedback gain with the unit of moment per state unit."""
+    if state not in STATE_INFO:  # a controller's own state
+        return f"{state}: {gain:.5g}"
+    symbol, _, unit = STATE_INFO[state]
+    per = {"rad": "Nm/rad", "rad/s": "Nm s/rad", "m": "Nm/m"}[unit]
+    return f"{symbol}: {gain:.5g} {per}"
 
 
 class ControllerEditor(QWidget):
@@ -51,7 +49,7 @@ class ControllerEditor(QWidget):
         self.rows = QFormLayout(self)
         self.rows.setContentsMargins(0, 0, 0, 0)
 
-    def inputs(self) -> dict[str, Any]:
+    def controller_settings(self) -> ControllerSettings:
         """The design inputs, checked (raises :class:`~lagesh.gui.fields.FieldError`)."""
         raise NotImplementedError
 
@@ -88,25 +86,19 @@ class LqrEditor(ControllerEditor):
         r_label.setToolTip(r_spec.tooltip)
         self.rows.addRow(r_label, form["R"])
 
-    def inputs(self) -> dict[str, Any]:
+    def controller_settings(self) -> ControllerSettings:
         v = self.form.values(self.q_keys + ["R"])
-        return {"q": tuple(v[k] for k in self.q_keys), "r": v["R"]}
-
-
-def lqr_design(model: str, params: GearParameters, *, q: tuple[float, ...], r: float
-               ) -> StateFeedbackDesign:
-    return design_lqr(model, params, q, r)
+        return ControllerSettings("lqr", q=tuple(v[k] for k in self.q_keys), r=v["R"])
 
 
 @dataclass(frozen=True)
 class ControllerType:
-    """A controller a tab can design: its editor and its (pure) design function."""
+    """A controller a tab can design: the core's kind and the editor of its inputs."""
 
-    key: str
+    key: str  #: the core's ``ControllerSettings.kind``
     label: str
     description: str
     editor: Callable[[Form, str], ControllerEditor]
-    design: Callable[..., StateFeedbackDesign]  #: design(model, params, **editor.inputs())
 
 
 CONTROLLER_TYPES: tuple[ControllerType, ...] = (
@@ -114,7 +106,7 @@ CONTROLLER_TYPES: tuple[ControllerType, ...] = (
         "lqr", "LQR",
         "Linear-quadratic regulator: state feedback M = −K·x with K = R⁻¹BᵀP from the "
         "continuous algebraic Riccati equation (the thesis's controller).",
-        LqrEditor, lqr_design,
+        LqrEditor,
     ),
 )
 CONTROLLER_BY_KEY = {c.key: c for c in CONTROLLER_TYPES}

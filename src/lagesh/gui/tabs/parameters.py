@@ -18,7 +18,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.errors import ProjectFileError
+from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import NumberField, parameter_spec, parse_number
 from lagesh.gui.tabs.base import MODEL_TOOLTIP, Tab, TabContext, model_options
 from lagesh.models import PARAMETER_SPECS, GearParameters, derived_K, model_parameters
@@ -130,7 +130,7 @@ class ParametersTab(Tab):
     def derive_k(self) -> None:
         try:
             values = self.form.values(["a", "C_f_alpha", "Fz"])
-        except Exception as exc:
+        except LageshInputError as exc:
             self.report(exc)
             return
         k = float(derived_K(values["a"], values["C_f_alpha"], values["Fz"]))
@@ -152,7 +152,7 @@ class ParametersTab(Tab):
         if "model" in doc:
             try:
                 self.model_field.check_value(doc["model"])
-            except Exception as exc:
+            except LageshInputError as exc:
                 raise ProjectFileError(f"{where}.model: {exc}") from None
             out["model"] = doc["model"]
         return out

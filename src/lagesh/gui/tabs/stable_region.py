@@ -278,7 +278,7 @@ class StableRegionTab(AnalysisTab):
             return
         try:
             self.pick(float(event.xdata), float(event.ydata))
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 — a matplotlib callback: report, don't lose it
             self.report(exc)
 
     def pick(self, x: float, y: float) -> PickedPoint:

@@ -1,0 +1,101 @@
+"""Fixtures for the GUI tests: an isolated QSettings, a main window, no blocking dialogs."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import pytest
+from PySide6.QtCore import QCoreApplication, QPoint, QSettings, Qt, QThreadPool
+from PySide6.QtWidgets import QFileDialog, QLineEdit, QMessageBox, QPushButton
+
+from lagesh.gui import MainWindow, create_main_window
+from lagesh.gui.tabs import AnalysisTab
+
+RESULT_TIMEOUT_MS = 60_000
+
+
+@pytest.fixture(autouse=True)
+def isolated_qsettings(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Every test gets its own, empty QSettings store (never the user's)."""
+    folder = tmp_path_factory.mktemp("qsettings")
+    QSettings.setDefaultFormat(QSettings.Format.IniFormat)
+    QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope, str(folder))
+    QSettings.setPath(QSettings.Format.NativeFormat, QSettings.Scope.UserScope, str(folder))
+    QCoreApplication.setOrganizationName("LaGeSh-tests")
+    QCoreApplication.setApplicationName("LaGeSh-tests")
+    yield
+
+
+@dataclass
+class Dialogs:
+    """Records the unsaved-changes prompts and answers them."""
+
+    answer: QMessageBox.StandardButton = QMessageBox.StandardButton.Discard
+    questions: list[str] = field(default_factory=list)
+    save_path: str = ""
+    open_path: str = ""
+
+
+@pytest.fixture(autouse=True)
+def dialogs(monkeypatch: pytest.MonkeyPatch) -> Dialogs:
+    """Replace the blocking dialogs: a test that meets an unexpected one fails instead of hanging."""
+    d = Dialogs()
+
+    def question(_parent, _title, text, *_args, **_kwargs):  # type: ignore[no-untyped-def]
+        d.questions.append(text)
+        return d.answer
+
+    def save_name(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        assert d.save_path, "unexpected save dialog"
+        return d.save_path, ""
+
+    def open_name(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        assert d.open_path, "unexpected open dialog"
+        return d.open_path, ""
+
+    monkeypatch.setattr(QMessageBox, "question", staticmethod(question))
+    monkeypatch.setattr(QFileDialog, "getSaveFileName", staticmethod(save_name))
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", staticmethod(open_name))
+    return d
+
+
+@pytest.fixture
+def window(qtbot, dialogs: Dialogs) -> Iterator[MainWindow]:  # type: ignore[no-untyped-def]
+    win = create_main_window()
+    qtbot.addWidget(win)
+    win.show()
+    qtbot.waitExposed(win)
+    yield win
+    assert win.shutdown(20_000), "worker threads did not end"
+    assert QThreadPool.globalInstance().waitForDone(20_000)
+    failures = win.feedback.failures()
+    assert not failures, f"unexpected errors reached the user: {failures}"
+
+
+def type_into(qtbot, field: QLineEdit, text: str) -> None:  # type: ignore[no-untyped-def]
+    """Replace a field's text the way a user does: select all, delete, type."""
+    field.setFocus()
+    field.selectAll()
+    qtbot.keyClick(field, Qt.Key.Key_Backspace)
+    if text:
+        qtbot.keyClicks(field, text)
+
+
+def press(qtbot, tab: AnalysisTab, button: QPushButton, timeout: int = RESULT_TIMEOUT_MS):  # type: ignore[no-untyped-def]
+    """Click ``button`` and wait until ``tab`` shows its result; returns that result."""
+    with qtbot.waitSignal(tab.resultShown, timeout=timeout) as blocker:
+        qtbot.mouseClick(button, Qt.MouseButton.LeftButton)
+    return blocker.args[0]
+
+
+def click_data_point(qtbot, tab: AnalysisTab, x: float, y: float) -> None:  # type: ignore[no-untyped-def]
+    """Click the tab's first axes at data coordinates (x, y), as a user would."""
+    canvas = tab.plot.canvas
+    canvas.draw()  # layout final, transforms current
+    ax = tab.plot.figure.axes[0]
+    px, py = ax.transData.transform((x, y))
+    dpr = canvas.device_pixel_ratio
+    height = tab.plot.figure.bbox.height
+    pos = QPoint(round(px / dpr), round((height - py) / dpr))
+    qtbot.mouseClick(canvas, Qt.MouseButton.LeftButton, pos=pos)

@@ -1,0 +1,310 @@
+"""Stable Region tab: maps on the defaults, clicking a point, validation, cancel, superseding."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from matplotlib.collections import QuadMesh
+from matplotlib.colors import to_rgba
+from PySide6.QtCore import Qt, QThreadPool, QTimer
+
+from lagesh.analysis import maps
+from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.gui.tabs import stable_region
+from lagesh.models import GearParameters
+from tests.gui.conftest import click_data_point, press, type_into
+
+REFERENCE_SHARE = 87.09  # DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000
+
+
+@pytest.fixture
+def region(window):
+    tab = window.tab("stable_region")
+    window.tab_widget.setCurrentWidget(tab)
+    return tab
+
+
+def set_fz(qtbot, window, value: str) -> None:
+    type_into(qtbot, window.tab("parameters").fields["Fz"], value)
+
+
+def test_defaults_are_the_thesis_ranges_and_cli_resolution(region):
+    f = region.form
+    assert region.plane_field.value() == "V-e"
+    assert (f.value("e_min"), f.value("e_max"), f.value("e_n")) == (-0.1, 0.4, 501)
+    assert (f.value("V_min"), f.value("V_max"), f.value("V_n")) == (1.0, 200.0, 400)
+    assert (f.value("Fz_min"), f.value("Fz_max")) == (0.0, 50000.0)
+    assert "501 × 400 = 200,400 points" in region.points_label.text()
+
+
+@pytest.mark.parametrize("button", ["eigen_button", "routh_button"])
+def test_reference_map_at_fz_10000(qtbot, window, region, button):
+    set_fz(qtbot, window, "10000")
+    result = press(qtbot, region, getattr(region, button))
+    assert result.stable_percent == pytest.approx(REFERENCE_SHARE, abs=0.2)
+    assert result.method == ("eigen" if button == "eigen_button" else "routh")
+    assert result.fixed["Fz"] == 10000.0 and result.fixed["k_psi"] == 100000.0
+    # What was drawn: one map axes with labelled axes, legend, share and fixed values.
+    (ax,) = region.plot.figure.axes
+    assert ax.get_xlabel() == "caster length (trail) e (m)"
+    assert ax.get_ylabel() == "aircraft (rolling) speed V (m/s)"
+    meshes = [c for c in ax.collections if isinstance(c, QuadMesh)]
+    assert len(meshes) == 1
+    assert meshes[0].get_array().shape == (400, 501)
+    legend = ax.get_legend()
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert labels == ["stable", "unstable (shimmy)"]
+    colours = [to_rgba(h.get_facecolor()) for h in legend.legend_handles]
+    assert colours[0] != colours[1]
+    assert f"stable {result.stable_percent:.2f} %" in ax.get_title()
+    assert "Fz = 10000 N" in ax.get_title()
+    assert f"{result.stable_percent:.2f} %" in region.summary.text()
+    assert region.plot.has_plot
+
+
+def test_both_methods_agree_off_the_boundary(qtbot, window, region):
+    set_fz(qtbot, window, "10000")
+    eig = press(qtbot, region, region.eigen_button)
+    rh = press(qtbot, region, region.routh_button)
+    differ = np.count_nonzero(eig.stable != rh.stable)
+    assert differ <= 0.001 * eig.n_points
+
+
+def test_v_fz_plane_matches_the_core(qtbot, region):
+    region.plane_field.set_value("V-Fz")
+    assert region.form["Fz_min"].isVisible() and not region.form["e_min"].isVisible()
+    result = press(qtbot, region, region.routh_button)
+    expected = stability_map("1dof", GearParameters(), GridAxis("Fz", 0, 50000, 501),
+                             GridAxis("V", 1, 200, 400), "routh")
+    np.testing.assert_array_equal(result.stable, expected.stable)
+    assert 0 < result.stable_percent < 100
+    ax = region.plot.figure.axes[0]
+    assert ax.get_xlabel() == "vertical (normal) tyre force Fz (N)"
+    assert "e = 0.05 m" in ax.get_title()
+
+
+def test_2dof_map_follows_the_model_selector(qtbot, region):
+    region.model_field.set_value("2dof")
+    result = press(qtbot, region, region.routh_button)
+    assert result.model == "2dof"
+    assert "2-DOF" in region.plot.figure.axes[0].get_title()
+    assert "lg = 2.5 m" in region.plot.figure.axes[0].get_title()
+
+
+def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region):
+    press(qtbot, region, region.eigen_button)
+    # DESIGN.md §3: e = 0.1325 m is unstable at V = 120 m/s and stable at 85 m/s.
+    click_data_point(qtbot, region, 0.1325, 85.0)
+    picked = region.picked
+    assert picked is not None and picked.stability.stable
+    assert picked.values["e"] == pytest.approx(0.1325, abs=0.001)
+    assert picked.values["V"] == pytest.approx(85.0, abs=0.5)
+    assert "stable" in region.point_label.text() and "unstable" not in region.point_label.text()
+    click_data_point(qtbot, region, 0.1325, 120.0)
+    assert not region.picked.stability.stable
+    assert "unstable" in region.point_label.text()
+    assert not region.picked.grid_stable  # the map agrees at that cell
+    markers = [ln for ln in region.plot.figure.axes[0].lines if ln.get_label() == "_picked point"]
+    assert len(markers) == 1  # the old marker was replaced
+
+    qtbot.mouseClick(region.to_stability_button, Qt.MouseButton.LeftButton)
+    stability = window.tab("stability")
+    assert window.tab_widget.currentWidget() is stability
+    assert stability.form.value("e") == region.picked.values["e"]
+    assert stability.form.value("V") == region.picked.values["V"]
+    run = press(qtbot, stability, stability.run_button)
+    assert not run.stability.stable
+    assert run.stability.max_real == pytest.approx(region.picked.stability.max_real)
+
+
+def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region):
+    region.model_field.set_value("2dof")
+    press(qtbot, region, region.routh_button)
+    click_data_point(qtbot, region, 0.2, 150.0)
+    qtbot.mouseClick(region.to_controller_button, Qt.MouseButton.LeftButton)
+    tab = window.tab("controller_2dof")
+    assert window.tab_widget.currentWidget() is tab
+    assert tab.form.value("e") == region.picked.values["e"]
+
+
+@pytest.mark.parametrize(
+    ("key", "text", "allowed"),
+    [
+        ("e_min", "abc", "is not a number"),
+        ("e_max", "1,5", "is not a number"),
+        ("V_min", "0", "allowed: a value > 0"),
+        ("e_n", "1", "allowed: a whole number ≥ 2"),
+        ("V_n", "2.5", "is not a whole number"),
+    ],
+)
+def test_bad_range_fields_are_marked_and_nothing_runs(qtbot, region, key, text, allowed):
+    field = region.form[key]
+    type_into(qtbot, field, text)
+    assert field.property("invalid") is True
+    assert allowed in field.error()
+    assert allowed in region.message.text()
+    assert allowed in field.toolTip()
+    qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
+    assert not region.runner.busy and region.result is None
+    assert not region.plot.has_plot
+    # Fixing it clears the mark and the message.
+    type_into(qtbot, field, str(region.form._defaults[key]))
+    assert field.property("invalid") is False and region.message.text() == ""
+
+
+def test_min_not_below_max_marks_both_ends(qtbot, region):
+    type_into(qtbot, region.form["e_min"], "0.5")
+    qtbot.mouseClick(region.routh_button, Qt.MouseButton.LeftButton)
+    assert not region.runner.busy and region.result is None
+    for key in ("e_min", "e_max"):
+        assert region.form[key].property("invalid") is True
+    assert "MIN < MAX" in region.message.text()
+    type_into(qtbot, region.form["e_min"], "-0.1")
+    assert region.form["e_max"].property("invalid") is False
+
+
+def test_too_large_grid_is_refused_with_the_limit(qtbot, region):
+    type_into(qtbot, region.form["e_n"], "10000")
+    type_into(qtbot, region.form["V_n"], "10000")
+    qtbot.mouseClick(region.routh_button, Qt.MouseButton.LeftButton)
+    assert not region.runner.busy
+    assert f"{maps.MAX_MAP_POINTS:,}" in region.message.text()
+    assert region.form["e_n"].property("invalid") is True
+
+
+def test_invalid_parameter_blocks_the_map(qtbot, window, region):
+    type_into(qtbot, window.tab("parameters").fields["k_psi"], "stiff")
+    qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
+    assert not region.runner.busy and region.result is None
+    assert "k_psi" in region.message.text() and "Parameters tab" in region.message.text()
+
+
+def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs):
+    press(qtbot, region, region.routh_button)
+    for suffix, magic in (("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")):
+        path = tmp_path / f"map.{suffix}"
+        region.plot.export_figure(path)
+        assert path.read_bytes().startswith(magic)
+    dialogs.save_path = str(tmp_path / "points")  # no suffix: ".csv" is added
+    region.plot.export_data_action.trigger()
+    lines = (tmp_path / "points.csv").read_text().splitlines()
+    assert lines[0] == "e,V,stable,unstable_roots"
+    assert len(lines) == 1 + 501 * 400
+
+
+def test_export_to_bad_format_is_reported(qtbot, region, tmp_path, dialogs):
+    press(qtbot, region, region.routh_button)
+    dialogs.save_path = str(tmp_path / "map.bmp")
+    region.plot.export_figure_action.trigger()
+    assert "unknown figure format" in region.message.text()
+
+
+# -- running work: cancel, supersede, responsiveness ------------------------------
+
+
+class Gate:
+    """Wraps the core's map generator: records its yields and can hold it after the first."""
+
+    def __init__(self, hold_method: str | None = None) -> None:
+        self.release = threading.Event()
+        self.hold_method = hold_method
+        self.yields: list[float] = []
+        self.completed: list[str] = []
+
+    def run(self, model, params, x, y, method):  # type: ignore[no-untyped-def]
+        gen = maps.iter_stability_map(model, params, x, y, method)
+        first = True
+        while True:
+            try:
+                value = next(gen)
+            except StopIteration as stop:
+                self.completed.append(method)
+                return stop.value
+            self.yields.append(value)
+            yield value
+            if first and method == self.hold_method:
+                first = False
+                assert self.release.wait(30), "the test never released the worker"
+
+
+@pytest.fixture
+def two_pool_threads():
+    """A held worker and a new one must run side by side (one core: one pool thread)."""
+    pool = QThreadPool.globalInstance()
+    before = pool.maxThreadCount()
+    pool.setMaxThreadCount(max(2, before))
+    yield
+    pool.setMaxThreadCount(before)
+
+
+def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region):
+    gate = Gate(hold_method="eigen")
+    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    type_into(qtbot, region.form["e_n"], "1000")
+    type_into(qtbot, region.form["V_n"], "1000")  # eigen: 8 chunks
+    with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
+        qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
+    assert region.runner.busy and region.progress.cancel_button.isEnabled()
+    assert 0 < region.progress.bar.value() < 1000
+    with qtbot.waitSignal(region.runner.cancelled, timeout=5000):
+        qtbot.mouseClick(region.progress.cancel_button, Qt.MouseButton.LeftButton)
+    assert not region.runner.busy  # idle at once for the user
+    assert region.progress.label.text() == "Ready"
+    gate.release.set()
+    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.wait(50)  # let any stray queued signal arrive (there must be none)
+    assert gate.completed == []  # the generator was abandoned, not run to the end
+    assert len(gate.yields) == 2  # it ran exactly one more chunk after the cancel request
+    assert region.result is None and not region.plot.has_plot
+
+
+def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, two_pool_threads):
+    gate = Gate(hold_method="eigen")
+    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    type_into(qtbot, region.form["e_n"], "1000")
+    type_into(qtbot, region.form["V_n"], "1000")
+    with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
+        qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
+    # The user changes the resolution and asks for a Routh–Hurwitz map instead.
+    type_into(qtbot, region.form["e_n"], "101")
+    type_into(qtbot, region.form["V_n"], "80")
+    shown = []
+    region.resultShown.connect(shown.append)
+    result = press(qtbot, region, region.routh_button)
+    assert result.method == "routh" and result.n_points == 101 * 80
+    gate.release.set()
+    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.wait(50)
+    assert shown == [result]  # the old map never reached the screen
+    assert region.result is result
+    assert gate.completed == ["routh"]
+    assert region.plot.figure.axes[0].collections[0].get_array().shape == (80, 101)
+
+
+def test_window_stays_responsive_during_a_million_point_map(qtbot, window, region):
+    # The eigenvalue method on the 2-DOF model is the slowest map there is (seconds).
+    region.model_field.set_value("2dof")
+    type_into(qtbot, region.form["e_n"], "1000")
+    type_into(qtbot, region.form["V_n"], "1000")
+    ticks: list[float] = []
+    timer = QTimer()
+    timer.setInterval(10)
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    done: list[float] = []  # when the last chunk's progress arrived (before any drawing)
+    region.runner.progressed.connect(lambda f: done.append(time.perf_counter()) if f >= 1 else None)
+    timer.start()
+    start = time.perf_counter()
+    with qtbot.waitSignal(region.resultShown, timeout=120_000):
+        qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
+    timer.stop()
+    during = [t for t in ticks if t <= done[0]]
+    computing = done[0] - start
+    assert computing > 0.5, "the map was too quick to tell anything about responsiveness"
+    gaps = np.diff([start, *during])
+    # On the GUI thread the loop would stall for the whole computation.
+    assert gaps.max() < 0.25, f"event loop stalled {gaps.max():.3f} s during a {computing:.1f} s map"
+    assert len(during) > computing / 0.25
+    assert region.result.n_points == 1_000_000
