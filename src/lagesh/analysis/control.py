@@ -472,7 +472,9 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
     ψ̇_f = (ψ − ψ_f)/tf = s/(tf·s + 1)·ψ and
     M = −[(kp + kd/tf)·ψ + ki·∫ψ − (kd/tf)·ψ_f]. The filter starts at rest on
     the initial angle (ψ_f(0) = ψ(0)), the integral at 0, so the start
-    carries no derivative kick.
+    carries no derivative kick. A state whose gain is zero is left out
+    (ki = 0: no integrator, kd = 0: no filter): it would only add a pole
+    the loop cannot move (at 0 for the integrator).
     """
     for name, v in (("kp", kp), ("ki", ki), ("kd", kd)):
         if not np.isfinite(v):
@@ -482,17 +484,33 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
             f"derivative filter time constant tf = {tf:g} s; allowed: 0 < tf ≤ {MAX_PID_TF:g} s"
         )
     n = len(STATE_NAMES[check_model(model)])
-    gain = np.zeros(n + 2)
-    gain[0] = kp + kd / tf
-    gain[n] = ki
-    gain[n + 1] = -kd / tf
-    a = np.array([[0.0, 0.0], [0.0, -1.0 / tf]])
-    b = np.zeros((2, n))
-    b[0, 0] = 1.0
-    b[1, 0] = 1.0 / tf
-    init = np.zeros((2, n))
-    init[1, 0] = 1.0
-    return LinearFeedback(gain, a, b, init, PID_STATE_NAMES)
+    kx = np.zeros(n)
+    kx[0] = kp
+    names: list[str] = []
+    gains: list[float] = []
+    a_diag: list[float] = []
+    b_rows: list[float] = []
+    init: list[float] = []
+    if ki != 0:
+        names.append(PID_STATE_NAMES[0])
+        gains.append(ki)
+        a_diag.append(0.0)
+        b_rows.append(1.0)
+        init.append(0.0)
+    if kd != 0:
+        kx[0] += kd / tf
+        names.append(PID_STATE_NAMES[1])
+        gains.append(-kd / tf)
+        a_diag.append(-1.0 / tf)
+        b_rows.append(1.0 / tf)
+        init.append(1.0)
+    m = len(names)
+    b = np.zeros((m, n))
+    b[:, 0] = b_rows
+    ini = np.zeros((m, n))
+    ini[:, 0] = init
+    return LinearFeedback(np.concatenate([kx, gains]), np.diag(a_diag).reshape(m, m), b, ini,
+                          tuple(names))
 
 
 def design_pid(

@@ -7,8 +7,10 @@ matrices of the whole grid are built by broadcasting (plant A, B over the
 grid, controller fixed), then classified
 
 * ``method="routh"`` — by Routh–Hurwitz on their characteristic
-  polynomials, computed in one batched Faddeev–LeVerrier pass after an
-  exact (power-of-two) diagonal balancing, or
+  polynomials: the plant's det(sI − A) and adj(sI − A)·B come from one
+  batched Faddeev–LeVerrier pass (after an exact power-of-two balancing),
+  and the fixed controller enters through the matrix determinant lemma
+  (:func:`closed_loop_polynomials`), or
 * ``method="eigen"`` — by batched eigenvalues,
 
 in bounded chunks, with no Python loop over points. The open-loop map is
@@ -40,6 +42,7 @@ from lagesh.analysis.control import (
 )
 from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, run
 from lagesh.analysis.routh import routh_hurwitz
+from lagesh.analysis.simulation import LinearFeedback
 from lagesh.analysis.stability import check_method, grid_stability, marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, check_model, spec, state_matrices
@@ -51,7 +54,7 @@ MAX_ENVELOPE_POINTS = 4_000_000
 #: Largest gain-scheduled grid: one Riccati solution (≈ 1 ms) per point.
 MAX_SCHEDULED_POINTS = 40_000
 #: Osborne balancing sweeps before Faddeev–LeVerrier.
-BALANCE_SWEEPS = 6
+BALANCE_SWEEPS = 2
 
 #: Region codes of :attr:`EnvelopeMap.regions`.
 UNSTABLE_BOTH, DESTABILISED, STABILISED, STABLE_BOTH = 0, 1, 2, 3
@@ -152,8 +155,14 @@ def balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> NDArray[np.float64]:
     Vectorised Osborne iteration over the leading axes; the eigenvalues (and
     the characteristic polynomial) are unchanged, only rounding improves.
     """
+    return _balance(M, sweeps)[0]
+
+
+def _balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(D⁻¹·M·D, diag D) — see :func:`balance`."""
     M = np.array(M, dtype=float, copy=True)
     n = M.shape[-1]
+    d = np.ones(M.shape[:-1])
     off = ~np.eye(n, dtype=bool)
     for _ in range(sweeps):
         for i in range(n):
@@ -164,42 +173,111 @@ def balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> NDArray[np.float64]:
             f = np.exp2(np.round(0.5 * np.log2(ratio)))
             M[..., :, i] *= f[..., None]
             M[..., i, :] /= f[..., None]
-    return M
+            d[..., i] *= f
+    return M, d
 
 
-def characteristic_polynomials(M: ArrayLike) -> NDArray[np.float64]:
-    """Coefficients of det(sI − M), highest power first, for stacked matrices (…, n, n).
+def faddeev_leverrier(A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """det(sI − A) and adj(sI − A) of stacked matrices (…, n, n), batched.
 
-    Batched Faddeev–LeVerrier (c_k = −tr(M·M_k)/k, M_{k+1} = M·M_k + c_k·I)
-    on the balanced matrices, scaled by a power of two so their entries are
-    O(1); n ≤ 7 here, where the recurrence is accurate.
+    Returns ``(coeffs, adj)``: ``coeffs`` (…, n+1) highest power first, and
+    ``adj`` (…, n, n, n) with adj(sI − A) = Σₖ adj[..., k, :, :]·s^(n−1−k).
+    The recurrence (c_k = −tr(A·M_k)/k, M_{k+1} = A·M_k + c_k·I) runs on
+    the balanced matrix scaled by a power of two to O(1) entries, both
+    exact transformations that are undone afterwards; n ≤ 7 here.
     """
-    B = balance(M)
-    n = B.shape[-1]
-    scale = np.max(np.abs(B), axis=(-2, -1))
-    scale = np.exp2(np.ceil(np.log2(np.where(scale > 0, scale, 1.0))))
-    B = B / scale[..., None, None]
-    coeffs = np.empty(B.shape[:-2] + (n + 1,))
+    Ab, d = _balance(A)
+    n = Ab.shape[-1]
+    w = np.max(np.abs(Ab), axis=(-2, -1))
+    w = np.exp2(np.ceil(np.log2(np.where(w > 0, w, 1.0))))
+    Ab = Ab / w[..., None, None]
+    lead = Ab.shape[:-2]
+    coeffs = np.empty(lead + (n + 1,))
     coeffs[..., 0] = 1.0
-    Mk = np.broadcast_to(np.eye(n), B.shape).copy()
+    adj = np.empty(lead + (n, n, n))
     eye = np.eye(n)
+    Mk = np.broadcast_to(eye, Ab.shape).copy()
     for k in range(1, n + 1):
-        AM = B @ Mk
+        adj[..., k - 1, :, :] = Mk
+        AM = Ab @ Mk
         ck = -np.trace(AM, axis1=-2, axis2=-1) / k
         coeffs[..., k] = ck
         Mk = AM + ck[..., None, None] * eye
-    return coeffs * scale[..., None] ** np.arange(n + 1)
+    wk = w[..., None] ** np.arange(n + 1)
+    coeffs *= wk
+    adj *= wk[..., :n, None, None]
+    # adj(sI − A) = D·adj(sI − D⁻¹AD)·D⁻¹
+    adj *= d[..., None, :, None] / d[..., None, None, :]
+    return coeffs, adj
+
+
+def characteristic_polynomials(M: ArrayLike) -> NDArray[np.float64]:
+    """Coefficients of det(sI − M), highest power first, for stacked matrices (…, n, n)."""
+    return faddeev_leverrier(M)[0]
+
+
+def _pmul(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Product of broadcast polynomial arrays (…, a) × (…, b) → (…, a+b−1)."""
+    a, b = p.shape[-1], q.shape[-1]
+    lead = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
+    out = np.zeros(lead + (a + b - 1,))
+    for i in range(a):
+        out[..., i : i + b] += p[..., i : i + 1] * q
+    return out
+
+
+def _padd(*polys: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = max(p.shape[-1] for p in polys)
+    lead = np.broadcast_shapes(*(p.shape[:-1] for p in polys))
+    out = np.zeros(lead + (n,))
+    for p in polys:
+        out[..., n - p.shape[-1] :] += p
+    return out
+
+
+def closed_loop_polynomials(feedback: LinearFeedback, A: ArrayLike, B: ArrayLike) -> NDArray[np.float64]:
+    """det(sI − A_cl) of a fixed linear feedback law over a grid of plants, (…, n+m+1).
+
+    With N(s) = adj(sI − A)·B (the plant's input numerators), χ = det(sI − A)
+    and, for the controller, χ_a = det(sI − a) and P(s) = Kz·adj(sI − a)·b:
+
+        det(sI − A_cl) = χ_a·χ + χ_a·Kx·N + P·N
+
+    (the matrix determinant lemma on the rank-one input). Only the plant
+    varies over the grid; the controller's polynomials are computed once,
+    exactly, so a stiff derivative filter costs no accuracy.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = feedback.n_plant, feedback.n_controller
+    chi, adj = faddeev_leverrier(A)
+    # N_i(s): coefficients (…, n_states, n) highest power first
+    N = np.moveaxis(adj @ B[..., None, :, :], -3, -2)[..., 0]  # (…, n, n)
+    kx, kz = feedback.gain[:n], feedback.gain[n:]
+    if m == 0:
+        return _padd(chi, np.einsum("i,...ik->...k", kx, N))
+    chi_a, adj_a = faddeev_leverrier(feedback.a)
+    # P_i(s) = Σ_j kz_j [adj(sI − a) b]_{j i}: (n, m) coefficients
+    P = np.einsum("j,kjl,li->ik", kz, adj_a, feedback.b)
+    KN = np.einsum("i,...ik->...k", kx, N)
+    PN = sum(_pmul(P[i], N[..., i, :]) for i in range(n))
+    return _padd(_pmul(chi_a, chi), _pmul(chi_a, KN), PN)
 
 
 def classify(Acl: NDArray[np.float64], method: str) -> tuple[NDArray[np.bool_], NDArray[np.int16], NDArray[np.float64] | None]:
     """(stable, unstable-root count, largest real part or None) of stacked matrices."""
     if method == "routh":
-        r = routh_hurwitz(characteristic_polynomials(Acl))
-        return r.stable, (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16), None
+        return classify_polynomials(characteristic_polynomials(Acl))
     ev = np.linalg.eigvals(Acl)
     band = marginal_band(ev)[..., None]
     unstable = np.sum(ev.real >= -band, axis=-1).astype(np.int16)
     return unstable == 0, unstable, ev.real.max(axis=-1)
+
+
+def classify_polynomials(coeffs: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.int16], None]:
+    """Routh–Hurwitz verdict of characteristic polynomials (…, N+1)."""
+    r = routh_hurwitz(coeffs)
+    return r.stable, (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16), None
 
 
 # --- maps -----------------------------------------------------------------------
@@ -258,7 +336,10 @@ def iter_envelope_map(
         stop = min(y.n, start + rows)
         grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
         A, B = state_matrices(model, grid)
-        cl.put(start, stop, *classify(fb.closed_loop_matrix(A, B), method))
+        if method == "routh":
+            cl.put(start, stop, *classify_polynomials(closed_loop_polynomials(fb, A, B)))
+        else:
+            cl.put(start, stop, *classify(fb.closed_loop_matrix(A, B), "eigen"))
         g = grid_stability(model, grid, method)
         ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
         yield stop / y.n

@@ -1,0 +1,101 @@
+"""Figures of merit against manual computations, and the three-way comparison."""
+
+import numpy as np
+import pytest
+
+from lagesh.analysis.control import (
+    MARKET_MOMENT,
+    ControllerSettings,
+    controlled_response,
+    design_lqr,
+)
+from lagesh.analysis.controllers import (
+    compare_controllers,
+    converges,
+    figures_of_merit,
+    settling_time,
+    shimmy_mode,
+)
+from lagesh.analysis.simulation import Simulation
+from lagesh.models import GearParameters
+
+UNSTABLE = GearParameters(e=0.1325, V=120.0)
+
+
+def test_settling_time_of_an_exponential():
+    t = np.linspace(0, 1, 10001)
+    a = 20.0
+    ts = settling_time(t, 0.1 * np.exp(-a * t), 0.1)
+    assert ts == pytest.approx(np.log(50.0) / a, abs=t[1])
+    assert settling_time(t, 0.001 * np.ones_like(t), 0.1) == 0.0
+    assert np.isnan(settling_time(t, 0.1 * np.exp(-t), 0.1))  # still outside at the end
+
+
+def manual_settling(t, psi, psi0):
+    """Walk back from the end to the last sample outside the 2 % band."""
+    band = 0.02 * psi0
+    k = len(t) - 1
+    while k >= 0 and abs(psi[k]) <= band:
+        k -= 1
+    return t[k + 1]
+
+
+def test_settling_time_of_the_lqr_response_matches_manual():
+    resp = controlled_response(design_lqr("1dof", UNSTABLE), t_end=0.5)
+    m = figures_of_merit(resp)
+    psi = resp.closed_loop.state("psi")
+    assert m.settling_time == manual_settling(resp.closed_loop.t, psi, 0.1)
+    # a decaying oscillation at the shimmy mode's decay rate sets roughly the same time
+    sigma = -resp.design.closed_loop_poles[0].real
+    assert m.settling_time == pytest.approx(np.log(50.0) / sigma, rel=0.3)
+
+
+def test_shimmy_mode_picks_the_least_damped_pair():
+    poles = np.array([-5 + 100j, -5 - 100j, -1 + 10j, -1 - 10j, -3.0])
+    f, z = shimmy_mode(poles)
+    zeta = 1 / np.sqrt(1 + 100)  # −Re/|p| of −1 ± 10j (0.0995) vs −5 ± 100j (0.0499)
+    assert z == pytest.approx(5 / np.hypot(5, 100))
+    assert f == pytest.approx(100 / (2 * np.pi))
+    assert zeta > z
+    assert np.isnan(shimmy_mode(np.array([-1.0, -2.0]))[0])
+
+
+def test_damping_ratio_of_a_design():
+    d = design_lqr("1dof", UNSTABLE)
+    m = figures_of_merit(controlled_response(d, t_end=0.3))
+    p = d.closed_loop_poles[np.argmax(d.closed_loop_poles.imag)]
+    assert m.damping_ratio == pytest.approx(-p.real / abs(p))
+    assert m.shimmy_frequency == pytest.approx(p.imag / (2 * np.pi))
+
+
+def _sim(psi, t):
+    states = np.column_stack([psi, np.zeros_like(psi), np.zeros_like(psi)])
+    return Simulation("1dof", False, t, states, ("psi", "dpsi", "y1"))
+
+
+def test_convergence_definition():
+    t = np.linspace(0, 1, 2001)
+    assert converges(_sim(0.1 * np.exp(-10 * t) * np.cos(300 * t), t))
+    assert not converges(_sim(0.1 * np.exp(-1 * t) * np.cos(300 * t), t))  # still 3.7 % at the end
+    assert not converges(_sim(0.1 * np.cos(300 * t) * (1 - 0.995 * (t < 0.5)), t))  # regrowing
+    growing = 0.1 * np.where(t < 0.9, np.exp(-20 * t), 1e-5 * np.exp(30 * (t - 0.9)))
+    assert not converges(_sim(growing, t))  # small but growing over the last 10 %
+
+
+def test_compare_three_types_at_the_thesis_point():
+    cmp = compare_controllers("1dof", UNSTABLE, t_end=1.0)
+    kinds = [m.kind for m in cmp.merits]
+    assert kinds == ["lqr", "place", "pid"]
+    for m in cmp.merits:
+        assert m.closed_loop_stable and m.converged
+        assert m.peak_moment < MARKET_MOMENT
+        assert 0 < m.settling_time < 1.0 and 0 < m.damping_ratio < 1
+    rows = cmp.table()
+    assert rows[0]["gain"] == pytest.approx(design_lqr("1dof", UNSTABLE).gain.tolist())
+    assert all(np.isfinite(r["settling_time"]) for r in rows)
+    assert not cmp.open_loop.diverged
+    # an explicit selection and a shared actuator limit
+    cmp = compare_controllers("2dof", UNSTABLE, [ControllerSettings(kind="pid", kd=30.0)],
+                              t_end=0.3, moment_limit=800.0)
+    assert len(cmp.merits) == 1 and cmp.merits[0].moment_limit == 800.0
+    assert cmp.merits[0].peak_moment <= 800.0
