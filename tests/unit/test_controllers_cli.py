@@ -170,7 +170,7 @@ def test_bad_controller_choice(capsys):
 
 def test_subprocess_no_traceback():
     for argv in (["place", "--poles=-1,-2,-3+1j"], ["lqr", "--moment-limit", "-1"]):
-        p = subprocess.run([sys.executable, "-m", "lagesh", *argv], capture_output=True, text=True,
-                           timeout=120)
+        p = subprocess.run([sys.executable, "-m", "lagesh", *argv], capture_output=True,
+                           text=True, check=False, timeout=120)
         assert p.returncode == 2
         assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
