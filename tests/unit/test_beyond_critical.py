@@ -1,0 +1,154 @@
+"""Critical values against independent computations: dense eigenvalue sweeps and bisection."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lagesh.analysis.critical import (
+    axis_roots,
+    critical_values,
+    crossing_criteria,
+    describe_unstable_intervals,
+    parse_range,
+)
+from lagesh.analysis.routh import hurwitz_determinants, normalise
+from lagesh.errors import LageshInputError
+from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
+
+
+def max_real(model, params, name, values):
+    A, _ = state_matrices(model, params.replace(**{name: values}))
+    return np.linalg.eigvals(A).real.max(axis=-1)
+
+
+def eigen_crossings(model, params, name, lo, hi, n=20001):
+    """Sign changes of max Re(eig) on a dense grid, refined by bisection."""
+    t = np.linspace(lo, hi, n)
+    g = max_real(model, params, name, t)
+    i = np.nonzero(np.sign(g[1:]) != np.sign(g[:-1]))[0]
+    a, b = t[i], t[i + 1]
+    ga = g[i]
+    for _ in range(80):
+        m = 0.5 * (a + b)
+        gm = max_real(model, params, name, m)
+        left = np.sign(gm) == np.sign(ga)
+        a, ga, b = np.where(left, m, a), np.where(left, gm, ga), np.where(left, b, m)
+    return 0.5 * (a + b)
+
+
+CASES = [
+    ("1dof", {"e": 0.1325}, "V", 1.0, 200.0),
+    ("2dof", {"e": 0.1325}, "V", 1.0, 200.0),
+    ("1dof", {"Fz": 10000.0}, "e", -0.1, 0.4),
+    ("2dof", {"Fz": 10000.0, "V": 62.0}, "e", -0.1, 0.4),
+    ("1dof", {}, "Fz", 0.0, 50000.0),
+    ("2dof", {}, "Fz", 0.0, 50000.0),
+    ("1dof", {"Fz": 50000.0}, "e", -1.0, 0.4),
+    ("1dof", {"Fz": 20000.0, "k_psi": 25000.0}, "V", 1.0, 200.0),
+]
+
+
+@pytest.mark.parametrize(("model", "fixed", "name", "lo", "hi"), CASES)
+def test_crossings_match_dense_eigenvalue_sweep(model, fixed, name, lo, hi):
+    params = GearParameters(**fixed)
+    r = critical_values(model, params, name, lo, hi)
+    expected = eigen_crossings(model, params, name, lo, hi)
+    got = np.array([c.value for c in r.crossings])
+    assert got.size == expected.size > 0
+    # 1e-6 relative is the requirement; the exact criterion does far better.
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * (hi - lo))
+    for c in r.crossings:
+        g = max_real(model, params, name, np.array([c.value - 1e-6 * (hi - lo),
+                                                    c.value + 1e-6 * (hi - lo)]))
+        assert (g[0] < 0) == (c.direction == "destabilising")
+        assert (g[1] < 0) == (c.direction == "stabilising")
+        if c.kind == "hopf":
+            A, _ = state_matrices(model, params.replace(**{name: c.value}))
+            ev = np.linalg.eigvals(A)
+            pair = ev[np.argmin(np.abs(ev.real))]
+            assert c.frequency_hz == pytest.approx(abs(pair.imag) / (2 * np.pi), rel=1e-7)
+        else:
+            assert math.isnan(c.frequency_hz)
+
+
+def test_published_point_pair_brackets_a_destabilising_crossing():
+    # DESIGN.md §3: e = 0.1325 m is stable at 85 m/s and unstable at 120 m/s.
+    r = critical_values("1dof", GearParameters(k_psi=100000.0, e=0.1325), "V", 1, 200)
+    inside = [c for c in r.crossings if 85 < c.value < 120]
+    assert [c.direction for c in inside] == ["destabilising"]
+    assert inside[0].kind == "hopf"
+    assert 40 < inside[0].frequency_hz < 70
+    (iv,) = r.unstable_intervals
+    assert iv[0] < 120 < iv[1] and iv[0] > 85
+    assert r.stable_at_lo and r.stable_at_hi
+
+
+def test_intervals_reaching_the_range_ends_end_there():
+    r = critical_values("1dof", GearParameters(e=0.1325), "V", 100, 110)
+    assert r.crossings == () and r.unstable_intervals == ((100.0, 110.0),)
+    r = critical_values("1dof", GearParameters(), "Fz", 0, 50000)
+    (c,) = r.crossings
+    assert r.unstable_intervals == ((c.value, 50000.0),)
+    r = critical_values("1dof", GearParameters(Fz=50000.0), "e", -1, 0.4)
+    div = [c for c in r.crossings if c.kind == "divergence"]
+    assert len(div) == 1 and div[0].value == pytest.approx(-0.2, abs=1e-12)  # (C_m − k/Fz)/C_f
+    assert r.unstable_intervals[0] == (-1.0, div[0].value)
+
+
+def test_criteria_are_the_hurwitz_determinants():
+    rng = np.random.default_rng(7)
+    params = GearParameters(e=rng.uniform(-0.1, 0.4, 500), V=rng.uniform(1, 200, 500),
+                            Fz=rng.uniform(0, 50000, 500))
+    for model in ("1dof", "2dof"):
+        c = characteristic_coefficients(model, params)
+        crit = crossing_criteria(model, params)
+        H = hurwitz_determinants(c)
+        n = c.shape[-1] - 1
+        np.testing.assert_allclose(crit.hopf, H[..., n - 2], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(crit.divergence, normalise(c)[..., n], rtol=1e-12)
+
+
+def test_close_pair_and_tangency_are_handled():
+    t = np.linspace(0.0, 1.0, 101)
+    roots, touch = axis_roots(lambda x: (x - 0.3141) ** 2 - 1e-8, t, 1e-14)
+    np.testing.assert_allclose(roots, [0.3141 - 1e-4, 0.3141 + 1e-4], atol=1e-12)
+    roots, touch = axis_roots(lambda x: (x - 0.3141) ** 2, t, 1e-14)
+    assert roots.size == 0 and touch == pytest.approx([0.3141], abs=1e-6)
+
+
+def test_grazing_the_bottom_of_the_shimmy_island():
+    # Just above the island's lowest speed the e-sweep crosses twice, very close together.
+    params = GearParameters(Fz=10000.0)
+    t = np.linspace(60, 66, 6001)
+    lows = [critical_values("1dof", params.replace(V=v), "e", -0.1, 0.4).unstable_intervals
+            for v in t[::500]]
+    v_first = t[::500][[bool(iv) for iv in lows].index(True)]
+    r = critical_values("1dof", params.replace(V=v_first), "e", -0.1, 0.4)
+    expected = eigen_crossings("1dof", params.replace(V=v_first), "e", -0.1, 0.4, n=200001)
+    assert len(r.crossings) == len(expected) == 2
+    np.testing.assert_allclose([c.value for c in r.crossings], expected, rtol=0, atol=1e-9)
+    r = critical_values("1dof", params.replace(V=55.0), "e", -0.1, 0.4)
+    assert r.crossings == () and r.always_stable
+
+
+def test_sentences():
+    r = critical_values("1dof", GearParameters(e=0.1325), "V", 1, 200)
+    s = describe_unstable_intervals(r)
+    assert s.startswith("Shimmies between V = 87.67 and 120.7 m/s (55.1–56.4 Hz)")
+    assert s.endswith("stable elsewhere in 1–200 m/s.")
+    assert describe_unstable_intervals(critical_values("1dof", GearParameters(), "V", 1, 200)) \
+        == "Stable for all V from 1 to 200 m/s."
+    s = describe_unstable_intervals(critical_values("1dof", GearParameters(), "Fz", 0, 50000))
+    assert s.startswith("Shimmies from Fz = 10102 N upwards")
+    s = describe_unstable_intervals(critical_values("1dof", GearParameters(Fz=50000.0), "e", -1, 0.4))
+    assert s.startswith("Diverges up to e = -0.2000 m and shimmies between e = -0.07860 and")
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("V=0:200", "values > 0"), ("V=200:1", "MIN < MAX"), ("Q=1:2", "unknown parameter"),
+    ("V=1:200:5", "NAME=MIN:MAX"), ("V=a:b", "numbers"), ("V=1:inf", "finite"),
+])
+def test_bad_ranges(text, match):
+    with pytest.raises(LageshInputError, match=match):
+        parse_range(text)
