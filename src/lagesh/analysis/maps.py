@@ -24,8 +24,11 @@ T = TypeVar("T")
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000
-#: Points per vectorised chunk (bounds the working memory to ≈ 100 MB).
-CHUNK_POINTS = {"routh": 1 << 20, "eigen": 1 << 17}
+#: Points per vectorised chunk. The Routh path keeps a few dozen arrays of
+#: this length alive; at 2¹⁵ points (256 KiB each) they stay in the CPU cache,
+#: which makes it ≈ 2× faster than one chunk of a million. The eigenvalue path
+#: needs ≈ 1 KiB per point (bounding its working memory to ≈ 100 MB).
+CHUNK_POINTS = {"routh": 1 << 15, "eigen": 1 << 17}
 
 
 @dataclass(frozen=True)

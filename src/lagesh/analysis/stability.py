@@ -8,9 +8,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.routh import routh_hurwitz
+from lagesh.analysis.routh import routh_hurwitz, routh_hurwitz_columns
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
+from lagesh.models.linear import characteristic_columns
 
 Method = Literal["eigen", "routh"]
 METHODS: tuple[Method, ...] = ("eigen", "routh")
@@ -43,7 +44,10 @@ class GridStability:
 def grid_stability(model: str, params: GearParameters, method: str = "routh") -> GridStability:
     """Classify every operating point held (as arrays) in ``params``."""
     if check_method(method) == "routh":
-        r = routh_hurwitz(characteristic_coefficients(model, params))
+        # One array per coefficient: never stacked into a (…, n+1) array,
+        # whose short last axis numpy handles slowly.
+        cols = characteristic_columns(model, params)
+        r = routh_hurwitz_columns([np.broadcast_to(c, params.shape) for c in cols])
         unstable = r.rhp_roots + (r.zero_row | r.zero_pivot)
         return GridStability(r.stable, unstable.astype(np.int16), None)
     A, _ = state_matrices(model, params)

@@ -136,15 +136,12 @@ def _pscale(p: Sequence[object], c: object) -> Poly:
     return [c * a for a in p]  # type: ignore[operator]
 
 
-def characteristic_coefficients(model: str, p: GearParameters) -> Array:
-    """Coefficients of det(sI − A), highest power first, shape (…, n+1).
+def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]:
+    """The coefficients of det(sI − A), highest power first, one array per power.
 
-    Closed form. Writing the yaw equation as P(s)Ψ = a1y·Y with
-    P = s² − a11·s − a10, the lateral one as D(s)Δ = a30·Ψ + a3y·Y with
-    D = s² − a33·s − a32, and the tyre as (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
-
-    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
-    * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
+    Not broadcast to a common shape: a coefficient that depends on one grid
+    axis only keeps that axis' shape (see :func:`characteristic_coefficients`
+    for the closed form).
     """
     m = matrix_entries(p)
     P = [1.0, -m.a11, -m.a10]
@@ -159,5 +156,21 @@ def characteristic_coefficients(model: str, p: GearParameters) -> Array:
             _pscale(_pmul(P, [m.ay3, 0.0]), -m.a3y),
             _pscale(_padd([m.a30 * m.ay3, 0.0], _pmul(D, drive)), -m.a1y),
         )
+    return poly  # type: ignore[return-value]
+
+
+def characteristic_coefficients(model: str, p: GearParameters) -> Array:
+    """Coefficients of det(sI − A), highest power first, shape (…, n+1).
+
+    Closed form. Writing the yaw equation as P(s)Ψ = a1y·Y with
+    P = s² − a11·s − a10, the lateral one as D(s)Δ = a30·Ψ + a3y·Y with
+    D = s² − a33·s − a32, and the tyre as (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
+
+    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
+    * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
+    """
     shape = p.shape
-    return np.stack([np.broadcast_to(np.asarray(c, dtype=float), shape) for c in poly], axis=-1)
+    return np.stack(
+        [np.broadcast_to(np.asarray(c, dtype=float), shape) for c in characteristic_columns(model, p)],
+        axis=-1,
+    )
