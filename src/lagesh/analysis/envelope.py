@@ -90,7 +90,8 @@ class EnvelopeMap:
 
     @property
     def method(self) -> str:
-        return self.closed_loop.method
+        """The requested method (the open-loop map's; the scheduled closed loop uses eigen)."""
+        return self.open_loop.method
 
     @property
     def x(self) -> GridAxis:

@@ -295,7 +295,8 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     if args.json:
         d = result.design
         emit_json({
-            "model": result.model, "method": result.method, "controller": result.kind,
+            "model": result.model, "method": result.method,
+            "closed_loop_method": result.closed_loop.method, "controller": result.kind,
             "x": {"name": x.name, "min": x.lo, "max": x.hi, "n": x.n},
             "y": {"name": y.name, "min": y.lo, "max": y.hi, "n": y.n},
             "n_points": result.n_points,
@@ -311,8 +312,10 @@ def envelope_map_command(args: argparse.Namespace) -> int:
             "fixed": result.fixed,
         })
     else:
+        where = ("re-designed at every point" if result.design is None else "designed at "
+                 + ", ".join(f"{k} = {v:g}" for k, v in result.base.items()))
         print(f"{result.model} {result.method} map {x.text()} × {y.text()}, {result.label} "
-              f"designed at {', '.join(f'{k} = {v:g}' for k, v in result.base.items())}: "
+              f"{where}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable with the "
               f"controller, {result.open_loop_stable_percent:.2f} % without")
         for code, v in shares.items():

@@ -69,7 +69,7 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
         Patch(color=REGION_COLORS[c], label=f"{REGION_LABELS[c]}: {share[c]:.1f} %") for c in order
     ]
     bx, by = result.base[result.x.name], result.base[result.y.name]
-    if result.base_in_grid:
+    if result.base_in_grid and result.design is not None:  # scheduled: no single design point
         ax.plot([bx], [by], marker="*", ms=15, color="white", mec="black", mew=1.0, ls="none")
         handles.append(Line2D([], [], marker="*", ms=12, color="white", mec="black", ls="none",
                               label=f"design point ({result.x.name} = {bx:g}, {result.y.name} = {by:g})"))
@@ -77,8 +77,12 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
     ax.set_ylabel(axis_label(result.y.name))
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(ys[0], ys[-1])
-    ax.legend(handles=handles, loc="upper right", framealpha=0.9, fontsize=8)
+    # below the map, so no region is hidden behind it
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2,
+              fontsize=8, frameon=False)
     how = METHOD_TITLES.get(result.method, result.method)
+    if result.closed_loop.method != result.method:
+        how = f"open loop: {how}, closed loop: {METHOD_TITLES[result.closed_loop.method]}"
     ax.set_title(
         f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
         f"closed loop stable {result.stable_percent:.2f} %, open loop "
