@@ -166,7 +166,6 @@ def _kind_curves(
     F: Array,
 ) -> list[BoundaryCurve]:
     xs, ys = xa.values, ya.values
-    ny, nx = F.shape
     S = F >= 0
     Hc = S[:, :-1] != S[:, 1:]  # crossing on horizontal edge (i, j)–(i, j+1)
     Vc = S[:-1, :] != S[1:, :]  # crossing on vertical edge (i, j)–(i+1, j)

@@ -156,7 +156,7 @@ def fast_rhs(model: str, p: GearParameters) -> Callable[[float, Array], Array]:
 
     def tyre(y1: float) -> tuple[float, float]:
         al = atan(y1 / sg)
-        fy = fy_gain * (dl if al > dl else (-dl if al < -dl else al))
+        fy = fy_gain * min(max(al, -dl), dl)
         mz = mz_gain * sin(pi * al / ag) if abs(al) <= ag else 0.0
         return fy, mz
 
@@ -251,6 +251,14 @@ def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = No
     rule
         Start, windows, limits and tolerances (:class:`SettleRule`; defaults if None).
     """
+    return run(iter_limit_cycle(model, params, rule))
+
+
+def iter_limit_cycle(
+    model: str, params: GearParameters, rule: SettleRule | None = None
+) -> Generator[float, None, LimitCycle]:
+    """:func:`limit_cycle` as a generator: yields the fraction of ``t_max`` simulated
+    after each window (a cancel point), returns the :class:`LimitCycle`."""
     rule = rule or SettleRule()
     check_model(model)
     if params.shape != ():
@@ -259,7 +267,7 @@ def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = No
     f = fast_rhs(model, params)
     x = np.zeros(len(STATE_NAMES[model]))
     x[0] = rule.psi0
-    n_win = max(8, int(round(rule.window / SAMPLE_DT)))
+    n_win = max(8, round(rule.window / SAMPLE_DT))
     t0, amps = 0.0, []
     status: str | None = None
     tw = np.linspace(0.0, rule.window, n_win + 1)
@@ -274,15 +282,17 @@ def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = No
         t0 = float(sol.t[-1])
         if not np.all(np.isfinite(psi)) or np.max(np.abs(psi)) > math.pi / 2:
             status = "diverged"
-            amps.append(float(np.max(np.abs(psi[np.isfinite(psi)])))) if np.any(np.isfinite(psi)) \
-                else amps.append(math.inf)
+            finite = psi[np.isfinite(psi)]
+            amps.append(float(np.max(np.abs(finite))) if finite.size else math.inf)
             break
         amps.append(peak_amplitude(psi))
         if t0 >= rule.t_min - 1e-9:
-            k0 = int(math.ceil(rule.t_min / rule.window - 1e-9))
+            k0 = math.ceil(rule.t_min / rule.window - 1e-9)
             status = judge(np.array(amps[max(0, k0 - 1):]), rule, lin.max_real, lin.stable)
         if status is None and t0 >= rule.t_max - 1e-9:
             status = "not settled"
+        if status is None:
+            yield min(1.0, t0 / rule.t_max)
     amp_arr = np.array(amps)
     last = float(amp_arr[-1])
     if status == "limit cycle":

@@ -7,7 +7,12 @@ CLI saves.
 
 from __future__ import annotations
 
-from lagesh.plotting.beyond import draw_bifurcation, draw_boundaries, draw_study
+from lagesh.plotting.beyond import (
+    draw_bifurcation,
+    draw_boundaries,
+    draw_limit_cycle,
+    draw_study,
+)
 from lagesh.plotting.controllers import (
     draw_actuator_moment,
     draw_comparison_figure,
@@ -33,9 +38,9 @@ from lagesh.plotting.thesis import (
 
 __all__ = [
     "FIGURE_FORMATS", "axis_label", "draw_actuator_moment", "draw_bifurcation", "draw_boundaries",
-    "draw_study", "draw_comparison_figure",
-    "draw_comparison_moments", "draw_comparison_responses", "draw_controlled_response",
-    "draw_controller_figure", "draw_envelope", "draw_merit_table", "draw_moment", "draw_poles",
-    "draw_stability_map", "draw_time_history", "fixed_caption", "merit_rows", "new_figure",
-    "save_figure",
+    "draw_comparison_figure", "draw_comparison_moments", "draw_comparison_responses",
+    "draw_controlled_response", "draw_controller_figure", "draw_envelope", "draw_limit_cycle",
+    "draw_merit_table",
+    "draw_moment", "draw_poles", "draw_stability_map", "draw_study", "draw_time_history",
+    "fixed_caption", "merit_rows", "new_figure", "save_figure",
 ]

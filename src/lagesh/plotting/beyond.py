@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from lagesh.analysis.boundary import StabilityBoundary
-from lagesh.analysis.limit_cycle import Bifurcation
+from lagesh.analysis.limit_cycle import Bifurcation, LimitCycle
 from lagesh.analysis.study import ParameterStudy
 from lagesh.models import MODEL_TITLES, SPECS
 from lagesh.plotting.thesis import (
@@ -29,6 +29,8 @@ from lagesh.plotting.thesis import (
 #: Curve colours by kind (dark, so they read on both map colours).
 KIND_COLORS = {"hopf": "#1B1B1B", "divergence": "#7B2CBF"}
 KIND_TITLES = {"hopf": "Hopf boundary (exact)", "divergence": "divergence boundary (exact)"}
+MODE_TITLES = {"hopf": "Hopf crossing of a further mode (already unstable)",
+               "divergence": "divergence of a further root (already unstable)"}
 CYCLE_COLOR = "#1F77B4"
 UNSETTLED_COLOR = "#D62728"
 CRITICAL_COLOR = "0.35"
@@ -61,7 +63,7 @@ def draw_boundaries(ax: Axes, boundary: StabilityBoundary, *, legend: bool = Tru
                      "ls": "-" if bordering else ":"}
             for c in curves:
                 ax.plot(c.x, c.y, **style)
-            label = KIND_TITLES[kind] if bordering else f"{kind} crossing inside unstable region"
+            label = KIND_TITLES[kind] if bordering else MODE_TITLES[kind]
             if kind == "hopf":
                 f = np.concatenate([c.frequency_hz for c in curves])
                 f = f[np.isfinite(f)]
@@ -194,3 +196,27 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
         + fixed_caption(result.fixed, 6),
         fontsize=9,
     )
+
+
+def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
+    """Two panels: ψ amplitude per window over the run, and ψ(t) over the last window."""
+    a1, a2 = fig.subplots(2, 1)
+    w = result.rule.window
+    t_mid = w * (np.arange(result.window_amplitudes.size) + 0.5)
+    a1.plot(t_mid, result.window_amplitudes, "o-", ms=3, lw=1.0, color=CYCLE_COLOR,
+            label="ψ amplitude per window")
+    if result.status == "limit cycle":
+        a1.axhline(result.amplitude, color=CRITICAL_COLOR, ls="--", lw=0.8,
+                   label=f"limit cycle {result.amplitude:.4g} rad")
+    a1.set_xlabel("time t (s)")
+    a1.set_ylabel("amplitude of ψ (rad)")
+    a1.grid(True, alpha=0.3)
+    a1.legend(loc="upper right", fontsize=8)
+    a1.set_title(f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
+                 f"{result.describe()}", fontsize=9)
+    a2.plot(result.t_last, result.psi_last, lw=0.9, color=CYCLE_COLOR)
+    a2.set_xlabel("time t (s)")
+    a2.set_ylabel("yaw angle ψ (rad)")
+    a2.grid(True, alpha=0.3)
+    a2.set_title(f"last window ({result.t_last[0]:.2f}–{result.t_last[-1]:.2f} s)", fontsize=9)
+    return [a1, a2]
