@@ -78,8 +78,16 @@ def test_convergence_definition():
     assert converges(_sim(0.1 * np.exp(-10 * t) * np.cos(300 * t), t))
     assert not converges(_sim(0.1 * np.exp(-1 * t) * np.cos(300 * t), t))  # still 3.7 % at the end
     assert not converges(_sim(0.1 * np.cos(300 * t) * (1 - 0.995 * (t < 0.5)), t))  # regrowing
-    growing = 0.1 * np.where(t < 0.9, np.exp(-20 * t), 1e-5 * np.exp(30 * (t - 0.9)))
-    assert not converges(_sim(growing, t))  # small but growing over the last 10 %
+    growing = 0.1 * np.where(t < 0.9, np.exp(-20 * t), 1e-3 * np.exp(20 * (t - 0.9)))
+    assert not converges(_sim(growing, t))  # small (< 1 %) but growing over the last 10 %
+    resting = 0.1 * np.where(t < 0.9, np.exp(-20 * t), 1e-5 * np.exp(20 * (t - 0.9)))
+    assert converges(_sim(resting, t))  # below the 0.1 % floor: at rest
+
+
+@pytest.mark.parametrize("model", ["1dof", "2dof"])
+def test_defaults_converge_on_the_nonlinear_plant(model):
+    cmp = compare_controllers(model, UNSTABLE, t_end=1.0, nonlinear=True)
+    assert all(m.converged for m in cmp.merits)
 
 
 def test_compare_three_types_at_the_thesis_point():

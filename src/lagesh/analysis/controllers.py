@@ -12,7 +12,10 @@ Definitions (all from the closed-loop run and poles of one design):
 * **converges** — the run did not diverge, the |ψ| envelope over the last
   10 % of the run is below 1 % of ψ_ref, and it is not growing there (the
   largest |ψ| in the second half of that window is at most that of the
-  first half). A run too short to decay therefore does not "converge".
+  first half) — unless it is below 0.1 % of ψ_ref throughout, a level at
+  which "growing" is integration noise or a mode too slow to matter (a
+  PID's integrator pole near 0). A run too short to decay therefore does
+  not "converge"; one settling on a limit cycle does not either.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from lagesh.models import GearParameters
 SETTLING_BAND = 0.02  #: of ψ_ref
 CONVERGENCE_WINDOW = 0.10  #: last fraction of the run
 CONVERGENCE_BAND = 0.01  #: of ψ_ref
+CONVERGENCE_FLOOR = 0.001  #: of ψ_ref: below it the envelope counts as at rest
 
 
 def reference_amplitude(sim: Simulation) -> float:
@@ -74,7 +78,9 @@ def converges(sim: Simulation, psi_ref: float | None = None) -> bool:
     if window.size < 4:
         return False
     half = window.size // 2
-    return bool(window.max() < CONVERGENCE_BAND * ref and window[half:].max() <= window[:half].max())
+    small = window.max() < CONVERGENCE_BAND * ref
+    at_rest = window.max() < CONVERGENCE_FLOOR * ref
+    return bool(small and (at_rest or window[half:].max() <= window[:half].max()))
 
 
 def shimmy_mode(poles: ArrayLike) -> tuple[float, float]:
