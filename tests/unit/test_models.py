@@ -1,0 +1,215 @@
+"""State matrices, characteristic polynomials and nonlinear right-hand sides.
+
+Checked against independent computations: DESIGN.md §2's matrices typed in
+here, numpy's eigenvalue-based ``np.poly``, scalar builds of each grid point,
+and central finite differences of the nonlinear models.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lagesh.models import (
+    STATE_NAMES,
+    GearParameters,
+    characteristic_coefficients,
+    input_matrix,
+    one_dof_matrices,
+    state_matrices,
+    two_dof_matrices,
+)
+from lagesh.models.nonlinear import nonlinear_rhs
+
+MODELS = ("1dof", "2dof")
+
+#: Physically sensible ranges, wider than the thesis's (SI units).
+RANGES = {
+    "k_psi": (1e3, 1e6),
+    "c_psi": (0.0, 1e3),
+    "Iz": (0.1, 10.0),
+    "K": (-2000.0, 2000.0),
+    "Fz": (0.0, 1e5),
+    "C_m_alpha": (-5.0, 5.0),
+    "C_f_alpha": (0.0, 50.0),
+    "a": (0.0, 0.5),
+    "e": (-0.5, 0.5),
+    "V": (0.5, 300.0),
+    "sigma": (0.05, 1.0),
+    "k_delta": (1e5, 1e8),
+    "c_delta": (0.0, 5e3),
+    "Ix": (10.0, 5e3),
+    "lg": (0.0, 5.0),
+}
+
+gear_points = st.fixed_dictionaries(
+    {name: st.floats(lo, hi, allow_nan=False, allow_infinity=False) for name, (lo, hi) in RANGES.items()}
+).map(lambda d: GearParameters(**d))
+
+
+def design_matrices(p: GearParameters, model: str) -> tuple[np.ndarray, np.ndarray]:
+    """DESIGN.md §2, typed in independently of lagesh.models.linear."""
+    tyre_moment = p.Fz * (p.C_m_alpha - p.e * p.C_f_alpha) / (p.Iz * p.sigma)
+    damping = -p.c_psi / p.Iz + p.K / (p.V * p.Iz)
+    if model == "1dof":
+        A = np.array([
+            [0.0, 1.0, 0.0],
+            [-p.k_psi / p.Iz, damping, tyre_moment],
+            [p.V, p.e - p.a, -p.V / p.sigma],
+        ])
+        B = np.array([[0.0], [1.0 / p.Iz], [0.0]])
+        return A, B
+    A = np.array([
+        [0.0, 1.0, 0.0, 0.0, 0.0],
+        [-p.k_psi / p.Iz, damping, 0.0, 0.0, tyre_moment],
+        [0.0, 0.0, 0.0, 1.0, 0.0],
+        [p.Fz * p.e / p.Ix, 0.0, -p.k_delta / p.Ix, -p.c_delta / p.Ix,
+         -p.lg * p.Fz * p.C_f_alpha / (p.Ix * p.sigma)],
+        [p.V, p.e - p.a, 0.0, p.lg, -p.V / p.sigma],
+    ])
+    B = np.array([[0.0], [1.0 / p.Iz], [0.0], [0.0], [0.0]])
+    return A, B
+
+
+def assert_poly_close(coeffs: np.ndarray, A: np.ndarray) -> None:
+    """coeffs ≈ np.poly(A), each coefficient to 1e-9 of its natural size.
+
+    |c_k| is at most the k-th elementary symmetric function of the
+    eigenvalue moduli, which is also the size of the rounding in np.poly.
+    """
+    lam = np.linalg.eigvals(A)
+    expected = np.real(np.poly(lam))
+    size = np.poly(-np.abs(lam))  # e_k(|λ|), all ≥ 0
+    assert coeffs.shape == expected.shape
+    assert np.all(np.abs(coeffs - expected) <= 1e-9 * size + 1e-300), (coeffs, expected)
+
+
+@pytest.mark.parametrize("model", MODELS)
+@settings(max_examples=60, deadline=None)
+@given(p=gear_points)
+def test_matrices_are_design_md(model, p):
+    A, B = state_matrices(model, p)
+    A_ref, B_ref = design_matrices(p, model)
+    np.testing.assert_allclose(A, A_ref, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(B, B_ref, rtol=1e-14, atol=0)
+    np.testing.assert_array_equal(input_matrix(model, p), B)
+
+
+@pytest.mark.parametrize("model", MODELS)
+@settings(max_examples=100, deadline=None)
+@given(p=gear_points)
+def test_characteristic_polynomial_is_np_poly(model, p):
+    A, _ = state_matrices(model, p)
+    c = characteristic_coefficients(model, p)
+    assert c.shape == (len(STATE_NAMES[model]) + 1,)
+    assert_poly_close(c, A)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_characteristic_polynomial_on_a_broadcast_grid(model):
+    rng = np.random.default_rng(3)
+    e = np.linspace(-0.1, 0.4, 7)
+    V = np.linspace(1.0, 200.0, 5)
+    k_psi = np.array([25000.0, 100000.0, 250000.0])
+    Fz = rng.uniform(0.0, 50000.0, size=(3, 1, 1))
+    p = GearParameters(e=e[None, None, :], V=V[None, :, None], k_psi=k_psi[:, None, None], Fz=Fz)
+    n = len(STATE_NAMES[model])
+    c = characteristic_coefficients(model, p)
+    A, B = state_matrices(model, p)
+    assert p.shape == (3, 5, 7)
+    assert c.shape == (3, 5, 7, n + 1)
+    assert A.shape == (3, 5, 7, n, n)
+    assert B.shape == (3, 5, 7, n, 1)
+    for idx in np.ndindex(p.shape):
+        point = GearParameters(e=e[idx[2]], V=V[idx[1]], k_psi=k_psi[idx[0]], Fz=float(Fz[idx[0], 0, 0]))
+        A1, B1 = state_matrices(model, point)
+        np.testing.assert_array_equal(A[idx], A1)
+        np.testing.assert_array_equal(B[idx], B1)
+        np.testing.assert_array_equal(c[idx], characteristic_coefficients(model, point))
+        assert_poly_close(c[idx], A1)
+
+
+def test_builders_broadcast_every_parameter():
+    # Iz appears in B as well: an array Iz must reach B's shape too.
+    Iz = np.array([0.5, 1.0, 2.0])
+    p = GearParameters(Iz=Iz[:, None], lg=np.array([1.0, 2.5]))
+    A1, B1 = one_dof_matrices(p)
+    A2, B2 = two_dof_matrices(p)
+    assert A1.shape == (3, 2, 3, 3) and B1.shape == (3, 2, 3, 1)
+    assert A2.shape == (3, 2, 5, 5) and B2.shape == (3, 2, 5, 1)
+    np.testing.assert_allclose(B2[:, 0, 1, 0], 1.0 / Iz)
+    np.testing.assert_allclose(A2[0, :, 4, 3], [1.0, 2.5])
+    # lg is not in the 1-DOF model: its matrices do not depend on it
+    np.testing.assert_array_equal(A1[:, 0], A1[:, 1])
+
+
+def central_jacobian(f, x0: np.ndarray, moment: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """∂f/∂x and ∂f/∂M at x0 by central differences.
+
+    The step is small because the tyre's aligning moment has a large third
+    derivative (sin(π·α/α_g) with α_g = 10°): with h = 1e-6 the O(h²) error
+    alone reaches 2e-4 where A's entry is exactly 0 (C_m_alpha = e·C_f_alpha).
+    At the origin f's terms are all O(h), so rounding stays O(eps·|A|).
+    """
+    n = x0.size
+    J = np.empty((n, n))
+    for j in range(n):
+        h = 1e-8
+        dx = np.zeros(n)
+        dx[j] = h
+        J[:, j] = (f(0.0, x0 + dx, moment) - f(0.0, x0 - dx, moment)) / (2 * h)
+    hm = 1e-3
+    dM = (f(0.0, x0, moment + hm) - f(0.0, x0, moment - hm)) / (2 * hm)
+    return J, dM
+
+
+POINTS = [
+    GearParameters(),
+    GearParameters(e=0.1325, V=120.0),
+    GearParameters(e=-0.1, V=1.0, Fz=50000.0, k_psi=25000.0),
+    GearParameters(e=0.4, V=200.0, Fz=0.0, C_m_alpha=1.5, K=500.0, lg=0.5, Iz=3.0, Ix=100.0),
+]
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("p", POINTS)
+def test_nonlinear_model_linearises_to_A(model, p):
+    f = nonlinear_rhs(model, p)
+    n = len(STATE_NAMES[model])
+    A, B = state_matrices(model, p)
+    J, dM = central_jacobian(f, np.zeros(n))
+    scale = np.abs(A).max(axis=0)  # per column
+    np.testing.assert_allclose(J, A, rtol=0, atol=1e-6 * scale.max())
+    for j in range(n):  # column by column, so small columns are checked on their own scale
+        np.testing.assert_allclose(J[:, j], A[:, j], rtol=0, atol=1e-6 * max(scale[j], 1.0))
+    np.testing.assert_allclose(dM, B[:, 0], rtol=1e-9)
+    np.testing.assert_array_equal(f(0.0, np.zeros(n)), np.zeros(n))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_nonlinear_rhs_is_vectorised(model):
+    # solve_ivp's vectorized=True passes states as (n, k)
+    p = GearParameters(e=0.1325, V=120.0)
+    f = nonlinear_rhs(model, p)
+    n = len(STATE_NAMES[model])
+    X = np.random.default_rng(0).normal(scale=0.05, size=(n, 4))
+    batch = f(0.0, X)
+    for k in range(4):
+        np.testing.assert_allclose(batch[:, k], f(0.0, X[:, k]), rtol=1e-15)
+
+
+def test_nonlinear_tyre_saturates():
+    # beyond δ_lim the side force stops growing, beyond α_g the aligning moment vanishes
+    p = GearParameters(e=0.0, k_psi=0.0, c_psi=0.0, K=0.0)
+    f = nonlinear_rhs("1dof", p)
+    sigma = p.sigma
+    big = sigma * np.tan(np.deg2rad(20.0))  # α = 20°
+    # with e = 0 only the aligning moment drives ψ'': zero beyond α_g
+    assert f(0.0, np.array([0.0, 0.0, big]))[1] == 0.0
+    p2 = GearParameters(e=0.3, C_m_alpha=0.0, k_psi=0.0, c_psi=0.0, K=0.0)
+    f2 = nonlinear_rhs("1dof", p2)
+    at_6 = f2(0.0, np.array([0.0, 0.0, sigma * np.tan(np.deg2rad(6.0))]))[1]
+    at_20 = f2(0.0, np.array([0.0, 0.0, big]))[1]
+    expected = -p2.e * p2.C_f_alpha * p2.Fz * np.deg2rad(5.0) / p2.Iz
+    assert at_6 == pytest.approx(expected, rel=1e-12)
+    assert at_20 == pytest.approx(expected, rel=1e-12)

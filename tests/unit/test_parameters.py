@@ -1,0 +1,162 @@
+"""Parameter set: DESIGN.md §1's table, and validation that names what is wrong."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lagesh.errors import LageshInputError, ParameterError
+from lagesh.models import (
+    PARAMETER_SPECS,
+    SPECS,
+    GearParameters,
+    derived_K,
+    model_parameters,
+    parse_assignment,
+)
+
+#: DESIGN.md §1: name → (unit, default, 2-DOF only).
+TABLE = {
+    "k_psi": ("Nm/rad", 100000, False),
+    "c_psi": ("Nm s/rad", 50, False),
+    "Iz": ("kg m²", 1, False),
+    "K": ("Nm²/rad", -270, False),
+    "Fz": ("N", 9000, False),
+    "C_m_alpha": ("m/rad", -2, False),
+    "C_f_alpha": ("1/rad", 20, False),
+    "a": ("m", 0.1, False),
+    "e": ("m", 0.05, False),
+    "V": ("m/s", 100, False),
+    "sigma": ("m", 0.3, False),
+    "k_delta": ("Nm/rad", 6100000, True),
+    "c_delta": ("Nm s/rad", 300, True),
+    "Ix": ("kg m²", 600, True),
+    "lg": ("m", 2.5, True),
+}
+#: Issue 2: Iz, Ix, sigma and V > 0; everything finite.
+POSITIVE = {"Iz", "Ix", "sigma", "V"}
+BAD_FOR_ALL = [math.nan, math.inf, -math.inf]
+BAD_FOR_POSITIVE = [0.0, -0.0, -1e-300, -1.0, -1e6]
+
+
+def test_table_matches_design_md():
+    assert [s.name for s in PARAMETER_SPECS] == list(TABLE)
+    defaults = GearParameters()
+    for name, (unit, default, two_only) in TABLE.items():
+        s = SPECS[name]
+        assert s.unit == unit
+        assert s.default == default
+        assert getattr(defaults, name) == default
+        assert s.models == ({"2dof"} if two_only else {"1dof", "2dof"})
+        assert s.positive is (name in POSITIVE)
+        assert s.description
+    assert [s.name for s in model_parameters("1dof")] == [n for n, v in TABLE.items() if not v[2]]
+    assert [s.name for s in model_parameters("2dof")] == list(TABLE)
+    # K's physical origin gives the default at the defaults
+    assert derived_K(0.1, 20.0, 9000.0) == pytest.approx(-270.0)
+
+
+def test_parameters_are_immutable():
+    p = GearParameters()
+    with pytest.raises(AttributeError):
+        p.V = 3.0  # type: ignore[misc]
+    q = p.replace(V=3.0)
+    assert p.V == 100.0 and q.V == 3.0
+
+
+def _check_message(exc: BaseException, name: str) -> None:
+    msg = str(exc)
+    assert name in msg
+    assert "allowed" in msg
+    assert "finite" in msg
+    if name in POSITIVE:
+        assert "> 0" in msg
+    assert "\n" not in msg
+
+
+@pytest.mark.parametrize("name", list(TABLE))
+@pytest.mark.parametrize("bad", BAD_FOR_ALL)
+def test_every_parameter_must_be_finite(name, bad):
+    with pytest.raises(ParameterError) as info:
+        GearParameters(**{name: bad})
+    _check_message(info.value, name)
+    with pytest.raises(ParameterError) as info:
+        GearParameters().replace(**{name: bad})
+    _check_message(info.value, name)
+    with pytest.raises(ParameterError) as info:
+        parse_assignment(f"{name}={bad}")
+    _check_message(info.value, name)
+
+
+@pytest.mark.parametrize("name", sorted(POSITIVE))
+@pytest.mark.parametrize("bad", BAD_FOR_POSITIVE)
+def test_positive_parameters_reject_zero_and_negatives(name, bad):
+    with pytest.raises(ParameterError) as info:
+        GearParameters(**{name: bad})
+    _check_message(info.value, name)
+    with pytest.raises(ParameterError) as info:
+        parse_assignment(f"{name}={bad!r}")
+    _check_message(info.value, name)
+    # one bad element in a grid is enough
+    with pytest.raises(ParameterError) as info:
+        GearParameters(**{name: np.array([1.0, 2.0, bad])})
+    _check_message(info.value, name)
+
+
+@pytest.mark.parametrize("name", sorted(set(TABLE) - POSITIVE))
+def test_other_parameters_accept_zero_and_negatives(name):
+    for value in (0.0, -1.0, 1e6):
+        assert getattr(GearParameters(**{name: value}), name) == value
+        assert parse_assignment(f"{name}={value}") == (name, value)
+
+
+@pytest.mark.parametrize("name", sorted(POSITIVE))
+def test_positive_parameters_accept_tiny_positive(name):
+    assert getattr(GearParameters(**{name: 1e-300}), name) == 1e-300
+
+
+@pytest.mark.parametrize("text", ["foo=1", "v=100", "k_Psi=1", " =1"])
+def test_unknown_names_are_rejected_with_the_allowed_list(text):
+    with pytest.raises(ParameterError) as info:
+        parse_assignment(text)
+    msg = str(info.value)
+    assert "allowed" in msg and "k_psi" in msg and "lg" in msg
+
+
+def test_unknown_names_in_mappings_and_replace():
+    with pytest.raises(ParameterError, match="unknown parameter 'speed'.*allowed.*V"):
+        GearParameters.from_mapping({"speed": 10.0})
+    with pytest.raises(ParameterError, match="unknown parameter 'speed'"):
+        GearParameters().replace(speed=10.0)
+    with pytest.raises(TypeError):
+        GearParameters(speed=10.0)  # type: ignore[call-arg]
+
+
+@pytest.mark.parametrize("text", ["V", "V=", "V=abc", "V=1,5", "=3", "V:3"])
+def test_malformed_assignments(text):
+    with pytest.raises(LageshInputError) as info:
+        parse_assignment(text)
+    assert "allowed" in str(info.value)
+
+
+def test_assignment_parses_numbers():
+    assert parse_assignment("V=120") == ("V", 120.0)
+    assert parse_assignment(" e = -1e-2 ") == ("e", -0.01)
+    assert parse_assignment("Fz=5e4") == ("Fz", 50000.0)
+
+
+def test_non_numbers_are_rejected():
+    with pytest.raises(ParameterError, match="k_psi"):
+        GearParameters(k_psi="stiff")  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="V"):
+        GearParameters(V=None)  # type: ignore[arg-type]
+
+
+def test_scalar_dict_refuses_arrays():
+    p = GearParameters(V=np.array([1.0, 2.0]))
+    assert p.shape == (2,)
+    with pytest.raises(ParameterError, match="V"):
+        p.scalar_dict()
+    assert GearParameters().scalar_dict("1dof") == {
+        n: float(v[1]) for n, v in TABLE.items() if not v[2]
+    }
