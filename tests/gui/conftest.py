@@ -73,29 +73,48 @@ def window(qtbot, dialogs: Dialogs) -> Iterator[MainWindow]:  # type: ignore[no-
     assert not failures, f"unexpected errors reached the user: {failures}"
 
 
-def type_into(qtbot, field: QLineEdit, text: str) -> None:  # type: ignore[no-untyped-def]
-    """Replace a field's text the way a user does: select all, delete, type."""
-    field.setFocus()
-    field.selectAll()
-    qtbot.keyClick(field, Qt.Key.Key_Backspace)
-    if text:
-        qtbot.keyClicks(field, text)
+class UI:
+    """What a user does, as test steps: type, paste, press a button and wait, click a plot."""
+
+    def __init__(self, qtbot) -> None:  # type: ignore[no-untyped-def]
+        self.qtbot = qtbot
+
+    def type_into(self, field: QLineEdit, text: str) -> None:
+        """Replace a field's text key by key: select all, delete, type."""
+        field.setFocus()
+        field.selectAll()
+        self.qtbot.keyClick(field, Qt.Key.Key_Backspace)
+        if text:
+            self.qtbot.keyClicks(field, text)
+
+    @staticmethod
+    def paste_into(field: QLineEdit, text: str) -> None:
+        """Replace a field's text in one user edit, as pasting does."""
+        field.setFocus()
+        field.selectAll()
+        field.insert(text)
+
+    def press(self, tab: AnalysisTab, button: QPushButton, timeout: int = RESULT_TIMEOUT_MS):  # type: ignore[no-untyped-def]
+        """Click ``button`` and wait until ``tab`` shows its result; returns that result."""
+        with self.qtbot.waitSignal(tab.resultShown, timeout=timeout) as blocker:
+            self.qtbot.mouseClick(button, Qt.MouseButton.LeftButton)
+        return blocker.args[0]
+
+    def click(self, widget) -> None:  # type: ignore[no-untyped-def]
+        self.qtbot.mouseClick(widget, Qt.MouseButton.LeftButton)
+
+    def click_data_point(self, tab: AnalysisTab, x: float, y: float) -> None:
+        """Click the tab's first axes at data coordinates (x, y), as a user would."""
+        canvas = tab.plot.canvas
+        canvas.draw()  # layout final, transforms current
+        ax = tab.plot.figure.axes[0]
+        px, py = ax.transData.transform((x, y))
+        dpr = canvas.device_pixel_ratio
+        height = tab.plot.figure.bbox.height
+        pos = QPoint(round(px / dpr), round((height - py) / dpr))
+        self.qtbot.mouseClick(canvas, Qt.MouseButton.LeftButton, pos=pos)
 
 
-def press(qtbot, tab: AnalysisTab, button: QPushButton, timeout: int = RESULT_TIMEOUT_MS):  # type: ignore[no-untyped-def]
-    """Click ``button`` and wait until ``tab`` shows its result; returns that result."""
-    with qtbot.waitSignal(tab.resultShown, timeout=timeout) as blocker:
-        qtbot.mouseClick(button, Qt.MouseButton.LeftButton)
-    return blocker.args[0]
-
-
-def click_data_point(qtbot, tab: AnalysisTab, x: float, y: float) -> None:  # type: ignore[no-untyped-def]
-    """Click the tab's first axes at data coordinates (x, y), as a user would."""
-    canvas = tab.plot.canvas
-    canvas.draw()  # layout final, transforms current
-    ax = tab.plot.figure.axes[0]
-    px, py = ax.transData.transform((x, y))
-    dpr = canvas.device_pixel_ratio
-    height = tab.plot.figure.bbox.height
-    pos = QPoint(round(px / dpr), round((height - py) / dpr))
-    qtbot.mouseClick(canvas, Qt.MouseButton.LeftButton, pos=pos)
+@pytest.fixture
+def ui(qtbot) -> UI:  # type: ignore[no-untyped-def]
+    return UI(qtbot)

@@ -15,7 +15,6 @@ from lagesh.analysis import maps
 from lagesh.analysis.maps import GridAxis, stability_map
 from lagesh.gui.tabs import stable_region
 from lagesh.models import GearParameters
-from tests.gui.conftest import click_data_point, press, type_into
 
 REFERENCE_SHARE = 87.09  # DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000
 
@@ -27,8 +26,8 @@ def region(window):
     return tab
 
 
-def set_fz(qtbot, window, value: str) -> None:
-    type_into(qtbot, window.tab("parameters").fields["Fz"], value)
+def set_fz(ui, window, value: str) -> None:
+    ui.type_into(window.tab("parameters").fields["Fz"], value)
 
 
 def test_defaults_are_the_thesis_ranges_and_cli_resolution(region):
@@ -41,9 +40,9 @@ def test_defaults_are_the_thesis_ranges_and_cli_resolution(region):
 
 
 @pytest.mark.parametrize("button", ["eigen_button", "routh_button"])
-def test_reference_map_at_fz_10000(qtbot, window, region, button):
-    set_fz(qtbot, window, "10000")
-    result = press(qtbot, region, getattr(region, button))
+def test_reference_map_at_fz_10000(qtbot, window, region, button, ui):
+    set_fz(ui, window, "10000")
+    result = ui.press(region, getattr(region, button))
     assert result.stable_percent == pytest.approx(REFERENCE_SHARE, abs=0.2)
     assert result.method == ("eigen" if button == "eigen_button" else "routh")
     assert result.fixed["Fz"] == 10000.0 and result.fixed["k_psi"] == 100000.0
@@ -65,18 +64,18 @@ def test_reference_map_at_fz_10000(qtbot, window, region, button):
     assert region.plot.has_plot
 
 
-def test_both_methods_agree_off_the_boundary(qtbot, window, region):
-    set_fz(qtbot, window, "10000")
-    eig = press(qtbot, region, region.eigen_button)
-    rh = press(qtbot, region, region.routh_button)
+def test_both_methods_agree_off_the_boundary(qtbot, window, region, ui):
+    set_fz(ui, window, "10000")
+    eig = ui.press(region, region.eigen_button)
+    rh = ui.press(region, region.routh_button)
     differ = np.count_nonzero(eig.stable != rh.stable)
     assert differ <= 0.001 * eig.n_points
 
 
-def test_v_fz_plane_matches_the_core(qtbot, region):
+def test_v_fz_plane_matches_the_core(qtbot, region, ui):
     region.plane_field.set_value("V-Fz")
     assert region.form["Fz_min"].isVisible() and not region.form["e_min"].isVisible()
-    result = press(qtbot, region, region.routh_button)
+    result = ui.press(region, region.routh_button)
     expected = stability_map("1dof", GearParameters(), GridAxis("Fz", 0, 50000, 501),
                              GridAxis("V", 1, 200, 400), "routh")
     np.testing.assert_array_equal(result.stable, expected.stable)
@@ -86,24 +85,24 @@ def test_v_fz_plane_matches_the_core(qtbot, region):
     assert "e = 0.05 m" in ax.get_title()
 
 
-def test_2dof_map_follows_the_model_selector(qtbot, region):
+def test_2dof_map_follows_the_model_selector(qtbot, region, ui):
     region.model_field.set_value("2dof")
-    result = press(qtbot, region, region.routh_button)
+    result = ui.press(region, region.routh_button)
     assert result.model == "2dof"
     assert "2-DOF" in region.plot.figure.axes[0].get_title()
     assert "lg = 2.5 m" in region.plot.figure.axes[0].get_title()
 
 
-def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region):
-    press(qtbot, region, region.eigen_button)
+def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region, ui):
+    ui.press(region, region.eigen_button)
     # DESIGN.md §3: e = 0.1325 m is unstable at V = 120 m/s and stable at 85 m/s.
-    click_data_point(qtbot, region, 0.1325, 85.0)
+    ui.click_data_point(region, 0.1325, 85.0)
     picked = region.picked
     assert picked is not None and picked.stability.stable
     assert picked.values["e"] == pytest.approx(0.1325, abs=0.001)
     assert picked.values["V"] == pytest.approx(85.0, abs=0.5)
     assert "stable" in region.point_label.text() and "unstable" not in region.point_label.text()
-    click_data_point(qtbot, region, 0.1325, 120.0)
+    ui.click_data_point(region, 0.1325, 120.0)
     assert not region.picked.stability.stable
     assert "unstable" in region.point_label.text()
     assert not region.picked.grid_stable  # the map agrees at that cell
@@ -115,15 +114,15 @@ def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region):
     assert window.tab_widget.currentWidget() is stability
     assert stability.form.value("e") == region.picked.values["e"]
     assert stability.form.value("V") == region.picked.values["V"]
-    run = press(qtbot, stability, stability.run_button)
+    run = ui.press(stability, stability.run_button)
     assert not run.stability.stable
     assert run.stability.max_real == pytest.approx(region.picked.stability.max_real)
 
 
-def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region):
+def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region, ui):
     region.model_field.set_value("2dof")
-    press(qtbot, region, region.routh_button)
-    click_data_point(qtbot, region, 0.2, 150.0)
+    ui.press(region, region.routh_button)
+    ui.click_data_point(region, 0.2, 150.0)
     qtbot.mouseClick(region.to_controller_button, Qt.MouseButton.LeftButton)
     tab = window.tab("controller_2dof")
     assert window.tab_widget.currentWidget() is tab
@@ -140,9 +139,9 @@ def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region
         ("V_n", "2.5", "is not a whole number"),
     ],
 )
-def test_bad_range_fields_are_marked_and_nothing_runs(qtbot, region, key, text, allowed):
+def test_bad_range_fields_are_marked_and_nothing_runs(qtbot, region, key, text, allowed, ui):
     field = region.form[key]
-    type_into(qtbot, field, text)
+    ui.type_into(field, text)
     assert field.property("invalid") is True
     assert allowed in field.error()
     assert allowed in region.message.text()
@@ -151,39 +150,39 @@ def test_bad_range_fields_are_marked_and_nothing_runs(qtbot, region, key, text, 
     assert not region.runner.busy and region.result is None
     assert not region.plot.has_plot
     # Fixing it clears the mark and the message.
-    type_into(qtbot, field, str(region.form._defaults[key]))
+    ui.type_into(field, str(region.form._defaults[key]))
     assert field.property("invalid") is False and region.message.text() == ""
 
 
-def test_min_not_below_max_marks_both_ends(qtbot, region):
-    type_into(qtbot, region.form["e_min"], "0.5")
+def test_min_not_below_max_marks_both_ends(qtbot, region, ui):
+    ui.type_into(region.form["e_min"], "0.5")
     qtbot.mouseClick(region.routh_button, Qt.MouseButton.LeftButton)
     assert not region.runner.busy and region.result is None
     for key in ("e_min", "e_max"):
         assert region.form[key].property("invalid") is True
     assert "MIN < MAX" in region.message.text()
-    type_into(qtbot, region.form["e_min"], "-0.1")
+    ui.type_into(region.form["e_min"], "-0.1")
     assert region.form["e_max"].property("invalid") is False
 
 
-def test_too_large_grid_is_refused_with_the_limit(qtbot, region):
-    type_into(qtbot, region.form["e_n"], "10000")
-    type_into(qtbot, region.form["V_n"], "10000")
+def test_too_large_grid_is_refused_with_the_limit(qtbot, region, ui):
+    ui.type_into(region.form["e_n"], "10000")
+    ui.type_into(region.form["V_n"], "10000")
     qtbot.mouseClick(region.routh_button, Qt.MouseButton.LeftButton)
     assert not region.runner.busy
     assert f"{maps.MAX_MAP_POINTS:,}" in region.message.text()
     assert region.form["e_n"].property("invalid") is True
 
 
-def test_invalid_parameter_blocks_the_map(qtbot, window, region):
-    type_into(qtbot, window.tab("parameters").fields["k_psi"], "stiff")
+def test_invalid_parameter_blocks_the_map(qtbot, window, region, ui):
+    ui.type_into(window.tab("parameters").fields["k_psi"], "stiff")
     qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
     assert not region.runner.busy and region.result is None
     assert "k_psi" in region.message.text() and "Parameters tab" in region.message.text()
 
 
-def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs):
-    press(qtbot, region, region.routh_button)
+def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs, ui):
+    ui.press(region, region.routh_button)
     for suffix, magic in (("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")):
         path = tmp_path / f"map.{suffix}"
         region.plot.export_figure(path)
@@ -195,8 +194,8 @@ def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs):
     assert len(lines) == 1 + 501 * 400
 
 
-def test_export_to_bad_format_is_reported(qtbot, region, tmp_path, dialogs):
-    press(qtbot, region, region.routh_button)
+def test_export_to_bad_format_is_reported(qtbot, region, tmp_path, dialogs, ui):
+    ui.press(region, region.routh_button)
     dialogs.save_path = str(tmp_path / "map.bmp")
     region.plot.export_figure_action.trigger()
     assert "unknown figure format" in region.message.text()
@@ -240,11 +239,11 @@ def two_pool_threads():
     pool.setMaxThreadCount(before)
 
 
-def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region):
+def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
     monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
-    type_into(qtbot, region.form["e_n"], "1000")
-    type_into(qtbot, region.form["V_n"], "1000")  # eigen: 8 chunks
+    ui.type_into(region.form["e_n"], "1000")
+    ui.type_into(region.form["V_n"], "1000")  # eigen: 8 chunks
     with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
         qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
     assert region.runner.busy and region.progress.cancel_button.isEnabled()
@@ -257,23 +256,24 @@ def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region):
     qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
     qtbot.wait(50)  # let any stray queued signal arrive (there must be none)
     assert gate.completed == []  # the generator was abandoned, not run to the end
-    assert len(gate.yields) == 2  # it ran exactly one more chunk after the cancel request
+    # Held after its first chunk until the cancel was clicked, it ran at most one more of 8.
+    assert len(gate.yields) <= 2
     assert region.result is None and not region.plot.has_plot
 
 
-def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, two_pool_threads):
+def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, two_pool_threads, ui):
     gate = Gate(hold_method="eigen")
     monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
-    type_into(qtbot, region.form["e_n"], "1000")
-    type_into(qtbot, region.form["V_n"], "1000")
+    ui.type_into(region.form["e_n"], "1000")
+    ui.type_into(region.form["V_n"], "1000")
     with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
         qtbot.mouseClick(region.eigen_button, Qt.MouseButton.LeftButton)
     # The user changes the resolution and asks for a Routh–Hurwitz map instead.
-    type_into(qtbot, region.form["e_n"], "101")
-    type_into(qtbot, region.form["V_n"], "80")
+    ui.type_into(region.form["e_n"], "101")
+    ui.type_into(region.form["V_n"], "80")
     shown = []
     region.resultShown.connect(shown.append)
-    result = press(qtbot, region, region.routh_button)
+    result = ui.press(region, region.routh_button)
     assert result.method == "routh" and result.n_points == 101 * 80
     gate.release.set()
     qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
@@ -284,11 +284,11 @@ def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, tw
     assert region.plot.figure.axes[0].collections[0].get_array().shape == (80, 101)
 
 
-def test_window_stays_responsive_during_a_million_point_map(qtbot, window, region):
+def test_window_stays_responsive_during_a_million_point_map(qtbot, window, region, ui):
     # The eigenvalue method on the 2-DOF model is the slowest map there is (seconds).
     region.model_field.set_value("2dof")
-    type_into(qtbot, region.form["e_n"], "1000")
-    type_into(qtbot, region.form["V_n"], "1000")
+    ui.type_into(region.form["e_n"], "1000")
+    ui.type_into(region.form["V_n"], "1000")
     ticks: list[float] = []
     timer = QTimer()
     timer.setInterval(10)

@@ -83,7 +83,7 @@ def format_number(value: float, integer: bool = False) -> str:
     if integer:
         return str(int(value))
     text = repr(float(value))  # the shortest exact round trip
-    return text[:-2] if text.endswith(".0") else text
+    return text.removesuffix(".0")
 
 
 def parse_number(text: str, integer: bool = False) -> float | int | None:

@@ -1,0 +1,102 @@
+"""Controller tabs: Start, Roots and Moment on the defaults, the gain, and bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.collections import PathCollection
+from PySide6.QtCore import Qt
+
+from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, MARKET_MOMENT, design_lqr
+from lagesh.models import STATE_NAMES, GearParameters
+
+
+@pytest.fixture(params=["1dof", "2dof"])
+def ctrl(request, window):
+    tab = window.tab(f"controller_{request.param}")
+    window.tab_widget.setCurrentWidget(tab)
+    return tab
+
+
+def test_only_working_types_and_thesis_defaults(ctrl):
+    assert ctrl.type_field.keys() == ["lqr"]
+    assert ctrl.type_field.currentText() == "LQR"
+    lqr = ctrl.form.sub("lqr")
+    names = STATE_NAMES[ctrl.model]
+    assert [lqr.value(f"Q_{s}") for s in names] == list(DEFAULT_Q[ctrl.model])
+    assert lqr.value("R") == DEFAULT_R
+    assert ctrl.form.value("psi0") == 0.1
+
+
+def test_start_plots_without_and_with_the_controller(qtbot, ctrl, ui):
+    resp = ui.press(ctrl, ctrl.view_buttons["start"])
+    (ax,) = ctrl.plot.figure.axes
+    assert [ln.get_label() for ln in ax.lines] == ["without controller", "with controller"]
+    assert ax.get_xlabel() == "time t (s)" and ax.get_ylabel() == "yaw angle ψ (rad)"
+    assert "LQR controller" in ax.get_title()
+    expected = design_lqr(ctrl.model, GearParameters())
+    np.testing.assert_allclose(resp.design.gain, expected.gain)
+    for k in expected.gain:
+        assert f"{k:.5g}" in ctrl.gain_label.text()
+    assert "Nm/rad" in ctrl.gain_label.text()
+    # The controller damps the shimmy much faster than the gear alone.
+    with_c = np.abs(resp.closed_loop.state("psi")[-500:]).max()
+    without = np.abs(resp.open_loop.state("psi")[-500:]).max()
+    assert with_c < 0.01 * without
+
+
+def test_roots_shows_open_and_closed_loop_poles(qtbot, ctrl, ui):
+    resp = ui.press(ctrl, ctrl.view_buttons["roots"])
+    (ax,) = ctrl.plot.figure.axes
+    scatters = [c for c in ax.collections if isinstance(c, PathCollection)]
+    assert len(scatters) == 2
+    n = len(STATE_NAMES[ctrl.model])
+    assert [len(s.get_offsets()) for s in scatters] == [n, n]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["open loop", "closed loop"]
+    closed = scatters[1].get_offsets()
+    assert np.all(closed[:, 0] < 0)
+    assert resp.design.closed_loop_stable
+    assert "closed loop stable" in ax.get_title()
+    assert ax.get_xlabel() == "real part (1/s)"
+
+
+def test_moment_marks_the_peak_and_the_market_limit(qtbot, ctrl, ui):
+    resp = ui.press(ctrl, ctrl.view_buttons["moment"])
+    (ax,) = ctrl.plot.figure.axes
+    labels = [ln.get_label() for ln in ax.lines]
+    assert labels[0] == "actuator moment"
+    assert f"peak |M| = {resp.peak_moment:.0f} Nm" in labels
+    assert f"limit ±{MARKET_MOMENT:.0f} Nm" in labels
+    assert 0 < resp.peak_moment < MARKET_MOMENT  # DESIGN.md §5
+    assert f"{resp.peak_moment:.0f} Nm" in ctrl.summary.text() and "within" in ctrl.summary.text()
+
+
+def test_views_share_one_design_until_an_input_changes(qtbot, ctrl, ui):
+    first = ui.press(ctrl, ctrl.view_buttons["start"])
+    qtbot.mouseClick(ctrl.view_buttons["roots"], Qt.MouseButton.LeftButton)
+    assert not ctrl.runner.busy and ctrl.response is first  # drawn at once from the same result
+    ui.type_into(ctrl.form.sub("lqr")["R"], "0.1")
+    second = ui.press(ctrl, ctrl.view_buttons["roots"])
+    assert second is not first and second.design.settings["R"] == 0.1
+    assert np.abs(second.design.gain).max() < np.abs(first.design.gain).max()
+
+
+@pytest.mark.parametrize(("key", "text", "allowed"),
+                         [("R", "0", "allowed: a finite value > 0"),
+                          ("Q_psi", "-1", "finite and ≥ 0"),
+                          ("Q_dpsi", "x", "allowed: a finite number ≥ 0")])
+def test_bad_weights_are_marked_and_nothing_runs(qtbot, ctrl, key, text, allowed, ui):
+    field = ctrl.form.sub("lqr")[key]
+    ui.type_into(field, text)
+    assert field.property("invalid") is True
+    assert allowed in ctrl.message.text()
+    qtbot.mouseClick(ctrl.view_buttons["start"], Qt.MouseButton.LeftButton)
+    assert not ctrl.runner.busy and ctrl.response is None and not ctrl.plot.has_plot
+
+
+def test_roots_data_export(qtbot, ctrl, tmp_path, ui):
+    ui.press(ctrl, ctrl.view_buttons["roots"])
+    ctrl.plot.export_data(tmp_path / "poles.csv")
+    lines = (tmp_path / "poles.csv").read_text().splitlines()
+    assert lines[0] == "closed_loop,re,im"
+    assert len(lines) == 1 + 2 * len(STATE_NAMES[ctrl.model])
