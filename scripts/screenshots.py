@@ -21,11 +21,11 @@ from pathlib import Path
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
-from PySide6.QtCore import QCoreApplication, QEventLoop, QSettings, QTimer  # noqa: E402
-from PySide6.QtWidgets import QApplication, QPushButton  # noqa: E402
+from PySide6.QtCore import QCoreApplication, QEventLoop, QSettings, QTimer
+from PySide6.QtWidgets import QApplication, QPushButton
 
-from lagesh.gui import MainWindow, create_main_window  # noqa: E402
-from lagesh.gui.tabs import AnalysisTab  # noqa: E402
+from lagesh.gui import MainWindow, create_main_window
+from lagesh.gui.tabs import AnalysisTab
 
 SIZE = (1280, 860)
 TIMEOUT_MS = 120_000
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         window.tab_widget.setCurrentWidget(region)
         press_and_wait(region, region.routh_button)
         press_and_wait(region, region.eigen_button)
-        region.pick(0.1325, 120.0)  # the thesis's example unstable point
+        region.pick(0.13, 100.0)  # inside the unstable island of the defaults
         shoot(window, args.out / "stable_region.png")
 
         stability = window.tab("stability")

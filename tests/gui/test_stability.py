@@ -94,3 +94,9 @@ def test_exports_the_time_history(qtbot, stab, tmp_path, ui):
     assert len(lines) == 1 + stab.last_run.simulation.t.size
     stab.plot.export_figure(tmp_path / "run.svg")
     assert "<svg" in (tmp_path / "run.svg").read_text()
+
+
+def test_ctrl_r_runs(qtbot, stab):
+    with qtbot.waitSignal(stab.resultShown, timeout=30_000):
+        qtbot.keyClick(stab.psi0_field, Qt.Key.Key_R, Qt.KeyboardModifier.ControlModifier)
+    assert stab.last_run is not None

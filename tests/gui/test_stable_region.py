@@ -308,3 +308,17 @@ def test_window_stays_responsive_during_a_million_point_map(qtbot, window, regio
     assert gaps.max() < 0.25, f"event loop stalled {gaps.max():.3f} s during a {computing:.1f} s map"
     assert len(during) > computing / 0.25
     assert region.result.n_points == 1_000_000
+
+
+def test_escape_cancels_the_running_map(qtbot, monkeypatch, region, ui):
+    gate = Gate(hold_method="eigen")
+    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    ui.type_into(region.form["e_n"], "1000")
+    ui.type_into(region.form["V_n"], "1000")
+    with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
+        ui.click(region.eigen_button)
+    with qtbot.waitSignal(region.runner.cancelled, timeout=5000):
+        qtbot.keyClick(region.eigen_button, Qt.Key.Key_Escape)
+    gate.release.set()
+    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    assert gate.completed == [] and region.result is None
