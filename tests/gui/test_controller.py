@@ -100,3 +100,19 @@ def test_roots_data_export(qtbot, ctrl, tmp_path, ui):
     lines = (tmp_path / "poles.csv").read_text().splitlines()
     assert lines[0] == "closed_loop,re,im"
     assert len(lines) == 1 + 2 * len(STATE_NAMES[ctrl.model])
+
+
+def test_a_design_the_core_refuses_is_a_readable_problem(qtbot, ctrl, window, monkeypatch):
+    from lagesh.errors import LageshInputError
+    from lagesh.gui.tabs import controller
+
+    def refuse(*_args):  # type: ignore[no-untyped-def]
+        raise LageshInputError("LQR design failed at this point: (A, B) not stabilisable")
+
+    monkeypatch.setattr(controller, "design_controller", refuse)
+    with qtbot.waitSignal(ctrl.runner.failed, timeout=30_000):
+        ctrl.view_buttons["start"].click()
+    assert "not stabilisable" in ctrl.message.text()
+    assert "not stabilisable" in window.statusBar().currentMessage()
+    assert window.feedback.log[-1].level == "problem"  # not an "unexpected error" dialog
+    assert not ctrl.runner.busy and not ctrl.plot.has_plot

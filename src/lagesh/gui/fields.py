@@ -144,12 +144,6 @@ class NumberField(QLineEdit):
         self.setCursorPosition(0)
         self._revalidate()
 
-    def set_text(self, text: str) -> None:
-        """Show raw ``text`` (used to restore an edit in progress)."""
-        self._external = None
-        self.setText(text)
-        self._revalidate()
-
     def set_error(self, message: str) -> None:
         """Mark the field with a problem found by a cross-field rule (until the form is edited)."""
         self._external = message
@@ -307,12 +301,6 @@ class Form(QObject):
     # -- access --------------------------------------------------------------
     def __getitem__(self, key: str) -> Field:
         return self._fields[key]
-
-    def field(self, key: str) -> Field:
-        return self._fields[key]
-
-    def keys(self) -> list[str]:
-        return list(self._fields)
 
     def sub(self, key: str) -> Form:
         return self._subforms[key]
