@@ -156,6 +156,6 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
+    ax.legend(loc="lower right")
     ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
                  fontsize=10)
