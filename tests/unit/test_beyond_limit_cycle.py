@@ -11,7 +11,6 @@ from lagesh.analysis.critical import critical_values
 from lagesh.analysis.limit_cycle import (
     SettleRule,
     bifurcation,
-    fast_rhs,
     iter_bifurcation,
     judge,
     limit_cycle,
@@ -20,20 +19,25 @@ from lagesh.analysis.maps import GridAxis
 from lagesh.analysis.stability import point_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters
-from lagesh.models.nonlinear import nonlinear_rhs
+from lagesh.models.nonlinear import nonlinear_rhs, scalar_rhs
 
 UNSTABLE = GearParameters(e=0.1325, V=100.0)
 
 
 @pytest.mark.parametrize("model", ["1dof", "2dof"])
-def test_fast_rhs_is_the_model_rhs(model):
+def test_scalar_rhs_is_the_vectorised_rhs(model):
+    """The float path solve_ivp uses evaluates the same equations as the numpy path."""
     rng = np.random.default_rng(3)
     p = GearParameters(e=0.1325, V=97.0)
-    f, g = fast_rhs(model, p), nonlinear_rhs(model, p)
+    f, g = scalar_rhs(model, p), nonlinear_rhs(model, p)
     n = 3 if model == "1dof" else 5
     scale = np.array([0.3, 40.0, 0.05] if n == 3 else [0.3, 40.0, 0.01, 1.0, 0.05])
-    for x in rng.normal(size=(300, n)) * scale:  # spans both tyre saturations
-        np.testing.assert_allclose(f(0.0, x), g(0.0, x, 0.0), rtol=1e-12, atol=1e-9)
+    states = rng.normal(size=(300, n)) * scale  # spans both tyre saturations
+    moments = rng.normal(size=300) * 500.0
+    for x, m in zip(states, moments):
+        np.testing.assert_allclose(f(0.0, x, m), g(0.0, x, m), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(g(0.0, states.T, moments), np.array(
+        [f(0.0, x, m) for x, m in zip(states, moments)]).T, rtol=1e-12, atol=1e-9)
 
 
 def test_unstable_point_settles_on_a_bounded_cycle():

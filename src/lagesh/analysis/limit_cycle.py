@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from collections.abc import Callable, Generator
+from collections.abc import Generator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
@@ -55,7 +55,7 @@ from lagesh.analysis.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
 from lagesh.analysis.stability import point_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model
-from lagesh.models.nonlinear import ALIGNING_LIMIT, SIDE_FORCE_LIMIT
+from lagesh.models.nonlinear import scalar_rhs
 
 Array = NDArray[np.float64]
 STATUSES = ("limit cycle", "decayed", "not settled", "diverged")
@@ -139,56 +139,6 @@ class LimitCycle:
                 "linear_max_real": self.linear_max_real}
 
 
-def fast_rhs(model: str, p: GearParameters) -> Callable[[float, Array], Array]:
-    """f(t, x) of the nonlinear model (no actuator moment) on plain floats.
-
-    Same equations as :func:`lagesh.models.nonlinear.nonlinear_rhs`, with
-    math instead of numpy on scalars, which costs a quarter of the time.
-    """
-    v = {k: float(val) for k, val in p.scalar_dict().items()}
-    k_psi, c_psi, Iz, K, Fz = v["k_psi"], v["c_psi"], v["Iz"], v["K"], v["Fz"]
-    Cm, Cf, a, e, V, sg = v["C_m_alpha"], v["C_f_alpha"], v["a"], v["e"], v["V"], v["sigma"]
-    dl, ag = float(SIDE_FORCE_LIMIT), float(ALIGNING_LIMIT)
-    damp = -c_psi + K / V
-    mz_gain = Fz * Cm * ag / math.pi
-    fy_gain = Cf * Fz
-    atan, sin, cos, pi = math.atan, math.sin, math.cos, math.pi
-
-    def tyre(y1: float) -> tuple[float, float]:
-        al = atan(y1 / sg)
-        fy = fy_gain * min(max(al, -dl), dl)
-        mz = mz_gain * sin(pi * al / ag) if abs(al) <= ag else 0.0
-        return fy, mz
-
-    if check_model(model) == "1dof":
-
-        def f1(t: float, x: Array) -> Array:
-            psi, dpsi, y1 = float(x[0]), float(x[1]), float(x[2])
-            fy, mz = tyre(y1)
-            return np.array([
-                dpsi,
-                (-k_psi * psi + damp * dpsi + mz - e * fy) / Iz,
-                -(V / sg) * y1 + V * sin(psi) + (e - a) * dpsi * cos(psi),
-            ])
-
-        return f1
-    k_d, c_d, Ix, lg = v["k_delta"], v["c_delta"], v["Ix"], v["lg"]
-
-    def f2(t: float, x: Array) -> Array:
-        psi, dpsi, delta, ddelta, y1 = (float(x[0]), float(x[1]), float(x[2]),
-                                        float(x[3]), float(x[4]))
-        fy, mz = tyre(y1)
-        return np.array([
-            dpsi,
-            (-k_psi * psi + damp * dpsi + mz - e * fy) / Iz,
-            ddelta,
-            (-k_d * delta - c_d * ddelta - lg * fy * cos(psi) + Fz * e * sin(psi)) / Ix,
-            -(V / sg) * y1 + V * sin(psi) + (e - a) * dpsi * cos(psi) + lg * ddelta * cos(delta),
-        ])
-
-    return f2
-
-
 def peak_amplitude(psi: Array) -> float:
     """Half the peak-to-peak of ψ, with each extreme refined by a parabola through 3 samples."""
     if psi.size < 3:
@@ -264,7 +214,7 @@ def iter_limit_cycle(
     if params.shape != ():
         raise LageshInputError("a limit-cycle run needs scalar parameters")
     lin = point_stability(model, params)
-    f = fast_rhs(model, params)
+    f = scalar_rhs(model, params)
     x = np.zeros(len(STATE_NAMES[model]))
     x[0] = rule.psi0
     n_win = max(8, round(rule.window / SAMPLE_DT))

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
-from lagesh.models.nonlinear import nonlinear_rhs
+from lagesh.models.nonlinear import scalar_rhs
 
 #: solve_ivp settings: the shimmy mode is ~50 Hz and lightly damped, so the
 #: step is capped at 1/20 of its period and the tolerances are tight.
@@ -287,7 +287,7 @@ def simulate(
     if not nonlinear and not actuator.limited:
         w = propagate_linear(feedback.closed_loop_matrix(A, B), w_init, t)
     else:
-        f_open = nonlinear_rhs(model, params) if nonlinear else None
+        f_open = scalar_rhs(model, params) if nonlinear else None
         b_col = B[:, 0]
 
         def rhs(tt: float, ww: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -335,7 +335,7 @@ def _integrate(rhs: object, w0: NDArray[np.float64], t: NDArray[np.float64]) -> 
 def _open_loop(model: str, params: GearParameters, A: NDArray[np.float64], t: NDArray[np.float64],
                x_init: NDArray[np.float64], nonlinear: bool) -> Simulation:
     if nonlinear:
-        f_open = nonlinear_rhs(model, params)
+        f_open = scalar_rhs(model, params)
         x = _integrate(lambda tt, xx: f_open(tt, xx, 0.0), x_init, t)
     else:
         x = propagate_linear(A, x_init, t)
