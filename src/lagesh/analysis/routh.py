@@ -186,9 +186,10 @@ def _routh_array(
         power = n - row  # power of s of the row being finished (`lower`)
         scale = _max_of(abs_upper + abs_lower)
         scale = np.where(scale > 0, scale, 1.0)
-        all_zero = _is_zero(abs_lower[0], mag_lower[0], scale)
+        floor = ZERO_RTOL * scale
+        all_zero = _is_zero(abs_lower[0], mag_lower[0], floor)
         for a, m in zip(abs_lower[1:], mag_lower[1:]):
-            all_zero &= _is_zero(a, m, scale)
+            all_zero &= _is_zero(a, m, floor)
         if np.any(all_zero):
             # The auxiliary polynomial's derivative: the row of power p + 1
             # holds s^(p+1), s^(p−1), …; d/ds multiplies entry j by (p + 1 − 2j).
@@ -200,7 +201,8 @@ def _routh_array(
             abs_lower = [np.abs(v) for v in lower]
             zero_row |= all_zero
             scale = np.maximum(scale, _max_of(abs_lower))
-        tiny = _is_zero(abs_lower[0], mag_lower[0], scale)
+            floor = ZERO_RTOL * scale
+        tiny = _is_zero(abs_lower[0], mag_lower[0], floor)
         if np.any(tiny):
             # ε is exact by definition: its magnitude is itself.
             eps = EPSILON * scale
@@ -349,9 +351,10 @@ def _exact_rhp_roots(coeffs: Sequence[float]) -> tuple[int, bool]:
 
 
 def _is_zero(
-    value_abs: NDArray[np.float64], magnitude: NDArray[np.float64], scale: NDArray[np.float64]
+    value_abs: NDArray[np.float64], magnitude: NDArray[np.float64], floor: NDArray[np.float64]
 ) -> NDArray[np.bool_]:
-    return (value_abs <= ZERO_RTOL * scale) | (value_abs <= NOISE_RTOL * magnitude)
+    """|value| ≤ ZERO_RTOL·scale (given as ``floor``) or ≤ NOISE_RTOL·magnitude."""
+    return value_abs <= np.maximum(floor, NOISE_RTOL * magnitude)
 
 
 def _max_of(arrays: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
