@@ -19,7 +19,7 @@ from lagesh.models import (
     state_matrices,
     two_dof_matrices,
 )
-from lagesh.models.nonlinear import nonlinear_rhs
+from lagesh.models.nonlinear import nonlinear_rhs, scalar_rhs
 
 MODELS = ("1dof", "2dof")
 
@@ -213,3 +213,26 @@ def test_nonlinear_tyre_saturates():
     expected = -p2.e * p2.C_f_alpha * p2.Fz * np.deg2rad(5.0) / p2.Iz
     assert at_6 == pytest.approx(expected, rel=1e-12)
     assert at_20 == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("model", MODELS)
+@settings(max_examples=60, deadline=None)
+@given(p=gear_points, data=st.data())
+def test_scalar_rhs_is_the_numpy_rhs(model, p, data):
+    # the float evaluation solve_ivp uses must be the same equations, saturation included
+    n = len(STATE_NAMES[model])
+    x = np.array(data.draw(st.lists(st.floats(-0.5, 0.5), min_size=n, max_size=n)))
+    x[-1] *= 0.2  # y1 up to 0.1 m: α up to ~18°, beyond both tyre limits
+    moment = data.draw(st.floats(-5000.0, 5000.0))
+    a = nonlinear_rhs(model, p)(0.0, x, moment)
+    b = scalar_rhs(model, p)(0.0, x, moment)
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_scalar_rhs_linearises_to_A(model):
+    p = GearParameters(e=0.1325, V=120.0)
+    A, B = state_matrices(model, p)
+    J, dM = central_jacobian(scalar_rhs(model, p), np.zeros(len(STATE_NAMES[model])))
+    np.testing.assert_allclose(J, A, rtol=0, atol=1e-6 * np.abs(A).max())
+    np.testing.assert_allclose(dM, B[:, 0], rtol=1e-9)
