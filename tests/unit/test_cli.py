@@ -60,7 +60,7 @@ def test_issue_reference_command():
     # issue 2's "done when": through the real entry point
     cmd = [sys.executable, "-m", "lagesh", "map", "--model", "1dof", "--x", "e=-0.1:0.4:501",
            "--y", "V=1:200:400", "--set", "Fz=10000", "--json"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert abs(doc["stable_percent"] - 87.09) <= 0.2
@@ -271,5 +271,6 @@ def test_messages_name_the_problem(capsys):
 
 def test_bad_input_through_the_entry_point():
     proc = subprocess.run([sys.executable, "-m", "lagesh", "map", "--x", "e=0.4:-0.1:10",
-                           "--y", "V=1:200:10"], capture_output=True, text=True, timeout=120)
+                           "--y", "V=1:200:10"], capture_output=True, text=True, timeout=120,
+                          check=False)
     assert_one_line_error(proc.returncode, proc.stdout, proc.stderr)

@@ -11,7 +11,7 @@ left out of the comparison; the number of such points must be tiny.
 import numpy as np
 import pytest
 
-import lagesh.analysis.maps as maps
+from lagesh.analysis import maps
 from lagesh.analysis.maps import GridAxis, iter_stability_map, stability_map
 from lagesh.analysis.stability import grid_stability, point_stability
 from lagesh.errors import LageshInputError

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-import lagesh.project as project
+from lagesh import project
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.models import PARAMETER_NAMES, GearParameters
 from lagesh.project import FORMAT, VERSION, Project, load_project, project_from_json, save_project

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -296,7 +297,7 @@ def _sturm_index(r0: Poly, r1: Poly) -> int:
 
     def variations(at_minus: bool) -> int:
         signs = [(c[-1] > 0) ^ (at_minus and len(c) % 2 == 0) for c in chain]
-        return sum(s != t for s, t in zip(signs, signs[1:]))
+        return sum(s != t for s, t in pairwise(signs))
 
     return variations(True) - variations(False)
 
