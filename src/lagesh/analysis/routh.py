@@ -371,7 +371,10 @@ def hurwitz_determinants(coeffs: ArrayLike) -> NDArray[np.float64]:
     For a monic polynomial all roots lie in the open left half-plane iff
     every Δₖ > 0. Δₙ₋₁ = 0 is where a complex pair crosses the imaginary
     axis; Δₙ = c_n·Δₙ₋₁ and c_n = 0 is where a real root crosses zero.
-    Computed from the normalised coefficients (see :func:`normalise`).
+    Computed from the normalised coefficients (see :func:`normalise`) with
+    floating-point determinants: when the roots span many decades the minors
+    underflow (≈ 1e-59 for moduli 1e-2 … 1e5) and their signs are not
+    reliable; :func:`routh_hurwitz` is the robust test.
     """
     c = normalise(coeffs)
     n = c.shape[-1] - 1
