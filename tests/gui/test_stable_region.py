@@ -55,8 +55,10 @@ def test_reference_map_at_fz_10000(qtbot, window, region, button, ui):
     assert meshes[0].get_array().shape == (400, 501)
     legend = ax.get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
-    assert labels == ["stable", "unstable (shimmy)"]
-    colours = [to_rgba(h.get_facecolor()) for h in legend.legend_handles]
+    # The two regions, then the exact boundary drawn over them (issue 4).
+    assert labels[:2] == ["stable", "unstable (shimmy)"]
+    assert len(labels) == 3 and labels[2].startswith("Hopf boundary (exact)")
+    colours = [to_rgba(h.get_facecolor()) for h in legend.legend_handles[:2]]
     assert colours[0] != colours[1]
     assert f"stable {result.stable_percent:.2f} %" in ax.get_title()
     assert "Fz = 10000 N" in ax.get_title()

@@ -14,6 +14,7 @@ thread finishes its current chunk in the background and is discarded.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Generator
 from typing import Any, TypeVar
 
@@ -37,6 +38,11 @@ def one_step(func: Callable[..., T], *args: Any, **kwargs: Any) -> Generator[flo
     return func(*args, **kwargs)
 
 
+def _drive(gen: Generator[Any, Any, T]) -> Generator[Any, Any, T]:
+    """What the worker thread iterates: ``gen``, which the runner keeps so it can close it."""
+    return (yield from gen)
+
+
 class _Task(QObject):
     """GUI-thread end of one worker: forwards its signals to the runner.
 
@@ -45,10 +51,11 @@ class _Task(QObject):
     """
 
     def __init__(self, runner: TaskRunner, worker: GeneratorWorker, label: str,
-                 on_done: Callable[[Any], None]) -> None:
+                 on_done: Callable[[Any], None], gen: Generator[Any, Any, Any]) -> None:
         super().__init__(runner)
         self.runner = runner
         self.worker = worker
+        self.gen = gen
         self.label = label
         self.on_done = on_done
         worker.yielded.connect(self.yielded)
@@ -117,10 +124,13 @@ class TaskRunner(QObject):
             raise RuntimeError("this runner has been shut down")
         was_busy = self.busy
         self._drop_current()
-        make = thread_worker(gen_func, start_thread=False, ignore_errors=True,
-                             worker_class=GeneratorWorker)  # TypeError for a plain function
-        worker = make(*args, **kwargs)
-        task = _Task(self, worker, label, on_done)
+        if not inspect.isgeneratorfunction(gen_func):
+            raise TypeError(f"{gen_func!r} is not a generator function (wrap it in one_step)")
+        gen = gen_func(*args, **kwargs)  # creating it runs none of its body
+        make = thread_worker(_drive, start_thread=False, ignore_errors=True,
+                             worker_class=GeneratorWorker)
+        worker = make(gen)
+        task = _Task(self, worker, label, on_done, gen)
         self._current = task
         self._live.add(task)
         self.started.emit(label)
@@ -186,6 +196,10 @@ class TaskRunner(QObject):
 
     def _on_finished(self, task: _Task) -> None:
         self._live.discard(task)
+        # A cancelled worker just stops iterating; closing the generator now (its thread is
+        # done with it) runs its cleanup at once rather than whenever it is collected — e.g.
+        # a bifurcation sweep then cancels the jobs still queued for its worker processes.
+        task.gen.close()
         if task is self._current and not self._closed:
             # Neither a result nor an error arrived (superqt turns a RuntimeError in the
             # worker into a warning): the user must still hear that nothing came of it.

@@ -1,15 +1,21 @@
-"""Stable Region tab: stability maps over the V–e or V–Fz plane.
+"""Stable Region tab: stability maps over the V–e or V–Fz plane, or any two parameters.
 
 The map is computed by :func:`lagesh.analysis.maps.iter_stability_map` in a
-worker thread (progress per chunk, cancellable between chunks) and drawn
-with :func:`lagesh.plotting.draw_stability_map`. Clicking the map reports
-the stability of the nearest grid point and can send it to the Stability
+worker thread (progress per chunk, cancellable between chunks), followed in
+the same task by its exact stability boundary
+(:func:`lagesh.analysis.boundary.map_boundary`); both are drawn with
+:func:`lagesh.plotting.draw_stability_map` and
+:func:`lagesh.plotting.draw_boundaries`. Clicking the map reports the
+stability of the nearest grid point, the critical values through it in words
+(:func:`lagesh.analysis.critical.describe_unstable_intervals`: for a clicked
+e, the speeds at which that gear shimmies), and can send it to the Stability
 or controller tab.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,14 +31,17 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from lagesh.analysis.boundary import StabilityBoundary, map_boundary
+from lagesh.analysis.critical import CriticalValues, critical_values, describe_unstable_intervals
 from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, iter_stability_map
 from lagesh.analysis.stability import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_map_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec
-from lagesh.gui.tabs.base import AnalysisTab, TabContext, field_label
+from lagesh.gui.tabs.axes import THESIS_RANGES, ChosenAxis, check_points, choice_label
+from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext, field_label
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters
-from lagesh.plotting import draw_stability_map
+from lagesh.plotting import draw_boundaries, draw_stability_map
 
 
 @dataclass(frozen=True)
@@ -50,13 +59,16 @@ PLANES: tuple[Plane, ...] = (
     Plane("V-Fz", "V–Fz (tyre load × speed)", "Fz"),
 )
 PLANE_BY_KEY = {p.key: p for p in PLANES}
+#: The plane choice that lets the user pick both axes.
+CUSTOM = "custom"
+CUSTOM_LABEL = "Custom (any two parameters)"
+#: The custom plane's starting axes.
+CUSTOM_DEFAULTS = ("k_psi", "V")
 #: The thesis's standard ranges; resolutions match the CLI reference map (501 × 400).
-DEFAULT_RANGES: dict[str, tuple[float, float, int]] = {
-    "e": (-0.1, 0.4, 501),
-    "Fz": (0.0, 50000.0, 501),
-    "V": (1.0, 200.0, 400),
-}
+DEFAULT_RANGES = THESIS_RANGES
 METHOD_LABELS = {"eigen": "Eigenvalue", "routh": "Routh-Hurwitz"}
+#: Share of a task's progress bar given to the map (the boundary takes the rest).
+MAP_SHARE = 0.9
 
 
 def _range_spec(name: str, end: str) -> NumberSpec:
@@ -78,12 +90,7 @@ def _check_range_end(name: str, value: float) -> None:
 
 def _points_spec(name: str) -> NumberSpec:
     return NumberSpec(f"{name} points", f"number of grid values of {name}", "",
-                      "a whole number ≥ 2", check=_check_points, integer=True)
-
-
-def _check_points(n: float) -> None:
-    if n < 2:
-        raise LageshInputError(f"{int(n)} points; allowed: a whole number ≥ 2")
+                      "a whole number ≥ 2", check=check_points, integer=True)
 
 
 @dataclass(frozen=True)
@@ -93,6 +100,94 @@ class MapRequest:
     x: GridAxis
     y: GridAxis
     method: str
+
+
+@dataclass(frozen=True)
+class MapResult:
+    """What one press of Eigenvalue or Routh-Hurwitz computes."""
+
+    map: StabilityMap
+    boundary: StabilityBoundary
+
+
+def map_with_boundary(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+                      method: str) -> Generator[float, None, MapResult]:
+    """Worker task: the map chunk by chunk, then its exact boundary (one more step)."""
+    gen = iter_stability_map(model, params, x, y, method)
+    try:
+        while True:
+            try:
+                frac = next(gen)
+            except StopIteration as stop:
+                result: StabilityMap = stop.value
+                break
+            yield MAP_SHARE * frac
+    finally:
+        gen.close()
+    boundary = map_boundary(result)
+    yield 1.0
+    return MapResult(result, boundary)
+
+
+@dataclass(frozen=True)
+class CriticalLine:
+    """Critical values along one axis through a clicked point."""
+
+    swept: str  #: the swept parameter
+    held: str  #: the other axis, held at the clicked value
+    held_value: float
+    result: CriticalValues
+
+    @property
+    def title(self) -> str:
+        what = "Critical speeds" if self.swept == "V" else f"Critical {self.swept}"
+        return f"{what} at {self.held} = {self.held_value:.6g} {SPECS[self.held].unit}"
+
+    @property
+    def sentence(self) -> str:
+        return describe_unstable_intervals(self.result)
+
+
+def critical_lines(result: StabilityMap, values: dict[str, float]) -> list[CriticalLine]:
+    """Critical values through a point along both axes of ``result``, speed first.
+
+    Along V (if it is an axis, else along y) at the point's other coordinate
+    — "for this e, the speeds at which the gear shimmies" — then along the
+    other axis at the point's value of the first.
+    """
+    names = [result.x.name, result.y.name]
+    first = "V" if "V" in names else result.y.name
+    lines = []
+    for swept in (first, names[0] if first == names[1] else names[1]):
+        axis = result.x if swept == result.x.name else result.y
+        held = names[1] if swept == names[0] else names[0]
+        params = GearParameters.from_mapping({**result.fixed, held: values[held],
+                                              swept: axis.lo})
+        cv = critical_values(result.model, params, swept, axis.lo, axis.hi)
+        lines.append(CriticalLine(swept, held, values[held], cv))
+    return lines
+
+
+def boundary_text(boundary: StabilityBoundary) -> str:
+    """The boundary in one phrase: its curves by kind, and the Hopf frequency range."""
+    digest = boundary.summary()
+    curves = digest["curves"]
+    assert isinstance(curves, dict)
+    parts = []
+    if curves["hopf"]:
+        f = digest["hopf_frequency_hz"]
+        freq = ""
+        if isinstance(f, list):
+            freq = (f", shimmy onset at {f[0]:.1f} Hz" if f[1] - f[0] < 0.05
+                    else f", shimmy onset at {f[0]:.1f}–{f[1]:.1f} Hz")
+        n = curves["hopf"]
+        parts.append(f"{n} Hopf curve{'s' if n > 1 else ''}{freq}")
+    if curves["divergence"]:
+        n = curves["divergence"]
+        parts.append(f"{n} divergence curve{'s' if n > 1 else ''} (a real root crosses zero)")
+    if not parts:
+        return "no stability change inside this plane"
+    return " and ".join(parts)
 
 
 @dataclass(frozen=True)
@@ -106,7 +201,7 @@ class PickedPoint:
 
 
 class StableRegionTab(AnalysisTab):
-    """Model, plane and ranges; Eigenvalue and Routh-Hurwitz draw the map."""
+    """Model, plane and ranges; Eigenvalue and Routh-Hurwitz draw the map and its boundary."""
 
     key = "stable_region"
     title = "Stable Region"
@@ -118,19 +213,33 @@ class StableRegionTab(AnalysisTab):
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
         self.result: StabilityMap | None = None
+        self.boundary: StabilityBoundary | None = None
         self.picked: PickedPoint | None = None
+        self.critical: list[CriticalLine] = []
         self._marker: Any = None
 
         setup = self.group("Model and plane")
         self.model_field = self.add_model_field(setup)
         self.plane_field = self.form.choice(
-            "plane", [(p.key, p.label) for p in PLANES], default="V-e",
+            "plane", [(p.key, p.label) for p in PLANES] + [(CUSTOM, CUSTOM_LABEL)], default="V-e",
             tooltip="Map plane: speed V on the vertical axis against caster length e or "
-                    "tyre load Fz on the horizontal axis. No unit.")
+                    "tyre load Fz on the horizontal axis, or any two parameters of the model "
+                    "(custom). No unit.")
         plane_label = QLabel("Plane")
         plane_label.setToolTip(self.plane_field.toolTip())
         setup.addRow(plane_label, self.plane_field)
         self.plane_field.currentIndexChanged.connect(lambda _i: self._show_plane_rows())
+        # The custom plane's axes: any two parameters, each with its own range.
+        self.custom: dict[str, ChosenAxis] = {}
+        for which, default in zip(("x", "y"), CUSTOM_DEFAULTS):
+            axis = ChosenAxis(self.form, which, which, default, "of the custom map plane")
+            label = QLabel(f"{which} axis")
+            label.setToolTip(axis.choice.toolTip())
+            setup.addRow(label, axis.choice)
+            axis.picked.append(lambda _name: self._show_plane_rows())
+            self.custom[which] = axis
+        self._setup = setup
+        self.model_field.currentIndexChanged.connect(lambda _i: self._restrict_custom())
 
         box = QGroupBox("Ranges and resolution")
         box.setToolTip("Each swept parameter runs from min to max over the given number of "
@@ -149,22 +258,31 @@ class StableRegionTab(AnalysisTab):
             for col, w in enumerate(widgets):
                 grid.addWidget(w, row, col)
             self._range_rows[name] = widgets
+        self._custom_labels: dict[str, QLabel] = {}
+        for row, (which, axis) in enumerate(self.custom.items(), start=4):
+            label = QLabel()
+            self._custom_labels[which] = label
+            widgets = [label, axis.min, axis.max, axis.n]
+            for col, w in enumerate(widgets):
+                grid.addWidget(w, row, col)
+            self._range_rows[which] = widgets
         grid.setColumnStretch(1, 1)
         grid.setColumnStretch(2, 1)
         grid.setColumnStretch(3, 1)
         self.points_label = QLabel()
-        grid.addWidget(self.points_label, 4, 0, 1, 4)
+        grid.addWidget(self.points_label, 6, 0, 1, 4)
         self.inputs.addWidget(box)
         self.form.changed.connect(self._update_points_label)
 
         run = self.group("Draw the map")
         self.eigen_button = QPushButton("Eigenvalue")
-        self.eigen_button.setToolTip("Map by the eigenvalues of A: stable ⇔ every real part < 0")
+        self.eigen_button.setToolTip("Map by the eigenvalues of A: stable ⇔ every real part < 0; "
+                                     "the exact stability boundary is drawn over it")
         self.eigen_button.clicked.connect(lambda: self.compute("eigen"))
         self.routh_button = QPushButton("Routh-Hurwitz")
         self.routh_button.setToolTip(
             "Map by the Routh–Hurwitz criterion on det(sI − A): stable ⇔ no sign change "
-            "in the first column of the Routh array")
+            "in the first column of the Routh array; the exact stability boundary is drawn over it")
         self.routh_button.clicked.connect(lambda: self.compute("routh"))
         buttons = QHBoxLayout()
         buttons.addWidget(self.eigen_button)
@@ -176,46 +294,77 @@ class StableRegionTab(AnalysisTab):
         self.point_label = QLabel("Click the map to check one point.")
         self.point_label.setWordWrap(True)
         self.to_stability_button = QPushButton("Open in Stability tab")
-        self.to_stability_button.setToolTip("Copy the clicked point into the Stability tab and show it")
         self.to_stability_button.clicked.connect(lambda: self.send_point("stability"))
         self.to_controller_button = QPushButton("Open in Controller tab")
-        self.to_controller_button.setToolTip(
-            "Copy the clicked point into the controller tab of the map's model and show it")
         self.to_controller_button.clicked.connect(lambda: self.send_point("controller"))
         point_row = QHBoxLayout()
         point_row.addWidget(self.point_label, 1)
         point_row.addWidget(self.to_stability_button)
         point_row.addWidget(self.to_controller_button)
         self.below_plot.addLayout(point_row)
+        self.critical_label = QLabel()
+        self.critical_label.setWordWrap(True)
+        self.critical_label.setToolTip(
+            "Where the gear starts and stops shimmying along each axis through the clicked point, "
+            "located exactly on the characteristic polynomial (not limited by the map's grid)")
+        self.critical_label.setTextInteractionFlags(
+            self.summary.textInteractionFlags())
+        self.below_plot.addWidget(self.critical_label)
         self._set_point_buttons(False)
 
         self.plot.canvas.mpl_connect("button_press_event", self._on_click)
+        self._restrict_custom()
         self._show_plane_rows()
         self._update_points_label()
 
     # -- inputs ---------------------------------------------------------------
     @property
+    def is_custom(self) -> bool:
+        return self.plane_field.value() == CUSTOM
+
+    @property
     def plane(self) -> Plane:
+        """The plane shown: a preset, or the custom axes' current parameters."""
+        if self.is_custom:
+            return Plane(CUSTOM, CUSTOM_LABEL, self.custom["x"].name, self.custom["y"].name)
         return PLANE_BY_KEY[self.plane_field.value()]
 
+    def _prefixes(self) -> tuple[str, str]:
+        """Field-key prefixes of the x and y ranges in use ("e", "V" or "x", "y")."""
+        if self.is_custom:
+            return "x", "y"
+        p = self.plane
+        return p.x, p.y
+
     def _show_plane_rows(self) -> None:
-        x = self.plane.x
-        for name, widgets in self._range_rows.items():
+        shown = self._prefixes()
+        for prefix, widgets in self._range_rows.items():
             for w in widgets:
-                w.setVisible(name in (x, "V"))
+                w.setVisible(prefix in shown)
+        for which, axis in self.custom.items():
+            self._setup.setRowVisible(axis.choice, self.is_custom)
+            label = self._custom_labels[which]
+            label.setText(f"{which}: {choice_label(axis.name)}")
+            s = SPECS[axis.name]
+            label.setToolTip(f"{which} axis: {axis.name}, {s.description} ({s.unit})")
         self._update_points_label()
 
+    def _restrict_custom(self) -> None:
+        for axis in self.custom.values():
+            axis.restrict_to(self.model_field.value())
+
     def _update_points_label(self) -> None:
-        p = self.plane
-        nx, ny = self.form[f"{p.x}_n"], self.form[f"{p.y}_n"]
+        px, py = self._prefixes()
+        nx, ny = self.form[f"{px}_n"], self.form[f"{py}_n"]
         if nx.is_valid() and ny.is_valid():
             self.points_label.setText(f"{nx.value()} × {ny.value()} = {nx.value() * ny.value():,} points")
         else:
             self.points_label.setText("")
 
-    def axis(self, name: str) -> GridAxis:
+    def axis(self, name: str, prefix: str | None = None) -> GridAxis:
         """The grid axis of ``name`` from its fields (marks the fields on a problem)."""
-        keys = [f"{name}_min", f"{name}_max", f"{name}_n"]
+        prefix = prefix or name
+        keys = [f"{prefix}_min", f"{prefix}_max", f"{prefix}_n"]
         v = self.form.values(keys)
         try:
             return GridAxis(name, v[keys[0]], v[keys[1]], v[keys[2]])
@@ -228,17 +377,24 @@ class StableRegionTab(AnalysisTab):
 
     def request(self, method: str) -> MapRequest:
         """Everything a map needs, checked; raises :class:`LageshInputError`."""
-        p = self.plane
-        x, y = self.axis(p.x), self.axis(p.y)
+        model = self.model_field.value()
+        if self.is_custom:
+            x, y = self.custom["x"].axis(model), self.custom["y"].axis(model)
+            if x.name == y.name:
+                raise FieldError(f"x and y must be different parameters, both are {x.name}",
+                                 [self.custom["y"].choice])
+        else:
+            p = self.plane
+            x, y = self.axis(p.x), self.axis(p.y)
+        px, py = self._prefixes()
         try:
             check_map_request(x, y)
         except LageshInputError as exc:
-            fields = [self.form[f"{p.x}_n"], self.form[f"{p.y}_n"]]
+            fields = [self.form[f"{px}_n"], self.form[f"{py}_n"]]
             for f in fields:
                 assert isinstance(f, NumberField)
                 f.set_error(str(exc))
             raise FieldError(str(exc), fields) from None
-        model = self.model_field.value()
         params = self.session.parameters(model, exclude=(x.name, y.name))
         return MapRequest(model, params, x, y, method)
 
@@ -249,25 +405,43 @@ class StableRegionTab(AnalysisTab):
         if req is None:
             return
         label = f"{METHOD_LABELS[method]} map, {req.x.n * req.y.n:,} points"
-        self.start(iter_stability_map, req.model, req.params, req.x, req.y, req.method,
-                   label=label, on_done=self.show_map)
+        self.start(map_with_boundary, req.model, req.params, req.x, req.y, req.method,
+                   label=label, on_done=lambda r: self.show_map(r.map, r.boundary))
 
-    def show_map(self, result: StabilityMap) -> None:
-        """Draw ``result`` (called on the GUI thread when a map is done)."""
+    def show_map(self, result: StabilityMap, boundary: StabilityBoundary | None = None) -> None:
+        """Draw ``result`` and its exact boundary (on the GUI thread when a map is done)."""
         self.result = result
+        self.boundary = boundary
         self.picked = None
+        self.critical = []
         self._marker = None
         self._set_point_buttons(False)
         self.point_label.setText("Click the map to check one point.")
-        self.plot.draw(lambda fig: draw_stability_map(fig.add_subplot(), result),
-                       lambda path: write_map_csv(path, result))
+        self.critical_label.setText(self._critical_hint(result))
+
+        def paint(fig: Any) -> None:
+            ax = fig.add_subplot()
+            draw_stability_map(ax, result)
+            if boundary is not None:
+                draw_boundaries(ax, boundary)
+
+        self.plot.draw(paint, lambda path: write_map_csv(path, result))
+        edge = f" Exact boundary (lines): {boundary_text(boundary)}." if boundary else ""
         self.summary.setText(
             f"<b>{MODEL_TITLES[result.model]}, {METHOD_LABELS[result.method]} method:</b> "
             f"stable share <b>{result.stable_percent:.2f} %</b> of {result.n_points:,} grid points "
-            f"({result.x.text()} × {result.y.text()})."
+            f"({result.x.text()} × {result.y.text()}).{edge}"
         )
         self.feedback.note(f"map done: stable {result.stable_percent:.2f} %")
         self.resultShown.emit(result)
+
+    @staticmethod
+    def _critical_hint(result: StabilityMap) -> str:
+        names = [result.x.name, result.y.name]
+        swept = "V" if "V" in names else result.y.name
+        held = names[0] if swept == names[1] else names[1]
+        what = "the speeds" if swept == "V" else f"the values of {swept}"
+        return f"Click the map to see {what} at which the gear shimmies for the clicked {held}."
 
     # -- clicking the map ---------------------------------------------------------
     def _on_click(self, event: MouseEvent) -> None:
@@ -282,7 +456,8 @@ class StableRegionTab(AnalysisTab):
             self.report(exc)
 
     def pick(self, x: float, y: float) -> PickedPoint:
-        """Report the grid point nearest to (x, y) of the current map."""
+        """Report the grid point nearest to (x, y) of the current map, and the critical values
+        through it (a few milliseconds of exact root finding, so done right here)."""
         r = self.result
         if r is None:
             raise LageshInputError("draw a map first")
@@ -302,6 +477,9 @@ class StableRegionTab(AnalysisTab):
         if ps.stable != self.picked.grid_stable:
             text += " (On the boundary: the map's method classified it the other way.)"
         self.point_label.setText(text)
+        self.critical = critical_lines(r, values)
+        self.critical_label.setText("<br>".join(
+            f"<b>{c.title}:</b> {c.sentence}" for c in self.critical))
         self._set_point_buttons(True)
         return self.picked
 
@@ -314,8 +492,19 @@ class StableRegionTab(AnalysisTab):
         self.plot.canvas.draw_idle()
 
     def _set_point_buttons(self, enabled: bool) -> None:
-        self.to_stability_button.setEnabled(enabled)
-        self.to_controller_button.setEnabled(enabled)
+        """Enable sending a clicked point — if the receiving tabs have fields for its values."""
+        names = set(self.picked.values) if self.picked else set()
+        foreign = sorted(names - set(OperatingPoint.NAMES))
+        ok = enabled and not foreign
+        for button, where in ((self.to_stability_button, "the Stability tab"),
+                              (self.to_controller_button, "the controller tab of the map's model")):
+            button.setEnabled(ok)
+            tip = f"Copy the clicked point into {where} and show it"
+            if foreign:
+                tip += (f" — not for this point: that tab sets only "
+                        f"{', '.join(OperatingPoint.NAMES)}; set {', '.join(foreign)} on the "
+                        "Parameters tab instead")
+            button.setToolTip(tip)
 
     def send_point(self, target: str) -> None:
         if self.picked is not None:
@@ -324,4 +513,5 @@ class StableRegionTab(AnalysisTab):
     # -- project file ---------------------------------------------------------
     def apply_settings(self, settings: dict[str, Any]) -> None:
         super().apply_settings(settings)
+        self._restrict_custom()
         self._show_plane_rows()
