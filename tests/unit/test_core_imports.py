@@ -72,11 +72,9 @@ def test_maps_run_without_gui_or_pyplot():
 
 
 def test_every_core_module_imports_without_gui_or_pyplot():
-    # python-control imports matplotlib.pyplot when it is imported (not
-    # lagesh's doing): load it first, then forget pyplot, so any lagesh
-    # import of pyplot still fails.
+    # Importing the core loads neither pyplot nor python-control (which
+    # imports pyplot itself and is loaded only when a design needs it).
     proc = run_python("""
-        import control
         block()
         import importlib
         import pkgutil
@@ -90,6 +88,9 @@ def test_every_core_module_imports_without_gui_or_pyplot():
         assert "lagesh.analysis.control" in names and "lagesh.models.nonlinear" in names
         assert not [m for m in sys.modules if m.split(".")[0] in ("PySide6", "superqt")]
         assert "lagesh.gui" not in sys.modules
+        assert "control" not in sys.modules and "matplotlib" not in sys.modules
+        # python-control's own pyplot import is not lagesh's: let it load for the design.
+        sys.meta_path.pop(0)
         from lagesh.analysis.control import design_lqr
         from lagesh.models import GearParameters
         assert design_lqr("1dof", GearParameters(e=0.1325, V=120.0)).closed_loop_stable

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Literal
 
-import control as ct
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -175,6 +175,14 @@ class ControllerSettings:
         check_kind(self.kind)
 
 
+
+def _control() -> ModuleType:
+    """python-control, imported on first use: it takes about a second to import
+    (and loads matplotlib.pyplot), which maps, simulations and start-up never need."""
+    import control
+
+    return control
+
 def check_kind(kind: str) -> str:
     """Return ``kind`` if it is a controller type, else raise with the allowed list."""
     if kind not in CONTROLLER_KINDS:
@@ -285,6 +293,7 @@ def lqr_gain(A: ArrayLike, B: ArrayLike, q: ArrayLike, r: float) -> NDArray[np.f
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     check_stabilisable(A, B)
+    ct = _control()
     try:
         K, _, _ = ct.lqr(A, B, np.diag(np.asarray(q, dtype=float)), np.array([[float(r)]]),
                          method="scipy")
@@ -388,6 +397,7 @@ def place_gain(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> tuple[NDArray[np
         )
     repeated = bool(np.any(_multiplicities(p) > 1))
     method = "ackermann" if repeated else "tits-yang"
+    ct = _control()
     try:
         K = ct.acker(A, B, p) if repeated else ct.place(A, B, p)
     except (ValueError, np.linalg.LinAlgError, ct.ControlArgument) as exc:
