@@ -1,4 +1,8 @@
-"""Controller tabs: Start, Roots and Moment on the defaults, the gain, and bad input."""
+"""Controller tabs: Start, Roots and Moment on the defaults, the gain, and bad input.
+
+The other controller types, actuator limits, Compare, Envelope and the project
+file are in the other test_controller_*.py files.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import pytest
 from matplotlib.collections import PathCollection
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, MARKET_MOMENT, design_lqr
+from lagesh.analysis.control import DEFAULT_PID, DEFAULT_Q, DEFAULT_R, MARKET_MOMENT, design_lqr
 from lagesh.models import STATE_NAMES, GearParameters
 
 
@@ -18,14 +22,28 @@ def ctrl(request, window):
     return tab
 
 
-def test_only_working_types_and_thesis_defaults(ctrl):
-    assert ctrl.type_field.keys() == ["lqr"]
+def test_three_types_and_their_defaults(ctrl):
+    assert ctrl.type_field.keys() == ["lqr", "place", "pid"]
+    assert [ctrl.type_field.itemText(i) for i in range(3)] == ["LQR", "Pole placement", "PID"]
     assert ctrl.type_field.currentText() == "LQR"
     lqr = ctrl.form.sub("lqr")
     names = STATE_NAMES[ctrl.model]
     assert [lqr.value(f"Q_{s}") for s in names] == list(DEFAULT_Q[ctrl.model])
     assert lqr.value("R") == DEFAULT_R
+    assert ctrl.form.sub("place").value("poles") == "default"
+    assert ctrl.form.sub("pid").values() == DEFAULT_PID
     assert ctrl.form.value("psi0") == 0.1
+    # 3500 Nm offered and on; no rate limit; the linear plant
+    assert ctrl.form.value("limit_moment") is True and ctrl.form.value("moment_limit") == MARKET_MOMENT
+    assert ctrl.form.value("limit_rate") is False and not ctrl.rate_limit_field.isEnabled()
+    assert ctrl.form.value("plant") == "linear"
+
+
+def test_the_selector_shows_the_chosen_type_s_inputs(qtbot, ctrl):
+    for kind in ("place", "pid", "lqr"):
+        ctrl.type_field.set_value(kind)
+        assert ctrl.editor_stack.currentWidget() is ctrl.editors[kind]
+        assert ctrl.editors[kind].isVisible()
 
 
 def test_start_plots_without_and_with_the_controller(qtbot, ctrl, ui):
@@ -64,11 +82,24 @@ def test_moment_marks_the_peak_and_the_market_limit(qtbot, ctrl, ui):
     resp = ui.press(ctrl, ctrl.view_buttons["moment"])
     (ax,) = ctrl.plot.figure.axes
     labels = [ln.get_label() for ln in ax.lines]
-    assert labels[0] == "actuator moment"
+    assert labels[:2] == ["commanded moment", "delivered moment"]
     assert f"peak |M| = {resp.peak_moment:.0f} Nm" in labels
     assert f"limit ±{MARKET_MOMENT:.0f} Nm" in labels
+    assert "moment limit not reached" in ax.get_title()
     assert 0 < resp.peak_moment < MARKET_MOMENT  # DESIGN.md §5
-    assert f"{resp.peak_moment:.0f} Nm" in ctrl.summary.text() and "within" in ctrl.summary.text()
+    text = ctrl.summary.text()
+    assert f"{resp.peak_moment:.0f} Nm" in text and "within" in text and "not reached" in text
+
+
+def test_without_a_limit_the_moment_is_drawn_against_the_market_actuator(qtbot, ctrl, ui):
+    ctrl.limit_moment_box.click()
+    assert ctrl.form.value("limit_moment") is False and not ctrl.moment_limit_field.isEnabled()
+    resp = ui.press(ctrl, ctrl.view_buttons["moment"])
+    assert resp.actuator.moment_limit is None and not resp.actuator.limited
+    (ax,) = ctrl.plot.figure.axes
+    labels = [ln.get_label() for ln in ax.lines]
+    assert labels[0] == "actuator moment" and f"limit ±{MARKET_MOMENT:.0f} Nm" in labels
+    assert "moment limit" not in ctrl.summary.text()
 
 
 def test_views_share_one_design_until_an_input_changes(qtbot, ctrl, ui):
@@ -104,12 +135,12 @@ def test_roots_data_export(qtbot, ctrl, tmp_path, ui):
 
 def test_a_design_the_core_refuses_is_a_readable_problem(qtbot, ctrl, window, monkeypatch):
     from lagesh.errors import LageshInputError
-    from lagesh.gui.tabs import controller
+    from lagesh.gui.tabs import controller_types
 
     def refuse(*_args):  # type: ignore[no-untyped-def]
         raise LageshInputError("LQR design failed at this point: (A, B) not stabilisable")
 
-    monkeypatch.setattr(controller, "design_controller", refuse)
+    monkeypatch.setattr(controller_types, "design_controller", refuse)
     with qtbot.waitSignal(ctrl.runner.failed, timeout=30_000):
         ctrl.view_buttons["start"].click()
     assert "not stabilisable" in ctrl.message.text()

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from PySide6.QtCore import QLocale, QObject, Signal
-from PySide6.QtWidgets import QComboBox, QLineEdit, QWidget
+from PySide6.QtWidgets import QCheckBox, QComboBox, QLineEdit, QWidget
 
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.models import SPECS
@@ -201,6 +201,40 @@ class NumberField(QLineEdit):
             self.validityChanged.emit(not invalid)
 
 
+class TextField(NumberField):
+    """A line edit for text checked by a rule (e.g. a list of complex poles).
+
+    Same interface as :class:`NumberField` (so a :class:`Form` validates, saves and
+    restores it), but its value is the stripped text, saved as a JSON string, and
+    ``spec.check`` takes that text.
+    """
+
+    def value(self) -> str:  # type: ignore[override]
+        if self._error is not None:
+            raise FieldError(self._error, (self,))
+        return self.text().strip()
+
+    def set_value(self, value: str) -> None:  # type: ignore[override]
+        self._external = None
+        self.setText(str(value))
+        self.setCursorPosition(0)
+        self._revalidate()
+
+    def check_value(self, value: object) -> None:
+        s = self.spec
+        if not isinstance(value, str):
+            raise LageshInputError(f"{s.label} = {value!r} is not text; allowed: {s.allowed}")
+        if s.check is not None:
+            s.check(value.strip())  # type: ignore[arg-type]
+
+    def _compute_error(self) -> str | None:
+        try:
+            self.check_value(self.text())
+        except LageshInputError as exc:
+            return str(exc)
+        return self._external
+
+
 class ChoiceField(QComboBox):
     """A combo box over fixed keys, shown by their labels."""
 
@@ -237,7 +271,29 @@ class ChoiceField(QComboBox):
             raise LageshInputError(f"{key!r}; allowed: {', '.join(map(repr, self.keys()))}")
 
 
-Field = NumberField | ChoiceField
+class CheckField(QCheckBox):
+    """A check box for an on/off setting, saved as a JSON boolean."""
+
+    edited = Signal()
+
+    def __init__(self, text: str, value: bool, tooltip: str, parent: QWidget | None = None) -> None:
+        super().__init__(text, parent)
+        self.setToolTip(tooltip)
+        self.set_value(value)
+        self.clicked.connect(lambda _checked: self.edited.emit())
+
+    def value(self) -> bool:
+        return self.isChecked()
+
+    def set_value(self, value: bool) -> None:
+        self.setChecked(bool(value))
+
+    def check_value(self, value: object) -> None:
+        if not isinstance(value, bool):
+            raise LageshInputError(f"{value!r}; allowed: true or false")
+
+
+Field = NumberField | ChoiceField | CheckField
 
 
 class Form(QObject):
@@ -366,7 +422,9 @@ class Form(QObject):
                 continue
             v = doc[key]
             try:
-                if isinstance(field, NumberField):
+                if isinstance(field, TextField):
+                    field.check_value(v)
+                elif isinstance(field, NumberField):
                     if isinstance(v, bool) or not isinstance(v, (int, float)):
                         raise LageshInputError(f"{v!r} is not a number")
                     field.check_value(float(v))

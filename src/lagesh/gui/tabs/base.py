@@ -175,14 +175,28 @@ class AnalysisTab(Tab):
         right.addWidget(self.summary)
         #: Where subclasses add rows under the plot.
         self.below_plot = right
+        left = QVBoxLayout()
+        left.addWidget(scroll, 1)
+        #: Under the scrolling inputs (see ``finish_inputs(pinned=True)``).
+        self._pinned = left
         root = QHBoxLayout(self)
-        root.addWidget(scroll)
+        root.addLayout(left)
         root.addLayout(right, 1)
 
-    def finish_inputs(self) -> None:
-        """Call after adding the inputs: appends progress, messages and a stretch."""
-        self.inputs.addWidget(self.progress)
-        self.inputs.addWidget(self.message)
+    def finish_inputs(self, pinned: bool = False) -> None:
+        """Call after adding the inputs: appends progress, messages and a stretch.
+
+        ``pinned``: progress and messages go under the scrolling inputs instead,
+        always in view — for input columns longer than the window.
+        """
+        if pinned:
+            self.message.setFixedWidth(self.INPUT_WIDTH)
+            self.progress.setFixedWidth(self.INPUT_WIDTH)
+            self._pinned.addWidget(self.progress)
+            self._pinned.addWidget(self.message)
+        else:
+            self.inputs.addWidget(self.progress)
+            self.inputs.addWidget(self.message)
         self.inputs.addStretch(1)
 
     def group(self, title: str, tooltip: str = "") -> QFormLayout:

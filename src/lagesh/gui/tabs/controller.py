@@ -1,44 +1,93 @@
 """1-DOF and 2-DOF Controller tabs: design a shimmy controller and look at it.
 
 A tab designs the selected controller type (see :mod:`controller_types`) at
-its operating point and simulates the same start without and with it. The
-views — Start, Roots, Moment — are entries of :data:`CONTROLLER_VIEWS`, each
-a button drawing the shared result with a :mod:`lagesh.plotting` function;
-a new view is a new entry.
+its operating point and simulates the same start without and with it, on
+the linear or nonlinear plant, through an actuator with an optional moment
+and rate limit. The views — Start, Roots, Moment — are entries of
+:data:`CONTROLLER_VIEWS`, each a button drawing the shared result with a
+:mod:`lagesh.plotting` function; a new view is a new entry. Beside them,
+**Compare** runs the three types at the same point and tabulates their
+figures of merit, and **Envelope** (:mod:`controller_envelope`) maps where
+the gain designed here keeps the gear stable.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Generator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
-from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QStackedWidget, QWidget
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QPushButton,
+    QStackedWidget,
+    QTableWidget,
+    QTableWidgetItem,
+    QWidget,
+)
 
 from lagesh.analysis.control import (
     MARKET_MOMENT,
     ControlledResponse,
     ControllerSettings,
     controlled_response,
-    design_controller,
 )
+from lagesh.analysis.controllers import (
+    ControllerComparison,
+    FiguresOfMerit,
+    compare_controllers,
+    figures_of_merit,
+)
+from lagesh.analysis.envelope import EnvelopeMap
+from lagesh.analysis.simulation import Actuator
+from lagesh.errors import LageshInputError
 from lagesh.export import write_table
+from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
+from lagesh.gui.tabs.controller_envelope import (
+    SCHEDULED,
+    EnvelopeInputs,
+    envelope_summary,
+    envelope_task,
+    write_envelope_csv,
+)
 from lagesh.gui.tabs.controller_types import (
     CONTROLLER_BY_KEY,
     CONTROLLER_TYPES,
     ControllerEditor,
+    DesignRefused,
+    design,
     gain_text,
 )
-from lagesh.gui.tabs.stability import PSI0_SPEC, T_END_SPEC
+from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.worker import one_step
 from lagesh.models import MODEL_TITLES, GearParameters
-from lagesh.plotting import draw_controlled_response, draw_moment, draw_poles
+from lagesh.plotting import (
+    draw_actuator_moment,
+    draw_comparison_moments,
+    draw_comparison_responses,
+    draw_controlled_response,
+    draw_envelope,
+    draw_moment,
+    draw_poles,
+    merit_rows,
+)
 
 Columns = tuple[list[str], list[NDArray[Any]]]
+
+MOMENT_LIMIT_SPEC = NumberSpec(
+    "moment limit", "largest actuator moment |M| the simulation delivers (saturation)", "Nm",
+    "a finite value > 0", check=lambda v: Actuator(moment_limit=v))
+RATE_LIMIT_SPEC = NumberSpec(
+    "rate limit", "largest actuator slew rate |dM/dt| (adds a first-order actuator, "
+    "τ = 0.2 ms)", "Nm/s", "a finite value > 0", check=lambda v: Actuator(rate_limit=v))
+DEFAULT_RATE_LIMIT = 5e5  # Nm/s: binds on the ≈ 56 Hz shimmy mode at a few kNm
 
 
 def _pad(values: NDArray[np.float64], n: int) -> NDArray[np.float64]:
@@ -52,7 +101,7 @@ def _start_columns(resp: ControlledResponse) -> Columns:
     cl, ol = resp.closed_loop, resp.open_loop
     n = cl.t.size
     return (["t", "psi_without_controller", "psi_with_controller", "M"],
-            [cl.t, _pad(ol.state("psi"), n), cl.state("psi"), resp.moment])
+            [cl.t, _pad(ol.state("psi"), n), _pad(cl.state("psi"), n), _pad(resp.moment, n)])
 
 
 def _roots_columns(resp: ControlledResponse) -> Columns:
@@ -63,7 +112,15 @@ def _roots_columns(resp: ControlledResponse) -> Columns:
 
 
 def _moment_columns(resp: ControlledResponse) -> Columns:
-    return ["t", "M"], [resp.closed_loop.t, resp.moment]
+    return ["t", "M_commanded", "M"], [resp.closed_loop.t, resp.commanded_moment, resp.moment]
+
+
+def _draw_moment(fig: Figure, resp: ControlledResponse) -> None:
+    ax = fig.add_subplot()
+    if resp.actuator.limited:
+        draw_actuator_moment(ax, resp)  # commanded vs delivered, the limits, reached or not
+    else:
+        draw_moment(ax, resp, MARKET_MOMENT)  # the market's actuator for reference
 
 
 @dataclass(frozen=True)
@@ -83,12 +140,23 @@ CONTROLLER_VIEWS: tuple[ControllerView, ...] = (
     ControllerView("roots", "Roots", "Open-loop (×) and closed-loop (○) poles on the complex plane",
                    lambda fig, r: draw_poles(fig.add_subplot(), r.design), _roots_columns),
     ControllerView("moment", "Moment",
-                   f"Actuator moment M(t) with its peak marked and the ±{MARKET_MOMENT:.0f} Nm "
+                   "Actuator moment M(t) with its peak marked: delivered and commanded with the "
+                   f"limits when the actuator is limited, else against the ±{MARKET_MOMENT:.0f} Nm "
                    "that actuators on the market deliver",
-                   lambda fig, r: draw_moment(fig.add_subplot(), r, MARKET_MOMENT),
-                   _moment_columns),
+                   _draw_moment, _moment_columns),
 )
 VIEW_BY_KEY = {v.key: v for v in CONTROLLER_VIEWS}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How every design of the tab is simulated: start, run time, plant and actuator."""
+
+    psi0: float  #: rad
+    t_end: float  #: s
+    nonlinear: bool
+    moment_limit: float | None  #: Nm, None: unlimited
+    rate_limit: float | None  #: Nm/s, None: unlimited
 
 
 @dataclass(frozen=True)
@@ -98,27 +166,102 @@ class ControllerRequest:
     controller: ControllerSettings
     model: str
     params: GearParameters
-    psi0: float
-    t_end: float
+    run: RunSettings
 
 
-def design_and_respond(req: ControllerRequest) -> ControlledResponse:
-    """Worker task body: design the controller, then run the open and closed loop."""
-    design = design_controller(req.model, req.params, req.controller)
-    return controlled_response(design, psi0=req.psi0, t_end=req.t_end)
+@dataclass(frozen=True)
+class DesignRun:
+    """A design's response and its figures of merit."""
+
+    response: ControlledResponse
+    merit: FiguresOfMerit
+
+
+def _respond(req_run: RunSettings, design_: Any) -> ControlledResponse:
+    return controlled_response(design_, psi0=req_run.psi0, t_end=req_run.t_end,
+                               nonlinear=req_run.nonlinear, moment_limit=req_run.moment_limit,
+                               rate_limit=req_run.rate_limit)
+
+
+def design_and_respond(req: ControllerRequest) -> DesignRun:
+    """Worker task body: design the controller, run the open and closed loop, rate it."""
+    resp = _respond(req.run, design(req.model, req.params, req.controller))
+    return DesignRun(resp, figures_of_merit(resp))
+
+
+@dataclass(frozen=True)
+class CompareRequest:
+    model: str
+    params: GearParameters
+    controllers: tuple[ControllerSettings, ...]  #: one per type, from its editor
+    run: RunSettings
+
+
+def compare_task(req: CompareRequest) -> Generator[float, None, ControllerComparison]:
+    """Worker task: every type designed (a refusal names its editor), then compared."""
+    yield 0.0
+    for i, s in enumerate(req.controllers):
+        design(req.model, req.params, s)
+        yield 0.1 * (i + 1) / len(req.controllers)
+    r = req.run
+    return compare_controllers(req.model, req.params, req.controllers, psi0=r.psi0, t_end=r.t_end,
+                               nonlinear=r.nonlinear, moment_limit=r.moment_limit,
+                               rate_limit=r.rate_limit)
+
+
+def _compare_columns(cmp: ControllerComparison) -> Columns:
+    ol = cmp.open_loop
+    n = cmp.responses[0].closed_loop.t.size
+    header = ["t", "psi_without_controller"]
+    cols: list[NDArray[Any]] = [cmp.responses[0].closed_loop.t, _pad(ol.state("psi"), n)]
+    for resp in cmp.responses:
+        header += [f"psi_{resp.design.kind}", f"M_{resp.design.kind}"]
+        cols += [_pad(resp.closed_loop.state("psi"), n), _pad(resp.moment, n)]
+    return header, cols
+
+
+def _draw_comparison(fig: Figure, cmp: ControllerComparison) -> None:
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    draw_comparison_responses(top, cmp)
+    draw_comparison_moments(bottom, cmp)
+    top.set_xlabel("")
+
+
+def _seconds(v: float) -> str:
+    return "not within the run" if not np.isfinite(v) else f"{v:.3f} s"
+
+
+def merit_text(m: FiguresOfMerit) -> str:
+    """Figures of merit of one design, for the summary."""
+    zeta = ("no oscillatory mode" if not np.isfinite(m.damping_ratio) else
+            f"shimmy mode {m.shimmy_frequency:.1f} Hz with damping ratio {m.damping_ratio:.3f}")
+    text = (f"settling time (2 % of ψ0) <b>{_seconds(m.settling_time)}</b>; {zeta}; peak moment "
+            f"<b>{m.peak_moment:.0f} Nm</b> at {1000 * m.peak_time:.1f} ms")
+    if m.moment_limit is not None:
+        text += (f"; moment limit ±{m.moment_limit:.0f} Nm "
+                 + ("<b>reached</b>" if m.limit_reached else "not reached"))
+    if m.rate_limit is not None:
+        text += (f"; rate limit {m.rate_limit:.3g} Nm/s "
+                 + ("<b>reached</b>" if m.rate_limit_reached else "not reached"))
+    colour = "#1b5e20" if m.converged else "#b71c1c"
+    verdict = "converges" if m.converged else "does NOT converge"
+    return text + f"; the response <span style='color:{colour}'><b>{verdict}</b></span>"
 
 
 class ControllerTab(AnalysisTab):
-    """Controller type, its parameters, operating point, ψ0 and run time; Start, Roots, Moment."""
+    """Controller type and inputs, operating point, run and actuator; the views, Compare, Envelope."""
 
     model: ClassVar[str]
-    placeholder = "Press “Start”, “Roots” or “Moment”."
+    placeholder = "Press “Start”, “Roots”, “Moment”, “Compare” or “Envelope”."
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
         self.response: ControlledResponse | None = None
+        self.merit: FiguresOfMerit | None = None
+        self.comparison: ControllerComparison | None = None
+        self.envelope: EnvelopeMap | None = None
         self.view: ControllerView | None = None
-        self._cached: tuple[ControllerRequest, ControlledResponse] | None = None
+        self._cached: tuple[ControllerRequest, DesignRun] | None = None
 
         box = self.group("Controller")
         self.type_field = self.form.choice(
@@ -132,6 +275,7 @@ class ControllerTab(AnalysisTab):
         self.editor_stack = QStackedWidget()
         for c in CONTROLLER_TYPES:
             editor = c.editor(self.form.subform(c.key), self.model)
+            editor.bind(lambda: self.point.parameters(self.model), self.collect)
             self.editors[c.key] = editor
             self.editor_stack.addWidget(editor)
         box.addRow(self.editor_stack)
@@ -142,13 +286,37 @@ class ControllerTab(AnalysisTab):
 
         run = self.group("Initial state and run time")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
-        label = QLabel("ψ0 (rad)")
-        label.setToolTip(PSI0_SPEC.tooltip)
-        run.addRow(label, self.psi0_field)
+        run.addRow(self._label("ψ0 (rad)", PSI0_SPEC.tooltip), self.psi0_field)
         self.t_end_field = self.form.number("t_end", T_END_SPEC, 1.0)
-        label = QLabel("run time (s)")
-        label.setToolTip(T_END_SPEC.tooltip)
-        run.addRow(label, self.t_end_field)
+        run.addRow(self._label("run time (s)", T_END_SPEC.tooltip), self.t_end_field)
+
+        act = self.group("Actuator and plant",
+                         "What the simulation asks of the actuator and which equations it runs; "
+                         "the design itself is always linear.")
+        self.limit_moment_box = CheckField(
+            "limit |M| to (Nm)", True,
+            f"Saturate the delivered actuator moment at ±the value (default "
+            f"{MARKET_MOMENT:.0f} Nm, what actuators on the market deliver). Unchecked: no limit.")
+        self.form.add("limit_moment", self.limit_moment_box, True)
+        self.moment_limit_field = self.form.number("moment_limit", MOMENT_LIMIT_SPEC, MARKET_MOMENT)
+        act.addRow(self.limit_moment_box, self.moment_limit_field)
+        self.limit_rate_box = CheckField(
+            "limit dM/dt to (Nm/s)", False,
+            "Limit the actuator's slew rate (a first-order actuator, τ = 0.2 ms, whose rate is "
+            "clipped). Unchecked: no rate limit.")
+        self.form.add("limit_rate", self.limit_rate_box, False)
+        self.rate_limit_field = self.form.number("rate_limit", RATE_LIMIT_SPEC, DEFAULT_RATE_LIMIT)
+        act.addRow(self.limit_rate_box, self.rate_limit_field)
+        self.plant_field = self.form.choice(
+            "plant", SIMULATION_KINDS, default="linear",
+            tooltip="Plant the design is simulated against. Linear: the state matrices. Nonlinear: "
+                    "sin/cos kept and a saturating tyre. The controller is designed on the "
+                    "linear model either way. No unit.")
+        act.addRow(self._label("Plant", self.plant_field.toolTip()), self.plant_field)
+        for check_box, field in ((self.limit_moment_box, self.moment_limit_field),
+                                 (self.limit_rate_box, self.rate_limit_field)):
+            check_box.toggled.connect(field.setEnabled)
+            field.setEnabled(check_box.value())
 
         views = self.group("Show")
         self.view_buttons: dict[str, QPushButton] = {}
@@ -160,11 +328,37 @@ class ControllerTab(AnalysisTab):
             row.addWidget(b)
             self.view_buttons[v.key] = b
         views.addRow(row)
-        self.finish_inputs()
+        self.compare_button = QPushButton("Compare")
+        self.compare_button.setToolTip(
+            "LQR, pole placement and PID (each with its inputs above) at this point, from the "
+            "same start through the same actuator: responses, moments and figures of merit")
+        self.compare_button.clicked.connect(self.compare)
+        views.addRow(self.compare_button)
+
+        env = self.group("Envelope of the gain",
+                         "Design at this tab's operating point, hold the gain fixed and map "
+                         "closed-loop stability over a plane, overlaid on the open-loop region.")
+        self.envelope_inputs = EnvelopeInputs(self.form.subform("envelope"), env)
+        self.envelope_button = self.envelope_inputs.button
+        self.envelope_button.clicked.connect(self.map_envelope)
+        self.finish_inputs(pinned=True)  # a long column: progress and problems stay in view
 
         self.gain_label = QLabel("Gain K: press a button to design the controller.")
         self.gain_label.setWordWrap(True)
         self.below_plot.insertWidget(1, self.gain_label)
+        self.merit_table = QTableWidget()
+        self.merit_table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.merit_table.verticalHeader().setVisible(False)
+        self.merit_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        self.merit_table.setToolTip("Figures of merit of the compared controllers")
+        self.merit_table.hide()
+        self.below_plot.insertWidget(2, self.merit_table)
+
+    @staticmethod
+    def _label(text: str, tooltip: str) -> QLabel:
+        label = QLabel(text)
+        label.setToolTip(tooltip)
+        return label
 
     @property
     def editor(self) -> ControllerEditor:
@@ -180,12 +374,28 @@ class ControllerTab(AnalysisTab):
         where = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
         self.summary.setText(f"Point taken from the map: {where}. Press Start, Roots or Moment.")
 
-    def request(self) -> ControllerRequest:
+    # -- inputs -----------------------------------------------------------------
+    def run_settings(self) -> RunSettings:
         v = self.form.values(["psi0", "t_end"])
-        controller = self.editor.controller_settings()
-        params = self.point.parameters(self.model)
-        return ControllerRequest(controller, self.model, params, v["psi0"], v["t_end"])
+        moment = self.form.value("moment_limit") if self.limit_moment_box.value() else None
+        rate = self.form.value("rate_limit") if self.limit_rate_box.value() else None
+        return RunSettings(v["psi0"], v["t_end"], self.plant_field.value() == "nonlinear",
+                           moment, rate)
 
+    def _settings_of(self, kind: str) -> ControllerSettings:
+        """One editor's settings; on a problem that editor is shown with its field marked."""
+        try:
+            return self.editors[kind].controller_settings()
+        except LageshInputError:
+            self.type_field.set_value(kind)
+            raise
+
+    def request(self) -> ControllerRequest:
+        controller = self._settings_of(self.type_field.value())
+        params = self.point.parameters(self.model)
+        return ControllerRequest(controller, self.model, params, self.run_settings())
+
+    # -- Start, Roots, Moment ------------------------------------------------------
     def show_view(self, key: str) -> None:
         """Design (if the inputs changed) and draw the view ``key`` ("start", "roots", "moment")."""
         view = VIEW_BY_KEY[key]
@@ -197,40 +407,139 @@ class ControllerTab(AnalysisTab):
             return
         ctype = CONTROLLER_BY_KEY[req.controller.kind]
         self.start(one_step, design_and_respond, req, label=f"{ctype.label} design and simulation",
-                   on_done=lambda resp: self._on_response(req, view, resp))
+                   on_done=lambda run: self._on_response(req, view, run))
 
-    def _on_response(self, req: ControllerRequest, view: ControllerView,
-                     resp: ControlledResponse) -> None:
-        self._cached = (req, resp)
-        self._draw(view, resp)
+    def _on_response(self, req: ControllerRequest, view: ControllerView, run: DesignRun) -> None:
+        self._cached = (req, run)
+        self._draw(view, run)
 
-    def _draw(self, view: ControllerView, resp: ControlledResponse) -> None:
-        self.response, self.view = resp, view
+    def _draw(self, view: ControllerView, run: DesignRun) -> None:
+        resp = run.response
+        self.response, self.merit, self.view = resp, run.merit, view
         header, columns = view.columns(resp)
         self.plot.draw(lambda fig: view.draw(fig, resp),
                        lambda path: write_table(path, header, columns))
+        self.merit_table.hide()
         d = resp.design
         gains = ", ".join(gain_text(s, k) for s, k in zip(d.state_names, d.gain))
-        self.gain_label.setText(f"<b>Gain K</b> (M = −K·x) — {gains}")
+        law = "M = −K·[x; z], z the PID's own states" if d.controller_state_names else "M = −K·x"
+        self.gain_label.setText(f"<b>Gain K</b> ({law}) — {gains}")
         ol = "stable" if d.open_loop_stable else "unstable"
         cl_colour = "#1b5e20" if d.closed_loop_stable else "#b71c1c"
         cl = "stable" if d.closed_loop_stable else "UNSTABLE"
         within = "within" if resp.peak_moment <= MARKET_MOMENT else "ABOVE"
+        plant = "nonlinear" if resp.closed_loop.nonlinear else "linear"
         self.summary.setText(
             f"<b>{MODEL_TITLES[d.model]}, {d.label}:</b> open loop {ol} "
             f"(largest real part {d.open_loop_poles.real.max():+.4g} 1/s), closed loop "
             f"<span style='color:{cl_colour}'><b>{cl}</b></span> "
             f"(largest real part {d.closed_loop_poles.real.max():+.4g} 1/s). "
-            f"Peak actuator moment <b>{resp.peak_moment:.0f} Nm</b> at "
-            f"{1000 * resp.peak_time:.1f} ms — {within} the {MARKET_MOMENT:.0f} Nm actuators "
-            f"on the market deliver."
+            f"{plant.capitalize()} run: {merit_text(run.merit)}. The peak is {within} the "
+            f"{MARKET_MOMENT:.0f} Nm actuators on the market deliver."
         )
         self.feedback.note(f"{self.title}: {view.button} drawn")
         self.resultShown.emit(resp)
 
+    # -- Compare ---------------------------------------------------------------------
+    def compare_request(self) -> CompareRequest:
+        controllers = tuple(self._settings_of(c.key) for c in CONTROLLER_TYPES)
+        return CompareRequest(self.model, self.point.parameters(self.model), controllers,
+                              self.run_settings())
+
+    def compare(self) -> None:
+        """Design every type at this point and compare them (responses, moments, table)."""
+        req = self.collect(self.compare_request)
+        if req is None:
+            return
+        self.start(compare_task, req, label="controller comparison", on_done=self.show_comparison)
+
+    def show_comparison(self, cmp: ControllerComparison) -> None:
+        self.comparison = cmp
+        header, columns = _compare_columns(cmp)
+        self.plot.draw(lambda fig: _draw_comparison(fig, cmp),
+                       lambda path: write_table(path, header, columns))
+        heads, rows = merit_rows(cmp)
+        t = self.merit_table
+        t.clear()
+        t.setColumnCount(len(heads))
+        t.setRowCount(len(rows))
+        t.setHorizontalHeaderLabels(heads)
+        for i, row in enumerate(rows):
+            for j, text in enumerate(row):
+                t.setItem(i, j, QTableWidgetItem(text))
+        t.resizeRowsToContents()
+        height = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(t.rowCount()))
+        t.setFixedHeight(height + 2 * t.frameWidth())
+        t.show()
+        self.gain_label.setText(
+            "<b>Gains K</b> — " + "; ".join(
+                f"{r.design.label}: " + ", ".join(gain_text(s, k) for s, k in
+                                                  zip(r.design.state_names, r.design.gain))
+                for r in cmp.responses))
+        best = min(cmp.merits, key=lambda m: (not m.converged, m.peak_moment))
+        self.summary.setText(
+            f"<b>{MODEL_TITLES[cmp.model]}, controllers compared</b> at this point, same start and "
+            f"actuator: " + "; ".join(
+                f"{m.label} settles in {_seconds(m.settling_time)}, peak {m.peak_moment:.0f} Nm"
+                + ("" if m.converged else " (does NOT converge)") for m in cmp.merits)
+            + f". Smallest peak moment among those that converge: <b>{best.label}</b>."
+        )
+        self.feedback.note(f"{self.title}: comparison drawn")
+        self.resultShown.emit(cmp)
+
+    # -- Envelope ----------------------------------------------------------------------
+    def envelope_request(self) -> Any:
+        inputs = self.envelope_inputs
+        kind = "lqr" if inputs.scheduled else self.type_field.value()
+        settings = self._settings_of(kind)
+        return inputs.request(self.model, self.point.parameters(self.model), settings)
+
+    def map_envelope(self) -> None:
+        """Map closed-loop stability over the plane with the gain designed here (off the GUI thread)."""
+        req = self.collect(self.envelope_request)
+        if req is None:
+            return
+        what = ("gain-scheduled LQR" if req.kind == SCHEDULED
+                else f"fixed {CONTROLLER_BY_KEY[req.kind].label}")
+        self.start(envelope_task, req, label=f"{what} envelope, {req.x.n * req.y.n:,} points",
+                   on_done=self.show_envelope)
+
+    def show_envelope(self, result: EnvelopeMap) -> None:
+        self.envelope = result
+        self.plot.draw(lambda fig: draw_envelope(fig.add_subplot(), result),
+                       lambda path: write_envelope_csv(path, result))
+        self.merit_table.hide()
+        d = result.design
+        if d is None:
+            self.gain_label.setText("<b>Gain K</b>: re-designed at every grid point.")
+        else:
+            self.gain_label.setText(
+                f"<b>Gain K</b> ({d.label}, fixed) — "
+                + ", ".join(gain_text(s, k) for s, k in zip(d.state_names, d.gain)))
+        self.summary.setText(envelope_summary(result))
+        self.feedback.note(f"{self.title}: envelope drawn, closed loop stable "
+                           f"{result.stable_percent:.2f} %")
+        self.resultShown.emit(result)
+
+    # -- reporting and settings -------------------------------------------------------
+    def report(self, exc: BaseException) -> None:
+        """As every tab, and a refused design marks the inputs it came from."""
+        if isinstance(exc, DesignRefused):
+            fields: list[NumberField] = self.editors[exc.kind].refused_fields()
+            for f in fields:
+                f.set_error(str(exc))
+            if fields:
+                self.type_field.set_value(exc.kind)
+                exc = FieldError(str(exc), fields)
+        super().report(exc)
+
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
         super().apply_settings(settings)
         self._show_editor()
+        self.envelope_inputs.refresh()
+        # CheckField.set_value emits toggled only on a change; enable from the value itself
+        self.moment_limit_field.setEnabled(self.limit_moment_box.value())
+        self.rate_limit_field.setEnabled(self.limit_rate_box.value())
 
 
 class OneDofControllerTab(ControllerTab):

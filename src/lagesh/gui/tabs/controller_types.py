@@ -1,57 +1,124 @@
-"""Controller types offered by the controller tabs.
+"""Controller types offered by the controller tabs: LQR, pole placement, PID.
 
 Each :class:`ControllerType` names a core controller kind and its editor:
 the input fields (on a sub-form of the tab, so they are validated and saved
 like every other input) that produce the core's
 :class:`~lagesh.analysis.control.ControllerSettings`. The design itself is
 :func:`lagesh.analysis.control.design_controller`, run in the worker thread.
-Only types with an editor here are offered; adding one (pole placement, PID)
-is an editor class and an entry in :data:`CONTROLLER_TYPES`.
+Adding a type is an editor class and an entry in :data:`CONTROLLER_TYPES`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
-from PySide6.QtWidgets import QFormLayout, QLabel, QWidget
+from PySide6.QtWidgets import QFormLayout, QLabel, QPushButton, QWidget
 
-from lagesh.analysis.control import DEFAULT_Q, DEFAULT_R, ControllerSettings, check_weights
-from lagesh.gui.fields import Form, NumberSpec
-from lagesh.models import STATE_NAMES
+from lagesh.analysis.control import (
+    DEFAULT_PID,
+    DEFAULT_PLACE_DAMPING,
+    DEFAULT_Q,
+    DEFAULT_R,
+    PID_STATE_NAMES,
+    ControllerDesign,
+    ControllerSettings,
+    check_poles,
+    check_weights,
+    default_poles,
+    design_controller,
+    parse_poles,
+    pid_feedback,
+)
+from lagesh.errors import LageshInputError
+from lagesh.gui.fields import Form, NumberField, NumberSpec, TextField
+from lagesh.models import STATE_NAMES, GearParameters
 
-#: On-screen symbol, meaning and unit of each state.
+#: On-screen symbol, meaning and unit of each plant and controller state.
 STATE_INFO: dict[str, tuple[str, str, str]] = {
     "psi": ("ψ", "yaw angle", "rad"),
     "dpsi": ("ψ'", "yaw rate", "rad/s"),
     "delta": ("δ", "lateral angle", "rad"),
     "ddelta": ("δ'", "lateral rate", "rad/s"),
     "y1": ("y₁", "tyre lateral deflection", "m"),
+    PID_STATE_NAMES[0]: ("∫ψ", "integral of the yaw angle (PID state)", "rad s"),
+    PID_STATE_NAMES[1]: ("ψ_f", "filtered yaw angle (PID derivative-filter state)", "rad"),
 }
+GAIN_UNITS = {"rad": "Nm/rad", "rad/s": "Nm s/rad", "m": "Nm/m", "rad s": "Nm/(rad s)"}
+
+#: Written in place of a pole list: let the core choose (see :func:`default_poles`).
+DEFAULT_POLES_TEXT = "default"
 
 
 def gain_text(state: str, gain: float) -> str:
     """``"ψ: 3410 Nm/rad"`` — a feedback gain with the unit of moment per state unit."""
-    if state not in STATE_INFO:  # a controller's own state
+    if state not in STATE_INFO:  # a controller state this table does not know
         return f"{state}: {gain:.5g}"
     symbol, _, unit = STATE_INFO[state]
-    per = {"rad": "Nm/rad", "rad/s": "Nm s/rad", "m": "Nm/m"}[unit]
-    return f"{symbol}: {gain:.5g} {per}"
+    return f"{symbol}: {gain:.5g} {GAIN_UNITS[unit]}"
+
+
+def pole_text(p: complex) -> str:
+    """``"-50+300j"`` — a pole as the pole fields take it (6 significant digits)."""
+    return f"{p.real:.6g}{p.imag:+.6g}j" if p.imag else f"{p.real:.6g}"
+
+
+def poles_text(poles: Sequence[complex]) -> str:
+    return ", ".join(pole_text(complex(p)) for p in poles)
+
+
+def parse_pole_text(model: str, text: str) -> tuple[complex, ...] | None:
+    """The poles a pole field asks for (``None``: the default set), checked for ``model``.
+
+    Raises :class:`LageshInputError` with the core's message for text that is
+    not a+bj numbers, the wrong count, or complex poles without their conjugate.
+    Whether a valid set can be placed at a point is only known when designing.
+    """
+    t = text.strip()
+    if t.lower() == DEFAULT_POLES_TEXT:
+        return None
+    poles = parse_poles(t)
+    check_poles(len(STATE_NAMES[model]), poles)
+    return poles
 
 
 class ControllerEditor(QWidget):
-    """Input fields of one controller type, on its own sub-form."""
+    """Input fields of one controller type, on its own sub-form.
+
+    The tab binds it (:meth:`bind`) to its operating point and to its way of
+    running an input step that reports problems, for editors that suggest values.
+    """
 
     def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.form = form
         self.model = model
+        self.point: Callable[[], GearParameters] | None = None
+        self.collect: Callable[[Callable[[], Any]], Any] = lambda step: step()
         self.rows = QFormLayout(self)
         self.rows.setContentsMargins(0, 0, 0, 0)
+
+    def bind(self, point: Callable[[], GearParameters],
+             collect: Callable[[Callable[[], Any]], Any]) -> None:
+        """``point()``: the tab's parameters; ``collect(step)``: run ``step``, report problems."""
+        self.point = point
+        self.collect = collect
 
     def controller_settings(self) -> ControllerSettings:
         """The design inputs, checked (raises :class:`~lagesh.gui.fields.FieldError`)."""
         raise NotImplementedError
+
+    def refused_fields(self) -> list[NumberField]:
+        """The fields to mark when the core refuses a design from these inputs."""
+        return []
+
+    def _add(self, key: str, spec: NumberSpec, default: float, text: str) -> NumberField:
+        field = self.form.number(key, spec, default)
+        label = QLabel(text)
+        label.setToolTip(spec.tooltip)
+        self.rows.addRow(label, field)
+        return field
 
 
 class LqrEditor(ControllerEditor):
@@ -74,21 +141,102 @@ class LqrEditor(ControllerEditor):
                     model, [v if j == i else d for j, d in enumerate(defaults)], None),
             )
             key = f"Q_{state}"
-            field = form.number(key, spec, defaults[i])
-            label = QLabel(f"Q {symbol}")
-            label.setToolTip(spec.tooltip)
-            self.rows.addRow(label, field)
+            self._add(key, spec, defaults[i], f"Q {symbol}")
             self.q_keys.append(key)
         r_spec = NumberSpec("R", "LQR weight on the actuator moment M", "1/(Nm)²",
                             "a finite number > 0", check=lambda v: check_weights(model, None, v))
-        form.number("R", r_spec, DEFAULT_R)
-        r_label = QLabel("R")
-        r_label.setToolTip(r_spec.tooltip)
-        self.rows.addRow(r_label, form["R"])
+        self._add("R", r_spec, DEFAULT_R, "R")
 
     def controller_settings(self) -> ControllerSettings:
         v = self.form.values(self.q_keys + ["R"])
         return ControllerSettings("lqr", q=tuple(v[k] for k in self.q_keys), r=v["R"])
+
+
+class PlaceEditor(ControllerEditor):
+    """The closed-loop poles as text ``a+bj, ...`` or "default"."""
+
+    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+        super().__init__(form, model, parent)
+        n = len(STATE_NAMES[model])
+        example = {"1dof": "-50+330j, -50-330j, -380",
+                   "2dof": "-30+100j, -30-100j, -50+330j, -50-330j, -370"}[model]
+        self.spec = NumberSpec(
+            "poles",
+            f"the {n} closed-loop poles, comma-separated, complex ones as conjugate pairs a+bj; "
+            f"“{DEFAULT_POLES_TEXT}” moves every open-loop mode damped less than "
+            f"ζ = {DEFAULT_PLACE_DAMPING:g} to ζ = {DEFAULT_PLACE_DAMPING:g} at its own natural "
+            "frequency and keeps the others",
+            "1/s",
+            f"“{DEFAULT_POLES_TEXT}” or {n} poles a+bj in conjugate pairs, e.g. {example}",
+            check=lambda text: parse_pole_text(model, text),  # type: ignore[arg-type, return-value]
+        )
+        head = QLabel("State feedback M = −K·x with eig(A − BK) = the poles")
+        head.setWordWrap(True)
+        head.setToolTip(self.spec.tooltip)
+        self.rows.addRow(head)
+        self.poles_field = TextField(self.spec, DEFAULT_POLES_TEXT)  # type: ignore[arg-type]
+        self.form.add("poles", self.poles_field, DEFAULT_POLES_TEXT)
+        label = QLabel("poles (1/s)")
+        label.setToolTip(self.spec.tooltip)
+        self.rows.addRow(label, self.poles_field)
+        self.fill_button = QPushButton("Fill in the default poles")
+        self.fill_button.setToolTip(
+            "Write the default pole set at this tab's operating point into the field, to edit it")
+        self.fill_button.clicked.connect(lambda: self.collect(self.fill_default))
+        self.rows.addRow(self.fill_button)
+
+    def requested_poles(self) -> tuple[complex, ...] | None:
+        """The poles asked for (``None``: the default set); raises ``FieldError``."""
+        text = self.form.value("poles")
+        return parse_pole_text(self.model, text)
+
+    def controller_settings(self) -> ControllerSettings:
+        return ControllerSettings("place", poles=self.requested_poles())
+
+    def refused_fields(self) -> list[NumberField]:
+        return [self.poles_field]
+
+    def fill_default(self) -> None:
+        """Replace the field's text by the default poles at the tab's operating point."""
+        if self.point is None:
+            return
+        poles = default_poles(self.model, self.point())
+        self.poles_field.set_value(poles_text(poles))
+        self.form.changed.emit()
+
+
+def _pid_check(model: str, name: str) -> Callable[[float], object]:
+    """The core's rule for one PID input (the others at their defaults)."""
+    def check(v: float) -> object:
+        return pid_feedback(model, **{**DEFAULT_PID, name: v})
+    return check
+
+
+class PidEditor(ControllerEditor):
+    """kp, ki, kd on the yaw angle and the derivative filter time constant tf."""
+
+    INPUTS: tuple[tuple[str, str, str, str], ...] = (
+        ("kp", "proportional gain on the yaw angle ψ", "Nm/rad", "a finite number"),
+        ("ki", "integral gain on ∫ψ dt (0: no integrator)", "Nm/(rad s)", "a finite number"),
+        ("kd", "derivative gain on the filtered yaw rate ψ̇_f (0: no derivative)", "Nm s/rad",
+         "a finite number"),
+        ("tf", "time constant of the derivative filter ψ̇_f = s/(tf·s + 1)·ψ", "s",
+         "0 < tf ≤ 1 s"),
+    )
+
+    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+        super().__init__(form, model, parent)
+        head = QLabel("M = −(kp·ψ + ki·∫ψ dt + kd·ψ̇_f)")
+        head.setToolTip("PID on the yaw angle with a filtered derivative; its two states ∫ψ and "
+                        "ψ_f join the plant's in the closed loop.")
+        self.rows.addRow(head)
+        for key, meaning, unit, allowed in self.INPUTS:
+            spec = NumberSpec(key, f"PID {meaning}", unit, allowed, check=_pid_check(model, key))
+            self._add(key, spec, DEFAULT_PID[key], f"{key} ({unit})")
+
+    def controller_settings(self) -> ControllerSettings:
+        v = self.form.values([k for k, *_ in self.INPUTS])
+        return ControllerSettings("pid", kp=v["kp"], ki=v["ki"], kd=v["kd"], tf=v["tf"])
 
 
 @dataclass(frozen=True)
@@ -108,5 +256,31 @@ CONTROLLER_TYPES: tuple[ControllerType, ...] = (
         "continuous algebraic Riccati equation (the thesis's controller).",
         LqrEditor,
     ),
+    ControllerType(
+        "place", "Pole placement",
+        "State feedback M = −K·x placing the closed-loop poles where you ask.",
+        PlaceEditor,
+    ),
+    ControllerType(
+        "pid", "PID",
+        "PID on the yaw angle with a filtered derivative: M = −(kp·ψ + ki·∫ψ + kd·ψ̇_f).",
+        PidEditor,
+    ),
 )
 CONTROLLER_BY_KEY = {c.key: c for c in CONTROLLER_TYPES}
+
+
+class DesignRefused(LageshInputError):
+    """The core refused to design a controller type from its inputs (its message kept)."""
+
+    def __init__(self, message: str, kind: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+def design(model: str, params: GearParameters, settings: ControllerSettings) -> ControllerDesign:
+    """:func:`design_controller`, a refusal raised as :class:`DesignRefused` (worker side)."""
+    try:
+        return design_controller(model, params, settings)
+    except LageshInputError as exc:
+        raise DesignRefused(str(exc), settings.kind) from None
