@@ -11,10 +11,11 @@ fields are marked.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from PySide6.QtGui import QStandardItemModel
+from PySide6.QtWidgets import QGridLayout, QGroupBox, QLabel, QWidget
 
 from lagesh.analysis.maps import GridAxis
 from lagesh.errors import LageshInputError
@@ -115,18 +116,20 @@ class ChosenAxis:
     """
 
     def __init__(self, form: Form, prefix: str, which: str, default: str, context: str,
-                 tooltip: str = "", points_what: str = "grid values") -> None:
+                 tooltip: str = "", points_what: str = "grid values",
+                 start: tuple[float, float, int] | None = None,
+                 n_spec: NumberSpec | None = None) -> None:
         self.form = form
         self.prefix = prefix
         self.which = which
-        lo, hi, n = default_range(default)
+        lo, hi, n = start or default_range(default)
         self.choice = form.choice(
             f"{prefix}_param", PARAMETER_OPTIONS, default=default,
             tooltip=tooltip or f"The {which} parameter {context}: any parameter of the model "
                                "(those the model does not use are greyed out). No unit.")
         self.min = form.number(f"{prefix}_min", chosen_range_spec(which, "min", context), lo)
         self.max = form.number(f"{prefix}_max", chosen_range_spec(which, "max", context), hi)
-        self.n = form.number(f"{prefix}_n", points_spec(which, points_what), n)
+        self.n = form.number(f"{prefix}_n", n_spec or points_spec(which, points_what), n)
         self.picked: list[Callable[[str], Any]] = []
         self.choice.edited.connect(self._on_pick)
 
@@ -148,3 +151,33 @@ class ChosenAxis:
     def axis(self, model: str) -> GridAxis:
         """The checked axis for ``model``; raises :class:`FieldError` marking the culprits."""
         return grid_axis(check_used_by(self.choice, model), (self.min, self.max, self.n))
+
+
+class RangeGrid(QGroupBox):
+    """A box of min / max / points rows, one per :class:`ChosenAxis`, labelled by its parameter."""
+
+    def __init__(self, title: str, tooltip: str, axes: Sequence[ChosenAxis],
+                 parent: QWidget | None = None) -> None:
+        super().__init__(title, parent)
+        self.setToolTip(tooltip)
+        grid = QGridLayout(self)
+        for col, text in enumerate(("", "min", "max", "points")):
+            if text:
+                grid.addWidget(QLabel(text), 0, col)
+        self._labels: list[tuple[ChosenAxis, QLabel]] = []
+        for row, axis in enumerate(axes, start=1):
+            label = QLabel()
+            for col, w in enumerate((label, axis.min, axis.max, axis.n)):
+                grid.addWidget(w, row, col)
+            self._labels.append((axis, label))
+            axis.choice.currentIndexChanged.connect(lambda _i: self.refresh())
+        for col in (1, 2, 3):
+            grid.setColumnStretch(col, 1)
+        self.grid = grid
+        self.refresh()
+
+    def refresh(self) -> None:
+        for axis, label in self._labels:
+            s = SPECS[axis.name]
+            label.setText(choice_label(axis.name))
+            label.setToolTip(f"{axis.which}: {axis.name}, {s.description} ({s.unit})")

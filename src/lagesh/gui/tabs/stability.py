@@ -1,4 +1,12 @@
-"""Stability tab: one operating point — its poles, verdict and time history."""
+"""Stability tab: one operating point — its poles, verdict, critical speeds and time history.
+
+Run computes, off the GUI thread: the linearised verdict, the critical
+speeds of the gear at this point (every stability change as V runs over a
+user-set range, located exactly: :func:`lagesh.analysis.critical.critical_values`),
+the time history, and — for the nonlinear equations — what the motion
+settles to (:func:`lagesh.analysis.limit_cycle.iter_limit_cycle`: a limit
+cycle with its amplitude and frequency, decay to rest, or "not settled").
+"""
 
 from __future__ import annotations
 
@@ -8,12 +16,20 @@ from dataclasses import dataclass
 
 from PySide6.QtWidgets import QLabel, QPushButton, QWidget
 
+from lagesh.analysis.critical import (
+    CriticalValues,
+    check_sweep_range,
+    critical_values,
+    describe_unstable_intervals,
+)
+from lagesh.analysis.limit_cycle import LimitCycle, SettleRule, iter_limit_cycle
 from lagesh.analysis.simulation import Simulation, check_run, simulate
 from lagesh.analysis.stability import PointStability, point_stability
+from lagesh.errors import LageshInputError
 from lagesh.export import write_simulation_csv
-from lagesh.gui.fields import NumberSpec
+from lagesh.gui.fields import FieldError, NumberField, NumberSpec
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, GearParameters
+from lagesh.models import MODEL_TITLES, SPECS, GearParameters
 from lagesh.plotting import draw_time_history
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
@@ -21,14 +37,29 @@ PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at
 T_END_SPEC = NumberSpec("run time", "simulated time span", "s", "0 < run time ≤ 600 s",
                         check=lambda v: check_run(0.1, v))
 SIMULATION_KINDS = [("linear", "Linear model"), ("nonlinear", "Nonlinear model (saturating tyre)")]
+#: Speeds searched for stability changes (DESIGN.md §3's standard range).
+CRITICAL_SPEEDS = (1.0, 200.0)
+#: Where the motion of a nonlinear run is judged; its start ψ0 must be in this range.
+LIMIT_CYCLE_PSI0 = math.pi / 4
+
+
+def _speed_spec(end: str) -> NumberSpec:
+    word = "lowest" if end == "min" else "highest"
+    return NumberSpec(f"V {end} (critical speeds)",
+                      f"{word} speed searched for stability changes at this point",
+                      SPECS["V"].unit, "a finite speed > 0",
+                      check=lambda v: SPECS["V"].check(v))
 
 
 @dataclass(frozen=True)
 class StabilityRun:
-    """The result of Run: the point's eigen-analysis and its time history."""
+    """The result of Run: the point's eigen-analysis, critical speeds and time history."""
 
     stability: PointStability
     simulation: Simulation
+    critical: CriticalValues | None = None  #: stability changes as V sweeps the set range
+    limit_cycle: LimitCycle | None = None  #: nonlinear runs: what the motion settles to
+    limit_cycle_note: str = ""  #: why no limit-cycle check was made, if none was
 
     @property
     def verdict(self) -> str:
@@ -39,14 +70,49 @@ class StabilityRun:
         return f"linear model {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, {shimmy}"
 
 
+def limit_cycle_text(cycle: LimitCycle) -> str:
+    """What a nonlinear run settles to, with the amplitude in rad and degrees."""
+    if cycle.status == "limit cycle":
+        return (f"settles on a <b>limit cycle</b>: ψ amplitude <b>{cycle.amplitude:.4g} rad "
+                f"({math.degrees(cycle.amplitude):.2f}°)</b> at <b>{cycle.frequency_hz:.2f} Hz</b> "
+                f"(settled after {cycle.t_run:g} s)")
+    if cycle.status == "decayed":
+        return f"<b>decayed</b> to rest (checked over {cycle.t_run:g} s)"
+    if cycle.status == "diverged":
+        return f"<b>diverged</b>: |ψ| passed π/2 at about {cycle.t_run:g} s"
+    return (f"<b>not settled</b> after {cycle.t_run:g} s — the ψ amplitude is still changing "
+            f"(last {cycle.last_amplitude:.4g} rad, {math.degrees(cycle.last_amplitude):.2f}°); "
+            "no limit cycle is claimed")
+
+
 def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
-                  nonlinear: bool) -> Generator[float, None, StabilityRun]:
-    """Worker task: eigen-analysis, then the simulation (pure core calls)."""
+                  nonlinear: bool, v_lo: float = CRITICAL_SPEEDS[0],
+                  v_hi: float = CRITICAL_SPEEDS[1]) -> Generator[float, None, StabilityRun]:
+    """Worker task: eigen-analysis and critical speeds, the simulation, and (nonlinear) the
+    limit cycle — pure core calls, yielding progress between them."""
     yield 0.0
     ps = point_stability(model, params)
+    critical = critical_values(model, params, "V", v_lo, v_hi)
     yield 0.05
     sim = simulate(model, params, psi0=psi0, t_end=t_end, nonlinear=nonlinear)
-    return StabilityRun(ps, sim)
+    if not nonlinear:
+        return StabilityRun(ps, sim, critical)
+    if not 0 < abs(psi0) <= LIMIT_CYCLE_PSI0:
+        return StabilityRun(ps, sim, critical, None,
+                            "no limit-cycle check: it needs a start 0 < |ψ0| ≤ π/4 rad")
+    yield 0.3
+    gen = iter_limit_cycle(model, params, SettleRule(psi0=psi0))
+    try:
+        while True:
+            try:
+                frac = next(gen)
+            except StopIteration as stop:
+                cycle: LimitCycle = stop.value
+                break
+            yield 0.3 + 0.7 * frac
+    finally:
+        gen.close()
+    return StabilityRun(ps, sim, critical, cycle)
 
 
 class StabilityTab(AnalysisTab):
@@ -81,6 +147,14 @@ class StabilityTab(AnalysisTab):
         self.run_button.setShortcut("Ctrl+R")
         self.run_button.clicked.connect(self.run)
         run.addRow(self.run_button)
+
+        crit = self.group("Critical speeds",
+                          "Run also finds every speed in this range where the gear at this point "
+                          "starts or stops shimmying (exact, from the characteristic polynomial).")
+        self.v_lo_field = self.form.number("critical_V_min", _speed_spec("min"), CRITICAL_SPEEDS[0])
+        crit.addRow(self._label("V from (m/s)", self.v_lo_field.spec), self.v_lo_field)
+        self.v_hi_field = self.form.number("critical_V_max", _speed_spec("max"), CRITICAL_SPEEDS[1])
+        crit.addRow(self._label("V to (m/s)", self.v_hi_field.spec), self.v_hi_field)
         self.finish_inputs()
 
     @staticmethod
@@ -98,12 +172,27 @@ class StabilityTab(AnalysisTab):
         self.message.clear()
         self.summary.setText(f"Point taken from the map: {where}. Press Run.")
 
+    def speed_range(self) -> tuple[float, float]:
+        """The critical-speed search range; marks both fields if it is not a range."""
+        v = self.form.values(["critical_V_min", "critical_V_max"])
+        lo, hi = v["critical_V_min"], v["critical_V_max"]
+        try:
+            check_sweep_range("V", lo, hi)
+        except LageshInputError as exc:
+            for f in (self.v_lo_field, self.v_hi_field):
+                f.set_error(str(exc))
+            fields: list[NumberField] = [self.v_lo_field, self.v_hi_field]
+            raise FieldError(str(exc), fields) from None
+        return lo, hi
+
     def run(self) -> None:
-        def inputs() -> tuple[str, GearParameters, float, float, bool]:
+        def inputs() -> tuple[str, GearParameters, float, float, bool, float, float]:
             model = self.model_field.value()
             v = self.form.values(["psi0", "t_end"])
             params = self.point.parameters(model)
-            return model, params, v["psi0"], v["t_end"], self.kind_field.value() == "nonlinear"
+            lo, hi = self.speed_range()
+            return (model, params, v["psi0"], v["t_end"], self.kind_field.value() == "nonlinear",
+                    lo, hi)
 
         args = self.collect(inputs)
         if args is None:
@@ -123,10 +212,19 @@ class StabilityTab(AnalysisTab):
         extra = ""
         if sim.diverged:
             extra = f" The run stopped at t = {sim.t[-1]:.3g} s where the state exceeded 10⁶."
-        self.summary.setText(
+        lines = [
             f"<b>{MODEL_TITLES[ps.model]}:</b> <span style='color:{colour}'><b>{verdict}</b></span>"
             f" (linearised). Largest real part <b>{ps.max_real:+.4g} 1/s</b>; "
             f"shimmy frequency <b>{freq}</b>.{extra}"
-        )
+        ]
+        if run.critical is not None:
+            lines.append(f"<b>Critical speeds at this point:</b> "
+                         f"{describe_unstable_intervals(run.critical)}")
+        if run.limit_cycle is not None:
+            lines.append(f"<b>Nonlinear tyre:</b> the motion from ψ0 = {run.limit_cycle.rule.psi0:g}"
+                         f" rad {limit_cycle_text(run.limit_cycle)}.")
+        elif run.limit_cycle_note:
+            lines.append(f"<b>Nonlinear tyre:</b> {run.limit_cycle_note}.")
+        self.summary.setText("<br>".join(lines))
         self.feedback.note(f"simulation done: {ps.verdict}")
         self.resultShown.emit(run)
