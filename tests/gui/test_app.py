@@ -13,7 +13,8 @@ from PySide6.QtWidgets import QComboBox, QLineEdit, QPushButton
 from lagesh.gui.fields import NumberField
 from lagesh.gui.tabs import AnalysisTab, stability
 
-TAB_TITLES = ["Parameters", "Stable Region", "Stability", "1-DOF Controller", "2-DOF Controller"]
+TAB_TITLES = ["Parameters", "Stable Region", "Stability", "1-DOF Controller", "2-DOF Controller",
+              "Parameter Study", "Bifurcation"]
 
 
 def run_python(code: str, tmp_path) -> subprocess.CompletedProcess[str]:  # type: ignore[no-untyped-def]

@@ -271,6 +271,65 @@ class ChoiceField(QComboBox):
             raise LageshInputError(f"{key!r}; allowed: {', '.join(map(repr, self.keys()))}")
 
 
+class NumberListField(NumberField):
+    """A line edit for a comma-separated list of distinct numbers, e.g. ``100000, 75000``.
+
+    Same interface as :class:`NumberField` (so a :class:`Form` validates, saves and
+    restores it), but its value is a tuple of floats and it is saved as a JSON list.
+    ``spec.check`` is applied to each value.
+    """
+
+    def value(self) -> tuple[float, ...]:  # type: ignore[override]
+        if self._error is not None:
+            raise FieldError(self._error, (self,))
+        values = parse_number_list(self.text())
+        assert values is not None
+        return values
+
+    def set_value(self, value: Iterable[float]) -> None:  # type: ignore[override]
+        self._external = None
+        self.setText(", ".join(format_number(v) for v in value))
+        self.setCursorPosition(0)
+        self._revalidate()
+
+    def check_value(self, value: object) -> None:
+        s = self.spec
+        if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+            raise LageshInputError(f"{s.label} = {value!r} is not a list; allowed: {s.allowed}")
+        values = list(value)
+        if not values:
+            raise LageshInputError(f"{s.label} is empty; allowed: {s.allowed}")
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise LageshInputError(f"{s.label}: {v!r} is not a number; allowed: {s.allowed}")
+            super().check_value(float(v))
+        if len(set(values)) != len(values):
+            raise LageshInputError(f"{s.label}: values repeat; allowed: {s.allowed}")
+
+    def _compute_error(self) -> str | None:
+        s = self.spec
+        values = parse_number_list(self.text())
+        if values is None:
+            return (f"{s.label} = {self.text().strip()!r} is not a comma-separated list of "
+                    f"numbers; allowed: {s.allowed}")
+        try:
+            self.check_value(values)
+        except LageshInputError as exc:
+            return str(exc)
+        return self._external
+
+
+def parse_number_list(text: str) -> tuple[float, ...] | None:
+    """``"1, 2.5,3"`` as numbers (C locale), or ``None`` if any item is not a number."""
+    items = [t.strip() for t in text.split(",")]
+    if items == [""]:
+        return ()
+    values = [parse_number(t) for t in items]
+    if any(v is None for v in values):
+        return None
+    return tuple(float(v) for v in values if v is not None)
+
+
 class CheckField(QCheckBox):
     """A check box for an on/off setting, saved as a JSON boolean."""
 
@@ -424,6 +483,9 @@ class Form(QObject):
             try:
                 if isinstance(field, TextField):
                     field.check_value(v)
+                elif isinstance(field, NumberListField):
+                    field.check_value(v)
+                    v = [float(x) for x in v]
                 elif isinstance(field, NumberField):
                     if isinstance(v, bool) or not isinstance(v, (int, float)):
                         raise LageshInputError(f"{v!r} is not a number")

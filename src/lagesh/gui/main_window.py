@@ -1,4 +1,4 @@
-"""The main window: the five tabs, the File menu, project files and QSettings."""
+"""The main window: the tabs, the File menu, project files and QSettings."""
 
 from __future__ import annotations
 

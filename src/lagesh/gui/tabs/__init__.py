@@ -5,10 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from lagesh.gui.tabs.base import AnalysisTab, Tab, TabContext
+from lagesh.gui.tabs.bifurcation import BifurcationTab
 from lagesh.gui.tabs.controller import OneDofControllerTab, TwoDofControllerTab
 from lagesh.gui.tabs.parameters import ParametersTab
 from lagesh.gui.tabs.stability import StabilityTab
 from lagesh.gui.tabs.stable_region import StableRegionTab
+from lagesh.gui.tabs.study import StudyTab
 
 #: What the main window builds: each entry makes one tab from the shared context.
 DEFAULT_TABS: tuple[Callable[[TabContext], Tab], ...] = (
@@ -17,9 +19,12 @@ DEFAULT_TABS: tuple[Callable[[TabContext], Tab], ...] = (
     StabilityTab,
     OneDofControllerTab,
     TwoDofControllerTab,
+    # Beyond the thesis (issue 4), after the thesis's five.
+    StudyTab,
+    BifurcationTab,
 )
 
 __all__ = [
-    "DEFAULT_TABS", "AnalysisTab", "OneDofControllerTab", "ParametersTab", "StabilityTab",
-    "StableRegionTab", "Tab", "TabContext", "TwoDofControllerTab",
+    "DEFAULT_TABS", "AnalysisTab", "BifurcationTab", "OneDofControllerTab", "ParametersTab",
+    "StabilityTab", "StableRegionTab", "StudyTab", "Tab", "TabContext", "TwoDofControllerTab",
 ]

@@ -1,0 +1,227 @@
+"""Bifurcation tab: nonlinear limit-cycle amplitude of ψ along a swept parameter.
+
+At each sweep value the nonlinear (saturating-tyre) model is simulated until
+its ψ amplitude settles — a limit cycle — or decays, or the run gives up
+("not settled", never reported as a cycle). The sweep runs off the GUI
+thread in worker processes (:func:`lagesh.analysis.limit_cycle.iter_bifurcation`;
+cancelling closes it, which cancels the points not yet started) and is drawn
+with :func:`lagesh.plotting.draw_bifurcation`, the linear model's exact
+stability changes marked.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from typing import Any
+
+import numpy as np
+from PySide6.QtWidgets import QLabel, QPushButton, QWidget
+
+from lagesh.analysis.critical import describe_unstable_intervals
+from lagesh.analysis.limit_cycle import (
+    MAX_SWEEP_POINTS,
+    Bifurcation,
+    SettleRule,
+    iter_bifurcation,
+)
+from lagesh.errors import LageshInputError
+from lagesh.gui.fields import FieldError, NumberSpec
+from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
+from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
+from lagesh.models import MODEL_TITLES, SPECS
+from lagesh.plotting import draw_bifurcation
+from lagesh.project import write_atomic
+
+DEFAULTS = SettleRule()
+#: The CLI's default sweep (``lagesh bifurcation``): V = 1…200 m/s at 50 points.
+DEFAULT_SWEEP: tuple[str, float, float, int] = ("V", 1.0, 200.0, 50)
+MAX_WORKERS = 64
+
+
+def _rule_check(field: str) -> Any:
+    def check(value: float) -> None:
+        SettleRule(**{field: value})  # raises LageshInputError with the allowed range
+
+    return check
+
+
+def _check_points(n: float) -> None:
+    if not 2 <= n <= MAX_SWEEP_POINTS:
+        raise LageshInputError(f"{int(n)} points; allowed: a whole number from 2 to "
+                               f"{MAX_SWEEP_POINTS}")
+
+
+def _check_workers(n: float) -> None:
+    if not 1 <= n <= MAX_WORKERS:
+        raise LageshInputError(f"{int(n)} processes; allowed: a whole number from 1 to "
+                               f"{MAX_WORKERS}")
+
+
+PSI0_SPEC = NumberSpec("psi0", "initial yaw angle of every run (all other states start at 0)",
+                       "rad", "0 < |psi0| ≤ π/4", check=_rule_check("psi0"))
+T_MAX_SPEC = NumberSpec("t_max", "longest simulated time per point before it counts as "
+                        "not settled", "s", f"from 3 windows ({3 * DEFAULTS.window:g} s) and more "
+                        f"than t_min ({DEFAULTS.t_min:g} s) up to 600 s",
+                        check=_rule_check("t_max"))
+TOLERANCE_SPEC = NumberSpec("tolerance", "relative change of the ψ amplitude per window (and "
+                            "still to come) below which the motion counts as settled", "",
+                            "0 < tolerance < 0.5", check=_rule_check("tolerance"))
+WORKERS_SPEC = NumberSpec("processes", "worker processes that simulate points in parallel "
+                          "(1: in the application's own process)", "",
+                          f"a whole number from 1 to {MAX_WORKERS}", check=_check_workers,
+                          integer=True)
+
+
+def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> None:
+    """One line per sweep point — the same columns as ``lagesh bifurcation --csv``."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([result.sweep.name, "status", "amplitude_rad", "frequency_hz",
+                "last_amplitude_rad", "t_run", "linear_stable"])
+    for v, p in zip(result.values, result.points):
+        w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
+                    f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
+    try:
+        write_atomic(path, buf.getvalue())
+    except OSError as exc:
+        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+def bifurcation_summary(result: Bifurcation) -> str:
+    """What the sweep found, in a few sentences (rich text)."""
+    name, unit = result.sweep.name, SPECS[result.sweep.name].unit
+    counts = result.counts()
+    n = len(result.points)
+    parts = []
+    cyc = result.status == "limit cycle"
+    if counts["limit cycle"]:
+        amp = result.amplitude[cyc]
+        freq = result.frequency_hz[cyc]
+        at = result.values[cyc][int(np.argmax(amp))]
+        parts.append(
+            f"<b>limit cycles at {counts['limit cycle']} of {n} points</b>, ψ amplitude up to "
+            f"<b>{amp.max():.4g} rad ({math.degrees(amp.max()):.2f}°)</b> at {name} = {at:.4g} "
+            f"{unit}, {np.nanmin(freq):.1f}–{np.nanmax(freq):.1f} Hz")
+    if counts["decayed"]:
+        parts.append(f"{counts['decayed']} decay to rest")
+    if counts["not settled"]:
+        parts.append(f"<span style='color:#b71c1c'>{counts['not settled']} not settled after "
+                     f"{result.rule.t_max:g} s</span> (no cycle claimed; raise t_max)")
+    if counts["diverged"]:
+        parts.append(f"<span style='color:#b71c1c'>{counts['diverged']} diverged</span> "
+                     "(|ψ| > π/2)")
+    return (f"<b>{MODEL_TITLES[result.model]}, nonlinear tyre,</b> {result.sweep.text()}: "
+            + "; ".join(parts) + ".<br><b>Linear model:</b> "
+            + describe_unstable_intervals(result.critical))
+
+
+class BifurcationTab(AnalysisTab):
+    """Model, operating point, sweep parameter and range, settle options; Run → the diagram."""
+
+    key = "bifurcation"
+    title = "Bifurcation"
+    placeholder = ("Press “Run sweep” to simulate the nonlinear gear at every sweep value and "
+                   "plot its limit-cycle amplitude.")
+
+    def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
+        super().__init__(ctx, parent)
+        self.result: Bifurcation | None = None
+        setup = self.group("Model")
+        self.model_field = self.add_model_field(setup)
+
+        point = self.group("Operating point", OperatingPoint.TOOLTIP
+                           + " The swept parameter's own value is not used.")
+        self.point = OperatingPoint(self.form, self.session, point)
+
+        sweep = self.group("Sweep")
+        self.sweep = ChosenAxis(
+            self.form, "sweep", "swept", DEFAULT_SWEEP[0], "of the sweep",
+            tooltip="The swept parameter (speed V by default): any parameter of the model. "
+                    "No unit.",
+            start=DEFAULT_SWEEP[1:],
+            n_spec=NumberSpec("sweep points", "number of simulated operating points", "",
+                              f"a whole number from 2 to {MAX_SWEEP_POINTS}",
+                              check=_check_points, integer=True))
+        label = QLabel("Parameter")
+        label.setToolTip(self.sweep.choice.toolTip())
+        sweep.addRow(label, self.sweep.choice)
+        self.ranges = RangeGrid("Sweep range", "The swept parameter runs from min to max over "
+                                "the given number of evenly spaced points.", [self.sweep])
+        self.inputs.addWidget(self.ranges)
+        self.sweep.choice.currentIndexChanged.connect(lambda _i: self._mark_swept())
+
+        settle = self.group("Settling", "When a run counts as settled, and how it starts. A run "
+                            "that has not settled by t_max is reported as such, never as a cycle.")
+        self.psi0_field = self.form.number("psi0", PSI0_SPEC, DEFAULTS.psi0)
+        settle.addRow(self._label("ψ0 (rad)", PSI0_SPEC), self.psi0_field)
+        self.t_max_field = self.form.number("t_max", T_MAX_SPEC, DEFAULTS.t_max)
+        settle.addRow(self._label("t_max (s)", T_MAX_SPEC), self.t_max_field)
+        self.tolerance_field = self.form.number("tolerance", TOLERANCE_SPEC, DEFAULTS.tolerance)
+        settle.addRow(self._label("tolerance", TOLERANCE_SPEC), self.tolerance_field)
+        self.workers_field = self.form.number("workers", WORKERS_SPEC, 2)
+        settle.addRow(self._label("processes", WORKERS_SPEC), self.workers_field)
+
+        run = self.group("Run")
+        self.run_button = QPushButton("Run sweep")
+        self.run_button.setToolTip("Simulate the nonlinear model at every sweep value until it "
+                                   "settles, and plot the limit-cycle amplitude of ψ")
+        self.run_button.clicked.connect(self.run)
+        run.addRow(self.run_button)
+        self.finish_inputs()
+        self.model_field.currentIndexChanged.connect(
+            lambda _i: self.sweep.restrict_to(self.model_field.value()))
+        self.sweep.restrict_to(self.model_field.value())
+        self._mark_swept()
+
+    @staticmethod
+    def _label(text: str, spec: NumberSpec) -> QLabel:
+        label = QLabel(text)
+        label.setToolTip(spec.tooltip)
+        return label
+
+    def _mark_swept(self) -> None:
+        """The swept parameter's operating-point field has no say: grey it out."""
+        swept = self.sweep.name
+        for name, f in self.point.fields.items():
+            f.setEnabled(name != swept)
+
+    # -- computing --------------------------------------------------------------
+    def request(self) -> tuple[Any, ...]:
+        """(model, params, sweep, rule, workers), checked; raises :class:`LageshInputError`."""
+        model = self.model_field.value()
+        sweep = self.sweep.axis(model)
+        local = self.form.values([n for n in self.point.names if n != sweep.name])
+        params = self.session.parameters(model, exclude={sweep.name, *local}).replace(**local)
+        v = self.form.values(["psi0", "t_max", "tolerance", "workers"])
+        try:
+            rule = SettleRule(psi0=v["psi0"], t_max=v["t_max"], tolerance=v["tolerance"])
+        except LageshInputError as exc:  # each field is checked alone; this is their combination
+            raise FieldError(str(exc), [self.t_max_field]) from None
+        return model, params, sweep, rule, int(v["workers"])
+
+    def run(self) -> None:
+        args = self.collect(self.request)
+        if args is None:
+            return
+        sweep, workers = args[2], args[4]
+        self.start(iter_bifurcation, *args,
+                   label=f"bifurcation sweep, {sweep.n} points on {workers} "
+                         f"process{'es' if workers > 1 else ''}",
+                   on_done=self.show_bifurcation)
+
+    def show_bifurcation(self, result: Bifurcation) -> None:
+        self.result = result
+        self.plot.draw(lambda fig: draw_bifurcation(fig.add_subplot(), result),
+                       lambda path: write_bifurcation_csv(path, result))
+        self.summary.setText(bifurcation_summary(result))
+        counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
+        self.feedback.note(f"bifurcation done: {counts}")
+        self.resultShown.emit(result)
+
+    def apply_settings(self, settings: Any) -> None:
+        super().apply_settings(settings)
+        self.sweep.restrict_to(self.model_field.value())
+        self._mark_swept()

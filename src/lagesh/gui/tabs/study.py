@@ -1,0 +1,301 @@
+"""Parameter Study tab: the thesis's tables of stable share, automated.
+
+One stability map of the same x–y plane for every row value (and column
+value) of two further parameters, computed map by map off the GUI thread by
+:func:`lagesh.analysis.study.iter_parameter_study`. The result is shown as a
+table — stable share of each map and its percent change from the row above
+— and as the grid of small maps behind it
+(:func:`lagesh.plotting.draw_study`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QHeaderView,
+    QLabel,
+    QPushButton,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QWidget,
+)
+
+from lagesh.analysis.stability import METHODS
+from lagesh.analysis.study import (
+    ParameterStudy,
+    StudyAxis,
+    check_study_request,
+    iter_parameter_study,
+    study_table,
+)
+from lagesh.errors import LageshInputError
+from lagesh.export import write_table
+from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
+from lagesh.gui.tabs.axes import (
+    PARAMETER_OPTIONS,
+    ChosenAxis,
+    RangeGrid,
+    check_used_by,
+    restrict_to_model,
+)
+from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.stable_region import METHOD_LABELS
+from lagesh.models import MODEL_TITLES, SPECS
+from lagesh.plotting import draw_study
+
+#: The thesis's table: stable share of the e–V plane as the yaw stiffness falls.
+DEFAULT_ROWS = ("k_psi", (100000.0, 75000.0, 50000.0, 25000.0))
+NO_COLUMNS = ""
+#: Starting value lists when a parameter is picked for the rows or columns.
+DEFAULT_VALUES: dict[str, tuple[float, ...]] = {
+    "k_psi": DEFAULT_ROWS[1],
+    "Fz": (5000.0, 10000.0, 20000.0),
+}
+
+
+def default_values(name: str) -> tuple[float, ...]:
+    """A short list of values around ``name``'s default (or the thesis's, where known)."""
+    if name in DEFAULT_VALUES:
+        return DEFAULT_VALUES[name]
+    d = SPECS[name].default
+    if d == 0:
+        return (-1.0, 0.0, 1.0)
+    return tuple(float(f"{f * d:.6g}") for f in (0.5, 1.0, 1.5))
+
+
+def values_spec(which: str) -> NumberSpec:
+    return NumberSpec(f"{which} values", f"the values of the {which} parameter, one map each",
+                      f"unit of the chosen {which} parameter",
+                      "distinct finite numbers separated by commas (each > 0 for a positive-only "
+                      "parameter)")
+
+
+class ValuesChoice:
+    """A parameter choice and its list of values (a study's rows or columns)."""
+
+    def __init__(self, tab: AnalysisTab, key: str, which: str, default: str,
+                 values: tuple[float, ...], optional: bool = False) -> None:
+        options = PARAMETER_OPTIONS
+        if optional:
+            options = [(NO_COLUMNS, "none — one column at the fixed values"), *options]
+        self.which = which
+        self.optional = optional
+        self.choice: ChoiceField = tab.form.choice(
+            f"{key}_param", options, default=default,
+            tooltip=f"The {which} parameter: one map for each of its values"
+                    + (" (none: a single column)" if optional else "") + ". No unit.")
+        self.values: NumberListField = NumberListField(values_spec(which), values)
+        tab.form.add(f"{key}_values", self.values, values)
+        self.choice.edited.connect(self._on_pick)
+        self.choice.currentIndexChanged.connect(lambda _i: self._sync())
+        self._sync()
+
+    @property
+    def name(self) -> str:
+        return self.choice.value()
+
+    def _on_pick(self) -> None:
+        if self.name:
+            self.values.set_value(default_values(self.name))
+
+    def _sync(self) -> None:
+        self.values.setEnabled(bool(self.name))
+
+    def axis(self, model: str) -> StudyAxis | None:
+        """The checked :class:`StudyAxis` (None for "no columns")."""
+        if not self.name:
+            return None
+        name = check_used_by(self.choice, model)
+        values = self.values.value()
+        try:
+            return StudyAxis(name, tuple(values))
+        except LageshInputError as exc:
+            self.values.set_error(str(exc))
+            raise FieldError(str(exc), [self.values]) from None
+
+
+def _cell(text: str, value: float, tooltip: str) -> QTableWidgetItem:
+    item = QTableWidgetItem(text)
+    item.setData(Qt.ItemDataRole.UserRole, value)
+    item.setTextAlignment(Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter)
+    item.setToolTip(tooltip)
+    return item
+
+
+class StudyTab(AnalysisTab):
+    """x–y plane, rows (and columns) parameter and values, method; Run → table and small maps."""
+
+    key = "study"
+    title = "Parameter Study"
+    placeholder = "Press “Run study” to map the plane for every row (and column) value."
+
+    def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
+        super().__init__(ctx, parent)
+        self.result: ParameterStudy | None = None
+
+        setup = self.group("Model and method")
+        self.model_field = self.add_model_field(setup)
+        self.method_field = self.form.choice(
+            "method", [(m, METHOD_LABELS[m]) for m in METHODS], default="routh",
+            tooltip="How each map is classified: eigenvalues of A, or the Routh–Hurwitz "
+                    "criterion on det(sI − A) (faster; the two agree off the boundary). No unit.")
+        label = QLabel("Method")
+        label.setToolTip(self.method_field.toolTip())
+        setup.addRow(label, self.method_field)
+
+        plane = self.group("Plane of every map",
+                           "Each small map covers this x–y plane; every parameter not on an axis, "
+                           "a row or a column comes from the Parameters tab.")
+        self.x_axis = ChosenAxis(self.form, "x", "x", "e", "of every map")
+        self.y_axis = ChosenAxis(self.form, "y", "y", "V", "of every map")
+        for axis in (self.x_axis, self.y_axis):
+            label = QLabel(f"{axis.which} axis")
+            label.setToolTip(axis.choice.toolTip())
+            plane.addRow(label, axis.choice)
+        self.ranges = RangeGrid("Ranges and resolution of every map",
+                                "Each axis runs from min to max over the given number of evenly "
+                                "spaced points.", [self.x_axis, self.y_axis])
+        self.inputs.addWidget(self.ranges)
+
+        table = self.group("Rows and columns",
+                           "One map per row value (and column value); values separated by commas.")
+        self.rows = ValuesChoice(self, "rows", "rows", DEFAULT_ROWS[0], DEFAULT_ROWS[1])
+        self.cols = ValuesChoice(self, "cols", "columns", NO_COLUMNS, DEFAULT_VALUES["Fz"],
+                                 optional=True)
+        for vc in (self.rows, self.cols):
+            label = QLabel(vc.which.capitalize())
+            label.setToolTip(vc.choice.toolTip())
+            table.addRow(label, vc.choice)
+            values_label = QLabel("  values")
+            values_label.setToolTip(vc.values.toolTip())
+            table.addRow(values_label, vc.values)
+        self.model_field.currentIndexChanged.connect(lambda _i: self._restrict())
+
+        run = self.group("Run")
+        self.run_button = QPushButton("Run study")
+        self.run_button.setToolTip("Compute one stability map per row (and column) value and show "
+                                   "the table of stable shares and the small maps")
+        self.run_button.clicked.connect(self.run)
+        run.addRow(self.run_button)
+        self.finish_inputs()
+
+        self.table = QTableWidget(0, 0)
+        self.table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.table.setToolTip("Stable share of each map, and its change from the row above "
+                              "(percent of the row above's share)")
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        self.table.verticalHeader().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
+        # The table sits under the small maps; the user can drag the split.
+        splitter = QSplitter(Qt.Orientation.Vertical)
+        self.below_plot.removeWidget(self.plot)
+        splitter.addWidget(self.plot)
+        splitter.addWidget(self.table)
+        splitter.setStretchFactor(0, 4)
+        splitter.setStretchFactor(1, 1)
+        splitter.setChildrenCollapsible(False)
+        self.below_plot.insertWidget(0, splitter, 1)
+        self.splitter = splitter
+        self._restrict()
+
+    def _restrict(self) -> None:
+        model = self.model_field.value()
+        for axis in (self.x_axis, self.y_axis):
+            axis.restrict_to(model)
+        for vc in (self.rows, self.cols):
+            restrict_to_model(vc.choice, model)
+
+    # -- computing --------------------------------------------------------------
+    def request(self) -> tuple[Any, ...]:
+        """(model, params, x, y, rows, cols, method), checked; raises :class:`LageshInputError`."""
+        model = self.model_field.value()
+        x, y = self.x_axis.axis(model), self.y_axis.axis(model)
+        rows, cols = self.rows.axis(model), self.cols.axis(model)
+        assert rows is not None
+        try:
+            check_study_request(x, y, rows, cols)
+        except LageshInputError as exc:
+            names = [x.name, y.name, rows.name] + ([cols.name] if cols else [])
+            fields: list[QWidget]
+            if len(set(names)) != len(names):
+                fields = [self.y_axis.choice, self.rows.choice, self.cols.choice]
+            else:
+                fields = [self.x_axis.n, self.y_axis.n]
+                for f in (self.x_axis.n, self.y_axis.n):
+                    f.set_error(str(exc))
+            raise FieldError(str(exc), fields) from None
+        used = {x.name, y.name, rows.name} | ({cols.name} if cols else set())
+        params = self.session.parameters(model, exclude=used)
+        return model, params, x, y, rows, cols, self.method_field.value()
+
+    def run(self) -> None:
+        args = self.collect(self.request)
+        if args is None:
+            return
+        x, y, rows, cols = args[2], args[3], args[4], args[5]
+        n_maps = len(rows.values) * (len(cols.values) if cols else 1)
+        self.start(iter_parameter_study, *args,
+                   label=f"study, {n_maps} maps of {x.n} × {y.n} points",
+                   on_done=self.show_study)
+
+    # -- showing ------------------------------------------------------------------
+    def show_study(self, result: ParameterStudy) -> None:
+        self.result = result
+        self._fill_table(result)
+        header, columns = study_table(result)
+        self.plot.draw(lambda fig: draw_study(fig, result),
+                       lambda path: write_table(path, header, columns))
+        share = result.stable_percent
+        first, last = share[0], share[-1]
+        cols = "" if result.cols is None else f" × {len(result.cols.values)} columns"
+        span = "; ".join(("" if result.cols is None else f"{label}: ") + f"{a:.2f} % → {b:.2f} %"
+                         for label, a, b in zip(result.col_labels, first, last))
+        self.summary.setText(
+            f"<b>{MODEL_TITLES[result.model]}, {METHOD_LABELS[result.method]} method:</b> "
+            f"{len(result.rows.values)} rows{cols} of {result.x.text()} × {result.y.text()} maps. "
+            f"Stable share from the first row ({result.row_labels[0]}) to the last "
+            f"({result.row_labels[-1]}): <b>{span}</b>."
+        )
+        self.feedback.note(f"study done: {share.size} maps")
+        self.resultShown.emit(result)
+
+    def _fill_table(self, result: ParameterStudy) -> None:
+        share, change = result.stable_percent, result.row_change_percent
+        nr, nc = share.shape
+        headers: list[str] = []
+        for label in result.col_labels:
+            where = "" if result.cols is None else f"\n{label}"
+            headers += [f"stable share (%){where}", f"change from row above (%){where}"]
+        t = self.table
+        t.clear()
+        t.setRowCount(nr)
+        t.setColumnCount(2 * nc)
+        t.setHorizontalHeaderLabels(headers)
+        t.setVerticalHeaderLabels(result.row_labels)
+        for i in range(nr):
+            for j in range(nc):
+                t.setItem(i, 2 * j, _cell(f"{share[i, j]:.2f}", float(share[i, j]),
+                                          f"{result.row_labels[i]}, {result.col_labels[j]}: "
+                                          f"{share[i, j]:.4f} % of the map is stable"))
+                c = change[i - 1, j] if i > 0 else math.nan
+                text = "—" if math.isnan(c) else f"{c:+.1f}"
+                why = ("first row" if i == 0 else "the row above has no stable share"
+                       if math.isnan(c) else
+                       f"{share[i, j]:.2f} % vs {share[i - 1, j]:.2f} % in the row above")
+                t.setItem(i, 2 * j + 1, _cell(text, float(c), why))
+        t.resizeRowsToContents()
+        self._fit_table()
+
+    def _fit_table(self) -> None:
+        """Give the table the height its rows need (up to half the space), the maps the rest."""
+        t = self.table
+        need = (t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
+                + 2 * t.frameWidth() + 2)
+        total = sum(self.splitter.sizes())
+        if total > 0:
+            h = min(need, total // 2)
+            self.splitter.setSizes([total - h, h])

@@ -1,0 +1,160 @@
+"""Bifurcation tab: a small nonlinear sweep drawn and summarised, cancel, validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QThreadPool
+
+from lagesh.analysis import limit_cycle as core
+from lagesh.analysis.limit_cycle import SettleRule, bifurcation
+from lagesh.analysis.maps import GridAxis
+from lagesh.cli.beyond import _bifurcation_csv
+from lagesh.gui.tabs import bifurcation as tab_module
+from lagesh.models import GearParameters
+
+POINT = GearParameters(e=0.1325, Fz=10000.0)
+
+
+def choose(field, key: str) -> None:  # type: ignore[no-untyped-def]
+    i = field.findData(key)
+    assert i >= 0, key
+    field.setCurrentIndex(i)
+    field.activated.emit(i)
+
+
+@pytest.fixture
+def bif(window):
+    tab = window.tab("bifurcation")
+    window.tab_widget.setCurrentWidget(tab)
+    return tab
+
+
+def small_sweep(ui, tab, n: int = 4, workers: int = 2) -> None:  # type: ignore[no-untyped-def]
+    """e = 0.1325 m, Fz = 10000 N, V 60…180 m/s at ``n`` points, runs of at most 3 s."""
+    for key, text in (("e", "0.1325"), ("Fz", "10000"), ("sweep_min", "60"),
+                      ("sweep_max", "180"), ("sweep_n", str(n)), ("t_max", "3"),
+                      ("workers", str(workers))):
+        ui.type_into(tab.form[key], text)
+
+
+def test_defaults_are_the_cli_sweep(bif):
+    f = bif.form
+    assert bif.sweep.name == "V"
+    assert (f.value("sweep_min"), f.value("sweep_max"), f.value("sweep_n")) == (1.0, 200.0, 50)
+    rule = SettleRule()
+    assert (f.value("psi0"), f.value("t_max"), f.value("tolerance")) == (
+        rule.psi0, rule.t_max, rule.tolerance)
+    assert f.value("workers") == 2
+    assert not bif.point.fields["V"].isEnabled()  # swept: its own value is not used
+
+
+def test_small_sweep_draws_the_diagram_and_matches_the_core(qtbot, bif, ui, tmp_path):
+    small_sweep(ui, bif)
+    result = ui.press(bif, bif.run_button)
+    rule = SettleRule(psi0=0.1, t_max=3.0)
+    expected = bifurcation("1dof", POINT, GridAxis("V", 60, 180, 4), rule, workers=1)
+    assert list(result.status) == list(expected.status)
+    np.testing.assert_allclose(result.amplitude, expected.amplitude, rtol=1e-12)
+    assert result.counts()["limit cycle"] >= 1
+    (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]
+    assert ax.get_xlabel() == "aircraft (rolling) speed V (m/s)"
+    assert ax.get_ylabel() == "limit-cycle amplitude of ψ (rad)"
+    cycles = [ln for ln in ax.lines if ln.get_label().startswith("limit cycle")]
+    (line,) = cycles
+    cyc = expected.status == "limit cycle"
+    np.testing.assert_allclose(line.get_ydata(), expected.amplitude[cyc], rtol=1e-12)
+    crossings = [ln for ln in ax.lines if ln.get_label() == "linear stability change (exact)"]
+    assert crossings  # the linear model's exact stability changes are marked
+    text = bif.summary.text()
+    assert f"limit cycles at {result.counts()['limit cycle']} of 4 points" in text
+    assert "Linear model:" in text and "Shimmies between V = 63.12 and 170.1 m/s" in text
+    # Export: the same file as ``lagesh bifurcation --csv``.
+    ours, cli = tmp_path / "gui.csv", tmp_path / "cli.csv"
+    bif.plot.export_data(ours)
+    _bifurcation_csv(str(cli), result)
+    assert ours.read_text() == cli.read_text()
+    assert ours.read_text().splitlines()[0].startswith("V,status,amplitude_rad")
+
+
+def test_sweep_of_another_parameter(qtbot, bif, ui):
+    choose(bif.sweep.choice, "e")
+    assert bif.point.fields["V"].isEnabled() and not bif.point.fields["e"].isEnabled()
+    assert (bif.form.value("sweep_min"), bif.form.value("sweep_max")) == (-0.1, 0.4)
+    for key, text in (("V", "120"), ("Fz", "10000"), ("sweep_min", "0.1"), ("sweep_max", "0.15"),
+                      ("sweep_n", "3"), ("t_max", "3"), ("workers", "1")):
+        ui.type_into(bif.form[key], text)
+    result = ui.press(bif, bif.run_button)
+    assert result.sweep == GridAxis("e", 0.1, 0.15, 3)
+    assert result.fixed["V"] == 120.0 and result.fixed["Fz"] == 10000.0
+    assert "caster length (trail) e (m)" in bif.plot.figure.axes[0].get_xlabel()
+
+
+class Recorder:
+    """Wraps the core's sweep generator: counts simulated points and notes when it is closed."""
+
+    def __init__(self, monkeypatch, count_points: bool) -> None:  # type: ignore[no-untyped-def]
+        self.points = 0
+        self.closed = False
+        real_point, real_sweep = core._run_point, core.iter_bifurcation
+
+        def run_point(*args):  # type: ignore[no-untyped-def]
+            self.points += 1
+            return real_point(*args)
+
+        def sweep(*args, **kwargs):  # type: ignore[no-untyped-def]
+            try:
+                return (yield from real_sweep(*args, **kwargs))
+            finally:
+                self.closed = True
+
+        if count_points:  # in-process runs only: worker processes cannot unpickle a closure
+            monkeypatch.setattr(core, "_run_point", run_point)
+        monkeypatch.setattr(tab_module, "iter_bifurcation", sweep)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_cancel_stops_the_sweep(qtbot, bif, ui, monkeypatch, workers):
+    rec = Recorder(monkeypatch, count_points=workers == 1)
+    small_sweep(ui, bif, n=12, workers=workers)
+    shown = []
+    bif.resultShown.connect(shown.append)
+    with qtbot.waitSignal(bif.runner.progressed, timeout=60_000):
+        ui.click(bif.run_button)
+    with qtbot.waitSignal(bif.runner.cancelled, timeout=5000):
+        ui.click(bif.progress.cancel_button)
+    assert not bif.runner.busy and bif.progress.label.text() == "Ready"
+    # The sweep generator is closed (which cancels queued points), not left to the collector.
+    qtbot.waitUntil(lambda: rec.closed, timeout=60_000)
+    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    if workers == 1:  # in-process: the points not yet started never ran
+        assert rec.points < 12
+    assert shown == [] and bif.result is None and not bif.plot.has_plot
+
+
+@pytest.mark.parametrize(
+    ("key", "text", "allowed"),
+    [
+        ("psi0", "1", "0 < |psi0| ≤ π/4"),
+        ("psi0", "0", "0 < |psi0| ≤ π/4"),
+        ("t_max", "0.5", "t_max = 0.5 s"),
+        ("tolerance", "0.7", "0 < tolerance < 0.5"),
+        ("sweep_n", "1", "from 2 to 2000"),
+        ("sweep_n", "5000", "from 2 to 2000"),
+        ("workers", "0", "from 1 to 64"),
+    ],
+)
+def test_bad_settings_are_marked_and_nothing_runs(qtbot, bif, ui, key, text, allowed):
+    ui.type_into(bif.form[key], text)
+    assert bif.form[key].property("invalid") is True
+    assert allowed in bif.message.text()
+    ui.click(bif.run_button)
+    assert not bif.runner.busy and bif.result is None
+
+
+def test_positive_only_sweep_range_is_refused_at_run(qtbot, bif, ui):
+    ui.type_into(bif.form["sweep_min"], "0")
+    ui.click(bif.run_button)
+    assert not bif.runner.busy
+    assert "V range starts at 0; allowed: values > 0" in bif.message.text()
+    assert bif.form["sweep_min"].property("invalid") is True
