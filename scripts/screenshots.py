@@ -6,7 +6,9 @@ Usage::
 
 Writes parameters.png, stable_region.png, stability.png, controller_1dof.png
 and controller_2dof.png (the Start view), plus controller_*_roots.png and
-controller_*_moment.png for the other two controller views. QSettings go to
+controller_*_moment.png for the other two controller views; controller_pid.png,
+controller_place.png, controller_limit.png, controller_compare.png and
+controller_envelope.png for the controller work beyond the thesis. QSettings go to
 a temporary folder, so the user's recent files and window geometry stay
 untouched.
 """
@@ -71,6 +73,31 @@ def shoot(window: MainWindow, path: Path) -> None:
     print(f"wrote {path}")
 
 
+def shoot_controllers_beyond_the_thesis(window: MainWindow, out: Path) -> None:
+    """The 1-DOF Controller tab's other types, a saturated actuator, Compare and Envelope."""
+    tab = window.tab("controller_1dof")
+    window.tab_widget.setCurrentWidget(tab)
+    tab.type_field.set_value("pid")
+    press_and_wait(tab, tab.view_buttons["start"])
+    shoot(window, out / "controller_pid.png")
+    tab.type_field.set_value("place")
+    press_and_wait(tab, tab.view_buttons["roots"])
+    shoot(window, out / "controller_place.png")
+    tab.type_field.set_value("lqr")
+    tab.moment_limit_field.set_value(2000.0)  # below the LQR's peak: the actuator saturates
+    press_and_wait(tab, tab.view_buttons["moment"])
+    tab.reveal(tab.moment_limit_field)
+    shoot(window, out / "controller_limit.png")
+    press_and_wait(tab, tab.compare_button)
+    shoot(window, out / "controller_compare.png")
+    tab.moment_limit_field.set_value(3500.0)
+    tab.envelope_inputs.plane_field.set_value("V-Fz")  # where the fixed gain stops working
+    press_and_wait(tab, tab.envelope_button)
+    tab.reveal(tab.envelope_button)
+    shoot(window, out / "controller_envelope.png")
+    tab.reset()  # nothing left unsaved, so closing the window asks nothing
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
@@ -103,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             for view, suffix in (("roots", "_roots"), ("moment", "_moment"), ("start", "")):
                 press_and_wait(tab, tab.view_buttons[view])
                 shoot(window, args.out / f"{key}{suffix}.png")
+
+        shoot_controllers_beyond_the_thesis(window, args.out)
 
         window.shutdown()
         window.close()

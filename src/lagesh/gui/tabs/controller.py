@@ -26,6 +26,7 @@ from PySide6.QtWidgets import (
     QHeaderView,
     QLabel,
     QPushButton,
+    QSizePolicy,
     QStackedWidget,
     QTableWidget,
     QTableWidgetItem,
@@ -64,6 +65,7 @@ from lagesh.gui.tabs.controller_types import (
     DesignRefused,
     design,
     gain_text,
+    poles_text,
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.worker import one_step
@@ -280,6 +282,7 @@ class ControllerTab(AnalysisTab):
             self.editor_stack.addWidget(editor)
         box.addRow(self.editor_stack)
         self.type_field.currentIndexChanged.connect(self._show_editor)
+        self._show_editor()
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
         self.point = OperatingPoint(self.form, self.session, point)
@@ -360,12 +363,22 @@ class ControllerTab(AnalysisTab):
         label.setToolTip(tooltip)
         return label
 
+    def reveal(self, widget: QWidget) -> None:
+        """Scroll the input column so ``widget`` is in view."""
+        self._scroll.ensureWidgetVisible(widget)
+
     @property
     def editor(self) -> ControllerEditor:
         return self.editors[self.type_field.value()]
 
     def _show_editor(self) -> None:
+        # Only the shown editor takes space: a short one leaves no gap below it.
+        for editor in self.editors.values():
+            policy = (QSizePolicy.Policy.Preferred if editor is self.editor
+                      else QSizePolicy.Policy.Ignored)
+            editor.setSizePolicy(policy, policy)
         self.editor_stack.setCurrentWidget(self.editor)
+        self.editor_stack.updateGeometry()
 
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
         """Take an operating point from elsewhere (a click on a stability map)."""
@@ -436,6 +449,7 @@ class ControllerTab(AnalysisTab):
             f"(largest real part {d.closed_loop_poles.real.max():+.4g} 1/s). "
             f"{plant.capitalize()} run: {merit_text(run.merit)}. The peak is {within} the "
             f"{MARKET_MOMENT:.0f} Nm actuators on the market deliver."
+            + (f" Poles placed at {poles_text(d.closed_loop_poles)} 1/s." if d.kind == "place" else "")
         )
         self.feedback.note(f"{self.title}: {view.button} drawn")
         self.resultShown.emit(resp)
@@ -467,10 +481,10 @@ class ControllerTab(AnalysisTab):
         for i, row in enumerate(rows):
             for j, text in enumerate(row):
                 t.setItem(i, j, QTableWidgetItem(text))
-        t.resizeRowsToContents()
-        height = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(t.rowCount()))
-        t.setFixedHeight(height + 2 * t.frameWidth())
         t.show()
+        t.resizeRowsToContents()
+        height = t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
+        t.setFixedHeight(height + 2 * t.frameWidth())
         self.gain_label.setText(
             "<b>Gains K</b> — " + "; ".join(
                 f"{r.design.label}: " + ", ".join(gain_text(s, k) for s, k in
