@@ -10,7 +10,9 @@ controller_*_moment.png for the other two controller views; controller_pid.png,
 controller_place.png, controller_limit.png, controller_compare.png and
 controller_envelope.png for the controller work beyond the thesis. QSettings go to
 a temporary folder, so the user's recent files and window geometry stay
-untouched.
+untouched. stable_region.png shows the exact boundary over the map and the
+critical speeds of the clicked point; study.png and bifurcation.png the two
+analysis tabs beyond the thesis.
 """
 
 from __future__ import annotations
@@ -98,6 +100,28 @@ def shoot_controllers_beyond_the_thesis(window: MainWindow, out: Path) -> None:
     tab.reset()  # nothing left unsaved, so closing the window asks nothing
 
 
+def shoot_analyses_beyond_the_thesis(window: MainWindow, out: Path) -> None:
+    """Parameter Study (the thesis's k_psi table at Fz = 10000 N) and Bifurcation tabs."""
+    fz = window.session.value("Fz")
+    window.session.set_value("Fz", 10000.0)  # as on the Parameters tab: DESIGN.md §3's load
+    study = window.tab("study")
+    window.tab_widget.setCurrentWidget(study)
+    press_and_wait(study, study.run_button)  # rows k_psi = 100000, 75000, 50000, 25000
+    shoot(window, out / "study.png")
+
+    bif = window.tab("bifurcation")
+    window.tab_widget.setCurrentWidget(bif)
+    bif.point.set_values({"e": 0.1325})
+    # Wide enough that the legend leaves both linear stability changes' labels readable.
+    for field, value in ((bif.sweep.min, 1.0), (bif.sweep.max, 200.0), (bif.sweep.n, 21)):
+        field.set_value(value)
+    press_and_wait(bif, bif.run_button)
+    shoot(window, out / "bifurcation.png")
+    # Back to the defaults: a modified project would make closing the window ask to save.
+    window.session.set_value("Fz", fz)
+    bif.reset()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
@@ -132,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
                 shoot(window, args.out / f"{key}{suffix}.png")
 
         shoot_controllers_beyond_the_thesis(window, args.out)
+        shoot_analyses_beyond_the_thesis(window, args.out)
 
         window.shutdown()
         window.close()
