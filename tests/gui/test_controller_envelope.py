@@ -8,7 +8,12 @@ from matplotlib.collections import QuadMesh
 from PySide6.QtCore import Qt
 
 from lagesh.analysis.control import ControllerSettings, design_controller
-from lagesh.analysis.envelope import MAX_SCHEDULED_POINTS, REGION_LABELS, envelope_map, scheduled_map
+from lagesh.analysis.envelope import (
+    MAX_SCHEDULED_POINTS,
+    REGION_LABELS,
+    envelope_map,
+    scheduled_map,
+)
 from lagesh.analysis.maps import GridAxis
 from lagesh.gui.tabs import stable_region
 

@@ -179,15 +179,12 @@ class DesignRun:
     merit: FiguresOfMerit
 
 
-def _respond(req_run: RunSettings, design_: Any) -> ControlledResponse:
-    return controlled_response(design_, psi0=req_run.psi0, t_end=req_run.t_end,
-                               nonlinear=req_run.nonlinear, moment_limit=req_run.moment_limit,
-                               rate_limit=req_run.rate_limit)
-
-
 def design_and_respond(req: ControllerRequest) -> DesignRun:
     """Worker task body: design the controller, run the open and closed loop, rate it."""
-    resp = _respond(req.run, design(req.model, req.params, req.controller))
+    r = req.run
+    resp = controlled_response(design(req.model, req.params, req.controller), psi0=r.psi0,
+                               t_end=r.t_end, nonlinear=r.nonlinear, moment_limit=r.moment_limit,
+                               rate_limit=r.rate_limit)
     return DesignRun(resp, figures_of_merit(resp))
 
 

@@ -19,12 +19,12 @@ from PySide6.QtWidgets import QFormLayout, QGridLayout, QLabel, QPushButton, QWi
 
 from lagesh.analysis.control import ControllerSettings
 from lagesh.analysis.envelope import (
+    DESTABILISED,
     MAX_ENVELOPE_POINTS,
     MAX_SCHEDULED_POINTS,
     REGION_LABELS,
     STABILISED,
     STABLE_BOTH,
-    DESTABILISED,
     UNSTABLE_BOTH,
     EnvelopeMap,
     iter_controller_envelope,
