@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.critical import critical_values, describe_unstable_intervals
+from lagesh.analysis.critical import critical_values
 from lagesh.analysis.limit_cycle import SettleRule, limit_cycle
 from lagesh.gui.tabs.stability import limit_cycle_text
 from lagesh.models import GearParameters

@@ -212,11 +212,11 @@ class StabilityTab(AnalysisTab):
         extra = ""
         if sim.diverged:
             extra = f" The run stopped at t = {sim.t[-1]:.3g} s where the state exceeded 10⁶."
-        lines = [
+        lines = [(
             f"<b>{MODEL_TITLES[ps.model]}:</b> <span style='color:{colour}'><b>{verdict}</b></span>"
             f" (linearised). Largest real part <b>{ps.max_real:+.4g} 1/s</b>; "
             f"shimmy frequency <b>{freq}</b>.{extra}"
-        ]
+        )]
         if run.critical is not None:
             lines.append(f"<b>Critical speeds at this point:</b> "
                          f"{describe_unstable_intervals(run.critical)}")
