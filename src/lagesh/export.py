@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import io
 import os
 from collections.abc import Sequence
@@ -9,6 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.limit_cycle import Bifurcation
 from lagesh.analysis.maps import StabilityMap
 from lagesh.analysis.simulation import Simulation
 from lagesh.errors import LageshInputError
@@ -58,3 +60,18 @@ def simulation_columns(sim: Simulation) -> tuple[list[str], list[NDArray]]:
 def write_simulation_csv(path: str | os.PathLike[str], sim: Simulation) -> None:
     header, cols = simulation_columns(sim)
     write_table(path, header, cols)
+
+
+def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> None:
+    """One line per sweep point: value, status, amplitude, frequency, last amplitude, run time."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([result.sweep.name, "status", "amplitude_rad", "frequency_hz",
+                "last_amplitude_rad", "t_run", "linear_stable"])
+    for v, p in zip(result.values, result.points):
+        w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
+                    f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
+    try:
+        write_atomic(path, buf.getvalue())
+    except OSError as exc:
+        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None

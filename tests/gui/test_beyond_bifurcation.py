@@ -9,7 +9,6 @@ from PySide6.QtCore import QThreadPool
 from lagesh.analysis import limit_cycle as core
 from lagesh.analysis.limit_cycle import SettleRule, bifurcation
 from lagesh.analysis.maps import GridAxis
-from lagesh.cli.beyond import _bifurcation_csv
 from lagesh.gui.tabs import bifurcation as tab_module
 from lagesh.models import GearParameters
 
@@ -69,12 +68,17 @@ def test_small_sweep_draws_the_diagram_and_matches_the_core(qtbot, bif, ui, tmp_
     text = bif.summary.text()
     assert f"limit cycles at {result.counts()['limit cycle']} of 4 points" in text
     assert "Linear model:" in text and "Shimmies between V = 63.12 and 170.1 m/s" in text
-    # Export: the same file as ``lagesh bifurcation --csv``.
-    ours, cli = tmp_path / "gui.csv", tmp_path / "cli.csv"
+    # Export: one line per sweep point with the result's values (the CLI's --csv format).
+    ours = tmp_path / "gui.csv"
     bif.plot.export_data(ours)
-    _bifurcation_csv(str(cli), result)
-    assert ours.read_text() == cli.read_text()
-    assert ours.read_text().splitlines()[0].startswith("V,status,amplitude_rad")
+    lines = ours.read_text().splitlines()
+    assert lines[0].startswith("V,status,amplitude_rad,frequency_hz")
+    rows = [line.split(",") for line in lines[1:]]
+    assert len(rows) == len(result.points)
+    for row, v, p in zip(rows, result.values, result.points):
+        assert float(row[0]) == pytest.approx(v, rel=1e-11)
+        assert row[1] == p.status
+        np.testing.assert_allclose(float(row[2]), p.amplitude, rtol=1e-11, equal_nan=True)
 
 
 def test_sweep_of_another_parameter(qtbot, bif, ui):

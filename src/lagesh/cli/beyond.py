@@ -3,22 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
 
 from lagesh.analysis.critical import critical_values, describe_unstable_intervals, parse_range
-from lagesh.analysis.limit_cycle import Bifurcation, SettleRule, bifurcation
+from lagesh.analysis.limit_cycle import SettleRule, bifurcation
 from lagesh.analysis.maps import GridAxis
 from lagesh.analysis.stability import METHODS
 from lagesh.analysis.study import StudyAxis, parameter_study, study_table
 from lagesh.cli.common import add_json, add_model, add_parameters, emit_json, parameters_from
-from lagesh.errors import LageshInputError
-from lagesh.export import write_table
+from lagesh.export import write_bifurcation_csv, write_table
 from lagesh.models import MODEL_TITLES, SPECS
 from lagesh.plotting import new_figure, save_figure
 from lagesh.plotting.beyond import draw_bifurcation, draw_study, study_figure_size
-from lagesh.project import write_atomic
 
 DEFAULT_CRITICAL_SWEEP = "V=1:200"
 DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
@@ -80,26 +76,12 @@ def study_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bifurcation_csv(path: str, result: Bifurcation) -> None:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([result.sweep.name, "status", "amplitude_rad", "frequency_hz",
-                "last_amplitude_rad", "t_run", "linear_stable"])
-    for v, p in zip(result.values, result.points):
-        w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
-                    f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
-    try:
-        write_atomic(path, buf.getvalue())
-    except OSError as exc:
-        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
-
-
 def bifurcation_command(args: argparse.Namespace) -> int:
     sweep = GridAxis.parse(args.sweep)
     rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
     result = bifurcation(args.model, parameters_from(args), sweep, rule, workers=args.workers)
     if args.csv:
-        _bifurcation_csv(args.csv, result)
+        write_bifurcation_csv(args.csv, result)
     if args.png:
         fig = new_figure(9, 5.5)
         draw_bifurcation(fig.add_subplot(), result)

@@ -11,10 +11,7 @@ stability changes marked.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import os
 from typing import Any
 
 import numpy as np
@@ -28,12 +25,12 @@ from lagesh.analysis.limit_cycle import (
     iter_bifurcation,
 )
 from lagesh.errors import LageshInputError
+from lagesh.export import write_bifurcation_csv
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS
 from lagesh.plotting import draw_bifurcation
-from lagesh.project import write_atomic
 
 DEFAULTS = SettleRule()
 #: The CLI's default sweep (``lagesh bifurcation``): V = 1…200 m/s at 50 points.
@@ -73,21 +70,6 @@ WORKERS_SPEC = NumberSpec("processes", "worker processes that simulate points in
                           "(1: in the application's own process)", "",
                           f"a whole number from 1 to {MAX_WORKERS}", check=_check_workers,
                           integer=True)
-
-
-def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> None:
-    """One line per sweep point — the same columns as ``lagesh bifurcation --csv``."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([result.sweep.name, "status", "amplitude_rad", "frequency_hz",
-                "last_amplitude_rad", "t_run", "linear_stable"])
-    for v, p in zip(result.values, result.points):
-        w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
-                    f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
-    try:
-        write_atomic(path, buf.getvalue())
-    except OSError as exc:
-        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
 
 
 def bifurcation_summary(result: Bifurcation) -> str:
