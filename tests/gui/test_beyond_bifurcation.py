@@ -11,15 +11,9 @@ from lagesh.analysis.limit_cycle import SettleRule, bifurcation
 from lagesh.analysis.maps import GridAxis
 from lagesh.gui.tabs import bifurcation as tab_module
 from lagesh.models import GearParameters
+from tests.gui.helpers import choose
 
 POINT = GearParameters(e=0.1325, Fz=10000.0)
-
-
-def choose(field, key: str) -> None:  # type: ignore[no-untyped-def]
-    i = field.findData(key)
-    assert i >= 0, key
-    field.setCurrentIndex(i)
-    field.activated.emit(i)
 
 
 @pytest.fixture

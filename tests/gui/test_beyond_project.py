@@ -5,13 +5,7 @@ from __future__ import annotations
 import json
 
 from lagesh.project import load_project
-
-
-def choose(field, key: str) -> None:  # type: ignore[no-untyped-def]
-    i = field.findData(key)
-    assert i >= 0, key
-    field.setCurrentIndex(i)
-    field.activated.emit(i)
+from tests.gui.helpers import choose
 
 
 def edit_beyond(ui, window) -> None:  # type: ignore[no-untyped-def]

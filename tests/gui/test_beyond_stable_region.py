@@ -13,14 +13,7 @@ from lagesh.analysis.maps import GridAxis, stability_map
 from lagesh.gui.tabs.axes import default_range
 from lagesh.models import GearParameters
 from lagesh.plotting.beyond import KIND_COLORS
-
-
-def choose(field, key: str) -> None:  # type: ignore[no-untyped-def]
-    """Pick ``key`` in a choice field as a user does (the ``activated`` path)."""
-    i = field.findData(key)
-    assert i >= 0, key
-    field.setCurrentIndex(i)
-    field.activated.emit(i)
+from tests.gui.helpers import choose
 
 
 @pytest.fixture

@@ -9,16 +9,10 @@ from PySide6.QtCore import Qt, QThreadPool
 from lagesh.analysis.maps import GridAxis
 from lagesh.analysis.study import StudyAxis, parameter_study, study_table
 from lagesh.models import GearParameters
+from tests.gui.helpers import choose
 
 #: DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000, 75000, 50000, 25000.
 REFERENCE_ROW = (87.09, 76.48, 65.38, 54.47)
-
-
-def choose(field, key: str) -> None:  # type: ignore[no-untyped-def]
-    i = field.findData(key)
-    assert i >= 0, key
-    field.setCurrentIndex(i)
-    field.activated.emit(i)
 
 
 @pytest.fixture
