@@ -274,3 +274,21 @@ def test_bad_input_through_the_entry_point():
                            "--y", "V=1:200:10"], capture_output=True, text=True, timeout=120,
                           check=False)
     assert_one_line_error(proc.returncode, proc.stdout, proc.stderr)
+
+
+@pytest.mark.parametrize(("option", "target", "what"), [
+    ("--png", "map.bmp", "unknown figure format"),
+    ("--png", "no_such_folder/map.png", "does not exist"),
+    ("--csv", "no_such_folder/map.csv", "does not exist"),
+])
+def test_unwritable_outputs_refused_before_any_work(capsys, tmp_path, monkeypatch, option, target,
+                                                    what):
+    def must_not_run(*_args, **_kwargs):
+        raise AssertionError("the map was computed although its output cannot be written")
+
+    monkeypatch.setattr("lagesh.cli.commands.stability_map", must_not_run)
+    rc = main(["map", "--x", "e=-0.1:0.4:11", "--y", "V=1:200:11",
+               option, str(tmp_path / target)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert len(err.strip().splitlines()) == 1 and what in err and option in err

@@ -7,6 +7,7 @@ import json
 import math
 import sys
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
@@ -45,6 +46,33 @@ def parameters_from(args: argparse.Namespace) -> GearParameters:
     base = load_project(args.params).parameters if args.params else GearParameters()
     changes = dict(parse_assignment(a) for a in args.assignments)
     return base.replace(**changes)
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse an unwritable --png/--csv before any work is done.
+
+    The figure format follows the suffix; both files need an existing folder.
+    Writing itself is still checked (and atomic) when the result is ready.
+    """
+    from lagesh.plotting import FIGURE_FORMATS  # matplotlib only when a command runs
+
+    for option in ("png", "csv"):
+        path = getattr(args, option, None)
+        if not path:
+            continue
+        target = Path(path)
+        if option == "png":
+            suffix = target.suffix.lower().lstrip(".")
+            if suffix not in FIGURE_FORMATS:
+                raise LageshInputError(
+                    f"--png {path}: unknown figure format {suffix!r}; "
+                    f"allowed: {', '.join('.' + f for f in FIGURE_FORMATS)}"
+                )
+        folder = target.parent
+        if not folder.is_dir():
+            raise LageshInputError(f"--{option} {path}: folder {str(folder)!r} does not exist")
+        if target.is_dir():
+            raise LageshInputError(f"--{option} {path}: is a folder; give a file name")
 
 
 def float_list(text: str, what: str) -> list[float]:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from lagesh import __version__
 from lagesh.cli import beyond, commands, controllers
-from lagesh.cli.common import Parser
+from lagesh.cli.common import Parser, check_outputs
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
@@ -40,6 +40,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return run_app()
     try:
+        check_outputs(args)
         return int(args.func(args))
     except LageshInputError as exc:
         sys.stderr.write(f"lagesh {args.command}: error: {exc}\n")
