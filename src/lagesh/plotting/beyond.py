@@ -189,7 +189,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     sec = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
     sec.set_ylabel("amplitude of ψ (°)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    ax.legend(loc="best", fontsize=8, framealpha=0.9)
     ax.set_title(
         f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
