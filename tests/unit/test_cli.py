@@ -226,6 +226,12 @@ BAD = {
     "csv into missing folder": ["simulate", "--csv", "/nonexistent/dir/run.csv"],
     "png into missing folder": ["simulate", "--t-end", "0.05", "--png", "/nonexistent/dir/run.png"],
     "unknown figure format": ["simulate", "--t-end", "0.05", "--png", "run.gif"],
+    "2-DOF parameter set on the 1-DOF model": ["poles", "--set", "k_delta=1"],
+    "map axis the model does not use": ["map", "--x", "lg=1:3:5", "--y", "V=1:200:5"],
+    "sweep the model does not use": ["critical", "--sweep", "Ix=100:900"],
+    "study rows the model does not use": ["study", "--x", "e=0:0.3:5", "--y", "V=1:200:5",
+                                          "--rows", "c_delta=100,300"],
+    "axis also --set": ["map", "--x", "e=-0.1:0.4:5", "--y", "V=1:200:5", "--set", "e=5"],
 }
 
 

@@ -160,3 +160,22 @@ def test_scalar_dict_refuses_arrays():
     assert GearParameters().scalar_dict("1dof") == {
         n: float(v[1]) for n, v in TABLE.items() if not v[2]
     }
+
+
+@pytest.mark.parametrize("name", ["k_delta", "c_delta", "Ix", "lg"])
+def test_two_dof_parameters_refused_for_the_one_dof_model(name):
+    from lagesh.models import check_used_by
+
+    check_used_by("2dof", name)  # used there: no error
+    with pytest.raises(ParameterError, match=rf"^{name} .*2dof model; the 1dof model does not use it"):
+        check_used_by("1dof", name)
+
+
+def test_core_refuses_a_map_over_a_parameter_the_model_ignores():
+    from lagesh.analysis.critical import critical_values
+    from lagesh.analysis.maps import GridAxis, stability_map
+
+    with pytest.raises(ParameterError, match="lg"):
+        stability_map("1dof", GearParameters(), GridAxis("lg", 1, 3, 5), GridAxis("V", 1, 200, 5))
+    with pytest.raises(ParameterError, match="Ix"):
+        critical_values("1dof", GearParameters(), "Ix", 100, 900)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from lagesh.analysis.critical import KINDS, crossing_criteria, refine_brackets, unstable_count
 from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, spec
+from lagesh.models import GearParameters, check_model, check_used_by, spec
 
 Array = NDArray[np.float64]
 
@@ -277,6 +277,7 @@ def stability_boundary(
     """
     check_model(model)
     check_map_request(x, y)
+    check_used_by(model, x.name, y.name)
     res = _check_resolution(resolution)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a boundary must be scalars")

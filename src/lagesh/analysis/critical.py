@@ -32,7 +32,13 @@ from numpy.typing import NDArray
 
 from lagesh.analysis.routh import routh_hurwitz
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, characteristic_coefficients, check_model, spec
+from lagesh.models import (
+    GearParameters,
+    characteristic_coefficients,
+    check_model,
+    check_used_by,
+    spec,
+)
 
 Array = NDArray[np.float64]
 KINDS = ("hopf", "divergence")
@@ -383,6 +389,7 @@ def critical_values(
     """
     check_model(model)
     check_sweep_range(name, lo, hi)
+    check_used_by(model, name)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a sweep must be scalars")
     if samples < 3:

@@ -45,7 +45,7 @@ from lagesh.analysis.routh import routh_hurwitz
 from lagesh.analysis.simulation import LinearFeedback
 from lagesh.analysis.stability import check_method, grid_stability, marginal_band
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, spec, state_matrices
+from lagesh.models import GearParameters, check_model, check_used_by, spec, state_matrices
 
 #: Points per vectorised chunk of closed-loop matrices (≤ 7 × 7 each).
 CHUNK_POINTS = {"routh": 1 << 16, "eigen": 1 << 14}
@@ -289,6 +289,7 @@ def _prepare(model: str, params: GearParameters, x: GridAxis, y: GridAxis, metho
     check_model(model)
     check_method(method)
     check_map_request(x, y)
+    check_used_by(model, x.name, y.name)
     if x.n * y.n > limit:
         raise LageshInputError(
             f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for {what}; "

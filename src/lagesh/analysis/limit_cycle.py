@@ -54,7 +54,7 @@ from lagesh.analysis.maps import GridAxis, run
 from lagesh.analysis.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
 from lagesh.analysis.stability import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, check_model
+from lagesh.models import STATE_NAMES, GearParameters, check_model, check_used_by
 from lagesh.models.nonlinear import scalar_rhs
 
 Array = NDArray[np.float64]
@@ -341,6 +341,7 @@ def iter_bifurcation(
     """
     rule = rule or SettleRule()
     check_model(model)
+    check_used_by(model, sweep.name)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a sweep must be scalars")
     if sweep.n > MAX_SWEEP_POINTS:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from lagesh.analysis.stability import check_method, grid_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, spec
+from lagesh.models import GearParameters, check_model, check_used_by, spec
 
 T = TypeVar("T")
 
@@ -131,6 +131,7 @@ def iter_stability_map(
     check_model(model)
     check_method(method)
     check_map_request(x, y)
+    check_used_by(model, x.name, y.name)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a map must be scalars")
     xs, ys = x.values, y.values

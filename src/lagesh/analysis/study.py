@@ -31,7 +31,7 @@ from lagesh.analysis.maps import (
 )
 from lagesh.analysis.stability import check_method
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, spec
+from lagesh.models import GearParameters, check_model, check_used_by, spec
 
 #: Most maps (rows × columns) one study may hold.
 MAX_STUDY_MAPS = 400
@@ -177,6 +177,7 @@ def iter_parameter_study(
     check_model(model)
     check_method(method)
     check_study_request(x, y, rows, cols)
+    check_used_by(model, x.name, y.name, rows.name, *([cols.name] if cols else []))
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a study must be scalars")
     col_values: Sequence[float | None] = cols.values if cols else [None]

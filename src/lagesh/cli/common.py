@@ -13,7 +13,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from lagesh.errors import LageshInputError
-from lagesh.models import MODELS, GearParameters, parse_assignment
+from lagesh.models import MODELS, GearParameters, check_used_by, parse_assignment
 from lagesh.project import load_project
 
 
@@ -45,6 +45,7 @@ def parameters_from(args: argparse.Namespace) -> GearParameters:
     """Defaults, then the project file's parameters, then each --set."""
     base = load_project(args.params).parameters if args.params else GearParameters()
     changes = dict(parse_assignment(a) for a in args.assignments)
+    check_used_by(args.model, *changes)
     return base.replace(**changes)
 
 

@@ -20,6 +20,7 @@ from lagesh.models.parameters import (
     Model,
     ParameterSpec,
     check_model,
+    check_used_by,
     derived_K,
     model_parameters,
     parse_assignment,
@@ -28,7 +29,7 @@ from lagesh.models.parameters import (
 
 __all__ = [
     "MODELS", "MODEL_TITLES", "PARAMETER_NAMES", "PARAMETER_SPECS", "SPECS", "STATE_NAMES",
-    "GearParameters", "Model", "ParameterSpec", "characteristic_coefficients", "check_model",
+    "GearParameters", "Model", "ParameterSpec", "characteristic_coefficients", "check_model", "check_used_by",
     "derived_K", "input_matrix", "model_parameters", "one_dof_matrices", "parse_assignment",
     "spec", "state_matrices", "two_dof_matrices",
 ]

@@ -111,6 +111,17 @@ def model_parameters(model: str) -> tuple[ParameterSpec, ...]:
     return tuple(s for s in PARAMETER_SPECS if model in s.models)
 
 
+def check_used_by(model: str, *names: str) -> None:
+    """Refuse a parameter that ``model`` does not use (sweeping or setting it would do nothing)."""
+    for name in names:
+        s = spec(name)
+        if model not in s.models:
+            raise ParameterError(
+                f"{name} ({s.description}) belongs to the {', '.join(sorted(s.models))} model; "
+                f"the {model} model does not use it"
+            )
+
+
 def check_model(model: str) -> Model:
     """Return ``model`` if it is a known model name, else raise."""
     if model not in MODELS:

@@ -8,6 +8,7 @@ from typing import Any
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QComboBox,
     QHBoxLayout,
     QHeaderView,
     QLabel,
@@ -60,6 +61,8 @@ class ParametersTab(Tab):
         model_label = QLabel("Model")
         model_label.setToolTip(MODEL_TOOLTIP)
         top.addWidget(model_label)
+        # In this row the selector has room: show the whole model name.
+        self.model_field.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToContents)
         top.addWidget(self.model_field)
         top.addStretch(1)
         top.addWidget(self.derive_k_button)
