@@ -231,7 +231,6 @@ BAD = {
     "sweep the model does not use": ["critical", "--sweep", "Ix=100:900"],
     "study rows the model does not use": ["study", "--x", "e=0:0.3:5", "--y", "V=1:200:5",
                                           "--rows", "c_delta=100,300"],
-    "axis also --set": ["map", "--x", "e=-0.1:0.4:5", "--y", "V=1:200:5", "--set", "e=5"],
 }
 
 

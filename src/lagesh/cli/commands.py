@@ -25,9 +25,7 @@ from lagesh.cli.controllers import (
     envelope_map_command,
     report_design,
 )
-from lagesh.errors import LageshInputError
 from lagesh.export import write_map_csv, write_simulation_csv
-from lagesh.models import parse_assignment
 from lagesh.plotting import (
     draw_stability_map,
     draw_time_history,
@@ -42,13 +40,8 @@ def map_command(args: argparse.Namespace) -> int:
     from lagesh.plotting.beyond import draw_boundaries
 
     params = parameters_from(args)
-    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
-    fixed_too = {parse_assignment(a)[0] for a in args.assignments} & {x.name, y.name}
-    if fixed_too:
-        name = min(fixed_too)
-        raise LageshInputError(f"{name} is an axis of the map, so --set {name}=... would be ignored; "
-                               "set only parameters that stay fixed")
-    result = stability_map(args.model, params, x, y, args.method)
+    result = stability_map(args.model, params, GridAxis.parse(args.x), GridAxis.parse(args.y),
+                           args.method)
     # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
     boundary = map_boundary(result) if args.png or args.json else None
     if args.csv:
