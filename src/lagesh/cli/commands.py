@@ -35,7 +35,8 @@ from lagesh.plotting import (
 
 
 def map_command(args: argparse.Namespace) -> int:
-    if getattr(args, "controller", None): return envelope_map_command(args)
+    if getattr(args, "controller", None):  # closed-loop envelope (cli/controllers.py)
+        return envelope_map_command(args)
     from lagesh.analysis.boundary import map_boundary
     from lagesh.plotting.beyond import draw_boundaries
 
