@@ -62,6 +62,7 @@ def test_edits_reach_the_session_and_the_other_tabs(qtbot, window, params_tab, u
         ("sigma", "inf", "allowed: a finite number > 0 (m)"),
         ("c_psi", "nan", "allowed: a finite number (Nm s/rad)"),
         ("e", "", "allowed: a finite number (m)"),
+        ("V", "1e400", "not finite; allowed: a finite number > 0 (m/s)"),  # overflows a double
     ],
 )
 def test_bad_values_are_marked_with_what_is_allowed(qtbot, window, params_tab, name, text, allowed, ui):

@@ -95,7 +95,15 @@ def parse_number(text: str, integer: bool = False) -> float | int | None:
         n, ok = C_LOCALE.toInt(t)
         return int(n) if ok else None
     v, ok = C_LOCALE.toDouble(t)
-    return float(v) if ok else None
+    if ok:
+        return float(v)
+    # Qt refuses a number too large for a double ("1e400") just like text; call it
+    # infinite instead, so the field says "not finite" rather than "not a number".
+    try:
+        big = float(t)
+    except ValueError:
+        return None
+    return big if math.isinf(big) else None
 
 
 def _resolve(default: Default) -> Any:
