@@ -62,6 +62,20 @@ def points_spec(label: str, what: str = "grid values") -> NumberSpec:
                       "a whole number ≥ 2", check=check_points, integer=True)
 
 
+def range_spec(name: str, end: str, context: str = "of the map") -> NumberSpec:
+    """Spec of the min or max field of parameter ``name``'s range (a positive one starts > 0)."""
+    s = SPECS[name]
+    word = "smallest" if end == "min" else "largest"
+    positive = s.positive and end == "min"
+
+    def check(v: float) -> None:
+        if positive and not v > 0:
+            raise LageshInputError(f"{name} min = {v:g}; allowed: a value > 0 ({s.unit})")
+
+    return NumberSpec(f"{name} {end}", f"{word} {s.description} {context}", s.unit,
+                      "a finite number" + (" > 0" if positive else ""), check=check)
+
+
 def chosen_range_spec(which: str, end: str, context: str) -> NumberSpec:
     """Spec of a min/max field whose parameter the user chooses (its unit follows the choice)."""
     word = "smallest" if end == "min" else "largest"

@@ -32,7 +32,8 @@ from lagesh.analysis.envelope import (
 from lagesh.analysis.maps import GridAxis, check_map_request
 from lagesh.errors import LageshInputError
 from lagesh.export import write_table
-from lagesh.gui.fields import FieldError, Form, NumberField, NumberSpec
+from lagesh.gui.fields import FieldError, Form, NumberField
+from lagesh.gui.tabs.axes import points_spec, range_spec
 from lagesh.gui.tabs.base import field_label
 from lagesh.gui.tabs.controller_types import design
 from lagesh.gui.tabs.stable_region import DEFAULT_RANGES, METHOD_LABELS, PLANE_BY_KEY, PLANES, Plane
@@ -53,29 +54,6 @@ SCHEDULED_NOTE = (
     "Q and R of the LQR inputs."
 )
 REGION_ORDER = (STABLE_BOTH, STABILISED, DESTABILISED, UNSTABLE_BOTH)
-
-
-def _range_spec(name: str, end: str) -> NumberSpec:
-    s = SPECS[name]
-    word = "smallest" if end == "min" else "largest"
-    positive = s.positive and end == "min"
-
-    def check(v: float) -> None:
-        if positive and not v > 0:
-            raise LageshInputError(f"{name} min = {v:g}; allowed: a value > 0 ({s.unit})")
-
-    return NumberSpec(f"{name} {end}", f"{word} {s.description} of the envelope map", s.unit,
-                      "a finite number" + (" > 0" if positive else ""), check=check)
-
-
-def _check_points(n: float) -> None:
-    if n < 2:
-        raise LageshInputError(f"{int(n)} points; allowed: a whole number ≥ 2")
-
-
-def _points_spec(name: str) -> NumberSpec:
-    return NumberSpec(f"{name} points", f"number of envelope grid values of {name}", "",
-                      "a whole number ≥ 2", check=_check_points, integer=True)
 
 
 @dataclass(frozen=True)
@@ -152,9 +130,9 @@ class EnvelopeInputs:
             lo, hi, _ = DEFAULT_RANGES[name]
             widgets: list[QWidget] = [
                 field_label(name),
-                form.number(f"{name}_min", _range_spec(name, "min"), lo),
-                form.number(f"{name}_max", _range_spec(name, "max"), hi),
-                form.number(f"{name}_n", _points_spec(name), ENVELOPE_POINTS[name]),
+                form.number(f"{name}_min", range_spec(name, "min", "of the envelope map"), lo),
+                form.number(f"{name}_max", range_spec(name, "max", "of the envelope map"), hi),
+                form.number(f"{name}_n", points_spec(name, "envelope grid values"), ENVELOPE_POINTS[name]),
             ]
             for col, w in enumerate(widgets):
                 grid.addWidget(w, row, col)

@@ -37,8 +37,14 @@ from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, iter
 from lagesh.analysis.stability import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_map_csv
-from lagesh.gui.fields import FieldError, NumberField, NumberSpec
-from lagesh.gui.tabs.axes import THESIS_RANGES, ChosenAxis, check_points, choice_label
+from lagesh.gui.fields import FieldError, NumberField
+from lagesh.gui.tabs.axes import (
+    THESIS_RANGES,
+    ChosenAxis,
+    choice_label,
+    points_spec,
+    range_spec,
+)
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext, field_label
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters
 from lagesh.plotting import draw_boundaries, draw_stability_map
@@ -69,28 +75,6 @@ DEFAULT_RANGES = THESIS_RANGES
 METHOD_LABELS = {"eigen": "Eigenvalue", "routh": "Routh-Hurwitz"}
 #: Share of a task's progress bar given to the map (the boundary takes the rest).
 MAP_SHARE = 0.9
-
-
-def _range_spec(name: str, end: str) -> NumberSpec:
-    s = SPECS[name]
-    positive = " (> 0)" if s.positive and end == "min" else ""
-    word = "smallest" if end == "min" else "largest"
-    return NumberSpec(
-        f"{name} {end}", f"{word} {s.description} of the map", s.unit,
-        f"a finite number{positive}",
-        check=(lambda v, n=name: _check_range_end(n, v)) if end == "min" else None,
-    )
-
-
-def _check_range_end(name: str, value: float) -> None:
-    s = SPECS[name]
-    if s.positive and not value > 0:
-        raise LageshInputError(f"{name} min = {value:g}; allowed: a value > 0 ({s.unit})")
-
-
-def _points_spec(name: str) -> NumberSpec:
-    return NumberSpec(f"{name} points", f"number of grid values of {name}", "",
-                      "a whole number ≥ 2", check=check_points, integer=True)
 
 
 @dataclass(frozen=True)
@@ -252,9 +236,9 @@ class StableRegionTab(AnalysisTab):
         for row, name in enumerate(("e", "Fz", "V"), start=1):
             lo, hi, n = DEFAULT_RANGES[name]
             widgets: list[QWidget] = [field_label(name)]
-            widgets.append(self.form.number(f"{name}_min", _range_spec(name, "min"), lo))
-            widgets.append(self.form.number(f"{name}_max", _range_spec(name, "max"), hi))
-            widgets.append(self.form.number(f"{name}_n", _points_spec(name), n))
+            widgets.append(self.form.number(f"{name}_min", range_spec(name, "min"), lo))
+            widgets.append(self.form.number(f"{name}_max", range_spec(name, "max"), hi))
+            widgets.append(self.form.number(f"{name}_n", points_spec(name), n))
             for col, w in enumerate(widgets):
                 grid.addWidget(w, row, col)
             self._range_rows[name] = widgets
