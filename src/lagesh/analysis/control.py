@@ -319,14 +319,22 @@ def design_lqr(
     qd, rr = check_weights(model, q, r)
     A, B = _point(model, params)
     gain = lqr_gain(A, B, qd, rr)
+    return _state_feedback_design(model, "lqr", params, A, B, gain,
+                                  {"Q": qd.tolist(), "R": rr})
+
+
+def _state_feedback_design(model: str, kind: str, params: GearParameters, A: NDArray[np.float64],
+                           B: NDArray[np.float64], gain: NDArray[np.float64],
+                           settings: dict[str, object]) -> ControllerDesign:
+    """A design M = −gain·x (no controller states) with its open- and closed-loop poles."""
     return ControllerDesign(
         model=model,
-        kind="lqr",
+        kind=kind,
         params=params,
         gain=gain,
         open_loop_poles=sort_poles(np.linalg.eigvals(A)),
         closed_loop_poles=sort_poles(np.linalg.eigvals(A - B @ gain[None, :])),
-        settings={"Q": qd.tolist(), "R": rr},
+        settings=settings,
     )
 
 
@@ -459,17 +467,11 @@ def design_place(model: str, params: GearParameters,
     A, B = _point(model, params)
     requested = default_poles(model, params) if poles is None else tuple(poles)
     gain, method = place_gain(A, B, requested)
-    return ControllerDesign(
-        model=model,
-        kind="place",
-        params=params,
-        gain=gain,
-        open_loop_poles=sort_poles(np.linalg.eigvals(A)),
-        closed_loop_poles=sort_poles(np.linalg.eigvals(A - B @ gain[None, :])),
-        settings={"requested_poles": [[float(p.real), float(p.imag)] for p in
-                                      check_poles(A.shape[0], requested)],
-                  "method": method, "default": poles is None},
-    )
+    return _state_feedback_design(model, "place", params, A, B, gain, {
+        "requested_poles": [[float(p.real), float(p.imag)] for p in
+                            check_poles(A.shape[0], requested)],
+        "method": method, "default": poles is None,
+    })
 
 
 # --- PID ----------------------------------------------------------------------
