@@ -38,13 +38,13 @@ GiB = 1 << 30
 
 
 def grid_axes():
-    from lagesh.analysis.maps import GridAxis
+    from lagesh.analysis.axes import GridAxis
 
     return GridAxis("e", -0.1, 0.4, N_X), GridAxis("V", 1.0, 200.0, N_Y)
 
 
 def routh_map():
-    from lagesh.analysis.maps import stability_map
+    from lagesh.analysis.stability.maps import stability_map
     from lagesh.models import GearParameters
 
     x, y = grid_axes()
@@ -70,7 +70,7 @@ def peak_rss() -> int:
 
 def memory_child() -> None:
     """Run (c) once in this fresh process and report its memory use as JSON."""
-    import lagesh.analysis.maps  # noqa: F401  (imports are not the map's cost)
+    import lagesh.analysis.stability.maps  # noqa: F401  (imports are not the map's cost)
 
     before = peak_rss()
     tracemalloc.start()
@@ -95,7 +95,7 @@ def python_control_loop(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Stable? per point, the way a script over python-control would do it."""
     import control as ct
 
-    from lagesh.analysis.stability import marginal_band
+    from lagesh.analysis.stability.verdict import marginal_band
 
     n = A.shape[-1]
     C, D = np.eye(n), np.zeros((n, 1))
@@ -124,7 +124,7 @@ def main() -> int:
 
     import control as ct
 
-    from lagesh.analysis.maps import stability_map
+    from lagesh.analysis.stability.maps import stability_map
     from lagesh.models import GearParameters, state_matrices
 
     x, y = grid_axes()

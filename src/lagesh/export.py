@@ -6,15 +6,19 @@ import csv
 import io
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.limit_cycle import Bifurcation
-from lagesh.analysis.maps import StabilityMap
-from lagesh.analysis.simulation import Simulation
 from lagesh.errors import LageshInputError
 from lagesh.project import write_atomic
+
+if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
+    from lagesh.analysis.control.envelope import EnvelopeMap
+    from lagesh.analysis.dynamics.limit_cycle import Bifurcation
+    from lagesh.analysis.dynamics.simulation import Simulation
+    from lagesh.analysis.stability.maps import StabilityMap
 
 
 def write_table(path: str | os.PathLike[str], header: Sequence[str], columns: Sequence[NDArray]) -> None:
@@ -75,3 +79,12 @@ def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> 
         write_atomic(path, buf.getvalue())
     except OSError as exc:
         raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+def write_envelope_csv(path: str | os.PathLike[str], result: EnvelopeMap) -> None:
+    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region code."""
+    X, Y = np.meshgrid(result.x.values, result.y.values)
+    write_table(path, [result.x.name, result.y.name, "open_loop_stable", "closed_loop_stable",
+                       "region"],
+                [X.ravel(), Y.ravel(), result.open_loop.stable.ravel().astype(int),
+                 result.closed_loop.stable.ravel().astype(int), result.regions.ravel().astype(int)])

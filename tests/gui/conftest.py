@@ -6,11 +6,12 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import pytest
-from PySide6.QtCore import QCoreApplication, QPoint, QSettings, Qt, QThreadPool
+from PySide6.QtCore import QCoreApplication, QPoint, QSettings, Qt
 from PySide6.QtWidgets import QFileDialog, QLineEdit, QMessageBox, QPushButton
 
 from lagesh.gui import MainWindow, create_main_window
 from lagesh.gui.tabs import AnalysisTab
+from lagesh.gui.worker import wait_for_workers
 
 RESULT_TIMEOUT_MS = 60_000
 
@@ -68,7 +69,7 @@ def window(qtbot, dialogs: Dialogs) -> Iterator[MainWindow]:  # type: ignore[no-
     qtbot.waitExposed(win)
     yield win
     assert win.shutdown(20_000), "worker threads did not end"
-    assert QThreadPool.globalInstance().waitForDone(20_000)
+    assert wait_for_workers(20_000), "worker threads of superseded tasks did not end"
     failures = win.feedback.failures()
     assert not failures, f"unexpected errors reached the user: {failures}"
 

@@ -117,3 +117,41 @@ def test_every_button_on_the_defaults_draws_a_labelled_plot(qtbot, window, tab_i
         assert axes[0].get_title()
         assert tab.summary.text()
         assert tab.message.text() == ""
+
+
+def test_worker_emitters_die_on_the_gui_thread(qtbot):
+    """Every task's signal emitter lives on the GUI thread and is destroyed there, after its
+    worker thread ended — never from the worker thread (superqt's worker did, at random)."""
+    import gc
+    import threading
+
+    from PySide6.QtCore import QObject, Qt
+
+    from lagesh.gui import worker
+
+    runner = worker.TaskRunner()
+    destroyed_in: list[str] = []
+    tasks: list[QObject] = []
+
+    def job(k):
+        for i in range(3):
+            gc.collect()  # collections in the worker thread must not reach Qt objects
+            yield i / 3
+        return k
+
+    for k in range(40):
+        runner.start(job, k, label=f"job {k}", on_done=lambda _v: None)
+        task = runner._current
+        task.destroyed.connect(lambda *_a: destroyed_in.append(threading.current_thread().name),
+                               Qt.ConnectionType.DirectConnection)
+        tasks.append(task)
+        if k % 3 == 0:
+            runner.cancel()
+    del task, tasks
+    qtbot.waitUntil(lambda: not runner.busy and worker.active_workers() == 0, timeout=30_000)
+    runner.start(job, 99, label="last", on_done=lambda _v: None)  # purges the ended tasks
+    qtbot.waitUntil(lambda: not runner.busy, timeout=30_000)
+    assert runner.shutdown(10_000)
+    gc.collect()
+    qtbot.waitUntil(lambda: len(destroyed_in) >= 40, timeout=10_000)
+    assert set(destroyed_in) == {threading.main_thread().name}

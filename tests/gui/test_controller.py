@@ -11,7 +11,8 @@ import pytest
 from matplotlib.collections import PathCollection
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.control import DEFAULT_PID, DEFAULT_Q, DEFAULT_R, MARKET_MOMENT, design_lqr
+from lagesh.analysis.control.designs import design_lqr
+from lagesh.analysis.control.settings import DEFAULT_PID, DEFAULT_Q, DEFAULT_R, MARKET_MOMENT
 from lagesh.models import STATE_NAMES, GearParameters
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.control import controlled_response, design_controller
-from lagesh.analysis.controllers import figures_of_merit
+from lagesh.analysis.control.designs import controlled_response, design_controller
+from lagesh.analysis.control.merit import figures_of_merit
 
 
 @pytest.fixture(params=["1dof", "2dof"])

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lagesh.analysis.controllers import compare_controllers
-from lagesh.plotting import merit_rows
+from lagesh.analysis.control.merit import compare_controllers
+from lagesh.plotting.control import merit_rows
 
 
 @pytest.fixture(params=["1dof", "2dof"])

@@ -7,14 +7,10 @@ import pytest
 from matplotlib.collections import QuadMesh
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.control import ControllerSettings, design_controller
-from lagesh.analysis.envelope import (
-    MAX_SCHEDULED_POINTS,
-    REGION_LABELS,
-    envelope_map,
-    scheduled_map,
-)
-from lagesh.analysis.maps import GridAxis
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.control.designs import design_controller
+from lagesh.analysis.control.envelope import REGION_LABELS, envelope_map, scheduled_map
+from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.gui.tabs import stable_region
 
 

@@ -7,12 +7,8 @@ import pytest
 from matplotlib.collections import PathCollection
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.control import (
-    ControllerSettings,
-    default_poles,
-    design_controller,
-    sort_poles,
-)
+from lagesh.analysis.control.designs import default_poles, design_controller, sort_poles
+from lagesh.analysis.control.settings import ControllerSettings
 from lagesh.gui.tabs.controller_types import STATE_INFO, gain_text, parse_pole_text
 from lagesh.models import STATE_NAMES
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.simulation import simulate
-from lagesh.analysis.stability import point_stability
+from lagesh.analysis.dynamics.simulation import simulate
+from lagesh.analysis.stability.verdict import point_stability
 from lagesh.models import GearParameters
 
 

@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 from matplotlib.collections import QuadMesh
 from matplotlib.colors import to_rgba
-from PySide6.QtCore import Qt, QThreadPool, QTimer
+from PySide6.QtCore import Qt, QTimer
 
-from lagesh.analysis import maps
-from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability import maps
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.gui.tabs import stable_region
+from lagesh.gui.worker import active_workers
 from lagesh.models import GearParameters
 
 REFERENCE_SHARE = 87.09  # DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000
@@ -231,16 +233,6 @@ class Gate:
                 assert self.release.wait(30), "the test never released the worker"
 
 
-@pytest.fixture
-def two_pool_threads():
-    """A held worker and a new one must run side by side (one core: one pool thread)."""
-    pool = QThreadPool.globalInstance()
-    before = pool.maxThreadCount()
-    pool.setMaxThreadCount(max(2, before))
-    yield
-    pool.setMaxThreadCount(before)
-
-
 def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
     monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
@@ -255,7 +247,7 @@ def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, u
     assert not region.runner.busy  # idle at once for the user
     assert region.progress.label.text() == "Ready"
     gate.release.set()
-    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     qtbot.wait(50)  # let any stray queued signal arrive (there must be none)
     assert gate.completed == []  # the generator was abandoned, not run to the end
     # Held after its first chunk until the cancel was clicked, it ran at most one more of 8.
@@ -263,7 +255,7 @@ def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, u
     assert region.result is None and not region.plot.has_plot
 
 
-def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, two_pool_threads, ui):
+def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
     monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
     ui.type_into(region.form["e_n"], "1000")
@@ -278,7 +270,7 @@ def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, tw
     result = ui.press(region, region.routh_button)
     assert result.method == "routh" and result.n_points == 101 * 80
     gate.release.set()
-    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     qtbot.wait(50)
     assert shown == [result]  # the old map never reached the screen
     assert region.result is result
@@ -322,5 +314,5 @@ def test_escape_cancels_the_running_map(qtbot, monkeypatch, region, ui):
     with qtbot.waitSignal(region.runner.cancelled, timeout=5000):
         qtbot.keyClick(region.eigen_button, Qt.Key.Key_Escape)
     gate.release.set()
-    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     assert gate.completed == [] and region.result is None

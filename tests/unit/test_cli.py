@@ -13,7 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.cli.main import main
 from lagesh.models import GearParameters, state_matrices
 from lagesh.project import Project, save_project
@@ -291,7 +292,7 @@ def test_unwritable_outputs_refused_before_any_work(capsys, tmp_path, monkeypatc
     def must_not_run(*_args, **_kwargs):
         raise AssertionError("the map was computed although its output cannot be written")
 
-    monkeypatch.setattr("lagesh.cli.commands.stability_map", must_not_run)
+    monkeypatch.setattr("lagesh.analysis.stability.maps.stability_map", must_not_run)
     rc = main(["map", "--x", "e=-0.1:0.4:11", "--y", "V=1:200:11",
                option, str(tmp_path / target)])
     err = capsys.readouterr().err

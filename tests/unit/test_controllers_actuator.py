@@ -4,9 +4,14 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from lagesh.analysis.control import controlled_response, design_lqr, design_pid, design_place
-from lagesh.analysis.controllers import figures_of_merit
-from lagesh.analysis.simulation import Actuator, simulate
+from lagesh.analysis.control.designs import (
+    controlled_response,
+    design_lqr,
+    design_pid,
+    design_place,
+)
+from lagesh.analysis.control.merit import figures_of_merit
+from lagesh.analysis.dynamics.simulation import Actuator, simulate
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from lagesh.analysis.control import MARKET_MOMENT
+from lagesh.analysis.control.settings import MARKET_MOMENT
 from lagesh.cli.main import main
 
 POINT = ["--set", "e=0.1325", "--set", "V=120"]

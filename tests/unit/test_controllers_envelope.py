@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.control import ControllerSettings, design_controller, design_lqr
-from lagesh.analysis.envelope import (
-    MAX_SCHEDULED_POINTS,
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.control.designs import design_controller, design_lqr
+from lagesh.analysis.control.envelope import (
     REGION_LABELS,
     balance,
     characteristic_polynomials,
@@ -16,7 +16,8 @@ from lagesh.analysis.envelope import (
     iter_envelope_map,
     scheduled_map,
 )
-from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 

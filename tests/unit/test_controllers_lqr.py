@@ -3,15 +3,13 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.control import (
-    ControllerDesign,
-    ControllerSettings,
-    StateFeedbackDesign,
+from lagesh.analysis.control.designs import (
     check_stabilisable,
     design_controller,
     design_lqr,
     lqr_gain,
 )
+from lagesh.analysis.control.settings import ControllerSettings
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 
@@ -53,7 +51,6 @@ def test_bad_weights(q, r, message):
 
 
 def test_design_interface_is_uniform():
-    assert StateFeedbackDesign is ControllerDesign
     for kind in ("lqr", "place", "pid"):
         d = design_controller("2dof", UNSTABLE, ControllerSettings(kind=kind))
         A, _ = state_matrices("2dof", UNSTABLE)

@@ -3,20 +3,16 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.control import (
-    MARKET_MOMENT,
-    ControllerSettings,
-    controlled_response,
-    design_lqr,
-)
-from lagesh.analysis.controllers import (
+from lagesh.analysis.control.designs import controlled_response, design_lqr
+from lagesh.analysis.control.merit import (
     compare_controllers,
     converges,
     figures_of_merit,
     settling_time,
     shimmy_mode,
 )
-from lagesh.analysis.simulation import Simulation
+from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
+from lagesh.analysis.dynamics.simulation import Simulation
 from lagesh.models import GearParameters
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from lagesh.analysis.control import DEFAULT_PID, controlled_response, design_pid
+from lagesh.analysis.control.designs import controlled_response, design_pid
+from lagesh.analysis.control.settings import DEFAULT_PID
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 from lagesh.models.nonlinear import nonlinear_rhs

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.control import (
+from lagesh.analysis.control.designs import (
     check_poles,
     default_poles,
     design_place,

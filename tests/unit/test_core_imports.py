@@ -53,8 +53,8 @@ def test_maps_run_without_gui_or_pyplot():
         block()
         import lagesh.models
         import lagesh.analysis
-        from lagesh.analysis.maps import GridAxis, stability_map
-        from lagesh.analysis.simulation import simulate
+        from lagesh.analysis.stability.maps import GridAxis, stability_map
+        from lagesh.analysis.dynamics.simulation import simulate
         from lagesh.models import GearParameters
         x, y = GridAxis("e", -0.1, 0.4, 26), GridAxis("V", 1.0, 200.0, 20)
         for model in ("1dof", "2dof"):
@@ -85,13 +85,13 @@ def test_every_core_module_imports_without_gui_or_pyplot():
             for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
                 importlib.import_module(info.name)
                 names.append(info.name)
-        assert "lagesh.analysis.control" in names and "lagesh.models.nonlinear" in names
+        assert "lagesh.analysis.control.designs" in names and "lagesh.models.nonlinear" in names
         assert not [m for m in sys.modules if m.split(".")[0] in ("PySide6", "superqt")]
         assert "lagesh.gui" not in sys.modules
         assert "control" not in sys.modules and "matplotlib" not in sys.modules
         # python-control's own pyplot import is not lagesh's: let it load for the design.
         sys.meta_path.pop(0)
-        from lagesh.analysis.control import design_lqr
+        from lagesh.analysis.control.designs import design_lqr
         from lagesh.models import GearParameters
         assert design_lqr("1dof", GearParameters(e=0.1325, V=120.0)).closed_loop_stable
         print("ok", len(names))

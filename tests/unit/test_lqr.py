@@ -6,15 +6,9 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from lagesh.analysis.control import (
-    DEFAULT_Q,
-    DEFAULT_R,
-    MARKET_MOMENT,
-    controlled_response,
-    design_lqr,
-    lqr_gain,
-)
-from lagesh.analysis.stability import point_stability
+from lagesh.analysis.control.designs import controlled_response, design_lqr, lqr_gain
+from lagesh.analysis.control.settings import DEFAULT_Q, DEFAULT_R, MARKET_MOMENT
+from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 

@@ -172,8 +172,9 @@ def test_two_dof_parameters_refused_for_the_one_dof_model(name):
 
 
 def test_core_refuses_a_map_over_a_parameter_the_model_ignores():
-    from lagesh.analysis.critical import critical_values
-    from lagesh.analysis.maps import GridAxis, stability_map
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.stability.critical import critical_values
+    from lagesh.analysis.stability.maps import stability_map
 
     with pytest.raises(ParameterError, match="lg"):
         stability_map("1dof", GearParameters(), GridAxis("lg", 1, 3, 5), GridAxis("V", 1, 200, 5))

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.maps import GridAxis, stability_map
-from lagesh.analysis.stability import point_stability
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.stability.verdict import point_stability
 from lagesh.models import GearParameters
 
 E_AXIS = GridAxis("e", -0.1, 0.4, 501)

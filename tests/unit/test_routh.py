@@ -17,7 +17,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from lagesh.analysis.routh import hurwitz_determinants, normalise, routh_hurwitz
+from lagesh.analysis.stability.routh import hurwitz_determinants, normalise, routh_hurwitz
 
 PERTURBATION = 1e-8
 CLEAR = 1e-6

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from lagesh.analysis.simulation import MAX_T_END, simulate
+from lagesh.analysis.dynamics.simulation import MAX_T_END, simulate
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, state_matrices
 

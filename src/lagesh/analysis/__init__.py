@@ -1,1 +1,11 @@
-"""Pure analysis: stability, maps, simulation and control (no Qt, no pyplot)."""
+"""Pure analysis (no Qt, no pyplot), one subpackage per concern.
+
+* :mod:`lagesh.analysis.stability` — Routh–Hurwitz, verdicts, maps, boundaries,
+  critical values, studies;
+* :mod:`lagesh.analysis.dynamics` — simulation, limit cycles, bifurcation sweeps;
+* :mod:`lagesh.analysis.control` — controller designs, figures of merit, envelopes.
+
+Shared by all three: :mod:`lagesh.analysis.axes` (swept parameters) and
+:mod:`lagesh.analysis.progress` (progress generators). Each layer imports only
+the ones below it: control → dynamics → stability.
+"""

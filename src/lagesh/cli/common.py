@@ -41,6 +41,14 @@ def add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def add_run_options(p: argparse.ArgumentParser, t_end: float = 1.0) -> None:
+    """--psi0 and --t-end of a time simulation."""
+    p.add_argument("--psi0", type=float, default=0.1, metavar="RAD",
+                   help="initial yaw angle in rad (default 0.1)")
+    p.add_argument("--t-end", type=float, default=t_end, metavar="S",
+                   help=f"run time in s (default {t_end:g})")
+
+
 def parameters_from(args: argparse.Namespace) -> GearParameters:
     """Defaults, then the project file's parameters, then each --set."""
     base = load_project(args.params).parameters if args.params else GearParameters()
@@ -55,14 +63,14 @@ def check_outputs(args: argparse.Namespace) -> None:
     The figure format follows the suffix; both files need an existing folder.
     Writing itself is still checked (and atomic) when the result is ready.
     """
-    from lagesh.plotting import FIGURE_FORMATS  # matplotlib only when a command runs
-
     for option in ("png", "csv"):
         path = getattr(args, option, None)
         if not path:
             continue
         target = Path(path)
         if option == "png":
+            from lagesh.plotting.figures import FIGURE_FORMATS  # matplotlib only for a figure
+
             suffix = target.suffix.lower().lstrip(".")
             if suffix not in FIGURE_FORMATS:
                 raise LageshInputError(

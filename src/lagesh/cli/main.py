@@ -11,12 +11,12 @@ import sys
 from collections.abc import Sequence
 
 from lagesh import __version__
-from lagesh.cli import beyond, commands, controllers
+from lagesh.cli import control, dynamics, stability
 from lagesh.cli.common import Parser, check_outputs
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
-COMMAND_MODULES = [commands, controllers, beyond]
+COMMAND_MODULES = [stability, dynamics, control]
 
 
 def build_parser() -> Parser:

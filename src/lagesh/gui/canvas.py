@@ -19,7 +19,7 @@ from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QFileDialog, QSizePolicy, QVBoxLayout, QWidget
 
 from lagesh.errors import LageshInputError
-from lagesh.plotting import FIGURE_FORMATS, save_figure
+from lagesh.plotting.figures import FIGURE_FORMATS, save_figure
 
 DataWriter = Callable[[str], None]
 

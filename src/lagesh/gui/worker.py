@@ -1,24 +1,37 @@
 """Long computations off the GUI thread, one request at a time per runner.
 
-A :class:`TaskRunner` runs a core *generator* with superqt's
-``thread_worker`` in Qt's thread pool. Each ``yield`` of the generator is a
-progress report (fraction done, 0…1) and the point where a cancel request is
-honoured; its return value is the result, delivered to a callback on the GUI
-thread — so widgets and matplotlib figures are only ever touched there.
+A :class:`TaskRunner` runs a core *generator* in a worker thread. Each
+``yield`` of the generator is a progress report (fraction done, 0…1) and the
+point where a cancel request is honoured; its return value is the result,
+delivered to a callback on the GUI thread — so widgets and matplotlib
+figures are only ever touched there.
 
 Starting a new request supersedes the running one: the old worker is asked
 to stop at its next ``yield`` and everything it still emits is ignored.
 Cancelling is immediate for the user (the runner is idle at once); the old
 thread finishes its current chunk in the background and is discarded.
+
+Lifetimes are explicit, because a QObject must die in the thread it lives
+in: each task's signal emitter (:class:`_Task`) is created on the GUI thread
+and emitted from the worker thread (Qt queues those signals to the GUI
+thread). The runner keeps it until the worker thread has *ended*
+(``Thread.join`` on receiving its last signal), so the last reference is
+always dropped — and the QObject destroyed — on the GUI thread. (superqt's
+``thread_worker``, used before, let the pool thread drop the last reference
+to its worker, destroying a GUI-thread QObject from the pool thread with its
+signals still queued: a rare segfault in the event loop.) Nothing here
+touches process-global state such as ``warnings.showwarning``.
 """
 
 from __future__ import annotations
 
 import inspect
+import threading
+import time
 from collections.abc import Callable, Generator
 from typing import Any, TypeVar
 
-from PySide6.QtCore import QObject, QThreadPool, Signal, Slot
+from PySide6.QtCore import QObject, Signal, Slot
 from PySide6.QtWidgets import (
     QHBoxLayout,
     QLabel,
@@ -27,9 +40,27 @@ from PySide6.QtWidgets import (
     QVBoxLayout,
     QWidget,
 )
-from superqt.utils import GeneratorWorker, thread_worker
 
 T = TypeVar("T")
+
+#: Every task whose thread has not been joined yet, across all runners.
+_LIVE: set[_Task] = set()
+#: Ended tasks, kept until the event loop has left their last slot: a QObject must not be
+#: destroyed inside its own slot, so the last reference is dropped on a later call.
+_ENDED: list[_Task] = []
+
+
+def active_workers() -> int:
+    """Worker threads still running (or ended but not yet collected), over all runners."""
+    return sum(1 for task in _LIVE if task.thread.is_alive())
+
+
+def wait_for_workers(msecs: int = 10000) -> bool:
+    """Wait up to ``msecs`` for every worker thread to end; True if they all did."""
+    deadline = time.monotonic() + msecs / 1000.0
+    for task in list(_LIVE):
+        task.thread.join(max(0.0, deadline - time.monotonic()))
+    return active_workers() == 0
 
 
 def one_step(func: Callable[..., T], *args: Any, **kwargs: Any) -> Generator[float, None, T]:
@@ -38,51 +69,73 @@ def one_step(func: Callable[..., T], *args: Any, **kwargs: Any) -> Generator[flo
     return func(*args, **kwargs)
 
 
-def _drive(gen: Generator[Any, Any, T]) -> Generator[Any, Any, T]:
-    """What the worker thread iterates: ``gen``, which the runner keeps so it can close it."""
-    return (yield from gen)
-
-
 class _Task(QObject):
-    """GUI-thread end of one worker: forwards its signals to the runner.
+    """One request: its generator, its worker thread, and the signals that cross back.
 
-    Worker signals are emitted in the pool thread; connecting them to slots of
-    this QObject (which lives in the GUI thread) makes Qt queue them here.
+    Created on the GUI thread (so it lives there); :meth:`_work` runs in the
+    worker thread and only emits this object's signals, which Qt queues to
+    the slots below on the GUI thread.
     """
 
-    def __init__(self, runner: TaskRunner, worker: GeneratorWorker, label: str,
-                 on_done: Callable[[Any], None], gen: Generator[Any, Any, Any]) -> None:
-        super().__init__(runner)
+    progressed = Signal(object)
+    returned = Signal(object)
+    errored = Signal(object)
+    ended = Signal()
+
+    def __init__(self, runner: TaskRunner, gen: Generator[Any, Any, Any], label: str,
+                 on_done: Callable[[Any], None]) -> None:
+        super().__init__()
         self.runner = runner
-        self.worker = worker
         self.gen = gen
         self.label = label
         self.on_done = on_done
-        worker.yielded.connect(self.yielded)
-        worker.returned.connect(self.returned)
-        worker.errored.connect(self.errored)
-        worker.warned.connect(self.warned)
-        worker.finished.connect(self.finished)
+        self.abort = threading.Event()
+        self.progressed.connect(self._progressed)
+        self.returned.connect(self._returned)
+        self.errored.connect(self._errored)
+        self.ended.connect(self._ended)
+        self.thread = threading.Thread(target=self._work, name=f"lagesh: {label}", daemon=True)
+
+    def _work(self) -> None:
+        """The worker thread: drive the generator, checking for a cancel at every yield."""
+        try:
+            while not self.abort.is_set():
+                try:
+                    value = next(self.gen)
+                except StopIteration as stop:
+                    if not self.abort.is_set():
+                        self.returned.emit(stop.value)
+                    break
+                self.progressed.emit(value)
+        except BaseException as exc:  # noqa: BLE001 — every failure must reach the GUI thread
+            self.errored.emit(exc)
+        finally:
+            self.ended.emit()
 
     @Slot(object)
-    def yielded(self, value: object) -> None:
+    def _progressed(self, value: object) -> None:
         self.runner._on_progress(self, value)
 
     @Slot(object)
-    def returned(self, value: object) -> None:
+    def _returned(self, value: object) -> None:
         self.runner._on_returned(self, value)
 
     @Slot(object)
-    def errored(self, exc: object) -> None:
+    def _errored(self, exc: object) -> None:
         self.runner._on_errored(self, exc)
 
-    @Slot(tuple)
-    def warned(self, args: tuple) -> None:
-        self.runner._on_warned(self, args)
-
     @Slot()
-    def finished(self) -> None:
-        self.runner._on_finished(self)
+    def _ended(self) -> None:
+        # The last signal of the thread: it has nothing left to do but return.
+        self.thread.join()
+        _ENDED.clear()  # tasks that ended earlier: their slots have long returned
+        _LIVE.discard(self)
+        _ENDED.append(self)
+        # A cancelled generator just stopped being iterated; closing it now (its thread is
+        # done with it) runs its clean-up at once rather than whenever it is collected — e.g.
+        # a bifurcation sweep then cancels the jobs still queued for its worker processes.
+        self.gen.close()
+        self.runner._on_ended(self)
 
 
 class TaskRunner(QObject):
@@ -98,15 +151,13 @@ class TaskRunner(QObject):
     failed = Signal(object)
     #: The current task was cancelled by the user: its label.
     cancelled = Signal(str)
-    #: A warning raised inside the current task: its text.
-    warned = Signal(str)
     #: The runner went busy (True) or idle (False).
     busyChanged = Signal(bool)
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
         self._current: _Task | None = None
-        self._live: set[_Task] = set()  # keeps superseded tasks alive until their thread ends
+        self._tasks: set[_Task] = set()  # this runner's tasks whose threads are not joined
         self._closed = False
 
     @property
@@ -117,26 +168,30 @@ class TaskRunner(QObject):
     def current_label(self) -> str:
         return self._current.label if self._current else ""
 
+    @property
+    def thread_count(self) -> int:
+        """This runner's worker threads still running (superseded ones included)."""
+        return sum(1 for task in self._tasks if task.thread.is_alive())
+
     def start(self, gen_func: Callable[..., Generator[Any, Any, Any]], *args: Any,
               label: str, on_done: Callable[[Any], None], **kwargs: Any) -> None:
         """Run ``gen_func(*args, **kwargs)`` off the GUI thread; ``on_done(result)`` on it."""
         if self._closed:
             raise RuntimeError("this runner has been shut down")
-        was_busy = self.busy
-        self._drop_current()
         if not inspect.isgeneratorfunction(gen_func):
             raise TypeError(f"{gen_func!r} is not a generator function (wrap it in one_step)")
+        was_busy = self.busy
+        self._drop_current()
+        _ENDED.clear()
         gen = gen_func(*args, **kwargs)  # creating it runs none of its body
-        make = thread_worker(_drive, start_thread=False, ignore_errors=True,
-                             worker_class=GeneratorWorker)
-        worker = make(gen)
-        task = _Task(self, worker, label, on_done, gen)
+        task = _Task(self, gen, label, on_done)
         self._current = task
-        self._live.add(task)
+        self._tasks.add(task)
+        _LIVE.add(task)
         self.started.emit(label)
         if not was_busy:
             self.busyChanged.emit(True)
-        worker.start()
+        task.thread.start()
 
     def cancel(self) -> bool:
         """Stop the current task (at its next yield); True if one was running."""
@@ -154,14 +209,16 @@ class TaskRunner(QObject):
         if self._current is not None:
             self._drop_current()
             self.busyChanged.emit(False)
-        for task in list(self._live):
-            task.worker.quit()
-        return QThreadPool.globalInstance().waitForDone(msecs) if self._live else True
+        deadline = time.monotonic() + msecs / 1000.0
+        for task in list(self._tasks):
+            task.abort.set()
+            task.thread.join(max(0.0, deadline - time.monotonic()))
+        return self.thread_count == 0
 
     # -- internals -----------------------------------------------------------
     def _drop_current(self) -> None:
         if self._current is not None:
-            self._current.worker.quit()
+            self._current.abort.set()
             self._current = None
 
     def _is_current(self, task: _Task) -> bool:
@@ -190,23 +247,13 @@ class TaskRunner(QObject):
         self.failed.emit(exc)
         self.busyChanged.emit(False)
 
-    def _on_warned(self, task: _Task, args: tuple) -> None:
-        if self._is_current(task) and args:
-            self.warned.emit(f"{task.label}: {getattr(args[1], '__name__', 'warning')}: {args[0]}")
-
-    def _on_finished(self, task: _Task) -> None:
-        self._live.discard(task)
-        # A cancelled worker just stops iterating; closing the generator now (its thread is
-        # done with it) runs its cleanup at once rather than whenever it is collected — e.g.
-        # a bifurcation sweep then cancels the jobs still queued for its worker processes.
-        task.gen.close()
-        if task is self._current and not self._closed:
-            # Neither a result nor an error arrived (superqt turns a RuntimeError in the
-            # worker into a warning): the user must still hear that nothing came of it.
+    def _on_ended(self, task: _Task) -> None:
+        self._tasks.discard(task)
+        if self._is_current(task):
+            # Neither a result nor an error arrived: the user must still hear of it.
             self._current = None
             self.failed.emit(RuntimeError(f"{task.label} stopped without a result"))
             self.busyChanged.emit(False)
-        task.deleteLater()
 
 
 class ProgressPanel(QWidget):

@@ -17,7 +17,7 @@ from typing import Any
 from PySide6.QtGui import QStandardItemModel
 from PySide6.QtWidgets import QGridLayout, QGroupBox, QLabel, QWidget
 
-from lagesh.analysis.maps import GridAxis
+from lagesh.analysis.axes import GridAxis
 from lagesh.errors import LageshInputError
 from lagesh.gui.fields import ChoiceField, FieldError, Form, NumberField, NumberSpec
 from lagesh.models import MODEL_TITLES, PARAMETER_SPECS, SPECS, model_parameters

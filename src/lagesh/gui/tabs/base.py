@@ -150,7 +150,6 @@ class AnalysisTab(Tab):
         super().__init__(ctx, parent)
         self.runner = TaskRunner(self)
         self.runner.failed.connect(self.report)
-        self.runner.warned.connect(self.feedback.note)
         self.runner.cancelled.connect(lambda label: self.feedback.note(f"{label}: cancelled"))
         self.progress = ProgressPanel(self.runner)
         self.plot = PlotPanel(self.placeholder)

@@ -3,7 +3,7 @@
 At each sweep value the nonlinear (saturating-tyre) model is simulated until
 its ψ amplitude settles — a limit cycle — or decays, or the run gives up
 ("not settled", never reported as a cycle). The sweep runs off the GUI
-thread in worker processes (:func:`lagesh.analysis.limit_cycle.iter_bifurcation`;
+thread in worker processes (:func:`lagesh.analysis.dynamics.limit_cycle.iter_bifurcation`;
 cancelling closes it, which cancels the points not yet started) and is drawn
 with :func:`lagesh.plotting.draw_bifurcation`, the linear model's exact
 stability changes marked.
@@ -17,20 +17,16 @@ from typing import Any
 import numpy as np
 from PySide6.QtWidgets import QLabel, QPushButton, QWidget
 
-from lagesh.analysis.critical import describe_unstable_intervals
-from lagesh.analysis.limit_cycle import (
-    MAX_SWEEP_POINTS,
-    Bifurcation,
-    SettleRule,
-    iter_bifurcation,
-)
+from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.stability.critical import describe_unstable_intervals
 from lagesh.errors import LageshInputError
 from lagesh.export import write_bifurcation_csv
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS
-from lagesh.plotting import draw_bifurcation
+from lagesh.plotting.dynamics import draw_bifurcation
 
 DEFAULTS = SettleRule()
 #: The CLI's default sweep (``lagesh bifurcation``): V = 1…200 m/s at 50 points.

@@ -33,20 +33,16 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.control import (
-    MARKET_MOMENT,
-    ControlledResponse,
-    ControllerSettings,
-    controlled_response,
-)
-from lagesh.analysis.controllers import (
+from lagesh.analysis.control.designs import ControlledResponse, controlled_response
+from lagesh.analysis.control.envelope import EnvelopeMap
+from lagesh.analysis.control.merit import (
     ControllerComparison,
     FiguresOfMerit,
     compare_controllers,
     figures_of_merit,
 )
-from lagesh.analysis.envelope import EnvelopeMap
-from lagesh.analysis.simulation import Actuator
+from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
+from lagesh.analysis.dynamics.simulation import Actuator
 from lagesh.errors import LageshInputError
 from lagesh.export import write_table
 from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
@@ -70,7 +66,7 @@ from lagesh.gui.tabs.controller_types import (
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.worker import one_step
 from lagesh.models import MODEL_TITLES, GearParameters
-from lagesh.plotting import (
+from lagesh.plotting.control import (
     draw_actuator_moment,
     draw_comparison_moments,
     draw_comparison_responses,

@@ -3,7 +3,7 @@
 The tab designs its controller at its operating point, holds the gain fixed
 and maps closed-loop stability over the V–e or V–Fz plane (the planes of the
 Stable Region tab), with the open-loop map beside it
-(:func:`lagesh.analysis.envelope.iter_controller_envelope`); or, for
+(:func:`lagesh.analysis.control.envelope.iter_controller_envelope`); or, for
 comparison, a gain-scheduled LQR re-designed at every grid point. The map
 runs in the tab's worker (progress per chunk or row, cancellable) and is
 drawn with :func:`lagesh.plotting.draw_envelope`.
@@ -17,11 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from PySide6.QtWidgets import QFormLayout, QGridLayout, QLabel, QPushButton, QWidget
 
-from lagesh.analysis.control import ControllerSettings
-from lagesh.analysis.envelope import (
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.control.envelope import (
     DESTABILISED,
     MAX_ENVELOPE_POINTS,
-    MAX_SCHEDULED_POINTS,
     REGION_LABELS,
     STABILISED,
     STABLE_BOTH,
@@ -29,7 +28,8 @@ from lagesh.analysis.envelope import (
     EnvelopeMap,
     iter_controller_envelope,
 )
-from lagesh.analysis.maps import GridAxis, check_map_request
+from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
+from lagesh.analysis.stability.maps import check_map_request
 from lagesh.errors import LageshInputError
 from lagesh.export import write_table
 from lagesh.gui.fields import FieldError, Form, NumberField

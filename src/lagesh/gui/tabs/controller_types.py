@@ -16,20 +16,22 @@ from typing import Any
 
 from PySide6.QtWidgets import QFormLayout, QLabel, QPushButton, QWidget
 
-from lagesh.analysis.control import (
-    DEFAULT_PID,
-    DEFAULT_PLACE_DAMPING,
-    DEFAULT_Q,
-    DEFAULT_R,
-    PID_STATE_NAMES,
+from lagesh.analysis.control.designs import (
     ControllerDesign,
-    ControllerSettings,
     check_poles,
     check_weights,
     default_poles,
     design_controller,
     parse_poles,
     pid_feedback,
+)
+from lagesh.analysis.control.settings import (
+    DEFAULT_PID,
+    DEFAULT_PLACE_DAMPING,
+    DEFAULT_Q,
+    DEFAULT_R,
+    PID_STATE_NAMES,
+    ControllerSettings,
 )
 from lagesh.errors import LageshInputError
 from lagesh.gui.fields import Form, NumberField, NumberSpec, TextField

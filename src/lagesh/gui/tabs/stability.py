@@ -2,9 +2,9 @@
 
 Run computes, off the GUI thread: the linearised verdict, the critical
 speeds of the gear at this point (every stability change as V runs over a
-user-set range, located exactly: :func:`lagesh.analysis.critical.critical_values`),
+user-set range, located exactly: :func:`lagesh.analysis.stability.critical.critical_values`),
 the time history, and — for the nonlinear equations — what the motion
-settles to (:func:`lagesh.analysis.limit_cycle.iter_limit_cycle`: a limit
+settles to (:func:`lagesh.analysis.dynamics.limit_cycle.iter_limit_cycle`: a limit
 cycle with its amplitude and frequency, decay to rest, or "not settled").
 """
 
@@ -16,21 +16,22 @@ from dataclasses import dataclass
 
 from PySide6.QtWidgets import QLabel, QPushButton, QWidget
 
-from lagesh.analysis.critical import (
+from lagesh.analysis.axes import check_sweep_range
+from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.dynamics.simulation import Simulation, check_run, simulate
+from lagesh.analysis.stability.critical import (
     CriticalValues,
-    check_sweep_range,
     critical_values,
     describe_unstable_intervals,
 )
-from lagesh.analysis.limit_cycle import LimitCycle, SettleRule, iter_limit_cycle
-from lagesh.analysis.simulation import Simulation, check_run, simulate
-from lagesh.analysis.stability import PointStability, point_stability
+from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_simulation_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters
-from lagesh.plotting import draw_time_history
+from lagesh.plotting.dynamics import draw_time_history
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
                        "a finite angle with |psi0| ≤ π/2", check=lambda v: check_run(v, 1.0))

@@ -1,13 +1,13 @@
 """Stable Region tab: stability maps over the V–e or V–Fz plane, or any two parameters.
 
-The map is computed by :func:`lagesh.analysis.maps.iter_stability_map` in a
+The map is computed by :func:`lagesh.analysis.stability.maps.iter_stability_map` in a
 worker thread (progress per chunk, cancellable between chunks), followed in
 the same task by its exact stability boundary
-(:func:`lagesh.analysis.boundary.map_boundary`); both are drawn with
+(:func:`lagesh.analysis.stability.boundary.map_boundary`); both are drawn with
 :func:`lagesh.plotting.draw_stability_map` and
 :func:`lagesh.plotting.draw_boundaries`. Clicking the map reports the
 stability of the nearest grid point, the critical values through it in words
-(:func:`lagesh.analysis.critical.describe_unstable_intervals`: for a clicked
+(:func:`lagesh.analysis.stability.critical.describe_unstable_intervals`: for a clicked
 e, the speeds at which that gear shimmies), and can send it to the Stability
 or controller tab.
 """
@@ -31,10 +31,15 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.boundary import StabilityBoundary, map_boundary
-from lagesh.analysis.critical import CriticalValues, critical_values, describe_unstable_intervals
-from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, iter_stability_map
-from lagesh.analysis.stability import PointStability, point_stability
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.boundary import StabilityBoundary, map_boundary
+from lagesh.analysis.stability.critical import (
+    CriticalValues,
+    critical_values,
+    describe_unstable_intervals,
+)
+from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
+from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
@@ -47,7 +52,7 @@ from lagesh.gui.tabs.axes import (
 )
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext, field_label
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters
-from lagesh.plotting import draw_boundaries, draw_stability_map
+from lagesh.plotting.maps import draw_boundaries, draw_stability_map
 
 
 @dataclass(frozen=True)

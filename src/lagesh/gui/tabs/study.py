@@ -2,7 +2,7 @@
 
 One stability map of the same x–y plane for every row value (and column
 value) of two further parameters, computed map by map off the GUI thread by
-:func:`lagesh.analysis.study.iter_parameter_study`. The result is shown as a
+:func:`lagesh.analysis.stability.study.iter_parameter_study`. The result is shown as a
 table — stable share of each map and its percent change from the row above
 — and as the grid of small maps behind it
 (:func:`lagesh.plotting.draw_study`).
@@ -25,14 +25,14 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.stability import METHODS
-from lagesh.analysis.study import (
+from lagesh.analysis.stability.study import (
     ParameterStudy,
     StudyAxis,
     check_study_request,
     iter_parameter_study,
     study_table,
 )
+from lagesh.analysis.stability.verdict import METHODS
 from lagesh.errors import LageshInputError
 from lagesh.export import write_table
 from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
@@ -46,7 +46,7 @@ from lagesh.gui.tabs.axes import (
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
 from lagesh.gui.tabs.stable_region import METHOD_LABELS
 from lagesh.models import MODEL_TITLES, SPECS
-from lagesh.plotting import draw_study
+from lagesh.plotting.maps import draw_study
 
 #: The thesis's table: stable share of the e–V plane as the yaw stiffness falls.
 DEFAULT_ROWS = ("k_psi", (100000.0, 75000.0, 50000.0, 25000.0))

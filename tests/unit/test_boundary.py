@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.boundary import map_boundary, stability_boundary
-from lagesh.analysis.critical import crossing_criteria
-from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
+from lagesh.analysis.stability.critical import crossing_criteria
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
 

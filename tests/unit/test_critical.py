@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.critical import (
+from lagesh.analysis.axes import parse_range
+from lagesh.analysis.stability.critical import (
     axis_roots,
     critical_values,
     crossing_criteria,
     describe_unstable_intervals,
-    parse_range,
 )
-from lagesh.analysis.routh import hurwitz_determinants, normalise
+from lagesh.analysis.stability.routh import hurwitz_determinants, normalise
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
 

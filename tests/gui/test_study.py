@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from PySide6.QtCore import Qt, QThreadPool
+from PySide6.QtCore import Qt
 
-from lagesh.analysis.maps import GridAxis
-from lagesh.analysis.study import StudyAxis, parameter_study, study_table
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.study import StudyAxis, parameter_study, study_table
+from lagesh.gui.worker import active_workers
 from lagesh.models import GearParameters
 from tests.gui.helpers import choose
 
@@ -141,5 +142,5 @@ def test_cancel_stops_the_study(qtbot, study, ui):
     with qtbot.waitSignal(study.runner.cancelled, timeout=5000):
         ui.click(study.progress.cancel_button)
     assert not study.runner.busy and study.progress.label.text() == "Ready"
-    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     assert shown == [] and study.result is None and not study.plot.has_plot

@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.routh import routh_hurwitz, routh_hurwitz_columns
+from lagesh.analysis.stability.routh import routh_hurwitz, routh_hurwitz_columns
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
 from lagesh.models.linear import characteristic_columns

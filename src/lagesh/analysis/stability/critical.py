@@ -17,7 +17,7 @@ crossing and is ignored.)
 brackets every sign change (and every dip of a criterion towards zero, so a
 close pair of crossings or a tangency is not missed), refines all brackets
 at once with a vectorised Illinois/bisection iteration (:func:`refine_brackets`,
-shared with :mod:`lagesh.analysis.boundary`), and then checks with Routh–
+shared with :mod:`lagesh.analysis.stability.boundary`), and then checks with Routh–
 Hurwitz on either side that each crossing really changes stability.
 """
 
@@ -30,7 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.routh import routh_hurwitz
+from lagesh.analysis.axes import check_sweep_range
+from lagesh.analysis.stability.routh import routh_hurwitz
 from lagesh.errors import LageshInputError
 from lagesh.models import (
     GearParameters,
@@ -264,31 +265,6 @@ class CriticalValues:
             "unstable_intervals": [list(iv) for iv in self.unstable_intervals],
             "fixed": self.fixed,
         }
-
-
-def check_sweep_range(name: str, lo: float, hi: float) -> None:
-    """Refuse an unknown parameter, a non-finite or empty range, or values it may not take."""
-    s = spec(name)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
-        raise LageshInputError(f"range of {name} must have finite MIN < MAX, got {lo:g}:{hi:g}")
-    if s.positive and lo <= 0:
-        raise LageshInputError(f"{name} range starts at {lo:g}; allowed: values > 0 ({s.unit})")
-
-
-def parse_range(text: str) -> tuple[str, float, float]:
-    """Parse ``NAME=MIN:MAX`` into a checked ``(name, lo, hi)``."""
-    name, sep, rng = text.partition("=")
-    parts = rng.split(":")
-    if not sep or len(parts) != 2:
-        raise LageshInputError(f"{text!r} is not NAME=MIN:MAX (e.g. V=1:200)")
-    name = name.strip()
-    spec(name)
-    try:
-        lo, hi = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise LageshInputError(f"{text!r}: MIN and MAX must be numbers (e.g. V=1:200)") from None
-    check_sweep_range(name, lo, hi)
-    return name, lo, hi
 
 
 def sample_points(lo: float, hi: float, n: int = SAMPLES) -> Array:

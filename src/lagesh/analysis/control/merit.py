@@ -26,14 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.control import (
-    CONTROLLER_KINDS,
+from lagesh.analysis.control.designs import (
     ControlledResponse,
-    ControllerSettings,
     controlled_response,
     design_controller,
 )
-from lagesh.analysis.simulation import Simulation
+from lagesh.analysis.control.settings import CONTROLLER_KINDS, ControllerSettings
+from lagesh.analysis.dynamics.simulation import Simulation
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters
 

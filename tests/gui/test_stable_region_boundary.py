@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from lagesh.analysis.boundary import map_boundary, stability_boundary
-from lagesh.analysis.critical import critical_values, describe_unstable_intervals
-from lagesh.analysis.maps import GridAxis, stability_map
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
+from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.gui.tabs.axes import default_range
 from lagesh.models import GearParameters
-from lagesh.plotting.beyond import KIND_COLORS
+from lagesh.plotting.maps import KIND_COLORS
 from tests.gui.helpers import choose
 
 

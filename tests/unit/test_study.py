@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.maps import GridAxis, stability_map
-from lagesh.analysis.study import StudyAxis, iter_parameter_study, parameter_study, study_table
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.stability.study import (
+    StudyAxis,
+    iter_parameter_study,
+    parameter_study,
+    study_table,
+)
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters
 

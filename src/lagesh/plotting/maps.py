@@ -1,7 +1,7 @@
-"""Plots of the beyond-the-thesis analyses: exact boundaries, studies, bifurcation diagrams.
+"""Maps: stable regions, their exact boundaries, and the parameter study's grid of small maps.
 
-Like :mod:`lagesh.plotting.thesis`, every function draws a core result onto
-Axes (or into a Figure) it is given and never touches pyplot.
+Every function draws a core result onto Axes (or into a Figure) it is given
+and never touches pyplot.
 """
 
 from __future__ import annotations
@@ -13,12 +13,13 @@ from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
-from lagesh.analysis.boundary import StabilityBoundary
-from lagesh.analysis.limit_cycle import Bifurcation, LimitCycle
-from lagesh.analysis.study import ParameterStudy
+from lagesh.analysis.stability.boundary import StabilityBoundary
+from lagesh.analysis.stability.maps import StabilityMap
+from lagesh.analysis.stability.study import ParameterStudy
 from lagesh.models import MODEL_TITLES, SPECS
-from lagesh.plotting.thesis import (
+from lagesh.plotting.figures import (
     METHOD_TITLES,
     STABLE_COLOR,
     UNSTABLE_COLOR,
@@ -26,14 +27,39 @@ from lagesh.plotting.thesis import (
     fixed_caption,
 )
 
+
+def draw_stability_map(ax: Axes, result: StabilityMap) -> None:
+    """Stable/unstable regions of ``result`` with legend, labels, share and caption."""
+    xs, ys = result.x_values, result.y_values
+    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR])
+    ax.pcolormesh(xs, ys, result.stable.astype(float), cmap=cmap, vmin=0, vmax=1,
+                  shading="nearest", rasterized=True)
+    ax.set_xlabel(axis_label(result.x.name))
+    ax.set_ylabel(axis_label(result.y.name))
+    ax.set_xlim(xs[0], xs[-1])
+    ax.set_ylim(ys[0], ys[-1])
+    ax.legend(
+        handles=[Patch(color=STABLE_COLOR, label="stable"),
+                 Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")],
+        loc="upper right", framealpha=0.9,
+    )
+    ax.set_title(
+        f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]}: "
+        f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
+        + fixed_caption(result.fixed),
+        fontsize=9,
+    )
+
+
 #: Curve colours by kind (dark, so they read on both map colours).
 KIND_COLORS = {"hopf": "#1B1B1B", "divergence": "#7B2CBF"}
+
+
 KIND_TITLES = {"hopf": "Hopf boundary (exact)", "divergence": "divergence boundary (exact)"}
+
+
 MODE_TITLES = {"hopf": "Hopf crossing of a further mode (already unstable)",
                "divergence": "divergence of a further root (already unstable)"}
-CYCLE_COLOR = "#1F77B4"
-UNSETTLED_COLOR = "#D62728"
-CRITICAL_COLOR = "0.35"
 
 
 def _merge_legend(ax: Axes, handles: list[Line2D], labels: list[str]) -> None:
@@ -140,83 +166,3 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
                         Line2D([], [], color=UNSTABLE_COLOR, lw=6, label="unstable (shimmy)")],
                loc="outside lower center", ncols=2, fontsize=8, frameon=False)
     return drawn
-
-
-def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
-    """Limit-cycle amplitude of ψ against the swept parameter.
-
-    Filled dots: settled limit cycles (joined); hollow dots on zero: the
-    motion decays to rest; red crosses: not settled by t_max (plotted at the
-    last window's amplitude, which is not a cycle amplitude); red triangles:
-    diverged. Dashed vertical lines: the linear model's exact stability
-    changes; shading: where the linear model is unstable.
-    """
-    v = result.values
-    status = result.status
-    for k, (lo, hi) in enumerate(result.critical.unstable_intervals):
-        ax.axvspan(lo, hi, color=UNSTABLE_COLOR, alpha=0.15, lw=0,
-                   label="linear model unstable" if k == 0 else None)
-    for k, c in enumerate(result.critical.crossings):
-        ax.axvline(c.value, color=CRITICAL_COLOR, ls="--", lw=1.0,
-                   label="linear stability change (exact)" if k == 0 else None)
-        text = f"{c.value:.4g}"
-        if c.kind == "hopf" and math.isfinite(c.frequency_hz):
-            text += f"\n{c.frequency_hz:.1f} Hz"
-        ax.annotate(text, (c.value, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
-                    textcoords="offset points", va="top", fontsize=7, color=CRITICAL_COLOR)
-    cyc = status == "limit cycle"
-    if np.any(cyc):
-        f = result.frequency_hz[cyc]
-        label = f"limit cycle ({np.nanmin(f):.1f}–{np.nanmax(f):.1f} Hz)"
-        ax.plot(v[cyc], result.amplitude[cyc], "o-", color=CYCLE_COLOR, ms=4, lw=1.2, label=label)
-    dec = status == "decayed"
-    if np.any(dec):
-        ax.plot(v[dec], np.zeros(int(dec.sum())), "o", mfc="none", mec=CYCLE_COLOR, ms=4,
-                label="decays to rest")
-    uns = status == "not settled"
-    if np.any(uns):
-        ax.plot(v[uns], result.last_amplitude[uns], "x", color=UNSETTLED_COLOR, ms=7, mew=1.5,
-                label=f"not settled after {result.rule.t_max:g} s (last amplitude)")
-    div = status == "diverged"
-    if np.any(div):
-        top = np.nanmax(np.where(cyc, result.amplitude, 0.0)) * 1.1 or 0.1
-        ax.plot(v[div], np.full(int(div.sum()), top), "^", color=UNSETTLED_COLOR, ms=6,
-                label="diverged (|ψ| > π/2)")
-    ax.set_xlim(result.sweep.lo, result.sweep.hi)
-    ax.set_ylim(bottom=-0.002)
-    ax.set_xlabel(axis_label(result.sweep.name))
-    ax.set_ylabel("limit-cycle amplitude of ψ (rad)")
-    sec = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
-    sec.set_ylabel("amplitude of ψ (°)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, framealpha=0.9)
-    ax.set_title(
-        f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
-        f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
-        + fixed_caption(result.fixed, 6),
-        fontsize=9,
-    )
-
-
-def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
-    """Two panels: ψ amplitude per window over the run, and ψ(t) over the last window."""
-    a1, a2 = fig.subplots(2, 1)
-    w = result.rule.window
-    t_mid = w * (np.arange(result.window_amplitudes.size) + 0.5)
-    a1.plot(t_mid, result.window_amplitudes, "o-", ms=3, lw=1.0, color=CYCLE_COLOR,
-            label="ψ amplitude per window")
-    if result.status == "limit cycle":
-        a1.axhline(result.amplitude, color=CRITICAL_COLOR, ls="--", lw=0.8,
-                   label=f"limit cycle {result.amplitude:.4g} rad")
-    a1.set_xlabel("time t (s)")
-    a1.set_ylabel("amplitude of ψ (rad)")
-    a1.grid(True, alpha=0.3)
-    a1.legend(loc="upper right", fontsize=8)
-    a1.set_title(f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
-                 f"{result.describe()}", fontsize=9)
-    a2.plot(result.t_last, result.psi_last, lw=0.9, color=CYCLE_COLOR)
-    a2.set_xlabel("time t (s)")
-    a2.set_ylabel("yaw angle ψ (rad)")
-    a2.grid(True, alpha=0.3)
-    a2.set_title(f"last window ({result.t_last[0]:.2f}–{result.t_last[-1]:.2f} s)", fontsize=9)
-    return [a1, a2]

@@ -1,45 +1,31 @@
-"""Controller commands beyond the thesis: place, pid, compare, and ``map --controller``.
+"""Control commands: lqr, place, pid, compare, and ``map --controller`` (the envelope).
 
-Shared with ``lagesh lqr`` (in :mod:`lagesh.cli.commands`): the actuator
-options (``--moment-limit``, ``--rate-limit``, ``--nonlinear``) and the
-report of a design (text, ``--json``, ``--png``).
+Shared by all of them: the actuator options (``--moment-limit``,
+``--rate-limit``, ``--nonlinear``) and the report of a design (text,
+``--json``, ``--png``). The design machinery (scipy, python-control) is
+imported when a command runs, not when the parser is built.
 """
 
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from lagesh.analysis.control import (
+from lagesh.analysis.control.settings import (
     CONTROLLER_KINDS,
     DEFAULT_PID,
     DEFAULT_PLACE_DAMPING,
     DEFAULT_Q,
     DEFAULT_R,
-    ControlledResponse,
-    ControllerDesign,
-    ControllerSettings,
-    controlled_response,
-    design_pid,
-    design_place,
-    parse_poles,
-)
-from lagesh.analysis.controllers import FiguresOfMerit, compare_controllers, figures_of_merit
-from lagesh.analysis.envelope import (
     ENVELOPE_KINDS,
     MAX_SCHEDULED_POINTS,
-    REGION_LABELS,
-    EnvelopeMap,
-    envelope_map,
-    scheduled_map,
+    ControllerSettings,
 )
-from lagesh.analysis.maps import GridAxis
 from lagesh.cli.common import (
     add_json,
     add_model,
     add_parameters,
+    add_run_options,
     complex_pairs,
     emit_json,
     finite_or_none,
@@ -47,24 +33,21 @@ from lagesh.cli.common import (
     format_poles,
     parameters_from,
 )
-from lagesh.export import write_table
-from lagesh.plotting import (
-    draw_comparison_figure,
-    draw_controller_figure,
-    draw_envelope,
-    merit_rows,
-    new_figure,
-    save_figure,
-)
+from lagesh.errors import LageshInputError
+
+if TYPE_CHECKING:
+    from lagesh.analysis.control.designs import ControlledResponse, ControllerDesign
+    from lagesh.analysis.control.merit import FiguresOfMerit
+
+#: The options of each controller type, as argparse destinations and as typed.
+CONTROLLER_OPTIONS: dict[str, dict[str, str]] = {
+    "lqr": {"q": "--q", "r": "--r"},
+    "place": {"poles": "--poles"},
+    "pid": {"kp": "--kp", "ki": "--ki", "kd": "--kd", "tf": "--tf"},
+}
+CONTROLLER_OPTIONS["scheduled-lqr"] = CONTROLLER_OPTIONS["lqr"]
 
 # --- options ----------------------------------------------------------------------
-
-
-def add_run_options(p: argparse.ArgumentParser, t_end: float = 1.0) -> None:
-    p.add_argument("--psi0", type=float, default=0.1, metavar="RAD",
-                   help="initial yaw angle in rad (default 0.1)")
-    p.add_argument("--t-end", type=float, default=t_end, metavar="S",
-                   help=f"run time in s (default {t_end:g})")
 
 
 def add_actuator_options(p: argparse.ArgumentParser) -> None:
@@ -82,7 +65,7 @@ def add_lqr_weights(p: argparse.ArgumentParser) -> None:
     p.add_argument("--q", metavar="D1,D2,...",
                    help="LQR Q diagonal (default " + "; ".join(
                        f"{m}: {','.join(f'{v:g}' for v in q)}" for m, q in DEFAULT_Q.items()) + ")")
-    p.add_argument("--r", type=float, default=DEFAULT_R, metavar="R",
+    p.add_argument("--r", type=float, default=None, metavar="R",
                    help=f"LQR input weight R (default {DEFAULT_R:g})")
 
 
@@ -95,13 +78,13 @@ def add_place_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_pid_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--kp", type=float, default=DEFAULT_PID["kp"], metavar="KP",
+    p.add_argument("--kp", type=float, default=None, metavar="KP",
                    help=f"proportional gain in Nm/rad (default {DEFAULT_PID['kp']:g})")
-    p.add_argument("--ki", type=float, default=DEFAULT_PID["ki"], metavar="KI",
+    p.add_argument("--ki", type=float, default=None, metavar="KI",
                    help=f"integral gain in Nm/(rad s) (default {DEFAULT_PID['ki']:g})")
-    p.add_argument("--kd", type=float, default=DEFAULT_PID["kd"], metavar="KD",
+    p.add_argument("--kd", type=float, default=None, metavar="KD",
                    help=f"derivative gain in Nm s/rad (default {DEFAULT_PID['kd']:g})")
-    p.add_argument("--tf", type=float, default=DEFAULT_PID["tf"], metavar="S",
+    p.add_argument("--tf", type=float, default=None, metavar="S",
                    help=f"derivative filter time constant in s (default {DEFAULT_PID['tf']:g})")
 
 
@@ -116,22 +99,41 @@ def add_envelope_options(p: argparse.ArgumentParser) -> None:
     add_pid_options(p)
 
 
+def check_controller_options(args: argparse.Namespace) -> None:
+    """Refuse controller options that the chosen ``--controller`` (or none) would ignore."""
+    kind = getattr(args, "controller", None)
+    used = CONTROLLER_OPTIONS.get(kind, {}) if kind else {}
+    given = [flag for options in CONTROLLER_OPTIONS.values() for dest, flag in options.items()
+             if getattr(args, dest, None) is not None and dest not in used]
+    if not given:
+        return
+    given = list(dict.fromkeys(given))
+    if kind is None:
+        raise LageshInputError(
+            f"{', '.join(given)} set a controller, but no --controller is chosen; add "
+            f"--controller {'|'.join(ENVELOPE_KINDS)} to map the closed loop, or drop them")
+    allowed = ", ".join(used.values())
+    raise LageshInputError(f"{', '.join(given)} do not apply to --controller {kind}; "
+                           f"allowed for it: {allowed}")
+
+
 def settings_from(args: argparse.Namespace, kind: str) -> ControllerSettings:
     """The controller settings the options ask for (``kind`` "scheduled-lqr" → lqr)."""
+    from lagesh.analysis.control.designs import parse_poles
+
     q = tuple(float_list(args.q, "--q")) if getattr(args, "q", None) else None
     poles = parse_poles(args.poles) if getattr(args, "poles", None) else None
-    return ControllerSettings(
-        kind="lqr" if kind == "scheduled-lqr" else kind,
-        q=q, r=getattr(args, "r", None), poles=poles,
-        kp=getattr(args, "kp", DEFAULT_PID["kp"]), ki=getattr(args, "ki", DEFAULT_PID["ki"]),
-        kd=getattr(args, "kd", DEFAULT_PID["kd"]), tf=getattr(args, "tf", DEFAULT_PID["tf"]),
-    )
+    pid = {k: getattr(args, k) for k in ("kp", "ki", "kd", "tf") if getattr(args, k, None) is not None}
+    return ControllerSettings(kind="lqr" if kind == "scheduled-lqr" else kind,
+                              q=q, r=getattr(args, "r", None), poles=poles, **pid)
 
 
 # --- one design -------------------------------------------------------------------
 
 
 def response_from(args: argparse.Namespace, design: ControllerDesign) -> ControlledResponse:
+    from lagesh.analysis.control.designs import controlled_response
+
     return controlled_response(design, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear,
                                moment_limit=args.moment_limit, rate_limit=args.rate_limit)
 
@@ -155,7 +157,7 @@ def design_document(design: ControllerDesign, resp: ControlledResponse,
         "open_loop_stable": design.open_loop_stable,
         "closed_loop_stable": design.closed_loop_stable,
         "peak_moment": resp.peak_moment, "peak_time": resp.peak_time,
-        "commanded_peak_moment": float(np.max(np.abs(resp.commanded_moment))),
+        "commanded_peak_moment": float(abs(resp.commanded_moment).max()),
         "moment_limit": resp.actuator.moment_limit, "limit_reached": resp.limit_reached,
         "rate_limit": resp.actuator.rate_limit, "rate_limit_reached": resp.rate_limit_reached,
         "peak_rate": resp.peak_rate,
@@ -190,9 +192,14 @@ def _pole_text(re: float, im: float) -> str:
 
 def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
     """Simulate ``design`` with the run/actuator options; print text or JSON, save --png."""
+    from lagesh.analysis.control.merit import figures_of_merit
+
     resp = response_from(args, design)
     merit = figures_of_merit(resp)
     if args.png:
+        from lagesh.plotting.control import draw_controller_figure
+        from lagesh.plotting.figures import new_figure, save_figure
+
         fig = new_figure(8, 11)
         draw_controller_figure(fig, resp, merit)
         save_figure(fig, args.png)
@@ -225,28 +232,45 @@ def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
     return 0
 
 
+def lqr_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.control.designs import design_lqr
+
+    params = parameters_from(args)
+    q = float_list(args.q, "--q") if args.q else None
+    return report_design(args, design_lqr(args.model, params, q, args.r))
+
+
 def place_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.control.designs import design_place, parse_poles
+
     params = parameters_from(args)
     poles = parse_poles(args.poles) if args.poles else None
     return report_design(args, design_place(args.model, params, poles))
 
 
 def pid_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.control.designs import design_pid
+
     params = parameters_from(args)
-    return report_design(args, design_pid(args.model, params, kp=args.kp, ki=args.ki,
-                                          kd=args.kd, tf=args.tf))
+    gains = {k: getattr(args, k) for k in ("kp", "ki", "kd", "tf") if getattr(args, k) is not None}
+    return report_design(args, design_pid(args.model, params, **gains))
 
 
 # --- comparison -------------------------------------------------------------------
 
 
 def compare_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.control.merit import compare_controllers
+
     params = parameters_from(args)
     settings = [settings_from(args, k) for k in CONTROLLER_KINDS]
     cmp = compare_controllers(args.model, params, settings, psi0=args.psi0, t_end=args.t_end,
                               nonlinear=args.nonlinear, moment_limit=args.moment_limit,
                               rate_limit=args.rate_limit)
     if args.png:
+        from lagesh.plotting.control import draw_comparison_figure
+        from lagesh.plotting.figures import new_figure, save_figure
+
         fig = new_figure(8, 11)
         draw_comparison_figure(fig, cmp)
         save_figure(fig, args.png)
@@ -259,6 +283,8 @@ def compare_command(args: argparse.Namespace) -> int:
             "controllers": cmp.table(),
         })
         return 0
+    from lagesh.plotting.control import merit_rows
+
     header, rows = merit_rows(cmp)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     print(f"{cmp.model}: open loop "
@@ -277,6 +303,12 @@ def compare_command(args: argparse.Namespace) -> int:
 
 def envelope_map_command(args: argparse.Namespace) -> int:
     """``lagesh map ... --controller KIND``: closed-loop stability over the plane."""
+    import numpy as np
+
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.control.envelope import REGION_LABELS, envelope_map, scheduled_map
+    from lagesh.export import write_envelope_csv
+
     params = parameters_from(args)
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
     kind = args.controller
@@ -288,6 +320,9 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     if args.csv:
         write_envelope_csv(args.csv, result)
     if args.png:
+        from lagesh.plotting.control import draw_envelope
+        from lagesh.plotting.figures import new_figure, save_figure
+
         fig = new_figure(8, 6.5)
         draw_envelope(fig.add_subplot(), result)
         save_figure(fig, args.png)
@@ -323,18 +358,20 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_envelope_csv(path: str, result: EnvelopeMap) -> None:
-    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region."""
-    X, Y = np.meshgrid(result.x.values, result.y.values)
-    write_table(path, [result.x.name, result.y.name, "open_loop_stable", "closed_loop_stable", "region"],
-                [X.ravel(), Y.ravel(), result.open_loop.stable.ravel().astype(int),
-                 result.closed_loop.stable.ravel().astype(int), result.regions.ravel().astype(int)])
-
-
 # --- registration -----------------------------------------------------------------
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("lqr", help="LQR shimmy controller: gain, poles, response, moment")
+    add_model(p)
+    add_lqr_weights(p)
+    add_run_options(p)
+    add_actuator_options(p)
+    add_parameters(p)
+    p.add_argument("--png", metavar="FILE", help="save response, poles and moment in one figure")
+    add_json(p)
+    p.set_defaults(func=lqr_command)
+
     p = sub.add_parser("place", help="pole-placement shimmy controller: gain, poles, response, moment",
                        description="State feedback placing the closed-loop poles (python-control "
                                    "place). Reports the gain and the achieved poles.")

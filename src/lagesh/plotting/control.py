@@ -1,7 +1,7 @@
-"""Plots of the controller work beyond the thesis: envelope, actuator limits, comparison.
+"""Control: a controller's response, poles and moment, actuator limits, comparison, envelope.
 
-Like :mod:`lagesh.plotting.thesis`, every function draws a core result on
-Axes (or into a Figure) it is given and never touches pyplot.
+Every function draws a core result onto Axes (or into a Figure) it is given
+and never touches pyplot.
 """
 
 from __future__ import annotations
@@ -13,9 +13,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from lagesh.analysis.control import ControlledResponse
-from lagesh.analysis.controllers import ControllerComparison, FiguresOfMerit
-from lagesh.analysis.envelope import (
+from lagesh.analysis.control.designs import ControlledResponse, ControllerDesign
+from lagesh.analysis.control.envelope import (
     DESTABILISED,
     REGION_LABELS,
     STABILISED,
@@ -23,17 +22,74 @@ from lagesh.analysis.envelope import (
     UNSTABLE_BOTH,
     EnvelopeMap,
 )
+from lagesh.analysis.control.merit import ControllerComparison, FiguresOfMerit
 from lagesh.models import MODEL_TITLES
-from lagesh.plotting.thesis import (
+from lagesh.plotting.figures import (
     CLOSED_COLOR,
     METHOD_TITLES,
     OPEN_COLOR,
     STATE_LABELS,
     axis_label,
-    draw_controlled_response,
-    draw_poles,
     fixed_caption,
 )
+
+
+def controller_name(design: ControllerDesign) -> str:
+    """"LQR", "pole placement", "PID" (the design's label)."""
+    return str(getattr(design, "label", design.kind.upper()))
+
+
+def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
+    """ψ(t) without and with the controller on one axis."""
+    ol, cl = resp.open_loop, resp.closed_loop
+    ax.plot(ol.t, ol.state("psi"), color=OPEN_COLOR, lw=0.9, label="without controller")
+    ax.plot(cl.t, cl.state("psi"), color=CLOSED_COLOR, lw=1.4, label="with controller")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(STATE_LABELS["psi"])
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right")
+    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
+                 fontsize=10)
+
+
+def draw_poles(ax: Axes, design: ControllerDesign) -> None:
+    """Open- (×) and closed-loop (○) poles on the complex plane."""
+    ol, cl = design.open_loop_poles, design.closed_loop_poles
+    ax.axvline(0.0, color="0.4", lw=0.8)
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.scatter(ol.real, ol.imag, marker="x", s=60, color=OPEN_COLOR, label="open loop", zorder=3)
+    ax.scatter(cl.real, cl.imag, marker="o", s=50, facecolors="none", edgecolors=CLOSED_COLOR,
+               linewidths=1.5, label="closed loop", zorder=3)
+    ax.set_xlabel("real part (1/s)")
+    ax.set_ylabel("imaginary part (rad/s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    verdict = "stable" if design.closed_loop_stable else "UNSTABLE"
+    ax.set_title(f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
+                 f"(closed loop {verdict})", fontsize=10)
+
+
+def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) -> None:
+    """Actuator moment M(t) with its peak marked (and ±limit if given)."""
+    t, m = resp.closed_loop.t, resp.moment
+    if limit is None:
+        limit = resp.actuator.moment_limit
+    ax.plot(t, m, color=CLOSED_COLOR, lw=1.0, label="actuator moment")
+    k = resp.peak_index
+    ax.plot(t[k], m[k], "o", color=OPEN_COLOR, label=f"peak |M| = {resp.peak_moment:.0f} Nm")
+    ax.annotate(f"{resp.peak_moment:.0f} Nm at {t[k]*1000:.1f} ms", (t[k], m[k]),
+                xytext=(12, -4), textcoords="offset points", fontsize=9)
+    if limit is not None:
+        for sgn in (1, -1):
+            ax.axhline(sgn * limit, color="0.3", ls="--", lw=0.8,
+                       label=f"limit ±{limit:.0f} Nm" if sgn > 0 else None)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("moment M (Nm)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right")
+    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
+                 fontsize=10)
+
 
 #: Region colours (index = region code); blue/green/purple/orange stay
 #: distinguishable for the common colour-vision deficiencies.

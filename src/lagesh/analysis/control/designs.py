@@ -2,7 +2,7 @@
 
 Every controller is a linear feedback law on the plant state x and (for
 dynamic controllers) its own state z, the commanded actuator moment being
-M = −gain·[x; z] (see :class:`~lagesh.analysis.simulation.LinearFeedback`):
+M = −gain·[x; z] (see :class:`~lagesh.analysis.dynamics.simulation.LinearFeedback`):
 
 * **LQR** (:func:`design_lqr`) — state feedback minimising ∫ xᵀQx + R·M² dt,
   through python-control with the Riccati solver pinned to scipy
@@ -28,42 +28,25 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
-from typing import Literal
 
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.simulation import Actuator, LinearFeedback, Simulation, simulate
-from lagesh.analysis.stability import marginal_band
+from lagesh.analysis.control.settings import (
+    CONTROLLER_LABELS,
+    DEFAULT_PID,
+    DEFAULT_PLACE_DAMPING,
+    DEFAULT_Q,
+    DEFAULT_R,
+    PID_STATE_NAMES,
+    ControllerSettings,
+)
+from lagesh.analysis.dynamics.simulation import Actuator, LinearFeedback, Simulation, simulate
+from lagesh.analysis.stability.verdict import marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
-
-ControllerKind = Literal["lqr", "place", "pid"]
-CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("lqr", "place", "pid")
-CONTROLLER_LABELS: dict[str, str] = {"lqr": "LQR", "place": "pole placement", "pid": "PID"}
-
-#: The thesis's weights (DESIGN.md §5).
-DEFAULT_Q: dict[str, tuple[float, ...]] = {
-    "1dof": (100.0, 300.0, 100.0),
-    "2dof": (100.0, 300.0, 100.0, 100.0, 100.0),
-}
-DEFAULT_R = 0.025
-#: The actuator moment the thesis judges available on the market (Nm).
-MARKET_MOMENT = 3500.0
-
-#: PID defaults: kp (Nm/rad), ki (Nm/(rad s)), kd (Nm s/rad), tf (s). The
-#: derivative term is what damps shimmy (kd ≈ 50 Nm s/rad adds roughly
-#: kd/(2·Iz) = 25 1/s of decay to the ≈ 56 Hz mode); kp stiffens the gear a
-#: little and ki removes a steady yaw offset slowly. They stabilise the
-#: thesis's unstable point (1-DOF, e = 0.1325 m, V = 120 m/s) and its 2-DOF
-#: counterpart with a peak moment well under 3500 Nm for ψ0 = 0.1 rad.
-DEFAULT_PID: dict[str, float] = {"kp": 2000.0, "ki": 1000.0, "kd": 50.0, "tf": 1e-3}
-#: Default pole placement: every open-loop mode damped less than this is
-#: moved to this damping ratio at its own natural frequency.
-DEFAULT_PLACE_DAMPING = 0.15
-PID_STATE_NAMES = ("int_psi", "psi_f")
 
 #: A mode counts as uncontrollable when the PBH matrix [A − λI, B] (B scaled
 #: to ‖A‖) has a smallest singular value below this fraction of ‖A‖.
@@ -108,7 +91,7 @@ class ControllerDesign:
 
     @property
     def feedback(self) -> LinearFeedback:
-        """The feedback law, as :func:`~lagesh.analysis.simulation.simulate` takes it."""
+        """The feedback law, as :func:`~lagesh.analysis.dynamics.simulation.simulate` takes it."""
         n = self.n_plant
         if self.controller_b is None:
             return LinearFeedback.state_feedback(self.gain)
@@ -151,28 +134,7 @@ class ControllerDesign:
         return bool(np.all(p.real < -marginal_band(p)))
 
 
-#: The name the thesis-only core used; every design is a ControllerDesign now.
-StateFeedbackDesign = ControllerDesign
 
-
-@dataclass(frozen=True)
-class ControllerSettings:
-    """Which controller to design and its inputs (``None``: the defaults).
-
-    One object for the GUI's selector, the CLI and the envelope map.
-    """
-
-    kind: str = "lqr"
-    q: tuple[float, ...] | None = None  #: LQR Q diagonal
-    r: float | None = None  #: LQR input weight
-    poles: tuple[complex, ...] | None = None  #: pole placement (default: damp weak modes)
-    kp: float = DEFAULT_PID["kp"]  #: Nm/rad
-    ki: float = DEFAULT_PID["ki"]  #: Nm/(rad s)
-    kd: float = DEFAULT_PID["kd"]  #: Nm s/rad
-    tf: float = DEFAULT_PID["tf"]  #: s, derivative filter time constant
-
-    def __post_init__(self) -> None:
-        check_kind(self.kind)
 
 
 
@@ -183,11 +145,6 @@ def _control() -> ModuleType:
 
     return control
 
-def check_kind(kind: str) -> str:
-    """Return ``kind`` if it is a controller type, else raise with the allowed list."""
-    if kind not in CONTROLLER_KINDS:
-        raise LageshInputError(f"unknown controller {kind!r}; allowed: {', '.join(CONTROLLER_KINDS)}")
-    return kind
 
 
 def design_controller(model: str, params: GearParameters,
@@ -209,8 +166,6 @@ def sort_poles(p: ArrayLike) -> NDArray[np.complex128]:
     p = np.asarray(p, dtype=complex)
     return p[np.lexsort((-p.imag, -p.real))]
 
-
-_sorted = sort_poles  # the old private name
 
 
 def _point(model: str, params: GearParameters) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -7,16 +7,11 @@ import pickle
 import numpy as np
 import pytest
 
-from lagesh.analysis.critical import critical_values
-from lagesh.analysis.limit_cycle import (
-    SettleRule,
-    bifurcation,
-    iter_bifurcation,
-    judge,
-    limit_cycle,
-)
-from lagesh.analysis.maps import GridAxis
-from lagesh.analysis.stability import point_stability
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.limit_cycle import bifurcation, iter_bifurcation, limit_cycle
+from lagesh.analysis.dynamics.settling import SettleRule, judge
+from lagesh.analysis.stability.critical import critical_values
+from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters
 from lagesh.models.nonlinear import nonlinear_rhs, scalar_rhs

@@ -21,7 +21,7 @@ point (gain scheduling). That needs one Riccati solution per point, so its
 grid is capped at :data:`MAX_SCHEDULED_POINTS`.
 
 Both are progress generators (yield the fraction done, return the result),
-like :func:`lagesh.analysis.maps.iter_stability_map`.
+like :func:`lagesh.analysis.stability.maps.iter_stability_map`.
 """
 
 from __future__ import annotations
@@ -32,18 +32,24 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.control import (
-    CONTROLLER_LABELS,
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.control.designs import (
     ControllerDesign,
-    ControllerSettings,
     check_weights,
     design_controller,
     lqr_gain,
 )
-from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request, run
-from lagesh.analysis.routh import routh_hurwitz
-from lagesh.analysis.simulation import LinearFeedback
-from lagesh.analysis.stability import check_method, grid_stability, marginal_band
+from lagesh.analysis.control.settings import (
+    CONTROLLER_LABELS,
+    ENVELOPE_KINDS,
+    MAX_SCHEDULED_POINTS,
+    ControllerSettings,
+)
+from lagesh.analysis.dynamics.simulation import LinearFeedback
+from lagesh.analysis.progress import run
+from lagesh.analysis.stability.maps import StabilityMap, check_map_request
+from lagesh.analysis.stability.routh import routh_hurwitz
+from lagesh.analysis.stability.verdict import check_method, grid_stability, marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, check_model, check_used_by, spec, state_matrices
 
@@ -51,8 +57,6 @@ from lagesh.models import GearParameters, check_model, check_used_by, spec, stat
 CHUNK_POINTS = {"routh": 1 << 16, "eigen": 1 << 14}
 #: Largest fixed-gain envelope grid (closed-loop matrices are built per chunk).
 MAX_ENVELOPE_POINTS = 4_000_000
-#: Largest gain-scheduled grid: one Riccati solution (≈ 1 ms) per point.
-MAX_SCHEDULED_POINTS = 40_000
 #: Osborne balancing sweeps before Faddeev–LeVerrier.
 BALANCE_SWEEPS = 2
 
@@ -64,7 +68,6 @@ REGION_LABELS: dict[int, str] = {
     DESTABILISED: "destabilised by the controller",
     UNSTABLE_BOTH: "unstable with the controller (shimmy either way)",
 }
-ENVELOPE_KINDS = ("lqr", "place", "pid", "scheduled-lqr")
 
 
 @dataclass(frozen=True)

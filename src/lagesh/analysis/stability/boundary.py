@@ -2,7 +2,7 @@
 
 A pixel map shows the stable region only to its grid's resolution. Here the
 boundary itself is computed from the characteristic polynomial's exact
-criteria (see :mod:`lagesh.analysis.critical`): **Hopf** curves, where a
+criteria (see :mod:`lagesh.analysis.stability.critical`): **Hopf** curves, where a
 complex pair crosses the imaginary axis (Δ_{n−1} = 0 with ω² > 0), and
 **divergence** curves, where a real root crosses zero (c_n = 0).
 
@@ -30,8 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.critical import KINDS, crossing_criteria, refine_brackets, unstable_count
-from lagesh.analysis.maps import GridAxis, StabilityMap, check_map_request
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.critical import (
+    KINDS,
+    crossing_criteria,
+    refine_brackets,
+    unstable_count,
+)
+from lagesh.analysis.stability.maps import StabilityMap, check_map_request
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, check_model, check_used_by, spec
 

@@ -2,19 +2,16 @@
 
 import numpy as np
 
-from lagesh.analysis.boundary import map_boundary
-from lagesh.analysis.limit_cycle import SettleRule, bifurcation, limit_cycle
-from lagesh.analysis.maps import GridAxis, stability_map
-from lagesh.analysis.study import StudyAxis, parameter_study
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.limit_cycle import bifurcation, limit_cycle
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.stability.boundary import map_boundary
+from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.stability.study import StudyAxis, parameter_study
 from lagesh.models import GearParameters
-from lagesh.plotting import (
-    draw_bifurcation,
-    draw_boundaries,
-    draw_limit_cycle,
-    draw_stability_map,
-    draw_study,
-    new_figure,
-)
+from lagesh.plotting.dynamics import draw_bifurcation, draw_limit_cycle
+from lagesh.plotting.figures import new_figure
+from lagesh.plotting.maps import draw_boundaries, draw_stability_map, draw_study
 
 
 def legend_texts(ax):

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.critical import critical_values
-from lagesh.analysis.limit_cycle import SettleRule, limit_cycle
+from lagesh.analysis.dynamics.limit_cycle import limit_cycle
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.stability.critical import critical_values
 from lagesh.gui.tabs.stability import limit_cycle_text
 from lagesh.models import GearParameters
 

@@ -21,15 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.maps import (
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.progress import run
+from lagesh.analysis.stability.maps import (
     MAX_MAP_POINTS,
-    GridAxis,
     StabilityMap,
     check_map_request,
     iter_stability_map,
-    run,
 )
-from lagesh.analysis.stability import check_method
+from lagesh.analysis.stability.verdict import check_method
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, check_model, check_used_by, spec
 

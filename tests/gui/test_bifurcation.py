@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QThreadPool
 
-from lagesh.analysis import limit_cycle as core
-from lagesh.analysis.limit_cycle import SettleRule, bifurcation
-from lagesh.analysis.maps import GridAxis
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics import limit_cycle as core
+from lagesh.analysis.dynamics.limit_cycle import bifurcation
+from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.gui.tabs import bifurcation as tab_module
+from lagesh.gui.worker import active_workers
 from lagesh.models import GearParameters
 from tests.gui.helpers import choose
 
@@ -124,7 +125,7 @@ def test_cancel_stops_the_sweep(qtbot, bif, ui, monkeypatch, workers):
     assert not bif.runner.busy and bif.progress.label.text() == "Ready"
     # The sweep generator is closed (which cancels queued points), not left to the collector.
     qtbot.waitUntil(lambda: rec.closed, timeout=60_000)
-    qtbot.waitUntil(lambda: QThreadPool.globalInstance().activeThreadCount() == 0, timeout=30_000)
+    qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     if workers == 1:  # in-process: the points not yet started never ran
         assert rec.points < 12
     assert shown == [] and bif.result is None and not bif.plot.has_plot

@@ -26,7 +26,7 @@ branch) is found rather than missed. Start small (e.g. 0.005 rad) to see
 only the branch reached from near rest.
 
 The integration is solve_ivp's DOP853 with the tolerances of
-:mod:`lagesh.analysis.simulation` (RTOL, ATOL, MAX_STEP). The right-hand
+:mod:`lagesh.analysis.dynamics.simulation` (RTOL, ATOL, MAX_STEP). The right-hand
 side is a float-only transcription of :mod:`lagesh.models.nonlinear`
 (checked against it by the tests), about 4× cheaper per evaluation; that is
 what makes a 50-point sweep fit in a minute.
@@ -49,49 +49,27 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import NDArray
 
-from lagesh.analysis.critical import CriticalValues, critical_values
-from lagesh.analysis.maps import GridAxis, run
-from lagesh.analysis.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
-from lagesh.analysis.stability import point_stability
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.settling import (
+    STATUSES,
+    SettleRule,
+    cycle_frequency,
+    judge,
+    peak_amplitude,
+)
+from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
+from lagesh.analysis.progress import run
+from lagesh.analysis.stability.critical import CriticalValues, critical_values
+from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, check_used_by
 from lagesh.models.nonlinear import scalar_rhs
 
 Array = NDArray[np.float64]
-STATUSES = ("limit cycle", "decayed", "not settled", "diverged")
 #: Most points one bifurcation sweep may have.
 MAX_SWEEP_POINTS = 2000
 
 
-@dataclass(frozen=True)
-class SettleRule:
-    """How long to simulate and when to call the motion settled."""
-
-    psi0: float = 0.1  #: initial yaw angle, rad (all other states 0)
-    window: float = 0.25  #: s, amplitude-comparison window (~14 shimmy periods)
-    t_min: float = 1.0  #: s, simulated before any verdict (initial transient)
-    t_max: float = 30.0  #: s, give up ("not settled") after this
-    tolerance: float = 5e-3  #: relative amplitude change per window, and still to come
-    decay_amplitude: float = 1e-5  #: rad, below this the motion has decayed
-
-    def __post_init__(self) -> None:
-        checks = [
-            (math.isfinite(self.psi0) and 0 < abs(self.psi0) <= math.pi / 4,
-             f"psi0 = {self.psi0:g} rad; allowed: 0 < |psi0| ≤ π/4"),
-            (math.isfinite(self.window) and 0.02 <= self.window <= 10,
-             f"window = {self.window:g} s; allowed: 0.02 … 10 s"),
-            (math.isfinite(self.t_max) and 3 * self.window <= self.t_max <= 600,
-             f"t_max = {self.t_max:g} s; allowed: 3 windows … 600 s"),
-            (math.isfinite(self.t_min) and 0 <= self.t_min < self.t_max,
-             f"t_min = {self.t_min:g} s; allowed: 0 ≤ t_min < t_max"),
-            (math.isfinite(self.tolerance) and 0 < self.tolerance < 0.5,
-             f"tolerance = {self.tolerance:g}; allowed: 0 < tolerance < 0.5"),
-            (math.isfinite(self.decay_amplitude) and self.decay_amplitude > 0,
-             f"decay amplitude = {self.decay_amplitude:g} rad; allowed: > 0"),
-        ]
-        for ok, message in checks:
-            if not ok:
-                raise LageshInputError(message)
 
 
 @dataclass(frozen=True)
@@ -139,54 +117,10 @@ class LimitCycle:
                 "linear_max_real": self.linear_max_real}
 
 
-def peak_amplitude(psi: Array) -> float:
-    """Half the peak-to-peak of ψ, with each extreme refined by a parabola through 3 samples."""
-    if psi.size < 3:
-        return float(np.max(np.abs(psi))) if psi.size else 0.0
-    d = np.diff(psi)
-    i = np.nonzero(d[:-1] * d[1:] < 0)[0] + 1  # interior extremes
-    if i.size == 0:
-        return float(np.max(np.abs(psi)))
-    y0, y1, y2 = psi[i - 1], psi[i], psi[i + 1]
-    den = y0 - 2 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ext = np.where(den != 0, y1 - 0.125 * (y2 - y0) ** 2 / den, y1)
-    return float(0.5 * (max(ext.max(), psi.max()) - min(ext.min(), psi.min())))
 
 
-def cycle_frequency(t: Array, psi: Array) -> float:
-    """Frequency (Hz) from the upward zero crossings of ψ − mean(ψ) (nan if < 2)."""
-    x = psi - 0.5 * (psi.max() + psi.min())
-    i = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
-    if i.size < 2:
-        return math.nan
-    tc = t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
-    return float((tc.size - 1) / (tc[-1] - tc[0]))
 
 
-def judge(amps: Array, rule: SettleRule, linear_rate: float, linear_stable: bool) -> str | None:
-    """Verdict on the window amplitudes so far, or None to keep simulating."""
-    if amps[-1] < rule.decay_amplitude:
-        return "decayed"
-    if amps.size < 4:
-        return None
-    a1, a2, a3, a4 = amps[-4:]
-    d = np.array([a2 - a1, a3 - a2, a4 - a3])
-    rel = np.abs(d) / np.array([a2, a3, a4])
-    if linear_stable and np.all(d[1:] < 0):
-        rates = np.log(np.array([a3 / a2, a4 / a3])) / rule.window
-        if np.all(np.abs(rates - linear_rate) <= 0.1 * abs(linear_rate)):
-            return "decayed"
-    if np.any(rel > rule.tolerance):
-        return None
-    if d[1] * d[2] > 0 and abs(d[2]) >= abs(d[1]) and rel[2] > 1e-6:
-        return None  # the change is not shrinking: a slow drift, not a cycle
-    if d[1] * d[2] > 0:
-        q = d[2] / d[1]
-        remaining = abs(d[2]) * q / (1 - q) if q < 1 else abs(d[2])
-    else:
-        remaining = abs(d[2])  # changes alternate: measurement-level jitter
-    return "limit cycle" if remaining <= rule.tolerance * a4 else None
 
 
 def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = None) -> LimitCycle:

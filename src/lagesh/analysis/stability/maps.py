@@ -11,16 +11,15 @@ from __future__ import annotations
 
 from collections.abc import Generator
 from dataclasses import dataclass, field
-from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.stability import check_method, grid_stability
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.progress import run
+from lagesh.analysis.stability.verdict import check_method, grid_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, check_model, check_used_by, spec
-
-T = TypeVar("T")
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000
@@ -29,53 +28,6 @@ MAX_MAP_POINTS = 25_000_000
 #: which makes it ≈ 2× faster than one chunk of a million. The eigenvalue path
 #: needs ≈ 1 KiB per point (bounding its working memory to ≈ 100 MB).
 CHUNK_POINTS = {"routh": 1 << 15, "eigen": 1 << 17}
-
-
-@dataclass(frozen=True)
-class GridAxis:
-    """A parameter swept over ``n`` evenly spaced values from ``lo`` to ``hi``."""
-
-    name: str
-    lo: float
-    hi: float
-    n: int
-
-    def __post_init__(self) -> None:
-        s = spec(self.name)
-        if not (np.isfinite(self.lo) and np.isfinite(self.hi)) or not self.lo < self.hi:
-            raise LageshInputError(
-                f"range of {self.name} must have finite MIN < MAX, got {self.lo:g}:{self.hi:g}"
-            )
-        if not isinstance(self.n, (int, np.integer)) or self.n < 2:
-            raise LageshInputError(f"{self.name} needs N ≥ 2 points, got {self.n}")
-        if s.positive and self.lo <= 0:
-            raise LageshInputError(
-                f"{self.name} range starts at {self.lo:g}; allowed: values > 0 ({s.unit})"
-            )
-
-    @property
-    def values(self) -> NDArray[np.float64]:
-        return np.linspace(self.lo, self.hi, int(self.n))
-
-    @classmethod
-    def parse(cls, text: str) -> GridAxis:
-        """Parse ``NAME=MIN:MAX:N``."""
-        name, sep, rng = text.partition("=")
-        parts = rng.split(":")
-        if not sep or len(parts) != 3:
-            raise LageshInputError(f"{text!r} is not NAME=MIN:MAX:N (e.g. V=1:200:400)")
-        spec(name.strip())
-        try:
-            lo, hi = float(parts[0]), float(parts[1])
-            n = int(parts[2])
-        except ValueError:
-            raise LageshInputError(
-                f"{text!r}: MIN and MAX must be numbers and N an integer (e.g. V=1:200:400)"
-            ) from None
-        return cls(name.strip(), lo, hi, n)
-
-    def text(self) -> str:
-        return f"{self.name}={self.lo:g}:{self.hi:g}:{self.n}"
 
 
 @dataclass(frozen=True)
@@ -153,15 +105,6 @@ def iter_stability_map(
         yield stop / y.n
     fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
     return StabilityMap(model, method, x, y, fixed, stable, roots, max_real)
-
-
-def run(gen: Generator[float, None, T]) -> T:
-    """Drive a progress generator to completion and return its result."""
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
 
 
 def stability_map(

@@ -1,0 +1,1 @@
+"""Active shimmy control: controller designs, their figures of merit, and the envelope."""

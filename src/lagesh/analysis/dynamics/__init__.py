@@ -1,0 +1,1 @@
+"""Motion over time: linear and nonlinear simulation, limit cycles and bifurcation sweeps."""

@@ -1,0 +1,1 @@
+"""Linear stability: Routh–Hurwitz, verdicts, maps, exact boundaries, critical values, studies."""

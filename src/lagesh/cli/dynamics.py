@@ -1,0 +1,129 @@
+"""Motion commands: simulate (a time history) and bifurcation (limit cycles along a sweep)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.cli.common import (
+    add_json,
+    add_model,
+    add_parameters,
+    add_run_options,
+    emit_json,
+    finite_or_none,
+    parameters_from,
+)
+
+DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.dynamics.simulation import simulate
+    from lagesh.analysis.stability.verdict import point_stability
+    from lagesh.export import write_simulation_csv
+
+    params = parameters_from(args)
+    sim = simulate(args.model, params, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear)
+    ps = point_stability(args.model, params)
+    verdict = (f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, "
+               f"shimmy {ps.shimmy_frequency:.2f} Hz")
+    if args.csv:
+        write_simulation_csv(args.csv, sim)
+    if args.png:
+        from lagesh.plotting.dynamics import draw_time_history
+        from lagesh.plotting.figures import new_figure, save_figure
+
+        fig = new_figure(8, 2.4 * (3 if args.model == "2dof" else 2) + 0.6)
+        draw_time_history(fig, sim, verdict)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json({
+            "model": sim.model, "nonlinear": sim.nonlinear, "psi0": args.psi0,
+            "t_end": float(sim.t[-1]), "n_samples": int(sim.t.size), "diverged": sim.diverged,
+            "linear_stable": ps.stable, "max_real": ps.max_real,
+            "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
+            "max_abs_psi": float(abs(sim.state("psi")).max()),
+            "final_state": dict(zip(sim.state_names, map(float, sim.states[-1]))),
+        })
+    else:
+        print(f"{sim.model} {'nonlinear' if sim.nonlinear else 'linear'} run to "
+              f"t = {sim.t[-1]:g} s ({sim.t.size} samples): {verdict}; "
+              f"max |psi| = {abs(sim.state('psi')).max():.4g} rad"
+              + (" (diverged)" if sim.diverged else ""))
+    return 0
+
+
+def bifurcation_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.dynamics.limit_cycle import bifurcation
+    from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.export import write_bifurcation_csv
+    from lagesh.models import MODEL_TITLES, SPECS
+
+    sweep = GridAxis.parse(args.sweep)
+    rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
+    result = bifurcation(args.model, parameters_from(args), sweep, rule, workers=args.workers)
+    if args.csv:
+        write_bifurcation_csv(args.csv, result)
+    if args.png:
+        from lagesh.plotting.dynamics import draw_bifurcation
+        from lagesh.plotting.figures import new_figure, save_figure
+
+        fig = new_figure(9, 5.5)
+        draw_bifurcation(fig.add_subplot(), result)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict())
+        return 0
+    unit = SPECS[sweep.name].unit
+    counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
+    print(f"{MODEL_TITLES[result.model]}, nonlinear tyre, {sweep.text()} from psi0 = "
+          f"{rule.psi0:g} rad: {counts}")
+    print("  linear model: " + describe_unstable_intervals(result.critical))
+    print(f"  {sweep.name + ' (' + unit + ')':>14}  {'status':<12} {'amplitude (rad)':>16} "
+          f"{'freq (Hz)':>10} {'run (s)':>8}")
+    for v, p in zip(result.values, result.points):
+        amp = "" if math.isnan(p.amplitude) else f"{p.amplitude:.5f}"
+        if p.status == "not settled":
+            amp = f"(last {p.last_amplitude:.5f})"
+        freq = "" if math.isnan(p.frequency_hz) else f"{p.frequency_hz:.2f}"
+        print(f"  {v:>14.6g}  {p.status:<12} {amp:>16} {freq:>10} {p.t_run:>8g}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="time simulation from an initial yaw angle")
+    add_model(p)
+    p.add_argument("--nonlinear", action="store_true", help="saturating tyre, sin/cos kept")
+    add_run_options(p, 1.0)
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write t and every state to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the time-history figure")
+    add_json(p)
+    p.set_defaults(func=simulate_command)
+
+    p = sub.add_parser(
+        "bifurcation", help="nonlinear limit-cycle amplitude of ψ against a swept parameter",
+        description="Bifurcation diagram by simulation: at each sweep value the nonlinear model "
+                    "runs until its ψ amplitude settles (limit cycle), decays, or t-max passes "
+                    "(reported as not settled). Points run in parallel.")
+    add_model(p)
+    p.add_argument("--sweep", default=DEFAULT_BIFURCATION_SWEEP, metavar="NAME=MIN:MAX:N",
+                   help=f"swept parameter, range and points (default {DEFAULT_BIFURCATION_SWEEP})")
+    defaults = SettleRule()
+    p.add_argument("--psi0", type=float, default=defaults.psi0, metavar="RAD",
+                   help=f"initial yaw angle of every run in rad (default {defaults.psi0:g})")
+    p.add_argument("--t-max", type=float, default=defaults.t_max, metavar="S",
+                   help=f"longest run per point in s (default {defaults.t_max:g})")
+    p.add_argument("--tolerance", type=float, default=defaults.tolerance, metavar="REL",
+                   help=f"relative amplitude change that counts as settled "
+                        f"(default {defaults.tolerance:g})")
+    p.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="parallel worker processes (default 2; 1 runs in this process)")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write one line per sweep point to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the bifurcation diagram")
+    add_json(p)
+    p.set_defaults(func=bifurcation_command)

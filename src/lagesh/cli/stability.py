@@ -1,0 +1,203 @@
+"""Linear stability commands: map, poles, critical, study.
+
+Each command imports what it computes with when it runs, so that starting
+the program (``lagesh --help``, ``lagesh poles``) pays only for what it uses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from lagesh.analysis.stability.verdict import METHODS
+from lagesh.cli.common import (
+    add_json,
+    add_model,
+    add_parameters,
+    complex_pairs,
+    emit_json,
+    finite_or_none,
+    format_poles,
+    parameters_from,
+)
+from lagesh.cli.control import add_envelope_options, check_controller_options
+
+DEFAULT_CRITICAL_SWEEP = "V=1:200"
+DEFAULT_STUDY = {"x": "e=-0.1:0.4:501", "y": "V=1:200:400", "rows": "k_psi=100000,75000,50000,25000"}
+
+
+def map_command(args: argparse.Namespace) -> int:
+    check_controller_options(args)
+    if args.controller:  # the closed-loop envelope
+        from lagesh.cli.control import envelope_map_command
+
+        return envelope_map_command(args)
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.stability.boundary import map_boundary
+    from lagesh.analysis.stability.maps import stability_map
+    from lagesh.export import write_map_csv
+
+    params = parameters_from(args)
+    result = stability_map(args.model, params, GridAxis.parse(args.x), GridAxis.parse(args.y),
+                           args.method)
+    # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
+    boundary = map_boundary(result) if args.png or args.json else None
+    if args.csv:
+        write_map_csv(args.csv, result)
+    if args.png:
+        from lagesh.plotting.figures import new_figure, save_figure
+        from lagesh.plotting.maps import draw_boundaries, draw_stability_map
+
+        fig = new_figure(8, 6)
+        ax = fig.add_subplot()
+        draw_stability_map(ax, result)
+        draw_boundaries(ax, boundary)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json({
+            "model": result.model, "method": result.method,
+            "x": {"name": result.x.name, "min": result.x.lo, "max": result.x.hi, "n": result.x.n},
+            "y": {"name": result.y.name, "min": result.y.lo, "max": result.y.hi, "n": result.y.n},
+            "n_points": result.n_points, "stable_percent": result.stable_percent,
+            "fixed": result.fixed, "boundary": boundary.summary(),
+        })
+    else:
+        print(f"{result.model} {result.method} map {result.x.text()} × {result.y.text()}: "
+              f"{result.stable_percent:.2f} % of {result.n_points} points stable")
+    return 0
+
+
+def poles_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.stability.verdict import point_stability
+
+    ps = point_stability(args.model, parameters_from(args))
+    if args.json:
+        emit_json({
+            "model": ps.model, "stable": ps.stable, "routh_stable": ps.routh_stable,
+            "max_real": ps.max_real, "poles": complex_pairs(ps.poles),
+            "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
+            "damping_ratio": finite_or_none(ps.damping_ratio),
+        })
+    else:
+        print(f"{ps.model}: {ps.verdict} (largest real part {ps.max_real:+.6g} 1/s, "
+              f"shimmy mode {ps.shimmy_frequency:.3f} Hz, damping ratio {ps.damping_ratio:.4f})")
+        print("poles:\n" + format_poles(ps.poles))
+    return 0
+
+
+def _value(x: float) -> str:
+    return f"{x:.9g}"
+
+
+def critical_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import parse_range
+    from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
+    from lagesh.models import MODEL_TITLES
+
+    name, lo, hi = parse_range(args.sweep)
+    result = critical_values(args.model, parameters_from(args), name, lo, hi)
+    if args.json:
+        emit_json(result.as_dict() | {"summary": describe_unstable_intervals(result)})
+        return 0
+    unit = result.unit
+    print(f"{MODEL_TITLES[result.model]}, {name} from {lo:g} to {hi:g} {unit}: "
+          + describe_unstable_intervals(result))
+    for c in result.crossings + result.mode_crossings:
+        freq = f"{c.frequency_hz:7.3f} Hz" if c.kind == "hopf" else "   (real root)"
+        print(f"  {name} = {_value(c.value):>12} {unit}  {c.kind:<10}  {c.direction:<13}  {freq}")
+    return 0
+
+
+def study_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.stability.study import StudyAxis, parameter_study, study_table
+    from lagesh.export import write_table
+
+    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    rows = StudyAxis.parse(args.rows)
+    cols = StudyAxis.parse(args.cols) if args.cols else None
+    result = parameter_study(args.model, parameters_from(args), x, y, rows, cols, args.method)
+    if args.csv:
+        header, columns = study_table(result)
+        write_table(args.csv, header, columns)
+    if args.png:
+        from lagesh.plotting.figures import new_figure, save_figure
+        from lagesh.plotting.maps import draw_study, study_figure_size
+
+        fig = new_figure(*study_figure_size(result))
+        draw_study(fig, result)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict())
+        return 0
+    share, change = result.stable_percent, result.row_change_percent
+    print(f"{result.model} {result.method} study over {x.text()} × {y.text()}: stable share (%), "
+          "change from the row above in brackets")
+    head = f"{rows.name} ({rows.unit})"
+    labels = [f"{cols.name} = {v:g}" for v in cols.values] if cols else ["stable %"]
+    width = max(18, *(len(s) + 2 for s in labels))
+    print(f"  {head:<22}" + "".join(f"{s:>{width}}" for s in labels))
+    for i, rv in enumerate(rows.values):
+        cells = []
+        for j in range(share.shape[1]):
+            cell = f"{share[i, j]:.2f}"
+            if i > 0 and math.isfinite(change[i - 1, j]):
+                cell += f" ({change[i - 1, j]:+.1f} %)"
+            cells.append(f"{cell:>{width}}")
+        print(f"  {rv:<22g}" + "".join(cells))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("map", help="stability map over two parameters",
+                       description="Stability map of a model over a grid of two parameters.")
+    add_model(p)
+    p.add_argument("--x", required=True, metavar="NAME=MIN:MAX:N", help="x axis, e.g. e=-0.1:0.4:501")
+    p.add_argument("--y", required=True, metavar="NAME=MIN:MAX:N", help="y axis, e.g. V=1:200:400")
+    p.add_argument("--method", choices=METHODS, default="routh",
+                   help="eigen (eigenvalues of A) or routh (Routh–Hurwitz); default routh")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write every grid point to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the map figure (.png, .svg or .pdf)")
+    add_json(p)
+    add_envelope_options(p)
+    p.set_defaults(func=map_command)
+
+    p = sub.add_parser("poles", help="eigenvalues and stability of one operating point")
+    add_model(p)
+    add_parameters(p)
+    add_json(p)
+    p.set_defaults(func=poles_command)
+
+    p = sub.add_parser(
+        "critical", help="every stability change of one swept parameter, located exactly",
+        description="Critical values of one parameter: where the gear starts or stops shimmying "
+                    "(Hopf) or diverging, each located to 1e-6 relative or better on the exact "
+                    "characteristic-polynomial criterion.")
+    add_model(p)
+    p.add_argument("--sweep", default=DEFAULT_CRITICAL_SWEEP, metavar="NAME=MIN:MAX",
+                   help=f"swept parameter and range (default {DEFAULT_CRITICAL_SWEEP})")
+    add_parameters(p)
+    add_json(p)
+    p.set_defaults(func=critical_command)
+
+    p = sub.add_parser(
+        "study", help="stable share of a plane for each row (and column) parameter value",
+        description="Parameter study: one stability map of the x–y plane per combination of "
+                    "row and column values; prints the stable-share table.")
+    add_model(p)
+    p.add_argument("--x", default=DEFAULT_STUDY["x"], metavar="NAME=MIN:MAX:N",
+                   help=f"x axis of every map (default {DEFAULT_STUDY['x']})")
+    p.add_argument("--y", default=DEFAULT_STUDY["y"], metavar="NAME=MIN:MAX:N",
+                   help=f"y axis of every map (default {DEFAULT_STUDY['y']})")
+    p.add_argument("--rows", default=DEFAULT_STUDY["rows"], metavar="NAME=V1,V2,...",
+                   help=f"row parameter and values (default {DEFAULT_STUDY['rows']})")
+    p.add_argument("--cols", metavar="NAME=V1,V2,...",
+                   help="column parameter and values (default: one column, the fixed values)")
+    p.add_argument("--method", choices=METHODS, default="routh",
+                   help="eigen or routh (default routh)")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write the table (one line per map) to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the grid of small maps (.png, .svg, .pdf)")
+    add_json(p)
+    p.set_defaults(func=study_command)

@@ -1,0 +1,77 @@
+"""What every figure shares: new figures, saving by suffix, colours, labels and captions."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from lagesh.errors import LageshInputError
+from lagesh.models import SPECS
+
+#: Stable and unstable colours: blue/orange stay distinct for colour-blind readers.
+STABLE_COLOR = "#4C9BE8"
+UNSTABLE_COLOR = "#F28E2B"
+OPEN_COLOR = "#D62728"
+CLOSED_COLOR = "#1F77B4"
+METHOD_TITLES = {"eigen": "eigenvalues", "routh": "Routh–Hurwitz"}
+STATE_LABELS = {
+    "psi": "yaw angle ψ (rad)",
+    "dpsi": "yaw rate ψ' (rad/s)",
+    "delta": "lateral angle δ (rad)",
+    "ddelta": "lateral rate δ' (rad/s)",
+    "y1": "tyre deflection y₁ (m)",
+}
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+
+def axis_label(name: str) -> str:
+    """``"caster length (trail) e (m)"``-style label of a parameter."""
+    s = SPECS[name]
+    return f"{s.description} {name} ({s.unit})"
+
+
+def fixed_caption(fixed: Mapping[str, float], per_line: int = 5) -> str:
+    """The fixed parameters as ``name = value unit`` lines."""
+    items = [f"{k} = {v:g} {SPECS[k].unit}" for k, v in fixed.items()]
+    return "\n".join(", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line))
+
+
+def new_figure(width: float = 8.0, height: float = 6.0, dpi: int = 100) -> Figure:
+    """A Figure not attached to pyplot, laid out with constrained layout."""
+    return Figure(figsize=(width, height), dpi=dpi, layout="constrained")
+
+
+def save_figure(fig: Figure, path: str | Path) -> None:
+    """Save ``fig`` as PNG, SVG or PDF (by suffix)."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in FIGURE_FORMATS:
+        raise LageshInputError(
+            f"{path}: unknown figure format {suffix!r}; allowed: {', '.join(FIGURE_FORMATS)}"
+        )
+    try:
+        fig.savefig(path, format=suffix)
+    except OSError as exc:
+        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+CYCLE_COLOR = "#1F77B4"
+
+
+UNSETTLED_COLOR = "#D62728"
+
+
+CRITICAL_COLOR = "0.35"
