@@ -9,6 +9,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 BLOCKER = textwrap.dedent(
     """
     import importlib.abc
@@ -98,3 +100,23 @@ def test_every_core_module_imports_without_gui_or_pyplot():
     """)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("ok")
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["poles", "--json"], ["critical", "--json"]])
+def test_light_commands_import_no_plotting_integrators_or_control(argv):
+    """The parser and the light commands import only what they use (start-up time)."""
+    code = textwrap.dedent(f"""
+        import contextlib, io, sys
+        from lagesh.cli.main import main
+        with contextlib.redirect_stdout(io.StringIO()):
+            try:
+                main({argv!r})
+            except SystemExit:
+                pass
+        heavy = ("matplotlib", "scipy.integrate", "scipy.optimize", "control", "sympy",
+                 "PySide6", "concurrent.futures")
+        print(sorted(m for m in sys.modules if m.startswith(heavy)))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -108,13 +108,14 @@ def check_controller_options(args: argparse.Namespace) -> None:
     if not given:
         return
     given = list(dict.fromkeys(given))
+    flags = ", ".join(given)
+    verb, it = ("applies", "it") if len(given) == 1 else ("apply", "them")
     if kind is None:
         raise LageshInputError(
-            f"{', '.join(given)} set a controller, but no --controller is chosen; add "
-            f"--controller {'|'.join(ENVELOPE_KINDS)} to map the closed loop, or drop them")
-    allowed = ", ".join(used.values())
-    raise LageshInputError(f"{', '.join(given)} do not apply to --controller {kind}; "
-                           f"allowed for it: {allowed}")
+            f"{flags} {verb} to a closed-loop map only: add --controller "
+            f"{'|'.join(ENVELOPE_KINDS)}, or drop {it}")
+    raise LageshInputError(f"{flags} {'does' if len(given) == 1 else 'do'} not apply to "
+                           f"--controller {kind} (its options: {', '.join(used.values())})")
 
 
 def settings_from(args: argparse.Namespace, kind: str) -> ControllerSettings:
