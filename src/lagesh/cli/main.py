@@ -7,12 +7,14 @@ traceback for something the user can fix.
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Sequence
 
 from lagesh import __version__
 from lagesh.cli import control, dynamics, stability
 from lagesh.cli.common import Parser, check_outputs
+from lagesh.cli.display import display_problem
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
@@ -36,6 +38,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
+        problem = display_problem(os.environ)
+        if problem:  # Qt would abort the process with a misleading message
+            sys.stderr.write(f"lagesh: error: {problem}\n")
+            return 2
         from lagesh.gui import run_app  # Qt only when the GUI is wanted
 
         return run_app()

@@ -1,6 +1,6 @@
 """Benchmark of the beyond-the-thesis analyses against issue 4's targets.
 
-Run: ``python benchmarks/bench_beyond.py``. In one run it times
+Run: ``python benchmarks/bench_analyses.py``. In one run it times
 
 * a 1000 × 1000 stability map (Routh–Hurwitz) plus its exact boundary,
   both models (target: under 2 s together);
