@@ -82,7 +82,7 @@ def test_figures_of_merit_in_the_summary_are_the_core_s(qtbot, ctrl, ui):
     text = ctrl.summary.text()
     assert f"settling time (2 % of ψ0) <b>{m.settling_time:.3f} s</b>" in text
     assert f"damping ratio {m.damping_ratio:.3f}" in text
-    assert f"shimmy mode {m.shimmy_frequency:.1f} Hz" in text
+    assert f"yaw (shimmy) mode {m.shimmy_frequency:.1f} Hz" in text
     assert f"peak moment <b>{m.peak_moment:.0f} Nm</b>" in text
     assert m.converged and "converges" in text
 

@@ -9,7 +9,6 @@ from lagesh.analysis.control.merit import (
     converges,
     figures_of_merit,
     settling_time,
-    shimmy_mode,
 )
 from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Simulation
@@ -44,16 +43,6 @@ def test_settling_time_of_the_lqr_response_matches_manual():
     # a decaying oscillation at the shimmy mode's decay rate sets roughly the same time
     sigma = -resp.design.closed_loop_poles[0].real
     assert m.settling_time == pytest.approx(np.log(50.0) / sigma, rel=0.3)
-
-
-def test_shimmy_mode_picks_the_least_damped_pair():
-    poles = np.array([-5 + 100j, -5 - 100j, -1 + 10j, -1 - 10j, -3.0])
-    f, z = shimmy_mode(poles)
-    zeta = 1 / np.sqrt(1 + 100)  # −Re/|p| of −1 ± 10j (0.0995) vs −5 ± 100j (0.0499)
-    assert z == pytest.approx(5 / np.hypot(5, 100))
-    assert f == pytest.approx(100 / (2 * np.pi))
-    assert zeta > z
-    assert np.isnan(shimmy_mode(np.array([-1.0, -2.0]))[0])
 
 
 def test_damping_ratio_of_a_design():

@@ -166,6 +166,9 @@ def design_document(design: ControllerDesign, resp: ControlledResponse,
         "settling_time": finite_or_none(merit.settling_time),
         "damping_ratio": finite_or_none(merit.damping_ratio),
         "shimmy_frequency_hz": finite_or_none(merit.shimmy_frequency),
+        "least_damped_mode": {"name": merit.least_damped_mode or None,
+                              "damping_ratio": finite_or_none(merit.least_damped_ratio),
+                              "frequency_hz": finite_or_none(merit.least_damped_frequency)},
         "nonlinear": resp.closed_loop.nonlinear,
         "psi0": float(resp.closed_loop.states[0, 0]),
         "t_end": float(resp.closed_loop.t[-1]),
@@ -217,7 +220,10 @@ def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
     ts = "not within the run" if doc["settling_time"] is None else f"{merit.settling_time:.4f} s"
     zeta = "—" if doc["damping_ratio"] is None else f"{merit.damping_ratio:.4f}"
     freq = "—" if doc["shimmy_frequency_hz"] is None else f"{merit.shimmy_frequency:.2f} Hz"
-    print(f"shimmy mode {freq}, damping ratio {zeta}; settling time (2 % of psi0) {ts}; "
+    weakest = ("" if merit.least_damped_mode in ("", "yaw") else
+               f" (least damped: {merit.least_damped_mode} mode, ζ = "
+               f"{merit.least_damped_ratio:.4f} at {merit.least_damped_frequency:.2f} Hz)")
+    print(f"yaw (shimmy) mode {freq}, damping ratio {zeta}{weakest}; settling time (2 % of psi0) {ts}; "
           f"{'nonlinear' if resp.closed_loop.nonlinear else 'linear'} run "
           f"{'converges' if merit.converged else 'does NOT converge'}")
     act = resp.actuator

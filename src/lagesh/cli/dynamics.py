@@ -27,8 +27,9 @@ def simulate_command(args: argparse.Namespace) -> int:
     params = parameters_from(args)
     sim = simulate(args.model, params, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear)
     ps = point_stability(args.model, params)
-    verdict = (f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, "
-               f"shimmy {ps.shimmy_frequency:.2f} Hz")
+    shimmy = ps.shimmy
+    verdict = (f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s"
+               + (f", yaw mode {shimmy.frequency_hz:.2f} Hz" if shimmy else ""))
     if args.csv:
         write_simulation_csv(args.csv, sim)
     if args.png:

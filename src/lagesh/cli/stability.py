@@ -17,7 +17,6 @@ from lagesh.cli.common import (
     complex_pairs,
     emit_json,
     finite_or_none,
-    format_poles,
     parameters_from,
 )
 from lagesh.cli.control import add_envelope_options, check_controller_options
@@ -77,11 +76,15 @@ def poles_command(args: argparse.Namespace) -> int:
             "max_real": ps.max_real, "poles": complex_pairs(ps.poles),
             "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
             "damping_ratio": finite_or_none(ps.damping_ratio),
+            "modes": [m.as_dict() for m in ps.modes],
         })
     else:
-        print(f"{ps.model}: {ps.verdict} (largest real part {ps.max_real:+.6g} 1/s, "
-              f"shimmy mode {ps.shimmy_frequency:.3f} Hz, damping ratio {ps.damping_ratio:.4f})")
-        print("poles:\n" + format_poles(ps.poles))
+        print(f"{ps.model}: {ps.verdict} (largest real part {ps.max_real:+.6g} 1/s); "
+              f"{ps.describe_modes()}")
+        print("modes (least damped first):")
+        for m in ps.modes:
+            print(f"  {m.pole.real:+.6g} {'±' if m.oscillatory else '+'}{abs(m.pole.imag):.6g}j"
+                  f"  {m.describe()}")
     return 0
 
 

@@ -23,6 +23,7 @@ class Report:
     level: str  #: INFO, PROBLEM (the user can fix it) or FAILURE (unexpected)
     text: str
     details: str = ""
+    source: str = ""  #: who reported it (a tab's key), for resolving it
 
 
 class Feedback(QObject):
@@ -34,24 +35,36 @@ class Feedback(QObject):
     problem = Signal(str)
     #: An unexpected error: a one-line summary and the traceback.
     failure = Signal(str, str)
+    #: The problems reported from a source (a tab's key) are fixed: that source.
+    resolved = Signal(str)
 
     def __init__(self, parent: QObject | None = None, keep: int = 200) -> None:
         super().__init__(parent)
         self.log: deque[Report] = deque(maxlen=keep)
+        #: Source of the problem shown last (cleared when it is resolved).
+        self.last_problem_source = ""
 
     def note(self, text: str) -> None:
         self.log.append(Report(INFO, text))
         self.info.emit(text)
 
-    def report_problem(self, text: str) -> None:
-        self.log.append(Report(PROBLEM, text))
+    def report_problem(self, text: str, source: str = "") -> None:
+        """Something the user can fix; ``source`` (e.g. a tab's key) can later :meth:`resolve` it."""
+        self.log.append(Report(PROBLEM, text, source=source))
+        self.last_problem_source = source
         self.problem.emit(text)
 
-    def report_exception(self, exc: BaseException, context: str = "") -> None:
+    def resolve(self, source: str) -> None:
+        """The problems of ``source`` are fixed: whoever shows them may take them down."""
+        if source and source == self.last_problem_source:
+            self.last_problem_source = ""
+            self.resolved.emit(source)
+
+    def report_exception(self, exc: BaseException, context: str = "", source: str = "") -> None:
         """A user error becomes a problem; anything else a failure with its traceback."""
         prefix = f"{context}: " if context else ""
         if isinstance(exc, LageshInputError):
-            self.report_problem(prefix + str(exc))
+            self.report_problem(prefix + str(exc), source)
             return
         summary = f"{prefix}unexpected error — {type(exc).__name__}: {exc}"
         details = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))

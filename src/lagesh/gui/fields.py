@@ -476,6 +476,24 @@ class Form(QObject):
             out[k] = sub.snapshot()
         return out
 
+    def described(self, prefix: str = "") -> dict[str, tuple[str, str]]:
+        """Every field as ``{key: (label on screen, value as shown)}`` (sub-forms flattened).
+
+        What a result is compared with to tell whether it still matches its inputs.
+        """
+        out: dict[str, tuple[str, str]] = {}
+        for k, f in self._fields.items():
+            if isinstance(f, NumberField):
+                label, shown = f.spec.label, f.text().strip()
+            elif isinstance(f, ChoiceField):
+                label, shown = k.replace("_", " "), f.currentText()
+            else:
+                label, shown = f.text(), "on" if f.value() else "off"
+            out[prefix + k] = (label, shown)
+        for k, sub in self._subforms.items():
+            out.update(sub.described(f"{prefix}{k}."))
+        return out
+
     def check_settings(self, doc: object, where: str) -> dict[str, Any]:
         """Validate settings read from a file; raise :class:`ProjectFileError` naming the key.
 

@@ -58,6 +58,7 @@ class MainWindow(QMainWindow):
 
         self.feedback.info.connect(lambda text: self.statusBar().showMessage(text, 8000))
         self.feedback.problem.connect(lambda text: self.statusBar().showMessage(f"⚠ {text}"))
+        self.feedback.resolved.connect(lambda _source: self.statusBar().clearMessage())
         self.feedback.failure.connect(self._show_failure)
         self._dialog: QMessageBox | None = None
 

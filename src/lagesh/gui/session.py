@@ -25,6 +25,10 @@ from lagesh.models import (
 )
 
 
+class SessionProblem(ParameterError):
+    """A parameter a computation needs is invalid in the Parameters tab."""
+
+
 class Session(QObject):
     """Current parameter values (SI units) and the selected model."""
 
@@ -32,6 +36,8 @@ class Session(QObject):
     parameterChanged = Signal(str, float)
     #: The selected model changed ("1dof" or "2dof").
     modelChanged = Signal(str)
+    #: A parameter became invalid in the Parameters tab, or valid again.
+    problemsChanged = Signal()
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -58,7 +64,8 @@ class Session(QObject):
     def set_value(self, name: str, value: float) -> None:
         """Set a parameter (validated by its spec) and clear any problem recorded for it."""
         v = float(spec(name).check(value))
-        self._problems.pop(name, None)
+        if self._problems.pop(name, None) is not None:
+            self.problemsChanged.emit()
         if v != self._values[name]:
             self._values[name] = v
             self.parameterChanged.emit(name, v)
@@ -66,7 +73,9 @@ class Session(QObject):
     def set_problem(self, name: str, message: str) -> None:
         """Record that the Parameters tab holds an invalid entry for ``name``."""
         spec(name)
-        self._problems[name] = message
+        if self._problems.get(name) != message:
+            self._problems[name] = message
+            self.problemsChanged.emit()
 
     def problems(self, model: str | None = None, exclude: Iterable[str] = ()) -> dict[str, str]:
         """Recorded problems, limited to the parameters ``model`` uses if given."""
@@ -82,7 +91,7 @@ class Session(QObject):
         bad = self.problems(model, exclude)
         if bad:
             what = f" used by the {MODEL_TITLES[model]} model" if model else ""
-            raise ParameterError(
+            raise SessionProblem(
                 f"fix the Parameters tab first — invalid value{'s' if len(bad) > 1 else ''}"
                 f"{what}: " + "; ".join(bad.values())
             )
@@ -92,7 +101,9 @@ class Session(QObject):
         """Replace every value (defaults if ``params`` is None) and the model."""
         check_model(model)
         new = (params or GearParameters()).scalar_dict()
-        self._problems.clear()
+        if self._problems:
+            self._problems.clear()
+            self.problemsChanged.emit()
         for name in PARAMETER_NAMES:
             self._values[name] = new[name]
             self.parameterChanged.emit(name, new[name])

@@ -10,6 +10,7 @@ from lagesh.models.linear import (
     two_dof_matrices,
 )
 from lagesh.models.parameters import (
+    COORDINATES,
     MODEL_TITLES,
     MODELS,
     PARAMETER_NAMES,
@@ -28,7 +29,7 @@ from lagesh.models.parameters import (
 )
 
 __all__ = [
-    "MODELS", "MODEL_TITLES", "PARAMETER_NAMES", "PARAMETER_SPECS", "SPECS", "STATE_NAMES",
+    "COORDINATES", "MODELS", "MODEL_TITLES", "PARAMETER_NAMES", "PARAMETER_SPECS", "SPECS", "STATE_NAMES",
     "GearParameters", "Model", "ParameterSpec", "characteristic_coefficients", "check_model", "check_used_by",
     "derived_K", "input_matrix", "model_parameters", "one_dof_matrices", "parse_assignment",
     "spec", "state_matrices", "two_dof_matrices",

@@ -31,6 +31,13 @@ STATE_NAMES: dict[str, tuple[str, ...]] = {
     "2dof": ("psi", "dpsi", "delta", "ddelta", "y1"),
 }
 
+#: Mechanical coordinates (angles) and the state that is their rate; the tyre
+#: deflection y1 is a first-order state of its own.
+COORDINATES: dict[str, dict[str, str]] = {
+    "1dof": {"psi": "dpsi"},
+    "2dof": {"psi": "dpsi", "delta": "ddelta"},
+}
+
 Value = float | NDArray[np.float64]
 
 _BOTH = frozenset(MODELS)

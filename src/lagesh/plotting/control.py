@@ -188,8 +188,9 @@ def draw_controller_figure(fig: Figure, resp: ControlledResponse,
     if merit is not None:
         ts = "—" if not np.isfinite(merit.settling_time) else f"{merit.settling_time:.3f} s"
         axes[0].set_title(
-            axes[0].get_title() + f"\nsettling time (2 %) {ts}, shimmy-mode damping ratio "
-            f"{merit.damping_ratio:.3f}, " + ("converges" if merit.converged else "does not converge"),
+            axes[0].get_title() + f"\nsettling time (2 %) {ts}, yaw (shimmy) mode ζ = "
+            f"{merit.damping_ratio:.3f}, least damped: {least_damped_text(merit)}, "
+            + ("converges" if merit.converged else "does not converge"),
             fontsize=10,
         )
     draw_poles(axes[1], resp.design)
@@ -233,8 +234,8 @@ def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
 
 def merit_rows(comparison: ControllerComparison) -> tuple[list[str], list[list[str]]]:
     """The comparison table as text: (column headers, one row per controller)."""
-    header = ["controller", "closed loop", "settling (2 %)", "shimmy ζ", "shimmy f",
-              "peak |M|", "converges"]
+    header = ["controller", "closed loop", "settling (2 %)", "yaw ζ", "yaw f",
+              "least damped", "peak |M|", "converges"]
     rows = []
     for m in comparison.merits:
         rows.append([
@@ -243,10 +244,19 @@ def merit_rows(comparison: ControllerComparison) -> tuple[list[str], list[list[s
             "—" if not np.isfinite(m.settling_time) else f"{m.settling_time:.3f} s",
             "—" if not np.isfinite(m.damping_ratio) else f"{m.damping_ratio:.3f}",
             "—" if not np.isfinite(m.shimmy_frequency) else f"{m.shimmy_frequency:.1f} Hz",
+            least_damped_text(m),
             f"{m.peak_moment:.0f} Nm" + (" (limit)" if m.limit_reached else ""),
             "yes" if m.converged else "no",
         ])
     return header, rows
+
+
+def least_damped_text(m: FiguresOfMerit) -> str:
+    """"lateral ζ 0.054 at 16.2 Hz" (the least-damped closed-loop mode, named)."""
+    if not m.least_damped_mode:
+        return "—"
+    return (f"{m.least_damped_mode} ζ {m.least_damped_ratio:.3f} at "
+            f"{m.least_damped_frequency:.1f} Hz")
 
 
 def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> None:

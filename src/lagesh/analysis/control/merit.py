@@ -6,8 +6,11 @@ Definitions (all from the closed-loop run and poles of one design):
   the reference amplitude ψ_ref = |ψ0| (the largest |ψ| if ψ0 = 0). Read
   on the simulation samples (0.5 ms apart): the first sample after the last
   one outside the band; ``nan`` if the run ends outside it.
-* **damping ratio of the shimmy mode** — ζ = −Re p/|p| of the least-damped
-  oscillatory closed-loop pole (smallest ζ), with its frequency |Im p|/2π.
+* **damping ratio of the shimmy mode** — ζ = −Re p/|p| of the closed-loop
+  yaw mode (the oscillatory mode in which ψ participates most, see
+  :mod:`~lagesh.analysis.stability.modes`), with its frequency |Im p|/2π;
+  beside it the least-damped oscillatory mode, named (for a 2-DOF gear with
+  LQR it is the lateral mode, not the shimmy mode).
 * **peak moment** — the largest delivered |M| (Nm).
 * **converges** — the run did not diverge, the |ψ| envelope over the last
   10 % of the run is below 1 % of ψ_ref, and it is not growing there (the
@@ -28,13 +31,20 @@ from numpy.typing import ArrayLike, NDArray
 
 from lagesh.analysis.control.designs import (
     ControlledResponse,
+    ControllerDesign,
     controlled_response,
     design_controller,
 )
 from lagesh.analysis.control.settings import CONTROLLER_KINDS, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Simulation
+from lagesh.analysis.stability.modes import (
+    Mode,
+    identify_modes,
+    least_damped_oscillatory,
+    mode_of,
+)
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters
+from lagesh.models import COORDINATES, STATE_NAMES, GearParameters
 
 SETTLING_BAND = 0.02  #: of ψ_ref
 CONVERGENCE_WINDOW = 0.10  #: last fraction of the run
@@ -82,15 +92,10 @@ def converges(sim: Simulation, psi_ref: float | None = None) -> bool:
     return bool(small and (at_rest or window[half:].max() <= window[:half].max()))
 
 
-def shimmy_mode(poles: ArrayLike) -> tuple[float, float]:
-    """(frequency in Hz, damping ratio) of the least-damped oscillatory pole (nan if none)."""
-    p = np.asarray(poles, dtype=complex)
-    osc = p[p.imag > 1e-9 * max(1.0, float(np.max(np.abs(p))) if p.size else 1.0)]
-    if osc.size == 0:
-        return float("nan"), float("nan")
-    zeta = -osc.real / np.abs(osc)
-    k = int(np.argmin(zeta))
-    return float(abs(osc[k].imag) / (2 * np.pi)), float(zeta[k])
+def closed_loop_modes(design: ControllerDesign) -> tuple[Mode, ...]:
+    """The closed loop's modes, named by what moves in them (:mod:`~lagesh.analysis.stability.modes`)."""
+    return identify_modes(design.closed_loop_matrix, COORDINATES[design.model],
+                          STATE_NAMES[design.model])
 
 
 @dataclass(frozen=True)
@@ -101,8 +106,11 @@ class FiguresOfMerit:
     label: str
     closed_loop_stable: bool
     settling_time: float  #: s (nan: not settled within the run)
-    damping_ratio: float  #: of the closed-loop shimmy mode
+    damping_ratio: float  #: of the closed-loop yaw (shimmy) mode (nan if it does not oscillate)
     shimmy_frequency: float  #: Hz, of that mode
+    least_damped_mode: str  #: name of the least-damped oscillatory closed-loop mode ("" if none)
+    least_damped_ratio: float  #: its damping ratio
+    least_damped_frequency: float  #: Hz
     peak_moment: float  #: Nm
     peak_time: float  #: s
     converged: bool
@@ -123,14 +131,19 @@ def figures_of_merit(resp: ControlledResponse) -> FiguresOfMerit:
     """Settling time, shimmy-mode damping, peak moment and convergence of one response."""
     cl = resp.closed_loop
     ref = reference_amplitude(cl)
-    freq, zeta = shimmy_mode(resp.design.closed_loop_poles)
+    modes = closed_loop_modes(resp.design)
+    yaw, weakest = mode_of(modes), least_damped_oscillatory(modes)
+    nan = float("nan")
     return FiguresOfMerit(
         kind=resp.design.kind,
         label=resp.design.label,
         closed_loop_stable=resp.design.closed_loop_stable,
         settling_time=settling_time(cl.t, cl.state("psi"), ref) if not cl.diverged else float("nan"),
-        damping_ratio=zeta,
-        shimmy_frequency=freq,
+        damping_ratio=yaw.damping_ratio if yaw else nan,
+        shimmy_frequency=yaw.frequency_hz if yaw else nan,
+        least_damped_mode=weakest.name if weakest else "",
+        least_damped_ratio=weakest.damping_ratio if weakest else nan,
+        least_damped_frequency=weakest.frequency_hz if weakest else nan,
         peak_moment=resp.peak_moment,
         peak_time=resp.peak_time,
         converged=converges(cl, ref),

@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.stability.modes import (
+    Mode,
+    identify_modes,
+    least_damped_oscillatory,
+    mode_of,
+)
 from lagesh.analysis.stability.routh import routh_hurwitz, routh_hurwitz_columns
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
+from lagesh.models import (
+    COORDINATES,
+    STATE_NAMES,
+    GearParameters,
+    characteristic_coefficients,
+    spec,
+    state_matrices,
+)
 from lagesh.models.linear import characteristic_columns
 
 Method = Literal["eigen", "routh"]
@@ -18,6 +32,9 @@ METHODS: tuple[Method, ...] = ("eigen", "routh")
 
 #: Eigenvalues with |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max) are "on the axis": not stable.
 MARGINAL_RTOL = 1e-9
+#: Largest |entry| of a state matrix analysed (its characteristic polynomial's
+#: coefficients are products of up to n entries and must stay finite).
+MAX_ENTRY = 1e150
 
 
 def check_method(method: str) -> Method:
@@ -60,46 +77,83 @@ def grid_stability(model: str, params: GearParameters, method: str = "routh") ->
 
 @dataclass(frozen=True)
 class PointStability:
-    """Eigen-analysis of one operating point."""
+    """Eigen-analysis of one operating point, its modes named by what moves in them."""
 
     model: str
     poles: NDArray[np.complex128]  #: sorted by real part, largest first
     stable: bool
     max_real: float  #: 1/s
-    shimmy_frequency: float  #: Hz, of the least-damped oscillatory mode (nan if none)
-    damping_ratio: float  #: of that mode (nan if none)
     routh_stable: bool
+    modes: tuple[Mode, ...] = ()  #: least damped first (see :mod:`.modes`)
 
     @property
     def verdict(self) -> str:
         return "stable" if self.stable else "unstable"
 
+    @property
+    def shimmy(self) -> Mode | None:
+        """The yaw (ψ) mode: the shimmy mode."""
+        return mode_of(self.modes)
 
-def least_damped_mode(poles: NDArray[np.complex128]) -> tuple[float, float]:
-    """(frequency in Hz, damping ratio) of the oscillatory pole with the largest real part."""
-    osc = poles[poles.imag > 1e-9 * max(1.0, float(np.max(np.abs(poles))))]
-    if osc.size == 0:
-        return float("nan"), float("nan")
-    p = osc[np.argmax(osc.real)]
-    return float(abs(p.imag) / (2 * np.pi)), float(-p.real / abs(p))
+    @property
+    def least_damped(self) -> Mode | None:
+        """The least-damped oscillatory mode, whichever coordinate moves in it."""
+        return least_damped_oscillatory(self.modes)
+
+    @property
+    def shimmy_frequency(self) -> float:
+        """Hz, of the yaw (shimmy) mode (nan if the yaw coordinate does not oscillate)."""
+        return self.shimmy.frequency_hz if self.shimmy else math.nan
+
+    @property
+    def damping_ratio(self) -> float:
+        """Of the yaw (shimmy) mode (nan if none)."""
+        return self.shimmy.damping_ratio if self.shimmy else math.nan
+
+    def describe_modes(self) -> str:
+        """"yaw (ψ) mode 56.39 Hz, ζ = −0.0001" — and the least-damped one if it is another."""
+        s, ld = self.shimmy, self.least_damped
+        if s is None and ld is None:
+            return "no oscillatory mode"
+        text = s.describe() if s else "no oscillating yaw mode"
+        if ld is not None and ld is not s:
+            text += f"; least damped: {ld.describe()}"
+        return text
+
+
+def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: str) -> None:
+    """Refuse an operating point whose state matrix double precision cannot analyse."""
+    with np.errstate(all="ignore"):
+        size = float(np.max(np.abs(A))) if A.size else 0.0
+    if np.isfinite(size) and size <= MAX_ENTRY:
+        return
+    extreme = [(n, v) for n, v in params.scalar_dict(model).items()
+               if v != 0 and not 1e-100 <= abs(v) <= 1e100]
+    where = ("; extreme: " + ", ".join(f"{n} = {v:g} {spec(n).unit}" for n, v in extreme)
+             if extreme else "")
+    raise LageshInputError(
+        f"at this operating point the state matrix has entries of size {size:.3g} — beyond "
+        f"what double precision can analyse (allowed: entries up to {MAX_ENTRY:.0e}){where}; "
+        "bring the parameters to physical magnitudes")
 
 
 def point_stability(model: str, params: GearParameters) -> PointStability:
-    """Poles, verdict and shimmy frequency of one operating point (scalar params)."""
+    """Poles, verdict and named modes of one operating point (scalar params)."""
     if params.shape != ():
         raise LageshInputError("point_stability needs scalar parameters")
-    A, _ = state_matrices(model, params)
+    with np.errstate(all="ignore"):
+        A, _ = state_matrices(model, params)
+    check_finite_point(A, params, model)
+    modes = identify_modes(A, COORDINATES[model], STATE_NAMES[model])
     poles = np.linalg.eigvals(A)
     poles = poles[np.lexsort((-poles.imag, -poles.real))]
     band = float(marginal_band(poles))
-    freq, zeta = least_damped_mode(poles)
     routh = routh_hurwitz(characteristic_coefficients(model, params))
     return PointStability(
         model=model,
         poles=poles,
         stable=bool(np.all(poles.real < -band)),
         max_real=float(poles.real.max()),
-        shimmy_frequency=freq,
-        damping_ratio=zeta,
         routh_stable=bool(routh.stable),
+        modes=modes,
     )

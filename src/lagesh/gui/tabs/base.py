@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
@@ -29,11 +29,13 @@ from lagesh.errors import LageshInputError
 from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.feedback import Feedback
 from lagesh.gui.fields import FieldError, Form, NumberField, parameter_spec
-from lagesh.gui.session import Session
+from lagesh.gui.session import Session, SessionProblem
 from lagesh.gui.worker import ProgressPanel, TaskRunner
-from lagesh.models import MODEL_TITLES, MODELS, SPECS
+from lagesh.models import MODEL_TITLES, MODELS, SPECS, model_parameters
 
 PROBLEM_STYLE = "color: #b71c1c;"
+STALE_STYLE = ("background-color: #fff3cd; color: #5c4400; border: 1px solid #e0b400; "
+               "border-radius: 3px; padding: 4px;")
 
 
 @dataclass(frozen=True)
@@ -81,9 +83,11 @@ class Tab(QWidget):
         self.message.setWordWrap(True)
         self.message.setStyleSheet(PROBLEM_STYLE)
         self.message.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self._message_from_session = False
         # After every edit the message shows the first invalid field's problem (or nothing).
         self.form.validityChanged.connect(self._show_field_problems)
         self.form.changed.connect(self._show_field_problems)
+        self.session.problemsChanged.connect(self._on_session_problems)
 
     # -- project file ----------------------------------------------------------
     def settings(self) -> dict[str, Any]:
@@ -95,7 +99,7 @@ class Tab(QWidget):
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
         self.form.apply(settings)
-        self.message.clear()
+        self._set_message("")
 
     def reset(self) -> None:
         self.apply_settings({})
@@ -117,10 +121,22 @@ class Tab(QWidget):
         return field
 
     # -- reporting ------------------------------------------------------------
-    def show_problem(self, text: str) -> None:
-        """Show a problem the user can fix, here and in the status bar."""
+    def show_problem(self, text: str, from_session: bool = False) -> None:
+        """Show a problem the user can fix, here and in the status bar (until it is fixed).
+
+        ``from_session``: the problem is an invalid value in the Parameters tab, so it
+        goes away as soon as that value is fixed there.
+        """
+        self._set_message(text)
+        self._message_from_session = from_session
+        self.feedback.report_problem(f"{self.title}: {text}", source=self.key)
+
+    def _set_message(self, text: str) -> None:
+        """The one place the tab's message changes; an empty one resolves its problem."""
         self.message.setText(text)
-        self.feedback.report_problem(f"{self.title}: {text}")
+        self._message_from_session = False
+        if not text:
+            self.feedback.resolve(self.key)
 
     def report(self, exc: BaseException) -> None:
         """Show any exception: its message here, and through the feedback channel."""
@@ -129,15 +145,30 @@ class Tab(QWidget):
                 f.setFocus()
                 break
         text = str(exc) if isinstance(exc, LageshInputError) else f"{type(exc).__name__}: {exc}"
-        self.message.setText(text)
-        self.feedback.report_exception(exc, self.title)
+        self._set_message(text)
+        self.feedback.report_exception(exc, self.title, source=self.key)
 
     def _show_field_problems(self) -> None:
+        """After every edit: the first invalid field's problem, or — all fixed — nothing."""
         bad = self.form.errors()
         if bad:
             self.message.setText(bad[0][1])
-        elif self.message.text():
-            self.message.clear()
+        elif self.message.text() and not self._session_problem_open():
+            self._set_message("")
+
+    def _session_problem_open(self) -> bool:
+        """Whether the Parameters tab still holds an invalid value this tab needs."""
+        return bool(self.session.problems(self.current_model()))
+
+    def current_model(self) -> str:
+        """The model this tab works on (its own selector, or the Parameters tab's)."""
+        field = getattr(self, "model_field", None)
+        return field.value() if field is not None else self.session.model
+
+    def _on_session_problems(self) -> None:
+        # "Fix the Parameters tab first" is gone once the Parameters tab is valid again.
+        if self._message_from_session and not self._session_problem_open():
+            self._set_message("")
 
 
 class AnalysisTab(Tab):
@@ -169,7 +200,24 @@ class AnalysisTab(Tab):
         scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         self._scroll = scroll
 
+        #: Shown over the result when its inputs have changed since it was drawn.
+        self.stale_note = QLabel()
+        self.stale_note.setWordWrap(True)
+        self.stale_note.setStyleSheet(STALE_STYLE)
+        self.stale_note.setToolTip("The result below was computed from other inputs than the "
+                                   "ones now set; it does not match them until recomputed.")
+        self.stale_note.hide()
+        self._shown_inputs: dict[str, tuple[str, str]] | None = None
+        self._stale_timer = QTimer(self)
+        self._stale_timer.setSingleShot(True)
+        self._stale_timer.setInterval(0)  # after every follower of the change has updated
+        self._stale_timer.timeout.connect(self.check_stale)
+        self.session.parameterChanged.connect(lambda *_: self._stale_timer.start())
+        self.session.modelChanged.connect(lambda *_: self._stale_timer.start())
+        self.form.changed.connect(self._stale_timer.start)
+
         right = QVBoxLayout()
+        right.addWidget(self.stale_note)
         right.addWidget(self.plot, 1)
         right.addWidget(self.summary)
         #: Where subclasses add rows under the plot.
@@ -217,14 +265,84 @@ class AnalysisTab(Tab):
                 for f in exc.fields:
                     f.setFocus()
                     break
-            self.show_problem(str(exc))
+            self.show_problem(str(exc), from_session=isinstance(exc, SessionProblem))
             return None
 
     def start(self, gen_func: Callable[..., Any], *args: Any, label: str,
               on_done: Callable[[Any], None], **kwargs: Any) -> None:
-        """Start a task on this tab's runner (superseding any running one)."""
-        self.message.clear()
-        self.runner.start(gen_func, *args, label=label, on_done=on_done, **kwargs)
+        """Start a task on this tab's runner (superseding any running one).
+
+        The inputs as they are now are kept with the task: when its result is
+        drawn, they are what it is compared with (:meth:`check_stale`).
+        """
+        self._set_message("")
+        inputs = self.result_inputs()
+
+        def done(result: Any) -> None:
+            on_done(result)
+            self.result_drawn(inputs)
+
+        self.runner.start(gen_func, *args, label=label, on_done=done, **kwargs)
+
+    # -- results that no longer match their inputs -----------------------------------
+    def swept_parameters(self) -> set[str]:
+        """Parameters the result covers a range of (their single values do not matter)."""
+        return set()
+
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """Everything the next result depends on: ``{key: (label, value as shown)}``.
+
+        This tab's fields, plus every parameter of its model taken from the
+        Parameters tab (those this tab sets itself, or sweeps, excepted).
+        """
+        inputs = self.form.described()
+        model = self.current_model()
+        try:
+            used = model_parameters(model)
+        except LageshInputError:
+            used = ()
+        skip = set(inputs) | self.swept_parameters()
+        for s in used:
+            if s.name not in skip:
+                inputs[f"parameter {s.name}"] = (s.name, f"{self.session.value(s.name):.10g} {s.unit}")
+        return inputs
+
+    def result_drawn(self, inputs: dict[str, tuple[str, str]] | None = None) -> None:
+        """The result now shown was computed from ``inputs`` (default: the current ones)."""
+        self._shown_inputs = self.result_inputs() if inputs is None else inputs
+        self.check_stale()
+
+    def stale_inputs(self) -> list[tuple[str, str, str]]:
+        """(label, shown value, current value) of every input changed since the result."""
+        if self._shown_inputs is None or not self.plot.has_plot:
+            return []
+        now = self.result_inputs()
+        keys = list(dict.fromkeys([*self._shown_inputs, *now]))
+        out = []
+        for k in keys:
+            old, new = self._shown_inputs.get(k), now.get(k)
+            if old != new:
+                label = (new or old)[0]  # type: ignore[index]
+                out.append((label, old[1] if old else "—", new[1] if new else "—"))
+        return out
+
+    def check_stale(self) -> bool:
+        """Show or hide the out-of-date note; True if the shown result no longer matches."""
+        changed = self.stale_inputs()
+        if not changed:
+            self.stale_note.hide()
+            return False
+        parts = [f"<b>{label}</b> ({old} → {new})" for label, old, new in changed[:3]]
+        if len(changed) > 3:
+            parts.append(f"{len(changed) - 3} more")
+        self.stale_note.setText(
+            "⚠ <b>Out of date:</b> " + ", ".join(parts) + " changed since this was computed; "
+            f"{self.recompute_hint} to update it.")
+        self.stale_note.show()
+        return True
+
+    #: How to recompute, for the out-of-date note.
+    recompute_hint: ClassVar[str] = "press the button on the left again"
 
     def shutdown(self, msecs: int = 10000) -> bool:
         return self.runner.shutdown(msecs)

@@ -103,6 +103,7 @@ class BifurcationTab(AnalysisTab):
     title = "Bifurcation"
     placeholder = ("Press “Run sweep” to simulate the nonlinear gear at every sweep value and "
                    "plot its limit-cycle amplitude.")
+    recompute_hint = "press Run sweep"
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
@@ -179,6 +180,9 @@ class BifurcationTab(AnalysisTab):
         except LageshInputError as exc:  # each field is checked alone; this is their combination
             raise FieldError(str(exc), [self.t_max_field]) from None
         return model, params, sweep, rule, int(v["workers"])
+
+    def swept_parameters(self) -> set[str]:
+        return {self.sweep.name}
 
     def run(self) -> None:
         args = self.collect(self.request)

@@ -228,8 +228,11 @@ def _seconds(v: float) -> str:
 
 def merit_text(m: FiguresOfMerit) -> str:
     """Figures of merit of one design, for the summary."""
-    zeta = ("no oscillatory mode" if not np.isfinite(m.damping_ratio) else
-            f"shimmy mode {m.shimmy_frequency:.1f} Hz with damping ratio {m.damping_ratio:.3f}")
+    zeta = ("no oscillating yaw mode" if not np.isfinite(m.damping_ratio) else
+            f"yaw (shimmy) mode {m.shimmy_frequency:.1f} Hz with damping ratio {m.damping_ratio:.3f}")
+    if m.least_damped_mode and m.least_damped_mode != "yaw":
+        zeta += (f" (least damped: {m.least_damped_mode} mode, ζ = {m.least_damped_ratio:.3f} at "
+                 f"{m.least_damped_frequency:.1f} Hz)")
     text = (f"settling time (2 % of ψ0) <b>{_seconds(m.settling_time)}</b>; {zeta}; peak moment "
             f"<b>{m.peak_moment:.0f} Nm</b> at {1000 * m.peak_time:.1f} ms")
     if m.moment_limit is not None:
@@ -248,6 +251,7 @@ class ControllerTab(AnalysisTab):
 
     model: ClassVar[str]
     placeholder = "Press “Start”, “Roots”, “Moment”, “Compare” or “Envelope”."
+    recompute_hint = "press the view's button (Start, Roots, Moment, Compare or Envelope)"
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
@@ -410,6 +414,7 @@ class ControllerTab(AnalysisTab):
             return
         if self._cached is not None and self._cached[0] == req:
             self._draw(view, self._cached[1])
+            self.result_drawn()  # the same inputs as the cached design's
             return
         ctype = CONTROLLER_BY_KEY[req.controller.kind]
         self.start(one_step, design_and_respond, req, label=f"{ctype.label} design and simulation",

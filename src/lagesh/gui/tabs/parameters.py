@@ -165,4 +165,4 @@ class ParametersTab(Tab):
         self._on_session_model(self.session.model)
         for name, field in self.fields.items():
             field.set_value(self.session.value(name))
-        self.message.clear()
+        self._set_message("")

@@ -66,8 +66,8 @@ class StabilityRun:
     def verdict(self) -> str:
         """The figure caption, worded as the CLI's ``simulate --png``."""
         ps = self.stability
-        shimmy = ("no oscillatory mode" if math.isnan(ps.shimmy_frequency)
-                  else f"shimmy {ps.shimmy_frequency:.2f} Hz")
+        shimmy = ("no oscillating yaw mode" if ps.shimmy is None
+                  else f"yaw mode {ps.shimmy.frequency_hz:.2f} Hz")
         return f"linear model {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, {shimmy}"
 
 
@@ -122,6 +122,7 @@ class StabilityTab(AnalysisTab):
     key = "stability"
     title = "Stability"
     placeholder = "Press “Run” to simulate the gear from its initial yaw angle."
+    recompute_hint = "press Run"
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
@@ -170,7 +171,7 @@ class StabilityTab(AnalysisTab):
         self.point.set_values(values)
         self.form.changed.emit()
         where = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
-        self.message.clear()
+        self._set_message("")
         self.summary.setText(f"Point taken from the map: {where}. Press Run.")
 
     def speed_range(self) -> tuple[float, float]:
@@ -208,15 +209,14 @@ class StabilityTab(AnalysisTab):
                        lambda path: write_simulation_csv(path, sim))
         colour = "#1b5e20" if ps.stable else "#b71c1c"
         verdict = "STABLE" if ps.stable else "UNSTABLE — shimmy"
-        freq = ("no oscillatory mode" if math.isnan(ps.shimmy_frequency)
-                else f"{ps.shimmy_frequency:.2f} Hz (damping ratio {100 * ps.damping_ratio:.2f} %)")
+        freq = ps.describe_modes()
         extra = ""
         if sim.diverged:
             extra = f" The run stopped at t = {sim.t[-1]:.3g} s where the state exceeded 10⁶."
         lines = [(
             f"<b>{MODEL_TITLES[ps.model]}:</b> <span style='color:{colour}'><b>{verdict}</b></span>"
             f" (linearised). Largest real part <b>{ps.max_real:+.4g} 1/s</b>; "
-            f"shimmy frequency <b>{freq}</b>.{extra}"
+            f"<b>{freq}</b>.{extra}"
         )]
         if run.critical is not None:
             lines.append(f"<b>Critical speeds at this point:</b> "

@@ -14,7 +14,6 @@ or controller tab.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
@@ -195,6 +194,7 @@ class StableRegionTab(AnalysisTab):
     key = "stable_region"
     title = "Stable Region"
     placeholder = "Press “Eigenvalue” or “Routh-Hurwitz” to draw the stable region."
+    recompute_hint = "press Eigenvalue or Routh-Hurwitz"
 
     #: The user asked to study a map point elsewhere: (target tab key, model, values).
     pointSent = Signal(str, str, dict)
@@ -387,6 +387,10 @@ class StableRegionTab(AnalysisTab):
         params = self.session.parameters(model, exclude=(x.name, y.name))
         return MapRequest(model, params, x, y, method)
 
+    def swept_parameters(self) -> set[str]:
+        p = self.plane
+        return {p.x, p.y}
+
     # -- computing ------------------------------------------------------------
     def compute(self, method: str) -> None:
         """Start a map by ``method`` ("eigen" or "routh") on the current inputs."""
@@ -460,8 +464,7 @@ class StableRegionTab(AnalysisTab):
         self._mark(values[r.x.name], values[r.y.name])
         where = ", ".join(f"{k} = {v:.6g} {SPECS[k].unit}" for k, v in values.items())
         verdict = "stable" if ps.stable else "unstable (shimmy)"
-        freq = ("no oscillatory mode" if math.isnan(ps.shimmy_frequency)
-                else f"shimmy mode {ps.shimmy_frequency:.2f} Hz")
+        freq = ps.describe_modes()
         text = (f"<b>{where}</b>: {verdict} — largest real part {ps.max_real:+.4g} 1/s, {freq}.")
         if ps.stable != self.picked.grid_stable:
             text += " (On the boundary: the map's method classified it the other way.)"

@@ -133,6 +133,7 @@ class StudyTab(AnalysisTab):
     key = "study"
     title = "Parameter Study"
     placeholder = "Press “Run study” to map the plane for every row (and column) value."
+    recompute_hint = "press Run study"
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
@@ -231,6 +232,10 @@ class StudyTab(AnalysisTab):
         used = {x.name, y.name, rows.name} | ({cols.name} if cols else set())
         params = self.session.parameters(model, exclude=used)
         return model, params, x, y, rows, cols, self.method_field.value()
+
+    def swept_parameters(self) -> set[str]:
+        names = {self.x_axis.name, self.y_axis.name, self.rows.name}
+        return names | ({self.cols.name} if self.cols.name else set())
 
     def run(self) -> None:
         args = self.collect(self.request)
