@@ -31,6 +31,10 @@ from lagesh.models import GearParameters
 FORMAT = "lagesh-project"
 VERSION = 1
 SUFFIX = ".lagesh.json"
+#: Largest project file read (bytes) and deepest nesting of its JSON: a project is a
+#: few kilobytes, nested four or five levels.
+MAX_PROJECT_BYTES = 10_000_000
+MAX_PROJECT_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -76,19 +80,58 @@ def project_from_json(doc: object, source: str = "project") -> Project:
     return Project(params, settings)
 
 
+def read_limited_text(p: Path, what: str, limit: int) -> str:
+    """The UTF-8 text of a small regular file; refuses devices, folders and files over ``limit``."""
+    try:
+        if not p.is_file():
+            if not p.exists():
+                raise ProjectFileError(f"{p}: no such file")
+            kind = "a folder" if p.is_dir() else "not a regular file"
+            raise ProjectFileError(f"{p}: {kind}; a {what} is a small text file")
+        with p.open("rb") as fh:
+            data = fh.read(limit + 1)
+    except FileNotFoundError:
+        raise ProjectFileError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise ProjectFileError(f"{p}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise ProjectFileError(f"{p}: larger than {limit // 1_000_000} MB; a {what} is a small "
+                               f"text file (allowed: at most {limit:,} bytes)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ProjectFileError(f"{p}: not UTF-8 text (byte {exc.start})") from None
+
+
+def _depth(doc: object, limit: int) -> int:
+    """Nesting depth of a decoded JSON document, counted up to ``limit + 1``."""
+    stack = [(doc, 1)]
+    deepest = 0
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > limit:
+            break
+        if isinstance(node, dict):
+            stack.extend((v, d + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, d + 1) for v in node)
+    return deepest
+
+
 def load_project(path: str | os.PathLike[str]) -> Project:
     """Read and validate a project file; any problem raises :class:`ProjectFileError`."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProjectFileError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProjectFileError(f"{p}: cannot be read ({exc.__class__.__name__}: {exc})") from None
+    text = read_limited_text(p, "LaGeSh project", MAX_PROJECT_BYTES)
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ProjectFileError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except RecursionError:
+        doc = None
+    if doc is None or _depth(doc, MAX_PROJECT_DEPTH) > MAX_PROJECT_DEPTH:
+        raise ProjectFileError(f"{p}: nested deeper than {MAX_PROJECT_DEPTH} levels; "
+                               "not a LaGeSh project")
     return project_from_json(doc, str(p))
 
 

@@ -9,7 +9,7 @@ from PySide6.QtCore import Qt
 
 from lagesh.analysis.control.designs import default_poles, design_controller, sort_poles
 from lagesh.analysis.control.settings import ControllerSettings
-from lagesh.gui.tabs.controller_types import STATE_INFO, gain_text, parse_pole_text
+from lagesh.gui.tabs.controller_types import gain_text, parse_pole_text
 from lagesh.models import STATE_NAMES
 
 REQUESTED = {
@@ -67,16 +67,15 @@ def test_each_type_designs_on_the_defaults_and_every_view_draws(qtbot, ctrl, kin
     assert f"{expected.label} actuator moment" in ax.get_title()
 
 
-def test_pid_gain_names_its_own_states(qtbot, ctrl, ui):
+def test_pid_shows_its_own_gains_not_the_augmented_vector(qtbot, ctrl, ui):
     ctrl.type_field.set_value("pid")
     resp = ui.press(ctrl, ctrl.view_buttons["start"])
     assert resp.design.state_names == STATE_NAMES[ctrl.model] + ("int_psi", "psi_f")
     text = ctrl.gain_label.text()
-    assert "M = −K·[x; z]" in text
     kp, ki, kd, tf = (ctrl.form.sub("pid").value(k) for k in ("kp", "ki", "kd", "tf"))
-    assert f"ψ: {kp + kd / tf:.5g} Nm/rad" in text
-    assert f"{STATE_INFO['int_psi'][0]}: {ki:.5g} Nm/(rad s)" in text
-    assert f"{STATE_INFO['psi_f'][0]}: {-kd / tf:.5g} Nm/rad" in text
+    assert f"kp = {kp:.5g} Nm/rad" in text and f"ki = {ki:.5g} Nm/(rad s)" in text
+    assert f"kd = {kd:.5g} Nm s/rad" in text and f"tf = {1000 * tf:.4g} ms" in text
+    assert f"{kp + kd / tf:.5g}" not in text  # the augmented state-feedback gain on ψ
 
 
 def test_pid_without_integral_drops_its_state(qtbot, ctrl, ui):
@@ -84,7 +83,7 @@ def test_pid_without_integral_drops_its_state(qtbot, ctrl, ui):
     ui.type_into(ctrl.form.sub("pid")["ki"], "0")
     resp = ui.press(ctrl, ctrl.view_buttons["roots"])
     assert resp.design.controller_state_names == ("psi_f",)
-    assert "∫ψ" not in ctrl.gain_label.text()
+    assert "ki = 0 Nm/(rad s)" in ctrl.gain_label.text()
 
 
 def test_pole_placement_puts_the_poles_where_asked(qtbot, ctrl, ui):

@@ -6,6 +6,7 @@ through ``python -m lagesh`` to check the real entry point.
 """
 
 import csv
+import io
 import json
 import subprocess
 import sys
@@ -232,6 +233,26 @@ BAD = {
     "sweep the model does not use": ["critical", "--sweep", "Ix=100:900"],
     "study rows the model does not use": ["study", "--x", "e=0:0.3:5", "--y", "V=1:200:5",
                                           "--rows", "c_delta=100,300"],
+    "controller options without --controller": ["map", "--q", "1,2,3", "--x", "e=0:0.3:5",
+                                                "--y", "V=1:200:5"],
+    "PID options for an LQR envelope": ["map", "--controller", "lqr", "--kp", "5",
+                                        "--x", "e=0:0.3:5", "--y", "V=1:200:5"],
+    "a speed that overflows the matrix": ["poles", "--set", "V=1e-300"],
+    "a run too short to judge": ["bifurcation", "--t-max", "0.8", "--sweep", "V=80:90:2"],
+    "csv into a folder without files": ["simulate", "--csv", "/proc/version"],
+    "csv onto a device": ["simulate", "--csv", "/dev/null"],
+    "project file that is a device": ["poles", "--params", "/dev/zero"],
+}
+
+#: What the one line must say (the option or value the user can change).
+BAD_SAYS = {
+    "controller options without --controller": "--q applies to a closed-loop map only",
+    "PID options for an LQR envelope": "--kp does not apply to --controller lqr",
+    "a speed that overflows the matrix": "V = 1e-300 m/s",
+    "a run too short to judge": "t_max = 0.8 s; allowed: 1.75",
+    "csv into a folder without files": "does not accept new files",
+    "csv onto a device": "not a regular file",
+    "project file that is a device": "not a regular file",
 }
 
 
@@ -249,6 +270,7 @@ def test_bad_input_exits_2_with_one_line(capsys, name):
     code, out, err = run(capsys, *BAD[name])
     assert_one_line_error(code, out, err)
     assert out == ""
+    assert BAD_SAYS.get(name, "") in err
 
 
 @pytest.mark.parametrize(
@@ -298,3 +320,27 @@ def test_unwritable_outputs_refused_before_any_work(capsys, tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert rc == 2
     assert len(err.strip().splitlines()) == 1 and what in err and option in err
+
+
+class FakeTerminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_long_work_shows_its_progress_on_a_terminal_only(monkeypatch):
+    from lagesh.cli import common
+
+    def slow():
+        for k in range(1, 6):
+            yield k / 5
+        return "done"
+
+    clock = iter(range(0, 100))
+    monkeypatch.setattr(common.time, "monotonic", lambda: float(next(clock)))
+    term = FakeTerminal()
+    assert common.drive(slow(), "work", term) == "done"
+    shown = term.getvalue()
+    assert "work… 100 %" in shown and shown.endswith("\r\033[K")
+    pipe = io.StringIO()  # not a terminal: nothing
+    clock = iter(range(0, 100))
+    assert common.drive(slow(), "work", pipe) == "done" and pipe.getvalue() == ""

@@ -185,3 +185,28 @@ def test_array_parameters_cannot_be_saved(tmp_path):
     with pytest.raises(LageshInputError):
         save_project(tmp_path / "grid.json", Project(GearParameters(V=np.array([1.0, 2.0]))))
     assert os.listdir(tmp_path) == []
+
+
+def test_a_device_a_folder_or_a_huge_file_is_refused_without_reading_it_all(tmp_path):
+    from lagesh.project import MAX_PROJECT_BYTES
+
+    with pytest.raises(ProjectFileError, match="not a regular file"):
+        load_project("/dev/zero")
+    with pytest.raises(ProjectFileError, match="a folder"):
+        load_project(tmp_path)
+    big = tmp_path / "big.json"
+    big.write_bytes(b" " * (MAX_PROJECT_BYTES + 1))
+    with pytest.raises(ProjectFileError, match="larger than 10 MB"):
+        load_project(big)
+
+
+def test_deep_nesting_is_refused(tmp_path):
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 50000 + "]" * 50000)
+    with pytest.raises(ProjectFileError, match="nested deeper"):
+        load_project(deep)
+    settings = '{"a":' * 40 + "1" + "}" * 40
+    nested = tmp_path / "nested.json"
+    nested.write_text('{"format": "lagesh-project", "version": 1, "settings": ' + settings + "}")
+    with pytest.raises(ProjectFileError, match="nested deeper"):
+        load_project(nested)

@@ -5,16 +5,21 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
-from collections.abc import Iterable, Sequence
+import tempfile
+import time
+from collections.abc import Generator, Iterable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TextIO, TypeVar
 
 import numpy as np
 
 from lagesh.errors import LageshInputError
 from lagesh.models import MODELS, GearParameters, check_used_by, parse_assignment
 from lagesh.project import load_project
+
+T = TypeVar("T")
 
 
 class Parser(argparse.ArgumentParser):
@@ -82,6 +87,59 @@ def check_outputs(args: argparse.Namespace) -> None:
             raise LageshInputError(f"--{option} {path}: folder {str(folder)!r} does not exist")
         if target.is_dir():
             raise LageshInputError(f"--{option} {path}: is a folder; give a file name")
+        if target.exists() and not target.is_file():
+            raise LageshInputError(f"--{option} {path}: is not a regular file (a device or "
+                                   "special file); give the name of a normal file")
+        problem = folder_refuses_files(folder)
+        if problem:
+            raise LageshInputError(f"--{option} {path}: {problem}; choose another folder")
+
+
+def folder_refuses_files(folder: Path) -> str | None:
+    """Why no file can be created in ``folder`` (files are saved atomically, through a
+    temporary file beside the target), or None if one can."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".lagesh-check.", dir=folder)
+    except OSError as exc:
+        return f"folder {str(folder)!r} does not accept new files ({exc.strerror or exc})"
+    os.close(fd)
+    os.unlink(tmp)
+    return None
+
+
+#: Progress appears on a terminal only for work that has already taken this long (s) ...
+PROGRESS_AFTER = 1.0
+#: ... and is redrawn at most this often (s).
+PROGRESS_EVERY = 0.2
+
+
+def drive(gen: Generator[float, None, T], label: str, stream: TextIO | None = None) -> T:
+    """Run a core progress generator to its result; on a terminal, show how far it is.
+
+    Nothing is printed for work done within :data:`PROGRESS_AFTER` or when
+    stderr is not a terminal (pipes, logs, ``--json`` consumers). Interrupting
+    (Ctrl+C) closes the generator, which stops its worker processes.
+    """
+    out = sys.stderr if stream is None else stream
+    show = out.isatty()
+    start = last = time.monotonic()
+    drawn = False
+    try:
+        while True:
+            try:
+                frac = next(gen)
+            except StopIteration as stop:
+                return stop.value
+            now = time.monotonic()
+            if show and now - start >= PROGRESS_AFTER and now - last >= PROGRESS_EVERY:
+                out.write(f"\r{label}… {100 * float(frac):3.0f} % ({now - start:.0f} s)")
+                out.flush()
+                last, drawn = now, True
+    finally:
+        gen.close()
+        if drawn:
+            out.write("\r\033[K")
+            out.flush()
 
 
 def float_list(text: str, what: str) -> list[float]:

@@ -27,6 +27,7 @@ from lagesh.cli.common import (
     add_parameters,
     add_run_options,
     complex_pairs,
+    drive,
     emit_json,
     finite_or_none,
     float_list,
@@ -133,10 +134,13 @@ def settings_from(args: argparse.Namespace, kind: str) -> ControllerSettings:
 
 
 def response_from(args: argparse.Namespace, design: ControllerDesign) -> ControlledResponse:
-    from lagesh.analysis.control.designs import controlled_response
+    from lagesh.analysis.control.designs import iter_controlled_response
 
-    return controlled_response(design, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear,
-                               moment_limit=args.moment_limit, rate_limit=args.rate_limit)
+    return drive(iter_controlled_response(design, psi0=args.psi0, t_end=args.t_end,
+                                          nonlinear=args.nonlinear,
+                                          moment_limit=args.moment_limit,
+                                          rate_limit=args.rate_limit),
+                 f"{design.label} simulation")
 
 
 def design_document(design: ControllerDesign, resp: ControlledResponse,
@@ -212,8 +216,10 @@ def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
         emit_json(doc)
         return 0
     print(_describe(design))
-    names = ", ".join(design.state_names)
-    print("gain K = [" + ", ".join(f"{k:.6g}" for k in design.gain) + f"] on [{names}] (M = -K x)")
+    if design.kind != "pid":  # a PID's gains are its kp, ki, kd, already described
+        names = ", ".join(design.state_names)
+        print("gain K = [" + ", ".join(f"{k:.6g}" for k in design.gain) + f"] on [{names}] "
+              "(M = -K x)")
     print(f"open loop {'stable' if design.open_loop_stable else 'unstable'}, closed loop "
           f"{'stable' if design.closed_loop_stable else 'UNSTABLE'}; peak moment "
           f"{resp.peak_moment:.1f} Nm at t = {resp.peak_time:.4f} s")
@@ -267,13 +273,14 @@ def pid_command(args: argparse.Namespace) -> int:
 
 
 def compare_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.control.merit import compare_controllers
+    from lagesh.analysis.control.merit import iter_compare_controllers
 
     params = parameters_from(args)
     settings = [settings_from(args, k) for k in CONTROLLER_KINDS]
-    cmp = compare_controllers(args.model, params, settings, psi0=args.psi0, t_end=args.t_end,
-                              nonlinear=args.nonlinear, moment_limit=args.moment_limit,
-                              rate_limit=args.rate_limit)
+    cmp = drive(iter_compare_controllers(args.model, params, settings, psi0=args.psi0,
+                                         t_end=args.t_end, nonlinear=args.nonlinear,
+                                         moment_limit=args.moment_limit,
+                                         rate_limit=args.rate_limit), "comparison")
     if args.png:
         from lagesh.plotting.control import draw_comparison_figure
         from lagesh.plotting.figures import new_figure, save_figure
@@ -313,7 +320,11 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     import numpy as np
 
     from lagesh.analysis.axes import GridAxis
-    from lagesh.analysis.control.envelope import REGION_LABELS, envelope_map, scheduled_map
+    from lagesh.analysis.control.envelope import (
+        REGION_LABELS,
+        iter_envelope_map,
+        iter_scheduled_map,
+    )
     from lagesh.export import write_envelope_csv
 
     params = parameters_from(args)
@@ -321,9 +332,11 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     kind = args.controller
     settings = settings_from(args, kind)
     if kind == "scheduled-lqr":
-        result = scheduled_map(args.model, params, x, y, settings.q, settings.r, args.method)
+        result = drive(iter_scheduled_map(args.model, params, x, y, settings.q, settings.r,
+                                          args.method), "gain-scheduled envelope")
     else:
-        result = envelope_map(args.model, params, x, y, settings, args.method)
+        result = drive(iter_envelope_map(args.model, params, x, y, settings, args.method),
+                       "envelope")
     if args.csv:
         write_envelope_csv(args.csv, result)
     if args.png:

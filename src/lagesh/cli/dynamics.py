@@ -11,6 +11,7 @@ from lagesh.cli.common import (
     add_model,
     add_parameters,
     add_run_options,
+    drive,
     emit_json,
     finite_or_none,
     parameters_from,
@@ -20,12 +21,13 @@ DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.dynamics.simulation import simulate
+    from lagesh.analysis.dynamics.simulation import iter_simulate
     from lagesh.analysis.stability.verdict import point_stability
     from lagesh.export import write_simulation_csv
 
     params = parameters_from(args)
-    sim = simulate(args.model, params, psi0=args.psi0, t_end=args.t_end, nonlinear=args.nonlinear)
+    sim = drive(iter_simulate(args.model, params, psi0=args.psi0, t_end=args.t_end,
+                              nonlinear=args.nonlinear), "simulation")
     ps = point_stability(args.model, params)
     shimmy = ps.shimmy
     verdict = (f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s"
@@ -58,14 +60,15 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 def bifurcation_command(args: argparse.Namespace) -> int:
     from lagesh.analysis.axes import GridAxis
-    from lagesh.analysis.dynamics.limit_cycle import bifurcation
+    from lagesh.analysis.dynamics.limit_cycle import iter_bifurcation
     from lagesh.analysis.stability.critical import describe_unstable_intervals
     from lagesh.export import write_bifurcation_csv
     from lagesh.models import MODEL_TITLES, SPECS
 
     sweep = GridAxis.parse(args.sweep)
     rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
-    result = bifurcation(args.model, parameters_from(args), sweep, rule, workers=args.workers)
+    result = drive(iter_bifurcation(args.model, parameters_from(args), sweep, rule,
+                                    workers=args.workers), f"bifurcation sweep, {sweep.n} points")
     if args.csv:
         write_bifurcation_csv(args.csv, result)
     if args.png:

@@ -15,6 +15,7 @@ from lagesh.cli.common import (
     add_model,
     add_parameters,
     complex_pairs,
+    drive,
     emit_json,
     finite_or_none,
     parameters_from,
@@ -33,12 +34,13 @@ def map_command(args: argparse.Namespace) -> int:
         return envelope_map_command(args)
     from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.boundary import map_boundary
-    from lagesh.analysis.stability.maps import stability_map
+    from lagesh.analysis.stability.maps import iter_stability_map
     from lagesh.export import write_map_csv
 
     params = parameters_from(args)
-    result = stability_map(args.model, params, GridAxis.parse(args.x), GridAxis.parse(args.y),
-                           args.method)
+    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    result = drive(iter_stability_map(args.model, params, x, y, args.method),
+                   f"map of {x.n * y.n:,} points")
     # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
     boundary = map_boundary(result) if args.png or args.json else None
     if args.csv:
@@ -113,13 +115,14 @@ def critical_command(args: argparse.Namespace) -> int:
 
 def study_command(args: argparse.Namespace) -> int:
     from lagesh.analysis.axes import GridAxis
-    from lagesh.analysis.stability.study import StudyAxis, parameter_study, study_table
+    from lagesh.analysis.stability.study import StudyAxis, iter_parameter_study, study_table
     from lagesh.export import write_table
 
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
     rows = StudyAxis.parse(args.rows)
     cols = StudyAxis.parse(args.cols) if args.cols else None
-    result = parameter_study(args.model, parameters_from(args), x, y, rows, cols, args.method)
+    result = drive(iter_parameter_study(args.model, parameters_from(args), x, y, rows, cols,
+                                        args.method), "study")
     if args.csv:
         header, columns = study_table(result)
         write_table(args.csv, header, columns)

@@ -25,9 +25,10 @@ nonlinear plant, with actuator limits) against the uncontrolled gear.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -43,7 +44,8 @@ from lagesh.analysis.control.settings import (
     PID_STATE_NAMES,
     ControllerSettings,
 )
-from lagesh.analysis.dynamics.simulation import Actuator, LinearFeedback, Simulation, simulate
+from lagesh.analysis.dynamics.simulation import Actuator, LinearFeedback, Simulation, iter_simulate
+from lagesh.analysis.progress import forward, run
 from lagesh.analysis.stability.verdict import marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
@@ -583,7 +585,12 @@ def saturate_to(m: NDArray[np.float64], limit: float | None) -> NDArray[np.float
     return m if limit is None else np.clip(m, -limit, limit)
 
 
-def controlled_response(
+def controlled_response(design: ControllerDesign, **options: Any) -> ControlledResponse:
+    """Run :func:`iter_controlled_response` to completion (same arguments)."""
+    return run(iter_controlled_response(design, **options))
+
+
+def iter_controlled_response(
     design: ControllerDesign,
     *,
     psi0: float = 0.1,
@@ -593,8 +600,11 @@ def controlled_response(
     moment_limit: float | None = None,
     rate_limit: float | None = None,
     actuator: Actuator | None = None,
-) -> ControlledResponse:
+) -> Generator[float, None, ControlledResponse]:
     """Simulate ``design``'s plant from the same start without and with the controller.
+
+    Yields the fraction done (the run without the controller is the first
+    half, the one with it the second) and returns the :class:`ControlledResponse`.
 
     Parameters
     ----------
@@ -612,7 +622,8 @@ def controlled_response(
     elif moment_limit is not None or rate_limit is not None:
         raise LageshInputError("give either the limits or an actuator, not both")
     common = {"psi0": psi0, "t_end": t_end, "x0": x0, "nonlinear": nonlinear}
-    open_loop = simulate(design.model, design.params, **common)  # type: ignore[arg-type]
-    closed = simulate(design.model, design.params, feedback=design.feedback,
-                      actuator=actuator, **common)  # type: ignore[arg-type]
+    open_loop = yield from forward(iter_simulate(design.model, design.params, **common), 0.0, 0.5)
+    closed = yield from forward(iter_simulate(design.model, design.params,
+                                              feedback=design.feedback, actuator=actuator,
+                                              **common), 0.5, 1.0)
     return ControlledResponse(design, open_loop, closed, actuator)

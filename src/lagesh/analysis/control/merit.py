@@ -23,8 +23,9 @@ Definitions (all from the closed-loop run and poles of one design):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,11 +33,12 @@ from numpy.typing import ArrayLike, NDArray
 from lagesh.analysis.control.designs import (
     ControlledResponse,
     ControllerDesign,
-    controlled_response,
     design_controller,
+    iter_controlled_response,
 )
 from lagesh.analysis.control.settings import CONTROLLER_KINDS, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Simulation
+from lagesh.analysis.progress import forward, run
 from lagesh.analysis.stability.modes import (
     Mode,
     identify_modes,
@@ -179,7 +181,14 @@ class ControllerComparison:
         return rows
 
 
-def compare_controllers(
+def compare_controllers(model: str, params: GearParameters,
+                        settings: Sequence[ControllerSettings] | None = None,
+                        **options: Any) -> ControllerComparison:
+    """Run :func:`iter_compare_controllers` to completion (same arguments)."""
+    return run(iter_compare_controllers(model, params, settings, **options))
+
+
+def iter_compare_controllers(
     model: str,
     params: GearParameters,
     settings: Sequence[ControllerSettings] | None = None,
@@ -189,22 +198,24 @@ def compare_controllers(
     nonlinear: bool = False,
     moment_limit: float | None = None,
     rate_limit: float | None = None,
-) -> ControllerComparison:
+) -> Generator[float, None, ControllerComparison]:
     """Design each controller (default: LQR, pole placement, PID with their defaults).
 
     Each design is simulated from the same start with the same actuator, and
-    its :class:`FiguresOfMerit` computed.
+    its :class:`FiguresOfMerit` computed; yields the fraction done.
     """
     chosen = tuple(settings) if settings is not None else tuple(
         ControllerSettings(kind=k) for k in CONTROLLER_KINDS)
     if not chosen:
         raise LageshInputError("nothing to compare: give at least one controller")
-    responses = tuple(
-        controlled_response(design_controller(model, params, s), psi0=psi0, t_end=t_end,
-                            nonlinear=nonlinear, moment_limit=moment_limit, rate_limit=rate_limit)
-        for s in chosen
-    )
-    return ControllerComparison(model, params, responses, tuple(figures_of_merit(r) for r in responses))
+    responses = []
+    for k, s in enumerate(chosen):
+        gen = iter_controlled_response(design_controller(model, params, s), psi0=psi0,
+                                       t_end=t_end, nonlinear=nonlinear,
+                                       moment_limit=moment_limit, rate_limit=rate_limit)
+        responses.append((yield from forward(gen, k / len(chosen), (k + 1) / len(chosen))))
+    return ControllerComparison(model, params, tuple(responses),
+                                tuple(figures_of_merit(r) for r in responses))
 
 
 def merit_array(comparison: ControllerComparison, name: str) -> NDArray[np.float64]:

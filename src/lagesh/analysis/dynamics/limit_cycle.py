@@ -40,9 +40,7 @@ yet started).
 from __future__ import annotations
 
 import math
-import multiprocessing
 from collections.abc import Generator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,11 +56,12 @@ from lagesh.analysis.dynamics.settling import (
     peak_amplitude,
 )
 from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
+from lagesh.analysis.parallel import check_workers, run_pieces
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, check_model, check_used_by
+from lagesh.models import STATE_NAMES, GearParameters, check_model, check_used_by, spec
 from lagesh.models.nonlinear import scalar_rhs
 
 Array = NDArray[np.float64]
@@ -254,13 +253,6 @@ def _run_point(model: str, params: GearParameters, rule: SettleRule) -> LimitCyc
     return limit_cycle(model, params, rule)
 
 
-def _pool(workers: int) -> ProcessPoolExecutor:
-    # forkserver: never fork a process that may run GUI or worker threads.
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-
-
 def iter_bifurcation(
     model: str,
     params: GearParameters,
@@ -281,29 +273,19 @@ def iter_bifurcation(
     if sweep.n > MAX_SWEEP_POINTS:
         raise LageshInputError(
             f"{sweep.n} sweep points; allowed: at most {MAX_SWEEP_POINTS}")
-    if not isinstance(workers, int) or not 1 <= workers <= 64:
-        raise LageshInputError(f"workers = {workers!r}; allowed: an integer from 1 to 64")
+    check_workers(workers)
     values = sweep.values
-    from lagesh.models import spec
-
     spec(sweep.name).check(values)
     critical = critical_values(model, params, sweep.name, sweep.lo, sweep.hi)
-    point_params = [params.replace(**{sweep.name: float(v)}) for v in values]
+    pieces = [(model, params.replace(**{sweep.name: float(v)}), rule) for v in values]
     results: list[LimitCycle | None] = [None] * len(values)
-    if workers == 1:
-        for k, p in enumerate(point_params):
-            results[k] = _run_point(model, p, rule)
-            yield (k + 1) / len(values)
-    else:
-        pool = _pool(workers)
-        try:
-            futures: dict[Future[LimitCycle], int] = {
-                pool.submit(_run_point, model, p, rule): k for k, p in enumerate(point_params)}
-            for done, fut in enumerate(as_completed(futures), start=1):
-                results[futures[fut]] = fut.result()
-                yield done / len(values)
-        finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+    gen = run_pieces(_run_point, pieces, workers)
+    try:
+        for done, (k, cycle) in enumerate(gen, start=1):
+            results[k] = cycle
+            yield done / len(values)
+    finally:
+        gen.close()  # a cancel: the worker processes stop at once
     fixed = {k: v for k, v in params.scalar_dict(model).items() if k != sweep.name}
     points = tuple(r for r in results if r is not None)
     return Bifurcation(model, sweep, fixed, rule, points, critical)

@@ -18,6 +18,8 @@ Array = NDArray[np.float64]
 
 
 STATUSES = ("limit cycle", "decayed", "not settled", "diverged")
+#: Longest run one point may take (s).
+MAX_RUN = 600.0
 
 
 @dataclass(frozen=True)
@@ -31,16 +33,23 @@ class SettleRule:
     tolerance: float = 5e-3  #: relative amplitude change per window, and still to come
     decay_amplitude: float = 1e-5  #: rad, below this the motion has decayed
 
+    @property
+    def shortest_run(self) -> float:
+        """The shortest run that can reach a verdict (s): the transient and three windows."""
+        return self.t_min + 3 * self.window
+
     def __post_init__(self) -> None:
         checks = [
             (math.isfinite(self.psi0) and 0 < abs(self.psi0) <= math.pi / 4,
              f"psi0 = {self.psi0:g} rad; allowed: 0 < |psi0| ≤ π/4"),
             (math.isfinite(self.window) and 0.02 <= self.window <= 10,
              f"window = {self.window:g} s; allowed: 0.02 … 10 s"),
-            (math.isfinite(self.t_max) and 3 * self.window <= self.t_max <= 600,
-             f"t_max = {self.t_max:g} s; allowed: 3 windows … 600 s"),
-            (math.isfinite(self.t_min) and 0 <= self.t_min < self.t_max,
-             f"t_min = {self.t_min:g} s; allowed: 0 ≤ t_min < t_max"),
+            (math.isfinite(self.t_min) and 0 <= self.t_min <= MAX_RUN,
+             f"transient t_min = {self.t_min:g} s; allowed: 0 … {MAX_RUN:g} s"),
+            (math.isfinite(self.t_max) and self.shortest_run <= self.t_max <= MAX_RUN,
+             (f"longest run t_max = {self.t_max:g} s; allowed: {self.shortest_run:g} … "
+             f"{MAX_RUN:g} s (the first {self.t_min:g} s are a transient, then the ψ amplitude "
+             f"of at least three {self.window:g} s stretches is compared)")),
             (math.isfinite(self.tolerance) and 0 < self.tolerance < 0.5,
              f"tolerance = {self.tolerance:g}; allowed: 0 < tolerance < 0.5"),
             (math.isfinite(self.decay_amplitude) and self.decay_amplitude > 0,

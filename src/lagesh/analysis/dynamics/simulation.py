@@ -18,13 +18,17 @@ solve_ivp (DOP853) with tolerances fit for lightly damped ~50 Hz modes.
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import dataclass
+from itertools import pairwise
+from typing import Any
 
 import numpy as np
 import scipy.integrate
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from lagesh.analysis.progress import run
 from lagesh.errors import LageshInputError
 from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
 from lagesh.models.nonlinear import scalar_rhs
@@ -34,6 +38,9 @@ from lagesh.models.nonlinear import scalar_rhs
 RTOL = 1e-8
 ATOL = 1e-10
 MAX_STEP = 1e-3  # s
+#: An integrated run is done in this many stretches, each a progress step (and a cancel
+#: point); each continues from the last state with the same tolerances.
+SEGMENTS = 20
 #: Output sample spacing: ≥ 40 samples per 50 Hz period.
 SAMPLE_DT = 5e-4  # s
 MAX_T_END = 600.0  # s
@@ -218,7 +225,12 @@ def actuator_rate(commanded: NDArray[np.float64] | float, delivered: NDArray[np.
     return free if r is None else np.clip(free, -r, r)
 
 
-def simulate(
+def simulate(model: str, params: GearParameters, **options: Any) -> Simulation:
+    """Run :func:`iter_simulate` to completion (same arguments)."""
+    return run(iter_simulate(model, params, **options))
+
+
+def iter_simulate(
     model: str,
     params: GearParameters,
     *,
@@ -230,8 +242,11 @@ def simulate(
     moment_limit: float | None = None,
     feedback: LinearFeedback | None = None,
     actuator: Actuator | None = None,
-) -> Simulation:
-    """Simulate ``model`` from ψ0 (or ``x0``) for ``t_end`` seconds.
+) -> Generator[float, None, Simulation]:
+    """Simulate ``model`` from ψ0 (or ``x0``) for ``t_end`` seconds, yielding the fraction done.
+
+    Integrated runs yield after each of :data:`SEGMENTS` stretches of the run
+    (a cancel point); exact linear runs are one step.
 
     Parameters
     ----------
@@ -278,7 +293,7 @@ def simulate(
     t = time_grid(t_end)
     A, B = state_matrices(model, params)
     if feedback is None:
-        return _open_loop(model, params, A, t, x_init, nonlinear)
+        return (yield from _iter_open_loop(model, params, A, t, x_init, nonlinear))
 
     m = feedback.n_controller
     z_init = feedback.init @ x_init
@@ -303,7 +318,7 @@ def simulate(
             dz = feedback.a @ z + feedback.b @ x
             return np.concatenate([dx, dz, *extra])
 
-        w = _integrate(rhs, w_init, t)
+        w = yield from _iter_integrate(rhs, w_init, t)
     t, w, diverged = _cut_divergence(t, w)
     commanded = -(w[:, : n + m] @ k)
     delivered = w[:, n + m] if actuator.has_state else saturate(commanded, actuator.moment_limit)
@@ -316,27 +331,42 @@ def simulate(
     )
 
 
-def _integrate(rhs: object, w0: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+def _iter_integrate(rhs: object, w0: NDArray[np.float64],
+                    t: NDArray[np.float64]) -> Generator[float, None, NDArray[np.float64]]:
+    """DOP853 over the sample grid ``t`` in :data:`SEGMENTS` stretches, yielding after each.
+
+    Each stretch continues from the last state; the run stops where the state
+    exceeds :data:`DIVERGED` (the remaining samples stay NaN).
+    """
     def blow_up(tt: float, ww: NDArray[np.float64]) -> float:
         return DIVERGED - float(np.max(np.abs(ww)))
 
     blow_up.terminal = True  # type: ignore[attr-defined]
-    sol = scipy.integrate.solve_ivp(
-        rhs, (0.0, float(t[-1])), w0, method="DOP853", t_eval=t,  # type: ignore[arg-type]
-        rtol=RTOL, atol=ATOL, max_step=MAX_STEP, events=blow_up,
-    )
-    if sol.status == -1:
-        raise LageshInputError(f"integration failed: {sol.message}")
     w = np.full((t.size, w0.size), np.nan)
-    w[: sol.y.shape[1]] = sol.y.T
+    w[0] = w0
+    bounds = np.unique(np.linspace(0, t.size - 1, SEGMENTS + 1).round().astype(int))
+    state = w0
+    for a, b in pairwise(bounds):
+        sol = scipy.integrate.solve_ivp(
+            rhs, (float(t[a]), float(t[b])), state, method="DOP853",  # type: ignore[arg-type]
+            t_eval=t[a : b + 1], rtol=RTOL, atol=ATOL, max_step=MAX_STEP, events=blow_up,
+        )
+        if sol.status == -1:
+            raise LageshInputError(f"integration failed: {sol.message}")
+        w[a : a + sol.y.shape[1]] = sol.y.T
+        if sol.status == 1 or sol.y.shape[1] < b - a + 1:
+            break  # diverged: the rest stays NaN
+        state = sol.y[:, -1]
+        yield b / (t.size - 1)
     return w
 
 
-def _open_loop(model: str, params: GearParameters, A: NDArray[np.float64], t: NDArray[np.float64],
-               x_init: NDArray[np.float64], nonlinear: bool) -> Simulation:
+def _iter_open_loop(model: str, params: GearParameters, A: NDArray[np.float64],
+                    t: NDArray[np.float64], x_init: NDArray[np.float64],
+                    nonlinear: bool) -> Generator[float, None, Simulation]:
     if nonlinear:
         f_open = scalar_rhs(model, params)
-        x = _integrate(lambda tt, xx: f_open(tt, xx, 0.0), x_init, t)
+        x = yield from _iter_integrate(lambda tt, xx: f_open(tt, xx, 0.0), x_init, t)
     else:
         x = propagate_linear(A, x_init, t)
     t, x, diverged = _cut_divergence(t, x)

@@ -60,7 +60,7 @@ from lagesh.gui.tabs.controller_types import (
     ControllerEditor,
     DesignRefused,
     design,
-    gain_text,
+    design_gains_text,
     poles_text,
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
@@ -432,9 +432,11 @@ class ControllerTab(AnalysisTab):
                        lambda path: write_table(path, header, columns))
         self.merit_table.hide()
         d = resp.design
-        gains = ", ".join(gain_text(s, k) for s, k in zip(d.state_names, d.gain))
-        law = "M = −K·[x; z], z the PID's own states" if d.controller_state_names else "M = −K·x"
-        self.gain_label.setText(f"<b>Gain K</b> ({law}) — {gains}")
+        if d.kind == "pid":
+            self.gain_label.setText(f"<b>PID gains</b> (M = −(kp·ψ + ki·∫ψ dt + kd·ψ̇_f)) — "
+                                    f"{design_gains_text(d)}")
+        else:
+            self.gain_label.setText(f"<b>Gain K</b> (M = −K·x) — {design_gains_text(d)}")
         ol = "stable" if d.open_loop_stable else "unstable"
         cl_colour = "#1b5e20" if d.closed_loop_stable else "#b71c1c"
         cl = "stable" if d.closed_loop_stable else "UNSTABLE"
@@ -484,10 +486,8 @@ class ControllerTab(AnalysisTab):
         height = t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
         t.setFixedHeight(height + 2 * t.frameWidth())
         self.gain_label.setText(
-            "<b>Gains K</b> — " + "; ".join(
-                f"{r.design.label}: " + ", ".join(gain_text(s, k) for s, k in
-                                                  zip(r.design.state_names, r.design.gain))
-                for r in cmp.responses))
+            "<b>Gains</b> — " + "; ".join(
+                f"{r.design.label}: {design_gains_text(r.design)}" for r in cmp.responses))
         best = min(cmp.merits, key=lambda m: (not m.converged, m.peak_moment))
         self.summary.setText(
             f"<b>{MODEL_TITLES[cmp.model]}, controllers compared</b> at this point, same start and "
@@ -525,9 +525,7 @@ class ControllerTab(AnalysisTab):
         if d is None:
             self.gain_label.setText("<b>Gain K</b>: re-designed at every grid point.")
         else:
-            self.gain_label.setText(
-                f"<b>Gain K</b> ({d.label}, fixed) — "
-                + ", ".join(gain_text(s, k) for s, k in zip(d.state_names, d.gain)))
+            self.gain_label.setText(f"<b>Gains</b> ({d.label}, fixed) — {design_gains_text(d)}")
         self.summary.setText(envelope_summary(result))
         self.feedback.note(f"{self.title}: envelope drawn, closed loop stable "
                            f"{result.stable_percent:.2f} %")

@@ -61,6 +61,16 @@ def gain_text(state: str, gain: float) -> str:
     return f"{symbol}: {gain:.5g} {GAIN_UNITS[unit]}"
 
 
+def design_gains_text(design: ControllerDesign) -> str:
+    """The gains as the user set or got them: kp, ki, kd and tf for a PID (not the augmented
+    state-feedback vector they become), K per state for LQR and pole placement."""
+    if design.kind == "pid":
+        s = design.settings
+        return (f"kp = {s['kp']:.5g} Nm/rad, ki = {s['ki']:.5g} Nm/(rad s), "
+                f"kd = {s['kd']:.5g} Nm s/rad, derivative filter tf = {1000 * s['tf']:.4g} ms")
+    return ", ".join(gain_text(s, k) for s, k in zip(design.state_names, design.gain))
+
+
 def pole_text(p: complex) -> str:
     """``"-50+300j"`` — a pole as the pole fields take it (6 significant digits)."""
     return f"{p.real:.6g}{p.imag:+.6g}j" if p.imag else f"{p.real:.6g}"

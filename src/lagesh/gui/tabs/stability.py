@@ -102,6 +102,8 @@ def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
         return StabilityRun(ps, sim, critical, None,
                             "no limit-cycle check: it needs a start 0 < |ψ0| ≤ π/4 rad")
     yield 0.3
+    # What the motion settles to is judged on a check run of its own from the same start
+    # (up to SettleRule.t_max), usually longer than the run shown: the text says so.
     gen = iter_limit_cycle(model, params, SettleRule(psi0=psi0))
     try:
         while True:
@@ -222,8 +224,10 @@ class StabilityTab(AnalysisTab):
             lines.append(f"<b>Critical speeds at this point:</b> "
                          f"{describe_unstable_intervals(run.critical)}")
         if run.limit_cycle is not None:
-            lines.append(f"<b>Nonlinear tyre:</b> the motion from ψ0 = {run.limit_cycle.rule.psi0:g}"
-                         f" rad {limit_cycle_text(run.limit_cycle)}.")
+            rule = run.limit_cycle.rule
+            lines.append(f"<b>Nonlinear tyre</b> — a check run from the same ψ0 = {rule.psi0:g} "
+                         f"rad, up to {rule.t_max:g} s long (beyond the {sim.t[-1]:g} s shown): "
+                         f"the motion {limit_cycle_text(run.limit_cycle)}.")
         elif run.limit_cycle_note:
             lines.append(f"<b>Nonlinear tyre:</b> {run.limit_cycle_note}.")
         self.summary.setText("<br>".join(lines))
