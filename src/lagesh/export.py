@@ -1,18 +1,30 @@
-"""CSV export of results (shared by the CLI and the GUI). Writes are atomic."""
+"""CSV export of results, shared by the CLI and the GUI.
+
+Every writer is a progress generator (``iter_write_…``: yields the fraction
+written, a cancel point for the GUI's worker) with a plain function beside
+it that runs it (``write_…``). Writes are atomic: the file appears complete
+or not at all, also when an export is cancelled halfway.
+
+Grids (maps, envelopes) are written row block by row block from string
+tables of their axis values and small integer codes — several times faster
+than formatting every number, and never the whole text in memory.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
 import os
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Generator, Iterator, Sequence
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.progress import run
 from lagesh.errors import LageshInputError
-from lagesh.project import write_atomic
+from lagesh.project import atomic_text_file
 
 if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.control.envelope import EnvelopeMap
@@ -20,35 +32,111 @@ if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.dynamics.simulation import Simulation
     from lagesh.analysis.stability.maps import StabilityMap
 
+Progress = Generator[float, None, None]
+#: Rows formatted per block (a progress step).
+BLOCK_ROWS = 200_000
+#: Integer codes below this are written through a string table.
+TABLE_CODES = 64
 
-def write_table(path: str | os.PathLike[str], header: Sequence[str], columns: Sequence[NDArray]) -> None:
-    """Write equal-length columns as CSV with a header row (integers stay integers)."""
+
+def iter_write_table(path: str | os.PathLike[str], header: Sequence[str],
+                     columns: Sequence[NDArray]) -> Progress:
+    """Equal-length columns as CSV with a header row (integers stay integers)."""
     cols = [np.asarray(c) for c in columns]
     fmt = ["%d" if np.issubdtype(c.dtype, np.integer) or c.dtype == bool else "%.12g" for c in cols]
-    buf = io.StringIO()
-    np.savetxt(buf, np.column_stack([c.astype(float) for c in cols]), delimiter=",",
-               fmt=fmt, header=",".join(header), comments="")
+    n = cols[0].size if cols else 0
+    with _atomic(path) as fh:
+        fh.write(",".join(header) + "\n")
+        for start in range(0, n, BLOCK_ROWS):
+            stop = min(n, start + BLOCK_ROWS)
+            block = np.column_stack([c[start:stop].astype(float) for c in cols])
+            np.savetxt(fh, block, delimiter=",", fmt=fmt)
+            yield stop / n
+
+
+def write_table(path: str | os.PathLike[str], header: Sequence[str],
+                columns: Sequence[NDArray]) -> None:
+    run(iter_write_table(path, header, columns))
+
+
+def iter_write_grid_csv(path: str | os.PathLike[str], x: tuple[str, NDArray],
+                        y: tuple[str, NDArray], columns: Sequence[tuple[str, NDArray]]) -> Progress:
+    """One row per grid point (x varying fastest): x, y, then each (ny, nx) column.
+
+    Columns of small non-negative integers (flags, counts, region codes) go
+    through string tables; any other column makes the block fall back to
+    formatting every number.
+    """
+    (x_name, xs), (y_name, ys) = x, y
+    arrays = [np.asarray(a) for _, a in columns]
+    ny, nx = ys.size, xs.size
+    coded = all(_small_codes(a) for a in arrays)
+    rows = max(1, BLOCK_ROWS // max(nx, 1))
+    sdt = np.dtypes.StringDType()
+    x_text = np.array([f"{v:.12g}," for v in xs], dtype=sdt)
+    y_text = np.array([f"{v:.12g}" for v in ys], dtype=sdt)
+    codes = np.array([f",{k}" for k in range(TABLE_CODES)], dtype=sdt)
+    with _atomic(path) as fh:
+        fh.write(",".join([x_name, y_name, *(name for name, _ in columns)]) + "\n")
+        for start in range(0, ny, rows):
+            stop = min(ny, start + rows)
+            if coded:
+                text = np.strings.add(x_text[None, :], y_text[start:stop, None])
+                for a in arrays:
+                    text = np.strings.add(text, codes[a[start:stop].astype(np.intp)])
+                fh.write("\n".join(text.ravel().tolist()) + "\n")
+            else:
+                X, Y = np.meshgrid(xs, ys[start:stop])
+                block = np.column_stack([X.ravel(), Y.ravel(),
+                                         *(a[start:stop].ravel().astype(float) for a in arrays)])
+                fmt = ["%.12g", "%.12g"] + ["%d" if _integral(a) else "%.12g" for a in arrays]
+                np.savetxt(fh, block, delimiter=",", fmt=fmt)
+            yield stop / ny
+
+
+def _integral(a: NDArray) -> bool:
+    return bool(np.issubdtype(a.dtype, np.integer) or a.dtype == bool)
+
+
+def _small_codes(a: NDArray) -> bool:
+    return _integral(a) and (a.size == 0 or (int(a.min()) >= 0 and int(a.max()) < TABLE_CODES))
+
+
+@contextmanager
+def _atomic(path: str | os.PathLike[str]) -> Iterator[TextIO]:
+    """:func:`lagesh.project.atomic_text_file`, with OS errors in the user's words."""
     try:
-        write_atomic(path, buf.getvalue())
+        with atomic_text_file(path) as fh:
+            yield fh
     except OSError as exc:
         raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
 
 
-def map_columns(result: StabilityMap) -> tuple[list[str], list[NDArray]]:
+def iter_write_map_csv(path: str | os.PathLike[str], result: StabilityMap) -> Progress:
     """One row per grid point: x, y, stable (0/1), unstable_roots[, max_real]."""
-    X, Y = np.meshgrid(result.x_values, result.y_values)
-    header = [result.x.name, result.y.name, "stable", "unstable_roots"]
-    cols: list[NDArray] = [X.ravel(), Y.ravel(), result.stable.ravel().astype(int),
-                           result.unstable_roots.ravel().astype(int)]
+    columns: list[tuple[str, NDArray]] = [("stable", result.stable.astype(np.int8)),
+                                          ("unstable_roots", result.unstable_roots)]
     if result.max_real is not None:
-        header.append("max_real")
-        cols.append(result.max_real.ravel())
-    return header, cols
+        columns.append(("max_real", result.max_real))
+    yield from iter_write_grid_csv(path, (result.x.name, result.x_values),
+                                   (result.y.name, result.y_values), columns)
 
 
 def write_map_csv(path: str | os.PathLike[str], result: StabilityMap) -> None:
-    header, cols = map_columns(result)
-    write_table(path, header, cols)
+    run(iter_write_map_csv(path, result))
+
+
+def iter_write_envelope_csv(path: str | os.PathLike[str], result: EnvelopeMap) -> Progress:
+    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region code."""
+    yield from iter_write_grid_csv(
+        path, (result.x.name, result.x.values), (result.y.name, result.y.values),
+        [("open_loop_stable", result.open_loop.stable.astype(np.int8)),
+         ("closed_loop_stable", result.closed_loop.stable.astype(np.int8)),
+         ("region", result.regions)])
+
+
+def write_envelope_csv(path: str | os.PathLike[str], result: EnvelopeMap) -> None:
+    run(iter_write_envelope_csv(path, result))
 
 
 def simulation_columns(sim: Simulation) -> tuple[list[str], list[NDArray]]:
@@ -75,16 +163,5 @@ def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> 
     for v, p in zip(result.values, result.points):
         w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
                     f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
-    try:
-        write_atomic(path, buf.getvalue())
-    except OSError as exc:
-        raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
-
-
-def write_envelope_csv(path: str | os.PathLike[str], result: EnvelopeMap) -> None:
-    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region code."""
-    X, Y = np.meshgrid(result.x.values, result.y.values)
-    write_table(path, [result.x.name, result.y.name, "open_loop_stable", "closed_loop_stable",
-                       "region"],
-                [X.ravel(), Y.ravel(), result.open_loop.stable.ravel().astype(int),
-                 result.closed_loop.stable.ravel().astype(int), result.regions.ravel().astype(int)])
+    with _atomic(path) as fh:
+        fh.write(buf.getvalue())

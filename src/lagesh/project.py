@@ -21,9 +21,11 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.models import GearParameters
@@ -135,13 +137,15 @@ def load_project(path: str | os.PathLike[str]) -> Project:
     return project_from_json(doc, str(p))
 
 
-def write_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file + rename)."""
+@contextmanager
+def atomic_text_file(path: str | os.PathLike[str]) -> Iterator[TextIO]:
+    """A text file that appears at ``path`` only complete: written to a temporary file
+    beside it, synced and renamed over it on success, deleted on any failure or cancel."""
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
@@ -151,6 +155,12 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def write_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_text_file`)."""
+    with atomic_text_file(path) as fh:
+        fh.write(text)
 
 
 def save_project(path: str | os.PathLike[str], project: Project) -> None:

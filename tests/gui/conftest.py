@@ -101,6 +101,11 @@ class UI:
             self.qtbot.mouseClick(button, Qt.MouseButton.LeftButton)
         return blocker.args[0]
 
+    def export(self, plot, path, what: str = "data", timeout: int = RESULT_TIMEOUT_MS) -> None:  # type: ignore[no-untyped-def]
+        """Export the plot's data (or figure) to ``path`` and wait until it is written."""
+        with self.qtbot.waitSignal(plot.exported, timeout=timeout):
+            (plot.export_data if what == "data" else plot.export_figure)(path)
+
     def click(self, widget) -> None:  # type: ignore[no-untyped-def]
         self.qtbot.mouseClick(widget, Qt.MouseButton.LeftButton)
 

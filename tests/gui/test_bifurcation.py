@@ -65,7 +65,7 @@ def test_small_sweep_draws_the_diagram_and_matches_the_core(qtbot, bif, ui, tmp_
     assert "Linear model:" in text and "Shimmies between V = 63.12 and 170.1 m/s" in text
     # Export: one line per sweep point with the result's values (the CLI's --csv format).
     ours = tmp_path / "gui.csv"
-    bif.plot.export_data(ours)
+    ui.export(bif.plot, ours)
     lines = ours.read_text().splitlines()
     assert lines[0].startswith("V,status,amplitude_rad,frequency_hz")
     rows = [line.split(",") for line in lines[1:]]

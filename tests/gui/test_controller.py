@@ -128,7 +128,7 @@ def test_bad_weights_are_marked_and_nothing_runs(qtbot, ctrl, key, text, allowed
 
 def test_roots_data_export(qtbot, ctrl, tmp_path, ui):
     ui.press(ctrl, ctrl.view_buttons["roots"])
-    ctrl.plot.export_data(tmp_path / "poles.csv")
+    ui.export(ctrl.plot, tmp_path / "poles.csv")
     lines = (tmp_path / "poles.csv").read_text().splitlines()
     assert lines[0] == "closed_loop,re,im"
     assert len(lines) == 1 + 2 * len(STATE_NAMES[ctrl.model])

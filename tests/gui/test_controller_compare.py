@@ -60,7 +60,7 @@ def test_compare_tabulates_the_core_s_comparison(qtbot, ctrl, ui):
 
 def test_compare_data_export_and_the_table_goes_with_the_view(qtbot, ctrl, tmp_path, ui):
     ui.press(ctrl, ctrl.compare_button)
-    ctrl.plot.export_data(tmp_path / "compare.csv")
+    ui.export(ctrl.plot, tmp_path / "compare.csv")
     head = (tmp_path / "compare.csv").read_text().splitlines()[0]
     assert head == "t,psi_without_controller,psi_lqr,M_lqr,psi_place,M_place,psi_pid,M_pid"
     ui.press(ctrl, ctrl.view_buttons["start"])

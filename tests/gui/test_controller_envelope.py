@@ -139,7 +139,7 @@ def test_the_envelope_runs_off_the_gui_thread_with_progress_and_cancel(qtbot, ct
 def test_envelope_data_export(qtbot, ctrl, tmp_path, ui):
     set_grid(ui, ctrl, "V-e", 5, 4)
     result = ui.press(ctrl, ctrl.envelope_button)
-    ctrl.plot.export_data(tmp_path / "envelope.csv")
+    ui.export(ctrl.plot, tmp_path / "envelope.csv")
     lines = (tmp_path / "envelope.csv").read_text().splitlines()
     assert lines[0] == "e,V,open_loop_stable,closed_loop_stable,region"
     assert len(lines) == 1 + 20

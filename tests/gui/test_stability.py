@@ -88,11 +88,11 @@ def test_bad_input_is_marked_and_nothing_runs(qtbot, stab, key, text, allowed, u
 def test_exports_the_time_history(qtbot, stab, tmp_path, ui):
     ui.press(stab, stab.run_button)
     path = tmp_path / "run.csv"
-    stab.plot.export_data(path)
+    ui.export(stab.plot, path)
     lines = path.read_text().splitlines()
     assert lines[0] == "t,psi,dpsi,y1"
     assert len(lines) == 1 + stab.last_run.simulation.t.size
-    stab.plot.export_figure(tmp_path / "run.svg")
+    ui.export(stab.plot, tmp_path / "run.svg", "figure")
     assert "<svg" in (tmp_path / "run.svg").read_text()
 
 

@@ -189,10 +189,11 @@ def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs, ui):
     ui.press(region, region.routh_button)
     for suffix, magic in (("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")):
         path = tmp_path / f"map.{suffix}"
-        region.plot.export_figure(path)
+        ui.export(region.plot, path, "figure")
         assert path.read_bytes().startswith(magic)
     dialogs.save_path = str(tmp_path / "points")  # no suffix: ".csv" is added
-    region.plot.export_data_action.trigger()
+    with qtbot.waitSignal(region.plot.exported, timeout=60_000):
+        region.plot.export_data_action.trigger()
     lines = (tmp_path / "points.csv").read_text().splitlines()
     assert lines[0] == "e,V,stable,unstable_roots"
     assert len(lines) == 1 + 501 * 400
@@ -201,7 +202,8 @@ def test_exports_figure_and_data(qtbot, region, tmp_path, dialogs, ui):
 def test_export_to_bad_format_is_reported(qtbot, region, tmp_path, dialogs, ui):
     ui.press(region, region.routh_button)
     dialogs.save_path = str(tmp_path / "map.bmp")
-    region.plot.export_figure_action.trigger()
+    with qtbot.waitSignal(region.plot.exportFailed, timeout=30_000):
+        region.plot.export_figure_action.trigger()
     assert "unknown figure format" in region.message.text()
 
 

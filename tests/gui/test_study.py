@@ -89,7 +89,7 @@ def test_exports_the_table_as_csv(qtbot, study, ui, tmp_path):
     small_grid(ui, study)
     result = ui.press(study, study.run_button)
     path = tmp_path / "study.csv"
-    study.plot.export_data(path)
+    ui.export(study.plot, path)
     lines = path.read_text().splitlines()
     header, columns = study_table(result)
     assert lines[0] == ",".join(header) == "k_psi,stable_percent,row_change_percent,row_change_points"

@@ -3,12 +3,17 @@
 The figure is a plain :class:`matplotlib.figure.Figure` (no pyplot) drawn by
 the same :mod:`lagesh.plotting` functions the CLI's ``--png`` uses. The
 toolbar's own "save" is replaced by two exports: the figure as PNG/SVG/PDF
-(through :func:`lagesh.plotting.save_figure`) and the plotted data as CSV.
+(through :func:`lagesh.plotting.figures.save_figure`) and the plotted data
+as CSV. Both run off the GUI thread with progress and Cancel, like
+computations: the data writers are pure functions of immutable results, and
+the figure is saved from a copy (matplotlib is not thread-safe, so the
+worker never touches the figure on screen).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import pickle
+from collections.abc import Callable, Generator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -19,15 +24,31 @@ from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QFileDialog, QSizePolicy, QVBoxLayout, QWidget
 
 from lagesh.errors import LageshInputError
+from lagesh.gui.worker import ProgressPanel, TaskRunner
 from lagesh.plotting.figures import FIGURE_FORMATS, save_figure
 
-DataWriter = Callable[[str], None]
+#: Writes the plotted data to a path; may return a progress generator (see lagesh.export).
+DataWriter = Callable[[str], Generator[float, None, None] | None]
 
 _FORMAT_FILTERS = {
     "png": "PNG image (*.png)",
     "svg": "SVG vector image (*.svg)",
     "pdf": "PDF document (*.pdf)",
 }
+
+
+def _save_copy(figure_pickle: bytes, path: str) -> Generator[float, None, None]:
+    """Worker task: unpickle the figure copy and save it."""
+    yield 0.0
+    save_figure(pickle.loads(figure_pickle), path)
+
+
+def _write_data(writer: DataWriter, path: str) -> Generator[float, None, None]:
+    """Worker task: run a data writer, forwarding its progress if it reports any."""
+    yield 0.0
+    progress = writer(path)
+    if progress is not None:
+        yield from progress
 
 
 class NavigationToolbar(NavigationToolbar2QT):
@@ -39,9 +60,9 @@ class NavigationToolbar(NavigationToolbar2QT):
 class PlotPanel(QWidget):
     """A figure canvas with toolbar, "Export figure…" and "Export data (CSV)…"."""
 
-    #: The user exported something: the path written.
+    #: An export finished: the path written.
     exported = Signal(str)
-    #: An export from the toolbar failed: the exception (the owning tab reports it).
+    #: An export failed: the exception (the owning tab reports it).
     exportFailed = Signal(object)
 
     def __init__(self, placeholder: str, parent: QWidget | None = None) -> None:
@@ -60,6 +81,14 @@ class PlotPanel(QWidget):
         self.export_data_action.triggered.connect(self.ask_export_data)
         self.toolbar.addAction(self.export_figure_action)
         self.toolbar.addAction(self.export_data_action)
+        #: Exports run here, never on the GUI thread (nor on the tab's computation runner).
+        self.runner = TaskRunner(self)
+        self.runner.failed.connect(self.exportFailed)
+        # In the toolbar, so that showing it never resizes (and so redraws) the figure.
+        self.export_progress = ProgressPanel(self.runner, compact=True)
+        self._progress_action = self.toolbar.addWidget(self.export_progress)
+        self._progress_action.setVisible(False)
+        self.runner.busyChanged.connect(self._progress_action.setVisible)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.toolbar)
@@ -95,18 +124,26 @@ class PlotPanel(QWidget):
         return out
 
     def export_figure(self, path: str | Path) -> None:
-        """Save the figure; the format follows the suffix (png, svg, pdf)."""
+        """Save the figure (format by suffix: png, svg, pdf) off the GUI thread.
+
+        Emits :attr:`exported` when the file is written, :attr:`exportFailed` if not.
+        """
         if not self._has_plot:
             raise LageshInputError("nothing to export yet: draw a plot first")
-        save_figure(self.figure, path)
-        self.exported.emit(str(path))
+        copy = pickle.dumps(self.figure)  # the worker saves a copy, never the live figure
+        self.runner.start(_save_copy, copy, str(path), label=f"Exporting {Path(path).name}",
+                          on_done=lambda _r: self.exported.emit(str(path)))
 
     def export_data(self, path: str | Path) -> None:
-        """Write the plotted data as CSV."""
-        if self._data_writer is None:
+        """Write the plotted data as CSV off the GUI thread (signals as :meth:`export_figure`)."""
+        writer = self._data_writer
+        if writer is None:
             raise LageshInputError("nothing to export yet: draw a plot first")
-        self._data_writer(str(path))
-        self.exported.emit(str(path))
+        self.runner.start(_write_data, writer, str(path), label=f"Exporting {Path(path).name}",
+                          on_done=lambda _r: self.exported.emit(str(path)))
+
+    def shutdown(self, msecs: int = 10000) -> bool:
+        return self.runner.shutdown(msecs)
 
     # -- dialogs ---------------------------------------------------------------
     def ask_export_figure(self) -> None:

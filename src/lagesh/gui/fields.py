@@ -86,6 +86,12 @@ def format_number(value: float, integer: bool = False) -> str:
     return text.removesuffix(".0")
 
 
+def round_significant(value: float, digits: int) -> float:
+    """``value`` rounded to ``digits`` significant digits (for values that come from a
+    computation, e.g. a clicked grid point: 99.7519, not 99.75187969924812)."""
+    return float(f"{float(value):.{digits}g}")
+
+
 def parse_number(text: str, integer: bool = False) -> float | int | None:
     """``text`` as a number in the C locale, or ``None`` if it is not one."""
     t = text.strip()

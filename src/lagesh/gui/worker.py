@@ -259,7 +259,9 @@ class TaskRunner(QObject):
 class ProgressPanel(QWidget):
     """Progress bar, task label and Cancel button bound to a :class:`TaskRunner`."""
 
-    def __init__(self, runner: TaskRunner, parent: QWidget | None = None) -> None:
+    def __init__(self, runner: TaskRunner, parent: QWidget | None = None,
+                 compact: bool = False) -> None:
+        """``compact``: label, bar and button in one row (for a toolbar), no Esc shortcut."""
         super().__init__(parent)
         self.runner = runner
         self.label = QLabel("Ready")
@@ -267,19 +269,29 @@ class ProgressPanel(QWidget):
         self.bar.setRange(0, 1000)
         self.bar.setValue(0)
         self.bar.setTextVisible(False)
-        self.bar.setToolTip("Progress of the running computation")
+        self.bar.setToolTip("Progress of the running task")
         self.cancel_button = QPushButton("Cancel")
-        self.cancel_button.setToolTip("Stop the running computation (Esc)")
-        self.cancel_button.setShortcut("Esc")
         self.cancel_button.setEnabled(False)
         self.cancel_button.clicked.connect(runner.cancel)
-        column = QVBoxLayout(self)
-        column.setContentsMargins(0, 0, 0, 0)
-        column.addWidget(self.label)
-        row = QHBoxLayout()
-        row.addWidget(self.bar, 1)
-        row.addWidget(self.cancel_button)
-        column.addLayout(row)
+        if compact:
+            self.cancel_button.setToolTip("Stop the running export (the file is not written)")
+            self.bar.setMaximumWidth(160)
+            self.bar.setMaximumHeight(14)
+            row = QHBoxLayout(self)
+            row.setContentsMargins(6, 0, 0, 0)
+            row.addWidget(self.label)
+            row.addWidget(self.bar)
+            row.addWidget(self.cancel_button)
+        else:
+            self.cancel_button.setToolTip("Stop the running computation (Esc)")
+            self.cancel_button.setShortcut("Esc")
+            column = QVBoxLayout(self)
+            column.setContentsMargins(0, 0, 0, 0)
+            column.addWidget(self.label)
+            row = QHBoxLayout()
+            row.addWidget(self.bar, 1)
+            row.addWidget(self.cancel_button)
+            column.addLayout(row)
         runner.started.connect(self._on_started)
         runner.progressed.connect(self._on_progress)
         runner.busyChanged.connect(self._on_busy)

@@ -31,6 +31,7 @@ from lagesh.plotting.figures import (
     STATE_LABELS,
     axis_label,
     fixed_caption,
+    set_title,
 )
 
 
@@ -48,7 +49,7 @@ def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     ax.set_ylabel(STATE_LABELS["psi"])
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
-    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
+    set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
                  fontsize=10)
 
 
@@ -65,7 +66,7 @@ def draw_poles(ax: Axes, design: ControllerDesign) -> None:
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     verdict = "stable" if design.closed_loop_stable else "UNSTABLE"
-    ax.set_title(f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
+    set_title(ax, f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
                  f"(closed loop {verdict})", fontsize=10)
 
 
@@ -87,7 +88,7 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower right")
-    ax.set_title(f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
+    set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
                  fontsize=10)
 
 
@@ -139,7 +140,7 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
     how = METHOD_TITLES.get(result.method, result.method)
     if result.closed_loop.method != result.method:
         how = f"open loop: {how}, closed loop: {METHOD_TITLES[result.closed_loop.method]}"
-    ax.set_title(
+    set_title(ax,
         f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
         f"closed loop stable {result.stable_percent:.2f} %, open loop "
         f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
@@ -177,7 +178,7 @@ def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
     title = f"{MODEL_TITLES[resp.design.model]} — {resp.design.label} actuator moment"
     if notes:
         title += "\n" + ", ".join(notes)
-    ax.set_title(title, fontsize=10)
+    set_title(ax, title, fontsize=10)
 
 
 def draw_controller_figure(fig: Figure, resp: ControlledResponse,
@@ -187,7 +188,7 @@ def draw_controller_figure(fig: Figure, resp: ControlledResponse,
     draw_controlled_response(axes[0], resp)
     if merit is not None:
         ts = "—" if not np.isfinite(merit.settling_time) else f"{merit.settling_time:.3f} s"
-        axes[0].set_title(
+        set_title(axes[0],
             axes[0].get_title() + f"\nsettling time (2 %) {ts}, yaw (shimmy) mode ζ = "
             f"{merit.damping_ratio:.3f}, least damped: {least_damped_text(merit)}, "
             + ("converges" if merit.converged else "does not converge"),
@@ -210,7 +211,7 @@ def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> Non
     ax.set_ylabel(STATE_LABELS["psi"])
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)
+    set_title(ax, f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)
 
 
 def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
@@ -229,7 +230,7 @@ def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title("actuator moment", fontsize=10)
+    set_title(ax, "actuator moment", fontsize=10)
 
 
 def merit_rows(comparison: ControllerComparison) -> tuple[list[str], list[list[str]]]:
@@ -272,7 +273,7 @@ def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> None:
         if r == 0:
             cell.set_facecolor("#E8E8E8")
             cell.set_text_props(weight="bold")
-    ax.set_title("figures of merit", fontsize=10)
+    set_title(ax, "figures of merit", fontsize=10)
 
 
 def draw_comparison_figure(fig: Figure, comparison: ControllerComparison) -> list[Axes]:

@@ -24,6 +24,7 @@ from lagesh.plotting.figures import (
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
+    set_title,
 )
 
 
@@ -42,7 +43,7 @@ def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None) 
         title += f" — {verdict}"
     if sim.diverged:
         title += f"\n(stopped at t = {sim.t[-1]:.3g} s: the state exceeded 10⁶)"
-    axes[0].set_title(title, fontsize=10)
+    set_title(axes[0], title, fontsize=10)
     return list(axes)
 
 
@@ -94,7 +95,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     sec.set_ylabel("amplitude of ψ (°)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
-    ax.set_title(
+    set_title(ax,
         f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
         + fixed_caption(result.fixed, 6),
@@ -116,11 +117,11 @@ def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
     a1.set_ylabel("amplitude of ψ (rad)")
     a1.grid(True, alpha=0.3)
     a1.legend(loc="upper right", fontsize=8)
-    a1.set_title(f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
+    set_title(a1, f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
                  f"{result.describe()}", fontsize=9)
     a2.plot(result.t_last, result.psi_last, lw=0.9, color=CYCLE_COLOR)
     a2.set_xlabel("time t (s)")
     a2.set_ylabel("yaw angle ψ (rad)")
     a2.grid(True, alpha=0.3)
-    a2.set_title(f"last window ({result.t_last[0]:.2f}–{result.t_last[-1]:.2f} s)", fontsize=9)
+    set_title(a2, f"last window ({result.t_last[0]:.2f}–{result.t_last[-1]:.2f} s)", fontsize=9)
     return [a1, a2]

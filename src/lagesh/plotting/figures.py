@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from lagesh.errors import LageshInputError
@@ -36,6 +38,25 @@ def fixed_caption(fixed: Mapping[str, float], per_line: int = 5) -> str:
     """The fixed parameters as ``name = value unit`` lines."""
     items = [f"{k} = {v:g} {SPECS[k].unit}" for k, v in fixed.items()]
     return "\n".join(", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line))
+
+
+#: Average glyph width of the default sans-serif font, in units of its size (points).
+GLYPH_WIDTH = 0.58
+
+
+def set_title(ax: Axes, text: str, fontsize: float = 10) -> None:
+    """Title ``ax`` with each line of ``text`` wrapped to the axes' width.
+
+    A long title (a verdict with its numbers) must not be cut at the window's
+    edge: the width available is read off the figure as it is now (the GUI's
+    canvas size, or the ``--png`` figure size).
+    """
+    fig = ax.get_figure()
+    width_pt = ax.get_position().width * fig.get_figwidth() * 72 if fig is not None else 500.0
+    chars = max(20, int(width_pt / (GLYPH_WIDTH * fontsize)))
+    lines = [wrapped for line in text.split("\n")
+             for wrapped in (textwrap.wrap(line, chars, break_on_hyphens=False) or [""])]
+    ax.set_title("\n".join(lines), fontsize=fontsize)
 
 
 def new_figure(width: float = 8.0, height: float = 6.0, dpi: int = 100) -> Figure:

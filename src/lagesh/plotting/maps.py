@@ -25,6 +25,7 @@ from lagesh.plotting.figures import (
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
+    set_title,
 )
 
 
@@ -43,7 +44,7 @@ def draw_stability_map(ax: Axes, result: StabilityMap) -> None:
                  Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")],
         loc="upper right", framealpha=0.9,
     )
-    ax.set_title(
+    set_title(ax,
         f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]}: "
         f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
         + fixed_caption(result.fixed),
@@ -145,7 +146,7 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
             if i > 0 and math.isfinite(change[i - 1, j]):
                 title += f" ({change[i - 1, j]:+.1f} % vs {result.rows.name} = " \
                          f"{result.rows.values[i - 1]:g})"
-            ax.set_title(title, fontsize=8)
+            set_title(ax, title, fontsize=8)
             ax.tick_params(labelsize=7)
             drawn.append(ax)
     for k in range(nr * nc, gr * gc):

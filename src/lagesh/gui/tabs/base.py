@@ -28,7 +28,7 @@ from PySide6.QtWidgets import (
 from lagesh.errors import LageshInputError
 from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.feedback import Feedback
-from lagesh.gui.fields import FieldError, Form, NumberField, parameter_spec
+from lagesh.gui.fields import FieldError, Form, NumberField, parameter_spec, round_significant
 from lagesh.gui.session import Session, SessionProblem
 from lagesh.gui.worker import ProgressPanel, TaskRunner
 from lagesh.models import MODEL_TITLES, MODELS, SPECS, model_parameters
@@ -224,26 +224,29 @@ class AnalysisTab(Tab):
         self.below_plot = right
         left = QVBoxLayout()
         left.addWidget(scroll, 1)
-        #: Under the scrolling inputs (see ``finish_inputs(pinned=True)``).
+        #: Under the scrolling inputs: pinned groups, progress and messages (always in view).
         self._pinned = left
         root = QHBoxLayout(self)
         root.addLayout(left)
         root.addLayout(right, 1)
 
-    def finish_inputs(self, pinned: bool = False) -> None:
-        """Call after adding the inputs: appends progress, messages and a stretch.
+    def pinned_group(self, title: str, tooltip: str = "") -> QFormLayout:
+        """A titled group under the scrolling inputs, always in view (e.g. the action buttons)."""
+        box = QGroupBox(title)
+        if tooltip:
+            box.setToolTip(tooltip)
+        box.setFixedWidth(self.INPUT_WIDTH)
+        layout = QFormLayout(box)
+        self._pinned.addWidget(box)
+        return layout
 
-        ``pinned``: progress and messages go under the scrolling inputs instead,
-        always in view — for input columns longer than the window.
-        """
-        if pinned:
-            self.message.setFixedWidth(self.INPUT_WIDTH)
-            self.progress.setFixedWidth(self.INPUT_WIDTH)
-            self._pinned.addWidget(self.progress)
-            self._pinned.addWidget(self.message)
-        else:
-            self.inputs.addWidget(self.progress)
-            self.inputs.addWidget(self.message)
+    def finish_inputs(self) -> None:
+        """Call after adding the inputs: progress and messages go under the scrolling inputs,
+        with the pinned groups (the action buttons), always in view at any window height."""
+        self.message.setFixedWidth(self.INPUT_WIDTH)
+        self.progress.setFixedWidth(self.INPUT_WIDTH)
+        self._pinned.addWidget(self.progress)
+        self._pinned.addWidget(self.message)
         self.inputs.addStretch(1)
 
     def group(self, title: str, tooltip: str = "") -> QFormLayout:
@@ -345,7 +348,12 @@ class AnalysisTab(Tab):
     recompute_hint: ClassVar[str] = "press the button on the left again"
 
     def shutdown(self, msecs: int = 10000) -> bool:
-        return self.runner.shutdown(msecs)
+        done = [self.runner.shutdown(msecs), self.plot.shutdown(msecs)]  # both, even if one waits
+        return all(done)
+
+
+#: An operating point the thesis controls: the 1-DOF gear shimmies there (DESIGN.md §3).
+SHIMMY_POINT: dict[str, float] = {"e": 0.1325, "V": 120.0}
 
 
 class OperatingPoint:
@@ -362,13 +370,18 @@ class OperatingPoint:
                "taken from the Parameters tab.")
 
     def __init__(self, form: Form, session: Session, layout: QFormLayout,
-                 names: Iterable[str] = NAMES) -> None:
+                 names: Iterable[str] = NAMES, defaults: Mapping[str, float] | None = None) -> None:
+        """``defaults``: where this tab starts instead of the Parameters tab's value
+        (e.g. an operating point that shimmies); it still follows later changes there."""
         self.form = form
         self.session = session
         self.names = tuple(names)
         self.fields: dict[str, NumberField] = {}
+        starts = dict(defaults or {})
         for name in self.names:
-            f = form.number(name, parameter_spec(name), default=lambda n=name: session.value(n))
+            start = starts.get(name)
+            default = (lambda n=name: session.value(n)) if start is None else start
+            f = form.number(name, parameter_spec(name), default=default)
             self.fields[name] = f
             layout.addRow(field_label(name), f)
         session.parameterChanged.connect(self._follow)
@@ -381,10 +394,11 @@ class OperatingPoint:
         """The local values (raises :class:`FieldError` if any is invalid)."""
         return self.form.values(self.names)
 
-    def set_values(self, values: Mapping[str, float]) -> None:
+    def set_values(self, values: Mapping[str, float], digits: int | None = None) -> None:
+        """Show ``values``; ``digits``: round computed ones to that many significant digits."""
         for name, v in values.items():
             if name in self.fields:
-                self.fields[name].set_value(v)
+                self.fields[name].set_value(v if digits is None else round_significant(v, digits))
 
     def parameters(self, model: str) -> Any:
         """Session parameters for ``model`` with this tab's local values applied."""

@@ -24,7 +24,7 @@ from lagesh.errors import LageshInputError
 from lagesh.export import write_bifurcation_csv
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
-from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
+from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS
 from lagesh.plotting.dynamics import draw_bifurcation
 
@@ -113,7 +113,10 @@ class BifurcationTab(AnalysisTab):
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP
                            + " The swept parameter's own value is not used.")
-        self.point = OperatingPoint(self.form, self.session, point)
+        # Opens on a gear that shimmies between about 88 and 121 m/s, so the default sweep
+        # shows limit cycles, not only decays.
+        self.point = OperatingPoint(self.form, self.session, point,
+                                    defaults={"e": SHIMMY_POINT["e"]})
 
         sweep = self.group("Sweep")
         self.sweep = ChosenAxis(
@@ -143,7 +146,7 @@ class BifurcationTab(AnalysisTab):
         self.workers_field = self.form.number("workers", WORKERS_SPEC, 2)
         settle.addRow(self._label("processes", WORKERS_SPEC), self.workers_field)
 
-        run = self.group("Run")
+        run = self.pinned_group("Run")
         self.run_button = QPushButton("Run sweep")
         self.run_button.setToolTip("Simulate the nonlinear model at every sweep value until it "
                                    "settles, and plot the limit-cycle amplitude of ψ")

@@ -44,15 +44,14 @@ from lagesh.analysis.control.merit import (
 from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Actuator
 from lagesh.errors import LageshInputError
-from lagesh.export import write_table
+from lagesh.export import iter_write_envelope_csv, iter_write_table
 from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
-from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
+from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
 from lagesh.gui.tabs.controller_envelope import (
     SCHEDULED,
     EnvelopeInputs,
     envelope_summary,
     envelope_task,
-    write_envelope_csv,
 )
 from lagesh.gui.tabs.controller_types import (
     CONTROLLER_BY_KEY,
@@ -282,7 +281,8 @@ class ControllerTab(AnalysisTab):
         self._show_editor()
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
-        self.point = OperatingPoint(self.form, self.session, point)
+        # Opens where the thesis's controller has work to do: a gear that shimmies.
+        self.point = OperatingPoint(self.form, self.session, point, defaults=SHIMMY_POINT)
 
         run = self.group("Initial state and run time")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
@@ -318,7 +318,7 @@ class ControllerTab(AnalysisTab):
             check_box.toggled.connect(field.setEnabled)
             field.setEnabled(check_box.value())
 
-        views = self.group("Show")
+        views = self.pinned_group("Show")  # always in view, however long the inputs above
         self.view_buttons: dict[str, QPushButton] = {}
         row = QHBoxLayout()
         for v in CONTROLLER_VIEWS:
@@ -333,7 +333,6 @@ class ControllerTab(AnalysisTab):
             "LQR, pole placement and PID (each with its inputs above) at this point, from the "
             "same start through the same actuator: responses, moments and figures of merit")
         self.compare_button.clicked.connect(self.compare)
-        views.addRow(self.compare_button)
 
         env = self.group("Envelope of the gain",
                          "Design at this tab's operating point, hold the gain fixed and map "
@@ -341,7 +340,11 @@ class ControllerTab(AnalysisTab):
         self.envelope_inputs = EnvelopeInputs(self.form.subform("envelope"), env)
         self.envelope_button = self.envelope_inputs.button
         self.envelope_button.clicked.connect(self.map_envelope)
-        self.finish_inputs(pinned=True)  # a long column: progress and problems stay in view
+        second = QHBoxLayout()
+        second.addWidget(self.compare_button)
+        second.addWidget(self.envelope_button)
+        views.addRow(second)
+        self.finish_inputs()
 
         self.gain_label = QLabel("Gain K: press a button to design the controller.")
         self.gain_label.setWordWrap(True)
@@ -379,7 +382,7 @@ class ControllerTab(AnalysisTab):
 
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
         """Take an operating point from elsewhere (a click on a stability map)."""
-        self.point.set_values(values)
+        self.point.set_values(values, digits=6)  # a grid point: six significant digits
         self.form.changed.emit()
         where = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
         self.summary.setText(f"Point taken from the map: {where}. Press Start, Roots or Moment.")
@@ -429,7 +432,7 @@ class ControllerTab(AnalysisTab):
         self.response, self.merit, self.view = resp, run.merit, view
         header, columns = view.columns(resp)
         self.plot.draw(lambda fig: view.draw(fig, resp),
-                       lambda path: write_table(path, header, columns))
+                       lambda path: iter_write_table(path, header, columns))
         self.merit_table.hide()
         d = resp.design
         if d.kind == "pid":
@@ -471,7 +474,7 @@ class ControllerTab(AnalysisTab):
         self.comparison = cmp
         header, columns = _compare_columns(cmp)
         self.plot.draw(lambda fig: _draw_comparison(fig, cmp),
-                       lambda path: write_table(path, header, columns))
+                       lambda path: iter_write_table(path, header, columns))
         heads, rows = merit_rows(cmp)
         t = self.merit_table
         t.clear()
@@ -519,7 +522,7 @@ class ControllerTab(AnalysisTab):
     def show_envelope(self, result: EnvelopeMap) -> None:
         self.envelope = result
         self.plot.draw(lambda fig: draw_envelope(fig.add_subplot(), result),
-                       lambda path: write_envelope_csv(path, result))
+                       lambda path: iter_write_envelope_csv(path, result))
         self.merit_table.hide()
         d = result.design
         if d is None:

@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Generator
 from dataclasses import dataclass
 
-import numpy as np
 from PySide6.QtWidgets import QFormLayout, QGridLayout, QLabel, QPushButton, QWidget
 
 from lagesh.analysis.axes import GridAxis
@@ -31,7 +30,6 @@ from lagesh.analysis.control.envelope import (
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.analysis.stability.maps import check_map_request
 from lagesh.errors import LageshInputError
-from lagesh.export import write_table
 from lagesh.gui.fields import FieldError, Form, NumberField
 from lagesh.gui.tabs.axes import points_spec, range_spec
 from lagesh.gui.tabs.base import field_label
@@ -76,15 +74,6 @@ def envelope_task(req: EnvelopeRequest) -> Generator[float, None, EnvelopeMap]:
         design(req.model, req.params, req.settings)  # raises DesignRefused for its editor
     return (yield from iter_controller_envelope(req.model, req.params, req.x, req.y, req.kind,
                                                 req.settings, req.method))
-
-
-def write_envelope_csv(path: str, result: EnvelopeMap) -> None:
-    """One row per grid point: x, y, open_loop_stable, closed_loop_stable, region code."""
-    X, Y = np.meshgrid(result.x.values, result.y.values)
-    write_table(path, [result.x.name, result.y.name, "open_loop_stable", "closed_loop_stable",
-                       "region"],
-                [X.ravel(), Y.ravel(), result.open_loop.stable.ravel().astype(int),
-                 result.closed_loop.stable.ravel().astype(int), result.regions.ravel().astype(int)])
 
 
 def envelope_summary(result: EnvelopeMap) -> str:
@@ -154,11 +143,11 @@ class EnvelopeInputs:
         self.points_label = QLabel()
         self.points_label.setWordWrap(True)
         layout.addRow(self.points_label)
+        #: Placed by the tab with its other action buttons (always in view).
         self.button = QPushButton("Envelope")
         self.button.setToolTip(
-            "Map closed-loop stability over the plane with the gain held fixed, overlaid on the "
-            "open-loop stable region")
-        layout.addRow(self.button)
+            "Map closed-loop stability over the plane set under “Envelope of the gain”, with the "
+            "gain held fixed, overlaid on the open-loop stable region")
 
         self.plane_field.currentIndexChanged.connect(lambda _i: self.refresh())
         self.gain_field.currentIndexChanged.connect(lambda _i: self.refresh())

@@ -20,7 +20,7 @@ from PySide6.QtWidgets import (
 )
 
 from lagesh.errors import LageshInputError, ProjectFileError
-from lagesh.gui.fields import NumberField, parameter_spec, parse_number
+from lagesh.gui.fields import NumberField, parameter_spec, parse_number, round_significant
 from lagesh.gui.tabs.base import MODEL_TOOLTIP, Tab, TabContext, model_options
 from lagesh.models import PARAMETER_SPECS, GearParameters, derived_K, model_parameters
 
@@ -136,7 +136,8 @@ class ParametersTab(Tab):
         except LageshInputError as exc:
             self.report(exc)
             return
-        k = float(derived_K(values["a"], values["C_f_alpha"], values["Fz"]))
+        # Ten significant digits: −270, not the −270.00000000000006 of the product's rounding.
+        k = round_significant(float(derived_K(values["a"], values["C_f_alpha"], values["Fz"])), 10)
         self.session.set_value("K", k)
         self.fields["K"].set_value(k)
         self.form.changed.emit()

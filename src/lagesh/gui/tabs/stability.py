@@ -68,7 +68,7 @@ class StabilityRun:
         ps = self.stability
         shimmy = ("no oscillating yaw mode" if ps.shimmy is None
                   else f"yaw mode {ps.shimmy.frequency_hz:.2f} Hz")
-        return f"linear model {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, {shimmy}"
+        return f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, {shimmy}"
 
 
 def limit_cycle_text(cycle: LimitCycle) -> str:
@@ -150,7 +150,7 @@ class StabilityTab(AnalysisTab):
         self.run_button.setToolTip("Compute the poles and simulate ψ(t) from ψ0 (Ctrl+R)")
         self.run_button.setShortcut("Ctrl+R")
         self.run_button.clicked.connect(self.run)
-        run.addRow(self.run_button)
+        self.pinned_group("Run").addRow(self.run_button)
 
         crit = self.group("Critical speeds",
                           "Run also finds every speed in this range where the gear at this point "
@@ -170,7 +170,7 @@ class StabilityTab(AnalysisTab):
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
         """Take an operating point from elsewhere (e.g. a click on a stability map)."""
         self.model_field.set_value(model)
-        self.point.set_values(values)
+        self.point.set_values(values, digits=6)  # a grid point: six significant digits
         self.form.changed.emit()
         where = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
         self._set_message("")

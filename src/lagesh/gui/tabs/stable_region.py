@@ -40,7 +40,7 @@ from lagesh.analysis.stability.critical import (
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
 from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
-from lagesh.export import write_map_csv
+from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
 from lagesh.gui.tabs.axes import (
     THESIS_RANGES,
@@ -259,11 +259,12 @@ class StableRegionTab(AnalysisTab):
         grid.setColumnStretch(2, 1)
         grid.setColumnStretch(3, 1)
         self.points_label = QLabel()
+        self.points_label.setWordWrap(True)
         grid.addWidget(self.points_label, 6, 0, 1, 4)
         self.inputs.addWidget(box)
         self.form.changed.connect(self._update_points_label)
 
-        run = self.group("Draw the map")
+        run = self.pinned_group("Draw the map")
         self.eigen_button = QPushButton("Eigenvalue")
         self.eigen_button.setToolTip("Map by the eigenvalues of A: stable ⇔ every real part < 0; "
                                      "the exact stability boundary is drawn over it")
@@ -299,6 +300,11 @@ class StableRegionTab(AnalysisTab):
         self.critical_label.setTextInteractionFlags(
             self.summary.textInteractionFlags())
         self.below_plot.addWidget(self.critical_label)
+        # Room for the clicked point's report from the start, so the map does not jump
+        # (shrink) when the report appears.
+        lines = self.fontMetrics().lineSpacing()
+        self.point_label.setMinimumHeight(2 * lines)
+        self.critical_label.setMinimumHeight(3 * lines)
         self._set_point_buttons(False)
 
         self.plot.canvas.mpl_connect("button_press_event", self._on_click)
@@ -418,7 +424,7 @@ class StableRegionTab(AnalysisTab):
             if boundary is not None:
                 draw_boundaries(ax, boundary)
 
-        self.plot.draw(paint, lambda path: write_map_csv(path, result))
+        self.plot.draw(paint, lambda path: iter_write_map_csv(path, result))
         edge = f" Exact boundary (lines): {boundary_text(boundary)}." if boundary else ""
         self.summary.setText(
             f"<b>{MODEL_TITLES[result.model]}, {METHOD_LABELS[result.method]} method:</b> "

@@ -34,7 +34,7 @@ from lagesh.analysis.stability.study import (
 )
 from lagesh.analysis.stability.verdict import METHODS
 from lagesh.errors import LageshInputError
-from lagesh.export import write_table
+from lagesh.export import iter_write_table
 from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
 from lagesh.gui.tabs.axes import (
     PARAMETER_OPTIONS,
@@ -177,7 +177,7 @@ class StudyTab(AnalysisTab):
             table.addRow(values_label, vc.values)
         self.model_field.currentIndexChanged.connect(lambda _i: self._restrict())
 
-        run = self.group("Run")
+        run = self.pinned_group("Run")
         self.run_button = QPushButton("Run study")
         self.run_button.setToolTip("Compute one stability map per row (and column) value and show "
                                    "the table of stable shares and the small maps")
@@ -253,7 +253,7 @@ class StudyTab(AnalysisTab):
         self._fill_table(result)
         header, columns = study_table(result)
         self.plot.draw(lambda fig: draw_study(fig, result),
-                       lambda path: write_table(path, header, columns))
+                       lambda path: iter_write_table(path, header, columns))
         share = result.stable_percent
         first, last = share[0], share[-1]
         cols = "" if result.cols is None else f" × {len(result.cols.values)} columns"

@@ -1,0 +1,56 @@
+"""Exports run off the GUI thread with progress and Cancel, like computations."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from PySide6.QtCore import QTimer
+
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.maps import stability_map
+from lagesh.models import GearParameters
+
+BIG = (GridAxis("e", -0.1, 0.4, 2000), GridAxis("V", 1.0, 200.0, 1500))  # 3 million points
+
+
+@pytest.fixture
+def region(window):
+    tab = window.tab("stable_region")
+    window.tab_widget.setCurrentWidget(tab)
+    tab.show_map(stability_map("1dof", GearParameters(Fz=10000.0), *BIG))
+    tab.plot.canvas.draw()  # the map's own (GUI-thread) drawing is not what is measured here
+    return tab
+
+
+def test_a_large_csv_export_keeps_the_window_responsive(qtbot, region, tmp_path):
+    ticks: list[float] = []
+    timer = QTimer()
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    timer.start(20)
+    path = tmp_path / "map.csv"
+    start = time.perf_counter()
+    with qtbot.waitSignal(region.plot.exported, timeout=120_000):
+        region.plot.export_data(path)
+        assert region.plot._progress_action.isVisible()
+        assert region.plot.export_progress.cancel_button.isEnabled()
+    took = time.perf_counter() - start
+    timer.stop()
+    assert took > 0.3, "too quick to tell anything about responsiveness"
+    gaps = [b - a for a, b in zip([start, *ticks], ticks)]
+    assert max(gaps) < 0.25, f"the event loop stalled {max(gaps):.2f} s during a {took:.1f} s export"
+    with path.open() as fh:
+        assert fh.readline() == "e,V,stable,unstable_roots\n"
+        assert sum(1 for _ in fh) == 2000 * 1500
+    assert not region.plot._progress_action.isVisible()
+
+
+def test_cancelling_an_export_leaves_no_file(qtbot, region, tmp_path):
+    path = tmp_path / "map.csv"
+    with qtbot.waitSignal(region.plot.runner.progressed, timeout=60_000):
+        region.plot.export_data(path)
+    with qtbot.waitSignal(region.plot.runner.cancelled, timeout=5000):
+        region.plot.export_progress.cancel_button.click()
+    qtbot.waitUntil(lambda: region.plot.runner.thread_count == 0, timeout=60_000)
+    assert not path.exists()
+    assert not list(tmp_path.iterdir())  # nor its temporary file
