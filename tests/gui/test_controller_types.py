@@ -47,8 +47,11 @@ def test_each_type_designs_on_the_defaults_and_every_view_draws(qtbot, ctrl, kin
     assert [ln.get_label() for ln in ax.lines] == ["without controller", "with controller"]
     assert f"{expected.label} controller" in ax.get_title()
     np.testing.assert_allclose(ax.lines[1].get_ydata(), resp.closed_loop.state("psi"))
-    for name, k in zip(expected.state_names, expected.gain):
-        assert gain_text(name, k) in ctrl.gain_label.text()
+    if kind == "pid":  # its own gains, not the augmented state feedback
+        assert f"kp = {settings.kp:.5g} Nm/rad" in ctrl.gain_label.text()
+    else:
+        for name, k in zip(expected.state_names, expected.gain):
+            assert gain_text(name, k) in ctrl.gain_label.text()
     assert expected.label in ctrl.summary.text() and "converges" in ctrl.summary.text()
 
     # Roots and Moment draw the same design at once, without a new computation.

@@ -15,11 +15,12 @@ BIG = (GridAxis("e", -0.1, 0.4, 2000), GridAxis("V", 1.0, 200.0, 1500))  # 3 mil
 
 
 @pytest.fixture
-def region(window):
+def region(qtbot, window):
     tab = window.tab("stable_region")
     window.tab_widget.setCurrentWidget(tab)
     tab.show_map(stability_map("1dof", GearParameters(Fz=10000.0), *BIG))
-    tab.plot.canvas.draw()  # the map's own (GUI-thread) drawing is not what is measured here
+    qtbot.wait(300)  # the window's first layout and the map's own drawing happen now,
+    tab.plot.canvas.draw()  # not during the measured export
     return tab
 
 

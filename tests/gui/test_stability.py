@@ -38,7 +38,7 @@ def test_run_on_the_defaults_1dof(qtbot, stab, ui):
     assert t[0] == 0.0 and t[-1] == pytest.approx(1.0)
     assert psi[0] == pytest.approx(0.1)
     assert np.abs(psi[-200:]).max() < 0.1  # a stable run decays
-    assert "linear model stable" in axes[0].get_title()
+    assert "linearised stable" in axes[0].get_title()
     text = stab.summary.text()
     assert "STABLE" in text
     assert f"{expected.max_real:+.4g} 1/s" in text

@@ -92,9 +92,9 @@ def test_no_limit_cycle_check_from_a_start_beyond_its_range(qtbot, stab, ui):
 
 
 def test_an_unsettled_motion_is_not_called_a_cycle():
-    # Growing from a small start, it cannot settle in 1.5 s.
+    # Growing from a small start, it cannot settle in the shortest run that can be judged.
     short = limit_cycle("1dof", GearParameters(e=0.1325, V=120.0, Fz=10000.0),
-                        SettleRule(psi0=0.005, t_max=1.5))
+                        SettleRule(psi0=0.005, t_max=SettleRule().shortest_run))
     assert short.status == "not settled"
     text = limit_cycle_text(short)
     assert "not settled" in text and "no limit cycle is claimed" in text

@@ -14,6 +14,8 @@ from PySide6.QtCore import Qt, QTimer
 from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability import maps
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.stability.verdict import point_stability
+from lagesh.gui.fields import round_significant
 from lagesh.gui.tabs import stable_region
 from lagesh.gui.worker import active_workers
 from lagesh.models import GearParameters
@@ -116,11 +118,14 @@ def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region, 
     qtbot.mouseClick(region.to_stability_button, Qt.MouseButton.LeftButton)
     stability = window.tab("stability")
     assert window.tab_widget.currentWidget() is stability
-    assert stability.form.value("e") == region.picked.values["e"]
-    assert stability.form.value("V") == region.picked.values["V"]
+    # A grid point arrives at six significant digits (not 99.75187969924812).
+    assert stability.form.value("e") == round_significant(region.picked.values["e"], 6)
+    assert stability.form.value("V") == round_significant(region.picked.values["V"], 6)
     run = ui.press(stability, stability.run_button)
     assert not run.stability.stable
-    assert run.stability.max_real == pytest.approx(region.picked.stability.max_real)
+    sent = {k: round_significant(v, 6) for k, v in region.picked.values.items()}
+    expected = point_stability("1dof", GearParameters.from_mapping({**region.result.fixed, **sent}))
+    assert run.stability.max_real == pytest.approx(expected.max_real, rel=1e-9)
 
 
 def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region, ui):
@@ -130,7 +135,7 @@ def test_point_goes_to_the_controller_tab_of_the_map_model(qtbot, window, region
     qtbot.mouseClick(region.to_controller_button, Qt.MouseButton.LeftButton)
     tab = window.tab("controller_2dof")
     assert window.tab_widget.currentWidget() is tab
-    assert tab.form.value("e") == region.picked.values["e"]
+    assert tab.form.value("e") == round_significant(region.picked.values["e"], 6)
 
 
 @pytest.mark.parametrize(

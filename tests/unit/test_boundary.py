@@ -122,3 +122,26 @@ def test_summary_and_bad_input():
         stability_boundary("1dof", GearParameters(), E_AXIS, V_AXIS, resolution=3)
     with pytest.raises(LageshInputError, match="different"):
         stability_boundary("1dof", GearParameters(), E_AXIS, E_AXIS)
+
+
+def test_a_wide_plane_says_what_its_sampling_cannot_draw():
+    """The shimmy island (5 cm of e) in a plane 20 km wide: found exactly along the sampling
+    lines, reported as unresolved rather than silently left out."""
+    b = stability_boundary("1dof", GearParameters(Fz=10000.0), GridAxis("e", -1e4, 1e4, 10),
+                           GridAxis("V", 1.0, 200.0, 10))
+    assert b.unresolved > 0 and b.summary()["unresolved_crossings"] == b.unresolved
+    normal = stability_boundary("1dof", GearParameters(Fz=10000.0), GridAxis("e", -0.1, 0.4, 10),
+                                GridAxis("V", 1.0, 200.0, 10))
+    assert normal.unresolved == 0 and normal.counts()["hopf"] > 100
+
+
+def test_exact_line_check_counts_what_a_coarse_grid_misses():
+    from lagesh.analysis.stability import boundary as bnd
+
+    params = GearParameters(Fz=10000.0)
+    x, y = GridAxis("e", -5.0, 5.0, 10), GridAxis("V", 1.0, 200.0, 10)
+    xa, ya, crit = bnd._sample("1dof", params, x, y, 20)  # cells of 0.5 m: the island is missed
+    missed, needed = bnd.missed_crossings("1dof", params, xa, ya, crit)
+    assert missed > 0 and needed > 20
+    xa, ya, crit = bnd._sample("1dof", params, x, y, 800)
+    assert bnd.missed_crossings("1dof", params, xa, ya, crit)[0] < missed

@@ -335,12 +335,12 @@ def test_long_work_shows_its_progress_on_a_terminal_only(monkeypatch):
             yield k / 5
         return "done"
 
-    clock = iter(range(0, 100))
+    clock = iter(range(100))
     monkeypatch.setattr(common.time, "monotonic", lambda: float(next(clock)))
     term = FakeTerminal()
     assert common.drive(slow(), "work", term) == "done"
     shown = term.getvalue()
     assert "work… 100 %" in shown and shown.endswith("\r\033[K")
     pipe = io.StringIO()  # not a terminal: nothing
-    clock = iter(range(0, 100))
+    clock = iter(range(100))
     assert common.drive(slow(), "work", pipe) == "done" and pipe.getvalue() == ""

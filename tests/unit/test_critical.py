@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lagesh.analysis.axes import parse_range
+from lagesh.analysis.stability import critical, pencil
 from lagesh.analysis.stability.critical import (
     axis_roots,
     critical_values,
@@ -152,3 +153,56 @@ def test_sentences():
 def test_bad_ranges(text, match):
     with pytest.raises(LageshInputError, match=match):
         parse_range(text)
+
+
+# --- the exact search: every crossing, however wide the range ----------------------
+
+
+def test_a_narrow_shimmy_band_in_a_huge_range_is_found():
+    result = critical_values("1dof", GearParameters(), "e", -1e4, 1e4)
+    assert result.method == "exact"
+    hopf = [c.value for c in result.crossings if c.kind == "hopf"]
+    assert len(hopf) == 2 and 0.10 < hopf[0] < 0.11 and 0.15 < hopf[1] < 0.16
+    narrow = critical_values("1dof", GearParameters(), "e", 0.0, 0.3)
+    np.testing.assert_allclose(hopf, [c.value for c in narrow.crossings if c.kind == "hopf"],
+                               rtol=1e-9)
+
+
+@pytest.mark.parametrize(("model", "name", "lo", "hi"), [
+    ("1dof", "V", 1.0, 200.0), ("1dof", "e", -0.1, 0.4), ("2dof", "V", 1.0, 200.0),
+    ("2dof", "Fz", 0.0, 50000.0), ("2dof", "k_psi", 1e4, 3e5), ("1dof", "Iz", 0.2, 5.0),
+])
+def test_exact_and_sampled_searches_agree(monkeypatch, model, name, lo, hi):
+    params = GearParameters(e=0.1325, Fz=10000.0)
+    exact = critical_values(model, params, name, lo, hi)
+    assert exact.method == "exact"
+    monkeypatch.setattr(critical, "fit_laurent", lambda *_a: None)
+    sampled = critical_values(model, params, name, lo, hi)
+    assert sampled.method == "sampled" and sampled.resolution > 0
+    assert [c.kind for c in exact.crossings] == [c.kind for c in sampled.crossings]
+    np.testing.assert_allclose([c.value for c in exact.crossings],
+                               [c.value for c in sampled.crossings], rtol=1e-8, atol=1e-9)
+
+
+def test_a_sampled_search_refuses_a_range_it_cannot_resolve(monkeypatch):
+    monkeypatch.setattr(critical, "fit_laurent", lambda *_a: None)
+    with pytest.raises(LageshInputError, match="too wide to search.*split the range"):
+        critical_values("1dof", GearParameters(), "e", -1e4, 1e4)
+
+
+def test_bialternate_product_has_the_pair_sums_as_eigenvalues():
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((5, 5))
+    lam = np.linalg.eigvals(A)
+    sums = np.array([lam[i] + lam[j] for i in range(5) for j in range(i + 1, 5)])
+    got = np.linalg.eigvals(pencil.bialternate(A))
+    np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(sums), atol=1e-10)
+
+
+def test_laurent_fit_accepts_polynomial_and_refuses_other_dependence():
+    A0, A1, Am = (np.random.default_rng(k).standard_normal((3, 3)) for k in range(3))
+    fitted = pencil.fit_laurent(lambda p: A0 + p[:, None, None] * A1
+                                + Am / p[:, None, None], 1.0, 200.0)
+    assert fitted is not None and (fitted.low, fitted.high) == (-1, 1)
+    np.testing.assert_allclose(fitted(np.array([3.0]))[0], A0 + 3 * A1 + Am / 3, rtol=1e-12)
+    assert pencil.fit_laurent(lambda p: A0 * np.sin(p)[:, None, None], 0.1, 3.0) is None

@@ -33,19 +33,23 @@ from numpy.typing import NDArray
 from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability.critical import (
     KINDS,
+    Criteria,
     crossing_criteria,
     refine_brackets,
     unstable_count,
 )
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request
+from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, check_used_by, spec
+from lagesh.models import GearParameters, check_model, check_used_by, spec, state_matrices
 
 Array = NDArray[np.float64]
 
 #: Sampling lines per direction (independent of the map's grid).
 DEFAULT_RESOLUTION = 400
 MIN_RESOLUTION, MAX_RESOLUTION = 8, 4000
+#: Finest sampling the exact line check may ask for by itself (≈ 2 s of work).
+REFINE_LIMIT = 2000
 #: Refinement stops at this fraction of the axis span along each line.
 XTOL = 1e-12
 #: Stability is probed this fraction of the axis span either side of a point.
@@ -83,8 +87,11 @@ class StabilityBoundary:
     x_range: tuple[float, float]
     y_range: tuple[float, float]
     fixed: dict[str, float]  #: every other parameter's value
-    resolution: int  #: sampling lines per direction
+    resolution: int  #: sampling lines per direction (raised until the exact check passes)
     curves: tuple[BoundaryCurve, ...]
+    #: Exact crossings along the sampling lines that even the finest sampling could not
+    #: separate (they lie closer together than a cell); not part of any drawn curve.
+    unresolved: int = 0
 
     def select(self, kind: str | None = None, borders_stable: bool | None = None) -> list[BoundaryCurve]:
         return [c for c in self.curves
@@ -112,6 +119,7 @@ class StabilityBoundary:
             "curves": {k: len(self.select(k, True)) for k in KINDS},
             "other_mode_points": int(sum(c.n_points for c in self.select(None, False))),
             "hopf_frequency_hz": [float(f.min()), float(f.max())] if f.size else None,
+            "unresolved_crossings": self.unresolved,
         }
 
 
@@ -287,17 +295,94 @@ def stability_boundary(
     res = _check_resolution(resolution)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a boundary must be scalars")
-    xa, ya = GridAxis(x.name, x.lo, x.hi, res), GridAxis(y.name, y.lo, y.hi, res)
-    spec(xa.name).check(xa.values)
-    spec(ya.name).check(ya.values)
-    grid = params.replace(**{xa.name: xa.values[None, :], ya.name: ya.values[:, None]})
-    crit = crossing_criteria(model, grid)
+    xa, ya, crit = _sample(model, params, x, y, res)
+    # Along every sampling line where A is polynomial in the line's parameter, the exact
+    # crossings show whether the sampled grid saw them all; if not, sample once as finely as
+    # the closest pair needs — if that is within REFINE_LIMIT lines (features smaller still
+    # are not drawable on the plane anyway: they are counted as unresolved instead).
+    missed, needed = missed_crossings(model, params, xa, ya, crit)
+    if missed and res < needed <= max(res, REFINE_LIMIT):
+        res = needed
+        xa, ya, crit = _sample(model, params, x, y, res)
+        missed, _ = missed_crossings(model, params, xa, ya, crit)
     curves: list[BoundaryCurve] = []
     for kind in KINDS:
         curves.extend(_kind_curves(model, params, kind, xa, ya, crit.of(kind)))
     fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
     return StabilityBoundary(model, x.name, y.name, (x.lo, x.hi), (y.lo, y.hi), fixed, res,
-                             tuple(curves))
+                             tuple(curves), missed)
+
+
+def _sample(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+            res: int) -> tuple[GridAxis, GridAxis, Criteria]:
+    """The sampling grid of ``res`` lines per direction and the criteria on it."""
+    xa, ya = GridAxis(x.name, x.lo, x.hi, res), GridAxis(y.name, y.lo, y.hi, res)
+    spec(xa.name).check(xa.values)
+    spec(ya.name).check(ya.values)
+    grid = params.replace(**{xa.name: xa.values[None, :], ya.name: ya.values[:, None]})
+    with np.errstate(all="ignore"):
+        return xa, ya, crossing_criteria(model, grid)
+
+
+def missed_crossings(model: str, params: GearParameters, xa: GridAxis, ya: GridAxis,
+                     crit: Criteria) -> tuple[int, int]:
+    """(exact crossings the grid's sign changes miss, sampling lines that would resolve them).
+
+    For each horizontal line (y fixed) and each vertical one (x fixed) whose
+    state matrix is a Laurent polynomial in the line's parameter
+    (:mod:`.pencil`, all lines of a direction in one batch), the exact
+    divergence and Hopf (ω² > 0) crossings are counted on the lines where the
+    sampled criteria change sign nowhere — neither on the line nor on its two
+    neighbours: there the sampling missed a feature entirely (near the tip of
+    a curve it did draw, lines without a sign change are expected). The
+    resolution needed is what puts two samples between the closest pair of
+    such crossings on nine in ten of those lines. Lines where A is not
+    polynomial are not checked.
+    """
+    missed, needs = 0, [0]
+    for along, axis, other, others in ((xa.name, xa, ya.name, ya.values),
+                                       (ya.name, ya, xa.name, xa.values)):
+        def matrices(p: Array, along: str = along, other: str = other,
+                     others: Array = others) -> Array:
+            grid = params.replace(**{along: p[None, :], other: others[:, None]})
+            return state_matrices(model, grid)[0]
+
+        with np.errstate(all="ignore"):
+            laurent = fit_laurent(matrices, axis.lo, axis.hi)
+        if laurent is None:
+            continue
+        lines = crossing_candidates(laurent, axis.lo, axis.hi)
+        span = axis.hi - axis.lo
+        for kind in KINDS:
+            F = crit.of(kind)
+            Fl = F if along == xa.name else F.T  # one row per line
+            sampled = np.count_nonzero((Fl[:, :-1] >= 0) != (Fl[:, 1:] >= 0), axis=1)
+            quiet = sampled == 0
+            # A line where the grid saw nothing, between lines that saw nothing either: a
+            # feature the sampling missed entirely (not just the tip of a curve it drew).
+            alone = quiet & np.r_[True, quiet[:-1]] & np.r_[quiet[1:], True]
+            for k in np.flatnonzero(alone):
+                roots = lines[k][kind]
+                if roots.size and kind == "hopf":
+                    line = params.replace(**{other: float(others[k]), along: roots})
+                    with np.errstate(all="ignore"):
+                        roots = roots[crossing_criteria(model, line).omega2 > 0]
+                count = _off_samples(roots, axis.values)
+                if count:
+                    missed += count
+                    gap = float(np.min(np.diff(roots))) if roots.size > 1 else span
+                    needs.append(int(min(1e9, np.ceil(2 * span / max(gap, 1e-300)))) + 1)
+    # What resolves nine in ten of the missed lines (the last ones lie at a feature's very tip).
+    return missed, int(np.percentile(needs, 90))
+
+
+def _off_samples(roots: Array, samples: Array) -> int:
+    """Roots not on (within 1e-9 of the spacing of) a sample point."""
+    if roots.size == 0:
+        return 0
+    step = samples[1] - samples[0]
+    nearest = np.min(np.abs(roots[:, None] - samples[None, :]), axis=1)
+    return int(np.count_nonzero(nearest > 1e-9 * step))
 
 
 def map_boundary(result: StabilityMap, resolution: int = DEFAULT_RESOLUTION) -> StabilityBoundary:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.axes import check_sweep_range
+from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.analysis.stability.routh import routh_hurwitz
 from lagesh.errors import LageshInputError
 from lagesh.models import (
@@ -39,6 +40,7 @@ from lagesh.models import (
     check_model,
     check_used_by,
     spec,
+    state_matrices,
 )
 
 Array = NDArray[np.float64]
@@ -50,6 +52,12 @@ XTOL = 1e-13
 SAMPLES = 4001
 #: Where, relative to the range, stability is probed on either side of a crossing.
 PROBE = 1e-7
+#: Half-width of the bracket around an exact-method candidate (relative to its size).
+CANDIDATE_BRACKET = 1e-7
+#: A sampled search resolves stretches of this fraction of the parameter's scale ...
+SAMPLED_RESOLUTION = 1e-3
+#: ... with at most this many samples per criterion.
+MAX_SAMPLES = 200_001
 
 
 # --- the exact criteria -----------------------------------------------------
@@ -244,6 +252,10 @@ class CriticalValues:
     stable_at_lo: bool
     stable_at_hi: bool
     unstable_intervals: tuple[tuple[float, float], ...]  #: [lo, hi] stretches that shimmy
+    #: "exact": every crossing from a polynomial eigenvalue problem (:mod:`.pencil`);
+    #: "sampled": the criteria sampled, stretches shorter than ``resolution`` may be missed.
+    method: str = "exact"
+    resolution: float = 0.0  #: largest sample spacing of a sampled search (parameter's unit)
 
     @property
     def unit(self) -> str:
@@ -263,6 +275,8 @@ class CriticalValues:
             "stable_at_min": self.stable_at_lo,
             "stable_at_max": self.stable_at_hi,
             "unstable_intervals": [list(iv) for iv in self.unstable_intervals],
+            "search": {"method": self.method,
+                       "resolution": self.resolution if self.method == "sampled" else None},
             "fixed": self.fixed,
         }
 
@@ -334,6 +348,49 @@ def axis_roots(
     return np.sort(roots), tangent
 
 
+def refine_candidates(evaluate: Callable[[Array], Array], candidates: Array, lo: float,
+                      hi: float) -> tuple[Array, Array]:
+    """Exact-method candidates refined on their criterion: (roots, tangencies).
+
+    A candidate whose criterion changes sign within a hair's breadth is a
+    crossing and is refined to :data:`XTOL`; one where it does not (a double
+    root: the axis is touched) is returned as a tangency.
+    """
+    if candidates.size == 0:
+        return np.zeros(0), np.zeros(0)
+    span = hi - lo
+    half = np.maximum(CANDIDATE_BRACKET * np.maximum(np.abs(candidates), span), 1e-300)
+    a = np.clip(candidates - half, lo, hi)
+    b = np.clip(candidates + half, lo, hi)
+    fa, fb = evaluate(a), evaluate(b)
+    change = np.sign(fa) != np.sign(fb)
+    roots = refine_brackets(lambda x, _i: evaluate(x), a[change], b[change], fa[change],
+                            fb[change], XTOL * span) if np.any(change) else np.zeros(0)
+    return np.unique(roots), candidates[~change]
+
+
+def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLES) -> Array:
+    """Samples for a criterion that is not polynomial in ``name``, fine enough to be trusted.
+
+    The spacing must resolve stretches of :data:`SAMPLED_RESOLUTION` × the
+    parameter's scale (its default value, or the range's own size for a
+    default of 0); more samples are taken as needed, up to
+    :data:`MAX_SAMPLES`. A range that would need more is refused, naming the
+    widest range that can be searched — never searched coarsely.
+    """
+    s = spec(name)
+    scale = abs(s.default) if s.default else max(abs(lo), abs(hi))
+    step = SAMPLED_RESOLUTION * scale
+    need = math.ceil((hi - lo) / step) + 1 if step > 0 else samples
+    if need > MAX_SAMPLES:
+        widest = step * (MAX_SAMPLES - 1)
+        raise LageshInputError(
+            f"range {name} = {lo:g}…{hi:g} {s.unit} is too wide to search: this model's stability "
+            f"criteria are not polynomial in {name}, so they are sampled, and resolving "
+            f"{step:.3g} {s.unit} needs at most {widest:.4g} {s.unit} per search; split the range")
+    return sample_points(lo, hi, max(samples, need))
+
+
 def critical_values(
     model: str,
     params: GearParameters,
@@ -371,21 +428,40 @@ def critical_values(
     if samples < 3:
         raise LageshInputError(f"samples = {samples}; allowed: at least 3")
     span = hi - lo
-    t = sample_points(lo, hi, samples)
 
     def at(values: Array) -> GearParameters:
         return params.replace(**{name: np.clip(values, lo, hi)})
 
-    found: list[tuple[float, str]] = []
-    tangencies: list[float] = []
-    for kind in KINDS:
-        roots, touch = axis_roots(lambda v, k=kind: crossing_criteria(model, at(v)).of(k),
-                                  t, XTOL * span)
-        if kind == "hopf" and roots.size:
-            roots = roots[crossing_criteria(model, at(roots)).omega2 > 0]
-            touch = touch[crossing_criteria(model, at(touch)).omega2 > 0] if touch.size else touch
-        found.extend((float(r), kind) for r in roots)
-        tangencies.extend(float(x) for x in touch)
+    def criterion(kind: str) -> Callable[[Array], Array]:
+        return lambda v: crossing_criteria(model, at(v)).of(kind)
+
+    with np.errstate(all="ignore"):
+        laurent = fit_laurent(lambda v: state_matrices(model, at(v))[0], lo, hi)
+    if laurent is not None and bool(laurent.fits):
+        method, resolution = "exact", 0.0
+        candidates = crossing_candidates(laurent, lo, hi)[0]
+        found, tangencies = [], []
+        for kind in KINDS:
+            roots, touch = refine_candidates(criterion(kind), candidates[kind], lo, hi)
+            found.extend((float(r), kind) for r in roots)
+            tangencies.extend(float(x) for x in touch)
+    else:
+        method = "sampled"
+        t = sampled_search_points(name, lo, hi, samples)
+        resolution = float(np.max(np.diff(t)))
+        found, tangencies = [], []
+        for kind in KINDS:
+            roots, touch = axis_roots(criterion(kind), t, XTOL * span)
+            found.extend((float(r), kind) for r in roots)
+            tangencies.extend(float(x) for x in touch)
+    hopf_found = np.array([v for v, k in found if k == "hopf"])
+    if hopf_found.size:  # Δ_{n−1} also vanishes at real pairs ±r: no crossing there
+        real_pair = set(hopf_found[crossing_criteria(model, at(hopf_found)).omega2 <= 0])
+        found = [(v, k) for v, k in found if not (k == "hopf" and v in real_pair)]
+    touch_hopf = [x for x in tangencies]
+    if touch_hopf:
+        keep = crossing_criteria(model, at(np.array(touch_hopf))).omega2 > 0
+        tangencies = [x for x, ok in zip(touch_hopf, keep) if ok]
     found.sort()
     values = np.array([v for v, _ in found])
     # Probe stability on either side, closer than any neighbouring crossing.
@@ -418,7 +494,7 @@ def critical_values(
     fixed = {k: v for k, v in params.scalar_dict(model).items() if k != name}
     return CriticalValues(
         model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
-        tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals),
+        tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,
     )
 
 

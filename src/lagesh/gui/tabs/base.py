@@ -153,8 +153,8 @@ class Tab(QWidget):
         bad = self.form.errors()
         if bad:
             self.message.setText(bad[0][1])
-        elif self.message.text() and not self._session_problem_open():
-            self._set_message("")
+        elif self.message.text() and not self._message_from_session:
+            self._set_message("")  # (a Parameters-tab problem goes when that is fixed)
 
     def _session_problem_open(self) -> bool:
         """Whether the Parameters tab still holds an invalid value this tab needs."""

@@ -173,9 +173,12 @@ def boundary_text(boundary: StabilityBoundary) -> str:
     if curves["divergence"]:
         n = curves["divergence"]
         parts.append(f"{n} divergence curve{'s' if n > 1 else ''} (a real root crosses zero)")
-    if not parts:
-        return "no stability change inside this plane"
-    return " and ".join(parts)
+    text = " and ".join(parts) if parts else "no stability change inside this plane"
+    if boundary.unresolved:
+        text += (f" — but {boundary.unresolved} exact crossings along the sampling lines lie "
+                 f"closer together than {boundary.resolution} lines per direction can separate: "
+                 "a feature smaller than a cell is not drawn; narrow the range to see it")
+    return text
 
 
 @dataclass(frozen=True)
