@@ -7,11 +7,8 @@ from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.control.designs import design_controller, design_lqr
 from lagesh.analysis.control.envelope import (
     REGION_LABELS,
-    balance,
-    characteristic_polynomials,
     closed_loop_polynomials,
     envelope_map,
-    faddeev_leverrier,
     iter_controller_envelope,
     iter_envelope_map,
     scheduled_map,
@@ -20,6 +17,7 @@ from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSet
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, state_matrices
+from lagesh.models.charpoly import balance, characteristic_polynomials, faddeev_leverrier
 
 BASE = GearParameters(e=0.1325, V=120.0)
 FZ = GridAxis("Fz", 0.0, 50000.0, 21)

@@ -8,8 +8,7 @@ import scipy.integrate
 from lagesh.analysis.control.designs import controlled_response, design_pid
 from lagesh.analysis.control.settings import DEFAULT_PID
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
-from lagesh.models.nonlinear import nonlinear_rhs
+from lagesh.models import GearParameters, nonlinear_rhs, state_matrices
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)
 

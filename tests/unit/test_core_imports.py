@@ -87,7 +87,7 @@ def test_every_core_module_imports_without_gui_or_pyplot():
             for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
                 importlib.import_module(info.name)
                 names.append(info.name)
-        assert "lagesh.analysis.control.designs" in names and "lagesh.models.nonlinear" in names
+        assert "lagesh.analysis.control.designs" in names and "lagesh.models.model" in names
         assert not [m for m in sys.modules if m.split(".")[0] in ("PySide6", "superqt")]
         assert "lagesh.gui" not in sys.modules
         assert "control" not in sys.modules and "matplotlib" not in sys.modules

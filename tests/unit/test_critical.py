@@ -147,12 +147,13 @@ def test_sentences():
 
 
 @pytest.mark.parametrize(("text", "match"), [
-    ("V=0:200", "values > 0"), ("V=200:1", "MIN < MAX"), ("Q=1:2", "unknown parameter"),
-    ("V=1:200:5", "NAME=MIN:MAX"), ("V=a:b", "numbers"), ("V=1:inf", "finite"),
+    ("V=0:200", "starts at 0; allowed: a finite number > 0"), ("V=200:1", "MIN < MAX"),
+    ("Q=1:2", "not a parameter of the 1dof model"), ("V=1:200:5", "NAME=MIN:MAX"),
+    ("V=a:b", "numbers"), ("V=1:inf", "finite"),
 ])
 def test_bad_ranges(text, match):
     with pytest.raises(LageshInputError, match=match):
-        parse_range(text)
+        parse_range(text, "1dof")
 
 
 # --- the exact search: every crossing, however wide the range ----------------------

@@ -13,8 +13,7 @@ from lagesh.analysis.dynamics.settling import SettleRule, judge
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters
-from lagesh.models.nonlinear import nonlinear_rhs, scalar_rhs
+from lagesh.models import GearParameters, nonlinear_rhs, scalar_rhs
 
 UNSTABLE = GearParameters(e=0.1325, V=100.0)
 

@@ -71,7 +71,7 @@ def test_map_records_its_inputs():
     np.testing.assert_array_equal(r.y_values, np.linspace(1.0, 200.0, 121))
     assert r.n_points == 161 * 121
     assert r.stable_percent == pytest.approx(100.0 * r.stable.mean())
-    assert r.fixed == {k: v for k, v in params.scalar_dict("2dof").items() if k not in ("e", "V")}
+    assert r.fixed == {k: v for k, v in params.scalar_dict().items() if k not in ("e", "V")}
     # rows follow y (V), columns follow x (e): spot-check against single points
     for i, j in [(0, 0), (60, 80), (120, 160), (100, 130)]:
         ps = point_stability("2dof", params.replace(e=float(E.values[j]), V=float(V.values[i])))
@@ -124,13 +124,24 @@ def test_grid_stability_broadcasts_over_any_shape():
 
 @pytest.mark.parametrize(
     "text",
-    ["e", "e=0:1", "e=a:1:5", "e=0:1:2.5", "e=1:0:5", "e=0:0:5", "e=0:1:1", "V=0:100:5",
-     "V=-5:100:5", "foo=0:1:5", "e=nan:1:5", "e=0:inf:5"],
+    ["e", "e=0:1", "e=a:1:5", "e=0:1:2.5", "e=1:0:5", "e=0:0:5", "e=0:1:1", "e=nan:1:5",
+     "e=0:inf:5", "=0:1:5"],
 )
 def test_bad_axes_are_refused(text):
     with pytest.raises(LageshInputError) as info:
         GridAxis.parse(text)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("V=0:100:5", "V range starts at 0; allowed: a finite number > 0 (m/s)"),
+    ("V=-5:100:5", "starts at -5"), ("foo=0:1:5", "foo is not a parameter of the 1dof model"),
+    ("k_delta=1:2:5", "(it is one of 2dof"),
+])
+def test_axes_the_model_cannot_take_are_refused_before_any_work(text, says):
+    with pytest.raises(LageshInputError) as info:
+        stability_map("1dof", GearParameters(), GridAxis.parse(text), GridAxis("e", 0, 1, 3))
+    assert says in str(info.value)
 
 
 def test_axis_parses():

@@ -15,11 +15,11 @@ from lagesh.models import (
     GearParameters,
     characteristic_coefficients,
     input_matrix,
-    one_dof_matrices,
+    nonlinear_rhs,
+    scalar_rhs,
     state_matrices,
-    two_dof_matrices,
 )
-from lagesh.models.nonlinear import nonlinear_rhs, scalar_rhs
+from lagesh.models.closed_form import one_dof_matrices, two_dof_matrices
 
 MODELS = ("1dof", "2dof")
 
@@ -48,7 +48,7 @@ gear_points = st.fixed_dictionaries(
 
 
 def design_matrices(p: GearParameters, model: str) -> tuple[np.ndarray, np.ndarray]:
-    """DESIGN.md §2, typed in independently of lagesh.models.linear."""
+    """DESIGN.md §2, typed in independently of lagesh.models.closed_form."""
     tyre_moment = p.Fz * (p.C_m_alpha - p.e * p.C_f_alpha) / (p.Iz * p.sigma)
     damping = -p.c_psi / p.Iz + p.K / (p.V * p.Iz)
     if model == "1dof":

@@ -47,8 +47,11 @@ def test_table_matches_design_md():
         assert s.unit == unit
         assert s.default == default
         assert getattr(defaults, name) == default
-        assert s.models == ({"2dof"} if two_only else {"1dof", "2dof"})
         assert s.positive is (name in POSITIVE)
+        # The bundled model files state the same parameters.
+        for model in ("1dof", "2dof") if not two_only else ("2dof",):
+            assert model_parameters(model)[list(TABLE).index(name) if model == "2dof" else
+                                           [n for n, v in TABLE.items() if not v[2]].index(name)] == s
         assert s.description
     assert [s.name for s in model_parameters("1dof")] == [n for n, v in TABLE.items() if not v[2]]
     assert [s.name for s in model_parameters("2dof")] == list(TABLE)
@@ -128,8 +131,8 @@ def test_unknown_names_in_mappings_and_replace():
         GearParameters.from_mapping({"speed": 10.0})
     with pytest.raises(ParameterError, match="unknown parameter 'speed'"):
         GearParameters().replace(speed=10.0)
-    with pytest.raises(TypeError):
-        GearParameters(speed=10.0)  # type: ignore[call-arg]
+    with pytest.raises(ParameterError, match="unknown parameter 'speed'"):
+        GearParameters(speed=10.0)
 
 
 @pytest.mark.parametrize("text", ["V", "V=", "V=abc", "V=1,5", "=3", "V:3"])
@@ -157,7 +160,9 @@ def test_scalar_dict_refuses_arrays():
     assert p.shape == (2,)
     with pytest.raises(ParameterError, match="V"):
         p.scalar_dict()
-    assert GearParameters().scalar_dict("1dof") == {
+    from lagesh.models import fixed_values
+
+    assert fixed_values("1dof", GearParameters()) == {
         n: float(v[1]) for n, v in TABLE.items() if not v[2]
     }
 
@@ -167,7 +172,8 @@ def test_two_dof_parameters_refused_for_the_one_dof_model(name):
     from lagesh.models import check_used_by
 
     check_used_by("2dof", name)  # used there: no error
-    with pytest.raises(ParameterError, match=rf"^{name} .*2dof model; the 1dof model does not use it"):
+    with pytest.raises(ParameterError,
+                       match=rf"^{name} is not a parameter of the 1dof model \(it is one of 2dof"):
         check_used_by("1dof", name)
 
 

@@ -57,11 +57,12 @@ def test_columns_match_individual_maps_and_progress_is_monotone():
 
 @pytest.mark.parametrize(("text", "match"), [
     ("k_psi=", "NAME=v1"), ("k_psi=1,a", "comma-separated"), ("Iz=1,0", "out of range"),
-    ("Q=1", "unknown parameter"), ("k_psi=1,1", "repeat"), ("k_psi=nan", "finite"),
+    ("Q=1", "not a parameter of the 1dof model"), ("k_psi=1,1", "repeat"),
+    ("k_psi=nan", "finite"),
 ])
 def test_bad_axes(text, match):
     with pytest.raises(LageshInputError, match=match):
-        StudyAxis.parse(text)
+        StudyAxis.parse(text).check("1dof")
 
 
 def test_bad_combinations():

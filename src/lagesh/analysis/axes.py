@@ -1,4 +1,9 @@
-"""Swept parameters: a grid axis (NAME=MIN:MAX:N) and a sweep range (NAME=MIN:MAX)."""
+"""Swept parameters: a grid axis (NAME=MIN:MAX:N) and a sweep range (NAME=MIN:MAX).
+
+An axis is only a name and a range; which names a model has, and which
+values they may take, is the model's: :func:`check_axis` and
+:func:`check_sweep_range` hold an axis to a model before any work.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
-from lagesh.models import spec
+from lagesh.models import ModelLike, check_used_by, get_model
 
 
 @dataclass(frozen=True)
@@ -22,17 +27,12 @@ class GridAxis:
     n: int
 
     def __post_init__(self) -> None:
-        s = spec(self.name)
         if not (np.isfinite(self.lo) and np.isfinite(self.hi)) or not self.lo < self.hi:
             raise LageshInputError(
                 f"range of {self.name} must have finite MIN < MAX, got {self.lo:g}:{self.hi:g}"
             )
         if not isinstance(self.n, (int, np.integer)) or self.n < 2:
             raise LageshInputError(f"{self.name} needs N ≥ 2 points, got {self.n}")
-        if s.positive and self.lo <= 0:
-            raise LageshInputError(
-                f"{self.name} range starts at {self.lo:g}; allowed: values > 0 ({s.unit})"
-            )
 
     @property
     def values(self) -> NDArray[np.float64]:
@@ -43,9 +43,8 @@ class GridAxis:
         """Parse ``NAME=MIN:MAX:N``."""
         name, sep, rng = text.partition("=")
         parts = rng.split(":")
-        if not sep or len(parts) != 3:
+        if not sep or len(parts) != 3 or not name.strip():
             raise LageshInputError(f"{text!r} is not NAME=MIN:MAX:N (e.g. V=1:200:400)")
-        spec(name.strip())
         try:
             lo, hi = float(parts[0]), float(parts[1])
             n = int(parts[2])
@@ -59,27 +58,32 @@ class GridAxis:
         return f"{self.name}={self.lo:g}:{self.hi:g}:{self.n}"
 
 
+def check_axis(model: ModelLike, axis: GridAxis) -> None:
+    """Refuse an axis ``model`` does not have, or one whose values it may not take."""
+    check_sweep_range(axis.name, axis.lo, axis.hi, model)
 
-def check_sweep_range(name: str, lo: float, hi: float) -> None:
+
+def check_sweep_range(name: str, lo: float, hi: float, model: ModelLike = "2dof") -> None:
     """Refuse an unknown parameter, a non-finite or empty range, or values it may not take."""
-    s = spec(name)
+    check_used_by(model, name)
+    s = get_model(model).spec(name)
     if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
         raise LageshInputError(f"range of {name} must have finite MIN < MAX, got {lo:g}:{hi:g}")
-    if s.positive and lo <= 0:
-        raise LageshInputError(f"{name} range starts at {lo:g}; allowed: values > 0 ({s.unit})")
+    for end, v in (("starts", lo), ("ends", hi)):
+        if not s.allows(v):
+            raise LageshInputError(f"{name} range {end} at {v:g}; allowed: {s.allowed} ({s.unit})")
 
 
-def parse_range(text: str) -> tuple[str, float, float]:
-    """Parse ``NAME=MIN:MAX`` into a checked ``(name, lo, hi)``."""
+def parse_range(text: str, model: ModelLike = "2dof") -> tuple[str, float, float]:
+    """Parse ``NAME=MIN:MAX`` into a ``(name, lo, hi)`` checked against ``model``."""
     name, sep, rng = text.partition("=")
     parts = rng.split(":")
-    if not sep or len(parts) != 2:
+    if not sep or len(parts) != 2 or not name.strip():
         raise LageshInputError(f"{text!r} is not NAME=MIN:MAX (e.g. V=1:200)")
     name = name.strip()
-    spec(name)
     try:
         lo, hi = float(parts[0]), float(parts[1])
     except ValueError:
         raise LageshInputError(f"{text!r}: MIN and MAX must be numbers (e.g. V=1:200)") from None
-    check_sweep_range(name, lo, hi)
+    check_sweep_range(name, lo, hi, model)
     return name, lo, hi

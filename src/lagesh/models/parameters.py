@@ -1,64 +1,60 @@
-"""The gear's parameters: names, meanings, units, defaults and validation.
+"""A gear's parameters: what each one means and which values it takes; a set of values.
 
-Names are the ones the application shows and the CLI and project files use
-(DESIGN.md §1). A :class:`GearParameters` is immutable; any field may hold a
-numpy array instead of a float, and every model builder broadcasts, so a
-whole grid of operating points is one object and one call.
+A :class:`ParameterSpec` states one parameter (name, description, unit,
+default, exclusive bounds) — the thesis's table (DESIGN.md §1) or a model
+file's ``[parameters]``. A :class:`GearParameters` is an immutable set of
+values checked against its specs; any value may be a numpy array instead of
+a float, and every model broadcasts, so a whole grid of operating points is
+one object and one call.
+
+``GearParameters()`` holds the thesis's parameters at their defaults (the
+1-DOF and 2-DOF models'); a model's own set comes from
+:meth:`lagesh.models.GearModel.defaults`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import ParameterError
 
-Model = Literal["1dof", "2dof"]
-MODELS: tuple[Model, ...] = ("1dof", "2dof")
-MODEL_TITLES: dict[str, str] = {
-    "1dof": "1-DOF (yaw, 3rd order)",
-    "2dof": "2-DOF (yaw + lateral, 5th order)",
-}
-#: State names in state-vector order, as used in CSV columns and plots.
-STATE_NAMES: dict[str, tuple[str, ...]] = {
-    "1dof": ("psi", "dpsi", "y1"),
-    "2dof": ("psi", "dpsi", "delta", "ddelta", "y1"),
-}
-
-#: Mechanical coordinates (angles) and the state that is their rate; the tyre
-#: deflection y1 is a first-order state of its own.
-COORDINATES: dict[str, dict[str, str]] = {
-    "1dof": {"psi": "dpsi"},
-    "2dof": {"psi": "dpsi", "delta": "ddelta"},
-}
-
 Value = float | NDArray[np.float64]
-
-_BOTH = frozenset(MODELS)
-_TWO = frozenset({"2dof"})
 
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """What one parameter means and which values it may take."""
+    """What one parameter means and which values it may take (bounds are exclusive)."""
 
     name: str
     description: str
     unit: str
     default: float
-    models: frozenset[str]
-    positive: bool = False  # strictly > 0 (else: any finite value)
+    minimum: float | None = None  #: values must be > minimum (None: no bound)
+    maximum: float | None = None  #: values must be < maximum
+
+    @property
+    def positive(self) -> bool:
+        """Only values > 0 are allowed (the bound that matters for logarithmic ranges)."""
+        return self.minimum is not None and self.minimum >= 0
 
     @property
     def allowed(self) -> str:
         """Human-readable allowed range."""
-        return "a finite number > 0" if self.positive else "a finite number"
+        bounds = [f"> {self.minimum:g}" if self.minimum is not None else "",
+                  f"< {self.maximum:g}" if self.maximum is not None else ""]
+        text = " and ".join(b for b in bounds if b)
+        return "a finite number" + (f" {text}" if text else "")
+
+    def allows(self, value: float) -> bool:
+        return (math.isfinite(value)
+                and (self.minimum is None or value > self.minimum)
+                and (self.maximum is None or value < self.maximum))
 
     def check(self, value: object) -> Value:
         """Return ``value`` as float or float array, or raise :class:`ParameterError`."""
@@ -69,8 +65,10 @@ class ParameterSpec:
                 f"{self.name} = {value!r} is not a number; allowed: {self.allowed} ({self.unit})"
             ) from None
         bad = ~np.isfinite(arr)
-        if self.positive:
-            bad |= ~(arr > 0)
+        if self.minimum is not None:
+            bad |= ~(arr > self.minimum)
+        if self.maximum is not None:
+            bad |= ~(arr < self.maximum)
         if np.any(bad):
             shown = arr[bad].flat[0] if arr.ndim else float(arr)
             raise ParameterError(
@@ -79,61 +77,155 @@ class ParameterSpec:
         return float(arr) if arr.ndim == 0 else arr
 
 
-PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
-    ParameterSpec("k_psi", "torsional (yaw) spring rate", "Nm/rad", 100000.0, _BOTH),
-    ParameterSpec("c_psi", "torsional damping constant", "Nm s/rad", 50.0, _BOTH),
-    ParameterSpec("Iz", "yaw moment of inertia of the lower gear", "kg m²", 1.0, _BOTH, True),
-    ParameterSpec("K", "tread-width moment constant", "Nm²/rad", -270.0, _BOTH),
-    ParameterSpec("Fz", "vertical (normal) tyre force", "N", 9000.0, _BOTH),
-    ParameterSpec(
-        "C_m_alpha", "tyre self-aligning moment derivative (per Fz)", "m/rad", -2.0, _BOTH
-    ),
-    ParameterSpec("C_f_alpha", "tyre side-force derivative (per Fz)", "1/rad", 20.0, _BOTH),
-    ParameterSpec("a", "half contact length of the tyre", "m", 0.1, _BOTH),
-    ParameterSpec("e", "caster length (trail)", "m", 0.05, _BOTH),
-    ParameterSpec("V", "aircraft (rolling) speed", "m/s", 100.0, _BOTH, True),
-    ParameterSpec("sigma", "tyre relaxation length", "m", 0.3, _BOTH, True),
-    ParameterSpec("k_delta", "lateral (bending) spring rate", "Nm/rad", 6100000.0, _TWO),
-    ParameterSpec("c_delta", "lateral damping constant", "Nm s/rad", 300.0, _TWO),
-    ParameterSpec("Ix", "lateral moment of inertia", "kg m²", 600.0, _TWO, True),
-    ParameterSpec("lg", "landing gear height", "m", 2.5, _TWO),
+def _thesis(name: str, description: str, unit: str, default: float,
+            positive: bool = False) -> ParameterSpec:
+    return ParameterSpec(name, description, unit, default, 0.0 if positive else None)
+
+
+#: The thesis's parameters (DESIGN.md §1), in display order; the bundled 1dof and
+#: 2dof model files state the same (a test holds them to it).
+THESIS_SPECS: tuple[ParameterSpec, ...] = (
+    _thesis("k_psi", "torsional (yaw) spring rate", "Nm/rad", 100000.0),
+    _thesis("c_psi", "torsional damping constant", "Nm s/rad", 50.0),
+    _thesis("Iz", "yaw moment of inertia of the lower gear", "kg m²", 1.0, True),
+    _thesis("K", "tread-width moment constant", "Nm²/rad", -270.0),
+    _thesis("Fz", "vertical (normal) tyre force", "N", 9000.0),
+    _thesis("C_m_alpha", "tyre self-aligning moment derivative (per Fz)", "m/rad", -2.0),
+    _thesis("C_f_alpha", "tyre side-force derivative (per Fz)", "1/rad", 20.0),
+    _thesis("a", "half contact length of the tyre", "m", 0.1),
+    _thesis("e", "caster length (trail)", "m", 0.05),
+    _thesis("V", "aircraft (rolling) speed", "m/s", 100.0, True),
+    _thesis("sigma", "tyre relaxation length", "m", 0.3, True),
+    _thesis("k_delta", "lateral (bending) spring rate", "Nm/rad", 6100000.0),
+    _thesis("c_delta", "lateral damping constant", "Nm s/rad", 300.0),
+    _thesis("Ix", "lateral moment of inertia", "kg m²", 600.0, True),
+    _thesis("lg", "landing gear height", "m", 2.5),
 )
-SPECS: dict[str, ParameterSpec] = {s.name: s for s in PARAMETER_SPECS}
-PARAMETER_NAMES: tuple[str, ...] = tuple(SPECS)
+THESIS_SPEC_MAP: dict[str, ParameterSpec] = {s.name: s for s in THESIS_SPECS}
 
 
-def spec(name: str) -> ParameterSpec:
-    """The spec of parameter ``name``; unknown names raise with the allowed list."""
+class GearParameters:
+    """One gear at one (or, with array values, many) operating points.
+
+    Values are in SI units; any may be a numpy array, and they broadcast
+    against each other. Read them as attributes (``p.V``) or with
+    :meth:`as_dict`. Construction validates every value against its spec.
+
+    Parameters
+    ----------
+    values
+        ``{name: value}`` (optional), overridden by keyword arguments.
+    specs
+        The parameters this set holds (default: the thesis's,
+        :data:`THESIS_SPECS`); names not given take their defaults.
+    """
+
+    __slots__ = ("_specs", "_values")
+
+    def __init__(self, values: Mapping[str, object] | None = None, /, *,
+                 specs: Iterable[ParameterSpec] | Mapping[str, ParameterSpec] | None = None,
+                 **changes: object) -> None:
+        spec_map = (THESIS_SPEC_MAP if specs is None else
+                    dict(specs) if isinstance(specs, Mapping) else {s.name: s for s in specs})
+        given = {**(values or {}), **changes}
+        for name in given:
+            _known(spec_map, name)
+        vals: dict[str, Value] = {}
+        for name, s in spec_map.items():
+            vals[name] = s.check(given[name]) if name in given else s.default
+        object.__setattr__(self, "_specs", spec_map)
+        object.__setattr__(self, "_values", vals)
+
+    # -- access ------------------------------------------------------------------
+    def __getattr__(self, name: str) -> Value:
+        try:
+            return object.__getattribute__(self, "_values")[name]
+        except KeyError:
+            raise AttributeError(f"no parameter {name!r} in this set") from None
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("GearParameters is immutable; use replace()")
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._values
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __repr__(self) -> str:
+        shown = ", ".join(f"{k}={v!r}" if np.ndim(v) == 0 else f"{k}=<array {np.shape(v)}>"
+                          for k, v in self._values.items())
+        return f"GearParameters({shown})"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, GearParameters):
+            return NotImplemented
+        return (self._specs == other._specs and self._values.keys() == other._values.keys()
+                and all(np.array_equal(v, other._values[k]) for k, v in self._values.items()))
+
+    def __hash__(self) -> int:
+        return hash(tuple((k, float(v)) if np.ndim(v) == 0 else (k, id(v))
+                          for k, v in self._values.items()))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_rebuild, (tuple(self._specs.values()), self._values))
+
+    @property
+    def specs(self) -> dict[str, ParameterSpec]:
+        """The parameters this set holds, in display order."""
+        return dict(self._specs)
+
+    def spec(self, name: str) -> ParameterSpec:
+        return _known(self._specs, name)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object],
+                     specs: Iterable[ParameterSpec] | None = None) -> GearParameters:
+        """Build from ``{name: value}``; unknown names raise with the allowed list."""
+        return cls(values, specs=specs)
+
+    def replace(self, **changes: object) -> GearParameters:
+        """A copy with some values changed (each change validated)."""
+        new = object.__new__(GearParameters)
+        vals = dict(self._values)
+        for name, v in changes.items():
+            vals[name] = _known(self._specs, name).check(v)
+        object.__setattr__(new, "_specs", self._specs)
+        object.__setattr__(new, "_values", vals)
+        return new
+
+    def as_dict(self, names: Iterable[str] | None = None) -> dict[str, Value]:
+        """``{name: value}`` for ``names`` (default: all), in display order."""
+        return {n: self._values[n] for n in (names or self._values)}
+
+    def scalar_dict(self, names: Iterable[str] | None = None) -> dict[str, float]:
+        """Scalar values as floats (for files and captions); arrays raise."""
+        out: dict[str, float] = {}
+        for n in (names or self._values):
+            v = self._values[n]
+            if np.ndim(v):
+                raise ParameterError(f"{n} holds an array; a scalar value is needed here")
+            out[n] = float(v)
+        return out
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The broadcast shape of all values (``()`` for a single point)."""
+        return np.broadcast_shapes(*(np.shape(v) for v in self._values.values()))
+
+
+def _rebuild(specs: tuple[ParameterSpec, ...], values: dict[str, Value]) -> GearParameters:
+    new = object.__new__(GearParameters)
+    object.__setattr__(new, "_specs", {s.name: s for s in specs})
+    object.__setattr__(new, "_values", dict(values))
+    return new
+
+
+def _known(specs: Mapping[str, ParameterSpec], name: str) -> ParameterSpec:
     try:
-        return SPECS[name]
+        return specs[name]
     except KeyError:
-        raise ParameterError(
-            f"unknown parameter {name!r}; allowed: {', '.join(PARAMETER_NAMES)}"
-        ) from None
-
-
-def model_parameters(model: str) -> tuple[ParameterSpec, ...]:
-    """The parameters ``model`` uses, in display order."""
-    check_model(model)
-    return tuple(s for s in PARAMETER_SPECS if model in s.models)
-
-
-def check_used_by(model: str, *names: str) -> None:
-    """Refuse a parameter that ``model`` does not use (sweeping or setting it would do nothing)."""
-    for name in names:
-        s = spec(name)
-        if model not in s.models:
-            raise ParameterError(
-                f"{name} ({s.description}) belongs to the {', '.join(sorted(s.models))} model; "
-                f"the {model} model does not use it"
-            )
-
-
-def check_model(model: str) -> Model:
-    """Return ``model`` if it is a known model name, else raise."""
-    if model not in MODELS:
-        raise ParameterError(f"unknown model {model!r}; allowed: {', '.join(MODELS)}")
-    return model  # type: ignore[return-value]
+        raise ParameterError(f"unknown parameter {name!r}; allowed: {', '.join(specs)}") from None
 
 
 def derived_K(a: Value, C_f_alpha: Value, Fz: Value) -> Value:
@@ -144,76 +236,14 @@ def derived_K(a: Value, C_f_alpha: Value, Fz: Value) -> Value:
     return -0.15 * np.asarray(a) ** 2 * np.asarray(C_f_alpha) * np.asarray(Fz)
 
 
-@dataclass(frozen=True)
-class GearParameters:
-    """One gear at one (or, with array values, many) operating points.
-
-    Every field is in SI units (see :data:`PARAMETER_SPECS`). Fields may be
-    floats or numpy arrays that broadcast against each other. Construction
-    validates: everything finite, ``Iz``, ``Ix``, ``sigma`` and ``V`` > 0.
-    """
-
-    k_psi: Value = 100000.0
-    c_psi: Value = 50.0
-    Iz: Value = 1.0
-    K: Value = -270.0
-    Fz: Value = 9000.0
-    C_m_alpha: Value = -2.0
-    C_f_alpha: Value = 20.0
-    a: Value = 0.1
-    e: Value = 0.05
-    V: Value = 100.0
-    sigma: Value = 0.3
-    k_delta: Value = 6100000.0
-    c_delta: Value = 300.0
-    Ix: Value = 600.0
-    lg: Value = 2.5
-
-    def __post_init__(self) -> None:
-        for s in PARAMETER_SPECS:
-            object.__setattr__(self, s.name, s.check(getattr(self, s.name)))
-
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, object]) -> GearParameters:
-        """Build from ``{name: value}``; unknown names raise with the allowed list."""
-        for name in values:
-            spec(name)
-        return cls(**{k: v for k, v in values.items()})  # type: ignore[arg-type]
-
-    def replace(self, **changes: object) -> GearParameters:
-        """A copy with some values changed (validated)."""
-        for name in changes:
-            spec(name)
-        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
-
-    def as_dict(self, names: Iterable[str] | None = None) -> dict[str, Value]:
-        """``{name: value}`` for ``names`` (default: all), in display order."""
-        return {n: getattr(self, n) for n in (names or PARAMETER_NAMES)}
-
-    def scalar_dict(self, model: str | None = None) -> dict[str, float]:
-        """Scalar values as floats (for files and captions); arrays raise."""
-        names = [s.name for s in (model_parameters(model) if model else PARAMETER_SPECS)]
-        out: dict[str, float] = {}
-        for n in names:
-            v = getattr(self, n)
-            if np.ndim(v):
-                raise ParameterError(f"{n} holds an array; a scalar value is needed here")
-            out[n] = float(v)
-        return out
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        """The broadcast shape of all values (``()`` for a single point)."""
-        return np.broadcast_shapes(*(np.shape(getattr(self, n)) for n in PARAMETER_NAMES))
-
-
-def parse_assignment(text: str) -> tuple[str, float]:
-    """Parse ``NAME=VALUE`` into a validated ``(name, value)``."""
+def parse_assignment(text: str, specs: Mapping[str, ParameterSpec] = THESIS_SPEC_MAP,
+                     ) -> tuple[str, float]:
+    """Parse ``NAME=VALUE`` into a validated ``(name, value)`` for one of ``specs``."""
     name, sep, raw = text.partition("=")
     name = name.strip()
     if not sep or not name:
-        raise ParameterError(f"{text!r} is not NAME=VALUE; allowed names: {', '.join(PARAMETER_NAMES)}")
-    s = spec(name)
+        raise ParameterError(f"{text!r} is not NAME=VALUE; allowed names: {', '.join(specs)}")
+    s = _known(specs, name)
     try:
         value = float(raw)
     except ValueError:

@@ -39,16 +39,22 @@ from lagesh.analysis.control.settings import (
     CONTROLLER_LABELS,
     DEFAULT_PID,
     DEFAULT_PLACE_DAMPING,
-    DEFAULT_Q,
     DEFAULT_R,
     PID_STATE_NAMES,
     ControllerSettings,
+    default_q,
 )
-from lagesh.analysis.dynamics.simulation import Actuator, LinearFeedback, Simulation, iter_simulate
+from lagesh.analysis.dynamics.simulation import (
+    Actuator,
+    LinearFeedback,
+    Simulation,
+    iter_simulate,
+    yaw_index,
+)
 from lagesh.analysis.progress import forward, run
 from lagesh.analysis.stability.verdict import marginal_band
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
+from lagesh.models import STATE_NAMES, GearParameters, check_model, get_model, state_matrices
 
 #: A mode counts as uncontrollable when the PBH matrix [A − λI, B] (B scaled
 #: to ‖A‖) has a smallest singular value below this fraction of ‖A‖.
@@ -171,7 +177,11 @@ def sort_poles(p: ArrayLike) -> NDArray[np.complex128]:
 
 
 def _point(model: str, params: GearParameters) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    check_model(model)
+    m = get_model(model)
+    if m.input is None:
+        raise LageshInputError(f"the {m.name} model has no input ([model] input in its file): "
+                               "there is no actuator moment to design a controller for")
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("a controller is designed at one operating point (scalar parameters)")
     return state_matrices(model, params)
@@ -225,8 +235,9 @@ def _fmt(p: complex) -> str:
 
 def check_weights(model: str, q: ArrayLike | None, r: float | None) -> tuple[NDArray[np.float64], float]:
     """The Q diagonal and R to use (thesis defaults for ``None``), validated."""
-    n = len(STATE_NAMES[check_model(model)])
-    qd = np.asarray(DEFAULT_Q[model] if q is None else q, dtype=float).reshape(-1)
+    states = STATE_NAMES[check_model(model)]
+    n = len(states)
+    qd = np.asarray(default_q(states) if q is None else q, dtype=float).reshape(-1)
     if qd.size != n:
         raise LageshInputError(
             f"Q needs {n} diagonal entries for the {model} model "
@@ -453,8 +464,9 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
             f"derivative filter time constant tf = {tf:g} s; allowed: 0 < tf ≤ {MAX_PID_TF:g} s"
         )
     n = len(STATE_NAMES[check_model(model)])
+    yaw = yaw_index(model)
     kx = np.zeros(n)
-    kx[0] = kp
+    kx[yaw] = kp
     names: list[str] = []
     gains: list[float] = []
     a_diag: list[float] = []
@@ -467,7 +479,7 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
         b_rows.append(1.0)
         init.append(0.0)
     if kd != 0:
-        kx[0] += kd / tf
+        kx[yaw] += kd / tf
         names.append(PID_STATE_NAMES[1])
         gains.append(-kd / tf)
         a_diag.append(-1.0 / tf)
@@ -475,9 +487,9 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
         init.append(1.0)
     m = len(names)
     b = np.zeros((m, n))
-    b[:, 0] = b_rows
+    b[:, yaw] = b_rows
     ini = np.zeros((m, n))
-    ini[:, 0] = init
+    ini[:, yaw] = init
     return LinearFeedback(np.concatenate([kx, gains]), np.diag(a_diag).reshape(m, m), b, ini,
                           tuple(names))
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.control.designs import (
     ControllerDesign,
     check_weights,
@@ -51,14 +51,13 @@ from lagesh.analysis.stability.maps import StabilityMap, check_map_request
 from lagesh.analysis.stability.routh import routh_hurwitz
 from lagesh.analysis.stability.verdict import check_method, grid_stability, marginal_band
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, check_used_by, spec, state_matrices
+from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
+from lagesh.models.charpoly import characteristic_polynomials, faddeev_leverrier
 
 #: Points per vectorised chunk of closed-loop matrices (≤ 7 × 7 each).
 CHUNK_POINTS = {"routh": 1 << 16, "eigen": 1 << 14}
 #: Largest fixed-gain envelope grid (closed-loop matrices are built per chunk).
 MAX_ENVELOPE_POINTS = 4_000_000
-#: Osborne balancing sweeps before Faddeev–LeVerrier.
-BALANCE_SWEEPS = 2
 
 #: Region codes of :attr:`EnvelopeMap.regions`.
 UNSTABLE_BOTH, DESTABILISED, STABILISED, STABLE_BOTH = 0, 1, 2, 3
@@ -153,73 +152,6 @@ def check_envelope_kind(kind: str) -> str:
 # --- batched characteristic polynomials -------------------------------------------
 
 
-def balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> NDArray[np.float64]:
-    """D⁻¹·M·D with D diagonal powers of two (exact) equalising row and column norms.
-
-    Vectorised Osborne iteration over the leading axes; the eigenvalues (and
-    the characteristic polynomial) are unchanged, only rounding improves.
-    """
-    return _balance(M, sweeps)[0]
-
-
-def _balance(M: ArrayLike, sweeps: int = BALANCE_SWEEPS) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(D⁻¹·M·D, diag D) — see :func:`balance`."""
-    M = np.array(M, dtype=float, copy=True)
-    n = M.shape[-1]
-    d = np.ones(M.shape[:-1])
-    off = ~np.eye(n, dtype=bool)
-    for _ in range(sweeps):
-        for i in range(n):
-            c = np.sum(np.abs(M[..., :, i]) * off[:, i], axis=-1)
-            r = np.sum(np.abs(M[..., i, :]) * off[i, :], axis=-1)
-            ok = (c > 0) & (r > 0)
-            ratio = np.where(ok, r, 1.0) / np.where(ok, c, 1.0)
-            f = np.exp2(np.round(0.5 * np.log2(ratio)))
-            M[..., :, i] *= f[..., None]
-            M[..., i, :] /= f[..., None]
-            d[..., i] *= f
-    return M, d
-
-
-def faddeev_leverrier(A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """det(sI − A) and adj(sI − A) of stacked matrices (…, n, n), batched.
-
-    Returns ``(coeffs, adj)``: ``coeffs`` (…, n+1) highest power first, and
-    ``adj`` (…, n, n, n) with adj(sI − A) = Σₖ adj[..., k, :, :]·s^(n−1−k).
-    The recurrence (c_k = −tr(A·M_k)/k, M_{k+1} = A·M_k + c_k·I) runs on
-    the balanced matrix scaled by a power of two to O(1) entries, both
-    exact transformations that are undone afterwards; n ≤ 7 here.
-    """
-    Ab, d = _balance(A)
-    n = Ab.shape[-1]
-    w = np.max(np.abs(Ab), axis=(-2, -1))
-    w = np.exp2(np.ceil(np.log2(np.where(w > 0, w, 1.0))))
-    Ab = Ab / w[..., None, None]
-    lead = Ab.shape[:-2]
-    coeffs = np.empty(lead + (n + 1,))
-    coeffs[..., 0] = 1.0
-    adj = np.empty(lead + (n, n, n))
-    eye = np.eye(n)
-    Mk = np.broadcast_to(eye, Ab.shape).copy()
-    for k in range(1, n + 1):
-        adj[..., k - 1, :, :] = Mk
-        AM = Ab @ Mk
-        ck = -np.trace(AM, axis1=-2, axis2=-1) / k
-        coeffs[..., k] = ck
-        Mk = AM + ck[..., None, None] * eye
-    wk = w[..., None] ** np.arange(n + 1)
-    coeffs *= wk
-    adj *= wk[..., :n, None, None]
-    # adj(sI − A) = D·adj(sI − D⁻¹AD)·D⁻¹
-    adj *= d[..., None, :, None] / d[..., None, None, :]
-    return coeffs, adj
-
-
-def characteristic_polynomials(M: ArrayLike) -> NDArray[np.float64]:
-    """Coefficients of det(sI − M), highest power first, for stacked matrices (…, n, n)."""
-    return faddeev_leverrier(M)[0]
-
-
 def _pmul(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
     """Product of broadcast polynomial arrays (…, a) × (…, b) → (…, a+b−1)."""
     a, b = p.shape[-1], q.shape[-1]
@@ -289,10 +221,10 @@ def classify_polynomials(coeffs: NDArray[np.float64]) -> tuple[NDArray[np.bool_]
 
 def _prepare(model: str, params: GearParameters, x: GridAxis, y: GridAxis, method: str,
              limit: int, what: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    check_model(model)
     check_method(method)
     check_map_request(x, y)
-    check_used_by(model, x.name, y.name)
+    check_axis(model, x)
+    check_axis(model, y)
     if x.n * y.n > limit:
         raise LageshInputError(
             f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for {what}; "
@@ -300,10 +232,7 @@ def _prepare(model: str, params: GearParameters, x: GridAxis, y: GridAxis, metho
         )
     if params.shape != ():
         raise LageshInputError("the base point of an envelope map must be scalar parameters")
-    xs, ys = x.values, y.values
-    spec(x.name).check(xs)
-    spec(y.name).check(ys)
-    return xs, ys
+    return x.values, y.values
 
 
 def iter_envelope_map(
@@ -331,6 +260,8 @@ def iter_envelope_map(
     Yields the fraction done after each chunk; returns an :class:`EnvelopeMap`.
     """
     s = settings or ControllerSettings()
+    model = get_model(model).name
+    params = get_model(model).bind(params)
     xs, ys = _prepare(model, params, x, y, method, MAX_ENVELOPE_POINTS, "an envelope map")
     design = design_controller(model, params, s)
     fb = design.feedback
@@ -348,7 +279,7 @@ def iter_envelope_map(
         g = grid_stability(model, grid, method)
         ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
         yield stop / y.n
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    fixed = fixed_values(model, params, (x.name, y.name))
     base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
     return EnvelopeMap(
         kind=s.kind, settings=s, base=base, design=design,
@@ -381,6 +312,8 @@ def iter_scheduled_map(
     :data:`MAX_SCHEDULED_POINTS` points (one Riccati solution each). Yields
     the fraction done after each grid row.
     """
+    model = get_model(model).name
+    params = get_model(model).bind(params)
     qd, rr = check_weights(model, q, r)
     xs, ys = _prepare(model, params, x, y, method, MAX_SCHEDULED_POINTS,
                       "a gain-scheduled LQR map (one Riccati solution per point)")
@@ -404,7 +337,7 @@ def iter_scheduled_map(
         g = grid_stability(model, grid, method)
         ol.put(i, i + 1, g.stable, g.unstable_roots, g.max_real)
         yield (i + 1) / y.n
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    fixed = fixed_values(model, params, (x.name, y.name))
     base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
     s = ControllerSettings(kind="lqr", q=tuple(qd.tolist()), r=rr)
     return EnvelopeMap(

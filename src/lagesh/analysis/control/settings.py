@@ -18,12 +18,22 @@ CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("lqr", "place", "pid")
 
 CONTROLLER_LABELS: dict[str, str] = {"lqr": "LQR", "place": "pole placement", "pid": "PID"}
 
-#: The thesis's weights (DESIGN.md §5).
-DEFAULT_Q: dict[str, tuple[float, ...]] = {
-    "1dof": (100.0, 300.0, 100.0),
-    "2dof": (100.0, 300.0, 100.0, 100.0, 100.0),
-}
+#: The thesis's weights (DESIGN.md §5): 300 on the yaw rate ψ', 100 on every other state.
+#: The same rule gives every model its default Q.
+DEFAULT_Q_RATE = 300.0
+DEFAULT_Q_OTHER = 100.0
 
+
+def default_q(states: tuple[str, ...]) -> tuple[float, ...]:
+    """The thesis's Q diagonal for a model with these states (1dof: 100, 300, 100)."""
+    return tuple(DEFAULT_Q_RATE if s == "dpsi" else DEFAULT_Q_OTHER for s in states)
+
+
+#: The thesis's two Q matrices, as the thesis states them.
+DEFAULT_Q: dict[str, tuple[float, ...]] = {
+    "1dof": default_q(("psi", "dpsi", "y1")),
+    "2dof": default_q(("psi", "dpsi", "delta", "ddelta", "y1")),
+}
 
 DEFAULT_R = 0.025
 

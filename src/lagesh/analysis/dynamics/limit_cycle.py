@@ -47,7 +47,7 @@ import numpy as np
 import scipy.integrate
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.dynamics.settling import (
     STATUSES,
     SettleRule,
@@ -55,14 +55,13 @@ from lagesh.analysis.dynamics.settling import (
     judge,
     peak_amplitude,
 )
-from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT
+from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT, yaw_index
 from lagesh.analysis.parallel import check_workers, run_pieces
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, check_model, check_used_by, spec
-from lagesh.models.nonlinear import scalar_rhs
+from lagesh.models import GearParameters, fixed_values, get_model
 
 Array = NDArray[np.float64]
 #: Most points one bifurcation sweep may have.
@@ -143,13 +142,16 @@ def iter_limit_cycle(
     """:func:`limit_cycle` as a generator: yields the fraction of ``t_max`` simulated
     after each window (a cancel point), returns the :class:`LimitCycle`."""
     rule = rule or SettleRule()
-    check_model(model)
+    m = get_model(model)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("a limit-cycle run needs scalar parameters")
-    lin = point_stability(model, params)
-    f = scalar_rhs(model, params)
-    x = np.zeros(len(STATE_NAMES[model]))
-    x[0] = rule.psi0
+    lin = point_stability(m, params)
+    f = m.scalar_rhs(params)
+    yaw = yaw_index(m.name)
+    x = np.array([lin.equilibrium[s] for s in m.states])
+    psi_eq = float(x[yaw])
+    x[yaw] += rule.psi0
     n_win = max(8, round(rule.window / SAMPLE_DT))
     t0, amps = 0.0, []
     status: str | None = None
@@ -161,7 +163,7 @@ def iter_limit_cycle(
                                         rtol=RTOL, atol=ATOL, max_step=MAX_STEP)
         if sol.status == -1:
             raise LageshInputError(f"integration failed: {sol.message}")
-        x, psi, tl = sol.y[:, -1], sol.y[0], sol.t
+        x, psi, tl = sol.y[:, -1], sol.y[yaw] - psi_eq, sol.t
         t0 = float(sol.t[-1])
         if not np.all(np.isfinite(psi)) or np.max(np.abs(psi)) > math.pi / 2:
             status = "diverged"
@@ -184,8 +186,8 @@ def iter_limit_cycle(
         amplitude, freq = 0.0, math.nan
     else:
         amplitude, freq = math.nan, math.nan
-    return LimitCycle(model, params, status, amplitude, freq, last, t0, amp_arr, rule,
-                      lin.stable, lin.max_real, tl, psi)
+    return LimitCycle(m.name, params, status, amplitude, freq, last, t0, amp_arr, rule,
+                      lin.stable, lin.max_real, tl, psi + psi_eq)
 
 
 # --- bifurcation diagram ------------------------------------------------------
@@ -266,8 +268,10 @@ def iter_bifurcation(
     Closing the generator early cancels the points not yet started.
     """
     rule = rule or SettleRule()
-    check_model(model)
-    check_used_by(model, sweep.name)
+    m = get_model(model)
+    model = m.name
+    check_axis(m, sweep)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a sweep must be scalars")
     if sweep.n > MAX_SWEEP_POINTS:
@@ -275,9 +279,9 @@ def iter_bifurcation(
             f"{sweep.n} sweep points; allowed: at most {MAX_SWEEP_POINTS}")
     check_workers(workers)
     values = sweep.values
-    spec(sweep.name).check(values)
     critical = critical_values(model, params, sweep.name, sweep.lo, sweep.hi)
-    pieces = [(model, params.replace(**{sweep.name: float(v)}), rule) for v in values]
+    # The model itself goes to the workers (a user's file is not known there by name).
+    pieces = [(m, params.replace(**{sweep.name: float(v)}), rule) for v in values]
     results: list[LimitCycle | None] = [None] * len(values)
     gen = run_pieces(_run_point, pieces, workers)
     try:
@@ -286,7 +290,7 @@ def iter_bifurcation(
             yield done / len(values)
     finally:
         gen.close()  # a cancel: the worker processes stop at once
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k != sweep.name}
+    fixed = fixed_values(m, params, (sweep.name,))
     points = tuple(r for r in results if r is not None)
     return Bifurcation(model, sweep, fixed, rule, points, critical)
 

@@ -29,9 +29,9 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from lagesh.analysis.progress import run
+from lagesh.analysis.stability.verdict import no_equilibrium_message
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, check_model, state_matrices
-from lagesh.models.nonlinear import scalar_rhs
+from lagesh.models import STATE_NAMES, GearModel, GearParameters, check_model, get_model
 
 #: solve_ivp settings: the shimmy mode is ~50 Hz and lightly damped, so the
 #: step is capped at 1/20 of its period and the tolerances are tight.
@@ -168,19 +168,27 @@ def check_run(psi0: float, t_end: float) -> None:
         raise LageshInputError(f"t_end = {t_end:g} s; allowed: 0 < t_end ≤ {MAX_T_END:g} s")
 
 
-def initial_state(model: str, psi0: float = 0.1, x0: ArrayLike | None = None) -> NDArray[np.float64]:
-    """x0 with ψ = psi0 and all else 0, or ``x0`` checked for length."""
-    n = len(STATE_NAMES[check_model(model)])
+def yaw_index(model: str) -> int:
+    """Where ψ is in the state (the state called psi, else the first)."""
+    states = STATE_NAMES[model]
+    return states.index("psi") if "psi" in states else 0
+
+
+def initial_state(model: str, psi0: float = 0.1, x0: ArrayLike | None = None,
+                  equilibrium: ArrayLike | None = None) -> NDArray[np.float64]:
+    """The start as a deviation from the equilibrium: ψ deviated by psi0 and all else at
+    equilibrium, or the full (absolute) state ``x0`` checked for length."""
+    states = STATE_NAMES[check_model(model)]
+    n = len(states)
+    eq = np.zeros(n) if equilibrium is None else np.asarray(equilibrium, dtype=float)
     if x0 is None:
         x = np.zeros(n)
-        x[0] = psi0
+        x[yaw_index(model)] = psi0
         return x
     x = np.asarray(x0, dtype=float)
     if x.shape != (n,) or not np.all(np.isfinite(x)):
-        raise LageshInputError(
-            f"initial state needs {n} finite values ({', '.join(STATE_NAMES[model])})"
-        )
-    return x
+        raise LageshInputError(f"initial state needs {n} finite values ({', '.join(states)})")
+    return x - eq
 
 
 def time_grid(t_end: float) -> NDArray[np.float64]:
@@ -272,8 +280,10 @@ def iter_simulate(
         Plant states; for a controlled run also the controller states, the
         commanded and the delivered moment (Nm).
     """
-    check_model(model)
+    gm = get_model(model)
+    model = gm.name
     check_run(psi0, t_end)
+    params = gm.bind(params)
     if params.shape != ():
         raise LageshInputError("a simulation needs scalar parameters")
     if gain is not None and feedback is not None:
@@ -282,7 +292,13 @@ def iter_simulate(
         raise LageshInputError("give either moment_limit or actuator, not both")
     if actuator is None:
         actuator = Actuator(moment_limit=moment_limit)
-    x_init = initial_state(model, psi0, x0)
+    # Everything below runs in deviations ξ = x − x_eq from the equilibrium (the origin for
+    # the thesis's models); the states reported are x_eq + ξ.
+    lin = gm.linearise(params)
+    if not bool(lin.found):
+        raise LageshInputError(no_equilibrium_message(gm))
+    x_eq = lin.x
+    x_init = initial_state(model, psi0, x0, x_eq)
     n = x_init.size
     if gain is not None:
         feedback = LinearFeedback.state_feedback(gain)
@@ -291,9 +307,9 @@ def iter_simulate(
             f"gain needs {n} plant entries for the {model} model, got {feedback.n_plant}"
         )
     t = time_grid(t_end)
-    A, B = state_matrices(model, params)
+    A, B = lin.matrix(), lin.input_matrix()
     if feedback is None:
-        return (yield from _iter_open_loop(model, params, A, t, x_init, nonlinear))
+        return (yield from _iter_open_loop(gm, params, A, t, x_init, x_eq, nonlinear))
 
     m = feedback.n_controller
     z_init = feedback.init @ x_init
@@ -302,11 +318,11 @@ def iter_simulate(
     if not nonlinear and not actuator.limited:
         w = propagate_linear(feedback.closed_loop_matrix(A, B), w_init, t)
     else:
-        f_open = scalar_rhs(model, params) if nonlinear else None
+        f_open = gm.scalar_rhs(params) if nonlinear else None
         b_col = B[:, 0]
 
         def rhs(tt: float, ww: NDArray[np.float64]) -> NDArray[np.float64]:
-            x, z = ww[:n], ww[n : n + m]
+            x, z = ww[:n], ww[n : n + m]  # x: the deviation ξ
             cmd = -float(k @ ww[: n + m])
             if actuator.has_state:
                 delivered = float(ww[n + m])
@@ -314,7 +330,8 @@ def iter_simulate(
             else:
                 delivered = float(saturate(cmd, actuator.moment_limit))
                 extra = []
-            dx = f_open(tt, x, delivered) if f_open is not None else A @ x + b_col * delivered
+            dx = (f_open(tt, x_eq + x, delivered) if f_open is not None
+                  else A @ x + b_col * delivered)
             dz = feedback.a @ z + feedback.b @ x
             return np.concatenate([dx, dz, *extra])
 
@@ -323,7 +340,7 @@ def iter_simulate(
     commanded = -(w[:, : n + m] @ k)
     delivered = w[:, n + m] if actuator.has_state else saturate(commanded, actuator.moment_limit)
     return Simulation(
-        model, nonlinear, t, w[:, :n], STATE_NAMES[model], delivered, diverged,
+        model, nonlinear, t, x_eq + w[:, :n], gm.states, delivered, diverged,
         commanded_moment=commanded,
         controller_states=w[:, n : n + m],
         controller_state_names=feedback.state_names,
@@ -361,13 +378,13 @@ def _iter_integrate(rhs: object, w0: NDArray[np.float64],
     return w
 
 
-def _iter_open_loop(model: str, params: GearParameters, A: NDArray[np.float64],
-                    t: NDArray[np.float64], x_init: NDArray[np.float64],
+def _iter_open_loop(gm: GearModel, params: GearParameters, A: NDArray[np.float64],
+                    t: NDArray[np.float64], x_init: NDArray[np.float64], x_eq: NDArray[np.float64],
                     nonlinear: bool) -> Generator[float, None, Simulation]:
     if nonlinear:
-        f_open = scalar_rhs(model, params)
-        x = yield from _iter_integrate(lambda tt, xx: f_open(tt, xx, 0.0), x_init, t)
+        f_open = gm.scalar_rhs(params)
+        x = yield from _iter_integrate(lambda tt, xx: f_open(tt, x_eq + xx, 0.0), x_init, t)
     else:
         x = propagate_linear(A, x_init, t)
     t, x, diverged = _cut_divergence(t, x)
-    return Simulation(model, nonlinear, t, x, STATE_NAMES[model], None, diverged)
+    return Simulation(gm.name, nonlinear, t, x_eq + x, gm.states, None, diverged)

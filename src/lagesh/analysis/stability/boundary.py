@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.stability.critical import (
     KINDS,
     Criteria,
@@ -41,7 +41,7 @@ from lagesh.analysis.stability.critical import (
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, check_used_by, spec, state_matrices
+from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
 
 Array = NDArray[np.float64]
 
@@ -289,10 +289,13 @@ def stability_boundary(
         themselves are exact (1e-12 of the axis span along their line)
         whatever the resolution; it only bounds the smallest feature found.
     """
-    check_model(model)
+    m = get_model(model)
+    model = m.name
     check_map_request(x, y)
-    check_used_by(model, x.name, y.name)
+    check_axis(m, x)
+    check_axis(m, y)
     res = _check_resolution(resolution)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a boundary must be scalars")
     xa, ya, crit = _sample(model, params, x, y, res)
@@ -308,7 +311,7 @@ def stability_boundary(
     curves: list[BoundaryCurve] = []
     for kind in KINDS:
         curves.extend(_kind_curves(model, params, kind, xa, ya, crit.of(kind)))
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    fixed = fixed_values(m, params, (x.name, y.name))
     return StabilityBoundary(model, x.name, y.name, (x.lo, x.hi), (y.lo, y.hi), fixed, res,
                              tuple(curves), missed)
 
@@ -317,8 +320,6 @@ def _sample(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
             res: int) -> tuple[GridAxis, GridAxis, Criteria]:
     """The sampling grid of ``res`` lines per direction and the criteria on it."""
     xa, ya = GridAxis(x.name, x.lo, x.hi, res), GridAxis(y.name, y.lo, y.hi, res)
-    spec(xa.name).check(xa.values)
-    spec(ya.name).check(ya.values)
     grid = params.replace(**{xa.name: xa.values[None, :], ya.name: ya.values[:, None]})
     with np.errstate(all="ignore"):
         return xa, ya, crossing_criteria(model, grid)
@@ -387,5 +388,5 @@ def _off_samples(roots: Array, samples: Array) -> int:
 
 def map_boundary(result: StabilityMap, resolution: int = DEFAULT_RESOLUTION) -> StabilityBoundary:
     """The exact boundary of the plane a :class:`StabilityMap` covers."""
-    params = GearParameters(**result.fixed)  # type: ignore[arg-type]
+    params = get_model(result.model).defaults(**result.fixed)
     return stability_boundary(result.model, params, result.x, result.y, resolution)

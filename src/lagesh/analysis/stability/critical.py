@@ -37,8 +37,8 @@ from lagesh.errors import LageshInputError
 from lagesh.models import (
     GearParameters,
     characteristic_coefficients,
-    check_model,
-    check_used_by,
+    fixed_values,
+    get_model,
     spec,
     state_matrices,
 )
@@ -259,7 +259,7 @@ class CriticalValues:
 
     @property
     def unit(self) -> str:
-        return spec(self.name).unit
+        return spec(self.name, self.model).unit
 
     @property
     def always_stable(self) -> bool:
@@ -369,7 +369,8 @@ def refine_candidates(evaluate: Callable[[Array], Array], candidates: Array, lo:
     return np.unique(roots), candidates[~change]
 
 
-def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLES) -> Array:
+def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLES,
+                          model: str = "2dof") -> Array:
     """Samples for a criterion that is not polynomial in ``name``, fine enough to be trusted.
 
     The spacing must resolve stretches of :data:`SAMPLED_RESOLUTION` × the
@@ -378,7 +379,7 @@ def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLE
     :data:`MAX_SAMPLES`. A range that would need more is refused, naming the
     widest range that can be searched — never searched coarsely.
     """
-    s = spec(name)
+    s = spec(name, model)
     scale = abs(s.default) if s.default else max(abs(lo), abs(hi))
     step = SAMPLED_RESOLUTION * scale
     need = math.ceil((hi - lo) / step) + 1 if step > 0 else samples
@@ -420,9 +421,10 @@ def critical_values(
         (c_n = 0 or Δ_{n−1} = 0), each checked by Routh–Hurwitz just below
         and above, with the Hopf frequency in Hz, and the unstable intervals.
     """
-    check_model(model)
-    check_sweep_range(name, lo, hi)
-    check_used_by(model, name)
+    m = get_model(model)
+    model = m.name
+    check_sweep_range(name, lo, hi, m)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a sweep must be scalars")
     if samples < 3:
@@ -447,7 +449,7 @@ def critical_values(
             tangencies.extend(float(x) for x in touch)
     else:
         method = "sampled"
-        t = sampled_search_points(name, lo, hi, samples)
+        t = sampled_search_points(name, lo, hi, samples, model)
         resolution = float(np.max(np.diff(t)))
         found, tangencies = [], []
         for kind in KINDS:
@@ -491,7 +493,7 @@ def critical_values(
             start = None
     if start is not None:
         intervals.append((start, hi))
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k != name}
+    fixed = fixed_values(m, params, (name,))
     return CriticalValues(
         model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
         tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.verdict import check_method, grid_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, check_used_by, spec
+from lagesh.models import GearParameters, fixed_values, get_model
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000
@@ -47,6 +47,12 @@ class StabilityMap:
     @property
     def n_points(self) -> int:
         return int(self.stable.size)
+
+    @property
+    def n_unanalysable(self) -> int:
+        """Points with no equilibrium (Newton did not converge) or no finite linearisation:
+        counted as not stable, and never called unstable either."""
+        return int(np.count_nonzero(self.unstable_roots < 0))
 
     @property
     def stable_percent(self) -> float:
@@ -80,16 +86,16 @@ def iter_stability_map(
     method: str = "routh",
 ) -> Generator[float, None, StabilityMap]:
     """Compute a stability map chunk by chunk, yielding the fraction done."""
-    check_model(model)
+    m = get_model(model)
+    model = m.name
     check_method(method)
     check_map_request(x, y)
-    check_used_by(model, x.name, y.name)
+    check_axis(m, x)
+    check_axis(m, y)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a map must be scalars")
     xs, ys = x.values, y.values
-    # Validate the whole axes once, before any work.
-    spec(x.name).check(xs)
-    spec(y.name).check(ys)
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
     max_real = np.empty((y.n, x.n)) if method == "eigen" else None
@@ -103,7 +109,7 @@ def iter_stability_map(
         if max_real is not None and g.max_real is not None:
             max_real[start:stop] = g.max_real
         yield stop / y.n
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in (x.name, y.name)}
+    fixed = fixed_values(m, params, (x.name, y.name))
     return StabilityMap(model, method, x, y, fixed, stable, roots, max_real)
 
 

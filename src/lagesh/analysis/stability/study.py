@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import (
     MAX_MAP_POINTS,
@@ -31,7 +31,7 @@ from lagesh.analysis.stability.maps import (
 )
 from lagesh.analysis.stability.verdict import check_method
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_model, check_used_by, spec
+from lagesh.models import GearParameters, check_used_by, fixed_values, get_model, spec
 
 #: Most maps (rows × columns) one study may hold.
 MAX_STUDY_MAPS = 400
@@ -45,16 +45,21 @@ class StudyAxis:
     values: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        s = spec(self.name)
         if not self.values:
             raise LageshInputError(f"{self.name} needs at least one value")
-        s.check(np.asarray(self.values, dtype=float))
+        if not all(math.isfinite(v) for v in self.values):
+            raise LageshInputError(f"{self.name} values must be finite")
         if len(set(self.values)) != len(self.values):
             raise LageshInputError(f"{self.name} values repeat; allowed: distinct values")
 
     @property
     def unit(self) -> str:
         return spec(self.name).unit
+
+    def check(self, model: str) -> None:
+        """Refuse a parameter ``model`` does not have, or values it may not take."""
+        check_used_by(model, self.name)
+        get_model(model).spec(self.name).check(np.asarray(self.values, dtype=float))
 
     @classmethod
     def parse(cls, text: str) -> StudyAxis:
@@ -63,7 +68,6 @@ class StudyAxis:
         name = name.strip()
         if not sep or not name or not raw.strip():
             raise LageshInputError(f"{text!r} is not NAME=v1,v2,... (e.g. k_psi=100000,75000)")
-        spec(name)
         try:
             values = tuple(float(v) for v in raw.split(","))
         except ValueError:
@@ -174,10 +178,15 @@ def iter_parameter_study(
     method: str = "routh",
 ) -> Generator[float, None, ParameterStudy]:
     """Compute a study map by map (chunk by chunk), yielding the fraction done."""
-    check_model(model)
+    m = get_model(model)
+    model = m.name
     check_method(method)
     check_study_request(x, y, rows, cols)
-    check_used_by(model, x.name, y.name, rows.name, *([cols.name] if cols else []))
+    check_axis(m, x)
+    check_axis(m, y)
+    for axis in (rows, *([cols] if cols else [])):
+        axis.check(model)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a study must be scalars")
     col_values: Sequence[float | None] = cols.values if cols else [None]
@@ -199,7 +208,7 @@ def iter_parameter_study(
             done += 1
         maps.append(tuple(row))
     used = {x.name, y.name, rows.name} | ({cols.name} if cols else set())
-    fixed = {k: v for k, v in params.scalar_dict(model).items() if k not in used}
+    fixed = fixed_values(m, params, used)
     return ParameterStudy(model, method, x, y, rows, cols, fixed, tuple(maps))
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -18,14 +18,15 @@ from lagesh.analysis.stability.modes import (
 from lagesh.analysis.stability.routh import routh_hurwitz, routh_hurwitz_columns
 from lagesh.errors import LageshInputError
 from lagesh.models import (
-    COORDINATES,
-    STATE_NAMES,
+    GearModel,
     GearParameters,
     characteristic_coefficients,
+    characteristic_columns,
+    fixed_values,
+    get_model,
     spec,
     state_matrices,
 )
-from lagesh.models.linear import characteristic_columns
 
 Method = Literal["eigen", "routh"]
 METHODS: tuple[Method, ...] = ("eigen", "routh")
@@ -59,20 +60,31 @@ class GridStability:
 
 
 def grid_stability(model: str, params: GearParameters, method: str = "routh") -> GridStability:
-    """Classify every operating point held (as arrays) in ``params``."""
+    """Classify every operating point held (as arrays) in ``params``.
+
+    A point where the model has no equilibrium (or its linearisation is not
+    finite) is not stable and gets ``unstable_roots = -1``: not analysable.
+    """
     if check_method(method) == "routh":
         # One array per coefficient: never stacked into a (…, n+1) array,
         # whose short last axis numpy handles slowly.
-        cols = characteristic_columns(model, params)
-        r = routh_hurwitz_columns([np.broadcast_to(c, params.shape) for c in cols])
-        unstable = r.rhp_roots + (r.zero_row | r.zero_pivot)
-        return GridStability(r.stable, unstable.astype(np.int16), None)
+        cols = [np.broadcast_to(c, params.shape) for c in characteristic_columns(model, params)]
+        with np.errstate(all="ignore"):
+            r = routh_hurwitz_columns(cols)
+        unstable = (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16)
+        valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
+        if not np.all(valid):
+            unstable = np.where(valid, unstable, -1).astype(np.int16)
+        return GridStability(r.stable & valid, unstable, None)
     A, _ = state_matrices(model, params)
-    ev = np.linalg.eigvals(A)
+    valid = np.all(np.isfinite(A), axis=(-2, -1))
+    ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
     re = ev.real
     band = marginal_band(ev)[..., None]
     unstable = np.sum(re >= -band, axis=-1).astype(np.int16)
-    return GridStability(unstable == 0, unstable, re.max(axis=-1))
+    unstable = np.where(valid, unstable, -1).astype(np.int16)
+    return GridStability((unstable == 0) & valid, unstable,
+                         np.where(valid, re.max(axis=-1), np.nan))
 
 
 @dataclass(frozen=True)
@@ -85,6 +97,7 @@ class PointStability:
     max_real: float  #: 1/s
     routh_stable: bool
     modes: tuple[Mode, ...] = ()  #: least damped first (see :mod:`.modes`)
+    equilibrium: dict[str, float] = field(default_factory=dict)  #: state → value there
 
     @property
     def verdict(self) -> str:
@@ -127,9 +140,9 @@ def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: st
         size = float(np.max(np.abs(A))) if A.size else 0.0
     if np.isfinite(size) and size <= MAX_ENTRY:
         return
-    extreme = [(n, v) for n, v in params.scalar_dict(model).items()
+    extreme = [(n, v) for n, v in fixed_values(model, params).items()
                if v != 0 and not 1e-100 <= abs(v) <= 1e100]
-    where = ("; extreme: " + ", ".join(f"{n} = {v:g} {spec(n).unit}" for n, v in extreme)
+    where = ("; extreme: " + ", ".join(f"{n} = {v:g} {spec(n, model).unit}" for n, v in extreme)
              if extreme else "")
     raise LageshInputError(
         f"at this operating point the state matrix has entries of size {size:.3g} — beyond "
@@ -138,22 +151,35 @@ def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: st
 
 
 def point_stability(model: str, params: GearParameters) -> PointStability:
-    """Poles, verdict and named modes of one operating point (scalar params)."""
+    """Equilibrium, poles, verdict and named modes of one operating point (scalar params)."""
+    m = get_model(model)
+    params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("point_stability needs scalar parameters")
     with np.errstate(all="ignore"):
-        A, _ = state_matrices(model, params)
-    check_finite_point(A, params, model)
-    modes = identify_modes(A, COORDINATES[model], STATE_NAMES[model])
+        lin = m.linearise(params)
+    if not bool(lin.found):
+        raise LageshInputError(no_equilibrium_message(m))
+    A = lin.matrix()
+    check_finite_point(A, params, m.name)
+    modes = identify_modes(A, m.coordinates, m.states)
     poles = np.linalg.eigvals(A)
     poles = poles[np.lexsort((-poles.imag, -poles.real))]
     band = float(marginal_band(poles))
-    routh = routh_hurwitz(characteristic_coefficients(model, params))
+    routh = routh_hurwitz(characteristic_coefficients(m, params))
     return PointStability(
-        model=model,
+        model=m.name,
         poles=poles,
         stable=bool(np.all(poles.real < -band)),
         max_real=float(poles.real.max()),
         routh_stable=bool(routh.stable),
         modes=modes,
+        equilibrium=dict(zip(m.states, map(float, lin.x))),
     )
+
+
+def no_equilibrium_message(m: GearModel) -> str:
+    """Why there is no verdict: Newton found no equilibrium (from where it started)."""
+    start = ", ".join(f"{s} = {v:g}" for s, v in m.source.equilibrium) or "the origin"
+    return (f"the {m.name} model has no equilibrium at this operating point: Newton's method "
+            f"from {start} did not converge (see the model file's [equilibrium] guesses)")

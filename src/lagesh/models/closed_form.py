@@ -1,9 +1,13 @@
-"""Linearised shimmy models: state matrices and characteristic polynomials.
+"""The thesis models' state matrices and characteristic polynomials in closed form.
 
-Both builders broadcast: any field of :class:`GearParameters` may be an
+The bundled ``1dof`` and ``2dof`` model files state the thesis's nonlinear
+equations; their Jacobian at the origin (their equilibrium for every
+parameter value) is the matrix A of DESIGN.md §2, written out here by hand
+as their fast path. Both builders broadcast: any parameter may be an
 array, and the result has that broadcast shape in front of the matrix axes.
-The characteristic polynomial det(sI - A) is computed in closed form from the
-parameters (no matrix is built), which is what makes million-point maps cheap.
+The characteristic polynomial det(sI − A) is computed in closed form from
+the parameters (no matrix is built), which is what makes million-point maps
+cheap. A test holds the closed forms to the files' exact Jacobians.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.models.parameters import STATE_NAMES, GearParameters, check_model
+from lagesh.models.parameters import GearParameters
 
 Array = NDArray[np.float64]
 
@@ -40,19 +44,25 @@ class MatrixEntries:
     ayy: Array | float
 
 
-def matrix_entries(p: GearParameters) -> MatrixEntries:
-    """Entries of A shared by both models (DESIGN.md §2)."""
+def matrix_entries(p: GearParameters, lateral: bool = True) -> MatrixEntries:
+    """Entries of A (DESIGN.md §2); ``lateral=False``: the 1-DOF model's only (the δ rows,
+    whose parameters a 1-DOF set does not hold, are 0)."""
+    if lateral:
+        a30, a32, a33 = p.Fz * p.e / p.Ix, -p.k_delta / p.Ix, -p.c_delta / p.Ix
+        a3y, ay3 = -p.lg * p.Fz * p.C_f_alpha / (p.Ix * p.sigma), p.lg
+    else:
+        a30 = a32 = a33 = a3y = ay3 = 0.0
     return MatrixEntries(
         a10=-p.k_psi / p.Iz,
         a11=-p.c_psi / p.Iz + p.K / (p.V * p.Iz),
         a1y=p.Fz * (p.C_m_alpha - p.e * p.C_f_alpha) / (p.Iz * p.sigma),
-        a30=p.Fz * p.e / p.Ix,
-        a32=-p.k_delta / p.Ix,
-        a33=-p.c_delta / p.Ix,
-        a3y=-p.lg * p.Fz * p.C_f_alpha / (p.Ix * p.sigma),
+        a30=a30,
+        a32=a32,
+        a33=a33,
+        a3y=a3y,
         ay0=p.V,
         ay1=p.e - p.a,
-        ay3=p.lg,
+        ay3=ay3,
         ayy=-p.V / p.sigma,
     )
 
@@ -64,11 +74,6 @@ def _fill(shape: tuple[int, ...], n: int, entries: dict[tuple[int, int], object]
     return A
 
 
-def input_matrix(model: str, p: GearParameters) -> Array:
-    """B: the actuator moment acts on the yaw axis (1/Iz in the ψ' row)."""
-    return _input(len(STATE_NAMES[check_model(model)]), p)
-
-
 def _input(n: int, p: GearParameters) -> Array:
     B = np.zeros(p.shape + (n, 1))
     B[..., 1, 0] = 1.0 / np.asarray(p.Iz)
@@ -77,7 +82,7 @@ def _input(n: int, p: GearParameters) -> Array:
 
 def one_dof_matrices(p: GearParameters) -> tuple[Array, Array]:
     """A (…, 3, 3) and B (…, 3, 1) of the 1-DOF model, state [ψ, ψ', y1]."""
-    m = matrix_entries(p)
+    m = matrix_entries(p, lateral=False)
     shape = p.shape
     A = _fill(
         shape,
@@ -102,11 +107,8 @@ def two_dof_matrices(p: GearParameters) -> tuple[Array, Array]:
     return A, _input(5, p)
 
 
-def state_matrices(model: str, p: GearParameters) -> tuple[Array, Array]:
-    """A and B of ``model`` ("1dof" or "2dof")."""
-    if check_model(model) == "1dof":
-        return one_dof_matrices(p)
-    return two_dof_matrices(p)
+#: The thesis models with a closed form: their name → (A and B builder, number of states).
+MATRICES = {"1dof": one_dof_matrices, "2dof": two_dof_matrices}
 
 
 # --- characteristic polynomial in closed form --------------------------------
@@ -140,14 +142,19 @@ def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]
     """The coefficients of det(sI − A), highest power first, one array per power.
 
     Not broadcast to a common shape: a coefficient that depends on one grid
-    axis only keeps that axis' shape (see :func:`characteristic_coefficients`
-    for the closed form).
+    axis only keeps that axis' shape. Writing the yaw equation as
+    P(s)Ψ = a1y·Y with P = s² − a11·s − a10, the lateral one as
+    D(s)Δ = a30·Ψ + a3y·Y with D = s² − a33·s − a32, and the tyre as
+    (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
+
+    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
+    * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
     """
-    m = matrix_entries(p)
+    m = matrix_entries(p, lateral=model != "1dof")
     P = [1.0, -m.a11, -m.a10]
     tyre = [1.0, -m.ayy]
     drive = [m.ay1, m.ay0]  # (e − a)s + V
-    if check_model(model) == "1dof":
+    if model == "1dof":
         poly = _padd(_pmul(P, tyre), _pscale(drive, -m.a1y))
     else:
         D = [1.0, -m.a33, -m.a32]
@@ -157,20 +164,3 @@ def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]
             _pscale(_padd([m.a30 * m.ay3, 0.0], _pmul(D, drive)), -m.a1y),
         )
     return poly  # type: ignore[return-value]
-
-
-def characteristic_coefficients(model: str, p: GearParameters) -> Array:
-    """Coefficients of det(sI − A), highest power first, shape (…, n+1).
-
-    Closed form. Writing the yaw equation as P(s)Ψ = a1y·Y with
-    P = s² − a11·s − a10, the lateral one as D(s)Δ = a30·Ψ + a3y·Y with
-    D = s² − a33·s − a32, and the tyre as (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
-
-    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
-    * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
-    """
-    shape = p.shape
-    return np.stack(
-        [np.broadcast_to(np.asarray(c, dtype=float), shape) for c in characteristic_columns(model, p)],
-        axis=-1,
-    )

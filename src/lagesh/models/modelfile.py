@@ -1,0 +1,230 @@
+"""Reading a model file (TOML, DESIGN.md §8.1): its structure, checked, without sympy.
+
+A model file states a gear model as data::
+
+    [model]        name, title, states = [...], input = "M" (optional)
+    [parameters]   NAME = { default, unit, description, min, max }   (min/max exclusive)
+    [definitions]  NAME = "expression"      (helpers, evaluated in this order)
+    [equations]    STATE = "expression"     (d(state)/dt, one per state)
+    [equilibrium]  STATE = number           (optional Newton guesses)
+
+This module checks everything that does not need the expressions' meaning —
+the tables, keys, types, names and bounds — and returns a
+:class:`ModelSource`. :mod:`lagesh.models.symbolic` then parses the
+expressions (never executing them). Every problem is a
+:class:`ModelFileError` naming the file, the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import keyword
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lagesh.errors import LageshInputError
+from lagesh.models.parameters import ParameterSpec
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover — Python 3.10
+    import tomli as tomllib
+
+#: Largest model file read (bytes): a model is a few kilobytes of text.
+MAX_MODEL_BYTES = 1_000_000
+#: Most states, parameters and definitions a model may have.
+MAX_STATES, MAX_NAMES = 40, 400
+SECTIONS = ("model", "parameters", "definitions", "equations", "equilibrium")
+PARAMETER_KEYS = ("default", "unit", "description", "min", "max")
+#: Names reserved for the expressions' own use.
+RESERVED = {"pi", "t"}
+
+
+class ModelFileError(LageshInputError):
+    """A model file that cannot be used: the message names the file, the key and the rule."""
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """A model file's content, checked for structure (expressions still text)."""
+
+    name: str
+    title: str
+    states: tuple[str, ...]
+    input: str | None
+    parameters: tuple[ParameterSpec, ...]
+    definitions: tuple[tuple[str, str], ...]  #: (name, expression), in order
+    equations: tuple[tuple[str, str], ...]  #: (state, expression), in state order
+    equilibrium: tuple[tuple[str, float], ...]  #: Newton's starting guesses (others 0)
+    origin: str  #: where it came from: "bundled" or the file's path
+    sha256: str  #: of the file's text
+
+    def where(self, key: str = "") -> str:
+        return f"{self.origin}: {key}" if key else self.origin
+
+
+def _fail(origin: str, key: str, message: str) -> ModelFileError:
+    return ModelFileError(f"{origin}: {key}: {message}" if key else f"{origin}: {message}")
+
+
+def read_model_text(path: Path) -> str:
+    """The text of a model file; refuses folders, devices and files over the size limit."""
+    try:
+        if not path.is_file():
+            raise ModelFileError(f"{path}: " + ("no such file" if not path.exists() else
+                                                "not a regular file; a model is a TOML text file"))
+        with path.open("rb") as fh:
+            data = fh.read(MAX_MODEL_BYTES + 1)
+    except OSError as exc:
+        raise ModelFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_MODEL_BYTES:
+        raise ModelFileError(f"{path}: larger than {MAX_MODEL_BYTES:,} bytes; a model file is a "
+                             "small TOML text file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+
+
+def parse_model_text(text: str, origin: str) -> ModelSource:
+    """Check a model file's text (see the module doc) and return its :class:`ModelSource`."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{origin}: not valid TOML ({exc})") from None
+    unknown = sorted(set(doc) - set(SECTIONS))
+    if unknown:
+        raise _fail(origin, f"[{unknown[0]}]", "unknown section; allowed: "
+                    + ", ".join(f"[{s}]" for s in SECTIONS))
+    for section in ("model", "parameters", "equations"):
+        if section not in doc:
+            raise _fail(origin, f"[{section}]", "missing; a model file needs [model], "
+                        "[parameters] and [equations]")
+    for section in SECTIONS:
+        if section in doc and not isinstance(doc[section], dict):
+            raise _fail(origin, f"[{section}]", "must be a table")
+    meta = doc["model"]
+    name = _text(origin, "[model] name", meta.get("name"))
+    if not name or any(c.isspace() for c in name) or "/" in name or name.endswith(".toml"):
+        raise _fail(origin, "[model] name", f"{name!r}; allowed: a short name without spaces, "
+                    "slashes or .toml (what --model calls it)")
+    title = _text(origin, "[model] title", meta.get("title", name))
+    extra = sorted(set(meta) - {"name", "title", "states", "input"})
+    if extra:
+        raise _fail(origin, f"[model] {extra[0]}", "unknown key; allowed: name, title, states, input")
+    states_raw = meta.get("states")
+    if not isinstance(states_raw, list) or not states_raw:
+        raise _fail(origin, "[model] states", "must be a non-empty list of state names")
+    if len(states_raw) > MAX_STATES:
+        raise _fail(origin, "[model] states", f"{len(states_raw)} states; allowed: at most {MAX_STATES}")
+    states = tuple(_identifier(origin, "[model] states", s) for s in states_raw)
+    if len(set(states)) != len(states):
+        raise _fail(origin, "[model] states", "a state is listed twice")
+    input_name = meta.get("input")
+    if input_name is not None:
+        input_name = _identifier(origin, "[model] input", input_name)
+
+    params_doc = doc["parameters"]
+    if len(params_doc) > MAX_NAMES:
+        raise _fail(origin, "[parameters]", f"{len(params_doc)} parameters; allowed: at most {MAX_NAMES}")
+    parameters = tuple(_parameter(origin, key, value) for key, value in params_doc.items())
+    definitions_doc = doc.get("definitions", {})
+    if len(definitions_doc) > MAX_NAMES:
+        raise _fail(origin, "[definitions]", f"allowed: at most {MAX_NAMES} definitions")
+    definitions = tuple((_identifier(origin, f"[definitions] {k}", k),
+                         _text(origin, f"[definitions] {k}", v)) for k, v in definitions_doc.items())
+    # One namespace: states, the input, parameters and definitions may not share a name.
+    seen: dict[str, str] = {}
+    for kind, names in (("state", states), ("input", (input_name,) if input_name else ()),
+                        ("parameter", [p.name for p in parameters]),
+                        ("definition", [d for d, _ in definitions])):
+        for n in names:
+            if n in seen:
+                raise _fail(origin, n, f"is both a {seen[n]} and a {kind}; every name must be "
+                            "distinct")
+            seen[n] = kind
+    equations_doc = doc["equations"]
+    missing = [s for s in states if s not in equations_doc]
+    if missing:
+        raise _fail(origin, f"[equations] {missing[0]}", "missing: every state needs an equation "
+                    "d(state)/dt")
+    stray = [k for k in equations_doc if k not in states]
+    if stray:
+        raise _fail(origin, f"[equations] {stray[0]}", f"is not a state; the states are "
+                    f"{', '.join(states)}")
+    equations = tuple((s, _text(origin, f"[equations] {s}", equations_doc[s])) for s in states)
+    guesses = []
+    for k, v in doc.get("equilibrium", {}).items():
+        if k not in states:
+            raise _fail(origin, f"[equilibrium] {k}", f"is not a state; the states are "
+                        f"{', '.join(states)}")
+        guesses.append((k, _number(origin, f"[equilibrium] {k}", v)))
+    return ModelSource(name, title, states, input_name, parameters, definitions, equations,
+                       tuple(guesses), origin, hashlib.sha256(text.encode()).hexdigest())
+
+
+def _text(origin: str, key: str, value: object) -> str:
+    if not isinstance(value, str):
+        raise _fail(origin, key, f"must be text (in quotes), got {value!r}")
+    return value
+
+
+def _identifier(origin: str, key: str, value: object) -> str:
+    if not isinstance(value, str) or not value.isidentifier() or keyword.iskeyword(value) \
+            or value.startswith("_") or value in RESERVED:
+        raise _fail(origin, key, f"{value!r} is not a usable name; allowed: letters, digits and "
+                    "_ (not first), not a Python keyword, not pi or t")
+    return value
+
+
+def _number(origin: str, key: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _fail(origin, key, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _parameter(origin: str, name: object, value: object) -> ParameterSpec:
+    key = f"[parameters] {name}"
+    name = _identifier(origin, key, name)
+    if not isinstance(value, Mapping):
+        raise _fail(origin, key, "must be a table { default = …, unit = \"…\", "
+                    "description = \"…\" }")
+    extra = sorted(set(value) - set(PARAMETER_KEYS))
+    if extra:
+        raise _fail(origin, f"{key}.{extra[0]}", f"unknown key; allowed: {', '.join(PARAMETER_KEYS)}")
+    if "default" not in value:
+        raise _fail(origin, f"{key}.default", "missing: every parameter needs a default value")
+    default = _number(origin, f"{key}.default", value["default"])
+    unit = _text(origin, f"{key}.unit", value.get("unit", ""))
+    description = _text(origin, f"{key}.description", value.get("description", name))
+    lo = _number(origin, f"{key}.min", value["min"]) if "min" in value else None
+    hi = _number(origin, f"{key}.max", value["max"]) if "max" in value else None
+    if lo is not None and hi is not None and not lo < hi:
+        raise _fail(origin, key, f"min {lo:g} must be below max {hi:g}")
+    spec = ParameterSpec(name, description, unit, default, lo, hi)
+    try:
+        spec.check(default)
+    except LageshInputError as exc:
+        raise _fail(origin, f"{key}.default", str(exc)) from None
+    return spec
+
+
+def model_source(path: str | Path) -> ModelSource:
+    """Read and check the model file at ``path``."""
+    p = Path(path)
+    return parse_model_text(read_model_text(p), str(p))
+
+
+def describe(source: ModelSource) -> dict[str, Any]:
+    """The JSON-friendly summary ``lagesh models --json`` prints for one model."""
+    return {
+        "name": source.name, "title": source.title, "states": list(source.states),
+        "input": source.input, "origin": source.origin,
+        "parameters": [{"name": p.name, "unit": p.unit, "default": p.default,
+                        "description": p.description, "min": p.minimum, "max": p.maximum}
+                       for p in source.parameters],
+    }

@@ -1,0 +1,110 @@
+"""Which models there are: the bundled model files, and files a user opens.
+
+``get_model("dst7")`` or ``get_model("path/to/gear.toml")`` returns the
+:class:`~lagesh.models.model.GearModel`; a model once loaded is known by its
+name (``[model] name``) for the rest of the process, so results, captions
+and worker processes refer to it by that name. A user file is compiled when
+it is opened, so that a bad expression is refused at once, with the file
+and the key; a bundled model is compiled on first use.
+"""
+
+from __future__ import annotations
+
+import threading
+from importlib import resources
+from pathlib import Path
+
+from lagesh.errors import ParameterError
+from lagesh.models.model import GearModel
+from lagesh.models.modelfile import ModelFileError, ModelSource, model_source, parse_model_text
+
+#: The bundled models, in the order they are offered.
+BUNDLED: tuple[str, ...] = ("1dof", "2dof", "dst5", "dst7", "1dof-friction", "2dof-friction")
+#: Bundled models with a hand-derived closed form (:mod:`lagesh.models.closed_form`).
+CLOSED_FORMS = {"1dof": "1dof", "2dof": "2dof"}
+
+_models: dict[str, GearModel] = {}
+_paths: dict[str, str] = {}  # resolved path of a user file → its model's name
+_lock = threading.RLock()
+
+
+def _bundled(name: str) -> GearModel:
+    text = resources.files("lagesh.models").joinpath("files", f"{name}.toml").read_text("utf-8")
+    source = parse_model_text(text, f"bundled model {name}")
+    if source.name != name:  # pragma: no cover — a packaging mistake
+        raise ModelFileError(f"bundled model {name}: its [model] name is {source.name!r}")
+    return GearModel(source, CLOSED_FORMS.get(name))
+
+
+def get_model(model: str | Path | GearModel) -> GearModel:
+    """The model called ``model``, or the model file at that path.
+
+    Raises :class:`~lagesh.errors.ParameterError` for an unknown name and
+    :class:`~lagesh.models.modelfile.ModelFileError` for a file that cannot be used.
+    """
+    if isinstance(model, GearModel):
+        return model
+    key = str(model)
+    with _lock:
+        found = _models.get(key)
+        if found is not None:
+            return found
+        if key in BUNDLED:
+            _models[key] = _bundled(key)
+            return _models[key]
+        if isinstance(model, Path) or key.endswith(".toml") or "/" in key or Path(key).is_file():
+            return load_model_file(key)
+    raise ParameterError(f"unknown model {key!r}; allowed: {', '.join(BUNDLED)}, or the path "
+                         "of a model file (.toml)")
+
+
+def load_model_file(path: str | Path) -> GearModel:
+    """Open the model file at ``path``: checked, compiled, and known by its name from now on.
+
+    Opening the same file again re-reads it (an edited file replaces the old
+    version). A file whose name is a bundled model's, or another open file's,
+    is refused.
+    """
+    p = Path(path)
+    resolved = str(p.resolve())
+    source = model_source(p)
+    with _lock:
+        if source.name in BUNDLED:
+            raise ModelFileError(f"{p}: [model] name: {source.name!r} is a bundled model's name; "
+                                 "give the file's model another name")
+        other = _models.get(source.name)
+        if other is not None and other.source.origin != str(p) and \
+                _paths.get(resolved) != source.name:
+            raise ModelFileError(f"{p}: [model] name: {source.name!r} is already the name of "
+                                 f"{other.source.origin}; give this model another name")
+        model = GearModel(source)
+        _ = model.compiled  # compile now: a bad expression is refused here, naming its key
+        _models[source.name] = model
+        _paths[resolved] = source.name
+        _models[str(p)] = model
+        _models[resolved] = model
+        return model
+
+
+def _restore(name: str, source: ModelSource) -> GearModel:
+    """Unpickle a model (in a worker process): the one registered, or this source's."""
+    with _lock:
+        known = _models.get(name)
+        if known is not None and known.source.sha256 == source.sha256:
+            return known
+        if name in BUNDLED and source.origin.startswith("bundled"):
+            return get_model(name)
+        model = GearModel(source, CLOSED_FORMS.get(name) if name in BUNDLED else None)
+        _models[name] = model
+        return model
+
+
+def known_models() -> list[GearModel]:
+    """The bundled models and every model file opened so far, each once."""
+    seen: dict[str, GearModel] = {}
+    for name in BUNDLED:
+        seen[name] = get_model(name)
+    with _lock:
+        for m in _models.values():
+            seen.setdefault(m.name, m)
+    return list(seen.values())
