@@ -1,19 +1,25 @@
 """The LaGeSh project file: a versioned JSON document.
 
-Layout (version 1)::
+Layout (version 2)::
 
     {
       "format": "lagesh-project",
-      "version": 1,
-      "parameters": {"k_psi": 100000.0, "c_psi": 50.0, ...},
-      "settings": {"model": "1dof", "stable_region": {...}, ...}
+      "version": 2,
+      "model": {"name": "dst7"},
+      "parameters": {"e": 0.16, "V": 30.0, ...},
+      "settings": {"stable_region": {...}, ...}
     }
 
-``parameters`` holds any subset of the parameter names (missing ones take
-their defaults; unknown names are an error). ``settings`` holds each GUI
-tab's settings; the CLI's ``--params`` reads only ``parameters``. Saving is
-atomic: the document is written to a temporary file in the same folder and
-renamed over the target, so a crash never leaves half a file.
+``model`` names a bundled model, or — for a model file — also records the
+file's ``path`` and the ``sha256`` of its text; the file is reopened from
+there, and a file that has changed since is opened with a note saying so.
+``parameters`` holds any subset of that model's parameters (missing ones
+take their defaults; unknown names are an error). ``settings`` holds each
+GUI tab's settings; the CLI's ``--params`` reads the model and the
+parameters. Version 1 files (the thesis models' parameters, the model in
+``settings.parameters.model``) are read too. Saving is atomic: the document
+is written to a temporary file in the same folder and renamed over the
+target, so a crash never leaves half a file.
 """
 
 from __future__ import annotations
@@ -28,10 +34,10 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from lagesh.errors import LageshInputError, ProjectFileError
-from lagesh.models import GearParameters
+from lagesh.models import BUNDLED, GearModel, GearParameters, get_model
 
 FORMAT = "lagesh-project"
-VERSION = 1
+VERSION = 2
 SUFFIX = ".lagesh.json"
 #: Largest project file read (bytes) and deepest nesting of its JSON: a project is a
 #: few kilobytes, nested four or five levels.
@@ -41,18 +47,58 @@ MAX_PROJECT_DEPTH = 32
 
 @dataclass(frozen=True)
 class Project:
-    """Parameters plus the GUI's per-tab settings."""
+    """The model, its parameters, and the GUI's per-tab settings."""
 
     parameters: GearParameters = field(default_factory=GearParameters)
     settings: dict[str, Any] = field(default_factory=dict)
+    model: str = "1dof"  #: the model's name (a bundled one, or an opened file's)
+    notes: tuple[str, ...] = ()  #: what the reader should know (e.g. a changed model file)
+    version: int = VERSION  #: the version of the file it was read from
 
     def to_json(self) -> dict[str, Any]:
+        m = get_model(self.model)
+        entry: dict[str, Any] = {"name": m.name}
+        if m.name not in BUNDLED:
+            entry.update(path=str(Path(m.source.origin).resolve()), sha256=m.source.sha256)
         return {
             "format": FORMAT,
             "version": VERSION,
-            "parameters": self.parameters.scalar_dict(),
+            "model": entry,
+            "parameters": m.bind(self.parameters).scalar_dict(),
             "settings": self.settings,
         }
+
+
+def _model_of(doc: dict[str, Any], version: int, source: str) -> tuple[GearModel, list[str]]:
+    """The project's model (opened if it is a file) and any notes about it."""
+    if version == 1:
+        settings = doc.get("settings", {})
+        tab = settings.get("parameters", {}) if isinstance(settings, dict) else {}
+        name = tab.get("model", "1dof") if isinstance(tab, dict) else "1dof"
+        if name not in ("1dof", "2dof"):
+            raise ProjectFileError(f"{source}: settings.parameters.model = {name!r}; a version 1 "
+                                   "project has allowed: 1dof, 2dof")
+        return get_model(name), []
+    entry = doc.get("model", {"name": "1dof"})
+    if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+        raise ProjectFileError(f"{source}: \"model\" must be an object with a \"name\"")
+    name, path = entry["name"], entry.get("path")
+    if name in BUNDLED:
+        return get_model(name), []
+    if not isinstance(path, str):
+        raise ProjectFileError(f"{source}: model {name!r} is no bundled model and the project "
+                               "names no file for it (\"path\")")
+    try:
+        model = get_model(Path(path))
+    except LageshInputError as exc:
+        raise ProjectFileError(f"{source}: its model file cannot be opened — {exc}") from None
+    notes = []
+    if model.name != name:
+        raise ProjectFileError(f"{source}: {path} now holds the model {model.name!r}, not "
+                               f"{name!r} as when the project was saved")
+    if entry.get("sha256") not in (None, model.source.sha256):
+        notes.append(f"the model file {path} has changed since this project was saved")
+    return model, notes
 
 
 def project_from_json(doc: object, source: str = "project") -> Project:
@@ -75,11 +121,15 @@ def project_from_json(doc: object, source: str = "project") -> Project:
     settings = doc.get("settings", {})
     if not isinstance(settings, dict):
         raise ProjectFileError(f"{source}: \"settings\" must be an object")
+    model, notes = _model_of(doc, version, source)
     try:
-        params = GearParameters.from_mapping(values)
+        if version == 1:  # the thesis's parameters, all of them (both thesis models use them)
+            params = GearParameters.from_mapping(values)
+        else:
+            params = model.defaults(**values)
     except LageshInputError as exc:
         raise ProjectFileError(f"{source}: {exc}") from None
-    return Project(params, settings)
+    return Project(params, settings, model.name, tuple(notes), version)
 
 
 def read_limited_text(p: Path, what: str, limit: int) -> str:

@@ -22,13 +22,15 @@ def test_round_trip(tmp_path):
     path = tmp_path / "gear.lagesh.json"
     settings = {"model": "2dof", "stable_region": {"x": "e=-0.1:0.4:501", "method": "routh"},
                 "nested": [1, 2.5, None, "ü"]}
-    original = Project(odd_parameters(), settings)
+    original = Project(odd_parameters(), settings, model="2dof")
     save_project(path, original)
     loaded = load_project(path)
+    assert loaded.model == "2dof"
     assert loaded.parameters == original.parameters  # exact floats survive JSON
     assert loaded.settings == settings
     doc = json.loads(path.read_text(encoding="utf-8"))
     assert doc["format"] == FORMAT and doc["version"] == VERSION
+    assert doc["model"] == {"name": "2dof"}
     assert set(doc["parameters"]) == set(PARAMETER_NAMES)
     # saving what was loaded gives the same file
     save_project(tmp_path / "again.lagesh.json", loaded)

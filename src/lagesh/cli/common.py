@@ -16,7 +16,7 @@ from typing import Any, NoReturn, TextIO, TypeVar
 import numpy as np
 
 from lagesh.errors import LageshInputError
-from lagesh.models import MODELS, GearParameters, check_used_by, parse_assignment
+from lagesh.models import MODELS, GearParameters, check_used_by, get_model, parse_assignment
 from lagesh.project import load_project
 
 T = TypeVar("T")
@@ -31,8 +31,9 @@ class Parser(argparse.ArgumentParser):
 
 
 def add_model(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", choices=MODELS, default="1dof",
-                   help="1dof (yaw, 3rd order) or 2dof (yaw + lateral, 5th order); default 1dof")
+    p.add_argument("--model", default=None, metavar="NAME|FILE",
+                   help=f"a bundled model ({', '.join(MODELS)}; see lagesh models) or the path "
+                        "of a model file (.toml); default: the --params project's model, else 1dof")
 
 
 def add_parameters(p: argparse.ArgumentParser) -> None:
@@ -54,11 +55,35 @@ def add_run_options(p: argparse.ArgumentParser, t_end: float = 1.0) -> None:
                    help=f"run time in s (default {t_end:g})")
 
 
+def resolve_model(args: argparse.Namespace) -> None:
+    """Settle ``args.model`` (a model name) and ``args.project`` before a command runs.
+
+    The model is ``--model`` (a name, or a model file, which is opened and
+    checked now), else the ``--params`` project's, else 1dof. A project of
+    another model than ``--model`` is refused: its parameters are that
+    model's (a version-1 project's belong to both thesis models).
+    """
+    project = load_project(args.params) if getattr(args, "params", None) else None
+    for note in project.notes if project else ():
+        sys.stderr.write(f"lagesh: note: {note}\n")
+    chosen = get_model(args.model) if args.model else get_model(project.model if project else "1dof")
+    if project is not None and chosen.name != project.model:
+        thesis = {"1dof", "2dof"}
+        if not ({chosen.name, project.model} <= thesis and project.version == 1):
+            raise LageshInputError(
+                f"--params {args.params} is a project of the {project.model} model, not "
+                f"{chosen.name}; drop --model to use it, or give --model {project.model}")
+    args.model = chosen.name
+    args.project = project
+
+
 def parameters_from(args: argparse.Namespace) -> GearParameters:
-    """Defaults, then the project file's parameters, then each --set."""
-    base = load_project(args.params).parameters if args.params else GearParameters()
-    changes = dict(parse_assignment(a) for a in args.assignments)
-    check_used_by(args.model, *changes)
+    """The model's defaults, then the project file's parameters, then each --set."""
+    model = get_model(args.model)
+    project = getattr(args, "project", None)
+    base = model.bind(project.parameters) if project is not None else model.defaults()
+    changes = dict(parse_assignment(a, model.spec_map) for a in args.assignments)
+    check_used_by(model, *changes)
     return base.replace(**changes)
 
 

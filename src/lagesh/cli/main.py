@@ -12,13 +12,13 @@ import sys
 from collections.abc import Sequence
 
 from lagesh import __version__
-from lagesh.cli import control, dynamics, stability
-from lagesh.cli.common import Parser, check_outputs
+from lagesh.cli import control, dynamics, models, stability
+from lagesh.cli.common import Parser, check_outputs, resolve_model
 from lagesh.cli.display import display_problem
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
-COMMAND_MODULES = [stability, dynamics, control]
+COMMAND_MODULES = [stability, dynamics, control, models]
 
 
 def build_parser() -> Parser:
@@ -47,6 +47,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_app()
     try:
         check_outputs(args)
+        if hasattr(args, "model"):
+            resolve_model(args)
         return int(args.func(args))
     except LageshInputError as exc:
         sys.stderr.write(f"lagesh {args.command}: error: {exc}\n")
@@ -57,6 +59,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("lagesh: interrupted\n")
         return 130
+    except BrokenPipeError:  # the reader went away (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

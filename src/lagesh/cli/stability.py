@@ -79,10 +79,13 @@ def poles_command(args: argparse.Namespace) -> int:
             "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
             "damping_ratio": finite_or_none(ps.damping_ratio),
             "modes": [m.as_dict() for m in ps.modes],
+            "states": list(ps.equilibrium), "equilibrium": ps.equilibrium,
         })
     else:
         print(f"{ps.model}: {ps.verdict} (largest real part {ps.max_real:+.6g} 1/s); "
               f"{ps.describe_modes()}")
+        if any(ps.equilibrium.values()):
+            print("equilibrium: " + ", ".join(f"{s} = {v:.6g}" for s, v in ps.equilibrium.items()))
         print("modes (least damped first):")
         for m in ps.modes:
             print(f"  {m.pole.real:+.6g} {'±' if m.oscillatory else '+'}{abs(m.pole.imag):.6g}j"

@@ -130,8 +130,8 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
         ax.plot([bx], [by], marker="*", ms=15, color="white", mec="black", mew=1.0, ls="none")
         handles.append(Line2D([], [], marker="*", ms=12, color="white", mec="black", ls="none",
                               label=f"design point ({result.x.name} = {bx:g}, {result.y.name} = {by:g})"))
-    ax.set_xlabel(axis_label(result.x.name))
-    ax.set_ylabel(axis_label(result.y.name))
+    ax.set_xlabel(axis_label(result.x.name, result.model))
+    ax.set_ylabel(axis_label(result.y.name, result.model))
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(ys[0], ys[-1])
     # below the map, so no region is hidden behind it
@@ -144,7 +144,7 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
         f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
         f"closed loop stable {result.stable_percent:.2f} %, open loop "
         f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
-        + fixed_caption(result.fixed),
+        + fixed_caption(result.fixed, model=result.model),
         fontsize=9,
     )
 

@@ -89,7 +89,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
                 label="diverged (|ψ| > π/2)")
     ax.set_xlim(result.sweep.lo, result.sweep.hi)
     ax.set_ylim(bottom=-0.002)
-    ax.set_xlabel(axis_label(result.sweep.name))
+    ax.set_xlabel(axis_label(result.sweep.name, result.model))
     ax.set_ylabel("limit-cycle amplitude of ψ (rad)")
     sec = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
     sec.set_ylabel("amplitude of ψ (°)")
@@ -98,7 +98,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     set_title(ax,
         f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
-        + fixed_caption(result.fixed, 6),
+        + fixed_caption(result.fixed, 6, result.model),
         fontsize=9,
     )
 

@@ -10,7 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from lagesh.errors import LageshInputError
-from lagesh.models import SPECS
+from lagesh.models import spec
 
 #: Stable and unstable colours: blue/orange stay distinct for colour-blind readers.
 STABLE_COLOR = "#4C9BE8"
@@ -28,16 +28,26 @@ STATE_LABELS = {
 FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
-def axis_label(name: str) -> str:
-    """``"caster length (trail) e (m)"``-style label of a parameter."""
-    s = SPECS[name]
-    return f"{s.description} {name} ({s.unit})"
+def axis_label(name: str, model: str | None = None) -> str:
+    """``"caster length (trail) e (m)"``-style label of a parameter (of ``model``)."""
+    s = spec(name, model)
+    unit = f" ({s.unit})" if s.unit else ""
+    return f"{s.description} {name}{unit}"
 
 
-def fixed_caption(fixed: Mapping[str, float], per_line: int = 5) -> str:
-    """The fixed parameters as ``name = value unit`` lines."""
-    items = [f"{k} = {v:g} {SPECS[k].unit}" for k, v in fixed.items()]
-    return "\n".join(", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line))
+def fixed_caption(fixed: Mapping[str, float], per_line: int = 5, model: str | None = None,
+                  width: int = 96) -> str:
+    """The fixed parameters as ``name = value unit`` lines: at most ``per_line`` items and
+    ``width`` characters a line, never breaking an item."""
+    items = [f"{k} = {v:g} {spec(k, model).unit}".rstrip() for k, v in fixed.items()]
+    lines: list[list[str]] = [[]]
+    for item in items:
+        line = lines[-1]
+        if line and (len(line) >= per_line or len(", ".join([*line, item])) > width):
+            lines.append([item])
+        else:
+            line.append(item)
+    return "\n".join(", ".join(line) for line in lines if line)
 
 
 #: Average glyph width of the default sans-serif font, in units of its size (points).

@@ -18,7 +18,7 @@ from matplotlib.patches import Patch
 from lagesh.analysis.stability.boundary import StabilityBoundary
 from lagesh.analysis.stability.maps import StabilityMap
 from lagesh.analysis.stability.study import ParameterStudy
-from lagesh.models import MODEL_TITLES, SPECS
+from lagesh.models import MODEL_TITLES, spec
 from lagesh.plotting.figures import (
     METHOD_TITLES,
     STABLE_COLOR,
@@ -32,26 +32,32 @@ from lagesh.plotting.figures import (
 def draw_stability_map(ax: Axes, result: StabilityMap) -> None:
     """Stable/unstable regions of ``result`` with legend, labels, share and caption."""
     xs, ys = result.x_values, result.y_values
-    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR])
-    ax.pcolormesh(xs, ys, result.stable.astype(float), cmap=cmap, vmin=0, vmax=1,
-                  shading="nearest", rasterized=True)
-    ax.set_xlabel(axis_label(result.x.name))
-    ax.set_ylabel(axis_label(result.y.name))
+    # 0 unstable, 1 stable, 2 no equilibrium (not analysable; grey, only if there are any)
+    codes = result.stable.astype(float)
+    if result.n_unanalysable:
+        codes = np.where(result.unstable_roots < 0, 2.0, codes)
+    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR, UNANALYSABLE_COLOR])
+    ax.pcolormesh(xs, ys, codes, cmap=cmap, vmin=0, vmax=2, shading="nearest", rasterized=True)
+    ax.set_xlabel(axis_label(result.x.name, result.model))
+    ax.set_ylabel(axis_label(result.y.name, result.model))
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(ys[0], ys[-1])
-    ax.legend(
-        handles=[Patch(color=STABLE_COLOR, label="stable"),
-                 Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")],
-        loc="upper right", framealpha=0.9,
-    )
+    handles = [Patch(color=STABLE_COLOR, label="stable"),
+               Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")]
+    if result.n_unanalysable:
+        handles.append(Patch(color=UNANALYSABLE_COLOR,
+                             label=f"no equilibrium found ({result.n_unanalysable:,} points)"))
+    ax.legend(handles=handles, loc="upper right", framealpha=0.9)
     set_title(ax,
         f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]}: "
         f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
-        + fixed_caption(result.fixed),
+        + fixed_caption(result.fixed, model=result.model),
         fontsize=9,
     )
 
 
+#: Points where the model has no equilibrium (Newton did not converge).
+UNANALYSABLE_COLOR = "#9E9E9E"
 #: Curve colours by kind (dark, so they read on both map colours).
 KIND_COLORS = {"hopf": "#1B1B1B", "divergence": "#7B2CBF"}
 
@@ -152,15 +158,15 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
     for k in range(nr * nc, gr * gc):
         grid[k // gc, k % gc].set_visible(False)
     for ax in grid[-1, :]:
-        ax.set_xlabel(f"{result.x.name} ({SPECS[result.x.name].unit})", fontsize=8)
+        ax.set_xlabel(f"{result.x.name} ({spec(result.x.name, result.model).unit})", fontsize=8)
     for ax in grid[:, 0]:
-        ax.set_ylabel(f"{result.y.name} ({SPECS[result.y.name].unit})", fontsize=8)
+        ax.set_ylabel(f"{result.y.name} ({spec(result.y.name, result.model).unit})", fontsize=8)
     cols = "" if result.cols is None else f" × columns {result.cols.name} ({result.cols.unit})"
     fig.suptitle(
         f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]} parameter study\n"
         f"rows {result.rows.name} ({result.rows.unit}){cols}; {result.x.name}–{result.y.name} "
         f"plane, {result.x.n} × {result.y.n} points per map\n"
-        + fixed_caption(result.fixed, 4 if gc < 3 else 6),
+        + fixed_caption(result.fixed, 4 if gc < 3 else 6, result.model),
         fontsize=9,
     )
     fig.legend(handles=[Line2D([], [], color=STABLE_COLOR, lw=6, label="stable"),

@@ -35,8 +35,8 @@ from lagesh.analysis.stability.critical import (
     KINDS,
     Criteria,
     crossing_criteria,
+    probe_either_side,
     refine_brackets,
-    unstable_count,
 )
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
@@ -230,12 +230,18 @@ def _kind_curves(
     dx = np.where(along_x, PROBE * xspan, 0.0)
     dy = np.where(along_x, 0.0, PROBE * yspan)
 
-    def count(sign: float) -> NDArray[np.int16]:
-        return unstable_count(model, params.replace(**{
-            xa.name: np.clip(px + sign * dx, xa.lo, xa.hi),
-            ya.name: np.clip(py + sign * dy, ya.lo, ya.hi)}))
+    # Along its line each point is a parameter value t (x or y); probe at t ∓ d.
+    t0 = np.where(along_x, px, py)
+    lo_t = np.where(along_x, xa.lo, ya.lo)
+    hi_t = np.where(along_x, xa.hi, ya.hi)
+    step = np.where(along_x, xs[1] - xs[0], ys[1] - ys[0])
 
-    before, after = count(-1.0), count(1.0)
+    def at(t: Array, idx: NDArray[np.intp]) -> GearParameters:
+        t = np.clip(t, lo_t[idx], hi_t[idx])
+        return params.replace(**{xa.name: np.where(along_x[idx], t, px[idx]),
+                                 ya.name: np.where(along_x[idx], py[idx], t)})
+
+    before, after = probe_either_side(model, at, t0, dx + dy, 0.25 * step)
     valid = before != after
     borders = (before == 0) != (after == 0)
     at_nodes = crossing_criteria(model, params.replace(**{xa.name: px, ya.name: py}))

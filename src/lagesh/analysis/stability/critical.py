@@ -52,6 +52,8 @@ XTOL = 1e-13
 SAMPLES = 4001
 #: Where, relative to the range, stability is probed on either side of a crossing.
 PROBE = 1e-7
+#: How many times a probe moves out (×10) while Routh–Hurwitz cannot tell the side.
+PROBE_STEPS = 5
 #: Half-width of the bracket around an exact-method candidate (relative to its size).
 CANDIDATE_BRACKET = 1e-7
 #: A sampled search resolves stretches of this fraction of the parameter's scale ...
@@ -134,8 +136,42 @@ def crossing_criteria(model: str, params: GearParameters) -> Criteria:
 
 def unstable_count(model: str, params: GearParameters) -> NDArray[np.int16]:
     """Routh–Hurwitz count of roots in the closed right half-plane (marginal ones count)."""
-    r = routh_hurwitz(characteristic_coefficients(model, params))
-    return (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16)
+    return _counts(model, params)[0]
+
+
+def _counts(model: str, params: GearParameters) -> tuple[NDArray[np.int16], NDArray[np.bool_]]:
+    """(closed-RHP root count, whether a root was too close to the axis to tell)."""
+    with np.errstate(all="ignore"):
+        r = routh_hurwitz(characteristic_coefficients(model, params))
+    marginal = r.zero_row | r.zero_pivot
+    return (r.rhp_roots + marginal).astype(np.int16), marginal
+
+
+def probe_either_side(model: str, at: Callable[[Array, NDArray[np.intp]], GearParameters],
+                      values: Array, delta: Array,
+                      limit: Array) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
+    """Unstable-root counts just below and just above each of ``values``.
+
+    The probes start ``delta`` away and move out (×10 at a time, up to
+    ``limit``, a fraction of the distance to the next crossing) while a root is
+    still too close to the axis for Routh–Hurwitz to tell its side: next to a
+    crossing of a model with a nearly undamped mode (dst7's fore-aft mode,
+    ζ ≈ 2·10⁻⁴) the Routh array's entries are tiny for a while.
+    """
+    d = np.minimum(np.asarray(delta, dtype=float), limit)
+    every = np.arange(values.size)
+    before, mb = _counts(model, at(values - d, every))
+    after, ma = _counts(model, at(values + d, every))
+    for _ in range(PROBE_STEPS):
+        unsure = (mb | ma) & (d < limit)
+        if not np.any(unsure):
+            break
+        d = np.where(unsure, np.minimum(10 * d, limit), d)
+        idx = np.flatnonzero(unsure)
+        b, mb_i = _counts(model, at(values[idx] - d[idx], idx))
+        a, ma_i = _counts(model, at(values[idx] + d[idx], idx))
+        before[idx], after[idx], mb[idx], ma[idx] = b, a, mb_i, ma_i
+    return before, after
 
 
 # --- vectorised bracketed root refinement ----------------------------------
@@ -468,9 +504,13 @@ def critical_values(
     values = np.array([v for v, _ in found])
     # Probe stability on either side, closer than any neighbouring crossing.
     gaps = np.diff(np.concatenate([[lo - span], values, [hi + span]]))
-    delta = np.minimum(PROBE * max(span, abs(lo), abs(hi)), 0.25 * np.minimum(gaps[:-1], gaps[1:]))
-    before = unstable_count(model, at(values - delta)) if values.size else np.zeros(0, int)
-    after = unstable_count(model, at(values + delta)) if values.size else np.zeros(0, int)
+    limit = 0.25 * np.minimum(gaps[:-1], gaps[1:])
+    if values.size:
+        before, after = probe_either_side(model, lambda v, _i: at(v), values,
+                                          np.full(values.size, PROBE * max(span, abs(lo), abs(hi))),
+                                          limit)
+    else:
+        before = after = np.zeros(0, np.int16)
     freq = crossing_criteria(model, at(values)).frequency_hz if values.size else np.zeros(0)
     crossings: list[Crossing] = []
     others: list[Crossing] = []
