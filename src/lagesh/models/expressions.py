@@ -134,17 +134,20 @@ class _Builder:
                               f"allowed: {ALLOWED}")
 
     def _call(self, node: ast.Call, depth: int) -> sp.Expr:
-        if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-            what = node.func.id if isinstance(node.func, ast.Name) else _describe(node.func)
-            raise ExpressionError(f"calling {what!r} is not allowed; allowed functions: "
+        if not isinstance(node.func, ast.Name):
+            raise ExpressionError(f"{_describe(node.func)} is not allowed in a model expression; "
+                                  f"allowed: {ALLOWED}")
+        if node.func.id not in FUNCTIONS:
+            raise ExpressionError(f"calling {node.func.id!r} is not allowed; allowed functions: "
                                   f"{' '.join(FUNCTIONS)}")
         name = node.func.id
-        if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
-            raise ExpressionError(f"{name}() takes positional arguments only")
         count, builder = FUNCTIONS[name]
+        usage = f"{name}({', '.join(chr(ord('a') + k) for k in range(count))})"
+        if node.keywords or any(isinstance(a, ast.Starred) for a in node.args):
+            raise ExpressionError(f"{name}() takes positional arguments only; allowed: {usage}")
         if len(node.args) != count:
             raise ExpressionError(f"{name}() takes {count} argument{'s' if count > 1 else ''}, "
-                                  f"got {len(node.args)}")
+                                  f"got {len(node.args)}; allowed: {usage}")
         return builder(*(self.build(a, depth) for a in node.args))
 
 

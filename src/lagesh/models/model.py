@@ -193,6 +193,12 @@ class GearModel:
         c = self.compiled
         values = [np.asarray(v, dtype=float) for v in self._arguments(bound)]
         guess = self._guess()
+        # The guess itself (the origin, usually) may be the equilibrium everywhere, exactly.
+        with np.errstate(all="ignore"):
+            at_guess = c.rhs(*guess, *values, 0.0)
+        if all(np.all(np.asarray(v) == 0) for v in at_guess):
+            x = np.broadcast_to(guess, shape + (n,))
+            return self._evaluate(x, values, shape, np.ones(shape, dtype=bool), 0)
         for axis in sorted(range(len(shape)), key=lambda k: -shape[k]):
             if shape[axis] == 1:
                 continue
