@@ -79,11 +79,14 @@ def main() -> int:
         for model, fixed in (("1dof", {"Fz": 10000.0}), ("2dof", {"Fz": 10000.0})):
             xe, yv = GridAxis("e", -0.1, 0.4, N), GridAxis("V", 1.0, 200.0, N)
             params = GearParameters(**fixed)
-            t_e, _ = best_of(1, lambda model=model: stability_map(model, params, xe, yv, "eigen"))
-            t_c, _ = best_of(3, lambda model=model: stability_map(model, params, xe, yv, "routh"))
+            t_e, _ = best_of(1, lambda model=model, params=params, xe=xe, yv=yv:
+                             stability_map(model, params, xe, yv, "eigen"))
+            t_c, _ = best_of(3, lambda model=model, params=params, xe=xe, yv=yv:
+                             stability_map(model, params, xe, yv, "routh"))
             copy = file_copy(model, Path(tmp))
             _ = get_model(copy).compiled
-            t_f, _ = best_of(3, lambda copy=copy: stability_map(copy, params, xe, yv, "routh"))
+            t_f, _ = best_of(3, lambda copy=copy, params=params, xe=xe, yv=yv:
+                             stability_map(copy, params, xe, yv, "routh"))
             for how, t in (("closed form", t_c), ("model file (generic path)", t_f)):
                 met = t < 1.0 and t_e / t >= 10.0
                 ok &= met

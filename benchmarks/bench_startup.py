@@ -29,8 +29,8 @@ CASES: list[tuple[str, list[str], float | None]] = [
     ("lagesh map 100×100 --json", [*LAGESH, "map", "--x", "e=-0.1:0.4:100", "--y",
                                    "V=1:200:100", "--json"], None),
     ("import all heavy dependencies", [sys.executable, "-c",
-                                       "import matplotlib.figure, scipy.integrate, "
-                                       "scipy.optimize, control"], None),
+                                       ("import matplotlib.figure, scipy.integrate, "
+                                       "scipy.optimize, control")], None),
 ]
 
 

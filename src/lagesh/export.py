@@ -28,6 +28,7 @@ from lagesh.project import atomic_text_file
 
 if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.control.envelope import EnvelopeMap
+    from lagesh.analysis.dynamics.continuation import Continuation
     from lagesh.analysis.dynamics.limit_cycle import Bifurcation
     from lagesh.analysis.dynamics.simulation import Simulation
     from lagesh.analysis.stability.maps import StabilityMap
@@ -112,18 +113,23 @@ def _atomic(path: str | os.PathLike[str]) -> Iterator[TextIO]:
         raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
 
 
-def iter_write_map_csv(path: str | os.PathLike[str], result: StabilityMap) -> Progress:
-    """One row per grid point: x, y, stable (0/1), unstable_roots[, max_real]."""
+def iter_write_map_csv(path: str | os.PathLike[str], result: StabilityMap,
+                       bistable: NDArray | None = None) -> Progress:
+    """One row per grid point: x, y, stable (0/1), unstable_roots[, max_real][, bistable
+    (0/1: stable, but a large disturbance shimmies)]."""
     columns: list[tuple[str, NDArray]] = [("stable", result.stable.astype(np.int8)),
                                           ("unstable_roots", result.unstable_roots)]
     if result.max_real is not None:
         columns.append(("max_real", result.max_real))
+    if bistable is not None:
+        columns.append(("bistable", (bistable & result.stable).astype(np.int8)))
     yield from iter_write_grid_csv(path, (result.x.name, result.x_values),
                                    (result.y.name, result.y_values), columns)
 
 
-def write_map_csv(path: str | os.PathLike[str], result: StabilityMap) -> None:
-    run(iter_write_map_csv(path, result))
+def write_map_csv(path: str | os.PathLike[str], result: StabilityMap,
+                  bistable: NDArray | None = None) -> None:
+    run(iter_write_map_csv(path, result, bistable))
 
 
 def iter_write_envelope_csv(path: str | os.PathLike[str], result: EnvelopeMap) -> Progress:
@@ -163,5 +169,22 @@ def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> 
     for v, p in zip(result.values, result.points):
         w.writerow([f"{v:.12g}", p.status, f"{p.amplitude:.12g}", f"{p.frequency_hz:.12g}",
                     f"{p.last_amplitude:.12g}", f"{p.t_run:g}", int(p.linear_stable)])
+    with _atomic(path) as fh:
+        fh.write(buf.getvalue())
+
+
+def write_continuation_csv(path: str | os.PathLike[str], result: Continuation) -> None:
+    """One line per continued cycle (kind "cycle") and per special point (fold, …): the
+    branch's Hopf value, the swept value, amplitude, period, and the cycle's stability."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["from_hopf", "kind", result.name, "amplitude_rad", "period_s", "stable"])
+    for b in result.relevant_branches:
+        for c in b.points:
+            w.writerow([f"{b.hopf.value:.12g}", "cycle", f"{c.value:.12g}",
+                        f"{c.amplitude:.12g}", f"{c.period:.12g}", int(c.stable)])
+        for sp in b.special:
+            w.writerow([f"{b.hopf.value:.12g}", sp.kind, f"{sp.value:.12g}",
+                        f"{sp.amplitude:.12g}", f"{sp.period:.12g}", ""])
     with _atomic(path) as fh:
         fh.write(buf.getvalue())

@@ -18,6 +18,9 @@ from lagesh.cli.common import (
 )
 
 DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
+DEFAULT_CONTINUATION_SWEEP = "V=1:200"
+#: ContinuationSettings().max_points (not imported here: that would load the integrators).
+DEFAULT_MAX_POINTS = 400
 
 
 def simulate_command(args: argparse.Namespace) -> int:
@@ -97,6 +100,66 @@ def bifurcation_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def continuation_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import parse_range
+    from lagesh.analysis.dynamics.continuation import ContinuationSettings, iter_continuation
+    from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.export import write_continuation_csv
+    from lagesh.models import MODEL_TITLES, spec
+
+    name, lo, hi = parse_range(args.sweep, args.model)
+    settings = ContinuationSettings(max_points=args.max_points)
+    result = drive(iter_continuation(args.model, parameters_from(args), name, lo, hi, settings),
+                   "continuation")
+    if args.csv:
+        write_continuation_csv(args.csv, result)
+    if args.png:
+        from lagesh.plotting.continuation import draw_continuation
+        from lagesh.plotting.figures import new_figure, save_figure
+
+        fig = new_figure(9, 5.5)
+        draw_continuation(fig.add_subplot(), result)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict())
+        return 0
+    unit = spec(name, result.model).unit
+    print(f"{MODEL_TITLES[result.model]}, {name} from {lo:g} to {hi:g} {unit}, limit cycles by "
+          "continuation:")
+    print("  equilibrium: " + describe_unstable_intervals(result.critical))
+    branches = result.relevant_branches
+    origins = {b.hopf.value for b in branches} | {b.ends_at for b in branches}
+    shown = [h for h in result.hopf if result.in_range(h.value) or h.value in origins]
+    lo_s, hi_s = result.searched
+    if not shown:
+        print(f"  no Hopf point in {name} {lo_s:.4g}–{hi_s:.4g} {unit} whose cycles reach the "
+              "range: no cycle born at a Hopf point is here")
+    for h in shown:
+        side = {1: f", cycles born for {name} above", -1: f", cycles born for {name} below",
+                0: ""}[h.cycle_side]
+        where = "" if result.in_range(h.value) else " (outside the range; its cycles reach in)"
+        print(f"  Hopf at {name} = {h.value:.6g} {unit}, {h.frequency_hz:.2f} Hz{where}: "
+              f"{h.criticality} (l1 = {h.lyapunov_coefficient:.3g}){side}")
+    for b in branches:
+        n_stable = sum(c.stable for c in b.points)
+        print(f"  branch from {name} = {b.hopf.value:.6g}: {len(b.points)} cycles "
+              f"({n_stable} stable, {len(b.points) - n_stable} unstable); {b.end}")
+        amps = [c.amplitude for c in b.points]
+        print(f"    amplitude {min(amps):.4g}–{max(amps):.4g} rad, period "
+              f"{1e3 * min(c.period for c in b.points):.4g}–"
+              f"{1e3 * max(c.period for c in b.points):.4g} ms")
+        for sp in b.special:
+            where = "" if sp.located else " (not located to tolerance: nearest cycle)"
+            print(f"    {sp.kind} at {name} = {sp.value:.6g} {unit}: amplitude "
+                  f"{sp.amplitude:.4g} rad, period {1e3 * sp.period:.4g} ms{where}")
+    if result.bistable:
+        stretches = ", ".join(f"{a:.6g}–{b:.6g}" for a, b in result.bistable)
+        print(f"  bistable (stable, but a large disturbance shimmies): {name} {stretches} {unit}")
+    else:
+        print("  bistable: nowhere in the range (no stable cycle beside a stable equilibrium)")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="time simulation from an initial yaw angle")
     add_model(p)
@@ -131,3 +194,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--png", metavar="FILE", help="save the bifurcation diagram")
     add_json(p)
     p.set_defaults(func=bifurcation_command)
+
+    p = sub.add_parser(
+        "continuation", help="stable and unstable limit cycles along a parameter, by continuation",
+        description="Every Hopf point along the swept parameter with its criticality (first "
+                    "Lyapunov coefficient), the branch of periodic orbits from each followed by "
+                    "shooting and pseudo-arclength continuation (stable or not, from the Floquet "
+                    "multipliers), its folds, period doublings and tori, and the stretches where "
+                    "a stable cycle coexists with the stable equilibrium (bistable: a large "
+                    "disturbance starts a shimmy that does not stop).")
+    add_model(p)
+    p.add_argument("--sweep", default=DEFAULT_CONTINUATION_SWEEP, metavar="NAME=MIN:MAX",
+                   help=f"swept parameter and range (default {DEFAULT_CONTINUATION_SWEEP})")
+    p.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
+                   help=f"most cycles per branch, 2 to 5000 (default {DEFAULT_MAX_POINTS})")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write one line per cycle to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the continuation diagram")
+    add_json(p)
+    p.set_defaults(func=continuation_command)

@@ -21,6 +21,7 @@ from lagesh.cli.common import (
     parameters_from,
 )
 from lagesh.cli.control import add_envelope_options, check_controller_options
+from lagesh.errors import LageshInputError
 
 DEFAULT_CRITICAL_SWEEP = "V=1:200"
 DEFAULT_STUDY = {"x": "e=-0.1:0.4:501", "y": "V=1:200:400", "rows": "k_psi=100000,75000,50000,25000"}
@@ -28,6 +29,8 @@ DEFAULT_STUDY = {"x": "e=-0.1:0.4:501", "y": "V=1:200:400", "rows": "k_psi=10000
 
 def map_command(args: argparse.Namespace) -> int:
     check_controller_options(args)
+    if args.controller and (args.bistable or args.bistable_lines or args.workers):
+        raise LageshInputError("--bistable is for the open-loop map: drop it or --controller")
     if args.controller:  # the closed-loop envelope
         from lagesh.cli.control import envelope_map_command
 
@@ -39,19 +42,30 @@ def map_command(args: argparse.Namespace) -> int:
 
     params = parameters_from(args)
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    if not args.bistable and (args.bistable_lines is not None or args.workers is not None):
+        raise LageshInputError("--bistable-lines and --workers apply to --bistable only: "
+                               "add --bistable, or drop them")
     result = drive(iter_stability_map(args.model, params, x, y, args.method),
                    f"map of {x.n * y.n:,} points")
+    region = None
+    if args.bistable:
+        from lagesh.analysis.dynamics.bistable import BISTABLE_LINES, iter_bistable_region
+
+        lines = BISTABLE_LINES if args.bistable_lines is None else args.bistable_lines
+        region = drive(iter_bistable_region(args.model, params, result, lines,
+                                            workers=2 if args.workers is None else args.workers),
+                       f"bistable region ({lines} continuations and the fold curves)")
     # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
     boundary = map_boundary(result) if args.png or args.json else None
     if args.csv:
-        write_map_csv(args.csv, result)
+        write_map_csv(args.csv, result, None if region is None else region.mask)
     if args.png:
         from lagesh.plotting.figures import new_figure, save_figure
         from lagesh.plotting.maps import draw_boundaries, draw_stability_map
 
         fig = new_figure(8, 6)
         ax = fig.add_subplot()
-        draw_stability_map(ax, result)
+        draw_stability_map(ax, result, region)
         draw_boundaries(ax, boundary)
         save_figure(fig, args.png)
     if args.json:
@@ -61,10 +75,21 @@ def map_command(args: argparse.Namespace) -> int:
             "y": {"name": result.y.name, "min": result.y.lo, "max": result.y.hi, "n": result.y.n},
             "n_points": result.n_points, "stable_percent": result.stable_percent,
             "fixed": result.fixed, "boundary": boundary.summary(),
-        })
+        } | ({} if region is None else {"bistable": region.summary()}))
     else:
         print(f"{result.model} {result.method} map {result.x.text()} × {result.y.text()}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable")
+        if region is not None:
+            closed = sum(c.closed for c in region.curves)
+            print(f"  bistable (stable, but a large disturbance shimmies): "
+                  f"{region.bistable_percent:.2f} % of the points; {len(region.lines)} "
+                  f"continuations along {y.name}, {len(region.curves)} fold curve(s) "
+                  f"({closed} closed)")
+            if region.undetermined.any():
+                print(f"  not determined (no continuation crossed them): "
+                      f"{region.undetermined_percent:.2f} % of the points")
+            for ln in region.failed:
+                print(f"  no answer at {x.name} = {ln.x:.6g}: {ln.problem}")
     return 0
 
 
@@ -102,7 +127,7 @@ def critical_command(args: argparse.Namespace) -> int:
     from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
     from lagesh.models import MODEL_TITLES
 
-    name, lo, hi = parse_range(args.sweep)
+    name, lo, hi = parse_range(args.sweep, args.model)
     result = critical_values(args.model, parameters_from(args), name, lo, hi)
     if args.json:
         emit_json(result.as_dict() | {"summary": describe_unstable_intervals(result)})
@@ -169,6 +194,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--csv", metavar="FILE", help="write every grid point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the map figure (.png, .svg or .pdf)")
     add_json(p)
+    p.add_argument("--bistable", action="store_true",
+                   help="also find where a stable cycle coexists with the stable equilibrium "
+                        "(a large disturbance shimmies): a limit-cycle continuation along y at "
+                        "each of --bistable-lines values of x, drawn in a third colour")
+    p.add_argument("--bistable-lines", type=int, metavar="N",
+                   help="continuations of --bistable (default 21; 2 to 201)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes of --bistable (default 2)")
     add_envelope_options(p)
     p.set_defaults(func=map_command)
 

@@ -303,10 +303,10 @@ class GearModel:
         fn = c.rhs_scalar
 
         def f(t: float, x: Array, moment: float | Array = 0.0) -> Array:
-            return np.array(fn(*x, *args, float(moment)))
+            # Python floats: math's functions take them about twice as fast as numpy scalars.
+            return np.array(fn(*np.asarray(x, dtype=float).tolist(), *args, float(moment)))
 
         return f
-
 
 
 def _stack(entries: Iterable[Any], lead: tuple[int, ...], tail: tuple[int, ...]) -> Array:

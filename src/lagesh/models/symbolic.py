@@ -56,6 +56,45 @@ class CompiledModel:
     charpoly: Callable[..., list[Any]] | None = None  #: coefficients c_1…c_n from J's entries
     charpoly_entries: tuple[tuple[int, int], ...] = ()  #: the J entries charpoly takes
     expressions: dict[str, sp.Expr] = field(default_factory=dict, repr=False)
+    _scalar_jacobian: Callable[..., tuple[float, ...]] | None = field(default=None, repr=False)
+    _parameter_columns: dict[Any, Callable[..., tuple[float, ...]]] = field(
+        default_factory=dict, repr=False)
+
+    def _args(self) -> list[sp.Symbol]:
+        syms = [sp.Symbol(s, real=True) for s in (*self.states, *self.parameters)]
+        return syms + [sp.Symbol(self.input or "_no_input", real=True)]
+
+    @property
+    def jacobian_scalar(self) -> Callable[..., tuple[float, ...]]:
+        """∂f/∂x on floats (math), n·n entries row by row — for variational equations."""
+        if self._scalar_jacobian is None:
+            F = sp.Matrix([self.expressions[s] for s in self.states])
+            J = F.jacobian([sp.Symbol(s, real=True) for s in self.states])
+            self._scalar_jacobian = sp.lambdify(self._args(), tuple(J), modules="math", cse=True)
+        return self._scalar_jacobian
+
+    def flow_parts(self, names: tuple[str, ...]) -> Callable[..., tuple[float, ...]]:
+        """f, ∂f/∂x (row by row) and ∂f/∂p for each parameter of ``names``, in one call on
+        floats (math, shared subexpressions computed once) — the variational equations'
+        right-hand side costs one call a step."""
+        key = ("flow",) + tuple(names)
+        if key not in self._parameter_columns:
+            F = sp.Matrix([self.expressions[s] for s in self.states])
+            J = F.jacobian([sp.Symbol(s, real=True) for s in self.states])
+            cols = [F.diff(sp.Symbol(nm, real=True)) for nm in names]
+            exprs = (*F, *J, *(e for c in cols for e in c))
+            self._parameter_columns[key] = sp.lambdify(self._args(), exprs, modules="math",
+                                                       cse=True)
+        return self._parameter_columns[key]
+
+    def parameter_column(self, name: str) -> Callable[..., tuple[float, ...]]:
+        """∂f/∂(parameter ``name``) on floats (math), n entries — for sensitivities."""
+        if name not in self._parameter_columns:
+            F = sp.Matrix([self.expressions[s] for s in self.states])
+            col = F.diff(sp.Symbol(name, real=True))
+            self._parameter_columns[name] = sp.lambdify(self._args(), tuple(col),
+                                                        modules="math", cse=True)
+        return self._parameter_columns[name]
 
 
 def _symbol(name: str) -> sp.Symbol:

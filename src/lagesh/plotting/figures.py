@@ -15,6 +15,9 @@ from lagesh.models import spec
 #: Stable and unstable colours: blue/orange stay distinct for colour-blind readers.
 STABLE_COLOR = "#4C9BE8"
 UNSTABLE_COLOR = "#F28E2B"
+#: The third colour of the shimmy pictures: stable, but a large disturbance shimmies.
+BISTABLE_COLOR = "#B07AA1"
+BISTABLE_LABEL = "stable, but a large disturbance shimmies"
 OPEN_COLOR = "#D62728"
 CLOSED_COLOR = "#1F77B4"
 METHOD_TITLES = {"eigen": "eigenvalues", "routh": "Routh–Hurwitz"}
@@ -64,9 +67,29 @@ def set_title(ax: Axes, text: str, fontsize: float = 10) -> None:
     fig = ax.get_figure()
     width_pt = ax.get_position().width * fig.get_figwidth() * 72 if fig is not None else 500.0
     chars = max(20, int(width_pt / (GLYPH_WIDTH * fontsize)))
-    lines = [wrapped for line in text.split("\n")
-             for wrapped in (textwrap.wrap(line, chars, break_on_hyphens=False) or [""])]
+    lines = [wrapped for line in text.split("\n") for wrapped in _wrap(line, chars)]
     ax.set_title("\n".join(lines), fontsize=fontsize)
+
+
+def _wrap(line: str, chars: int) -> list[str]:
+    """``line`` in pieces of at most ``chars``, at spaces; a caption line of
+    ``name = value unit`` items only after its commas, so that no item is split."""
+    if len(line) <= chars:
+        return [line]
+    if not all(" = " in chunk for chunk in line.split(", ")):
+        return textwrap.wrap(line, chars, break_on_hyphens=False) or [""]
+    packed: list[str] = []
+    for chunk in line.split(", "):
+        if packed and len(packed[-1]) + 2 + len(chunk) <= chars:
+            packed[-1] += ", " + chunk
+        else:
+            if packed:
+                packed[-1] += ","
+            packed.append(chunk)
+    out = []
+    for piece in packed:
+        out += textwrap.wrap(piece, chars, break_on_hyphens=False) or [""]
+    return out
 
 
 def new_figure(width: float = 8.0, height: float = 6.0, dpi: int = 100) -> Figure:

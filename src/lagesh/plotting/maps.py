@@ -7,6 +7,7 @@ and never touches pyplot.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -20,6 +21,8 @@ from lagesh.analysis.stability.maps import StabilityMap
 from lagesh.analysis.stability.study import ParameterStudy
 from lagesh.models import MODEL_TITLES, spec
 from lagesh.plotting.figures import (
+    BISTABLE_COLOR,
+    BISTABLE_LABEL,
     METHOD_TITLES,
     STABLE_COLOR,
     UNSTABLE_COLOR,
@@ -28,22 +31,51 @@ from lagesh.plotting.figures import (
     set_title,
 )
 
+if TYPE_CHECKING:  # a map without --bistable must not load the integrators
+    from lagesh.analysis.dynamics.bistable import BistableRegion
 
-def draw_stability_map(ax: Axes, result: StabilityMap) -> None:
-    """Stable/unstable regions of ``result`` with legend, labels, share and caption."""
+
+#: Points where the model has no equilibrium (Newton did not converge).
+UNANALYSABLE_COLOR = "#9E9E9E"
+#: Stable points whose cycles no continuation settled (a bistable region's gaps).
+UNDETERMINED_COLOR = "#D9D9D9"
+FOLD_COLOR = "#5B1A4E"
+
+
+def draw_stability_map(ax: Axes, result: StabilityMap,
+                       bistable: BistableRegion | None = None) -> None:
+    """Stable/unstable regions of ``result`` with legend, labels, share and caption; with
+    ``bistable``, the stable points where a large disturbance shimmies in a third colour."""
     xs, ys = result.x_values, result.y_values
-    # 0 unstable, 1 stable, 2 no equilibrium (not analysable; grey, only if there are any)
+    # 0 unstable, 1 stable, 2 no equilibrium (not analysable; grey, only if there are any),
+    # 3 stable but bistable
     codes = result.stable.astype(float)
     if result.n_unanalysable:
         codes = np.where(result.unstable_roots < 0, 2.0, codes)
-    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR, UNANALYSABLE_COLOR])
-    ax.pcolormesh(xs, ys, codes, cmap=cmap, vmin=0, vmax=2, shading="nearest", rasterized=True)
+    if bistable is not None:
+        codes = np.where(bistable.mask, 3.0, codes)
+        codes = np.where(bistable.undetermined, 4.0, codes)
+    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR, UNANALYSABLE_COLOR, BISTABLE_COLOR,
+                           UNDETERMINED_COLOR])
+    ax.pcolormesh(xs, ys, codes, cmap=cmap, vmin=0, vmax=4, shading="nearest", rasterized=True)
     ax.set_xlabel(axis_label(result.x.name, result.model))
     ax.set_ylabel(axis_label(result.y.name, result.model))
     ax.set_xlim(xs[0], xs[-1])
     ax.set_ylim(ys[0], ys[-1])
     handles = [Patch(color=STABLE_COLOR, label="stable"),
                Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")]
+    if bistable is not None:
+        handles.append(Patch(color=BISTABLE_COLOR,
+                             label=f"{BISTABLE_LABEL} ({bistable.bistable_percent:.2f} %)"))
+        if bistable.undetermined.any():
+            handles.append(Patch(color=UNDETERMINED_COLOR,
+                                 label=f"stable; cycles not determined "
+                                       f"({bistable.undetermined_percent:.2f} %)"))
+        for c in bistable.curves:
+            ax.plot(c.x, c.y, color=FOLD_COLOR, lw=1.4, ls="-.")
+        if bistable.curves:
+            handles.append(Line2D([], [], color=FOLD_COLOR, lw=1.4, ls="-.",
+                                  label="fold of cycles (continued)"))
     if result.n_unanalysable:
         handles.append(Patch(color=UNANALYSABLE_COLOR,
                              label=f"no equilibrium found ({result.n_unanalysable:,} points)"))
@@ -56,8 +88,6 @@ def draw_stability_map(ax: Axes, result: StabilityMap) -> None:
     )
 
 
-#: Points where the model has no equilibrium (Newton did not converge).
-UNANALYSABLE_COLOR = "#9E9E9E"
 #: Curve colours by kind (dark, so they read on both map colours).
 KIND_COLORS = {"hopf": "#1B1B1B", "divergence": "#7B2CBF"}
 

@@ -1,0 +1,173 @@
+"""Continued limit cycles: the bifurcation diagram by continuation.
+
+Every function draws a core result onto Axes it is given and never touches
+pyplot.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from lagesh.analysis.dynamics.continuation import (
+    FLOQUET_BAND,
+    Branch,
+    Continuation,
+    CyclePoint,
+    Orbit,
+)
+from lagesh.models import MODEL_TITLES
+from lagesh.plotting.figures import (
+    BISTABLE_COLOR,
+    BISTABLE_LABEL,
+    CRITICAL_COLOR,
+    CYCLE_COLOR,
+    STABLE_COLOR,
+    STATE_LABELS,
+    UNSTABLE_COLOR,
+    axis_label,
+    fixed_caption,
+    set_title,
+)
+
+UNSTABLE_CYCLE_COLOR = "#D62728"
+SPECIAL_MARKERS = {"fold": "D", "period-doubling": "v", "torus": "*", "branch-point": "X"}
+HOPF_MARKERS = {"supercritical": "o", "subcritical": "s", "degenerate": "P"}
+
+
+def drawn_branches(result: Continuation) -> list[Branch]:
+    """The branches to draw: each once, those with a cycle in the range."""
+    return list(result.relevant_branches)
+
+
+def _runs(points: Sequence[CyclePoint]) -> list[tuple[bool, list[CyclePoint]]]:
+    """Consecutive points of equal stability, each run sharing its first point with the
+    previous run's last so the line is unbroken."""
+    runs: list[tuple[bool, list[CyclePoint]]] = []
+    for stable, group in itertools.groupby(points, key=lambda c: c.stable):
+        pts = list(group)
+        if runs:
+            pts.insert(0, runs[-1][1][-1])
+        runs.append((stable, pts))
+    return runs
+
+
+def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool = False) -> None:
+    """Cycle amplitude of ψ against the swept parameter, by continuation.
+
+    The equilibrium on zero (solid where stable, dotted where it shimmies),
+    each branch of cycles (solid where the cycles are stable, dashed where
+    unstable), Hopf points (circle: supercritical, square: subcritical),
+    special points of the branches (fold ◆, period doubling ▼, torus ★,
+    branch point ✕), each labelled with its value, and the bistable stretches
+    shaded in the third colour. With ``over_simulation`` the axes already
+    hold a simulation sweep (:func:`~lagesh.plotting.dynamics.draw_bifurcation`):
+    only the continuation's own layers are added.
+    """
+    lo, hi = result.lo, result.hi
+    unstable = result.critical.unstable_intervals
+    for k, (a, b) in enumerate(result.bistable):
+        ax.axvspan(a, b, color=BISTABLE_COLOR, alpha=0.18, lw=0,
+                   label=BISTABLE_LABEL if k == 0 else None)
+    if not over_simulation:
+        for k, (a, b) in enumerate(unstable):
+            ax.axvspan(a, b, color=UNSTABLE_COLOR, alpha=0.12, lw=0,
+                       label="equilibrium unstable (shimmy)" if k == 0 else None)
+        # The equilibrium: solid where stable, dotted where unstable.
+        edges = sorted({lo, hi, *(v for iv in unstable for v in iv)})
+        shown = {True: False, False: False}
+        for a, b in itertools.pairwise(edges):
+            bad = any(u <= 0.5 * (a + b) <= v for u, v in unstable)
+            ax.plot([a, b], [0, 0], color="0.2", lw=2.0 if not bad else 1.2,
+                    ls=":" if bad else "-",
+                    label=None if shown[bad] else
+                    ("equilibrium, unstable" if bad else "equilibrium, stable"))
+            shown[bad] = True
+    labelled = {True: False, False: False}
+    for branch in drawn_branches(result):
+        for stable, pts in _runs(branch.points):
+            v = [c.value for c in pts]
+            amp = [c.amplitude for c in pts]
+            ax.plot(v, amp, color=CYCLE_COLOR if stable else UNSTABLE_CYCLE_COLOR,
+                    ls="-" if stable else "--", lw=1.8 if stable else 1.4,
+                    label=None if labelled[stable] else
+                    ("stable cycles (continuation)" if stable else
+                     "unstable cycles (continuation)"))
+            labelled[stable] = True
+        for sp in branch.special:
+            ax.plot(sp.value, sp.amplitude, SPECIAL_MARKERS.get(sp.kind, "o"), color="k",
+                    ms=7, mfc="w" if not sp.located else "k", zorder=5)
+            ax.annotate(f"{sp.kind} {sp.value:.4g}", (sp.value, sp.amplitude),
+                        xytext=(5, 5), textcoords="offset points", fontsize=7)
+    for h in result.hopf:
+        if not result.in_range(h.value):
+            continue
+        marker = HOPF_MARKERS[h.criticality]
+        color = STABLE_COLOR if h.criticality == "supercritical" else UNSTABLE_CYCLE_COLOR
+        ax.plot(h.value, 0, marker, color=color, mec="k", ms=8, zorder=6,
+                label=f"Hopf, {h.criticality}")
+        ax.annotate(f"{h.value:.4g}\n{h.frequency_hz:.1f} Hz", (h.value, 0), xytext=(4, 6),
+                    textcoords="offset points", fontsize=7, color=CRITICAL_COLOR)
+    if over_simulation:
+        _dedupe_legend(ax)
+        return
+    ax.set_xlim(lo, hi)
+    top = max((c.amplitude for b in drawn_branches(result) for c in b.points
+               if result.in_range(c.value)), default=0.0)
+    ax.set_ylim(-0.04 * (top or 0.1), 1.12 * (top or 0.1))
+    ax.set_xlabel(axis_label(result.name, result.model))
+    ax.set_ylabel("cycle amplitude of ψ: max ψ − ψ at the equilibrium (rad)")
+    sec = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
+    sec.set_ylabel("amplitude of ψ (°)")
+    ax.grid(True, alpha=0.3)
+    _dedupe_legend(ax)
+    set_title(ax,
+              f"{MODEL_TITLES[result.model]} — limit cycles by continuation\n"
+              + fixed_caption(result.fixed, 6, result.model), fontsize=9)
+
+
+def _dedupe_legend(ax: Axes) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    seen: dict[str, object] = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    ax.legend(list(seen.values()), list(seen.keys()), loc="best", fontsize=8, framealpha=0.9)
+
+
+def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
+    """One continued cycle: ψ over a period, and its Floquet multipliers against the unit
+    circle."""
+    cycle = orbit.cycle
+    a1, a2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2, 1]})
+    a1.plot(orbit.t * 1e3, orbit.states[orbit.yaw], color=CYCLE_COLOR if cycle.stable else
+            UNSTABLE_CYCLE_COLOR, lw=1.6)
+    a1.set_xlabel("time over one period (ms)")
+    a1.set_ylabel(STATE_LABELS.get(orbit.state_names[orbit.yaw], "ψ (rad)"))
+    a1.grid(True, alpha=0.3)
+    set_title(a1, f"{'stable' if cycle.stable else 'unstable'} cycle at {name} = "
+                  f"{cycle.value:.6g} {unit}: period {cycle.period * 1e3:.4g} ms, "
+                  f"amplitude {cycle.amplitude:.4g} rad", fontsize=9)
+    th = np.linspace(0, 2 * np.pi, 361)
+    a2.plot(np.cos(th), np.sin(th), color="0.5", lw=1)
+    mu = cycle.multipliers
+    a2.plot(mu[:1].real, mu[:1].imag, "o", mfc="none", mec="k", ms=9, label="trivial (≈ 1)")
+    rest = mu[1:]
+    outside = np.abs(rest) > 1 + FLOQUET_BAND
+    a2.plot(rest[~outside].real, rest[~outside].imag, "o", color=CYCLE_COLOR, label="inside")
+    if np.any(outside):
+        a2.plot(rest[outside].real, rest[outside].imag, "o", color=UNSTABLE_CYCLE_COLOR,
+                label="outside: unstable")
+    lim = max(1.15, 1.05 * float(np.max(np.abs(mu))))
+    a2.set_xlim(-lim, lim)
+    a2.set_ylim(-lim, lim)
+    a2.set_aspect("equal")
+    a2.grid(True, alpha=0.3)
+    a2.set_xlabel("Re μ")
+    a2.set_ylabel("Im μ")
+    set_title(a2, "Floquet multipliers", fontsize=9)
+    a2.legend(fontsize=7, loc="lower left")
+    return [a1, a2]
