@@ -36,6 +36,7 @@ class Dialogs:
     questions: list[str] = field(default_factory=list)
     save_path: str = ""
     open_path: str = ""
+    model_path: str = ""  #: what File ▸ Open Model…'s dialog (filter *.toml) returns
 
 
 @pytest.fixture(autouse=True)
@@ -51,7 +52,10 @@ def dialogs(monkeypatch: pytest.MonkeyPatch) -> Dialogs:
         assert d.save_path, "unexpected save dialog"
         return d.save_path, ""
 
-    def open_name(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+    def open_name(*args, **kwargs):  # type: ignore[no-untyped-def]
+        if any("*.toml" in str(a) for a in (*args, *kwargs.values())):
+            assert d.model_path, "unexpected open-model dialog"
+            return d.model_path, ""
         assert d.open_path, "unexpected open dialog"
         return d.open_path, ""
 

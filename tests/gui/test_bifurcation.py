@@ -155,5 +155,5 @@ def test_positive_only_sweep_range_is_refused_at_run(qtbot, bif, ui):
     ui.type_into(bif.form["sweep_min"], "0")
     ui.click(bif.run_button)
     assert not bif.runner.busy
-    assert "V range starts at 0; allowed: values > 0" in bif.message.text()
+    assert "V range starts at 0; allowed: a finite number > 0 (m/s)" in bif.message.text()
     assert bif.form["sweep_min"].property("invalid") is True

@@ -6,7 +6,7 @@ import pytest
 from PySide6.QtCore import QLocale, Qt
 
 from lagesh.gui.fields import parse_number
-from lagesh.models import PARAMETER_SPECS, SPECS, model_parameters
+from lagesh.models import SPECS, model_parameters
 
 
 @pytest.fixture
@@ -23,7 +23,8 @@ def test_table_lists_name_description_unit_value(params_tab):
     t = params_tab.table
     assert [t.horizontalHeaderItem(c).text() for c in range(4)] == [
         "Parameter", "Description", "Unit", "Value"]
-    for row, s in enumerate(PARAMETER_SPECS):
+    assert t.rowCount() == len(model_parameters("1dof"))  # the model's parameters, no others
+    for row, s in enumerate(model_parameters("1dof")):
         assert t.item(row, 0).text() == s.name
         assert t.item(row, 1).text() == s.description
         assert t.item(row, 2).text() == s.unit
@@ -118,5 +119,5 @@ def test_restore_defaults_and_k_from_fz(qtbot, window, params_tab, ui):
     assert window.session.value("K") == pytest.approx(-0.15 * 0.1**2 * 20 * 10000)
     assert parse_number(params_tab.fields["K"].text()) == pytest.approx(-300.0)
     qtbot.mouseClick(params_tab.defaults_button, Qt.MouseButton.LeftButton)
-    assert window.session.values() == {s.name: s.default for s in PARAMETER_SPECS}
+    assert window.session.values() == {s.name: s.default for s in model_parameters("1dof")}
     assert parse_number(params_tab.fields["Fz"].text()) == SPECS["Fz"].default

@@ -17,9 +17,9 @@ def edit_everything(ui, window) -> None:  # type: ignore[no-untyped-def]
     """Change a value on every tab (parameters and per-tab settings)."""
     params = window.tab("parameters")
     ui.type_into(params.fields["k_psi"], "75000")
-    ui.type_into(params.fields["lg"], "2.2")
     params.model_field.setCurrentIndex(params.model_field.findData("2dof"))
     params.model_field.activated.emit(params.model_field.currentIndex())
+    ui.type_into(params.fields["lg"], "2.2")  # a 2-DOF parameter: shown once 2-DOF is chosen
     region = window.tab("stable_region")
     region.plane_field.set_value("V-Fz")
     ui.type_into(region.form["Fz_max"], "40000")
@@ -41,7 +41,8 @@ def test_menu_has_the_usual_actions_and_shortcuts(window):
     assert not window.quit_action.shortcut().isEmpty()
     file_menu = window.menuBar().actions()[0].menu()
     texts = [a.text() for a in file_menu.actions() if a.text()]
-    assert texts == ["&New", "&Open…", "Open &Recent", "&Save", "Save &As…", "&Quit"]
+    assert texts == ["&New", "&Open…", "Open &Recent", "Open &Model…", "Open Recent M&odel",
+                     "&Save", "Save &As…", "&Quit"]
 
 
 def test_save_then_open_round_trip(window, tmp_path, dialogs, ui):

@@ -3,6 +3,8 @@ point in words, and a custom plane of any two parameters."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
@@ -12,7 +14,7 @@ from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
 from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.gui.tabs.axes import default_range
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, model_parameters
 from lagesh.plotting.maps import KIND_COLORS
 from tests.gui.helpers import choose
 
@@ -130,31 +132,46 @@ def test_picking_a_parameter_starts_from_its_own_range(qtbot, region):
     assert "sigma (m)" in region._custom_labels["x"].text()
 
 
-def test_parameters_the_model_does_not_use_are_greyed_out(qtbot, region):
-    items = region.custom["x"].choice.model()
-    lg = region.custom["x"].choice.findData("lg")
-    assert not items.item(lg).isEnabled()
+def test_the_axis_choices_list_the_model_s_parameters(qtbot, region):
+    x = region.custom["x"].choice
+    assert x.keys() == [s.name for s in model_parameters("1dof")]
+    assert x.findData("lg") < 0  # a 2-DOF parameter is not offered on the 1-DOF model
     region.model_field.set_value("2dof")
-    assert items.item(lg).isEnabled()
+    assert x.keys() == [s.name for s in model_parameters("2dof")]
+    choose(region.plane_field, "custom")
+    choose(x, "lg")
+    region.model_field.set_value("1dof")  # lg is gone: the axis falls back to its default
+    assert region.custom["x"].name == "k_psi"
+    assert (region.form.value("x_min"), region.form.value("x_max")) == default_range("k_psi")[:2]
+
+
+def test_a_project_file_with_an_axis_the_model_lacks_is_refused(qtbot, window, region, tmp_path):
+    path = tmp_path / "lg.lagesh.json"
+    assert window.save_project(path)
+    doc = json.loads(path.read_text())
+    doc["settings"]["stable_region"].update(plane="custom", x_param="lg")
+    path.write_text(json.dumps(doc))
+    before = window.snapshot()
+    assert not window.open_project(path)
+    message = window.statusBar().currentMessage()
+    assert "settings.stable_region.x_param: lg is not a parameter of the 1dof model" in message
+    assert "its parameters: k_psi" in message
+    assert window.snapshot() == before
 
 
 @pytest.mark.parametrize(
     ("x", "y", "edits", "message", "marked"),
     [
         ("V", "V", {}, "x and y must be different parameters", ["y_param"]),
-        ("V", "e", {"x_min": "0"}, "V range starts at 0; allowed: values > 0", ["x_min", "x_max"]),
+        ("V", "e", {"x_min": "0"}, "V range starts at 0; allowed: a finite number > 0 (m/s)", ["x_min", "x_max"]),
         ("sigma", "V", {"x_min": "-0.1"}, "sigma range starts at -0.1", ["x_min", "x_max"]),
         ("e", "V", {"x_min": "0.5"}, "MIN < MAX", ["x_min", "x_max"]),
-        ("lg", "V", {}, "lg is not a parameter of the 1-DOF", ["x_param"]),
     ],
 )
 def test_custom_axes_are_validated(qtbot, region, ui, x, y, edits, message, marked):
     choose(region.plane_field, "custom")
     for which, name in (("x", x), ("y", y)):
-        if name == "lg":  # greyed out for a user, but a project file may hold it
-            region.custom[which].choice.set_value(name)
-        else:
-            choose(region.custom[which].choice, name)
+        choose(region.custom[which].choice, name)
     for key, text in edits.items():
         ui.type_into(region.form[key], text)
     ui.click(region.routh_button)

@@ -16,11 +16,11 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from PySide6.QtCore import QLocale, QObject, Signal
+from PySide6.QtCore import QLocale, QObject, QSignalBlocker, Signal
 from PySide6.QtWidgets import QCheckBox, QComboBox, QLineEdit, QWidget
 
 from lagesh.errors import LageshInputError, ProjectFileError
-from lagesh.models import SPECS
+from lagesh.models import ModelLike, spec
 
 #: Painted on any field whose ``invalid`` property is true.
 INVALID_STYLE = """
@@ -72,9 +72,10 @@ class NumberSpec:
         return f"{self.label}: {self.description} ({unit}).\nAllowed: {self.allowed}."
 
 
-def parameter_spec(name: str) -> NumberSpec:
-    """The :class:`NumberSpec` of a gear parameter, from its :class:`ParameterSpec`."""
-    s = SPECS[name]
+def parameter_spec(name: str, model: ModelLike | None = None) -> NumberSpec:
+    """The :class:`NumberSpec` of a gear parameter, from its :class:`ParameterSpec` — that of
+    ``model`` if given (its description, unit and bounds), else the thesis's."""
+    s = spec(name, model)
     return NumberSpec(name, s.description, s.unit, s.allowed, s.check)
 
 
@@ -110,6 +111,31 @@ def parse_number(text: str, integer: bool = False) -> float | int | None:
     except ValueError:
         return None
     return big if math.isinf(big) else None
+
+
+def check_number(s: NumberSpec, value: float) -> None:
+    """Raise :class:`LageshInputError` if ``value`` is not allowed by ``s``."""
+    if s.integer and value != int(value):
+        raise LageshInputError(f"{s.label} = {value:g} is not a whole number; allowed: {s.allowed}")
+    if not s.integer and not math.isfinite(value):
+        raise LageshInputError(
+            f"{s.label} = {value:g} is not finite; allowed: {s.allowed}"
+            + (f" ({s.unit})" if s.unit else "")
+        )
+    if s.check is not None:
+        s.check(value)
+
+
+def check_number_setting(s: NumberSpec, value: object, where: str) -> float | int:
+    """A number read from a file for a field with spec ``s``, checked; raises
+    :class:`ProjectFileError` naming ``where`` (the key)."""
+    try:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise LageshInputError(f"{value!r} is not a number")
+        check_number(s, float(value))
+    except LageshInputError as exc:
+        raise ProjectFileError(f"{where}: {exc}") from None
+    return int(value) if s.integer else float(value)
 
 
 def _resolve(default: Default) -> Any:
@@ -158,6 +184,21 @@ class NumberField(QLineEdit):
         self.setCursorPosition(0)
         self._revalidate()
 
+    def set_text(self, text: str) -> None:
+        """Show ``text`` as typed (checked and marked), without it counting as a user edit."""
+        self._external = None
+        self.setText(text)
+        self.setCursorPosition(0)
+        self._revalidate()
+
+    def set_spec(self, spec: NumberSpec) -> None:
+        """Hold the field to another rule (e.g. the same parameter of another model); the
+        text stays and is checked again."""
+        if spec != self.spec:
+            self.spec = spec
+            self.setAccessibleName(f"{spec.label} ({spec.unit})" if spec.unit else spec.label)
+            self._revalidate()
+
     def set_error(self, message: str) -> None:
         """Mark the field with a problem found by a cross-field rule (until the form is edited)."""
         self._external = message
@@ -171,16 +212,7 @@ class NumberField(QLineEdit):
 
     def check_value(self, value: float) -> None:
         """Raise :class:`LageshInputError` if ``value`` is not allowed here."""
-        s = self.spec
-        if s.integer and value != int(value):
-            raise LageshInputError(f"{s.label} = {value:g} is not a whole number; allowed: {s.allowed}")
-        if not s.integer and not math.isfinite(value):
-            raise LageshInputError(
-                f"{s.label} = {value:g} is not finite; allowed: {s.allowed}"
-                + (f" ({s.unit})" if s.unit else "")
-            )
-        if s.check is not None:
-            s.check(value)
+        check_number(self.spec, value)
 
     # -- internals -----------------------------------------------------------
     def _on_edited(self, _text: str) -> None:
@@ -270,6 +302,29 @@ class ChoiceField(QComboBox):
 
     def keys(self) -> list[str]:
         return [self.itemData(i) for i in range(self.count())]
+
+    def offers(self, key: str) -> bool:
+        return self.findData(key) >= 0
+
+    def set_options(self, options: Sequence[tuple[str, str]], fallback: str | None = None) -> None:
+        """Offer ``options`` instead; the current key stays if it is among them, else
+        ``fallback`` (default: the first). ``currentIndexChanged`` is emitted once, and only
+        if the current key changed."""
+        before = self.value() if self.count() else None
+        if [(k, t) for k, t in options] == [(self.itemData(i), self.itemText(i))
+                                           for i in range(self.count())]:
+            return
+        keys = [k for k, _ in options]
+        key = before if before in keys else (fallback if fallback in keys else
+                                             (keys[0] if keys else None))
+        with QSignalBlocker(self):
+            self.clear()
+            for k, label in options:
+                self.addItem(label, k)
+            if key is not None:
+                self.setCurrentIndex(self.findData(key))
+        if key != before:
+            self.currentIndexChanged.emit(self.currentIndex())
 
     def value(self) -> str:
         return str(self.currentData())
@@ -397,8 +452,11 @@ class Form(QObject):
         self._defaults[key] = default
         field.edited.connect(self._on_field_edited)
         if isinstance(field, NumberField):
-            field.validityChanged.connect(lambda _ok: self.validityChanged.emit())
+            field.validityChanged.connect(self._on_validity)
         return field
+
+    def _on_validity(self, _ok: bool) -> None:
+        self.validityChanged.emit()
 
     def number(self, key: str, spec: NumberSpec, default: Default,
                parent: QWidget | None = None) -> NumberField:
@@ -411,6 +469,24 @@ class Form(QObject):
         field = ChoiceField(options, _resolve(default), tooltip, parent)
         self.add(key, field, default)
         return field
+
+    def remove(self, key: str) -> Field:
+        """Take the field ``key`` out of the form (e.g. a row that another model does not
+        have); the caller disposes of the widget."""
+        field = self._fields.pop(key)
+        del self._defaults[key]
+        field.edited.disconnect(self._on_field_edited)
+        if isinstance(field, NumberField):
+            field.validityChanged.disconnect(self._on_validity)
+        return field
+
+    def field_keys(self) -> list[str]:
+        """This form's own field keys (not the sub-forms')."""
+        return list(self._fields)
+
+    def default(self, key: str) -> Default:
+        """The default of field ``key`` as given: a value, or a callable giving one."""
+        return self._defaults[key]
 
     def subform(self, key: str) -> Form:
         if key in self._fields or key in self._subforms:

@@ -16,14 +16,21 @@ from lagesh.gui.feedback import Feedback
 from lagesh.gui.fields import INVALID_STYLE
 from lagesh.gui.session import Session
 from lagesh.gui.tabs import DEFAULT_TABS, AnalysisTab, StableRegionTab, Tab, TabContext
+from lagesh.gui.tabs.controller import ControllerTab
+from lagesh.models import MODELS, get_model
 from lagesh.project import SUFFIX, Project, load_project, save_project
 
 #: Version of the GUI's ``settings`` layout inside the project file.
 SETTINGS_VERSION = 1
 RECENT_KEY = "recentFiles"
+RECENT_MODELS_KEY = "recentModels"
 GEOMETRY_KEY = "geometry"
 MAX_RECENT = 8
 PROJECT_FILTER = f"LaGeSh project (*{SUFFIX} *.json);;All files (*)"
+MODEL_FILTER = "LaGeSh model (*.toml)"
+#: In the settings: the model files the tabs use besides the project's own model, reopened
+#: first when the project is opened (``[{"name", "path", "sha256"}, ...]``).
+MODEL_FILES_KEY = "model_files"
 DEFAULT_SIZE = (1280, 860)
 
 
@@ -79,11 +86,25 @@ class MainWindow(QMainWindow):
         return list(self._tabs.values())
 
     def receive_point(self, target: str, model: str, values: dict[str, float]) -> None:
-        """Send a map point to the Stability tab or the model's controller tab, and show it."""
-        key = "stability" if target == "stability" else f"controller_{model}"
-        tab = self._tabs.get(key)
+        """Send a map point to the Stability tab or a controller tab, and show it.
+
+        A controller tab on the map's model takes it; else the thesis's tab of that model
+        (``controller_1dof`` for 1dof), else the first controller tab, switched to the model.
+        """
+        tab: Tab | None
+        if target == "stability":
+            tab = self._tabs.get("stability")
+        else:
+            controllers = [t for t in self.tabs if isinstance(t, ControllerTab)]
+            tab = next((t for t in controllers if t.model == model), None) \
+                or self._tabs.get(f"controller_{model}") \
+                or (controllers[0] if controllers else None)
+            if tab is not None and model not in tab.controllable_models():
+                self.feedback.report_problem(f"the {model} model has no actuator input: no "
+                                             "controller to design for it")
+                return
         if tab is None or not hasattr(tab, "set_point"):
-            self.feedback.report_problem(f"no tab to receive the point ({key})")
+            self.feedback.report_problem(f"no tab to receive the point ({target})")
             return
         tab.set_point(model, values)
         self.tab_widget.setCurrentWidget(tab)
@@ -112,6 +133,13 @@ class MainWindow(QMainWindow):
         self.recent_menu = QMenu("Open &Recent", self)
         menu.addMenu(self.recent_menu)
         menu.addSeparator()
+        self.open_model_action = action(
+            "Open &Model…", self.ask_open_model, [QKeySequence("Ctrl+M")],
+            "Open a gear model file (TOML, DESIGN.md §8.1): it joins every model selector "
+            "and becomes the Parameters tab's model")
+        self.recent_models_menu = QMenu("Open Recent M&odel", self)
+        menu.addMenu(self.recent_models_menu)
+        menu.addSeparator()
         self.save_action = action("&Save", self.save_project,
                                   _shortcut(QKeySequence.StandardKey.Save, "Ctrl+S"),
                                   "Save the parameters and every tab's settings")
@@ -123,6 +151,7 @@ class MainWindow(QMainWindow):
                                   _shortcut(QKeySequence.StandardKey.Quit, "Ctrl+Q"),
                                   "Close LaGeSh")
         self._rebuild_recent_menu()
+        self._rebuild_recent_models_menu()
 
         help_menu = self.menuBar().addMenu("&Help")
         about = QAction("&About LaGeSh", self)
@@ -132,36 +161,61 @@ class MainWindow(QMainWindow):
     def _about(self) -> None:
         self._open_dialog(QMessageBox.Icon.Information, "About LaGeSh",
                           f"LaGeSh {__version__} — landing-gear shimmy analysis: stability maps, "
-                          "time simulation and active control (1-DOF and 2-DOF models).")
+                          "time simulation and active control of any gear model — the thesis's "
+                          "1-DOF and 2-DOF, the bundled ones, or a model file.")
 
     # -- recent files ---------------------------------------------------------
-    def recent_files(self) -> list[str]:
-        value = QSettings().value(RECENT_KEY, [])
+    @staticmethod
+    def _recent(key: str) -> list[str]:
+        value = QSettings().value(key, [])
         if isinstance(value, str):
             value = [value]
         return [str(v) for v in (value or [])]
+
+    def recent_files(self) -> list[str]:
+        return self._recent(RECENT_KEY)
+
+    def recent_models(self) -> list[str]:
+        return self._recent(RECENT_MODELS_KEY)
 
     def _set_recent(self, paths: list[str]) -> None:
         QSettings().setValue(RECENT_KEY, paths[:MAX_RECENT])
         self._rebuild_recent_menu()
 
+    def _set_recent_models(self, paths: list[str]) -> None:
+        QSettings().setValue(RECENT_MODELS_KEY, paths[:MAX_RECENT])
+        self._rebuild_recent_models_menu()
+
     def _add_recent(self, path: Path) -> None:
         p = str(path.resolve())
         self._set_recent([p] + [r for r in self.recent_files() if r != p])
 
-    def _rebuild_recent_menu(self) -> None:
-        self.recent_menu.clear()
-        recent = self.recent_files()
+    def _add_recent_model(self, path: Path) -> None:
+        p = str(path.resolve())
+        self._set_recent_models([p] + [r for r in self.recent_models() if r != p])
+
+    @staticmethod
+    def _fill_recent(menu: QMenu, recent: list[str], open_one: Callable[[str], Any],
+                     clear: Callable[[], Any]) -> None:
+        menu.clear()
         for i, p in enumerate(recent, start=1):
-            a = self.recent_menu.addAction(f"&{i} {Path(p).name}")
+            a = menu.addAction(f"&{i} {Path(p).name}")
             a.setToolTip(p)
             a.setStatusTip(p)
-            a.triggered.connect(lambda _checked=False, p=p: self.open_recent(p))
+            a.triggered.connect(lambda _checked=False, p=p: open_one(p))
         if recent:
-            self.recent_menu.addSeparator()
-        clear = self.recent_menu.addAction("Clear list")
-        clear.setEnabled(bool(recent))
-        clear.triggered.connect(lambda: self._set_recent([]))
+            menu.addSeparator()
+        clear_action = menu.addAction("Clear list")
+        clear_action.setEnabled(bool(recent))
+        clear_action.triggered.connect(lambda: clear())
+
+    def _rebuild_recent_menu(self) -> None:
+        self._fill_recent(self.recent_menu, self.recent_files(), self.open_recent,
+                          lambda: self._set_recent([]))
+
+    def _rebuild_recent_models_menu(self) -> None:
+        self._fill_recent(self.recent_models_menu, self.recent_models(), self.open_model_file,
+                          lambda: self._set_recent_models([]))
 
     # -- state ----------------------------------------------------------------
     @property
@@ -194,20 +248,70 @@ class MainWindow(QMainWindow):
                 self.tab_widget.setCurrentWidget(tab)
                 raise LageshInputError(f"cannot save while the {tab.title} tab has an invalid "
                                        f"value: {exc}") from None
-        return Project(self.session.parameters(), settings)
+        files = self._model_files_in_use()
+        if files:
+            settings[MODEL_FILES_KEY] = files
+        model = self.session.model
+        return Project(self.session.parameters(model), settings, model=model)
 
-    def apply_project(self, project: Project, source: str = "project") -> None:
-        """Show ``project``; its settings are checked first, so a bad one changes nothing."""
+    def _model_files_in_use(self) -> list[dict[str, str]]:
+        """The model files a tab is on, besides the session's own model (recorded in the
+        project by the core): name, path and sha256 of each."""
+        used = {tab.current_model() for tab in self.tabs if getattr(tab, "model_field", None)}
+        out = []
+        for name in sorted(used - {self.session.model} - set(MODELS)):
+            m = get_model(name)
+            out.append({"name": m.name, "path": str(Path(m.source.origin).resolve()),
+                        "sha256": m.source.sha256})
+        return out
+
+    def _reopen_model_files(self, project: Project, source: str) -> list[str]:
+        """Offer the project's model, and reopen the other model files its tabs use; returns
+        notes on what could not be reopened or has changed (a tab that needs a model that
+        could not be reopened is then refused by its settings check, naming the key)."""
+        self.session.add_model(project.model)
+        entries = project.settings.get(MODEL_FILES_KEY, [])
+        if not isinstance(entries, list):
+            raise ProjectFileError(f"{source}: settings.{MODEL_FILES_KEY} must be a list")
+        notes = []
+        for i, entry in enumerate(entries):
+            where = f"settings.{MODEL_FILES_KEY}[{i}]"
+            if not isinstance(entry, dict) or not isinstance(entry.get("path"), str) \
+                    or not isinstance(entry.get("name"), str):
+                raise ProjectFileError(f"{source}: {where} must be an object with a name and "
+                                       "a path")
+            try:
+                model = self.session.refresh_model_file(get_model(Path(entry["path"])))
+            except LageshInputError as exc:
+                notes.append(f"the model file of {entry['name']} cannot be reopened — {exc}")
+                continue
+            if model.name != entry["name"]:
+                notes.append(f"{entry['path']} now holds the model {model.name!r}, not "
+                             f"{entry['name']!r}")
+                continue
+            if entry.get("sha256") not in (None, model.source.sha256):
+                notes.append(f"the model file {entry['path']} has changed since this project "
+                             "was saved")
+        return notes
+
+    def apply_project(self, project: Project, source: str = "project") -> list[str]:
+        """Show ``project``; its settings are checked first, so a bad one changes nothing.
+
+        Its model files join every selector before the check. Returns notes for the user
+        (the project's own, e.g. a changed model file, and those of reopening files).
+        """
         doc = project.settings
-        checked = {key: tab.check_settings(doc.get(key, {}), f"{source}: settings.{key}")
+        notes = list(project.notes) + self._reopen_model_files(project, source)
+        checked = {key: tab.check_settings(doc.get(key, {}), f"{source}: settings.{key}",
+                                           project.model)
                    for key, tab in self._tabs.items()}
         for tab in self.tabs:
             if isinstance(tab, AnalysisTab):
                 tab.runner.cancel()  # a result of the old project must not land in the new one
-        model = checked.get("parameters", {}).get("model", "1dof")
-        self.session.reset(project.parameters, model)
+        self.session.reset(project.parameters, project.model)
         for key, tab in self._tabs.items():
             tab.apply_settings(checked[key])
+        return notes
 
     # -- file actions ---------------------------------------------------------
     def new_project(self) -> bool:
@@ -224,9 +328,9 @@ class MainWindow(QMainWindow):
         """Open ``path``; a missing, corrupt or invalid file is reported and changes nothing."""
         p = Path(path)
         try:
-            project = load_project(p)
-            self.apply_project(project, str(p))
-        except ProjectFileError as exc:
+            project = self._load_project(p)
+            notes = self.apply_project(project, str(p))
+        except LageshInputError as exc:
             self._report_file_problem("Cannot open project", exc)
             if not p.exists() and str(p.resolve()) in self.recent_files():
                 self._set_recent([r for r in self.recent_files() if r != str(p.resolve())])
@@ -234,8 +338,48 @@ class MainWindow(QMainWindow):
         self._path = p
         self._add_recent(p)
         self._mark_saved()
-        self.feedback.note(f"opened {p}")
+        self.feedback.note(f"opened {p}" + "".join(f" — note: {n}" for n in notes))
         return True
+
+    def _load_project(self, p: Path) -> Project:
+        """:func:`load_project`, with the project's model file as it is on disk now: one
+        opened earlier in this session and edited since is read again (and the project's
+        note says it changed); one that is gone is refused, as a fresh start would."""
+        project = load_project(p)
+        if project.model in MODELS:
+            return project
+        before = get_model(project.model).source.sha256
+        try:
+            model = self.session.refresh_model_file(project.model)
+        except LageshInputError as exc:
+            raise ProjectFileError(f"{p}: its model file cannot be opened — {exc}") from None
+        return project if model.source.sha256 == before else load_project(p)
+
+    def open_model_file(self, path: str | Path) -> bool:
+        """Open the model file at ``path``: it joins every model selector and becomes the
+        Parameters tab's model. A file that cannot be used is reported (naming the file
+        and the key) and changes nothing."""
+        p = Path(path)
+        try:
+            model = self.session.open_model_file(p)
+        except LageshInputError as exc:
+            self._report_file_problem("Cannot open model", exc)
+            if not p.exists() and str(p.resolve()) in self.recent_models():
+                self._set_recent_models([r for r in self.recent_models() if r != str(p.resolve())])
+            return False
+        except OSError as exc:
+            self._report_file_problem("Cannot open model",
+                                      LageshInputError(f"{p}: cannot be read ({exc.strerror or exc})"))
+            return False
+        self.session.set_model(model.name)
+        self._add_recent_model(p)
+        self.feedback.note(f"opened the model {model.name} ({model.title}) from {p}; it is the "
+                           "Parameters tab's model now and in every model selector")
+        return True
+
+    def ask_open_model(self) -> bool:
+        path, _ = QFileDialog.getOpenFileName(self, "Open model", "", MODEL_FILTER)
+        return bool(path) and self.open_model_file(path)
 
     def save_project(self, path: str | Path | None = None) -> bool:
         """Save to ``path`` (default: the current file; asks for one if there is none)."""

@@ -1,69 +1,194 @@
-"""The session: the gear parameters and model every tab starts from.
+"""The session: the gear model and the parameter values every tab starts from.
 
 One small observable object between the core and the widgets. The
 Parameters tab writes to it; the other tabs read it when they run, and
-follow its signals to keep their starting values in step. It holds only
-valid values: while a Parameters field is invalid, the session keeps the
-last valid value and records the problem, and :meth:`Session.parameters`
-refuses to hand out parameters a model needs while one of them is invalid.
+follow its signals to keep their starting values in step.
+
+It keeps values *per model*: the current model's, and those every other
+model had earlier in this session. Switching the model starts the new one
+from its earlier values (or its defaults), overlaid with the current values
+of the parameters the two models share — same name, unit and default — so
+1dof ↔ 2dof ↔ the friction variants carry the user's k_psi, e, … while
+dst7 keeps its own e = 0.16 m. :meth:`Session.parameters` hands out any
+model's parameters by the same rule.
+
+It holds only valid values: while a Parameters field is invalid, the session
+keeps the last valid value and records the problem, and
+:meth:`Session.parameters` refuses to hand out parameters a model needs
+while one of them is invalid.
+
+It also lists the models on offer — the bundled ones and every model file
+opened in this session — and says when that list grows.
 """
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable
+from pathlib import Path
 
 from PySide6.QtCore import QObject, Signal
 
 from lagesh.errors import ParameterError
 from lagesh.models import (
-    MODEL_TITLES,
-    PARAMETER_NAMES,
+    MODELS,
+    GearModel,
     GearParameters,
-    check_model,
-    model_parameters,
-    spec,
+    ModelLike,
+    ParameterSpec,
+    get_model,
+    load_model_file,
 )
+from lagesh.models.modelfile import read_model_text
+
+#: The model a new session (and a new project) starts on.
+DEFAULT_MODEL = "1dof"
 
 
 class SessionProblem(ParameterError):
     """A parameter a computation needs is invalid in the Parameters tab."""
 
 
-class Session(QObject):
-    """Current parameter values (SI units) and the selected model."""
+def carries(a: ParameterSpec, b: ParameterSpec) -> bool:
+    """Whether a value of ``a`` means the same for a model whose parameter is ``b``:
+    the same name, unit and default (the thesis's k_psi in 1dof and 2dof, not e in dst7)."""
+    return a.name == b.name and a.unit == b.unit and a.default == b.default
 
-    #: A parameter's value changed: (name, new value).
+
+class Session(QObject):
+    """The current model, parameter values per model (SI units) and the models on offer."""
+
+    #: A parameter of the current model changed: (name, new value).
     parameterChanged = Signal(str, float)
-    #: The selected model changed ("1dof" or "2dof").
+    #: The current model changed (its name); its values may all differ.
     modelChanged = Signal(str)
     #: A parameter became invalid in the Parameters tab, or valid again.
     problemsChanged = Signal()
+    #: The list of models on offer changed (a model file was opened).
+    modelsChanged = Signal()
+    #: A model file was read again (the model's name): whatever shows it, rebuild.
+    modelReloaded = Signal(str)
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
-        self._values: dict[str, float] = GearParameters().scalar_dict()
+        self._model = DEFAULT_MODEL
+        self._values: dict[str, float] = get_model(DEFAULT_MODEL).defaults().scalar_dict()
         self._problems: dict[str, str] = {}
-        self._model = "1dof"
+        #: The values each other model had when the session last left it.
+        self._earlier: dict[str, dict[str, float]] = {}
+        self._models: list[str] = list(MODELS)
 
+    # -- the models on offer -----------------------------------------------------
+    def models(self) -> tuple[str, ...]:
+        """Every model on offer: the bundled ones, then the files opened, in order."""
+        return tuple(self._models)
+
+    def add_model(self, model: ModelLike) -> str:
+        """Offer ``model`` (a registered model or its name) from now on; returns its name."""
+        name = get_model(model).name
+        if name not in self._models:
+            self._models.append(name)
+            self.modelsChanged.emit()
+        return name
+
+    def open_model_file(self, path: str | Path) -> GearModel:
+        """Open the model file at ``path`` and offer its model (not yet the current one).
+
+        Raises :class:`~lagesh.models.ModelFileError` (naming the file and the key) for a
+        file that cannot be used; nothing changes then. Opening a file again re-reads it.
+        """
+        model = load_model_file(path)
+        again = model.name in self._models
+        self.add_model(model)
+        if model.name in self._earlier:
+            self._earlier[model.name] = self._bound(model, self._earlier[model.name])
+        if model.name == self._model:  # re-read: hold the values to the file as it is now
+            self._values = self._bound(model, self._values)
+            self._problems = {k: v for k, v in self._problems.items() if model.uses(k)}
+            self.modelChanged.emit(model.name)
+        if again:
+            self.modelReloaded.emit(model.name)
+        return model
+
+    def refresh_model_file(self, model: ModelLike) -> GearModel:
+        """``model`` as its file is now: re-read (and offered) if the file changed since it
+        was opened; a bundled model as it is. Raises
+        :class:`~lagesh.models.ModelFileError` if the file is gone or no longer valid."""
+        m = get_model(model)
+        if m.source.origin.startswith("bundled"):
+            return m
+        path = Path(m.source.origin)
+        text = read_model_text(path)  # raises, naming the file, if it is gone
+        if hashlib.sha256(text.encode()).hexdigest() != m.source.sha256:
+            return self.open_model_file(path)
+        self.add_model(m)
+        return m
+
+    # -- the current model -------------------------------------------------------
     @property
     def model(self) -> str:
         return self._model
 
-    def set_model(self, model: str) -> None:
-        check_model(model)
-        if model != self._model:
-            self._model = model
-            self.modelChanged.emit(model)
+    def set_model(self, model: ModelLike) -> None:
+        """Switch to ``model``: its earlier values (or defaults), overlaid with the current
+        values of the parameters both share (see :func:`carries`)."""
+        m = get_model(model)
+        if m.name == self._model:
+            return
+        self.add_model(m)
+        new = self.values_for(m)
+        carried = self.shared_names(m)
+        self._earlier[self._model] = dict(self._values)
+        problems = {k: v for k, v in self._problems.items() if k in carried}
+        changed = problems != self._problems
+        self._model, self._values, self._problems = m.name, new, problems
+        if changed:
+            self.problemsChanged.emit()
+        self.modelChanged.emit(m.name)
 
+    # -- values ------------------------------------------------------------------
     def value(self, name: str) -> float:
+        """The current model's value of ``name``."""
+        if name not in self._values:
+            get_model(self._model).spec(name)  # raises, naming the model's parameters
         return self._values[name]
 
     def values(self) -> dict[str, float]:
+        """The current model's values."""
         return dict(self._values)
 
+    def values_for(self, model: ModelLike) -> dict[str, float]:
+        """``model``'s values as the session holds them (no check for problems): the current
+        ones for the current model; for another, its earlier values (or defaults) overlaid
+        with the current values of the parameters both share."""
+        m = get_model(model)
+        if m.name == self._model:
+            return dict(self._values)
+        current = get_model(self._model)
+        earlier = self._earlier.get(m.name, {})
+        out: dict[str, float] = {}
+        for s in m.parameters:
+            v = earlier.get(s.name, s.default)
+            here = current.spec_map.get(s.name)
+            if here is not None and carries(here, s) and s.allows(self._values[s.name]):
+                v = self._values[s.name]
+            out[s.name] = v if s.allows(v) else s.default
+        return out
+
+    def shared_names(self, model: ModelLike) -> set[str]:
+        """The parameters whose current value ``model`` takes: all of them for the current
+        model, else those the two models share (:func:`carries`)."""
+        m = get_model(model)
+        if m.name == self._model:
+            return set(self._values)
+        current = get_model(self._model)
+        return {s.name for s in m.parameters
+                if (c := current.spec_map.get(s.name)) is not None and carries(c, s)}
+
     def set_value(self, name: str, value: float) -> None:
-        """Set a parameter (validated by its spec) and clear any problem recorded for it."""
-        v = float(spec(name).check(value))
+        """Set a parameter of the current model (validated by its spec) and clear any
+        problem recorded for it."""
+        v = float(get_model(self._model).spec(name).check(value))
         if self._problems.pop(name, None) is not None:
             self.problemsChanged.emit()
         if v != self._values[name]:
@@ -72,39 +197,66 @@ class Session(QObject):
 
     def set_problem(self, name: str, message: str) -> None:
         """Record that the Parameters tab holds an invalid entry for ``name``."""
-        spec(name)
+        get_model(self._model).spec(name)
         if self._problems.get(name) != message:
             self._problems[name] = message
             self.problemsChanged.emit()
 
-    def problems(self, model: str | None = None, exclude: Iterable[str] = ()) -> dict[str, str]:
-        """Recorded problems, limited to the parameters ``model`` uses if given."""
-        used = set(PARAMETER_NAMES if model is None else (s.name for s in model_parameters(model)))
+    def problems(self, model: ModelLike | None = None, exclude: Iterable[str] = ()) -> dict[str, str]:
+        """Recorded problems, limited to the parameters ``model`` takes from the current
+        model if given (all of the current model's for itself)."""
+        used = set(self._values) if model is None else self.shared_names(model)
         used -= set(exclude)
         return {k: v for k, v in self._problems.items() if k in used}
 
-    def parameters(self, model: str | None = None, exclude: Iterable[str] = ()) -> GearParameters:
-        """The current parameters; raises :class:`ParameterError` if a needed one is invalid.
+    def parameters(self, model: ModelLike | None = None,
+                   exclude: Iterable[str] = ()) -> GearParameters:
+        """``model``'s parameters (default: the current model's); raises
+        :class:`SessionProblem` if one it takes from the Parameters tab is invalid there.
 
         ``exclude`` names parameters the caller replaces anyway (their problems don't matter).
         """
-        bad = self.problems(model, exclude)
+        m = get_model(self._model if model is None else model)
+        bad = self.problems(m, exclude)
         if bad:
-            what = f" used by the {MODEL_TITLES[model]} model" if model else ""
             raise SessionProblem(
                 f"fix the Parameters tab first — invalid value{'s' if len(bad) > 1 else ''}"
-                f"{what}: " + "; ".join(bad.values())
+                f" used by the {m.title} model: " + "; ".join(bad.values())
             )
-        return GearParameters(**self._values)
+        return m.defaults(**self.values_for(m))
 
-    def reset(self, params: GearParameters | None = None, model: str = "1dof") -> None:
-        """Replace every value (defaults if ``params`` is None) and the model."""
-        check_model(model)
-        new = (params or GearParameters()).scalar_dict()
+    def restore_defaults(self) -> None:
+        """Every value of the current model back to its default (other models keep theirs)."""
         if self._problems:
             self._problems.clear()
             self.problemsChanged.emit()
-        for name in PARAMETER_NAMES:
-            self._values[name] = new[name]
-            self.parameterChanged.emit(name, new[name])
-        self.set_model(model)
+        for s in get_model(self._model).parameters:
+            if self._values[s.name] != s.default:
+                self._values[s.name] = s.default
+                self.parameterChanged.emit(s.name, s.default)
+
+    def reset(self, params: GearParameters | None = None, model: ModelLike = DEFAULT_MODEL) -> None:
+        """Start again on ``model`` with ``params`` (its defaults if None); every other
+        model's earlier values are forgotten."""
+        m = get_model(model)
+        self.add_model(m)
+        new = (m.defaults() if params is None else m.bind(params)).scalar_dict()
+        self._earlier.clear()
+        if self._problems:
+            self._problems.clear()
+            self.problemsChanged.emit()
+        switched = m.name != self._model
+        self._model, self._values = m.name, new
+        if switched:
+            self.modelChanged.emit(m.name)
+        for name, v in new.items():
+            self.parameterChanged.emit(name, v)
+
+    @staticmethod
+    def _bound(model: GearModel, values: dict[str, float]) -> dict[str, float]:
+        """``values`` held to ``model``: its parameters only, each allowed, else its default."""
+        out = {}
+        for s in model.parameters:
+            v = values.get(s.name, s.default)
+            out[s.name] = v if s.allows(v) else s.default
+        return out

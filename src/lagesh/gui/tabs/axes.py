@@ -1,45 +1,68 @@
 """Any model parameter as an axis: a parameter choice with its range and resolution.
 
 Shared by the tabs that sweep parameters (Stable Region's custom plane,
-Parameter Study, Bifurcation). A choice lists every parameter; those the
-selected model does not use are greyed out, and refused when a run starts.
-Picking a parameter resets its range to a sensible default for it; the
-range itself is checked against the parameter (different axes, positive
-ranges for positive-only parameters) when a run starts, and the offending
-fields are marked.
+Parameter Study, Bifurcation). A choice lists the parameters of the tab's
+model and is rebuilt when that model changes: the chosen parameter stays if
+the new model has it, else a sensible one is chosen (the tab's default, or
+V). Picking a parameter resets its range to a sensible default for it; the
+range itself is checked against the model's parameter (different axes,
+values the parameter may take) when a run starts, and the offending fields
+are marked.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
-from PySide6.QtGui import QStandardItemModel
 from PySide6.QtWidgets import QGridLayout, QGroupBox, QLabel, QWidget
 
-from lagesh.analysis.axes import GridAxis
-from lagesh.errors import LageshInputError
+from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import ChoiceField, FieldError, Form, NumberField, NumberSpec
-from lagesh.models import MODEL_TITLES, PARAMETER_SPECS, SPECS, model_parameters
+from lagesh.models import ModelLike, ParameterSpec, check_used_by, get_model, spec
 
-#: Every parameter, shown with its meaning and unit.
-PARAMETER_OPTIONS: list[tuple[str, str]] = [
-    (s.name, f"{s.name} — {s.description} ({s.unit})") for s in PARAMETER_SPECS
-]
-POSITIVE_NAMES = ", ".join(s.name for s in PARAMETER_SPECS if s.positive)
 #: The thesis's standard ranges; resolutions match the CLI reference map (501 × 400).
 THESIS_RANGES: dict[str, tuple[float, float, int]] = {
     "e": (-0.1, 0.4, 501),
     "Fz": (0.0, 50000.0, 501),
     "V": (1.0, 200.0, 400),
 }
+#: Points of a range around a parameter's default.
+DEFAULT_POINTS = 401
 
 
-def default_range(name: str) -> tuple[float, float, int]:
-    """A sensible (min, max, points) for sweeping ``name``: the thesis's, or around its default."""
+def _unit(unit: str) -> str:
+    return f" ({unit})" if unit else ""
+
+
+def parameter_options(model: ModelLike, none: str | None = None) -> list[tuple[str, str]]:
+    """``model``'s parameters for a choice, each with its meaning and unit (and first a
+    "none" entry with key "" and label ``none``, if given)."""
+    options = [(s.name, f"{s.name} — {s.description}{_unit(s.unit)}")
+               for s in get_model(model).parameters]
+    return ([("", none)] if none is not None else []) + options
+
+
+def _inside(s: ParameterSpec, lo: float, hi: float) -> tuple[float, float]:
+    """(lo, hi) moved inside the parameter's exclusive bounds, towards its default."""
+    d = s.default
+    if s.minimum is not None and not lo > s.minimum:
+        lo = s.minimum + 0.1 * (d - s.minimum) if d > s.minimum else s.minimum + 1.0
+    if s.maximum is not None and not hi < s.maximum:
+        hi = s.maximum - 0.1 * (s.maximum - d) if d < s.maximum else s.maximum - 1.0
+    return lo, hi
+
+
+def default_range(name: str, model: ModelLike | None = None) -> tuple[float, float, int]:
+    """A sensible (min, max, points) for sweeping ``name`` of ``model``: the thesis's for
+    e, V and Fz (where the model allows it), else around the model's default."""
+    s = spec(name, model)
     if name in THESIS_RANGES:
-        return THESIS_RANGES[name]
-    s = SPECS[name]
+        lo, hi, n = THESIS_RANGES[name]
+        if s.allows(lo) and s.allows(hi):
+            return lo, hi, n
     d = s.default
     if s.positive:
         lo, hi = 0.1 * d, 2.0 * d
@@ -49,7 +72,10 @@ def default_range(name: str) -> tuple[float, float, int]:
         lo, hi = 2.0 * d, 0.0
     else:
         lo, hi = -1.0, 1.0
-    return lo, hi, 401
+    lo, hi = _inside(s, lo, hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):  # a degenerate spec
+        lo, hi = d - 1.0, d + 1.0
+    return lo, hi, DEFAULT_POINTS
 
 
 def check_points(n: float) -> None:
@@ -62,18 +88,23 @@ def points_spec(label: str, what: str = "grid values") -> NumberSpec:
                       "a whole number ≥ 2", check=check_points, integer=True)
 
 
-def range_spec(name: str, end: str, context: str = "of the map") -> NumberSpec:
-    """Spec of the min or max field of parameter ``name``'s range (a positive one starts > 0)."""
-    s = SPECS[name]
+def range_spec(name: str, end: str, context: str = "of the map",
+               model: ModelLike | None = None) -> NumberSpec:
+    """Spec of the min or max field of parameter ``name``'s range (of ``model``, default the
+    thesis's): the min end respects the parameter's lower bound, the max end its upper one."""
+    s = spec(name, model)
     word = "smallest" if end == "min" else "largest"
-    positive = s.positive and end == "min"
+    bound = s.minimum if end == "min" else s.maximum
+    op = ">" if end == "min" else "<"
 
     def check(v: float) -> None:
-        if positive and not v > 0:
-            raise LageshInputError(f"{name} min = {v:g}; allowed: a value > 0 ({s.unit})")
+        if bound is not None and not (v > bound if end == "min" else v < bound):
+            raise LageshInputError(f"{name} {end} = {v:g}; allowed: a value {op} {bound:g}"
+                                   f"{_unit(s.unit)}")
 
-    return NumberSpec(f"{name} {end}", f"{word} {s.description} {context}", s.unit,
-                      "a finite number" + (" > 0" if positive else ""), check=check)
+    allowed = "a finite number" + (f" {op} {bound:g}" if bound is not None else "")
+    return NumberSpec(f"{name} {end}", f"{word} {s.description} {context}", s.unit, allowed,
+                      check=check)
 
 
 def chosen_range_spec(which: str, end: str, context: str) -> NumberSpec:
@@ -81,69 +112,110 @@ def chosen_range_spec(which: str, end: str, context: str) -> NumberSpec:
     word = "smallest" if end == "min" else "largest"
     return NumberSpec(f"{which} {end}", f"{word} value of the {which} parameter {context}",
                       f"unit of the chosen {which} parameter",
-                      f"a finite number (> 0 for {POSITIVE_NAMES})")
+                      "a finite number the chosen parameter may take (checked when a run starts)")
 
 
-def choice_label(name: str) -> str:
+def choice_label(name: str, model: ModelLike | None = None) -> str:
     """``"k_psi (Nm/rad)"``."""
-    return f"{name} ({SPECS[name].unit})"
+    return f"{name}{_unit(spec(name, model).unit)}"
 
 
-def restrict_to_model(field: ChoiceField, model: str) -> None:
-    """Grey out the parameters ``model`` does not use (their keys stay valid settings)."""
-    used = {s.name for s in model_parameters(model)}
-    items = field.model()
-    if isinstance(items, QStandardItemModel):
-        for i, key in enumerate(field.keys()):
-            item = items.item(i)
-            if item is not None and key:  # "" is a "none" entry, always allowed
-                item.setEnabled(key in used)
+def pick_parameter(model: ModelLike, preferred: Iterable[str], taken: Iterable[str] = ()) -> str:
+    """The first of ``preferred`` that ``model`` has and is not ``taken``; else its first
+    parameter not taken (else its first parameter)."""
+    m = get_model(model)
+    busy = set(taken)
+    for name in (*preferred, *m.parameter_names):
+        if m.uses(name) and name not in busy:
+            return name
+    return m.parameter_names[0]
 
 
-def check_used_by(field: ChoiceField, model: str) -> str:
-    """The chosen parameter; raises :class:`FieldError` if ``model`` does not use it."""
+def check_model_parameter(field: ChoiceField, model: ModelLike) -> str:
+    """The chosen parameter; raises :class:`FieldError` if ``model`` does not have it."""
     name = field.value()
-    if name not in {s.name for s in model_parameters(model)}:
-        raise FieldError(f"{name} is not a parameter of the {MODEL_TITLES[model]} model; "
-                         "choose another one", [field])
+    try:
+        check_used_by(model, name)
+    except LageshInputError as exc:
+        raise FieldError(str(exc), [field]) from None
     return name
 
 
-def grid_axis(name: str, fields: tuple[NumberField, NumberField, NumberField]) -> GridAxis:
-    """``GridAxis(name, min, max, n)`` from three fields; on a problem both ends are marked."""
+def check_parameter_setting(checked: Mapping[str, Any], key: str, model: ModelLike,
+                            where: str) -> None:
+    """Refuse a parameter choice read from a file that ``model`` does not have ("" = none)."""
+    if key not in checked or checked[key] == "":
+        return
+    try:
+        check_used_by(model, checked[key])
+    except LageshInputError as exc:
+        raise ProjectFileError(f"{where}.{key}: {exc}") from None
+
+
+class ParameterChoice(ChoiceField):
+    """A choice of one of a model's parameters.
+
+    Its options follow the tab's model, so a value read from a file is checked
+    against the model the file sets (by the tab, :func:`check_parameter_setting`),
+    not against the options shown now.
+    """
+
+    def check_value(self, key: object) -> None:
+        if not isinstance(key, str):
+            raise LageshInputError(f"{key!r} is not a parameter name")
+
+
+def grid_axis(name: str, fields: tuple[NumberField, NumberField, NumberField],
+              model: ModelLike) -> GridAxis:
+    """The checked ``GridAxis(name, min, max, n)`` of ``model`` from three fields; on a
+    problem both ends are marked."""
     lo_f, hi_f, n_f = fields
     bad = [f for f in fields if not f.is_valid()]
     if bad:
         raise FieldError("; ".join(str(f.error()) for f in bad), bad)
     try:
-        return GridAxis(name, float(lo_f.value()), float(hi_f.value()), int(n_f.value()))
+        axis = GridAxis(name, float(lo_f.value()), float(hi_f.value()), int(n_f.value()))
+        check_axis(model, axis)
     except LageshInputError as exc:
         for f in (lo_f, hi_f):
             f.set_error(str(exc))
         raise FieldError(str(exc), [lo_f, hi_f]) from None
+    return axis
 
 
 class ChosenAxis:
     """A parameter choice plus min, max and points fields, all in one :class:`Form`.
 
     Keys: ``{prefix}_param``, ``{prefix}_min``, ``{prefix}_max``, ``{prefix}_n``.
+    ``model()`` is the tab's model; call :meth:`set_model` when it changes.
+    ``taken()`` names the parameters the tab's other choices hold (a fallback
+    choice avoids them).
     """
 
     def __init__(self, form: Form, prefix: str, which: str, default: str, context: str,
-                 tooltip: str = "", points_what: str = "grid values",
+                 model: Callable[[], str], tooltip: str = "", points_what: str = "grid values",
                  start: tuple[float, float, int] | None = None,
-                 n_spec: NumberSpec | None = None) -> None:
+                 n_spec: NumberSpec | None = None,
+                 taken: Callable[[], Iterable[str]] = lambda: ()) -> None:
         self.form = form
         self.prefix = prefix
         self.which = which
-        lo, hi, n = start or default_range(default)
-        self.choice = form.choice(
-            f"{prefix}_param", PARAMETER_OPTIONS, default=default,
-            tooltip=tooltip or f"The {which} parameter {context}: any parameter of the model "
-                               "(those the model does not use are greyed out). No unit.")
-        self.min = form.number(f"{prefix}_min", chosen_range_spec(which, "min", context), lo)
-        self.max = form.number(f"{prefix}_max", chosen_range_spec(which, "max", context), hi)
-        self.n = form.number(f"{prefix}_n", n_spec or points_spec(which, points_what), n)
+        self.default = default
+        self.model = model
+        self.taken = taken
+        self._start = start
+        m = model()
+        self.choice = ParameterChoice(
+            parameter_options(m), self.fallback(m),
+            tooltip or f"The {which} parameter {context}: any parameter of the tab's model. "
+                       "No unit.")
+        form.add(f"{prefix}_param", self.choice, lambda: self.fallback(self.model()))
+        self.min = form.number(f"{prefix}_min", chosen_range_spec(which, "min", context),
+                               lambda: self.start_range()[0])
+        self.max = form.number(f"{prefix}_max", chosen_range_spec(which, "max", context),
+                               lambda: self.start_range()[1])
+        self.n = form.number(f"{prefix}_n", n_spec or points_spec(which, points_what),
+                             lambda: self.start_range()[2])
         self.picked: list[Callable[[str], Any]] = []
         self.choice.edited.connect(self._on_pick)
 
@@ -151,20 +223,41 @@ class ChosenAxis:
     def name(self) -> str:
         return self.choice.value()
 
+    def fallback(self, model: str) -> str:
+        """The parameter chosen on ``model`` when no other is: the default, else V, else
+        one the tab's other choices do not hold."""
+        return pick_parameter(model, (self.default, "V"), self.taken())
+
+    def start_range(self) -> tuple[float, float, int]:
+        """The range the chosen parameter starts with."""
+        name = self.name if self.choice.count() else self.default
+        if self._start is not None and name == self.default:
+            return self._start
+        return default_range(name, self.model())
+
     def _on_pick(self) -> None:
         # A range that fits k_psi is nonsense for e: start from the new parameter's own.
-        lo, hi, _n = default_range(self.name)
+        lo, hi, _n = self.start_range()
         self.min.set_value(lo)
         self.max.set_value(hi)
         for callback in self.picked:
             callback(self.name)
 
-    def restrict_to(self, model: str) -> None:
-        restrict_to_model(self.choice, model)
+    def set_model(self, model: str) -> None:
+        """List ``model``'s parameters; the choice stays if it has it, else falls back
+        (with that parameter's own range)."""
+        before = self.name
+        self.choice.set_options(parameter_options(model), fallback=self.fallback(model))
+        if self.name != before:
+            self._on_pick()
 
     def axis(self, model: str) -> GridAxis:
         """The checked axis for ``model``; raises :class:`FieldError` marking the culprits."""
-        return grid_axis(check_used_by(self.choice, model), (self.min, self.max, self.n))
+        return grid_axis(check_model_parameter(self.choice, model), (self.min, self.max, self.n),
+                         model)
+
+    def check_settings(self, checked: Mapping[str, Any], model: str, where: str) -> None:
+        check_parameter_setting(checked, f"{self.prefix}_param", model, where)
 
 
 class RangeGrid(QGroupBox):
@@ -192,6 +285,8 @@ class RangeGrid(QGroupBox):
 
     def refresh(self) -> None:
         for axis, label in self._labels:
-            s = SPECS[axis.name]
-            label.setText(choice_label(axis.name))
-            label.setToolTip(f"{axis.which}: {axis.name}, {s.description} ({s.unit})")
+            model = axis.model()
+            s = spec(axis.name, model)
+            label.setText(choice_label(axis.name, model))
+            label.setToolTip(f"{axis.which}: {axis.name}, {s.description}"
+                             f"{_unit(s.unit) or ' (no unit)'}")

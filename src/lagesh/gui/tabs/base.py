@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 from PySide6.QtCore import Qt, QTimer, Signal
@@ -28,10 +29,17 @@ from PySide6.QtWidgets import (
 from lagesh.errors import LageshInputError
 from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.feedback import Feedback
-from lagesh.gui.fields import FieldError, Form, NumberField, parameter_spec, round_significant
-from lagesh.gui.session import Session, SessionProblem
+from lagesh.gui.fields import (
+    ChoiceField,
+    FieldError,
+    Form,
+    NumberField,
+    parameter_spec,
+    round_significant,
+)
+from lagesh.gui.session import Session, SessionProblem, carries
 from lagesh.gui.worker import ProgressPanel, TaskRunner
-from lagesh.models import MODEL_TITLES, MODELS, SPECS, model_parameters
+from lagesh.models import SPECS, GearParameters, ModelLike, get_model, spec
 
 PROBLEM_STYLE = "color: #b71c1c;"
 STALE_STYLE = ("background-color: #fff3cd; color: #5c4400; border: 1px solid #e0b400; "
@@ -46,23 +54,48 @@ class TabContext:
     feedback: Feedback
 
 
-def model_options(models: Sequence[str] = MODELS) -> list[tuple[str, str]]:
-    return [(m, MODEL_TITLES[m]) for m in models]
+def model_label(model: ModelLike) -> str:
+    """How a selector shows a model: its title, and for a model file the file's name."""
+    m = get_model(model)
+    if m.source.origin.startswith("bundled"):
+        return m.title
+    return f"{m.title} — {Path(m.source.origin).name}"
+
+
+def model_options(models: Sequence[str]) -> list[tuple[str, str]]:
+    return [(m, model_label(m)) for m in models]
 
 
 MODEL_TOOLTIP = (
-    "Model: 1-DOF — yaw with an elastic tyre (3rd order); "
-    "2-DOF — yaw and lateral bending (5th order). No unit."
+    "Model: the thesis's 1-DOF (yaw with an elastic tyre, 3rd order) and 2-DOF (yaw and "
+    "lateral bending, 5th order), the DST nose-gear models with rake (dst5, dst7), the "
+    "thesis's models with freeplay and friction, and every model file opened with "
+    "File ▸ Open Model…. No unit."
 )
 
 
-def field_label(name: str, text: str | None = None) -> QLabel:
+def unit_text(unit: str) -> str:
+    """``" (m)"``, or nothing for a parameter without a unit."""
+    return f" ({unit})" if unit else ""
+
+
+def field_label(name: str, text: str | None = None, model: ModelLike | None = None) -> QLabel:
     """A label ``"e (m)"`` for a parameter, with its description as tooltip."""
-    s = SPECS.get(name)
-    label = QLabel(text or (f"{name} ({s.unit})" if s else name))
-    if s:
-        label.setToolTip(f"{name}: {s.description} ({s.unit})")
+    label = QLabel()
+    set_field_label(label, name, text, model)
     return label
+
+
+def set_field_label(label: QLabel, name: str, text: str | None = None,
+                    model: ModelLike | None = None) -> None:
+    """Show parameter ``name`` of ``model`` (default: the thesis's) on ``label``."""
+    try:
+        s = spec(name, model)
+    except LageshInputError:
+        label.setText(text or name)
+        return
+    label.setText(text or f"{name}{unit_text(s.unit)}")
+    label.setToolTip(f"{name}: {s.description}{unit_text(s.unit) or ' (no unit)'}")
 
 
 class Tab(QWidget):
@@ -94,8 +127,24 @@ class Tab(QWidget):
         """This tab's settings for the project file (raises :class:`FieldError` if invalid)."""
         return self.form.settings()
 
-    def check_settings(self, doc: object, where: str) -> dict[str, Any]:
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
+        """Validate this tab's settings read from a file (raises ``ProjectFileError`` naming
+        the key); ``model``: the project's model, which a selector that follows the
+        Parameters tab's model takes where the file sets none."""
         return self.form.check_settings(doc, where)
+
+    def settings_model(self, checked: Mapping[str, Any], model: str | None) -> str:
+        """The model this tab will be on with the ``checked`` settings applied."""
+        field = getattr(self, "model_field", None)
+        if field is None:
+            return model or self.session.model
+        key = next((k for k in self.form.field_keys() if self.form[k] is field), "model")
+        if key in checked:
+            return str(checked[key])
+        default = self.form.default(key)
+        if isinstance(default, str):
+            return default
+        return model or self.session.model
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
         self.form.apply(settings)
@@ -110,15 +159,36 @@ class Tab(QWidget):
     def shutdown(self, msecs: int = 10000) -> bool:
         return True
 
-    def add_model_field(self, layout: QFormLayout, key: str = "model") -> Any:
-        """A model selector that starts from, and follows, the Parameters tab's model."""
-        field = self.form.choice(key, model_options(), default=lambda: self.session.model,
-                                 tooltip=MODEL_TOOLTIP)
-        self.session.modelChanged.connect(field.set_value)
+    def add_model_field(self, layout: QFormLayout, key: str = "model",
+                        offered: Callable[[], Sequence[str]] | None = None,
+                        default: str | None = None, tooltip: str = MODEL_TOOLTIP) -> ChoiceField:
+        """A model selector offering every model of the session (or ``offered()``) and
+        following as model files are opened.
+
+        With no ``default`` it starts from, and follows, the Parameters tab's model;
+        with one it starts there and stays until the user picks another. A change of
+        the model calls :meth:`model_changed`.
+        """
+        def options() -> list[tuple[str, str]]:
+            return model_options(offered() if offered else self.session.models())
+
+        field = self.form.choice(key, options(),
+                                 default=(lambda: self.session.model) if default is None else default,
+                                 tooltip=tooltip)
+        self.session.modelsChanged.connect(lambda: field.set_options(options()))
+        if default is None:
+            self.session.modelChanged.connect(
+                lambda m: field.set_value(m) if field.offers(m) else None)
+        field.currentIndexChanged.connect(lambda _i: self.model_changed(field.value()))
+        self.session.modelReloaded.connect(
+            lambda m: self.model_changed(m) if field.value() == m else None)
         label = QLabel("Model")
-        label.setToolTip(MODEL_TOOLTIP)
+        label.setToolTip(tooltip)
         layout.addRow(label, field)
         return field
+
+    def model_changed(self, model: str) -> None:
+        """The tab's model is now ``model``: rebuild what depends on it (override)."""
 
     # -- reporting ------------------------------------------------------------
     def show_problem(self, text: str, from_session: bool = False) -> None:
@@ -301,13 +371,14 @@ class AnalysisTab(Tab):
         inputs = self.form.described()
         model = self.current_model()
         try:
-            used = model_parameters(model)
+            m = get_model(model)
         except LageshInputError:
-            used = ()
+            return inputs
+        values = self.session.values_for(m)
         skip = set(inputs) | self.swept_parameters()
-        for s in used:
+        for s in m.parameters:
             if s.name not in skip:
-                inputs[f"parameter {s.name}"] = (s.name, f"{self.session.value(s.name):.10g} {s.unit}")
+                inputs[f"parameter {s.name}"] = (s.name, f"{values[s.name]:.10g} {s.unit}".rstrip())
         return inputs
 
     def result_drawn(self, inputs: dict[str, tuple[str, str]] | None = None) -> None:
@@ -357,11 +428,13 @@ SHIMMY_POINT: dict[str, float] = {"e": 0.1325, "V": 120.0}
 
 
 class OperatingPoint:
-    """Fields for the parameters a tab lets you set locally (default e, V, Fz).
+    """Fields for the parameters a tab lets you set locally (e, V, Fz — those its model has).
 
-    They start from the Parameters tab and follow every change made there;
+    They start from the Parameters tab (the session's values for the tab's
+    model) and follow every change made there that reaches the tab's model;
     editing them here changes only this tab. All other parameters come from
-    the Parameters tab.
+    the Parameters tab. A field the tab's model does not have is hidden and
+    not used.
     """
 
     NAMES: ClassVar[tuple[str, ...]] = ("e", "V", "Fz")
@@ -370,37 +443,88 @@ class OperatingPoint:
                "taken from the Parameters tab.")
 
     def __init__(self, form: Form, session: Session, layout: QFormLayout,
-                 names: Iterable[str] = NAMES, defaults: Mapping[str, float] | None = None) -> None:
-        """``defaults``: where this tab starts instead of the Parameters tab's value
-        (e.g. an operating point that shimmies); it still follows later changes there."""
+                 model: Callable[[], str], names: Iterable[str] = NAMES,
+                 defaults: Mapping[str, float] | None = None) -> None:
+        """``model()``: the tab's model. ``defaults``: where this tab starts instead of the
+        Parameters tab's value (e.g. an operating point that shimmies) — for models whose
+        parameter means what the thesis's does; it still follows later changes there."""
         self.form = form
         self.session = session
+        self.model = model
+        self._layout = layout
+        self._starts = dict(defaults or {})
         self.names = tuple(names)
         self.fields: dict[str, NumberField] = {}
-        starts = dict(defaults or {})
+        self.labels: dict[str, QLabel] = {}
+        self._shown_model = model()
         for name in self.names:
-            start = starts.get(name)
-            default = (lambda n=name: session.value(n)) if start is None else start
-            f = form.number(name, parameter_spec(name), default=default)
+            f = form.number(name, self._spec(name, self._shown_model),
+                            default=lambda n=name: self.start_value(n))
             self.fields[name] = f
-            layout.addRow(field_label(name), f)
+            self.labels[name] = field_label(name)
+            layout.addRow(self.labels[name], f)
         session.parameterChanged.connect(self._follow)
+        self._show(self._shown_model)
+
+    @staticmethod
+    def _spec(name: str, model: str) -> Any:
+        m = get_model(model)
+        return parameter_spec(name, m if m.uses(name) else None)
+
+    def active_names(self, model: str | None = None) -> tuple[str, ...]:
+        """The names the tab's model (or ``model``) has, of those this point offers."""
+        m = get_model(model or self.model())
+        return tuple(n for n in self.names if m.uses(n))
+
+    def start_value(self, name: str) -> float:
+        """Where the field of ``name`` starts for the tab's model."""
+        m = get_model(self.model())
+        if not m.uses(name):
+            f = self.fields.get(name)
+            return f.value() if f is not None and f.is_valid() else SPECS[name].default
+        start = self._starts.get(name)
+        if start is not None and name in SPECS and carries(SPECS[name], m.spec(name)):
+            return start
+        return self.session.values_for(m)[name]
+
+    def set_model(self, model: str) -> None:
+        """The tab's model is now ``model``: show its fields; a value it shares with the
+        previous model (same name, unit and default) stays, the others start afresh."""
+        old, new = get_model(self._shown_model), get_model(model)
+        self._shown_model = new.name
+        self._show(new.name)
+        for name in self.active_names(new.name):
+            f = self.fields[name]
+            if not (old.uses(name) and carries(old.spec(name), new.spec(name)) and f.is_valid()):
+                f.set_value(self.start_value(name))
+
+    def _show(self, model: str) -> None:
+        m = get_model(model)
+        for name, f in self.fields.items():
+            used = m.uses(name)
+            self._layout.setRowVisible(f, used)
+            f.set_spec(self._spec(name, model))
+            set_field_label(self.labels[name], name, model=m if used else None)
 
     def _follow(self, name: str, value: float) -> None:
-        if name in self.fields:
-            self.fields[name].set_value(value)
+        f = self.fields.get(name)
+        if f is not None and name in self.active_names() and \
+                name in self.session.shared_names(self.model()):
+            f.set_value(value)
 
     def values(self) -> dict[str, float]:
-        """The local values (raises :class:`FieldError` if any is invalid)."""
-        return self.form.values(self.names)
+        """The local values the tab's model uses (raises :class:`FieldError` if any is invalid)."""
+        return self.form.values(self.active_names())
 
     def set_values(self, values: Mapping[str, float], digits: int | None = None) -> None:
         """Show ``values``; ``digits``: round computed ones to that many significant digits."""
+        active = self.active_names()
         for name, v in values.items():
-            if name in self.fields:
+            if name in active:
                 self.fields[name].set_value(v if digits is None else round_significant(v, digits))
 
-    def parameters(self, model: str) -> Any:
-        """Session parameters for ``model`` with this tab's local values applied."""
-        local = self.values()
+    def parameters(self, model: str | None = None) -> GearParameters:
+        """Session parameters for ``model`` (default: the tab's) with this tab's local values."""
+        model = model or self.model()
+        local = self.form.values(self.active_names(model))
         return self.session.parameters(model, exclude=local).replace(**local)

@@ -25,7 +25,7 @@ from lagesh.export import write_bifurcation_csv
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, SPECS
+from lagesh.models import MODEL_TITLES, spec
 from lagesh.plotting.dynamics import draw_bifurcation
 
 DEFAULTS = SettleRule()
@@ -70,7 +70,7 @@ WORKERS_SPEC = NumberSpec("processes", "worker processes that simulate points in
 
 def bifurcation_summary(result: Bifurcation) -> str:
     """What the sweep found, in a few sentences (rich text)."""
-    name, unit = result.sweep.name, SPECS[result.sweep.name].unit
+    name, unit = result.sweep.name, spec(result.sweep.name, result.model).unit
     counts = result.counts()
     n = len(result.points)
     parts = []
@@ -115,12 +115,13 @@ class BifurcationTab(AnalysisTab):
                            + " The swept parameter's own value is not used.")
         # Opens on a gear that shimmies between about 88 and 121 m/s, so the default sweep
         # shows limit cycles, not only decays.
-        self.point = OperatingPoint(self.form, self.session, point,
+        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value,
                                     defaults={"e": SHIMMY_POINT["e"]})
 
         sweep = self.group("Sweep")
         self.sweep = ChosenAxis(
             self.form, "sweep", "swept", DEFAULT_SWEEP[0], "of the sweep",
+            model=self.model_field.value,
             tooltip="The swept parameter (speed V by default): any parameter of the model. "
                     "No unit.",
             start=DEFAULT_SWEEP[1:],
@@ -153,9 +154,11 @@ class BifurcationTab(AnalysisTab):
         self.run_button.clicked.connect(self.run)
         run.addRow(self.run_button)
         self.finish_inputs()
-        self.model_field.currentIndexChanged.connect(
-            lambda _i: self.sweep.restrict_to(self.model_field.value()))
-        self.sweep.restrict_to(self.model_field.value())
+        self.model_changed(self.model_field.value())
+
+    def model_changed(self, model: str) -> None:
+        self.point.set_model(model)
+        self.sweep.set_model(model)
         self._mark_swept()
 
     @staticmethod
@@ -175,7 +178,7 @@ class BifurcationTab(AnalysisTab):
         """(model, params, sweep, rule, workers), checked; raises :class:`LageshInputError`."""
         model = self.model_field.value()
         sweep = self.sweep.axis(model)
-        local = self.form.values([n for n in self.point.names if n != sweep.name])
+        local = self.form.values([n for n in self.point.active_names(model) if n != sweep.name])
         params = self.session.parameters(model, exclude={sweep.name, *local}).replace(**local)
         v = self.form.values(["psi0", "t_max", "tolerance", "workers"])
         try:
@@ -206,7 +209,11 @@ class BifurcationTab(AnalysisTab):
         self.feedback.note(f"bifurcation done: {counts}")
         self.resultShown.emit(result)
 
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
+        checked = super().check_settings(doc, where, model)
+        self.sweep.check_settings(checked, self.settings_model(checked, model), where)
+        return checked
+
     def apply_settings(self, settings: Any) -> None:
         super().apply_settings(settings)
-        self.sweep.restrict_to(self.model_field.value())
         self._mark_swept()

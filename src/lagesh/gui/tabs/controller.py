@@ -33,7 +33,11 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.control.designs import ControlledResponse, controlled_response
+from lagesh.analysis.control.designs import (
+    ControlledResponse,
+    controlled_response,
+    uncontrollable_modes,
+)
 from lagesh.analysis.control.envelope import EnvelopeMap
 from lagesh.analysis.control.merit import (
     ControllerComparison,
@@ -43,7 +47,8 @@ from lagesh.analysis.control.merit import (
 )
 from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Actuator
-from lagesh.errors import LageshInputError
+from lagesh.analysis.stability.verdict import marginal_band
+from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_envelope_csv, iter_write_table
 from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
@@ -61,10 +66,11 @@ from lagesh.gui.tabs.controller_types import (
     design,
     design_gains_text,
     poles_text,
+    require_yaw,
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.worker import one_step
-from lagesh.models import MODEL_TITLES, GearParameters
+from lagesh.models import MODEL_TITLES, GearParameters, get_model, state_matrices
 from lagesh.plotting.control import (
     draw_actuator_moment,
     draw_comparison_moments,
@@ -191,16 +197,49 @@ class CompareRequest:
     run: RunSettings
 
 
-def compare_task(req: CompareRequest) -> Generator[float, None, ControllerComparison]:
-    """Worker task: every type designed (a refusal names its editor), then compared."""
+@dataclass(frozen=True)
+class CompareRun:
+    """A comparison, and the types left out of it (kind, why)."""
+
+    comparison: ControllerComparison
+    left_out: tuple[tuple[str, str], ...]
+
+
+def placement_refusal(model: str, params: GearParameters) -> str | None:
+    """Why pole placement cannot help on ``model`` at ``params`` (an unstable mode the
+    actuator moment cannot move), or None if it can. A stable mode it cannot move (dst7's
+    fore-aft bending) simply stays where it is."""
+    A, B = state_matrices(model, get_model(model).bind(params))
+    stuck = uncontrollable_modes(A, B)
+    stuck = stuck[stuck.real >= -marginal_band(np.linalg.eigvals(A))]
+    if not stuck.size:
+        return None
+    return ("the actuator moment cannot move the unstable mode(s) at " + poles_text(stuck)
+            + " 1/s, so no pole set can stabilise this plant")
+
+
+def compare_task(req: CompareRequest) -> Generator[float, None, CompareRun]:
+    """Worker task: every type designed (a refusal names its editor), then compared.
+
+    A type that cannot act on this plant whatever its inputs (pole placement with a mode
+    the actuator cannot move) is left out, with the reason, instead of stopping the rest.
+    """
     yield 0.0
+    left_out: list[tuple[str, str]] = []
+    controllers = []
     for i, s in enumerate(req.controllers):
-        design(req.model, req.params, s)
+        why = placement_refusal(req.model, req.params) if s.kind == "place" else None
+        if why is not None:
+            left_out.append((s.kind, why))
+        else:
+            design(req.model, req.params, s)
+            controllers.append(s)
         yield 0.1 * (i + 1) / len(req.controllers)
     r = req.run
-    return compare_controllers(req.model, req.params, req.controllers, psi0=r.psi0, t_end=r.t_end,
-                               nonlinear=r.nonlinear, moment_limit=r.moment_limit,
-                               rate_limit=r.rate_limit)
+    cmp = compare_controllers(req.model, req.params, tuple(controllers), psi0=r.psi0,
+                              t_end=r.t_end, nonlinear=r.nonlinear, moment_limit=r.moment_limit,
+                              rate_limit=r.rate_limit)
+    return CompareRun(cmp, tuple(left_out))
 
 
 def _compare_columns(cmp: ControllerComparison) -> Columns:
@@ -245,10 +284,19 @@ def merit_text(m: FiguresOfMerit) -> str:
     return text + f"; the response <span style='color:{colour}'><b>{verdict}</b></span>"
 
 
-class ControllerTab(AnalysisTab):
-    """Controller type and inputs, operating point, run and actuator; the views, Compare, Envelope."""
+CONTROLLER_MODEL_NOTE = "Designs for the model chosen here — the tab's name is the thesis's."
+CONTROLLER_MODEL_TOOLTIP = (
+    "The plant the controller is designed for: any model with an actuator input (its model "
+    "file's [model] input), bundled or opened with File ▸ Open Model…. The tab's name is the "
+    "thesis's, whose model it starts on. No unit.")
 
-    model: ClassVar[str]
+
+class ControllerTab(AnalysisTab):
+    """Model, controller type and inputs, operating point, run and actuator; the views,
+    Compare, Envelope."""
+
+    #: The model the tab starts on (the thesis's model of its name).
+    default_model: ClassVar[str]
     placeholder = "Press “Start”, “Roots”, “Moment”, “Compare” or “Envelope”."
     recompute_hint = "press the view's button (Start, Roots, Moment, Compare or Envelope)"
 
@@ -261,6 +309,15 @@ class ControllerTab(AnalysisTab):
         self.view: ControllerView | None = None
         self._cached: tuple[ControllerRequest, DesignRun] | None = None
 
+        plant = self.group("Model")
+        self.model_field = self.add_model_field(plant, offered=self.controllable_models,
+                                                default=self.default_model,
+                                                tooltip=CONTROLLER_MODEL_TOOLTIP)
+        self.model_note = QLabel(CONTROLLER_MODEL_NOTE)
+        self.model_note.setWordWrap(True)
+        self.model_note.setToolTip(CONTROLLER_MODEL_TOOLTIP)
+        plant.addRow(self.model_note)
+
         box = self.group("Controller")
         self.type_field = self.form.choice(
             "controller", [(c.key, c.label) for c in CONTROLLER_TYPES], default=CONTROLLER_TYPES[0].key,
@@ -272,7 +329,7 @@ class ControllerTab(AnalysisTab):
         self.editors: dict[str, ControllerEditor] = {}
         self.editor_stack = QStackedWidget()
         for c in CONTROLLER_TYPES:
-            editor = c.editor(self.form.subform(c.key), self.model)
+            editor = c.editor(self.form.subform(c.key), self.default_model)
             editor.bind(lambda: self.point.parameters(self.model), self.collect)
             self.editors[c.key] = editor
             self.editor_stack.addWidget(editor)
@@ -282,7 +339,8 @@ class ControllerTab(AnalysisTab):
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
         # Opens where the thesis's controller has work to do: a gear that shimmies.
-        self.point = OperatingPoint(self.form, self.session, point, defaults=SHIMMY_POINT)
+        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value,
+                                    defaults=SHIMMY_POINT)
 
         run = self.group("Initial state and run time")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
@@ -354,8 +412,29 @@ class ControllerTab(AnalysisTab):
         self.merit_table.verticalHeader().setVisible(False)
         self.merit_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
         self.merit_table.setToolTip("Figures of merit of the compared controllers")
+        # One line per controller, whatever the model's mode names: a long cell is elided
+        # and shown in full in its tooltip (the plot keeps its room at 1024 × 640).
+        self.merit_table.setWordWrap(False)
         self.merit_table.hide()
         self.below_plot.insertWidget(2, self.merit_table)
+        self.model_changed(self.model)
+
+    @property
+    def model(self) -> str:
+        """The model the tab designs for (its selector's)."""
+        return self.model_field.value()
+
+    def controllable_models(self) -> list[str]:
+        """The session's models with an actuator input."""
+        return [m for m in self.session.models() if get_model(m).input is not None]
+
+    def model_changed(self, model: str) -> None:
+        for editor in self.editors.values():
+            editor.set_model(model)
+        self.point.set_model(model)
+        self.envelope_inputs.set_model(model)
+        self._cached = None
+        self._show_editor()
 
     @staticmethod
     def _label(text: str, tooltip: str) -> QLabel:
@@ -381,7 +460,8 @@ class ControllerTab(AnalysisTab):
         self.editor_stack.updateGeometry()
 
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
-        """Take an operating point from elsewhere (a click on a stability map)."""
+        """Take an operating point from elsewhere (a click on a stability map of ``model``)."""
+        self.model_field.set_value(model)
         self.point.set_values(values, digits=6)  # a grid point: six significant digits
         self.form.changed.emit()
         where = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
@@ -404,6 +484,7 @@ class ControllerTab(AnalysisTab):
             raise
 
     def request(self) -> ControllerRequest:
+        require_yaw(self.model)
         controller = self._settings_of(self.type_field.value())
         params = self.point.parameters(self.model)
         return ControllerRequest(controller, self.model, params, self.run_settings())
@@ -459,6 +540,7 @@ class ControllerTab(AnalysisTab):
 
     # -- Compare ---------------------------------------------------------------------
     def compare_request(self) -> CompareRequest:
+        require_yaw(self.model)  # (which PID needs too)
         controllers = tuple(self._settings_of(c.key) for c in CONTROLLER_TYPES)
         return CompareRequest(self.model, self.point.parameters(self.model), controllers,
                               self.run_settings())
@@ -468,9 +550,11 @@ class ControllerTab(AnalysisTab):
         req = self.collect(self.compare_request)
         if req is None:
             return
-        self.start(compare_task, req, label="controller comparison", on_done=self.show_comparison)
+        self.start(compare_task, req, label="controller comparison",
+                   on_done=lambda run: self.show_comparison(run.comparison, run.left_out))
 
-    def show_comparison(self, cmp: ControllerComparison) -> None:
+    def show_comparison(self, cmp: ControllerComparison,
+                        left_out: tuple[tuple[str, str], ...] = ()) -> None:
         self.comparison = cmp
         header, columns = _compare_columns(cmp)
         self.plot.draw(lambda fig: _draw_comparison(fig, cmp),
@@ -483,7 +567,9 @@ class ControllerTab(AnalysisTab):
         t.setHorizontalHeaderLabels(heads)
         for i, row in enumerate(rows):
             for j, text in enumerate(row):
-                t.setItem(i, j, QTableWidgetItem(text))
+                item = QTableWidgetItem(text)
+                item.setToolTip(f"{heads[j]}: {text}")
+                t.setItem(i, j, item)
         t.show()
         t.resizeRowsToContents()
         height = t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
@@ -498,6 +584,7 @@ class ControllerTab(AnalysisTab):
                 f"{m.label} settles in {_seconds(m.settling_time)}, peak {m.peak_moment:.0f} Nm"
                 + ("" if m.converged else " (does NOT converge)") for m in cmp.merits)
             + f". Smallest peak moment among those that converge: <b>{best.label}</b>."
+            + "".join(f" <b>{CONTROLLER_BY_KEY[k].label} is left out:</b> {why}." for k, why in left_out)
         )
         self.feedback.note(f"{self.title}: comparison drawn")
         self.resultShown.emit(cmp)
@@ -546,6 +633,22 @@ class ControllerTab(AnalysisTab):
                 exc = FieldError(str(exc), fields)
         super().report(exc)
 
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
+        """As every tab's; the editors' and the envelope's inputs are checked for the model
+        the settings choose (the tab's default model if they name none)."""
+        if not isinstance(doc, Mapping):
+            raise ProjectFileError(f"{where} must be an object, got {type(doc).__name__}")
+        editors = {c.key for c in CONTROLLER_TYPES}
+        checked = self.form.check_settings(
+            {k: v for k, v in doc.items() if k not in editors | {"envelope"}}, where)
+        m = self.settings_model(checked, model)
+        for key in editors & set(doc):
+            checked[key] = self.editors[key].check_settings(doc[key], f"{where}.{key}", m)
+        if "envelope" in doc:
+            checked["envelope"] = self.envelope_inputs.check_settings(
+                doc["envelope"], f"{where}.envelope", m)
+        return checked
+
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
         super().apply_settings(settings)
         self._show_editor()
@@ -558,10 +661,10 @@ class ControllerTab(AnalysisTab):
 class OneDofControllerTab(ControllerTab):
     key = "controller_1dof"
     title = "1-DOF Controller"
-    model = "1dof"
+    default_model = "1dof"
 
 
 class TwoDofControllerTab(ControllerTab):
     key = "controller_2dof"
     title = "2-DOF Controller"
-    model = "2dof"
+    default_model = "2dof"

@@ -29,13 +29,20 @@ from lagesh.analysis.control.envelope import (
 )
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.analysis.stability.maps import check_map_request
-from lagesh.errors import LageshInputError
+from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import FieldError, Form, NumberField
-from lagesh.gui.tabs.axes import points_spec, range_spec
-from lagesh.gui.tabs.base import field_label
+from lagesh.gui.tabs.axes import grid_axis, points_spec, range_spec
+from lagesh.gui.tabs.base import field_label, set_field_label
 from lagesh.gui.tabs.controller_types import design
-from lagesh.gui.tabs.stable_region import DEFAULT_RANGES, METHOD_LABELS, PLANE_BY_KEY, PLANES, Plane
-from lagesh.models import MODEL_TITLES, SPECS, GearParameters
+from lagesh.gui.tabs.stable_region import (
+    DEFAULT_RANGES,
+    METHOD_LABELS,
+    PLANE_BY_KEY,
+    PLANES,
+    Plane,
+    planes_of,
+)
+from lagesh.models import MODEL_TITLES, GearParameters, get_model, spec
 
 #: Grid resolution of the envelope (the ranges are the Stable Region tab's). Coarser than
 #: its maps: 32 361 points draw in well under a second with a fixed gain and stay within
@@ -81,7 +88,8 @@ def envelope_summary(result: EnvelopeMap) -> str:
     if result.design is None:
         where = "re-designed at every grid point"
     else:
-        where = "designed at " + ", ".join(f"{k} = {v:g} {SPECS[k].unit}" for k, v in result.base.items())
+        where = "designed at " + ", ".join(f"{k} = {v:g} {spec(k, result.model).unit}".rstrip()
+                                           for k, v in result.base.items())
         if not result.base_in_grid:
             where += " (outside this map)"
     shares = result.region_percent()
@@ -97,16 +105,27 @@ class EnvelopeInputs:
     """Plane, ranges, gain (fixed or scheduled), method and the Envelope button.
 
     The fields live on ``form`` (the tab's "envelope" sub-form), so they are
-    validated and saved like every other input.
+    validated and saved like every other input. The tab tells it its model
+    (:meth:`set_model`): the planes on offer are those the model has.
     """
+
+    BUTTON_TIP = ("Map closed-loop stability over the plane set under “Envelope of the gain”, "
+                  "with the gain held fixed, overlaid on the open-loop stable region")
 
     def __init__(self, form: Form, layout: QFormLayout) -> None:
         self.form = form
+        self.model = ""
         self.plane_field = form.choice(
-            "plane", [(p.key, p.label) for p in PLANES], default=PLANES[0].key,
+            "plane", [(p.key, p.label) for p in PLANES], default=self.default_plane,
             tooltip="Map plane: speed V on the vertical axis against caster length e or tyre "
-                    "load Fz; the parameters not swept are this tab's. No unit.")
+                    "load Fz (the planes the model has); the parameters not swept are this "
+                    "tab's. No unit.")
         layout.addRow(self._label("Plane", self.plane_field.toolTip()), self.plane_field)
+        self.unavailable = QLabel()
+        self.unavailable.setWordWrap(True)
+        self.unavailable.setStyleSheet("color: #b71c1c;")
+        layout.addRow(self.unavailable)
+        self.unavailable.hide()
 
         grid_box = QWidget()
         grid = QGridLayout(grid_box)
@@ -145,14 +164,46 @@ class EnvelopeInputs:
         layout.addRow(self.points_label)
         #: Placed by the tab with its other action buttons (always in view).
         self.button = QPushButton("Envelope")
-        self.button.setToolTip(
-            "Map closed-loop stability over the plane set under “Envelope of the gain”, with the "
-            "gain held fixed, overlaid on the open-loop stable region")
+        self.button.setToolTip(self.BUTTON_TIP)
 
         self.plane_field.currentIndexChanged.connect(lambda _i: self.refresh())
         self.gain_field.currentIndexChanged.connect(lambda _i: self.refresh())
         form.changed.connect(self.refresh)
         self.refresh()
+
+    def default_plane(self) -> str:
+        presets = planes_of(self.model) if self.model else PLANES
+        return (presets or PLANES)[0].key
+
+    def set_model(self, model: str) -> None:
+        """Offer the planes ``model`` has (V–e, V–Fz); its bounds hold the ranges."""
+        self.model = model
+        presets = planes_of(model)
+        if presets:
+            self.plane_field.set_options([(p.key, p.label) for p in presets])
+        m = get_model(model)
+        for name, widgets in self.range_rows.items():
+            owner = m if m.uses(name) else None
+            set_field_label(widgets[0], name, model=owner)  # type: ignore[arg-type]
+            for w, end in zip(widgets[1:3], ("min", "max")):
+                assert isinstance(w, NumberField)
+                w.set_spec(range_spec(name, end, "of the envelope map", owner))
+        self.button.setEnabled(bool(presets))
+        self.unavailable.setText("" if presets else
+                                 f"The {model} model has neither e nor Fz with V: no plane "
+                                 "to map the envelope on.")
+        self.unavailable.setVisible(not presets)
+        self.button.setToolTip(self.BUTTON_TIP if presets else self.unavailable.text())
+        self.refresh()
+
+    def check_settings(self, doc: object, where: str, model: str) -> dict[str, object]:
+        checked = self.form.check_settings(doc, where)
+        plane = checked.get("plane")
+        keys = [p.key for p in planes_of(model)]
+        if plane is not None and plane not in keys:
+            raise ProjectFileError(f"{where}.plane: {plane!r}; allowed for the {model} model: "
+                                   + ", ".join(map(repr, keys)))
+        return checked
 
     @staticmethod
     def _label(text: str, tooltip: str) -> QLabel:
@@ -185,12 +236,9 @@ class EnvelopeInputs:
         self.points_label.setText(text)
 
     def axis(self, name: str) -> GridAxis:
-        keys = [f"{name}_min", f"{name}_max", f"{name}_n"]
-        v = self.form.values(keys)
-        try:
-            return GridAxis(name, v[keys[0]], v[keys[1]], v[keys[2]])
-        except LageshInputError as exc:
-            raise self._mark(str(exc), keys[:2]) from None
+        fields = [self.form[f"{name}_{k}"] for k in ("min", "max", "n")]
+        assert all(isinstance(f, NumberField) for f in fields)
+        return grid_axis(name, tuple(fields), self.model)  # type: ignore[arg-type]
 
     def _mark(self, message: str, keys: list[str]) -> FieldError:
         fields = [f for k in keys if isinstance(f := self.form[k], NumberField)]
@@ -200,6 +248,9 @@ class EnvelopeInputs:
 
     def request(self, model: str, params: GearParameters, settings: ControllerSettings) -> EnvelopeRequest:
         """The map the inputs ask for, checked (marks the fields and raises on a problem)."""
+        if not planes_of(model):
+            raise LageshInputError(self.unavailable.text() or f"the {model} model has no plane "
+                                   "of V and e or Fz to map the envelope on")
         p = self.plane
         x, y = self.axis(p.x), self.axis(p.y)
         n_keys = [f"{p.x}_n", f"{p.y}_n"]

@@ -1,4 +1,4 @@
-"""Parameters tab: the gear's parameter table, the starting values of every other tab."""
+"""Parameters tab: the chosen model's parameter table, the starting values of every other tab."""
 
 from __future__ import annotations
 
@@ -21,18 +21,23 @@ from PySide6.QtWidgets import (
 
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import NumberField, parameter_spec, parse_number, round_significant
-from lagesh.gui.tabs.base import MODEL_TOOLTIP, Tab, TabContext, model_options
-from lagesh.models import PARAMETER_SPECS, GearParameters, derived_K, model_parameters
+from lagesh.gui.tabs.base import MODEL_TOOLTIP, Tab, TabContext, model_options, unit_text
+from lagesh.models import derived_K, get_model
 
 COLUMNS = ("Parameter", "Description", "Unit", "Value")
 INTRO = (
     "The gear's parameters (SI units). They are the starting values of the other tabs: "
-    "a change here is copied into their fields. 2-DOF shows the lateral parameters too."
+    "a change here is copied into their fields. Choosing a model shows its parameters; "
+    "File ▸ Open Model… adds a model file."
 )
+#: What "K from Fz" needs: K = −0.15·a²·C_f_alpha·Fz.
+K_FROM_FZ = ("a", "C_f_alpha", "Fz", "K")
+#: The model selector's key in the form ("_" cannot start a parameter's name).
+MODEL_KEY = "_model"
 
 
 class ParametersTab(Tab):
-    """Table of parameter, description, unit and value, with a 1-DOF / 2-DOF selector."""
+    """Table of parameter, description, unit and value of the chosen model, and its selector."""
 
     key = "parameters"
     title = "Parameters"
@@ -42,13 +47,17 @@ class ParametersTab(Tab):
         intro = QLabel(INTRO)
         intro.setWordWrap(True)
 
-        self.model_field = self.form.choice("model", model_options(), default="1dof",
-                                            tooltip=MODEL_TOOLTIP + " Shows that model's parameters.")
+        self.model_field = self.form.choice(
+            MODEL_KEY, model_options(self.session.models()), default=lambda: self.session.model,
+            tooltip=MODEL_TOOLTIP + " Shows that model's parameters.")
         self.model_field.edited.connect(lambda: self.session.set_model(self.model_field.value()))
         self.session.modelChanged.connect(self._on_session_model)
+        self.session.modelsChanged.connect(
+            lambda: self.model_field.set_options(model_options(self.session.models())))
 
         self.defaults_button = QPushButton("Restore defaults")
-        self.defaults_button.setToolTip("Set every parameter back to its default value (DESIGN.md §1)")
+        self.defaults_button.setToolTip("Set every parameter of this model back to its default "
+                                        "value (the model's own; DESIGN.md §1 for the thesis's)")
         self.defaults_button.clicked.connect(self.restore_defaults)
         self.derive_k_button = QPushButton("K from Fz")
         self.derive_k_button.setToolTip(
@@ -68,24 +77,14 @@ class ParametersTab(Tab):
         top.addWidget(self.derive_k_button)
         top.addWidget(self.defaults_button)
 
-        self.table = QTableWidget(len(PARAMETER_SPECS), len(COLUMNS))
+        self.table = QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(COLUMNS)
         self.table.verticalHeader().setVisible(False)
         self.table.setSelectionMode(QAbstractItemView.SelectionMode.NoSelection)
         self.table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
         self.table.setFocusPolicy(Qt.FocusPolicy.NoFocus)
+        #: The value field of each parameter of the model shown.
         self.fields: dict[str, NumberField] = {}
-        self._rows: dict[str, int] = {}
-        for row, s in enumerate(PARAMETER_SPECS):
-            self._rows[s.name] = row
-            for col, text in enumerate((s.name, s.description, s.unit)):
-                item = QTableWidgetItem(text)
-                item.setToolTip(f"{s.name}: {s.description} ({s.unit})")
-                self.table.setItem(row, col, item)
-            field = self.form.number(s.name, parameter_spec(s.name), default=s.default)
-            field.edited.connect(lambda n=s.name: self._on_edited(n))
-            self.fields[s.name] = field
-            self.table.setCellWidget(row, 3, field)
         header = self.table.horizontalHeader()
         header.setSectionResizeMode(0, QHeaderView.ResizeMode.ResizeToContents)
         header.setSectionResizeMode(1, QHeaderView.ResizeMode.Stretch)
@@ -100,7 +99,41 @@ class ParametersTab(Tab):
         layout.addLayout(top)
         layout.addWidget(self.table, 1)
         layout.addWidget(self.message)
-        self._show_model_rows(self.session.model)
+        self._shown = ""
+        self._show_model(self.session.model)
+
+    # -- the table ----------------------------------------------------------------
+    def _show_model(self, model: str) -> None:
+        """One row per parameter of ``model``, its value from the session.
+
+        An invalid entry of a parameter the new model takes over (same name, unit and
+        default) stays as typed, as the session keeps its problem.
+        """
+        m = get_model(model)
+        typed = {name: f.text() for name, f in self.fields.items() if not f.is_valid()}
+        problems = self.session.problems()
+        for name in list(self.fields):
+            self.form.remove(name)
+        self.fields = {}
+        self.table.setRowCount(0)  # deletes the old value fields
+        self.table.setRowCount(len(m.parameters))
+        values = self.session.values()
+        for row, s in enumerate(m.parameters):
+            tip = f"{s.name}: {s.description}{unit_text(s.unit) or ' (no unit)'}"
+            for col, text in enumerate((s.name, s.description, s.unit)):
+                item = QTableWidgetItem(text)
+                item.setToolTip(tip)
+                self.table.setItem(row, col, item)
+            field = NumberField(parameter_spec(s.name, m), values[s.name])
+            self.form.add(s.name, field, s.default)
+            field.edited.connect(lambda n=s.name: self._on_edited(n))
+            if s.name in typed and s.name in problems:
+                field.set_text(typed[s.name])
+            self.fields[s.name] = field
+            self.table.setCellWidget(row, 3, field)
+        self.derive_k_button.setVisible(all(m.uses(n) for n in K_FROM_FZ))
+        self._shown = m.name
+        self._show_field_problems()
 
     # -- binding to the session -----------------------------------------------
     def _on_edited(self, name: str) -> None:
@@ -112,25 +145,26 @@ class ParametersTab(Tab):
             self.session.set_problem(name, error)
 
     def _on_session_value(self, name: str, value: float) -> None:
-        field = self.fields[name]
-        if parse_number(field.text()) != value or not field.is_valid():
+        field = self.fields.get(name)
+        if field is not None and (parse_number(field.text()) != value or not field.is_valid()):
             field.set_value(value)
 
     def _on_session_model(self, model: str) -> None:
         self.model_field.set_value(model)
-        self._show_model_rows(model)
-
-    def _show_model_rows(self, model: str) -> None:
-        used = {s.name for s in model_parameters(model)}
-        for name, row in self._rows.items():
-            self.table.setRowHidden(row, name not in used)
+        self._show_model(model)
 
     # -- actions --------------------------------------------------------------
     def restore_defaults(self) -> None:
-        self.session.reset(GearParameters(), self.session.model)
+        self.session.restore_defaults()
+        for name, field in self.fields.items():
+            field.set_value(self.session.value(name))
         self.form.changed.emit()
 
     def derive_k(self) -> None:
+        if not all(n in self.fields for n in K_FROM_FZ):
+            self.report(LageshInputError(f"the {self.session.model} model has no "
+                                         + ", ".join(K_FROM_FZ) + " to derive K from"))
+            return
         try:
             values = self.form.values(["a", "C_f_alpha", "Fz"])
         except LageshInputError as exc:
@@ -138,32 +172,27 @@ class ParametersTab(Tab):
             return
         # Ten significant digits: −270, not the −270.00000000000006 of the product's rounding.
         k = round_significant(float(derived_K(values["a"], values["C_f_alpha"], values["Fz"])), 10)
-        self.session.set_value("K", k)
+        try:
+            self.session.set_value("K", k)
+        except LageshInputError as exc:  # the model's own bounds on K
+            self.report(exc)
+            return
         self.fields["K"].set_value(k)
         self.form.changed.emit()
         self.feedback.note(f"K = {k:g} Nm²/rad from a, C_f_alpha and Fz")
 
     # -- project file ---------------------------------------------------------
-    # The values themselves travel as the project's "parameters"; the tab keeps the model.
+    # The model and its values travel as the project's "model" and "parameters".
     def settings(self) -> dict[str, Any]:
         self.form.values()  # refuse to save while a field is invalid
-        return {"model": self.session.model}
+        return {}
 
-    def check_settings(self, doc: object, where: str) -> dict[str, Any]:
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         if not isinstance(doc, Mapping):
             raise ProjectFileError(f"{where} must be an object, got {type(doc).__name__}")
-        out = {}
-        if "model" in doc:
-            try:
-                self.model_field.check_value(doc["model"])
-            except LageshInputError as exc:
-                raise ProjectFileError(f"{where}.model: {exc}") from None
-            out["model"] = doc["model"]
-        return out
+        return {}  # (a version 1 file's "model" is read by the core as the project's model)
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
-        self.session.set_model(settings.get("model", "1dof"))
-        self._on_session_model(self.session.model)
-        for name, field in self.fields.items():
-            field.set_value(self.session.value(name))
+        self.model_field.set_value(self.session.model)
+        self._show_model(self.session.model)
         self._set_message("")

@@ -30,7 +30,7 @@ from lagesh.errors import LageshInputError
 from lagesh.export import write_simulation_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, SPECS, GearParameters
+from lagesh.models import MODEL_TITLES, SPECS, GearParameters, get_model
 from lagesh.plotting.dynamics import draw_time_history
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
@@ -93,7 +93,8 @@ def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
     limit cycle — pure core calls, yielding progress between them."""
     yield 0.0
     ps = point_stability(model, params)
-    critical = critical_values(model, params, "V", v_lo, v_hi)
+    critical = (critical_values(model, params, "V", v_lo, v_hi) if get_model(model).uses("V")
+                else None)  # (a model without a speed has no critical speeds)
     yield 0.05
     sim = simulate(model, params, psi0=psi0, t_end=t_end, nonlinear=nonlinear)
     if not nonlinear:
@@ -133,7 +134,7 @@ class StabilityTab(AnalysisTab):
         self.model_field = self.add_model_field(setup)
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
-        self.point = OperatingPoint(self.form, self.session, point)
+        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value)
 
         run = self.group("Simulation")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
@@ -159,7 +160,13 @@ class StabilityTab(AnalysisTab):
         crit.addRow(self._label("V from (m/s)", self.v_lo_field.spec), self.v_lo_field)
         self.v_hi_field = self.form.number("critical_V_max", _speed_spec("max"), CRITICAL_SPEEDS[1])
         crit.addRow(self._label("V to (m/s)", self.v_hi_field.spec), self.v_hi_field)
+        self._critical_box = crit.parentWidget()
         self.finish_inputs()
+        self.model_changed(self.model_field.value())
+
+    def model_changed(self, model: str) -> None:
+        self.point.set_model(model)
+        self._critical_box.setVisible(get_model(model).uses("V"))
 
     @staticmethod
     def _label(text: str, spec: NumberSpec | None, tooltip: str = "") -> QLabel:
@@ -180,8 +187,11 @@ class StabilityTab(AnalysisTab):
         """The critical-speed search range; marks both fields if it is not a range."""
         v = self.form.values(["critical_V_min", "critical_V_max"])
         lo, hi = v["critical_V_min"], v["critical_V_max"]
+        model = self.model_field.value()
+        if not get_model(model).uses("V"):
+            return lo, hi  # not searched
         try:
-            check_sweep_range("V", lo, hi)
+            check_sweep_range("V", lo, hi, model)
         except LageshInputError as exc:
             for f in (self.v_lo_field, self.v_hi_field):
                 f.set_error(str(exc))

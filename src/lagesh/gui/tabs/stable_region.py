@@ -39,18 +39,26 @@ from lagesh.analysis.stability.critical import (
 )
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
 from lagesh.analysis.stability.verdict import PointStability, point_stability
-from lagesh.errors import LageshInputError
+from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
 from lagesh.gui.tabs.axes import (
     THESIS_RANGES,
     ChosenAxis,
     choice_label,
+    grid_axis,
     points_spec,
     range_spec,
 )
-from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext, field_label
-from lagesh.models import MODEL_TITLES, SPECS, GearParameters
+from lagesh.gui.tabs.base import (
+    AnalysisTab,
+    OperatingPoint,
+    TabContext,
+    field_label,
+    set_field_label,
+    unit_text,
+)
+from lagesh.models import MODEL_TITLES, GearParameters, ModelLike, get_model, spec
 from lagesh.plotting.maps import draw_boundaries, draw_stability_map
 
 
@@ -69,6 +77,12 @@ PLANES: tuple[Plane, ...] = (
     Plane("V-Fz", "V–Fz (tyre load × speed)", "Fz"),
 )
 PLANE_BY_KEY = {p.key: p for p in PLANES}
+
+
+def planes_of(model: ModelLike) -> tuple[Plane, ...]:
+    """The preset planes ``model`` has both parameters of."""
+    m = get_model(model)
+    return tuple(p for p in PLANES if m.uses(p.x) and m.uses(p.y))
 #: The plane choice that lets the user pick both axes.
 CUSTOM = "custom"
 CUSTOM_LABEL = "Custom (any two parameters)"
@@ -129,7 +143,8 @@ class CriticalLine:
     @property
     def title(self) -> str:
         what = "Critical speeds" if self.swept == "V" else f"Critical {self.swept}"
-        return f"{what} at {self.held} = {self.held_value:.6g} {SPECS[self.held].unit}"
+        unit = spec(self.held, self.result.model).unit
+        return f"{what} at {self.held} = {self.held_value:.6g}{' ' + unit if unit else ''}"
 
     @property
     def sentence(self) -> str:
@@ -146,11 +161,11 @@ def critical_lines(result: StabilityMap, values: dict[str, float]) -> list[Criti
     names = [result.x.name, result.y.name]
     first = "V" if "V" in names else result.y.name
     lines = []
+    model = get_model(result.model)
     for swept in (first, names[0] if first == names[1] else names[1]):
         axis = result.x if swept == result.x.name else result.y
         held = names[1] if swept == names[0] else names[0]
-        params = GearParameters.from_mapping({**result.fixed, held: values[held],
-                                              swept: axis.lo})
+        params = model.defaults(**{**result.fixed, held: values[held], swept: axis.lo})
         cv = critical_values(result.model, params, swept, axis.lo, axis.hi)
         lines.append(CriticalLine(swept, held, values[held], cv))
     return lines
@@ -213,25 +228,28 @@ class StableRegionTab(AnalysisTab):
         setup = self.group("Model and plane")
         self.model_field = self.add_model_field(setup)
         self.plane_field = self.form.choice(
-            "plane", [(p.key, p.label) for p in PLANES] + [(CUSTOM, CUSTOM_LABEL)], default="V-e",
+            "plane", self._plane_options(self.model_field.value()),
+            default=lambda: self.default_plane(self.model_field.value()),
             tooltip="Map plane: speed V on the vertical axis against caster length e or "
-                    "tyre load Fz on the horizontal axis, or any two parameters of the model "
-                    "(custom). No unit.")
+                    "tyre load Fz on the horizontal axis (where the model has them), or any "
+                    "two parameters of the model (custom). No unit.")
         plane_label = QLabel("Plane")
         plane_label.setToolTip(self.plane_field.toolTip())
         setup.addRow(plane_label, self.plane_field)
         self.plane_field.currentIndexChanged.connect(lambda _i: self._show_plane_rows())
-        # The custom plane's axes: any two parameters, each with its own range.
+        # The custom plane's axes: any two parameters of the model, each with its own range.
         self.custom: dict[str, ChosenAxis] = {}
-        for which, default in zip(("x", "y"), CUSTOM_DEFAULTS):
-            axis = ChosenAxis(self.form, which, which, default, "of the custom map plane")
+        for which, default, other in zip(("x", "y"), CUSTOM_DEFAULTS, ("y", "x")):
+            axis = ChosenAxis(self.form, which, which, default, "of the custom map plane",
+                              model=self.model_field.value,
+                              taken=lambda o=other: ([self.custom[o].name] if o in self.custom
+                                                     else [CUSTOM_DEFAULTS[1]]))
             label = QLabel(f"{which} axis")
             label.setToolTip(axis.choice.toolTip())
             setup.addRow(label, axis.choice)
             axis.picked.append(lambda _name: self._show_plane_rows())
             self.custom[which] = axis
         self._setup = setup
-        self.model_field.currentIndexChanged.connect(lambda _i: self._restrict_custom())
 
         box = QGroupBox("Ranges and resolution")
         box.setToolTip("Each swept parameter runs from min to max over the given number of "
@@ -247,6 +265,7 @@ class StableRegionTab(AnalysisTab):
             widgets.append(self.form.number(f"{name}_min", range_spec(name, "min"), lo))
             widgets.append(self.form.number(f"{name}_max", range_spec(name, "max"), hi))
             widgets.append(self.form.number(f"{name}_n", points_spec(name), n))
+            # (ranges of a preset plane: the thesis's; the model's own bounds apply)
             for col, w in enumerate(widgets):
                 grid.addWidget(w, row, col)
             self._range_rows[name] = widgets
@@ -311,9 +330,7 @@ class StableRegionTab(AnalysisTab):
         self._set_point_buttons(False)
 
         self.plot.canvas.mpl_connect("button_press_event", self._on_click)
-        self._restrict_custom()
-        self._show_plane_rows()
-        self._update_points_label()
+        self.model_changed(self.model_field.value())
 
     # -- inputs ---------------------------------------------------------------
     @property
@@ -334,22 +351,45 @@ class StableRegionTab(AnalysisTab):
         p = self.plane
         return p.x, p.y
 
+    @staticmethod
+    def _plane_options(model: str) -> list[tuple[str, str]]:
+        return [(p.key, p.label) for p in planes_of(model)] + [(CUSTOM, CUSTOM_LABEL)]
+
+    @staticmethod
+    def default_plane(model: str) -> str:
+        """V–e where the model has e and V, else the first preset it has, else custom."""
+        presets = planes_of(model)
+        return presets[0].key if presets else CUSTOM
+
+    def model_changed(self, model: str) -> None:
+        """Offer the planes and parameters ``model`` has; its bounds hold the ranges."""
+        self.plane_field.set_options(self._plane_options(model), fallback=CUSTOM)
+        for axis in self.custom.values():
+            axis.set_model(model)
+        m = get_model(model)
+        for name in ("e", "Fz", "V"):
+            owner = m if m.uses(name) else None
+            widgets = self._range_rows[name]
+            set_field_label(widgets[0], name, model=owner)  # type: ignore[arg-type]
+            for w, end in zip(widgets[1:3], ("min", "max")):
+                assert isinstance(w, NumberField)
+                w.set_spec(range_spec(name, end, model=owner))
+        self._show_plane_rows()
+
     def _show_plane_rows(self) -> None:
         shown = self._prefixes()
         for prefix, widgets in self._range_rows.items():
             for w in widgets:
                 w.setVisible(prefix in shown)
+        model = self.model_field.value()
         for which, axis in self.custom.items():
             self._setup.setRowVisible(axis.choice, self.is_custom)
             label = self._custom_labels[which]
-            label.setText(f"{which}: {choice_label(axis.name)}")
-            s = SPECS[axis.name]
-            label.setToolTip(f"{which} axis: {axis.name}, {s.description} ({s.unit})")
+            label.setText(f"{which}: {choice_label(axis.name, model)}")
+            s = spec(axis.name, model)
+            label.setToolTip(f"{which} axis: {axis.name}, {s.description}"
+                             f"{unit_text(s.unit) or ' (no unit)'}")
         self._update_points_label()
-
-    def _restrict_custom(self) -> None:
-        for axis in self.custom.values():
-            axis.restrict_to(self.model_field.value())
 
     def _update_points_label(self) -> None:
         px, py = self._prefixes()
@@ -360,18 +400,12 @@ class StableRegionTab(AnalysisTab):
             self.points_label.setText("")
 
     def axis(self, name: str, prefix: str | None = None) -> GridAxis:
-        """The grid axis of ``name`` from its fields (marks the fields on a problem)."""
+        """The grid axis of ``name`` from its fields, checked for the tab's model (marks the
+        fields on a problem)."""
         prefix = prefix or name
-        keys = [f"{prefix}_min", f"{prefix}_max", f"{prefix}_n"]
-        v = self.form.values(keys)
-        try:
-            return GridAxis(name, v[keys[0]], v[keys[1]], v[keys[2]])
-        except LageshInputError as exc:
-            fields = [self.form[k] for k in keys[:2]]
-            for f in fields:
-                assert isinstance(f, NumberField)
-                f.set_error(str(exc))
-            raise FieldError(str(exc), fields) from None
+        fields = [self.form[f"{prefix}_{k}"] for k in ("min", "max", "n")]
+        assert all(isinstance(f, NumberField) for f in fields)
+        return grid_axis(name, tuple(fields), self.model_field.value())  # type: ignore[arg-type]
 
     def request(self, method: str) -> MapRequest:
         """Everything a map needs, checked; raises :class:`LageshInputError`."""
@@ -467,11 +501,12 @@ class StableRegionTab(AnalysisTab):
         ix = int(np.argmin(np.abs(xs - x)))
         iy = int(np.argmin(np.abs(ys - y)))
         values = {r.x.name: float(xs[ix]), r.y.name: float(ys[iy])}
-        params = GearParameters.from_mapping({**r.fixed, **values})
+        params = get_model(r.model).defaults(**{**r.fixed, **values})
         ps = point_stability(r.model, params)
         self.picked = PickedPoint(r.model, values, bool(r.stable[iy, ix]), ps)
         self._mark(values[r.x.name], values[r.y.name])
-        where = ", ".join(f"{k} = {v:.6g} {SPECS[k].unit}" for k, v in values.items())
+        where = ", ".join(f"{k} = {v:.6g} {spec(k, r.model).unit}".rstrip()
+                          for k, v in values.items())
         verdict = "stable" if ps.stable else "unstable (shimmy)"
         freq = ps.describe_modes()
         text = (f"<b>{where}</b>: {verdict} — largest real part {ps.max_real:+.4g} 1/s, {freq}.")
@@ -497,14 +532,17 @@ class StableRegionTab(AnalysisTab):
         names = set(self.picked.values) if self.picked else set()
         foreign = sorted(names - set(OperatingPoint.NAMES))
         ok = enabled and not foreign
+        no_input = self.picked is not None and get_model(self.picked.model).input is None
         for button, where in ((self.to_stability_button, "the Stability tab"),
-                              (self.to_controller_button, "the controller tab of the map's model")):
-            button.setEnabled(ok)
+                              (self.to_controller_button, "a controller tab, on the map's model")):
             tip = f"Copy the clicked point into {where} and show it"
             if foreign:
                 tip += (f" — not for this point: that tab sets only "
                         f"{', '.join(OperatingPoint.NAMES)}; set {', '.join(foreign)} on the "
                         "Parameters tab instead")
+            elif button is self.to_controller_button and no_input:
+                tip += " — not for this model: it has no actuator input to design a controller for"
+            button.setEnabled(ok and not (button is self.to_controller_button and no_input))
             button.setToolTip(tip)
 
     def send_point(self, target: str) -> None:
@@ -512,7 +550,19 @@ class StableRegionTab(AnalysisTab):
             self.pointSent.emit(target, self.picked.model, dict(self.picked.values))
 
     # -- project file ---------------------------------------------------------
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
+        """As every tab's, and the plane and the custom axes must be the model's."""
+        checked = super().check_settings(doc, where, model)
+        m = self.settings_model(checked, model)
+        plane = checked.get("plane")
+        if plane is not None and plane not in dict(self._plane_options(m)):
+            raise ProjectFileError(
+                f"{where}.plane: {plane!r}; allowed for the {m} model: "
+                + ", ".join(repr(k) for k, _ in self._plane_options(m)))
+        for axis in self.custom.values():
+            axis.check_settings(checked, m, where)
+        return checked
+
     def apply_settings(self, settings: dict[str, Any]) -> None:
         super().apply_settings(settings)
-        self._restrict_custom()
         self._show_plane_rows()

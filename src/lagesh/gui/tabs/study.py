@@ -11,6 +11,7 @@ table — stable share of each map and its percent change from the row above
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from PySide6.QtCore import Qt
@@ -37,15 +38,17 @@ from lagesh.errors import LageshInputError
 from lagesh.export import iter_write_table
 from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
 from lagesh.gui.tabs.axes import (
-    PARAMETER_OPTIONS,
     ChosenAxis,
+    ParameterChoice,
     RangeGrid,
-    check_used_by,
-    restrict_to_model,
+    check_model_parameter,
+    check_parameter_setting,
+    parameter_options,
+    pick_parameter,
 )
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
 from lagesh.gui.tabs.stable_region import METHOD_LABELS
-from lagesh.models import MODEL_TITLES, SPECS
+from lagesh.models import MODEL_TITLES, ModelLike, spec
 from lagesh.plotting.maps import draw_study
 
 #: The thesis's table: stable share of the e–V plane as the yaw stiffness falls.
@@ -58,14 +61,17 @@ DEFAULT_VALUES: dict[str, tuple[float, ...]] = {
 }
 
 
-def default_values(name: str) -> tuple[float, ...]:
-    """A short list of values around ``name``'s default (or the thesis's, where known)."""
-    if name in DEFAULT_VALUES:
-        return DEFAULT_VALUES[name]
-    d = SPECS[name].default
-    if d == 0:
-        return (-1.0, 0.0, 1.0)
-    return tuple(float(f"{f * d:.6g}") for f in (0.5, 1.0, 1.5))
+def default_values(name: str, model: ModelLike | None = None) -> tuple[float, ...]:
+    """A short list of values around ``name``'s default in ``model`` (or the thesis's list,
+    where known and allowed)."""
+    s = spec(name, model)
+    known = DEFAULT_VALUES.get(name)
+    if known is not None and all(s.allows(v) for v in known):
+        return known
+    d = s.default
+    values = (-1.0, 0.0, 1.0) if d == 0 else tuple(float(f"{f * d:.6g}") for f in (0.5, 1.0, 1.5))
+    allowed = tuple(v for v in values if s.allows(v))
+    return allowed or (d,)
 
 
 def values_spec(which: str) -> NumberSpec:
@@ -78,22 +84,61 @@ def values_spec(which: str) -> NumberSpec:
 class ValuesChoice:
     """A parameter choice and its list of values (a study's rows or columns)."""
 
+    NONE_LABEL = "none — one column at the fixed values"
+
     def __init__(self, tab: AnalysisTab, key: str, which: str, default: str,
-                 values: tuple[float, ...], optional: bool = False) -> None:
-        options = PARAMETER_OPTIONS
-        if optional:
-            options = [(NO_COLUMNS, "none — one column at the fixed values"), *options]
+                 values: tuple[float, ...], optional: bool = False,
+                 taken: Callable[[], Iterable[str]] = lambda: ()) -> None:
         self.which = which
+        self.key = key
+        self.default = default
         self.optional = optional
-        self.choice: ChoiceField = tab.form.choice(
-            f"{key}_param", options, default=default,
+        self.taken = taken
+        self.model = tab.current_model
+        self._start = values
+        model = self.model()
+        self.choice: ChoiceField = ParameterChoice(
+            self._options(model), self.fallback(model),
             tooltip=f"The {which} parameter: one map for each of its values"
                     + (" (none: a single column)" if optional else "") + ". No unit.")
-        self.values: NumberListField = NumberListField(values_spec(which), values)
-        tab.form.add(f"{key}_values", self.values, values)
+        tab.form.add(f"{key}_param", self.choice, lambda: self.fallback(self.model()))
+        self.values: NumberListField = NumberListField(values_spec(which), self.start_values())
+        tab.form.add(f"{key}_values", self.values, self.start_values)
         self.choice.edited.connect(self._on_pick)
         self.choice.currentIndexChanged.connect(lambda _i: self._sync())
         self._sync()
+
+    def _options(self, model: str) -> list[tuple[str, str]]:
+        return parameter_options(model, self.NONE_LABEL if self.optional else None)
+
+    def fallback(self, model: str) -> str:
+        """The choice on ``model`` when there is no other: the default (none for the
+        columns), else one the tab's other choices do not hold."""
+        if self.optional and self.default == NO_COLUMNS:
+            return NO_COLUMNS
+        return pick_parameter(model, (self.default,), self.taken())
+
+    def start_values(self) -> tuple[float, ...]:
+        """The values the chosen parameter starts with."""
+        name = self.name if self.choice_ready else self.default
+        if name == self.default or not name:
+            return self._start
+        return default_values(name, self.model())
+
+    @property
+    def choice_ready(self) -> bool:
+        return hasattr(self, "choice") and self.choice.count() > 0
+
+    def set_model(self, model: str) -> None:
+        """List ``model``'s parameters; the choice stays if it has it, else falls back
+        (with that parameter's own values)."""
+        before = self.name
+        self.choice.set_options(self._options(model), fallback=self.fallback(model))
+        if self.name != before:
+            self._on_pick()
+
+    def check_settings(self, checked: Mapping[str, Any], model: str, where: str) -> None:
+        check_parameter_setting(checked, f"{self.key}_param", model, where)
 
     @property
     def name(self) -> str:
@@ -101,7 +146,7 @@ class ValuesChoice:
 
     def _on_pick(self) -> None:
         if self.name:
-            self.values.set_value(default_values(self.name))
+            self.values.set_value(default_values(self.name, self.model()))
 
     def _sync(self) -> None:
         self.values.setEnabled(bool(self.name))
@@ -110,10 +155,12 @@ class ValuesChoice:
         """The checked :class:`StudyAxis` (None for "no columns")."""
         if not self.name:
             return None
-        name = check_used_by(self.choice, model)
+        name = check_model_parameter(self.choice, model)
         values = self.values.value()
         try:
-            return StudyAxis(name, tuple(values))
+            axis = StudyAxis(name, tuple(values))
+            axis.check(model)  # values the model's parameter may take
+            return axis
         except LageshInputError as exc:
             self.values.set_error(str(exc))
             raise FieldError(str(exc), [self.values]) from None
@@ -152,8 +199,11 @@ class StudyTab(AnalysisTab):
         plane = self.group("Plane of every map",
                            "Each small map covers this x–y plane; every parameter not on an axis, "
                            "a row or a column comes from the Parameters tab.")
-        self.x_axis = ChosenAxis(self.form, "x", "x", "e", "of every map")
-        self.y_axis = ChosenAxis(self.form, "y", "y", "V", "of every map")
+        model = self.model_field.value
+        self.x_axis = ChosenAxis(self.form, "x", "x", "e", "of every map", model=model,
+                                 taken=lambda: ["V"])
+        self.y_axis = ChosenAxis(self.form, "y", "y", "V", "of every map", model=model,
+                                 taken=lambda: [self.x_axis.name])
         for axis in (self.x_axis, self.y_axis):
             label = QLabel(f"{axis.which} axis")
             label.setToolTip(axis.choice.toolTip())
@@ -165,7 +215,8 @@ class StudyTab(AnalysisTab):
 
         table = self.group("Rows and columns",
                            "One map per row value (and column value); values separated by commas.")
-        self.rows = ValuesChoice(self, "rows", "rows", DEFAULT_ROWS[0], DEFAULT_ROWS[1])
+        self.rows = ValuesChoice(self, "rows", "rows", DEFAULT_ROWS[0], DEFAULT_ROWS[1],
+                                 taken=lambda: [self.x_axis.name, self.y_axis.name])
         self.cols = ValuesChoice(self, "cols", "columns", NO_COLUMNS, DEFAULT_VALUES["Fz"],
                                  optional=True)
         for vc in (self.rows, self.cols):
@@ -175,7 +226,6 @@ class StudyTab(AnalysisTab):
             values_label = QLabel("  values")
             values_label.setToolTip(vc.values.toolTip())
             table.addRow(values_label, vc.values)
-        self.model_field.currentIndexChanged.connect(lambda _i: self._restrict())
 
         run = self.pinned_group("Run")
         self.run_button = QPushButton("Run study")
@@ -201,14 +251,22 @@ class StudyTab(AnalysisTab):
         splitter.setChildrenCollapsible(False)
         self.below_plot.insertWidget(0, splitter, 1)
         self.splitter = splitter
-        self._restrict()
+        self.model_changed(self.model_field.value())
 
-    def _restrict(self) -> None:
-        model = self.model_field.value()
+    def model_changed(self, model: str) -> None:
         for axis in (self.x_axis, self.y_axis):
-            axis.restrict_to(model)
+            axis.set_model(model)
         for vc in (self.rows, self.cols):
-            restrict_to_model(vc.choice, model)
+            vc.set_model(model)
+
+    def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
+        checked = super().check_settings(doc, where, model)
+        m = self.settings_model(checked, model)
+        for axis in (self.x_axis, self.y_axis):
+            axis.check_settings(checked, m, where)
+        for vc in (self.rows, self.cols):
+            vc.check_settings(checked, m, where)
+        return checked
 
     # -- computing --------------------------------------------------------------
     def request(self) -> tuple[Any, ...]:
