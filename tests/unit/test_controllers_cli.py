@@ -137,7 +137,7 @@ def test_png(cmd, tmp_path, capsys):
         (["place", "--poles=-1,-2"], "exactly 3 poles"),
         (["place", "--poles=-50+300j,-40,-400"], "conjugate"),
         (["place", "--poles=-50+300k,-50-300j,-400"], "a+bj"),
-        (["place", "--poles=-50+300j,-50-300j,-400", "--set", "e=0.4"], "not controllable"),
+        (["place", "--poles=-50+300j,-50-300j,-300", "--set", "e=0.4"], "keep them among"),
         (["lqr", "--q", "1,2"], "Q needs 3"),
         (["lqr", "--r", "0"], "R = 0"),
         (["lqr", "--r", "-1"], "R = -1"),

@@ -12,7 +12,7 @@ from lagesh.analysis.control.designs import (
     uncontrollable_modes,
 )
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)
 
@@ -98,21 +98,44 @@ def test_impossible_pole_sets(poles, message):
         design_place("1dof", UNSTABLE, poles)
 
 
-def test_uncontrollable_plant_is_refused():
+def test_a_mode_the_input_cannot_move_must_be_kept_and_the_others_are_placed():
     # e − a = σ: the tyre's zero cancels its pole, the y1 mode cannot be moved
     p = GearParameters(e=0.4, a=0.1, sigma=0.3, V=120.0)
     A, B = state_matrices("1dof", p)
     modes = uncontrollable_modes(A, B)
     np.testing.assert_allclose(modes, [-120.0 / 0.3], rtol=1e-9)
-    with pytest.raises(LageshInputError, match="not controllable"):
+    with pytest.raises(LageshInputError, match="keep them among the poles unchanged"):
         design_place("1dof", p, (-50 + 300j, -50 - 300j, -300))
+    d = design_place("1dof", p, (-50 + 300j, -50 - 300j, -400))
+    np.testing.assert_allclose(sorted(d.closed_loop_poles, key=lambda z: (z.real, z.imag)),
+                               sorted([-400, -50 - 300j, -50 + 300j],
+                                      key=lambda z: (z.real, z.imag)), rtol=1e-6)
 
 
 def test_synthetic_uncontrollable_system():
-    A = np.diag([1.0, -2.0])
-    B = np.array([[0.0], [1.0]])
-    with pytest.raises(LageshInputError, match="not controllable"):
-        place_gain(A, B, (-1.0, -3.0))
+    A = np.array([[1.0, 0.0, 0.0], [1.0, -2.0, 0.0], [0.0, 1.0, 0.5]])
+    B = np.array([[0.0], [1.0], [0.0]])  # the first state is out of the input's reach
+    with pytest.raises(LageshInputError, match="cannot move the mode"):
+        place_gain(A, B, (-1.0, -3.0, -4.0))
+    K, _ = place_gain(A, B, (1.0, -3.0, -4.0))  # kept where it is, the others placed
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(A - B @ K[None, :]).real),
+                               [-4.0, -3.0, 1.0], atol=1e-8)
+
+
+def test_dst7_keeps_its_fore_aft_mode_and_places_the_rest():
+    m = get_model("dst7")
+    p = m.defaults().replace(V=30.0)
+    A, B = state_matrices("dst7", p)
+    stuck = uncontrollable_modes(A, B)
+    assert stuck.size == 2  # the fore-aft bending pair
+    d = design_place("dst7", p)  # the default set: weak modes damped to 0.15
+    cl = np.asarray(d.closed_loop_poles)
+    for z in stuck:
+        assert np.min(np.abs(cl - z)) < 1e-6 * abs(z)
+    moved = cl[np.abs(cl.imag) > 1e-9]
+    damped = [-z.real / abs(z) for z in moved if np.min(np.abs(z - stuck)) > 1e-3]
+    assert min(damped) == pytest.approx(0.15, rel=1e-6)
+    assert all(z.real < 0 for z in cl)
 
 
 def test_parse_poles():

@@ -281,3 +281,24 @@ def test_no_file_is_executed_even_by_opening_it_twice(tmp_path):
     with pytest.raises(ModelFileError, match="already the name of"):
         load_model_file(other)
     assert os.path.exists(path)
+
+
+def test_a_file_asked_for_by_path_is_never_served_stale(tmp_path):
+    from lagesh.project import Project, load_project, save_project
+
+    path = write_model(tmp_path, "edited")
+    first = get_model(path)
+    project = tmp_path / "p.lagesh.json"
+    save_project(project, Project(model=first.name))
+    text = path.read_text().replace("default = 4", "default = 9")
+    path.write_text(text + "\n# edited\n")  # a different size: seen whatever the clock
+    again = get_model(path)
+    assert again is not first and again.spec("k").default == 9.0
+    assert any("has changed since this project was saved" in n
+               for n in load_project(project).notes)
+    path.unlink()
+    with pytest.raises(ModelFileError, match="no such file"):
+        get_model(path)
+    with pytest.raises(Exception, match="model file cannot be opened"):
+        load_project(project)
+    assert get_model("edited").spec("k").default == 9.0  # by name: the last version read

@@ -50,13 +50,13 @@ def simulate_command(args: argparse.Namespace) -> int:
             "t_end": float(sim.t[-1]), "n_samples": int(sim.t.size), "diverged": sim.diverged,
             "linear_stable": ps.stable, "max_real": ps.max_real,
             "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
-            "max_abs_psi": float(abs(sim.state("psi")).max()),
+            "max_abs_psi": float(abs(sim.yaw).max()),
             "final_state": dict(zip(sim.state_names, map(float, sim.states[-1]))),
         })
     else:
         print(f"{sim.model} {'nonlinear' if sim.nonlinear else 'linear'} run to "
               f"t = {sim.t[-1]:g} s ({sim.t.size} samples): {verdict}; "
-              f"max |psi| = {abs(sim.state('psi')).max():.4g} rad"
+              f"max |psi| = {abs(sim.yaw).max():.4g} rad"
               + (" (diverged)" if sim.diverged else ""))
     return 0
 

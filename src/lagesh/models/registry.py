@@ -3,13 +3,15 @@
 ``get_model("dst7")`` or ``get_model("path/to/gear.toml")`` returns the
 :class:`~lagesh.models.model.GearModel`; a model once loaded is known by its
 name (``[model] name``) for the rest of the process, so results, captions
-and worker processes refer to it by that name. A user file is compiled when
-it is opened, so that a bad expression is refused at once, with the file
-and the key; a bundled model is compiled on first use.
+and worker processes refer to it by that name. Asked for by its path again,
+a file edited since is re-read, and one removed is refused. A user file is
+compiled when it is opened, so that a bad expression is refused at once,
+with the file and the key; a bundled model is compiled on first use.
 """
 
 from __future__ import annotations
 
+import os
 import threading
 from importlib import resources
 from pathlib import Path
@@ -25,7 +27,13 @@ CLOSED_FORMS = {"1dof": "1dof", "2dof": "2dof"}
 
 _models: dict[str, GearModel] = {}
 _paths: dict[str, str] = {}  # resolved path of a user file → its model's name
+_stamps: dict[str, tuple[int, int]] = {}  # resolved path → (mtime ns, size) when read
 _lock = threading.RLock()
+
+
+def _stamp(path: str) -> tuple[int, int]:
+    st = os.stat(path)
+    return st.st_mtime_ns, st.st_size
 
 
 def _bundled(name: str) -> GearModel:
@@ -47,6 +55,19 @@ def get_model(model: str | Path | GearModel) -> GearModel:
     key = str(model)
     with _lock:
         found = _models.get(key)
+        if found is not None and key != found.name:
+            # Asked for by its path: a file edited or removed since is not served stale.
+            resolved = str(Path(key).resolve())
+            try:
+                stamp = _stamp(resolved)
+            except FileNotFoundError:
+                raise ModelFileError(f"{key}: no such file (the model file was moved or "
+                                     "deleted)") from None
+            except OSError as exc:
+                raise ModelFileError(f"{key}: the model file can no longer be read "
+                                     f"({exc.strerror or exc})") from None
+            if _stamps.get(resolved) != stamp:
+                return load_model_file(key)
         if found is not None:
             return found
         if key in BUNDLED:
@@ -81,6 +102,10 @@ def load_model_file(path: str | Path) -> GearModel:
         _ = model.compiled  # compile now: a bad expression is refused here, naming its key
         _models[source.name] = model
         _paths[resolved] = source.name
+        try:
+            _stamps[resolved] = _stamp(resolved)
+        except OSError:  # pragma: no cover — removed between reading and here
+            _stamps.pop(resolved, None)
         _models[str(p)] = model
         _models[resolved] = model
         return model

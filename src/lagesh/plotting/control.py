@@ -43,10 +43,10 @@ def controller_name(design: ControllerDesign) -> str:
 def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     """ψ(t) without and with the controller on one axis."""
     ol, cl = resp.open_loop, resp.closed_loop
-    ax.plot(ol.t, ol.state("psi"), color=OPEN_COLOR, lw=0.9, label="without controller")
-    ax.plot(cl.t, cl.state("psi"), color=CLOSED_COLOR, lw=1.4, label="with controller")
+    ax.plot(ol.t, ol.yaw, color=OPEN_COLOR, lw=0.9, label="without controller")
+    ax.plot(cl.t, cl.yaw, color=CLOSED_COLOR, lw=1.4, label="with controller")
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel(STATE_LABELS["psi"])
+    ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right")
     set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
@@ -202,13 +202,13 @@ def draw_controller_figure(fig: Figure, resp: ControlledResponse,
 def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> None:
     """ψ(t) without a controller and with each compared controller."""
     ol = comparison.open_loop
-    ax.plot(ol.t, ol.state("psi"), color=OPEN_COLOR, lw=0.7, alpha=0.7, label="without controller")
+    ax.plot(ol.t, ol.yaw, color=OPEN_COLOR, lw=0.7, alpha=0.7, label="without controller")
     for resp in comparison.responses:
         cl = resp.closed_loop
-        ax.plot(cl.t, cl.state("psi"), lw=1.2, color=KIND_COLORS.get(resp.design.kind),
+        ax.plot(cl.t, cl.yaw, lw=1.2, color=KIND_COLORS.get(resp.design.kind),
                 ls=KIND_STYLES.get(resp.design.kind, "-"), label=resp.design.label)
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel(STATE_LABELS["psi"])
+    ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     set_title(ax, f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)

@@ -360,34 +360,76 @@ def place_gain(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> tuple[NDArray[np
 
     ``ct.place`` (Tits–Yang) normally; Ackermann's formula (``ct.acker``)
     when a pole is repeated, which Tits–Yang cannot do on a single input.
-    The achieved poles are checked against the request.
+    A mode the input cannot move (e.g. dst7's fore-aft bending) stays where
+    it is: it must be among ``poles`` unchanged (to :data:`KEPT_MODE_RTOL`),
+    and the others are placed on the controllable part of the plant. The
+    achieved poles are checked against the request.
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     p = check_poles(A.shape[0], poles)
     bad = uncontrollable_modes(A, B)
+    to_place, kept = p, np.zeros(0, dtype=complex)
     if bad.size:
-        raise LageshInputError(
-            "the plant is not controllable at this point: the actuator moment cannot move "
-            f"the mode(s) at {', '.join(_fmt(v) for v in bad)} 1/s, so these poles cannot be placed"
-        )
-    repeated = bool(np.any(_multiplicities(p) > 1))
+        to_place, kept = _without_kept_modes(p, bad)
+    repeated = bool(np.any(_multiplicities(to_place) > 1))
     method = "ackermann" if repeated else "tits-yang"
     ct = _control()
+    Vc = _controllable_basis(A, bad) if bad.size else np.eye(A.shape[0])
+    A1, B1 = Vc.T @ A @ Vc, Vc.T @ B
     try:
-        K = ct.acker(A, B, p) if repeated else ct.place(A, B, p)
+        K1 = ct.acker(A1, B1, to_place) if repeated else ct.place(A1, B1, to_place)
     except (ValueError, np.linalg.LinAlgError, ct.ControlArgument) as exc:
         raise LageshInputError(f"pole placement failed: {exc}") from None
-    gain = np.asarray(K, dtype=float).reshape(-1)
+    gain = (np.asarray(K1, dtype=float).reshape(1, -1) @ Vc.T).reshape(-1)
     achieved = sort_poles(np.linalg.eigvals(A - B @ gain[None, :]))
     rtol = PLACE_RTOL_REPEATED if repeated else PLACE_RTOL
-    if not np.all(np.isfinite(gain)) or pole_distance(achieved, p) > rtol * max(1.0, float(np.max(np.abs(p)))):
+    wanted = sort_poles(np.concatenate([to_place, kept]))
+    if not np.all(np.isfinite(gain)) or \
+            pole_distance(achieved, wanted) > rtol * max(1.0, float(np.max(np.abs(wanted)))):
         raise LageshInputError(
             "the requested poles cannot be placed accurately at this point (the problem is "
             f"ill-conditioned: asked {', '.join(_fmt(v) for v in p)}, "
             f"got {', '.join(_fmt(v) for v in achieved)})"
         )
     return gain, method
+
+
+#: A mode the input cannot move counts as kept when a requested pole is this close to it
+#: (relative to its modulus; pole sets are typed with a few digits).
+KEPT_MODE_RTOL = 1e-4
+
+
+def _without_kept_modes(p: NDArray[np.complex128], bad: NDArray[np.complex128],
+                        ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """(the poles to place, the uncontrollable modes) once each such mode is found in ``p``."""
+    rest = list(p)
+    for lam in bad:
+        k = min(range(len(rest)), key=lambda i: abs(rest[i] - lam), default=None)
+        if k is None or abs(rest[k] - lam) > KEPT_MODE_RTOL * max(1.0, abs(lam)):
+            raise LageshInputError(
+                "the actuator moment cannot move the mode(s) at "
+                f"{', '.join(_fmt(v) for v in bad)} 1/s: keep them among the poles unchanged "
+                "(the others can be placed)")
+        del rest[k]
+    return sort_poles(np.array(rest, dtype=complex)), bad
+
+
+def _controllable_basis(A: NDArray[np.float64], bad: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """An orthonormal basis (n, n − m) of the controllable subspace: the states no left
+    eigenvector of an uncontrollable mode sees (that subspace is A-invariant and holds B)."""
+    n = A.shape[0]
+    cols = []
+    for lam in bad:
+        if lam.imag < 0:
+            continue  # its conjugate gives the same real pair
+        _u, _s, Vh = np.linalg.svd((A - lam * np.eye(n)).conj().T)
+        w = Vh[-1].conj()  # (A − λI)ᴴ w ≈ 0: wᴴ A = λ wᴴ
+        cols += [w.real, w.imag] if abs(lam.imag) > 0 else [w.real]
+    W = np.array(cols).T
+    U, sv, _ = np.linalg.svd(W, full_matrices=True)
+    rank = int(np.sum(sv > 1e-8 * sv[0]))
+    return U[:, rank:]
 
 
 def default_poles(model: str, params: GearParameters,
@@ -397,14 +439,19 @@ def default_poles(model: str, params: GearParameters,
     Each open-loop oscillatory pair with damping ratio below ``damping`` is
     moved to exactly ``damping`` at its own natural frequency |p|; real poles
     in the right half-plane are mirrored into the left; everything else
-    stays. Moving poles as little as this keeps the actuator moment modest.
+    stays, and so does a mode the actuator moment cannot move. Moving poles
+    as little as this keeps the actuator moment modest.
     """
     if not 0 < damping < 1:
         raise LageshInputError(f"damping ratio {damping:g}; allowed: 0 < ζ < 1")
-    A, _ = _point(model, params)
+    A, B = _point(model, params)
+    stuck = uncontrollable_modes(A, B)
     out: list[complex] = []
     for p in sort_poles(np.linalg.eigvals(A)):
         wn = abs(p)
+        if stuck.size and np.min(np.abs(stuck - p)) <= KEPT_MODE_RTOL * max(1.0, wn):
+            out.append(p)  # the actuator cannot move it: it stays
+            continue
         if abs(p.imag) > 1e-9 * max(1.0, wn):
             if -p.real / wn < damping:
                 p = complex(-damping * wn, np.sign(p.imag) * wn * np.sqrt(1 - damping**2))

@@ -56,7 +56,7 @@ CONVERGENCE_FLOOR = 0.001  #: of ψ_ref: below it the envelope counts as at rest
 
 def reference_amplitude(sim: Simulation) -> float:
     """ψ_ref: |ψ(0)|, or the largest |ψ| if the run starts at ψ = 0 (rad)."""
-    psi = np.abs(sim.state("psi"))
+    psi = np.abs(sim.yaw)
     ref = float(psi[0]) if psi[0] > 0 else float(psi.max())
     return ref
 
@@ -78,7 +78,7 @@ def converges(sim: Simulation, psi_ref: float | None = None) -> bool:
     """Whether the run settles (module docstring's definition)."""
     if sim.diverged:
         return False
-    psi = np.abs(sim.state("psi"))
+    psi = np.abs(sim.yaw)
     ref = reference_amplitude(sim) if psi_ref is None else psi_ref
     if not np.all(np.isfinite(psi)):
         return False
@@ -140,7 +140,7 @@ def figures_of_merit(resp: ControlledResponse) -> FiguresOfMerit:
         kind=resp.design.kind,
         label=resp.design.label,
         closed_loop_stable=resp.design.closed_loop_stable,
-        settling_time=settling_time(cl.t, cl.state("psi"), ref) if not cl.diverged else float("nan"),
+        settling_time=settling_time(cl.t, cl.yaw, ref) if not cl.diverged else float("nan"),
         damping_ratio=yaw.damping_ratio if yaw else nan,
         shimmy_frequency=yaw.frequency_hz if yaw else nan,
         least_damped_mode=weakest.name if weakest else "",

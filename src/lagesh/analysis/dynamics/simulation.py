@@ -149,6 +149,16 @@ class Simulation:
     controller_state_names: tuple[str, ...] = ()
     actuator: Actuator | None = None  #: the actuator limits of the run (controlled runs)
 
+    @property
+    def yaw_name(self) -> str:
+        """The state that is the yaw angle ψ (the one called psi, else the first)."""
+        return "psi" if "psi" in self.state_names else self.state_names[0]
+
+    @property
+    def yaw(self) -> NDArray[np.float64]:
+        """The yaw angle ψ over time (see :attr:`yaw_name`)."""
+        return self.state(self.yaw_name)
+
     def state(self, name: str) -> NDArray[np.float64]:
         """One plant or controller state's history by name."""
         if name in self.state_names:
