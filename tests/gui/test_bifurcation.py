@@ -157,3 +157,67 @@ def test_positive_only_sweep_range_is_refused_at_run(qtbot, bif, ui):
     assert not bif.runner.busy
     assert "V range starts at 0; allowed: a finite number > 0 (m/s)" in bif.message.text()
     assert bif.form["sweep_min"].property("invalid") is True
+
+
+# --- continued branches ----------------------------------------------------------------
+
+
+def test_continuation_draws_the_branches_and_a_click_shows_a_cycle(qtbot, bif, ui, tmp_path):
+    from lagesh.analysis.dynamics.continuation import continuation
+
+    small_sweep(ui, bif)
+    result = ui.press(bif, bif.continue_button)
+    expected = continuation("1dof", POINT, "V", 60.0, 180.0)
+    assert [h.value for h in result.hopf] == pytest.approx([h.value for h in expected.hopf])
+    assert [h.criticality for h in result.hopf] == ["supercritical", "supercritical"]
+    (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]
+    labels = [ln.get_label() for ln in ax.lines]
+    assert "stable cycles (continuation)" in labels and "Hopf, supercritical" in labels
+    assert "supercritical" in bif.summary.text() and "not bistable" in bif.summary.text()
+    # A click on a continued cycle opens it over one period, with its multipliers.
+    branch = next(b for b in result.branches if b.repeats is None)
+    c = branch.points[len(branch.points) // 2]
+    ui.click_data_point(bif, c.value, c.amplitude)
+    dialog = bif.cycle_dialog
+    assert dialog is not None and dialog.isVisible() and dialog.orbit.cycle is c
+    assert f"{c.value:.6g}" in dialog.windowTitle() and "Stable" in dialog.windowTitle()
+    a1, a2 = [a for a in dialog.plot.figure.axes if a.get_xlabel()]
+    assert a1.get_xlabel() == "time over one period (ms)" and a2.get_xlabel().startswith("Re μ")
+    ui.export(dialog.plot, tmp_path / "cycle.csv")
+    header = (tmp_path / "cycle.csv").read_text().splitlines()[0]
+    assert header == "t,psi,dpsi,y1"
+    # A click far from every cycle opens nothing new.
+    assert bif.pick_cycle(0.0, 0.0) is None
+
+
+def test_sweep_and_continuation_of_the_same_gear_are_drawn_together(qtbot, bif, ui, tmp_path):
+    small_sweep(ui, bif)
+    ui.press(bif, bif.run_button)
+    ui.press(bif, bif.continue_button)
+    (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]
+    labels = [ln.get_label() for ln in ax.lines]
+    assert any(lab.startswith("limit cycle") for lab in labels)  # the simulation sweep …
+    assert "stable cycles (continuation)" in labels  # … and the continuation over it
+    assert "Continuation:" in bif.summary.text() and "limit cycles at" in bif.summary.text()
+    ui.export(bif.plot, tmp_path / "c.csv")
+    assert (tmp_path / "c.csv").read_text().startswith("from_hopf,kind,V,")
+    # Another gear: the continuation no longer matches, and is dropped from the picture.
+    ui.type_into(bif.form["e"], "0.14")
+    ui.press(bif, bif.run_button)
+    (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]
+    assert "stable cycles (continuation)" not in [ln.get_label() for ln in ax.lines]
+    assert bif.continued is None and "Continuation:" not in bif.summary.text()
+
+
+def test_continuation_finds_the_bistable_stretch_of_a_gear_with_friction(qtbot, bif, ui):
+    choose(bif.model_field, "1dof-friction")
+    bif.session.set_model("1dof-friction")
+    bif.session.set_value("M_f", 2.0)
+    small_sweep(ui, bif)
+    result = ui.press(bif, bif.continue_button)
+    assert [h.criticality for h in result.hopf if 60 <= h.value <= 180] == ["subcritical"] * 2
+    assert result.bistable
+    text = bif.summary.text()
+    assert "bistable — stable, but a large disturbance shimmies" in text and "fold at" in text
+    (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]
+    assert "unstable cycles (continuation)" in [ln.get_label() for ln in ax.lines]

@@ -247,3 +247,17 @@ def test_bad_sweeps_are_refused():
         continuation("1dof", p, "no_such", 1.0, 2.0)
     with pytest.raises(LageshInputError, match="scalars"):
         continuation("1dof", p.replace(e=np.array([0.1, 0.2])), "V", 1.0, 200.0)
+
+
+def test_cycles_at_a_value_are_exact_and_every_crossing_is_found(friction):
+    (lo, hi), _ = friction.bistable
+    V = 0.5 * (lo + hi)
+    small, big = sorted(friction.cycles_at(V), key=lambda c: c.amplitude)
+    assert small.value == big.value == V
+    assert not small.stable and big.stable  # the threshold a disturbance must pass, the shimmy
+    assert small.amplitude < 0.03 < big.amplitude
+    assert friction.cycles_at(30.0) == ()  # no cycle at all below the fold
+    m = load_model_file(HOPF)
+    r = continuation(m, m.defaults(), "mu", -1.0, 1.0)
+    (c,) = r.cycles_at(0.37)
+    assert c.amplitude == pytest.approx(math.sqrt(0.37), rel=1e-6)

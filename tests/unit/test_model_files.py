@@ -302,3 +302,12 @@ def test_a_file_asked_for_by_path_is_never_served_stale(tmp_path):
     with pytest.raises(Exception, match="model file cannot be opened"):
         load_project(project)
     assert get_model("edited").spec("k").default == 9.0  # by name: the last version read
+
+
+def test_the_readme_hostile_file_is_refused_and_runs_nothing(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # where its command would create PWNED
+    assert main(["poles", "--model", str(HERE / "hostile.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "[equations] psi: attribute access (a.b) is not allowed" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "PWNED").exists()

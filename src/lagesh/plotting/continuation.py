@@ -110,8 +110,10 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
         color = STABLE_COLOR if h.criticality == "supercritical" else UNSTABLE_CYCLE_COLOR
         ax.plot(h.value, 0, marker, color=color, mec="k", ms=8, zorder=6,
                 label=f"Hopf, {h.criticality}")
-        ax.annotate(f"{h.value:.4g}\n{h.frequency_hz:.1f} Hz", (h.value, 0), xytext=(4, 6),
-                    textcoords="offset points", fontsize=7, color=CRITICAL_COLOR)
+        if not over_simulation:  # the sweep labels its exact stability changes already
+            ax.annotate(f"{h.value:.4g}\n{h.frequency_hz:.1f} Hz", (h.value, 0),
+                        xytext=(4, 6), textcoords="offset points", fontsize=7,
+                        color=CRITICAL_COLOR)
     if over_simulation:
         _dedupe_legend(ax)
         return
@@ -166,8 +168,12 @@ def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
     a2.set_ylim(-lim, lim)
     a2.set_aspect("equal")
     a2.grid(True, alpha=0.3)
-    a2.set_xlabel("Re μ")
     a2.set_ylabel("Im μ")
     set_title(a2, "Floquet multipliers", fontsize=9)
     a2.legend(fontsize=7, loc="lower left")
+    listed = sorted(rest, key=lambda z: -abs(z))[:4]
+    text = "\n".join(f"|μ| = {abs(z):.6f}" + (f", arg {np.degrees(np.angle(z)):.1f}°"
+                                               if abs(z.imag) > 1e-9 else "")
+                     for z in listed)
+    a2.set_xlabel("Re μ\n\nlargest non-trivial multipliers:\n" + text, fontsize=8)
     return [a1, a2]

@@ -248,6 +248,37 @@ class Continuation:
         return tuple(b for b in self.branches if b.repeats is None
                      and any(self.in_range(c.value) for c in b.points))
 
+    def cycles_at(self, value: float) -> tuple[CyclePoint, ...]:
+        """Every continued cycle at exactly ``value`` of the swept parameter — one where a
+        branch crosses it — each corrected by Newton (p held) from the nearer continued
+        cycle. Raises :class:`LageshInputError` if a correction does not converge."""
+        if not math.isfinite(value):
+            raise LageshInputError(f"{self.name} = {value!r}; allowed: a finite number")
+        m = get_model(self.model)
+        follower = _Follower(m, self.params, self.name, *self.searched,
+                             ContinuationSettings())
+        out = []
+        for b in self.relevant_branches:
+            for u, v in itertools.pairwise(b.points):
+                if (u.value - value) * (v.value - value) > 0 or u.value == v.value:
+                    continue
+                start = u if abs(u.value - value) <= abs(v.value - value) else v
+                w = follower.w = follower.scales(start.period)
+                X = np.concatenate([start.x0, [start.period, start.value]])
+                tangent = np.zeros(X.size)
+                tangent[-1] = 1.0 / w[-1]  # along p, of unit weighted length
+                ds = w[-1] * (value - start.value)
+                f = follower.flow.rhs(start.x0, start.value)
+                try:
+                    Xn, Jm, psi = follower.correct(X + ds * tangent, f / np.linalg.norm(f),
+                                                   start.x0, tangent, X, ds, w)
+                except _NoConvergence as exc:
+                    raise LageshInputError(
+                        f"the cycle at {self.name} = {value:g} next to the continued one at "
+                        f"{start.value:.6g} did not converge ({exc})") from None
+                out.append(follower._cycle(follower.state(Xn, Jm, psi)))
+        return tuple(out)
+
     def orbit(self, cycle: CyclePoint, samples: int = 401) -> Orbit:
         """The states over one period of ``cycle`` (a point of one of the branches)."""
         m = get_model(self.model)

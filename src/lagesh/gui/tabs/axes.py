@@ -286,6 +286,8 @@ class RangeGrid(QGroupBox):
     def refresh(self) -> None:
         for axis, label in self._labels:
             model = axis.model()
+            if not get_model(model).uses(axis.name):
+                continue  # mid-way through a change of model: its own refresh follows
             s = spec(axis.name, model)
             label.setText(choice_label(axis.name, model))
             label.setToolTip(f"{axis.which}: {axis.name}, {s.description}"

@@ -1,12 +1,21 @@
 """Bifurcation tab: nonlinear limit-cycle amplitude of ψ along a swept parameter.
 
-At each sweep value the nonlinear (saturating-tyre) model is simulated until
-its ψ amplitude settles — a limit cycle — or decays, or the run gives up
-("not settled", never reported as a cycle). The sweep runs off the GUI
-thread in worker processes (:func:`lagesh.analysis.dynamics.limit_cycle.iter_bifurcation`;
-cancelling closes it, which cancels the points not yet started) and is drawn
-with :func:`lagesh.plotting.draw_bifurcation`, the linear model's exact
-stability changes marked.
+Two ways, drawn together when they are of the same gear and range:
+
+* **Run sweep** simulates the nonlinear (saturating-tyre) model at each sweep
+  value until its ψ amplitude settles — a limit cycle — or decays, or the
+  run gives up ("not settled", never reported as a cycle), in worker
+  processes (:func:`lagesh.analysis.dynamics.limit_cycle.iter_bifurcation`;
+  cancelling closes it, which cancels the points not yet started). It sees
+  only stable cycles.
+* **Continue branches** follows every cycle born at a Hopf point, stable or
+  not (:func:`lagesh.analysis.dynamics.continuation.iter_continuation`):
+  criticality, folds, period doublings, tori, and where a large disturbance
+  starts a shimmy the linear model calls stable. A click on a continued
+  cycle shows it over one period with its Floquet multipliers.
+
+Drawn with :func:`lagesh.plotting.dynamics.draw_bifurcation` and
+:func:`lagesh.plotting.continuation.draw_continuation`.
 """
 
 from __future__ import annotations
@@ -15,23 +24,34 @@ import math
 from typing import Any
 
 import numpy as np
-from PySide6.QtWidgets import QLabel, QPushButton, QWidget
+from matplotlib.backend_bases import MouseEvent
+from PySide6.QtWidgets import QDialog, QLabel, QPushButton, QVBoxLayout, QWidget
 
+from lagesh.analysis.dynamics.continuation import (
+    Continuation,
+    CyclePoint,
+    Orbit,
+    iter_continuation,
+)
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.stability.critical import describe_unstable_intervals
 from lagesh.errors import LageshInputError
-from lagesh.export import write_bifurcation_csv
+from lagesh.export import write_bifurcation_csv, write_continuation_csv, write_table
+from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, spec
+from lagesh.plotting.continuation import draw_continuation, draw_cycle, drawn_branches
 from lagesh.plotting.dynamics import draw_bifurcation
 
 DEFAULTS = SettleRule()
 #: The CLI's default sweep (``lagesh bifurcation``): V = 1…200 m/s at 50 points.
 DEFAULT_SWEEP: tuple[str, float, float, int] = ("V", 1.0, 200.0, 50)
 MAX_WORKERS = 64
+#: A click picks the continued cycle nearest to it within this many pixels.
+PICK_PIXELS = 12
 
 
 def _rule_check(field: str) -> Any:
@@ -96,6 +116,70 @@ def bifurcation_summary(result: Bifurcation) -> str:
             + describe_unstable_intervals(result.critical))
 
 
+def continuation_summary(result: Continuation) -> str:
+    """What the continuation found, in a few sentences (rich text)."""
+    name, unit = result.name, spec(result.name, result.model).unit
+    parts = []
+    for h in result.hopf:
+        if not result.in_range(h.value):
+            continue
+        side = {1: "above", -1: "below", 0: ""}[h.cycle_side]
+        parts.append(f"Hopf at {name} = {h.value:.4g} {unit} ({h.frequency_hz:.1f} Hz): "
+                     f"<b>{h.criticality}</b>" + (f", cycles born {side}" if side else ""))
+    if not parts:
+        parts.append("no Hopf point in the range")
+    for b in drawn_branches(result):
+        n_stable = sum(c.stable for c in b.points)
+        text = (f"branch from {b.hopf.value:.4g}: {len(b.points)} cycles ({n_stable} stable, "
+                f"{len(b.points) - n_stable} unstable)")
+        for sp in b.special:
+            text += f", {sp.kind} at {sp.value:.4g}"
+        parts.append(text)
+    if result.bistable:
+        stretches = ", ".join(f"{a:.4g}–{b:.4g}" for a, b in result.bistable)
+        parts.append(f"<span style='color:#6a1b9a'><b>bistable — stable, but a large "
+                     f"disturbance shimmies — for {name} {stretches} {unit}</b></span>")
+    else:
+        parts.append("no stable cycle beside the stable equilibrium (not bistable)")
+    return ("<b>Continuation:</b> " + "; ".join(parts)
+            + ". Click a continued cycle to see it and its Floquet multipliers.")
+
+
+def same_gear(sweep: Bifurcation, cont: Continuation) -> bool:
+    """Whether a simulation sweep and a continuation are of the same gear and range (so they
+    can be drawn together, the sweep a check of the continuation)."""
+    return (sweep.model == cont.model and sweep.sweep.name == cont.name
+            and (sweep.sweep.lo, sweep.sweep.hi) == (cont.lo, cont.hi)
+            and sweep.fixed == cont.fixed)
+
+
+class CycleDialog(QDialog):
+    """One continued cycle over a period, with its Floquet multipliers (and export)."""
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle("Limit cycle")
+        self.resize(900, 420)
+        self.plot = PlotPanel("Click a continued cycle in the Bifurcation tab.")
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.plot)
+        self.orbit: Orbit | None = None
+
+    def show_orbit(self, orbit: Orbit, name: str, unit: str) -> None:
+        self.orbit = orbit
+        c = orbit.cycle
+        self.setWindowTitle(f"{'Stable' if c.stable else 'Unstable'} limit cycle at {name} = "
+                            f"{c.value:.6g} {unit}")
+
+        def data(path: str) -> None:
+            write_table(path, ["t", *orbit.state_names],
+                        [orbit.t, *(orbit.states[k] for k in range(orbit.states.shape[0]))])
+
+        self.plot.draw(lambda fig: draw_cycle(fig, orbit, name, unit), data)
+        self.show()
+        self.raise_()
+
+
 class BifurcationTab(AnalysisTab):
     """Model, operating point, sweep parameter and range, settle options; Run → the diagram."""
 
@@ -108,6 +192,8 @@ class BifurcationTab(AnalysisTab):
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
         self.result: Bifurcation | None = None
+        self.continued: Continuation | None = None
+        self.cycle_dialog: CycleDialog | None = None
         setup = self.group("Model")
         self.model_field = self.add_model_field(setup)
 
@@ -153,7 +239,16 @@ class BifurcationTab(AnalysisTab):
                                    "settles, and plot the limit-cycle amplitude of ψ")
         self.run_button.clicked.connect(self.run)
         run.addRow(self.run_button)
+        self.continue_button = QPushButton("Continue branches")
+        self.continue_button.setToolTip(
+            "Follow every limit cycle born at a Hopf point over the sweep range, stable or "
+            "not (shooting and pseudo-arclength continuation; the number of points and the "
+            "settling options do not apply): criticality, folds, period doublings, tori, and "
+            "where a large disturbance starts a shimmy that the linear model calls stable")
+        self.continue_button.clicked.connect(self.run_continuation)
+        run.addRow(self.continue_button)
         self.finish_inputs()
+        self.plot.canvas.mpl_connect("button_press_event", self._on_click)
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
@@ -202,12 +297,103 @@ class BifurcationTab(AnalysisTab):
 
     def show_bifurcation(self, result: Bifurcation) -> None:
         self.result = result
-        self.plot.draw(lambda fig: draw_bifurcation(fig.add_subplot(), result),
-                       lambda path: write_bifurcation_csv(path, result))
-        self.summary.setText(bifurcation_summary(result))
+        if self.continued is not None and not same_gear(result, self.continued):
+            self.continued = None  # of another gear or range: no longer shown
+        self._redraw()
         counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
         self.feedback.note(f"bifurcation done: {counts}")
         self.resultShown.emit(result)
+
+    def run_continuation(self) -> None:
+        args = self.collect(self.continuation_request)
+        if args is None:
+            return
+        name, lo, hi = args[2:5]
+        self.start(iter_continuation, *args,
+                   label=f"continuation of the cycles along {name} {lo:g}…{hi:g}",
+                   on_done=self.show_continuation)
+
+    def continuation_request(self) -> tuple[Any, ...]:
+        """(model, params, name, lo, hi), checked; raises :class:`LageshInputError`."""
+        model, params, sweep, _rule, _workers = self.request()
+        return model, params, sweep.name, sweep.lo, sweep.hi
+
+    def show_continuation(self, result: Continuation) -> None:
+        self.continued = result
+        if self.result is not None and not same_gear(self.result, result):
+            self.result = None
+        self._redraw()
+        n = sum(len(b.points) for b in drawn_branches(result))
+        self.feedback.note(f"continuation done: {len(result.hopf)} Hopf point(s), {n} cycles")
+        self.resultShown.emit(result)
+
+    def _redraw(self) -> None:
+        sweep, cont = self.result, self.continued
+
+        def paint(fig: Any) -> None:
+            ax = fig.add_subplot()
+            if sweep is not None:
+                draw_bifurcation(ax, sweep)
+            if cont is not None:
+                draw_continuation(ax, cont, over_simulation=sweep is not None)
+
+        def data(path: str) -> None:
+            if cont is not None:
+                write_continuation_csv(path, cont)
+            elif sweep is not None:
+                write_bifurcation_csv(path, sweep)
+
+        self.plot.draw(paint, data)
+        text = []
+        if sweep is not None:
+            text.append(bifurcation_summary(sweep))
+        if cont is not None:
+            text.append(continuation_summary(cont))
+        self.summary.setText("<br>".join(text))
+
+    # -- a click on a continued cycle ---------------------------------------------------
+    def pick_cycle(self, x_pixels: float, y_pixels: float) -> CyclePoint | None:
+        """The continued cycle drawn nearest to the point (in pixels), within
+        :data:`PICK_PIXELS`, or None."""
+        cont = self.continued
+        axes = [a for a in self.plot.figure.axes if a.get_xlabel()]
+        if cont is None or not axes:
+            return None
+        ax = axes[0]
+        best, best_d = None, float(PICK_PIXELS)
+        for b in drawn_branches(cont):
+            xy = ax.transData.transform([(c.value, c.amplitude) for c in b.points])
+            d = np.hypot(xy[:, 0] - x_pixels, xy[:, 1] - y_pixels)
+            k = int(np.argmin(d))
+            if d[k] <= best_d:
+                best, best_d = b.points[k], float(d[k])
+        return best
+
+    def _on_click(self, event: MouseEvent) -> None:
+        if event.inaxes is None or event.button != 1 or self.plot.toolbar.mode:
+            return
+        cycle = self.pick_cycle(event.x, event.y)
+        if cycle is not None:
+            self.show_cycle(cycle)
+
+    def show_cycle(self, cycle: CyclePoint) -> None:
+        """Open (or update) the window showing ``cycle`` over one period."""
+        cont = self.continued
+        assert cont is not None
+        try:
+            orbit = cont.orbit(cycle)  # one period: milliseconds
+        except LageshInputError as exc:
+            self.report(exc)
+            return
+        if self.cycle_dialog is None:
+            self.cycle_dialog = CycleDialog(self)
+        self.cycle_dialog.show_orbit(orbit, cont.name, spec(cont.name, cont.model).unit)
+
+    def shutdown(self, msecs: int = 10000) -> bool:
+        done = [super().shutdown(msecs)]
+        if self.cycle_dialog is not None:
+            done.append(self.cycle_dialog.plot.shutdown(msecs))
+        return all(done)
 
     def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         checked = super().check_settings(doc, where, model)

@@ -31,6 +31,7 @@ from PySide6.QtWidgets import (
 )
 
 from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.bistable import BISTABLE_LINES, BistableRegion, iter_bistable_region
 from lagesh.analysis.stability.boundary import StabilityBoundary, map_boundary
 from lagesh.analysis.stability.critical import (
     CriticalValues,
@@ -77,6 +78,10 @@ PLANES: tuple[Plane, ...] = (
     Plane("V-Fz", "V–Fz (tyre load × speed)", "Fz"),
 )
 PLANE_BY_KEY = {p.key: p for p in PLANES}
+
+
+#: The axis the bistable region's continuations run along: the map's vertical one.
+BISTABLE_ALONG = "the vertical axis"
 
 
 def planes_of(model: ModelLike) -> tuple[Plane, ...]:
@@ -221,6 +226,7 @@ class StableRegionTab(AnalysisTab):
         super().__init__(ctx, parent)
         self.result: StabilityMap | None = None
         self.boundary: StabilityBoundary | None = None
+        self.region: BistableRegion | None = None
         self.picked: PickedPoint | None = None
         self.critical: list[CriticalLine] = []
         self._marker: Any = None
@@ -300,6 +306,16 @@ class StableRegionTab(AnalysisTab):
         buttons.addWidget(self.eigen_button)
         buttons.addWidget(self.routh_button)
         run.addRow(buttons)
+        self.bistable_button = QPushButton("Bistable region")
+        self.bistable_button.setToolTip(
+            "Over the map drawn: where the gear is stable and yet a stable limit cycle exists "
+            "beside it — a large disturbance (a bump) starts a shimmy that never stops. Limit "
+            f"cycles are continued along {BISTABLE_ALONG} at {BISTABLE_LINES} values of the "
+            "other axis, and the folds of cycles continued in both parameters; it takes a while "
+            "(progress below, Cancel stops it)")
+        self.bistable_button.clicked.connect(self.compute_bistable)
+        self.bistable_button.setEnabled(False)
+        run.addRow(self.bistable_button)
         self.finish_inputs()
 
         # Point report under the map.
@@ -384,6 +400,8 @@ class StableRegionTab(AnalysisTab):
         model = self.model_field.value()
         for which, axis in self.custom.items():
             self._setup.setRowVisible(axis.choice, self.is_custom)
+            if not get_model(model).uses(axis.name):
+                continue  # mid-way through a change of model: set_model shows it again
             label = self._custom_labels[which]
             label.setText(f"{which}: {choice_label(axis.name, model)}")
             s = spec(axis.name, model)
@@ -444,10 +462,27 @@ class StableRegionTab(AnalysisTab):
         self.start(map_with_boundary, req.model, req.params, req.x, req.y, req.method,
                    label=label, on_done=lambda r: self.show_map(r.map, r.boundary))
 
-    def show_map(self, result: StabilityMap, boundary: StabilityBoundary | None = None) -> None:
-        """Draw ``result`` and its exact boundary (on the GUI thread when a map is done)."""
+    def compute_bistable(self) -> None:
+        """Start the bistable region of the map shown (its model, plane and parameters)."""
+        result, boundary = self.result, self.boundary
+        if result is None:
+            self.show_problem("draw a map first")
+            return
+        m = get_model(result.model)
+        params = m.defaults().replace(**result.fixed)
+        self.start(iter_bistable_region, m, params, result, BISTABLE_LINES,
+                   label=f"bistable region, {BISTABLE_LINES} continuations along "
+                         f"{result.y.name}",
+                   on_done=lambda region: self.show_map(result, boundary, region))
+
+    def show_map(self, result: StabilityMap, boundary: StabilityBoundary | None = None,
+                 region: BistableRegion | None = None) -> None:
+        """Draw ``result``, its exact boundary, and the bistable region if there is one
+        (on the GUI thread when a map is done)."""
         self.result = result
         self.boundary = boundary
+        self.region = region
+        self.bistable_button.setEnabled(True)
         self.picked = None
         self.critical = []
         self._marker = None
@@ -457,12 +492,21 @@ class StableRegionTab(AnalysisTab):
 
         def paint(fig: Any) -> None:
             ax = fig.add_subplot()
-            draw_stability_map(ax, result)
+            draw_stability_map(ax, result, region)
             if boundary is not None:
                 draw_boundaries(ax, boundary)
 
-        self.plot.draw(paint, lambda path: iter_write_map_csv(path, result))
+        mask = None if region is None else region.mask
+        self.plot.draw(paint, lambda path: iter_write_map_csv(path, result, mask))
         edge = f" Exact boundary (lines): {boundary_text(boundary)}." if boundary else ""
+        if region is not None:
+            edge += (f" <span style='color:#6a1b9a'><b>Bistable (stable, but a large "
+                     f"disturbance shimmies): {region.bistable_percent:.2f} %</b></span> of the "
+                     f"points; {len(region.curves)} fold-of-cycles curve(s) from "
+                     f"{len(region.lines)} continuations along {region.y_name}.")
+            if region.undetermined.any():
+                edge += (f" {region.undetermined_percent:.2f} % of the points not determined "
+                         "(no continuation crossed them).")
         self.summary.setText(
             f"<b>{MODEL_TITLES[result.model]}, {METHOD_LABELS[result.method]} method:</b> "
             f"stable share <b>{result.stable_percent:.2f} %</b> of {result.n_points:,} grid points "
