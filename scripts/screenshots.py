@@ -12,7 +12,10 @@ controller_envelope.png for the controller work beyond the thesis. QSettings go 
 a temporary folder, so the user's recent files and window geometry stay
 untouched. stable_region.png shows the exact boundary over the map and the
 critical speeds of the clicked point; study.png and bifurcation.png the two
-analysis tabs beyond the thesis.
+analysis tabs beyond the thesis, bifurcation_continuation.png the continued
+branches over the sweep and cycle.png one cycle opened by a click;
+parameters_dst7.png a bundled model beyond the thesis and
+stable_region_bistable.png the bistable region of 1dof-friction.
 """
 
 from __future__ import annotations
@@ -117,9 +120,44 @@ def shoot_analyses_beyond_the_thesis(window: MainWindow, out: Path) -> None:
         field.set_value(value)
     press_and_wait(bif, bif.run_button)
     shoot(window, out / "bifurcation.png")
+    # Beyond the sweep: the continued branches over it, and one cycle opened by a click.
+    press_and_wait(bif, bif.continue_button)
+    shoot(window, out / "bifurcation_continuation.png")
+    assert bif.continued is not None
+    branch = bif.continued.relevant_branches[0]
+    bif.show_cycle(branch.points[len(branch.points) // 2])
+    dialog = bif.cycle_dialog
+    assert dialog is not None
+    for _ in range(3):
+        QApplication.instance().processEvents()
+    dialog.plot.canvas.draw()
+    dialog.grab().save(str(out / "cycle.png"))
+    print(f"wrote {out / 'cycle.png'}")
+    dialog.close()
     # Back to the defaults: a modified project would make closing the window ask to save.
     window.session.set_value("Fz", fz)
     bif.reset()
+
+
+def shoot_models(window: MainWindow, out: Path) -> None:
+    """dst7 on the Parameters tab, and the bistable region of 1dof-friction (M_f = 2 Nm)."""
+    params = window.tab("parameters")
+    window.tab_widget.setCurrentWidget(params)
+    window.session.set_model("dst7")  # as choosing it on the Parameters tab does
+    shoot(window, out / "parameters_dst7.png")
+    window.session.set_model("1dof-friction")
+    window.session.set_value("Fz", 10000.0)
+    window.session.set_value("M_f", 2.0)
+    region = window.tab("stable_region")
+    window.tab_widget.setCurrentWidget(region)
+    region.model_field.set_value("1dof-friction")
+    for key, value in (("e_n", 201), ("V_n", 200)):
+        region.form[key].set_value(value)
+    press_and_wait(region, region.routh_button)
+    press_and_wait(region, region.bistable_button)
+    shoot(window, out / "stable_region_bistable.png")
+    region.reset()
+    window.session.reset()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -157,6 +195,7 @@ def main(argv: list[str] | None = None) -> int:
 
         shoot_controllers_beyond_the_thesis(window, args.out)
         shoot_analyses_beyond_the_thesis(window, args.out)
+        shoot_models(window, args.out)
 
         window.shutdown()
         window.close()
