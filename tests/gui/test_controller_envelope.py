@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from matplotlib.collections import QuadMesh
+from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt
 
 from lagesh.analysis.axes import GridAxis
@@ -60,8 +60,8 @@ def test_fixed_gain_envelope_equals_the_core_s(qtbot, ctrl, kind, plane, ui):
     assert result.base == {x_name: getattr(params, x_name), "V": 120.0}
 
     (ax,) = ctrl.plot.figure.axes
-    (mesh,) = [c for c in ax.collections if isinstance(c, QuadMesh)]
-    np.testing.assert_array_equal(np.asarray(mesh.get_array()).reshape(17, 21), expected.regions)
+    (image,) = [c for c in ax.images if isinstance(c, AxesImage)]
+    np.testing.assert_array_equal(np.asarray(image.get_array()), expected.regions)
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     shares = expected.region_percent()
     for code, label in REGION_LABELS.items():

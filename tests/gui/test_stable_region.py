@@ -7,8 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from matplotlib.collections import QuadMesh
 from matplotlib.colors import to_rgba
+from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt, QTimer
 
 from lagesh.analysis.axes import GridAxis
@@ -54,9 +54,11 @@ def test_reference_map_at_fz_10000(qtbot, window, region, button, ui):
     (ax,) = region.plot.figure.axes
     assert ax.get_xlabel() == "caster length (trail) e (m)"
     assert ax.get_ylabel() == "aircraft (rolling) speed V (m/s)"
-    meshes = [c for c in ax.collections if isinstance(c, QuadMesh)]
-    assert len(meshes) == 1
-    assert meshes[0].get_array().shape == (400, 501)
+    images = [c for c in ax.images if isinstance(c, AxesImage)]
+    assert len(images) == 1  # a uniform grid is one image, its pixels the grid's points
+    assert images[0].get_array().shape == (400, 501)
+    x0, x1, y0, y1 = images[0].get_extent()
+    assert (x0 + x1) / 2 == pytest.approx(0.15) and (y0 + y1) / 2 == pytest.approx(100.5)
     legend = ax.get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
     # The two regions, then the exact boundary drawn over them (issue 4).
@@ -112,7 +114,7 @@ def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region, 
     assert not region.picked.stability.stable
     assert "unstable" in region.point_label.text()
     assert not region.picked.grid_stable  # the map agrees at that cell
-    markers = [ln for ln in region.plot.figure.axes[0].lines if ln.get_label() == "_picked point"]
+    markers = [ln for ln in region.plot.figure.axes[0].lines if ln.get_label() == "_keep picked point"]
     assert len(markers) == 1  # the old marker was replaced
 
     qtbot.mouseClick(region.to_stability_button, Qt.MouseButton.LeftButton)
@@ -282,7 +284,7 @@ def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, ui
     assert shown == [result]  # the old map never reached the screen
     assert region.result is result
     assert gate.completed == ["routh"]
-    assert region.plot.figure.axes[0].collections[0].get_array().shape == (80, 101)
+    assert region.plot.figure.axes[0].images[0].get_array().shape == (80, 101)
 
 
 def test_window_stays_responsive_during_a_million_point_map(qtbot, window, region, ui):

@@ -87,3 +87,13 @@ def parse_range(text: str, model: ModelLike = "2dof") -> tuple[str, float, float
         raise LageshInputError(f"{text!r}: MIN and MAX must be numbers (e.g. V=1:200)") from None
     check_sweep_range(name, lo, hi, model)
     return name, lo, hi
+
+
+def every_nth(axis: GridAxis, stride: int) -> GridAxis:
+    """Every ``stride``-th value of ``axis`` from its first (a coarser grid on the same
+    points, for a preview that must fit a time budget); ``stride`` 1 is ``axis`` itself."""
+    if stride <= 1:
+        return axis
+    n = max(2, (axis.n - 1) // stride + 1)
+    step = (axis.hi - axis.lo) / (axis.n - 1)
+    return GridAxis(axis.name, axis.lo, axis.lo + (n - 1) * stride * step, n)

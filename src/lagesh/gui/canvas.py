@@ -13,12 +13,14 @@ worker never touches the figure on screen).
 from __future__ import annotations
 
 import pickle
-from collections.abc import Callable, Generator
+from collections.abc import Callable, Generator, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
+from matplotlib.artist import Artist
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg, NavigationToolbar2QT
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from PySide6.QtCore import Signal
 from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QFileDialog, QSizePolicy, QVBoxLayout, QWidget
@@ -95,6 +97,10 @@ class PlotPanel(QWidget):
         layout.addWidget(self.canvas, 1)
         self._data_writer: DataWriter | None = None
         self._has_plot = False
+        self._background: Any = None  #: the figure under a live frame's artists
+        self._live_key: tuple[Any, ...] | None = None
+        self._laid_out = False  #: the figure has been drawn since :meth:`draw` changed it
+        self.canvas.mpl_connect("draw_event", lambda _e: setattr(self, "_laid_out", True))
         self.show_placeholder(placeholder)
 
     @property
@@ -105,6 +111,7 @@ class PlotPanel(QWidget):
     def show_placeholder(self, text: str) -> None:
         """An empty figure with a hint of what to press."""
         self.figure.clear()
+        self._background = None
         self.figure.text(0.5, 0.5, text, ha="center", va="center", fontsize=12, color="0.35",
                          wrap=True)
         self._data_writer = None
@@ -115,6 +122,9 @@ class PlotPanel(QWidget):
     def draw(self, paint: Callable[[Figure], Any], data_writer: DataWriter | None = None) -> Any:
         """Clear the figure, let ``paint(figure)`` draw on it, and show it."""
         self.figure.clear()
+        self.figure.set_layout_engine("constrained")  # (a live sequence froze it)
+        self._background = None
+        self._laid_out = False
         out = paint(self.figure)
         self._data_writer = data_writer
         self._has_plot = True
@@ -122,6 +132,64 @@ class PlotPanel(QWidget):
         self.toolbar.update()  # forget the zoom history of the previous plot
         self.canvas.draw_idle()
         return out
+
+    def redraw_live(self, artists: Sequence[Artist], data_writer: DataWriter | None = None,
+                    relayout: bool = False) -> None:
+        """Render a live frame: only ``artists`` (updated in place) are redrawn, over the rest
+        of the figure kept as a bitmap — ticks, labels and the other artists are not
+        re-rendered for every frame. The bitmap is taken again whenever the canvas size, the
+        artists or the axes' limits change; the layout is frozen where the first frame put
+        it (constrained layout would cost a frame's budget each time), and the next
+        :meth:`draw` lays out again; ``relayout``: lay out again now (the first frame
+        changed the figure's texts)."""
+        if relayout:
+            self.figure.set_layout_engine("constrained")
+            self._laid_out = False
+            self._background = None
+        if data_writer is not None:
+            had = self._data_writer is not None
+            self._data_writer = data_writer
+            if not had:
+                self._sync_actions()
+        fig, canvas = self.figure, self.canvas
+        key = (canvas.width(), canvas.height(), canvas.device_pixel_ratio,
+               tuple(id(a) for a in artists),
+               tuple((ax.get_xlim(), ax.get_ylim()) for ax in fig.axes))
+        if key != self._live_key or self._background is None:
+            if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine):
+                if not self._laid_out:
+                    canvas.draw()  # laid out once, with every artist
+                fig.set_layout_engine("none")
+            for a in artists:
+                a.set_visible(False)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(fig.bbox)
+            for a in artists:
+                a.set_visible(True)
+            self._live_key = key
+        else:
+            canvas.restore_region(self._background)
+        for a in artists:
+            fig.draw_artist(a)
+        canvas.blit(fig.bbox)
+
+    def redraw_now(self, data_writer: DataWriter | None = None) -> None:
+        """Render the whole figure now: a live frame whose artists were updated in place but
+        whose axes limits (and so ticks) change, which a bitmap under the artists cannot
+        hold. The layout is frozen where the first frame put it (constrained layout would
+        double a frame's time), with each y label pinned where it was, so that wider tick
+        labels cannot push it off the figure; the next :meth:`draw` lays out again."""
+        if data_writer is not None:
+            self._data_writer = data_writer
+        fig = self.figure
+        if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine) and self._laid_out:
+            for ax in fig.axes:
+                # (after a draw the label's x is in display pixels, its y in axes units)
+                x_px = ax.yaxis.label.get_position()[0]
+                ax.yaxis.set_label_coords(ax.transAxes.inverted().transform((x_px, 0))[0], 0.5)
+            fig.set_layout_engine("none")
+        self._background = None
+        self.canvas.draw()
 
     def export_figure(self, path: str | Path) -> None:
         """Save the figure (format by suffix: png, svg, pdf) off the GUI thread.

@@ -7,9 +7,11 @@ and never touches pyplot.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -23,7 +25,7 @@ from lagesh.analysis.control.envelope import (
     EnvelopeMap,
 )
 from lagesh.analysis.control.merit import ControllerComparison, FiguresOfMerit
-from lagesh.models import MODEL_TITLES
+from lagesh.models import MODEL_TITLES, spec
 from lagesh.plotting.figures import (
     CLOSED_COLOR,
     METHOD_TITLES,
@@ -33,6 +35,7 @@ from lagesh.plotting.figures import (
     fixed_caption,
     set_title,
 )
+from lagesh.plotting.maps import image_extent
 
 
 def controller_name(design: ControllerDesign) -> str:
@@ -108,22 +111,21 @@ COMMANDED_COLOR = "0.45"
 LIMIT_COLOR = "0.2"
 
 
-def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
+def draw_envelope(ax: Axes, result: EnvelopeMap) -> AxesImage:
     """Open- and closed-loop stable regions of ``result`` overlaid on one map.
 
     Four regions (stable with and without the controller, stabilised by it,
     destabilised by it, unstable either way), each with its share of the
-    grid in the legend; the base (design) point is starred.
+    grid in the legend; the base (design) point is starred. The map is one
+    image; :func:`update_envelope` redraws it for a new result in place.
     """
-    xs, ys = result.x.values, result.y.values
     codes = sorted(REGION_COLORS)
     cmap = ListedColormap([REGION_COLORS[c] for c in codes])
-    ax.pcolormesh(xs, ys, result.regions.astype(float), cmap=cmap, vmin=-0.5, vmax=3.5,
-                  shading="nearest", rasterized=True)
-    share = result.region_percent()
-    order = (STABLE_BOTH, STABILISED, DESTABILISED, UNSTABLE_BOTH)
+    image = ax.imshow(result.regions, cmap=cmap, vmin=-0.5, vmax=3.5, origin="lower",
+                      aspect="auto", interpolation="nearest",
+                      extent=image_extent(result.x, result.y))
     handles: list[Patch | Line2D] = [
-        Patch(color=REGION_COLORS[c], label=f"{REGION_LABELS[c]}: {share[c]:.1f} %") for c in order
+        Patch(color=REGION_COLORS[c], label=label) for c, label in _region_labels(result)
     ]
     bx, by = result.base[result.x.name], result.base[result.y.name]
     if result.base_in_grid and result.design is not None:  # scheduled: no single design point
@@ -132,21 +134,70 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> None:
                               label=f"design point ({result.x.name} = {bx:g}, {result.y.name} = {by:g})"))
     ax.set_xlabel(axis_label(result.x.name, result.model))
     ax.set_ylabel(axis_label(result.y.name, result.model))
-    ax.set_xlim(xs[0], xs[-1])
-    ax.set_ylim(ys[0], ys[-1])
+    ax.set_xlim(result.x.lo, result.x.hi)
+    ax.set_ylim(result.y.lo, result.y.hi)
     # below the map, so no region is hidden behind it
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2,
               fontsize=8, frameon=False)
+    set_title(ax, _envelope_title(result), fontsize=9)
+    return image
+
+
+REGION_ORDER = (STABLE_BOTH, STABILISED, DESTABILISED, UNSTABLE_BOTH)
+
+
+def _region_labels(result: EnvelopeMap) -> list[tuple[int, str]]:
+    share = result.region_percent()
+    return [(c, f"{REGION_LABELS[c]}: {share[c]:.1f} %") for c in REGION_ORDER]
+
+
+def _envelope_title(result: EnvelopeMap) -> str:
     how = METHOD_TITLES.get(result.method, result.method)
     if result.closed_loop.method != result.method:
         how = f"open loop: {how}, closed loop: {METHOD_TITLES[result.closed_loop.method]}"
-    set_title(ax,
-        f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
-        f"closed loop stable {result.stable_percent:.2f} %, open loop "
-        f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
-        + fixed_caption(result.fixed, model=result.model),
-        fontsize=9,
-    )
+    if result.extras.get("preview"):
+        how += ", preview while a parameter moves"
+    return (f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
+            f"closed loop stable {result.stable_percent:.2f} %, open loop "
+            f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
+            + fixed_caption(result.fixed, model=result.model))
+
+
+def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | None, *,
+                          first: bool) -> list[Artist]:
+    """Show the preview ``result`` (same plane and design point; any resolution) in
+    ``image`` drawn by :func:`draw_envelope`, and return the artists that changed: the
+    image and the headline (the moved value and both shares, as the figure's suptitle).
+
+    ``first``: the first preview frame over this figure: the legend names the regions
+    without their shares (the headline has the closed-loop one), and the axes' title
+    becomes the caption of what stays fixed.
+    """
+    ax = image.axes
+    fig = ax.get_figure()
+    assert fig is not None
+    value = ""
+    if moved is not None and moved in result.fixed:
+        value = (f"{moved} = {result.fixed[moved]:.6g} "
+                 f"{spec(moved, result.model).unit}".rstrip() + ": ")
+    headline = (f"{value}closed loop stable {result.stable_percent:.2f} %, open loop "
+                f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points")
+    if first:
+        legend = ax.get_legend()
+        if legend is not None:
+            for text, c in zip(legend.get_texts(), REGION_ORDER):
+                text.set_text(REGION_LABELS[c])
+        others = {k: v for k, v in result.fixed.items() if k != moved}
+        set_title(ax, f"{MODEL_TITLES[result.model]} — {result.label} (Routh–Hurwitz preview "
+                      f"while {moved or 'a parameter'} moves)\n"
+                      + fixed_caption(others, model=result.model), fontsize=9)
+        fig.suptitle(headline, fontsize=10, fontweight="bold")
+    else:
+        assert fig._suptitle is not None  # (set by the first frame)
+        fig._suptitle.set_text(headline)
+    image.set_data(result.regions)
+    image.set_extent(image_extent(result.x, result.y))
+    return [image, fig._suptitle]
 
 
 def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:

@@ -28,23 +28,50 @@ from lagesh.plotting.figures import (
 )
 
 
-def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None) -> list[Axes]:
-    """ψ(t) (and δ(t), y₁(t) where the model has them), one axis each, shared time."""
-    names = [n for n in ("psi", "delta", "y1") if n in sim.state_names]
+def _history_names(sim: Simulation) -> list[str]:
+    return [n for n in ("psi", "delta", "y1") if n in sim.state_names]
+
+
+def _history_title(sim: Simulation, verdict: str | None, moved: str = "") -> str:
+    kind = "nonlinear" if sim.nonlinear else "linear"
+    title = f"{MODEL_TITLES[sim.model]}, {kind} model"
+    if verdict:
+        title += f" — {verdict}"
+    if moved:
+        title += f"\n{moved}"
+    if sim.diverged:
+        title += f"\n(stopped at t = {sim.t[-1]:.3g} s: the state exceeded 10⁶)"
+    return title
+
+
+def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None,
+                      moved: str = "") -> list[Axes]:
+    """ψ(t) (and δ(t), y₁(t) where the model has them), one axis each, shared time;
+    ``moved``: a line under the title (a parameter being moved, with its value)."""
+    names = _history_names(sim)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names):
         ax.plot(sim.t, sim.state(name), lw=0.9, color=CLOSED_COLOR, label=name)
         ax.set_ylabel(STATE_LABELS[name])
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time t (s)")
-    kind = "nonlinear" if sim.nonlinear else "linear"
-    title = f"{MODEL_TITLES[sim.model]}, {kind} model"
-    if verdict:
-        title += f" — {verdict}"
-    if sim.diverged:
-        title += f"\n(stopped at t = {sim.t[-1]:.3g} s: the state exceeded 10⁶)"
-    set_title(axes[0], title, fontsize=10)
+    set_title(axes[0], _history_title(sim, verdict, moved), fontsize=10)
     return list(axes)
+
+
+def update_time_history(axes: list[Axes], sim: Simulation, verdict: str | None = None,
+                        moved: str = "") -> bool:
+    """Show ``sim`` in the ``axes`` drawn by :func:`draw_time_history` (new data and title,
+    limits rescaled, no new artist); False if they cannot hold it (other states)."""
+    names = _history_names(sim)
+    if len(names) != len(axes) or any(len(ax.lines) != 1 for ax in axes):
+        return False
+    for ax, name in zip(axes, names):
+        ax.lines[0].set_data(sim.t, sim.state(name))
+        ax.relim()
+        ax.autoscale_view()
+    set_title(axes[0], _history_title(sim, verdict, moved), fontsize=10)
+    return True
 
 
 def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:

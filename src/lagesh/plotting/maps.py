@@ -7,15 +7,20 @@ and never touches pyplot.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.colors import ListedColormap
+from matplotlib.colors import ListedColormap, to_rgba
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from numpy.typing import NDArray
 
+from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability.boundary import StabilityBoundary
 from lagesh.analysis.stability.maps import StabilityMap
 from lagesh.analysis.stability.study import ParameterStudy
@@ -42,28 +47,84 @@ UNDETERMINED_COLOR = "#D9D9D9"
 FOLD_COLOR = "#5B1A4E"
 
 
-def draw_stability_map(ax: Axes, result: StabilityMap,
-                       bistable: BistableRegion | None = None) -> None:
-    """Stable/unstable regions of ``result`` with legend, labels, share and caption; with
-    ``bistable``, the stable points where a large disturbance shimmies in a third colour."""
-    xs, ys = result.x_values, result.y_values
-    # 0 unstable, 1 stable, 2 no equilibrium (not analysable; grey, only if there are any),
-    # 3 stable but bistable
-    codes = result.stable.astype(float)
+#: Preview maps: the cells where stability changes between neighbours (the boundary as
+#: the grid sees it, drawn in the image itself while a parameter moves).
+EDGE_COLOR = "#1B1B1B"
+EDGE_LABEL = "stability boundary (preview, from the grid)"
+#: Codes of a map image: index into :data:`MAP_COLORS`.
+UNSTABLE, STABLE, UNANALYSABLE, BISTABLE, UNDETERMINED, EDGE = range(6)
+MAP_COLORS = [UNSTABLE_COLOR, STABLE_COLOR, UNANALYSABLE_COLOR, BISTABLE_COLOR,
+              UNDETERMINED_COLOR, EDGE_COLOR]
+
+
+_MAP_RGBA = (np.array([to_rgba(c) for c in MAP_COLORS]) * 255).round().astype(np.uint8)
+
+
+def image_extent(x: GridAxis, y: GridAxis) -> tuple[float, float, float, float]:
+    """The extent of an image whose pixel centres are the grid's points."""
+    dx = (x.hi - x.lo) / (x.n - 1) / 2
+    dy = (y.hi - y.lo) / (y.n - 1) / 2
+    return x.lo - dx, x.hi + dx, y.lo - dy, y.hi + dy
+
+
+def map_codes(result: StabilityMap, bistable: BistableRegion | None = None,
+              edges: bool = False) -> NDArray[np.uint8]:
+    """One code per grid point (see :data:`MAP_COLORS`); ``edges``: mark the cells where
+    stability differs from the next cell to the right or above."""
+    codes = result.stable.astype(np.uint8)  # UNSTABLE 0, STABLE 1
     if result.n_unanalysable:
-        codes = np.where(result.unstable_roots < 0, 2.0, codes)
+        codes[result.unstable_roots < 0] = UNANALYSABLE
     if bistable is not None:
-        codes = np.where(bistable.mask, 3.0, codes)
-        codes = np.where(bistable.undetermined, 4.0, codes)
-    cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR, UNANALYSABLE_COLOR, BISTABLE_COLOR,
-                           UNDETERMINED_COLOR])
-    ax.pcolormesh(xs, ys, codes, cmap=cmap, vmin=0, vmax=4, shading="nearest", rasterized=True)
+        codes[bistable.mask] = BISTABLE
+        codes[bistable.undetermined] = UNDETERMINED
+    if edges:
+        st = result.stable
+        edge = np.zeros(st.shape, dtype=bool)
+        edge[:, :-1] |= st[:, :-1] != st[:, 1:]
+        edge[:-1, :] |= st[:-1, :] != st[1:, :]
+        codes[edge] = EDGE
+    return codes
+
+
+def map_title(result: StabilityMap) -> str:
+    how = METHOD_TITLES[result.method]
+    if result.extras.get("preview"):
+        how += " (preview while a parameter moves)"
+    return (f"{MODEL_TITLES[result.model]} — {how}: "
+            f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
+            + fixed_caption(result.fixed, model=result.model))
+
+
+def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion | None = None,
+                       *, edges: bool = False) -> AxesImage:
+    """Stable/unstable regions of ``result`` with legend, labels, share and caption; with
+    ``bistable``, the stable points where a large disturbance shimmies in a third colour;
+    ``edges``: the boundary as the grid sees it, in the image (a preview's).
+
+    The grid is uniform, so the map is one image (its pixels the grid's points);
+    :func:`update_stability_map` redraws it for a new result without new artists.
+    """
+    cmap = ListedColormap(MAP_COLORS)
+    image = ax.imshow(map_codes(result, bistable, edges), cmap=cmap, vmin=-0.5,
+                      vmax=len(MAP_COLORS) - 0.5, origin="lower", aspect="auto",
+                      interpolation="nearest", extent=image_extent(result.x, result.y))
     ax.set_xlabel(axis_label(result.x.name, result.model))
     ax.set_ylabel(axis_label(result.y.name, result.model))
-    ax.set_xlim(xs[0], xs[-1])
-    ax.set_ylim(ys[0], ys[-1])
-    handles = [Patch(color=STABLE_COLOR, label="stable"),
-               Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")]
+    ax.set_xlim(result.x.lo, result.x.hi)
+    ax.set_ylim(result.y.lo, result.y.hi)
+    if bistable is not None:
+        for c in bistable.curves:
+            ax.plot(c.x, c.y, color=FOLD_COLOR, lw=1.4, ls="-.")
+    handles = _map_handles(result, bistable, edges)
+    map_legend(ax, handles, [str(h.get_label()) for h in handles])
+    set_title(ax, map_title(result), fontsize=9)
+    return image
+
+
+def _map_handles(result: StabilityMap, bistable: BistableRegion | None,
+                 edges: bool) -> list[Patch | Line2D]:
+    handles: list[Patch | Line2D] = [Patch(color=STABLE_COLOR, label="stable"),
+                                     Patch(color=UNSTABLE_COLOR, label="unstable (shimmy)")]
     if bistable is not None:
         handles.append(Patch(color=BISTABLE_COLOR,
                              label=f"{BISTABLE_LABEL} ({bistable.bistable_percent:.2f} %)"))
@@ -71,21 +132,66 @@ def draw_stability_map(ax: Axes, result: StabilityMap,
             handles.append(Patch(color=UNDETERMINED_COLOR,
                                  label=f"stable; cycles not determined "
                                        f"({bistable.undetermined_percent:.2f} %)"))
-        for c in bistable.curves:
-            ax.plot(c.x, c.y, color=FOLD_COLOR, lw=1.4, ls="-.")
         if bistable.curves:
             handles.append(Line2D([], [], color=FOLD_COLOR, lw=1.4, ls="-.",
                                   label="fold of cycles (continued)"))
     if result.n_unanalysable:
         handles.append(Patch(color=UNANALYSABLE_COLOR,
                              label=f"no equilibrium found ({result.n_unanalysable:,} points)"))
-    ax.legend(handles=handles, loc="upper right", framealpha=0.9)
-    set_title(ax,
-        f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]}: "
-        f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
-        + fixed_caption(result.fixed, model=result.model),
-        fontsize=9,
-    )
+    if edges:
+        handles.append(Line2D([], [], color=EDGE_COLOR, lw=1.6, label=EDGE_LABEL))
+    return handles
+
+
+#: Label of artists a preview keeps (a clicked point's marker); every other line goes.
+KEEP_PREFIX = "_keep"
+
+
+def preview_texts(result: StabilityMap, moved: str | None) -> tuple[str, str]:
+    """(headline, caption) of a preview: the moved value and the share — redrawn every
+    frame — and everything else that holds while the value moves."""
+    model = result.model
+    others = {k: v for k, v in result.fixed.items() if k != moved}
+    caption = (f"{MODEL_TITLES[model]} — {METHOD_TITLES[result.method]} preview while "
+               f"{moved or 'a parameter'} moves\n" + fixed_caption(others, model=model))
+    value = ""
+    if moved is not None and moved in result.fixed:
+        value = f"{moved} = {result.fixed[moved]:.6g} {spec(moved, model).unit}".rstrip() + ": "
+    return (f"{value}stable {result.stable_percent:.2f} % of {result.n_points:,} points",
+            caption)
+
+
+def show_preview(image: AxesImage, result: StabilityMap, moved: str | None, *,
+                 first: bool) -> list[Artist]:
+    """Show the preview ``result`` (same axes names; any resolution) in ``image`` drawn by
+    :func:`draw_stability_map`, and return the artists that changed: the image and the
+    headline (the moved value and the share, as the figure's suptitle) — nothing else
+    needs redrawing for the next frame, and no artist is created after the first.
+
+    ``first``: the first preview frame over this figure: the curves of an exact map
+    (boundary, folds) no longer hold and go, except lines labelled ``_keep…``; the legend
+    says what is shown; the axes' title becomes the caption of what stays fixed.
+    """
+    ax = image.axes
+    fig = ax.get_figure()
+    assert fig is not None
+    headline, caption = preview_texts(result, moved)
+    if first:
+        for line in list(ax.lines):
+            if not str(line.get_label()).startswith(KEEP_PREFIX):
+                line.remove()
+        handles = _map_handles(result, None, True)
+        map_legend(ax, handles, [str(h.get_label()) for h in handles])
+        set_title(ax, caption, fontsize=9)
+        fig.suptitle(headline, fontsize=10, fontweight="bold")
+    else:
+        assert fig._suptitle is not None  # (set by the first frame)
+        fig._suptitle.set_text(headline)
+    image.set_data(_MAP_RGBA[map_codes(result, None, True)])  # colours looked up, not mapped
+    image.set_extent(image_extent(result.x, result.y))
+    ax.set_xlim(result.x.lo, result.x.hi)
+    ax.set_ylim(result.y.lo, result.y.hi)
+    return [image, fig._suptitle]
 
 
 #: Curve colours by kind (dark, so they read on both map colours).
@@ -99,13 +205,20 @@ MODE_TITLES = {"hopf": "Hopf crossing of a further mode (already unstable)",
                "divergence": "divergence of a further root (already unstable)"}
 
 
+def map_legend(ax: Axes, handles: Sequence[Artist], labels: Sequence[str]) -> None:
+    """A map's legend: under the axes, where it hides no part of the map (and where a live
+    frame need not redraw it)."""
+    ax.legend(handles=list(handles), labels=list(labels), loc="upper center",
+              bbox_to_anchor=(0.5, -0.13), ncols=2, fontsize=8, frameon=False)
+
+
 def _merge_legend(ax: Axes, handles: list[Line2D], labels: list[str]) -> None:
     """Add entries to the Axes' legend, keeping any entries already there."""
     old = ax.get_legend()
     if old is not None:
         handles = list(old.legend_handles) + handles  # type: ignore[arg-type]
         labels = [t.get_text() for t in old.get_texts()] + labels
-    ax.legend(handles=handles, labels=labels, loc="upper right", framealpha=0.9, fontsize=8)
+    map_legend(ax, handles, labels)
 
 
 def draw_boundaries(ax: Axes, boundary: StabilityBoundary, *, legend: bool = True) -> None:
@@ -173,8 +286,8 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
             k = i * nc + j
             ax = grid[k // gc, k % gc]
             m = result.maps[i][j]
-            ax.pcolormesh(m.x_values, m.y_values, m.stable.astype(float), cmap=cmap, vmin=0,
-                          vmax=1, shading="nearest", rasterized=True)
+            ax.imshow(m.stable.astype(np.uint8), cmap=cmap, vmin=0, vmax=1, origin="lower",
+                      aspect="auto", interpolation="nearest", extent=image_extent(m.x, m.y))
             title = f"{result.rows.name} = {result.rows.values[i]:g}"
             if result.cols is not None:
                 title += f", {result.cols.name} = {result.cols.values[j]:g}"

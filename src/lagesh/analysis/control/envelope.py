@@ -47,8 +47,8 @@ from lagesh.analysis.control.settings import (
 )
 from lagesh.analysis.dynamics.simulation import LinearFeedback
 from lagesh.analysis.progress import run
-from lagesh.analysis.stability.maps import StabilityMap, check_map_request
-from lagesh.analysis.stability.routh import routh_hurwitz
+from lagesh.analysis.stability.maps import StabilityMap, check_map_request, quick_grid_stability
+from lagesh.analysis.stability.routh import first_column_sign_changes, routh_hurwitz
 from lagesh.analysis.stability.verdict import check_method, grid_stability, marginal_band
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
@@ -210,8 +210,17 @@ def classify(Acl: NDArray[np.float64], method: str) -> tuple[NDArray[np.bool_], 
     return unstable == 0, unstable, ev.real.max(axis=-1)
 
 
-def classify_polynomials(coeffs: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.int16], None]:
-    """Routh–Hurwitz verdict of characteristic polynomials (…, N+1)."""
+def classify_polynomials(coeffs: NDArray[np.float64], preview: bool = False,
+                         ) -> tuple[NDArray[np.bool_], NDArray[np.int16], None]:
+    """Routh–Hurwitz verdict of characteristic polynomials (…, N+1); ``preview``: by the
+    plain recurrence (:func:`first_column_sign_changes`: the same verdict off the boundary,
+    a point on it not stable)."""
+    if preview:
+        columns = [coeffs[..., k] for k in range(coeffs.shape[-1])]
+        changes, decided = first_column_sign_changes(columns)
+        finite = np.all(np.isfinite(coeffs), axis=-1)
+        roots = np.where(decided, changes, np.maximum(changes, 1))
+        return decided & (changes == 0), np.where(finite, roots, -1).astype(np.int16), None
     r = routh_hurwitz(coeffs)
     return r.stable, (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16), None
 
@@ -242,6 +251,7 @@ def iter_envelope_map(
     y: GridAxis,
     settings: ControllerSettings | None = None,
     method: str = "routh",
+    preview: bool = False,
 ) -> Generator[float, None, EnvelopeMap]:
     """Fixed-gain envelope: design at ``params``, map closed-loop stability over x × y.
 
@@ -256,6 +266,10 @@ def iter_envelope_map(
         The controller (default LQR with the thesis weights).
     method
         "routh" (characteristic polynomials + Routh–Hurwitz) or "eigen".
+    preview
+        With "routh": the plain Routh recurrence for both loops (a live preview while a
+        parameter moves, about twice as fast; the same verdicts off the boundary), marked
+        ``extras["preview"]``.
 
     Yields the fraction done after each chunk; returns an :class:`EnvelopeMap`.
     """
@@ -273,18 +287,23 @@ def iter_envelope_map(
         grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
         A, B = state_matrices(model, grid)
         if method == "routh":
-            cl.put(start, stop, *classify_polynomials(closed_loop_polynomials(fb, A, B)))
+            cl.put(start, stop, *classify_polynomials(closed_loop_polynomials(fb, A, B), preview))
         else:
             cl.put(start, stop, *classify(fb.closed_loop_matrix(A, B), "eigen"))
-        g = grid_stability(model, grid, method)
-        ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
+        if preview and method == "routh":
+            ol.put(start, stop, *quick_grid_stability(model, grid), None)
+        else:
+            g = grid_stability(model, grid, method)
+            ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
         yield stop / y.n
     fixed = fixed_values(model, params, (x.name, y.name))
     base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
+    marks = {"preview": True} if preview and method == "routh" else {}
     return EnvelopeMap(
         kind=s.kind, settings=s, base=base, design=design,
-        open_loop=ol.result(model, method, x, y, fixed),
-        closed_loop=cl.result(model, method, x, y, fixed, {"controller": s.kind}),
+        open_loop=ol.result(model, method, x, y, fixed, dict(marks)),
+        closed_loop=cl.result(model, method, x, y, fixed, {"controller": s.kind, **marks}),
+        extras=dict(marks),
     )
 
 

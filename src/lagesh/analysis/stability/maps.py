@@ -17,9 +17,16 @@ from numpy.typing import NDArray
 
 from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.progress import run
+from lagesh.analysis.stability.routh import first_column_sign_changes
 from lagesh.analysis.stability.verdict import check_method, grid_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, fixed_values, get_model
+from lagesh.models import (
+    GearParameters,
+    ModelLike,
+    characteristic_columns,
+    fixed_values,
+    get_model,
+)
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000
@@ -111,6 +118,52 @@ def iter_stability_map(
         yield stop / y.n
     fixed = fixed_values(m, params, (x.name, y.name))
     return StabilityMap(model, method, x, y, fixed, stable, roots, max_real)
+
+
+#: Points per vectorised chunk of :func:`quick_stability_map` (its recurrence keeps
+#: fewer arrays alive than the full test's).
+QUICK_CHUNK_POINTS = 1 << 16
+
+
+def quick_grid_stability(model: ModelLike, grid: GearParameters,
+                         ) -> tuple[NDArray[np.bool_], NDArray[np.int16]]:
+    """(stable, right-half-plane roots; −1 where not analysable) of every point held in
+    ``grid`` by the plain Routh recurrence (see :func:`quick_stability_map`)."""
+    cols = [np.broadcast_to(c, grid.shape) for c in characteristic_columns(model, grid)]
+    changes, decided = first_column_sign_changes(cols)
+    valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
+    count = np.where(decided, changes, np.maximum(changes, 1))
+    return decided & (changes == 0), np.where(valid, count, -1).astype(np.int16)
+
+
+def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
+                        y: GridAxis) -> StabilityMap:
+    """A Routh–Hurwitz map by the plain recurrence, for a live preview while a parameter moves.
+
+    The same verdict and right-half-plane root counts as the full test
+    everywhere but exactly on the stability boundary (where a first-column
+    entry is zero: such a point is counted not stable, with one root on the
+    axis). About six times faster than :func:`stability_map` on the thesis
+    models; ``extras["preview"]`` marks it, and the exact map replaces it
+    when the parameter comes to rest.
+    """
+    m = get_model(model)
+    check_map_request(x, y)
+    check_axis(m, x)
+    check_axis(m, y)
+    params = m.bind(params)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of a map must be scalars")
+    xs, ys = x.values, y.values
+    stable = np.empty((y.n, x.n), dtype=bool)
+    roots = np.empty((y.n, x.n), dtype=np.int16)
+    rows = max(1, QUICK_CHUNK_POINTS // x.n)
+    for start in range(0, y.n, rows):
+        stop = min(y.n, start + rows)
+        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
+        stable[start:stop], roots[start:stop] = quick_grid_stability(m, grid)
+    fixed = fixed_values(m, params, (x.name, y.name))
+    return StabilityMap(m.name, "routh", x, y, fixed, stable, roots, None, {"preview": True})
 
 
 def stability_map(

@@ -385,3 +385,38 @@ def hurwitz_determinants(coeffs: ArrayLike) -> NDArray[np.float64]:
             if 0 <= idx <= n:
                 H[..., i, k] = c[..., idx]
     return np.stack([np.linalg.det(H[..., :k, :k]) for k in range(1, n + 1)], axis=-1)
+
+
+def first_column_sign_changes(columns: Sequence[ArrayLike]) -> tuple[NDArray[np.int16], NDArray[np.bool_]]:
+    """The plain Routh recurrence: sign changes in the first column, and where it is decided.
+
+    No ε-method, no auxiliary polynomial, no rescaling: for a live preview
+    (:func:`lagesh.analysis.stability.maps.quick_stability_map`), about six
+    times faster than :func:`routh_hurwitz_columns`. Off the stability
+    boundary it counts the same right-half-plane roots; a polynomial whose
+    first column has an exact zero (only on the boundary, or a non-finite
+    coefficient) is reported as undecided (second array False) — it is then
+    not stable, as in the full test.
+    """
+    cols = [np.asarray(c, dtype=float) for c in columns]
+    n = len(cols) - 1
+    if n < 1:
+        raise ValueError("a polynomial of degree ≥ 1 is needed")
+    shape = np.broadcast_shapes(*(c.shape for c in cols))
+    upper, lower = cols[0::2], cols[1::2]
+    prev = np.broadcast_to(upper[0], shape)
+    decided = np.isfinite(prev) & (prev != 0)
+    changes = np.zeros(shape, dtype=np.int16)
+    with np.errstate(all="ignore"):
+        for row in range(1, n + 1):
+            l0 = lower[0]
+            decided &= np.isfinite(l0) & (l0 != 0)
+            changes += (prev * l0 < 0)
+            if row == n:
+                break
+            ratio = upper[0] / l0
+            nxt = [upper[j + 1] - ratio * lower[j + 1] if j + 1 < len(lower) else upper[j + 1]
+                   for j in range(len(upper) - 1)]
+            prev = l0
+            upper, lower = lower, nxt
+    return changes, decided

@@ -33,12 +33,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from lagesh.analysis.axes import every_nth
 from lagesh.analysis.control.designs import (
     ControlledResponse,
     controlled_response,
     uncontrollable_modes,
 )
-from lagesh.analysis.control.envelope import EnvelopeMap
+from lagesh.analysis.control.envelope import EnvelopeMap, iter_envelope_map
 from lagesh.analysis.control.merit import (
     ControllerComparison,
     FiguresOfMerit,
@@ -47,10 +48,12 @@ from lagesh.analysis.control.merit import (
 )
 from lagesh.analysis.control.settings import MARKET_MOMENT, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Actuator
+from lagesh.analysis.progress import run
 from lagesh.analysis.stability.verdict import marginal_band
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_envelope_csv, iter_write_table
-from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
+from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec, round_significant
+from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
 from lagesh.gui.tabs.controller_envelope import (
     SCHEDULED,
@@ -69,6 +72,7 @@ from lagesh.gui.tabs.controller_types import (
     require_yaw,
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
+from lagesh.gui.tabs.stable_region import planes_of
 from lagesh.gui.worker import one_step
 from lagesh.models import MODEL_TITLES, GearParameters, get_model, state_matrices
 from lagesh.plotting.control import (
@@ -80,6 +84,7 @@ from lagesh.plotting.control import (
     draw_moment,
     draw_poles,
     merit_rows,
+    show_envelope_preview,
 )
 
 Columns = tuple[list[str], list[NDArray[Any]]]
@@ -330,7 +335,7 @@ class ControllerTab(AnalysisTab):
         self.editor_stack = QStackedWidget()
         for c in CONTROLLER_TYPES:
             editor = c.editor(self.form.subform(c.key), self.default_model)
-            editor.bind(lambda: self.point.parameters(self.model), self.collect)
+            editor.bind(self.parameters, self.collect)
             self.editors[c.key] = editor
             self.editor_stack.addWidget(editor)
         box.addRow(self.editor_stack)
@@ -402,6 +407,23 @@ class ControllerTab(AnalysisTab):
         second.addWidget(self.compare_button)
         second.addWidget(self.envelope_button)
         views.addRow(second)
+        # A parameter moved continuously re-maps the envelope while it moves (a preview: the
+        # gain re-designed at the moved point, held over the plane), exactly when it rests.
+        self.live = LiveParameter("Move a parameter (Envelope)", self.model_field.value,
+                                  self._live_candidates, self._live_base)
+        self.live.setToolTip(self.live.toolTip() + " Moving it shows the Envelope view: the "
+                             "gain is designed again at the moved operating point and held "
+                             "fixed over the plane, as pressing Envelope would.")
+        self.live.moved.connect(self._on_live_move)
+        self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
+        self.session.modelChanged.connect(lambda _m: self.live.refresh())
+        self.form.changed.connect(self._follow_point_fields)
+        env.addRow(self.live)
+        self.envelope_inputs.plane_field.currentIndexChanged.connect(
+            lambda _i: self.live.refresh())
+        self.loop = LiveLoop(self._live_frame, lambda _v: self.map_envelope(), self)
+        self.budget = FrameBudget()
+        self._env_image: Any = None
         self.finish_inputs()
 
         self.gain_label = QLabel("Gain K: press a button to design the controller.")
@@ -433,6 +455,8 @@ class ControllerTab(AnalysisTab):
             editor.set_model(model)
         self.point.set_model(model)
         self.envelope_inputs.set_model(model)
+        if hasattr(self, "live"):
+            self.live.refresh()
         self._cached = None
         self._show_editor()
 
@@ -486,7 +510,7 @@ class ControllerTab(AnalysisTab):
     def request(self) -> ControllerRequest:
         require_yaw(self.model)
         controller = self._settings_of(self.type_field.value())
-        params = self.point.parameters(self.model)
+        params = self.parameters()
         return ControllerRequest(controller, self.model, params, self.run_settings())
 
     # -- Start, Roots, Moment ------------------------------------------------------
@@ -542,7 +566,7 @@ class ControllerTab(AnalysisTab):
     def compare_request(self) -> CompareRequest:
         require_yaw(self.model)  # (which PID needs too)
         controllers = tuple(self._settings_of(c.key) for c in CONTROLLER_TYPES)
-        return CompareRequest(self.model, self.point.parameters(self.model), controllers,
+        return CompareRequest(self.model, self.parameters(), controllers,
                               self.run_settings())
 
     def compare(self) -> None:
@@ -594,7 +618,97 @@ class ControllerTab(AnalysisTab):
         inputs = self.envelope_inputs
         kind = "lqr" if inputs.scheduled else self.type_field.value()
         settings = self._settings_of(kind)
-        return inputs.request(self.model, self.point.parameters(self.model), settings)
+        params = self.parameters()
+        return inputs.request(self.model, params, settings)
+
+    # -- moving a parameter (the Envelope view) ------------------------------------------
+    def _live_candidates(self) -> list[str]:
+        m = get_model(self.model)
+        if not hasattr(self, "envelope_inputs") or not planes_of(m.name):
+            return []
+        p = self.envelope_inputs.plane
+        return [s.name for s in m.parameters if s.name not in (p.x, p.y)]
+
+    def _live_base(self, name: str) -> float:
+        if name in self.point.active_names():
+            f = self.point.fields[name]
+            if f.is_valid():
+                return float(f.value())
+        return self.session.values_for(self.model)[name]
+
+    def parameters(self) -> GearParameters:
+        """The plant at this tab's operating point: the Parameters tab's values, this tab's
+        fields, and a value moved on the slider."""
+        moved = self._session_overrides() if hasattr(self, "live") else {}
+        return self.point.parameters(self.model).replace(**moved)
+
+    def _session_overrides(self) -> dict[str, float]:
+        """Moved values of parameters without a field here (those with one are in it)."""
+        return {k: v for k, v in self.live.overrides().items()
+                if k not in self.point.active_names()}
+
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """As every tab's, with a value moved here instead of the Parameters tab's."""
+        return {**super().result_inputs(), **self.live.described(self.point.active_names())}
+
+    def _follow_point_fields(self) -> None:
+        name = self.live.name
+        if name is not None and name in self.point.active_names() and \
+                name not in self.live.overrides() and not self.loop.pending:
+            self.live.follow(name)
+
+    def _on_live_move(self, _name: str, value: float, phase: str) -> None:
+        if self.runner.busy:
+            self.runner.cancel()  # an envelope of an older value must not land after this
+        self.loop.move(value, phase)
+
+    def _live_frame(self, _value: float) -> None:
+        """Re-map the envelope for the moved value within a frame's budget."""
+        for name, value in self.live.overrides().items():
+            if name in self.point.active_names():  # the operating point's own field holds it
+                self.point.fields[name].set_value(round_significant(value, 6))
+        req = self.collect(self.envelope_request)
+        if req is None:
+            return
+        if req.kind == SCHEDULED:
+            self.summary.setText("A gain-scheduled envelope solves a Riccati equation per "
+                                 "point: it is mapped when the slider comes to rest.")
+            return
+        stride = self.budget.stride(req.x.n * req.y.n)
+        x, y = every_nth(req.x, stride), every_nth(req.y, stride)
+        try:
+            result = self.budget.timed(x.n * y.n, lambda: run(iter_envelope_map(
+                req.model, req.params, x, y, req.settings, "routh", preview=True)))
+        except LageshInputError as exc:  # (a design refused at the moved point, too)
+            self.report(exc)
+            return
+        assert isinstance(result, EnvelopeMap)
+        image, shown = self._env_image, self.envelope
+        same = (image is not None and shown is not None and image.axes in self.plot.figure.axes
+                and (shown.x.name, shown.y.name, shown.model) ==
+                (result.x.name, result.y.name, result.model) and shown.base == result.base)
+        first = not same or not (shown is not None and shown.extras.get("preview"))
+        self.envelope = result
+        writer = (lambda path: iter_write_envelope_csv(path, result))
+        if not same:
+            self._env_image = self.plot.draw(lambda fig: draw_envelope(fig.add_subplot(), result))
+            self.merit_table.hide()
+        artists = show_envelope_preview(self._env_image, result, self.live.name, first=first)
+        self.plot.redraw_live(artists, writer, relayout=first)
+        d = result.design
+        if d is not None:
+            self.gain_label.setText(f"<b>Gains</b> ({d.label}, fixed; designed at the moved "
+                                    f"point) — {design_gains_text(d)}")
+        nth = {2: "2nd", 3: "3rd"}.get(stride, f"{stride}th")
+        coarse = "" if stride == 1 else f", every {nth} point in each direction to keep up"
+        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
+                          if k == self.live.name)
+        self.summary.setText(
+            f"<b>Preview while {moved or 'a parameter'} moves:</b> closed loop stable "
+            f"<b>{result.stable_percent:.2f} %</b>, open loop "
+            f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points{coarse}. "
+            "The exact envelope follows when the slider comes to rest.")
+        self.result_drawn()
 
     def map_envelope(self) -> None:
         """Map closed-loop stability over the plane with the gain designed here (off the GUI thread)."""
@@ -608,8 +722,8 @@ class ControllerTab(AnalysisTab):
 
     def show_envelope(self, result: EnvelopeMap) -> None:
         self.envelope = result
-        self.plot.draw(lambda fig: draw_envelope(fig.add_subplot(), result),
-                       lambda path: iter_write_envelope_csv(path, result))
+        self._env_image = self.plot.draw(lambda fig: draw_envelope(fig.add_subplot(), result),
+                                         lambda path: iter_write_envelope_csv(path, result))
         self.merit_table.hide()
         d = result.design
         if d is None:
@@ -653,6 +767,7 @@ class ControllerTab(AnalysisTab):
         super().apply_settings(settings)
         self._show_editor()
         self.envelope_inputs.refresh()
+        self.live.forget()
         # CheckField.set_value emits toggled only on a change; enable from the value itself
         self.moment_limit_field.setEnabled(self.limit_moment_box.value())
         self.rate_limit_field.setEnabled(self.limit_rate_box.value())

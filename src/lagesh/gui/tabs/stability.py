@@ -11,8 +11,10 @@ cycle with its amplitude and frequency, decay to rest, or "not settled").
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Generator, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from PySide6.QtWidgets import QLabel, QPushButton, QWidget
 
@@ -20,6 +22,7 @@ from lagesh.analysis.axes import check_sweep_range
 from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.dynamics.simulation import Simulation, check_run, simulate
+from lagesh.analysis.progress import run as run_to_end
 from lagesh.analysis.stability.critical import (
     CriticalValues,
     critical_values,
@@ -28,10 +31,11 @@ from lagesh.analysis.stability.critical import (
 from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_simulation_csv
-from lagesh.gui.fields import FieldError, NumberField, NumberSpec
+from lagesh.gui.fields import FieldError, NumberField, NumberSpec, round_significant
+from lagesh.gui.live import LiveLoop, LiveParameter
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters, get_model
-from lagesh.plotting.dynamics import draw_time_history
+from lagesh.plotting.dynamics import draw_time_history, update_time_history
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
                        "a finite angle with |psi0| ≤ π/2", check=lambda v: check_run(v, 1.0))
@@ -161,12 +165,89 @@ class StabilityTab(AnalysisTab):
         self.v_hi_field = self.form.number("critical_V_max", _speed_spec("max"), CRITICAL_SPEEDS[1])
         crit.addRow(self._label("V to (m/s)", self.v_hi_field.spec), self.v_hi_field)
         self._critical_box = crit.parentWidget()
+
+        # A parameter moved continuously: a linear run follows it (exact, each frame); a
+        # nonlinear run is recomputed when the slider comes to rest.
+        self.live = LiveParameter("Move a parameter", self.model_field.value,
+                                  lambda: [s.name for s in get_model(self.model_field.value()).parameters],
+                                  self._live_base)
+        self.live.setToolTip(self.live.toolTip() + " A linear run follows while you drag; a "
+                             "nonlinear run is recomputed when you let go.")
+        self.live.moved.connect(self._on_live_move)
+        self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
+        self.session.modelChanged.connect(lambda _m: self.live.refresh())
+        self.form.changed.connect(self._follow_point_fields)
+        self.inputs.addWidget(self.live)
+        self.loop = LiveLoop(self._live_frame, self._live_rest, self)
+        self._history: list[Any] | None = None  #: the time history's axes, while shown
+        #: Seconds each live frame took (newest last).
+        self.frame_times: list[float] = []
         self.finish_inputs()
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
         self.point.set_model(model)
         self._critical_box.setVisible(get_model(model).uses("V"))
+        if hasattr(self, "live"):
+            self.live.refresh()
+
+    # -- moving a parameter ---------------------------------------------------------
+    def parameters(self, model: str) -> GearParameters:
+        """This tab's operating point: the Parameters tab's values, this tab's fields, and a
+        value moved on the slider."""
+        moved = {k: v for k, v in self.live.overrides().items()
+                 if k not in self.point.active_names(model)}
+        return self.point.parameters(model).replace(**moved)
+
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """As every tab's, with a value moved here instead of the Parameters tab's."""
+        return {**super().result_inputs(), **self.live.described(self.point.active_names())}
+
+    def _live_base(self, name: str) -> float:
+        if name in self.point.active_names():
+            f = self.point.fields[name]
+            if f.is_valid():
+                return float(f.value())
+        return self.session.values_for(self.model_field.value())[name]
+
+    def _follow_point_fields(self) -> None:
+        name = self.live.name
+        if name is not None and name in self.point.active_names() and \
+                name not in self.live.overrides() and not self.loop.pending:
+            self.live.follow(name)
+
+    def _on_live_move(self, _name: str, value: float, phase: str) -> None:
+        if self.runner.busy:
+            self.runner.cancel()  # a run of an older value must not land after this
+        self.loop.move(value, phase)
+
+    def _live_frame(self, _value: float) -> None:
+        """A linear run of the moved value, drawn in place; a nonlinear one waits for rest."""
+        t0 = time.perf_counter()
+        for name, value in self.live.overrides().items():
+            if name in self.point.active_names():  # the operating point's own field holds it
+                self.point.fields[name].set_value(round_significant(value, 6))
+        args = self.collect(self.run_inputs)
+        if args is None:
+            return
+        if args[4]:  # nonlinear: integrating takes longer than a frame
+            moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
+                          if k == self.live.name)
+            self.summary.setText(f"<b>{moved}:</b> the nonlinear run is recomputed when the "
+                                 "slider comes to rest.")
+            return
+        try:
+            result = run_to_end(stability_run(*args))
+        except LageshInputError as exc:
+            self.report(exc)
+            return
+        self.show_run(result, live=True)
+        self.frame_times.append(time.perf_counter() - t0)
+
+    def _live_rest(self, _value: float) -> None:
+        """At rest: a nonlinear run is computed now (a linear frame is already exact)."""
+        if self.kind_field.value() == "nonlinear":
+            self.run()
 
     @staticmethod
     def _label(text: str, spec: NumberSpec | None, tooltip: str = "") -> QLabel:
@@ -199,26 +280,39 @@ class StabilityTab(AnalysisTab):
             raise FieldError(str(exc), fields) from None
         return lo, hi
 
-    def run(self) -> None:
-        def inputs() -> tuple[str, GearParameters, float, float, bool, float, float]:
-            model = self.model_field.value()
-            v = self.form.values(["psi0", "t_end"])
-            params = self.point.parameters(model)
-            lo, hi = self.speed_range()
-            return (model, params, v["psi0"], v["t_end"], self.kind_field.value() == "nonlinear",
-                    lo, hi)
+    def run_inputs(self) -> tuple[str, GearParameters, float, float, bool, float, float]:
+        """The arguments of :func:`stability_run`, checked (marks the fields on a problem)."""
+        model = self.model_field.value()
+        v = self.form.values(["psi0", "t_end"])
+        params = self.parameters(model)
+        lo, hi = self.speed_range()
+        return (model, params, v["psi0"], v["t_end"], self.kind_field.value() == "nonlinear",
+                lo, hi)
 
-        args = self.collect(inputs)
+    def run(self) -> None:
+        args = self.collect(self.run_inputs)
         if args is None:
             return
         kind = "nonlinear" if args[4] else "linear"
         self.start(stability_run, *args, label=f"{kind} simulation", on_done=self.show_run)
 
-    def show_run(self, run: StabilityRun) -> None:
+    def show_run(self, run: StabilityRun, live: bool = False) -> None:
+        """Draw ``run``; ``live``: a frame while a parameter moves (the curves are updated in
+        place when the figure already holds a time history of the same states)."""
         self.last_run = run
         sim, ps = run.simulation, run.stability
-        self.plot.draw(lambda fig: draw_time_history(fig, sim, run.verdict),
-                       lambda path: write_simulation_csv(path, sim))
+        moved = ", ".join(f"{k} = {v:.6g} {get_model(sim.model).spec(k).unit}".rstrip()
+                          for k, v in self.live.overrides().items())
+        writer = (lambda path: write_simulation_csv(path, sim))
+        history = self._history
+        if live and history is not None and all(ax in self.plot.figure.axes for ax in history) \
+                and update_time_history(history, sim, run.verdict, moved):
+            self.plot.redraw_now(writer)
+        else:
+            self._history = self.plot.draw(
+                lambda fig: draw_time_history(fig, sim, run.verdict, moved), writer)
+        if live:
+            self.result_drawn()
         colour = "#1b5e20" if ps.stable else "#b71c1c"
         verdict = "STABLE" if ps.stable else "UNSTABLE — shimmy"
         freq = ps.describe_modes()

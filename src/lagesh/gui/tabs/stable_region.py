@@ -14,6 +14,7 @@ or controller tab.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.axes import GridAxis, every_nth
 from lagesh.analysis.dynamics.bistable import BISTABLE_LINES, BistableRegion, iter_bistable_region
 from lagesh.analysis.stability.boundary import StabilityBoundary, map_boundary
 from lagesh.analysis.stability.critical import (
@@ -38,11 +39,17 @@ from lagesh.analysis.stability.critical import (
     critical_values,
     describe_unstable_intervals,
 )
-from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
+from lagesh.analysis.stability.maps import (
+    StabilityMap,
+    check_map_request,
+    iter_stability_map,
+    quick_stability_map,
+)
 from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
+from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter
 from lagesh.gui.tabs.axes import (
     THESIS_RANGES,
     ChosenAxis,
@@ -60,7 +67,12 @@ from lagesh.gui.tabs.base import (
     unit_text,
 )
 from lagesh.models import MODEL_TITLES, GearParameters, ModelLike, get_model, spec
-from lagesh.plotting.maps import draw_boundaries, draw_stability_map
+from lagesh.plotting.maps import (
+    KEEP_PREFIX,
+    draw_boundaries,
+    draw_stability_map,
+    show_preview,
+)
 
 
 @dataclass(frozen=True)
@@ -292,6 +304,21 @@ class StableRegionTab(AnalysisTab):
         self.inputs.addWidget(box)
         self.form.changed.connect(self._update_points_label)
 
+        # A parameter moved continuously: the map follows while it moves (a preview), and is
+        # recomputed exactly — the chosen method, the exact boundary — when it comes to rest.
+        self.live = LiveParameter("Move a parameter", self.model_field.value,
+                                  self._live_candidates, self._live_base)
+        self.live.moved.connect(self._on_live_move)
+        self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
+        self.session.modelChanged.connect(lambda _m: self.live.refresh())
+        self.inputs.addWidget(self.live)
+        self.loop = LiveLoop(self._live_frame, self._live_rest, self)
+        self.budget = FrameBudget()
+        self._image: Any = None
+        self._method = "routh"  #: the method of the last exact map (the one a rest recomputes)
+        #: Seconds each live frame took to compute and draw (newest last; for the benchmark).
+        self.frame_times: list[float] = []
+
         run = self.pinned_group("Draw the map")
         self.eigen_button = QPushButton("Eigenvalue")
         self.eigen_button.setToolTip("Map by the eigenvalues of A: stable ⇔ every real part < 0; "
@@ -382,6 +409,8 @@ class StableRegionTab(AnalysisTab):
         self.plane_field.set_options(self._plane_options(model), fallback=CUSTOM)
         for axis in self.custom.values():
             axis.set_model(model)
+        if hasattr(self, "live"):
+            self.live.refresh()
         m = get_model(model)
         for name in ("e", "Fz", "V"):
             owner = m if m.uses(name) else None
@@ -393,6 +422,8 @@ class StableRegionTab(AnalysisTab):
         self._show_plane_rows()
 
     def _show_plane_rows(self) -> None:
+        if hasattr(self, "live"):
+            self.live.refresh()  # the axes are not offered to move
         shown = self._prefixes()
         for prefix, widgets in self._range_rows.items():
             for w in widgets:
@@ -445,22 +476,110 @@ class StableRegionTab(AnalysisTab):
                 assert isinstance(f, NumberField)
                 f.set_error(str(exc))
             raise FieldError(str(exc), fields) from None
-        params = self.session.parameters(model, exclude=(x.name, y.name))
-        return MapRequest(model, params, x, y, method)
+        moved = self.live.overrides()
+        params = self.session.parameters(model, exclude=(x.name, y.name, *moved))
+        return MapRequest(model, params.replace(**moved), x, y, method)
 
     def swept_parameters(self) -> set[str]:
         p = self.plane
         return {p.x, p.y}
 
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """As every tab's, with the value moved here instead of the Parameters tab's."""
+        return {**super().result_inputs(), **self.live.described()}
+
+    # -- moving a parameter -------------------------------------------------------
+    def _live_candidates(self) -> list[str]:
+        m = get_model(self.model_field.value())
+        axes = {self.plane.x, self.plane.y} if hasattr(self, "custom") else set()
+        return [s.name for s in m.parameters if s.name not in axes]
+
+    def _live_base(self, name: str) -> float:
+        return self.session.values_for(self.model_field.value())[name]
+
+    def _on_live_move(self, name: str, value: float, phase: str) -> None:
+        if self.runner.busy:
+            self.runner.cancel()  # an exact map of an older value must not land after this
+        self.loop.move(value, phase)
+
+    def _live_frame(self, _value: float) -> None:
+        """Recompute and redraw the map for the moved value, within a frame's budget."""
+        t0 = time.perf_counter()
+        req = self.collect(lambda: self.request("routh"))
+        if req is None:
+            return
+        stride = self.budget.stride(req.x.n * req.y.n)
+        x, y = every_nth(req.x, stride), every_nth(req.y, stride)
+        try:
+            preview = self.budget.timed(
+                x.n * y.n, lambda: quick_stability_map(req.model, req.params, x, y))
+        except LageshInputError as exc:
+            self.show_problem(str(exc))
+            return
+        assert isinstance(preview, StabilityMap)
+        self._show_preview(preview, stride)
+        self.frame_times.append(time.perf_counter() - t0)
+
+    def _show_preview(self, preview: StabilityMap, stride: int) -> None:
+        image, shown = self._image, self.result
+        same = (image is not None and shown is not None and image.axes in self.plot.figure.axes
+                and (shown.x.name, shown.y.name) == (preview.x.name, preview.y.name)
+                and shown.model == preview.model)
+        first = not same or not (shown is not None and shown.extras.get("preview"))
+        self.result, self.boundary, self.region = preview, None, None
+        writer = (lambda path: iter_write_map_csv(path, preview, None))
+        if not same:
+            self._marker = None
+            self._image = self.plot.draw(
+                lambda fig: draw_stability_map(fig.add_subplot(), preview, edges=True))
+            if self.picked is not None and self.picked.model == preview.model and \
+                    set(self.picked.values) == {preview.x.name, preview.y.name}:
+                self._mark(self.picked.values[preview.x.name], self.picked.values[preview.y.name])
+        # Over the exact map the first frame drops its curves; after that only the pixels
+        # and the headline change (no new artist).
+        artists = show_preview(self._image, preview, self.live.name, first=first)
+        if self._marker is not None:
+            artists.append(self._marker)
+        self.plot.redraw_live(artists, writer, relayout=first)
+        nth = {2: "2nd", 3: "3rd"}.get(stride, f"{stride}th")
+        coarse = "" if stride == 1 else f", every {nth} point in each direction to keep up"
+        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
+                          if k == self.live.name)
+        self.summary.setText(
+            f"<b>Preview while {moved or 'a parameter'} moves:</b> stable "
+            f"<b>{preview.stable_percent:.2f} %</b> of {preview.n_points:,} points{coarse} "
+            "(Routh–Hurwitz recurrence; the boundary as the grid sees it). The exact map and "
+            "boundary follow when the slider comes to rest.")
+        if self.picked is not None and self.picked.model == preview.model and \
+                set(self.picked.values) == {preview.x.name, preview.y.name}:
+            self.critical = critical_lines(preview, self.picked.values)
+            self.critical_label.setText("<br>".join(
+                f"<b>{c.title}:</b> {c.sentence}" for c in self.critical))
+        self.bistable_button.setEnabled(False)  # (on the exact map only)
+        self.result_drawn()
+
+    def _live_rest(self, _value: float) -> None:
+        """The slider came to rest: the exact map by the last method, and its boundary."""
+        self.compute(self._method, keep_point=True)
+
     # -- computing ------------------------------------------------------------
-    def compute(self, method: str) -> None:
-        """Start a map by ``method`` ("eigen" or "routh") on the current inputs."""
+    def compute(self, method: str, keep_point: bool = False) -> None:
+        """Start a map by ``method`` ("eigen" or "routh") on the current inputs;
+        ``keep_point``: report the clicked point again on the new map."""
         req = self.collect(lambda: self.request(method))
         if req is None:
             return
+        self._method = method
+        picked = self.picked.values if keep_point and self.picked is not None else None
+
+        def done(r: MapResult) -> None:
+            self.show_map(r.map, r.boundary)
+            if picked is not None and set(picked) == {r.map.x.name, r.map.y.name}:
+                self.pick(picked[r.map.x.name], picked[r.map.y.name])
+
         label = f"{METHOD_LABELS[method]} map, {req.x.n * req.y.n:,} points"
         self.start(map_with_boundary, req.model, req.params, req.x, req.y, req.method,
-                   label=label, on_done=lambda r: self.show_map(r.map, r.boundary))
+                   label=label, on_done=done)
 
     def compute_bistable(self) -> None:
         """Start the bistable region of the map shown (its model, plane and parameters)."""
@@ -492,7 +611,7 @@ class StableRegionTab(AnalysisTab):
 
         def paint(fig: Any) -> None:
             ax = fig.add_subplot()
-            draw_stability_map(ax, result, region)
+            self._image = draw_stability_map(ax, result, region)
             if boundary is not None:
                 draw_boundaries(ax, boundary)
 
@@ -568,7 +687,7 @@ class StableRegionTab(AnalysisTab):
         if self._marker is not None:
             self._marker.remove()
         (self._marker,) = ax.plot([x], [y], marker="+", markersize=14, mew=2, color="black",
-                                  linestyle="none", label="_picked point")
+                                  linestyle="none", label=f"{KEEP_PREFIX} picked point")
         self.plot.canvas.draw_idle()
 
     def _set_point_buttons(self, enabled: bool) -> None:
@@ -609,4 +728,5 @@ class StableRegionTab(AnalysisTab):
 
     def apply_settings(self, settings: dict[str, Any]) -> None:
         super().apply_settings(settings)
+        self.live.forget()
         self._show_plane_rows()
