@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.dynamics.limit_cycle import Bifurcation
     from lagesh.analysis.dynamics.simulation import Simulation
     from lagesh.analysis.stability.maps import StabilityMap
+    from lagesh.analysis.stability.mode_tracks import ModeSweep
 
 Progress = Generator[float, None, None]
 #: Rows formatted per block (a progress step).
@@ -158,6 +159,27 @@ def simulation_columns(sim: Simulation) -> tuple[list[str], list[NDArray]]:
 def write_simulation_csv(path: str | os.PathLike[str], sim: Simulation) -> None:
     header, cols = simulation_columns(sim)
     write_table(path, header, cols)
+
+
+def mode_column(name: str) -> str:
+    """A mode's name as a column prefix: "lateral→yaw" → "lateral_to_yaw", "tyre 2" → "tyre_2"."""
+    return name.replace("→", "_to_").replace(" ", "_")
+
+
+def mode_sweep_columns(result: ModeSweep) -> tuple[list[str], list[NDArray]]:
+    """Columns: the parameter, then per mode ``<mode>_frequency_hz``, ``<mode>_damping_ratio``
+    and ``<mode>_real`` (1/s); nan where the mode has no eigenvalue."""
+    header, cols = [result.name], [result.values]
+    for t in result.tracks:
+        prefix = mode_column(t.name)
+        header += [f"{prefix}_frequency_hz", f"{prefix}_damping_ratio", f"{prefix}_real"]
+        cols += [t.frequency_hz, t.damping_ratio, t.real]
+    return header, cols
+
+
+def write_modes_csv(path: str | os.PathLike[str], result: ModeSweep) -> None:
+    """One row per swept value (see :func:`mode_sweep_columns`)."""
+    write_table(path, *mode_sweep_columns(result))
 
 
 def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> None:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 from lagesh.analysis.stability.verdict import METHODS
 from lagesh.cli.common import (
     add_json,
@@ -24,6 +26,7 @@ from lagesh.cli.control import add_envelope_options, check_controller_options
 from lagesh.errors import LageshInputError
 
 DEFAULT_CRITICAL_SWEEP = "V=1:200"
+DEFAULT_MODES_SWEEP = "V=1:200:400"
 DEFAULT_STUDY = {"x": "e=-0.1:0.4:501", "y": "V=1:200:400", "rows": "k_psi=100000,75000,50000,25000"}
 
 
@@ -141,6 +144,63 @@ def critical_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def modes_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.analysis.stability.mode_tracks import describe_structure, mode_tracks
+    from lagesh.export import write_modes_csv
+    from lagesh.models import MODEL_TITLES
+
+    sweep = GridAxis.parse(args.sweep)
+    result = mode_tracks(args.model, parameters_from(args), sweep.name, sweep.values)
+    summary = describe_unstable_intervals(result.critical)
+    if args.csv:
+        write_modes_csv(args.csv, result)
+    if args.png:
+        from lagesh.plotting.figures import new_figure, save_figure
+        from lagesh.plotting.modes import MODE_SWEEP_SIZE, draw_mode_sweep
+
+        fig = new_figure(*MODE_SWEEP_SIZE)
+        draw_mode_sweep(fig, result)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict() | {"summary": summary})
+        return 0
+    name, unit = result.name, result.unit
+    print(f"{MODEL_TITLES[result.model]}, {name} from {sweep.lo:g} to {sweep.hi:g} {unit} "
+          f"({sweep.n} values): {describe_structure(result)}")
+    rows = []
+    for t in result.tracks:
+        if t.kind == "real":
+            re = t.real[t.exists]
+            rows.append((t.name, "real pole", f"real part {re.min():.4g} to {re.max():.4g} 1/s"))
+            continue
+        k = t.least_damped()
+        f = t.frequency_hz[t.oscillatory]
+        rows.append((t.name, f"{f.min():.2f}–{f.max():.2f}" + (" and real" if t.kind == "mixed"
+                                                              else ""),
+                     f"{t.damping_ratio[k]:+.4f} at {name} = {result.values[k]:.4g} {unit}"))
+    w1 = max(len(r[0]) for r in [("mode",), *rows]) + 2
+    w2 = max(len(r[1]) for r in [("", "frequency (Hz)"), *rows]) + 2
+    print(f"  {'mode':<{w1}}{'frequency (Hz)':<{w2}}least damping ratio")
+    for mode, freq, damping in rows:
+        print(f"  {mode:<{w1}}{freq:<{w2}}{damping}")
+    print(summary)
+    for c in result.changes:
+        freq = f"{c.frequency_hz:7.3f} Hz" if c.kind == "hopf" else "   (real root)"
+        print(f"  {name} = {_value(c.value):>12} {unit}  {c.kind:<10}  {c.direction:<13}  {freq}"
+              f"  {c.mode or '(no mode found)'}")
+    if result.ambiguous:
+        shown = ", ".join(f"{x:.6g}" for x in result.ambiguous[:5])
+        more = f", … ({len(result.ambiguous)} in all)" if len(result.ambiguous) > 5 else ""
+        print(f"  tracking ambiguous (two modes too close to tell apart) at {name} = "
+              f"{shown}{more} {unit}")
+    if np.any(result.unanalysable):
+        print(f"  no equilibrium (not analysed) at {int(np.sum(result.unanalysable))} of "
+              f"{sweep.n} values")
+    return 0
+
+
 def study_command(args: argparse.Namespace) -> int:
     from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.study import StudyAxis, iter_parameter_study, study_table
@@ -222,6 +282,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_parameters(p)
     add_json(p)
     p.set_defaults(func=critical_command)
+
+    p = sub.add_parser(
+        "modes", help="every mode against a swept parameter: damping, frequency, root locus",
+        description="Every mode of the gear (yaw, lateral, tyre, ...) followed as a continuous "
+                    "curve over the swept values — damping ratio, frequency and real part at "
+                    "each value (the V–g plot) — with the exact stability changes and the mode "
+                    "that crosses at each.")
+    add_model(p)
+    p.add_argument("--sweep", default=DEFAULT_MODES_SWEEP, metavar="NAME=MIN:MAX:N",
+                   help=f"swept parameter, range and values (default {DEFAULT_MODES_SWEEP})")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write one line per value, columns per mode")
+    p.add_argument("--png", metavar="FILE", help="save damping, frequency and root locus "
+                                                 "(.png, .svg or .pdf)")
+    add_json(p)
+    p.set_defaults(func=modes_command)
 
     p = sub.add_parser(
         "study", help="stable share of a plane for each row (and column) parameter value",

@@ -1,0 +1,207 @@
+"""Every mode against a swept parameter: damping, frequency and the root locus (the V–g plot).
+
+Every function draws a :class:`~lagesh.analysis.stability.mode_tracks.ModeSweep`
+onto Axes it is given and never touches pyplot; :func:`draw_mode_sweep` lays
+the three panels out in a Figure (the CLI's ``--png``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.axis import XAxis, YAxis
+from matplotlib.collections import PathCollection
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullLocator
+
+from lagesh.analysis.stability.mode_tracks import ModeSweep, ModeTrack
+from lagesh.models import MODEL_TITLES
+from lagesh.plotting.figures import (
+    CRITICAL_COLOR,
+    UNSTABLE_COLOR,
+    axis_label,
+    fixed_caption,
+    set_title,
+)
+
+#: One colour per mode, in the order of the sweep's tracks (least damped first).
+MODE_COLORS = ("#1F77B4", "#D62728", "#2CA02C", "#9467BD", "#8C564B", "#E377C2", "#7F7F7F",
+               "#BCBD22", "#17BECF", "#FF7F0E")
+PARAMETER_CMAP = "viridis"
+UNSTABLE_LABEL = "unstable side (the mode grows)"
+#: Labels of stability changes closer than this fraction of the axis are staggered.
+LABEL_GAP = 0.08
+#: Labels of stability changes are drawn over the curves and the legend, on a light box.
+LABEL_BOX = {"boxstyle": "square,pad=0.15", "fc": "w", "ec": "none", "alpha": 0.85}
+#: The damping axis is linear within about ±ZETA_LINEAR and logarithmic beyond (an asinh
+#: scale, which has no kink): the small
+#: damping that decides shimmy (|ζ| ~ 0.01) stays readable beside the heavily damped
+#: low-speed end (ζ ~ 0.5).
+ZETA_LINEAR = 0.02
+ZETA_TICKS = (-1.0, -0.5, -0.2, -0.1, -0.05, -0.02, -0.01, 0.0, 0.01, 0.02, 0.05, 0.1, 0.2,
+              0.5, 1.0)
+#: The root locus's real axis is linear within about ±RE_LINEAR (1/s) and logarithmic beyond, so
+#: that the poles near the axis are not squeezed by a fast tyre pole (−700 1/s).
+RE_LINEAR = 5.0
+RE_TICKS = (-3000.0, -1000.0, -300.0, -100.0, -30.0, -10.0, -3.0, 0.0, 3.0, 10.0, 30.0, 100.0,
+            300.0, 1000.0)
+
+
+def mode_color(result: ModeSweep, track: ModeTrack) -> str:
+    """The colour of ``track`` in every panel."""
+    return MODE_COLORS[result.tracks.index(track) % len(MODE_COLORS)]
+
+
+def _ticks(axis: XAxis | YAxis, ticks: tuple[float, ...], lo: float, hi: float) -> None:
+    """Fixed, plainly written ticks within [lo, hi] on a non-linear axis."""
+    axis.set_ticks([t for t in ticks if lo <= t <= hi])
+    axis.set_major_formatter("{x:g}")
+    axis.set_minor_locator(NullLocator())
+
+
+def _oscillatory(track: ModeTrack, values: np.ndarray) -> np.ndarray:
+    """``values`` where the track is a pair, nan elsewhere (a gap in the line)."""
+    return np.where(track.oscillatory, values, np.nan)
+
+
+def _mark_changes(ax: Axes, result: ModeSweep, *, label: bool) -> None:
+    """Dashed vertical lines at the exact stability changes, labelled with value and mode
+    (a label close to the previous one is set lower, so that the two stay legible)."""
+    span = result.values[-1] - result.values[0]
+    level, last = 0, -math.inf
+    for k, c in enumerate(result.changes):
+        ax.axvline(c.value, color=CRITICAL_COLOR, ls="--", lw=1.0,
+                   label="stability change (exact)" if k == 0 and label else None)
+        if not label:
+            continue
+        level = level + 1 if c.value - last < LABEL_GAP * span else 0
+        last = c.value
+        text = f"{c.value:.4g} {result.unit}"
+        if c.kind == "hopf" and math.isfinite(c.frequency_hz):
+            text += f"\n{c.frequency_hz:.1f} Hz"
+        text += f"\n{c.mode or 'mode?'}"
+        ax.annotate(text, (c.value, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(3, -3 - 30 * level), textcoords="offset points", va="top",
+                    fontsize=7, color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
+
+
+def draw_damping(ax: Axes, result: ModeSweep) -> None:
+    """Damping ratio ζ of every oscillatory mode against the parameter; ζ < 0 shaded."""
+    v = result.values
+    zs = []
+    for t in result.tracks:
+        z = _oscillatory(t, t.damping_ratio)
+        if np.all(np.isnan(z)):
+            continue
+        zs.append(z)
+        ax.plot(v, z, color=mode_color(result, t), lw=1.6, label=t.name)
+    low = min([-0.5 * ZETA_LINEAR] + [1.3 * float(np.nanmin(z)) for z in zs])
+    high = min(1.05, max([2 * ZETA_LINEAR] + [1.3 * float(np.nanmax(z)) for z in zs]))
+    ax.set_yscale("asinh", linear_width=ZETA_LINEAR)
+    _ticks(ax.yaxis, ZETA_TICKS, low, high)
+    ax.axhspan(-2.0, 0, color=UNSTABLE_COLOR, alpha=0.15, lw=0, label="ζ < 0: " + UNSTABLE_LABEL)
+    ax.axhline(0, color="k", lw=0.8)
+    _mark_changes(ax, result, label=True)
+    ax.set_xlim(v[0], v[-1])
+    ax.set_ylim(low, high)
+    ax.set_ylabel(f"damping ratio ζ = −Re λ/|λ|\n(linear within ~±{ZETA_LINEAR:g}, log beyond)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+
+
+def draw_frequency(ax: Axes, result: ModeSweep) -> None:
+    """Damped frequency |Im λ|/2π of every oscillatory mode against the parameter."""
+    v = result.values
+    for t in result.tracks:
+        f = _oscillatory(t, t.frequency_hz)
+        if np.all(np.isnan(f)):
+            continue
+        ax.plot(v, f, color=mode_color(result, t), lw=1.6, label=t.name)
+    _mark_changes(ax, result, label=False)
+    for c in result.changes:
+        if c.kind == "hopf" and math.isfinite(c.frequency_hz):
+            ax.plot(c.value, c.frequency_hz, "o", mfc="w", mec="k", ms=6, zorder=5)
+    ax.set_xlim(v[0], v[-1])
+    ax.set_xlabel(axis_label(result.name, result.model))
+    ax.set_ylabel("damped frequency |Im λ|/2π (Hz)")
+    ax.grid(True, alpha=0.3)
+
+
+def draw_root_locus(ax: Axes, result: ModeSweep) -> PathCollection | None:
+    """Every mode's pole in the upper half-plane, coloured by the parameter; Re λ > 0 shaded.
+
+    Real poles lie on the real axis. Returns the scatter (for a colour bar:
+    :func:`draw_mode_sweep` adds one), or None if nothing could be drawn.
+    """
+    v = result.values
+    norm = Normalize(v[0], v[-1])
+    cmap = colormaps[PARAMETER_CMAP]
+    points = None
+    for t in result.tracks:
+        ok = t.exists
+        if not np.any(ok):
+            continue
+        ax.plot(t.real, t.poles.imag, color=mode_color(result, t), lw=1.0, alpha=0.8,
+                label=t.name)
+        points = ax.scatter(t.real[ok], t.poles.imag[ok], c=v[ok], cmap=cmap, norm=norm, s=7,
+                            zorder=3, linewidths=0)
+        k = int(np.flatnonzero(ok)[0])  # the name at the start of the sweep
+        ax.annotate(t.name, (t.real[k], t.poles.imag[k]), xytext=(-4, 6),
+                    textcoords="offset points", ha="right", fontsize=8,
+                    color=mode_color(result, t))
+    ax.set_xscale("asinh", linear_width=RE_LINEAR)
+    ax.axvline(0, color="k", lw=0.8)
+    right = max([RE_LINEAR] + [float(np.nanmax(t.real)) for t in result.tracks
+                               if np.any(t.exists)])
+    ax.axvspan(0, 2 * right, color=UNSTABLE_COLOR, alpha=0.15, lw=0,
+               label="Re λ > 0: " + UNSTABLE_LABEL)
+    ax.set_xlim(right=1.5 * right)
+    _ticks(ax.xaxis, RE_TICKS, *ax.get_xlim())
+    top = max([1.0] + [float(np.nanmax(t.poles.imag)) for t in result.tracks
+                       if np.any(t.exists)])
+    level, last = 0, -math.inf
+    for c in sorted(result.changes, key=lambda c: c.frequency_hz if c.kind == "hopf" else 0):
+        w = 2 * np.pi * c.frequency_hz if c.kind == "hopf" else 0.0
+        level = level + 1 if w - last < LABEL_GAP * top else 0
+        last = w
+        ax.plot(0, w, "*", color="k", ms=10, zorder=6)
+        ax.annotate(f"{result.name} = {c.value:.4g} {result.unit}", (0, w),
+                    xytext=(5, 4 + 10 * level), textcoords="offset points", fontsize=7,
+                    color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
+    ax.set_ylim(bottom=-0.03 * max(1.0, ax.get_ylim()[1]))
+    ax.set_xlabel(f"real part Re λ (1/s; linear within ~±{RE_LINEAR:g}, log beyond)")
+    ax.set_ylabel("imaginary part Im λ (rad/s)")
+    sec = ax.secondary_yaxis("right", functions=(lambda w: w / (2 * np.pi),
+                                                 lambda f: 2 * np.pi * f))
+    sec.set_ylabel("frequency (Hz)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    return points
+
+
+def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
+    """The three panels: damping (top left), frequency (bottom left, same parameter axis)
+    and the root locus with its colour bar (right). Returns [damping, frequency, locus]."""
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.15, 1))
+    damping = fig.add_subplot(grid[0, 0])
+    frequency = fig.add_subplot(grid[1, 0], sharex=damping)
+    locus = fig.add_subplot(grid[:, 1])
+    draw_damping(damping, result)
+    draw_frequency(frequency, result)
+    damping.tick_params(labelbottom=False)
+    points = draw_root_locus(locus, result)
+    if points is not None:
+        fig.colorbar(points, ax=locus, label=axis_label(result.name, result.model), pad=0.1)
+    fig.suptitle(f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
+                 + fixed_caption(result.fixed, 8, result.model, width=150), fontsize=9)
+    set_title(damping, "damping ratio of each oscillatory mode", fontsize=9)
+    set_title(locus, f"root locus (upper half-plane; colour: {result.name})", fontsize=9)
+    return [damping, frequency, locus]
+
+
+#: Width and height (inches) of the figure :func:`draw_mode_sweep` fills.
+MODE_SWEEP_SIZE = (13.0, 7.5)
