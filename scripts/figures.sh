@@ -13,6 +13,7 @@ $L simulate --model 1dof --nonlinear --set e=0.1325 --set V=100 --t-end 1 --png 
 $L lqr --model 1dof --set e=0.1325 --set V=120 --png "$out/lqr_1dof.png"
 $L compare --model 1dof --set e=0.1325 --set V=120 --png "$out/compare_1dof.png"
 $L map --model 1dof --x Fz=0:50000:201 --y V=1:200:200 --set e=0.1325 --set V=120 --controller lqr --png "$out/envelope_lqr.png"
+$L modes --model 2dof --set Fz=10000 --set e=0.1325 --sweep V=1:200:400 --png "$out/modes_2dof.png"
 $L map --model dst7 --x V=1:100:400 --y Fz=20000:200000:400 --png "$out/map_dst7_VFz.png"
 $L continuation --model dst7 --set phi=0.2456 --sweep V=0.5:98.6 --png "$out/continuation_dst7.png"
 $L continuation --model 1dof-friction --set e=0.1325 --set Fz=10000 --set M_f=2 --png "$out/continuation_1dof_friction.png"

@@ -160,6 +160,37 @@ def shoot_models(window: MainWindow, out: Path) -> None:
     window.session.reset()
 
 
+def shoot_live(window: MainWindow, out: Path) -> None:
+    """A drag of k_psi caught mid-way on the Stable Region tab (1dof, Fz = 10 kN, 501 × 500),
+    and the Stability tab's Modes view of the 2dof gear (e = 0.1325 m, Fz = 10 kN)."""
+    app = QApplication.instance()
+    region = window.tab("stable_region")
+    window.tab_widget.setCurrentWidget(region)
+    fz = window.session.value("Fz")
+    window.session.set_value("Fz", 10000.0)
+    region.form["V_n"].set_value(500)
+    press_and_wait(region, region.routh_button)
+    region.pick(0.13, 100.0)
+    region.live.choice.set_value("k_psi")
+    for u in (0.45, 0.4, 0.36):  # k_psi down to 100000 / 4^0.28 ≈ 68000 Nm/rad, held
+        region.live.set_position(u, held=True)
+        while region.loop.pending:
+            app.processEvents()
+    shoot(window, out / "stable_region_live.png")
+    region.live.set_position(0.36, held=False)
+    region.live.forget()
+    region.reset()
+
+    stability = window.tab("stability")
+    window.tab_widget.setCurrentWidget(stability)
+    stability.model_field.set_value("2dof")
+    stability.point.set_values({"e": 0.1325})
+    press_and_wait(stability, stability.modes_button)
+    shoot(window, out / "stability_modes.png")
+    stability.reset()
+    window.session.set_value("Fz", fz)  # back to the defaults: closing must not ask to save
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
@@ -196,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         shoot_controllers_beyond_the_thesis(window, args.out)
         shoot_analyses_beyond_the_thesis(window, args.out)
         shoot_models(window, args.out)
+        shoot_live(window, args.out)
 
         window.shutdown()
         window.close()

@@ -239,3 +239,37 @@ def test_a_nonlinear_run_waits_for_the_slider_to_rest(qtbot, window, ui):
     expected = simulate("1dof", params, psi0=0.1, t_end=0.2, nonlinear=True)
     np.testing.assert_allclose(done.simulation.state("psi")[-1], expected.state("psi")[-1],
                                atol=1e-9)
+
+
+def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
+    stab = window.tab("stability")
+    window.tab_widget.setCurrentWidget(stab)
+    stab.model_field.set_value("2dof")
+    stab.point.set_values({"e": 0.1325, "Fz": 10000.0})
+    result = ui.press(stab, stab.modes_button)
+    assert stab.view == "modes" and result.name == "V" and result.values.size == 400
+    assert [t.name for t in result.tracks] == ["yaw", "lateral", "tyre"]
+    params = window.session.parameters("2dof").replace(e=0.1325, Fz=10000.0)
+    cv = critical_values("2dof", params, "V", 1.0, 200.0)
+    assert [c.value for c in result.changes] == pytest.approx([c.value for c in cv.crossings])
+    damping, frequency, locus = stab._mode_panels
+    assert "damping ratio" in damping.get_ylabel() and "Hz" in frequency.get_ylabel()
+    assert "Re λ" in locus.get_xlabel()
+    assert "Shimmies between V = 61.19 and 156.9 m/s" in stab.summary.text()
+    assert "V" not in stab.live.choice.keys()  # the swept parameter is not offered to move
+    # The modes follow a moved stiffness, in the same panels.
+    stab.live.choice.set_value("k_psi")
+    stab.live.set_position(0.3, held=True)
+    qtbot.waitUntil(lambda: not stab.loop.pending)
+    k = stab.live.value()
+    moved = stab.modes
+    assert moved is not result and moved.fixed["k_psi"] == pytest.approx(k)
+    assert stab._mode_panels == [damping, frequency, locus]
+    cv = critical_values("2dof", params.replace(k_psi=k), "V", 1.0, 200.0)
+    assert [c.value for c in moved.changes] == pytest.approx([c.value for c in cv.crossings])
+    assert not stab.check_stale()
+    # A time-history input does not make the modes out of date; a modes input does.
+    stab.form["t_end"].set_value(2.0)
+    assert not stab.check_stale()
+    stab.modes_axis.n.set_value(300)
+    assert stab.check_stale()

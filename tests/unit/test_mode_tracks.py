@@ -22,9 +22,9 @@ from lagesh.analysis.stability.mode_tracks import (
     describe_structure,
     mode_tracks,
 )
-from lagesh.analysis.stability.modes import identify_modes
+from lagesh.analysis.stability.modes import COORDINATE_NAMES, identify_modes
 from lagesh.errors import LageshInputError
-from lagesh.models import get_model
+from lagesh.models import get_model, state_matrices
 from lagesh.plotting.figures import new_figure
 from lagesh.plotting.modes import MODE_SWEEP_SIZE, draw_mode_sweep
 
@@ -291,9 +291,12 @@ def test_the_figure_draws_every_mode_and_marks_the_changes():
     r = sweep("2dof", **SHIMMY)
     fig = new_figure(*MODE_SWEEP_SIZE)
     damping, frequency, locus = draw_mode_sweep(fig, r)
-    texts = [t.get_text() for t in damping.get_legend().get_texts()]
+    # One legend for the three panels, under them (inside a panel it would hide crossings).
+    assert damping.get_legend() is None and locus.get_legend() is None
+    (legend,) = fig.legends
+    texts = [t.get_text() for t in legend.get_texts()]
     assert texts[:2] == ["yaw", "lateral"] and "stability change (exact)" in texts
-    assert [t.get_text() for t in locus.get_legend().get_texts()][:3] == ["yaw", "lateral", "tyre"]
+    assert "tyre" in texts and texts.count("yaw") == 1
     assert "(m/s)" in frequency.get_xlabel() and "Hz" in frequency.get_ylabel()
     assert "1/s" in locus.get_xlabel() and "rad/s" in locus.get_ylabel()
     assert len(fig.axes) == 4  # the three panels and the colour bar
@@ -301,3 +304,21 @@ def test_the_figure_draws_every_mode_and_marks_the_changes():
     labels = [t.get_text() for t in damping.texts]
     assert len(labels) == 2 and all(lab.endswith("yaw") for lab in labels)
     fig.canvas.draw()
+
+
+def test_batched_naming_agrees_with_identify_modes_at_every_value():
+    # The names come from participation factors computed for every value at once; at each
+    # value they must be what identify_modes says of the pole there.
+    m = get_model("dst7")
+    params = m.defaults()
+    values = np.linspace(5.0, 95.0, 31)
+    result = mode_tracks("dst7", params, "V", values)
+    A, _ = state_matrices("dst7", params.replace(V=values))
+    for k in range(0, values.size, 5):
+        modes = identify_modes(A[k], m.coordinates, m.states)
+        for t in result.tracks:
+            if "→" in t.name or np.isnan(t.poles[k]):
+                continue
+            nearest = min(modes, key=lambda md: abs(md.pole - t.poles[k]))
+            assert COORDINATE_NAMES.get(nearest.coordinate, nearest.coordinate) == \
+                t.name.split(" ")[0]

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.axis import XAxis, YAxis
 from matplotlib.collections import PathCollection
@@ -22,6 +23,7 @@ from lagesh.analysis.stability.mode_tracks import ModeSweep, ModeTrack
 from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CRITICAL_COLOR,
+    GLYPH_WIDTH,
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
@@ -89,7 +91,7 @@ def _mark_changes(ax: Axes, result: ModeSweep, *, label: bool) -> None:
                     fontsize=7, color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
 
 
-def draw_damping(ax: Axes, result: ModeSweep) -> None:
+def draw_damping(ax: Axes, result: ModeSweep, legend: bool = True) -> None:
     """Damping ratio ζ of every oscillatory mode against the parameter; ζ < 0 shaded."""
     v = result.values
     zs = []
@@ -110,7 +112,8 @@ def draw_damping(ax: Axes, result: ModeSweep) -> None:
     ax.set_ylim(low, high)
     ax.set_ylabel(f"damping ratio ζ = −Re λ/|λ|\n(linear within ~±{ZETA_LINEAR:g}, log beyond)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    if legend:
+        ax.legend(loc="best", fontsize=8, framealpha=0.9)
 
 
 def draw_frequency(ax: Axes, result: ModeSweep) -> None:
@@ -131,7 +134,7 @@ def draw_frequency(ax: Axes, result: ModeSweep) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def draw_root_locus(ax: Axes, result: ModeSweep) -> PathCollection | None:
+def draw_root_locus(ax: Axes, result: ModeSweep, legend: bool = True) -> PathCollection | None:
     """Every mode's pole in the upper half-plane, coloured by the parameter; Re λ > 0 shaded.
 
     Real poles lie on the real axis. Returns the scatter (for a colour bar:
@@ -179,7 +182,8 @@ def draw_root_locus(ax: Axes, result: ModeSweep) -> PathCollection | None:
                                                  lambda f: 2 * np.pi * f))
     sec.set_ylabel("frequency (Hz)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    if legend:
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
     return points
 
 
@@ -190,17 +194,46 @@ def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
     damping = fig.add_subplot(grid[0, 0])
     frequency = fig.add_subplot(grid[1, 0], sharex=damping)
     locus = fig.add_subplot(grid[:, 1])
-    draw_damping(damping, result)
+    draw_damping(damping, result, legend=False)
     draw_frequency(frequency, result)
     damping.tick_params(labelbottom=False)
-    points = draw_root_locus(locus, result)
+    points = draw_root_locus(locus, result, legend=False)
     if points is not None:
         fig.colorbar(points, ax=locus, label=axis_label(result.name, result.model), pad=0.1)
-    fig.suptitle(f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
-                 + fixed_caption(result.fixed, 8, result.model, width=150), fontsize=9)
-    set_title(damping, "damping ratio of each oscillatory mode", fontsize=9)
-    set_title(locus, f"root locus (upper half-plane; colour: {result.name})", fontsize=9)
+    _titles(fig, [damping, frequency, locus], result)
+    # One legend for the three panels, under them: inside a panel it hides the crossings.
+    handles: dict[str, Artist] = {}
+    for ax in (damping, locus):
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center",
+               ncols=min(len(handles), 6 if fig.get_figwidth() >= 11 else 3), fontsize=8,
+               frameon=False)
     return [damping, frequency, locus]
+
+
+def _titles(fig: Figure, axes: list[Axes], result: ModeSweep) -> None:
+    # The caption wrapped to the figure's width (the GUI's canvas, or the --png size).
+    chars = max(60, int(fig.get_figwidth() * 72 / (GLYPH_WIDTH * 9)))
+    fig.suptitle(f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
+                 + fixed_caption(result.fixed, 8, result.model, width=chars), fontsize=9)
+    set_title(axes[0], "damping ratio of each oscillatory mode", fontsize=9)
+    set_title(axes[2], f"root locus (upper half-plane; colour: {result.name})", fontsize=9)
+
+
+def redraw_mode_sweep(axes: list[Axes], result: ModeSweep) -> None:
+    """Draw ``result`` again into the panels :func:`draw_mode_sweep` made (same parameter and
+    range: the colour bar holds), for a live frame: the layout stays, the contents are new."""
+    damping, frequency, locus = axes
+    for ax in axes:
+        ax.clear()
+    draw_damping(damping, result, legend=False)
+    draw_frequency(frequency, result)
+    damping.tick_params(labelbottom=False)
+    draw_root_locus(locus, result, legend=False)  # (the figure's legend stays)
+    fig = locus.get_figure()
+    assert isinstance(fig, Figure)
+    _titles(fig, axes, result)
 
 
 #: Width and height (inches) of the figure :func:`draw_mode_sweep` fills.

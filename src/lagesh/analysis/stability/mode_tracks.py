@@ -74,7 +74,7 @@ from lagesh.analysis.stability.modes import (
     OSCILLATORY_RTOL,
     Mode,
     _damping_key,
-    identify_modes,
+    _groups,
 )
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters, ModelLike, fixed_values, get_model, spec
@@ -430,14 +430,27 @@ def _named_tracks(poles: Complex, A: Array, m: GearModel) -> list[ModeTrack]:
     T, N = poles.shape
     coord = np.full((T, N), "", dtype=object)
     share = np.zeros((T, N))
-    for k in range(N):
-        have = np.flatnonzero(~np.isnan(poles[:, k]))
-        if have.size == 0:
-            continue
-        modes = identify_modes(A[k], m.coordinates, m.states)
-        for i in have:
-            best = min(modes, key=lambda md: abs(md.pole - poles[i, k]))
-            coord[i, k], share[i, k] = best.coordinate, best.participation
+    ok = np.all(np.isfinite(A), axis=(1, 2)) & np.any(~np.isnan(poles), axis=0)
+    if np.any(ok):
+        # identify_modes' participation factors, for every value at once (one batched eig)
+        ev, vectors = np.linalg.eig(A[ok])
+        share_all = _batched_participation(vectors)  # (K, n states, n eigenvalues)
+        groups = _groups(m.coordinates, m.states, A.shape[-1])
+        names = list(groups)
+        weights = np.stack([share_all[:, idx, :].sum(axis=1) for idx in groups.values()],
+                           axis=1)  # (K, groups, eigenvalues)
+        best = np.argmax(weights, axis=1)  # (K, eigenvalues)
+        top = np.max(weights, axis=1)
+        cols = np.flatnonzero(ok)
+        for i in range(T):
+            have = ~np.isnan(poles[i, cols])
+            if not np.any(have):
+                continue
+            # the eigenvalue a track's representative is (its nearest; a pair's upper member)
+            j = np.argmin(np.abs(ev[have] - poles[i, cols[have], None]), axis=1)
+            rows = np.flatnonzero(have)
+            coord[i, cols[have]] = [names[g] for g in best[rows, j]]
+            share[i, cols[have]] = top[rows, j]
     names = []
     for i in range(T):
         seq = [c for c in coord[i] if c]
@@ -450,6 +463,19 @@ def _named_tracks(poles: Complex, A: Array, m: GearModel) -> list[ModeTrack]:
         k = ModeTrack("", "", 0.0, poles[i]).least_damped()
         out.append(ModeTrack(nm, str(coord[i, k]), float(share[i, k]), poles[i]))
     return out
+
+
+def _batched_participation(vectors: Complex) -> Array:
+    """:func:`~.modes._participation` for a stack of eigenvector matrices (K, n, n)."""
+    cond = np.linalg.cond(vectors)
+    good = np.isfinite(cond) & (cond < 1e12)
+    left = np.zeros_like(vectors)
+    if np.any(good):
+        left[good] = np.linalg.inv(vectors[good])
+    p = np.where(good[:, None, None], np.abs(vectors * np.swapaxes(left, -1, -2)),
+                 np.abs(vectors))
+    total = p.sum(axis=1, keepdims=True)
+    return p / np.where(total > 0, total, 1.0)
 
 
 def _mode_at(t: ModeTrack, k: int) -> Mode:

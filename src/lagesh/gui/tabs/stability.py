@@ -16,7 +16,8 @@ from collections.abc import Generator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from PySide6.QtWidgets import QLabel, QPushButton, QWidget
+import numpy as np
+from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QWidget
 
 from lagesh.analysis.axes import check_sweep_range
 from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
@@ -28,14 +29,17 @@ from lagesh.analysis.stability.critical import (
     critical_values,
     describe_unstable_intervals,
 )
+from lagesh.analysis.stability.mode_tracks import ModeSweep, describe_structure, mode_tracks
 from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
-from lagesh.export import write_simulation_csv
+from lagesh.export import write_modes_csv, write_simulation_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec, round_significant
 from lagesh.gui.live import LiveLoop, LiveParameter
+from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters, get_model
 from lagesh.plotting.dynamics import draw_time_history, update_time_history
+from lagesh.plotting.modes import draw_mode_sweep, redraw_mode_sweep
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
                        "a finite angle with |psi0| ≤ π/2", check=lambda v: check_run(v, 1.0))
@@ -44,8 +48,32 @@ T_END_SPEC = NumberSpec("run time", "simulated time span", "s", "0 < run time �
 SIMULATION_KINDS = [("linear", "Linear model"), ("nonlinear", "Nonlinear model (saturating tyre)")]
 #: Speeds searched for stability changes (DESIGN.md §3's standard range).
 CRITICAL_SPEEDS = (1.0, 200.0)
+#: The Modes view's sweep: V over DESIGN.md §3's standard range, finely enough to follow
+#: every mode.
+MODES_SWEEP = (1.0, 200.0, 400)
+MAX_MODES_POINTS = 20000
+MODES_POINTS_SPEC = NumberSpec(
+    "modes points", "number of swept values the modes are computed at", "",
+    f"a whole number from 2 to {MAX_MODES_POINTS}",
+    check=lambda v: _check_points(v, MAX_MODES_POINTS), integer=True)
+#: Inputs of the time history that the Modes view does not use.
+RUN_ONLY_KEYS = ("psi0", "t_end", "simulation", "critical_V_min", "critical_V_max")
+
+
+def modes_task(model: str, params: GearParameters, name: str,
+               values: Any) -> Generator[float, None, ModeSweep]:
+    """Worker task: the tracked modes (one vectorised step)."""
+    yield 0.0
+    return mode_tracks(model, params, name, values)
+
+
 #: Where the motion of a nonlinear run is judged; its start ψ0 must be in this range.
 LIMIT_CYCLE_PSI0 = math.pi / 4
+
+
+def _check_points(value: float, most: int) -> None:
+    if not (value == int(value) and 2 <= value <= most):
+        raise LageshInputError(f"points must be a whole number from 2 to {most}, got {value:g}")
 
 
 def _speed_spec(end: str) -> NumberSpec:
@@ -155,7 +183,16 @@ class StabilityTab(AnalysisTab):
         self.run_button.setToolTip("Compute the poles and simulate ψ(t) from ψ0 (Ctrl+R)")
         self.run_button.setShortcut("Ctrl+R")
         self.run_button.clicked.connect(self.run)
-        self.pinned_group("Run").addRow(self.run_button)
+        self.modes_button = QPushButton("Modes")
+        self.modes_button.setToolTip(
+            "Every mode's damping ratio and frequency against the parameter chosen under "
+            "“Modes against a parameter”, and the root locus coloured by it (Ctrl+Shift+M)")
+        self.modes_button.setShortcut("Ctrl+Shift+M")
+        self.modes_button.clicked.connect(self.map_modes)
+        buttons = QHBoxLayout()
+        buttons.addWidget(self.run_button)
+        buttons.addWidget(self.modes_button)
+        self.pinned_group("Run").addRow(buttons)
 
         crit = self.group("Critical speeds",
                           "Run also finds every speed in this range where the gear at this point "
@@ -166,13 +203,29 @@ class StabilityTab(AnalysisTab):
         crit.addRow(self._label("V to (m/s)", self.v_hi_field.spec), self.v_hi_field)
         self._critical_box = crit.parentWidget()
 
+        modes = self.group("Modes against a parameter",
+                           "Modes shows every mode of the gear at this point as the chosen "
+                           "parameter sweeps its range: damping ratio and frequency, tracked "
+                           "from value to value, and the root locus. The operating point's own "
+                           "value of the swept parameter is not used.")
+        self.modes_axis = ChosenAxis(
+            self.form, "modes", "swept", "V", "of the Modes view", model=self.model_field.value,
+            start=MODES_SWEEP, n_spec=MODES_POINTS_SPEC)
+        label = QLabel("Parameter")
+        label.setToolTip(self.modes_axis.choice.toolTip())
+        modes.addRow(label, self.modes_axis.choice)
+        self.modes_ranges = RangeGrid("Modes range", "The swept parameter runs from min to max "
+                                      "over the given number of evenly spaced values.",
+                                      [self.modes_axis])
+        modes.addRow(self.modes_ranges)
+        self.modes_axis.choice.currentIndexChanged.connect(lambda _i: self._view_changed())
+
         # A parameter moved continuously: a linear run follows it (exact, each frame); a
         # nonlinear run is recomputed when the slider comes to rest.
         self.live = LiveParameter("Move a parameter", self.model_field.value,
-                                  lambda: [s.name for s in get_model(self.model_field.value()).parameters],
-                                  self._live_base)
-        self.live.setToolTip(self.live.toolTip() + " A linear run follows while you drag; a "
-                             "nonlinear run is recomputed when you let go.")
+                                  self._live_candidates, self._live_base)
+        self.live.setToolTip(self.live.toolTip() + " A linear run and the Modes view follow "
+                             "while you drag; a nonlinear run is recomputed when you let go.")
         self.live.moved.connect(self._on_live_move)
         self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
         self.session.modelChanged.connect(lambda _m: self.live.refresh())
@@ -180,6 +233,10 @@ class StabilityTab(AnalysisTab):
         self.inputs.addWidget(self.live)
         self.loop = LiveLoop(self._live_frame, self._live_rest, self)
         self._history: list[Any] | None = None  #: the time history's axes, while shown
+        self.modes: ModeSweep | None = None
+        self._mode_panels: list[Any] | None = None
+        #: What the plot shows: "history" (Run) or "modes" (Modes).
+        self.view = "history"
         #: Seconds each live frame took (newest last).
         self.frame_times: list[float] = []
         self.finish_inputs()
@@ -188,8 +245,35 @@ class StabilityTab(AnalysisTab):
     def model_changed(self, model: str) -> None:
         self.point.set_model(model)
         self._critical_box.setVisible(get_model(model).uses("V"))
+        if hasattr(self, "modes_axis"):
+            self.modes_axis.set_model(model)
+            self.modes_ranges.refresh()
         if hasattr(self, "live"):
             self.live.refresh()
+
+    def _view_changed(self) -> None:
+        if hasattr(self, "live"):
+            self.live.refresh()  # the Modes view's swept parameter is not offered to move
+
+    def _live_candidates(self) -> list[str]:
+        names = [s.name for s in get_model(self.model_field.value()).parameters]
+        if getattr(self, "view", "history") == "modes" and hasattr(self, "modes_axis"):
+            names = [n for n in names if n != self.modes_axis.name]
+        return names
+
+    def swept_parameters(self) -> set[str]:
+        return {self.modes_axis.name} if self.view == "modes" else set()
+
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """As every tab's, with a value moved here instead of the Parameters tab's, and only
+        the inputs of the view shown (the run's for a time history, the sweep's for Modes)."""
+        inputs = {**super().result_inputs(), **self.live.described(self.point.active_names())}
+        if self.view == "modes":
+            unused = {*RUN_ONLY_KEYS, f"parameter {self.modes_axis.name}",
+                      self.modes_axis.name}
+        else:
+            unused = {k for k in inputs if k.startswith("modes_")}
+        return {k: v for k, v in inputs.items() if k not in unused}
 
     # -- moving a parameter ---------------------------------------------------------
     def parameters(self, model: str) -> GearParameters:
@@ -198,10 +282,6 @@ class StabilityTab(AnalysisTab):
         moved = {k: v for k, v in self.live.overrides().items()
                  if k not in self.point.active_names(model)}
         return self.point.parameters(model).replace(**moved)
-
-    def result_inputs(self) -> dict[str, tuple[str, str]]:
-        """As every tab's, with a value moved here instead of the Parameters tab's."""
-        return {**super().result_inputs(), **self.live.described(self.point.active_names())}
 
     def _live_base(self, name: str) -> float:
         if name in self.point.active_names():
@@ -227,6 +307,16 @@ class StabilityTab(AnalysisTab):
         for name, value in self.live.overrides().items():
             if name in self.point.active_names():  # the operating point's own field holds it
                 self.point.fields[name].set_value(round_significant(value, 6))
+        if self.view == "modes":
+            req = self.collect(self.modes_request)
+            if req is not None:
+                try:
+                    self.show_modes(mode_tracks(*req), live=True)
+                except LageshInputError as exc:
+                    self.report(exc)
+                    return
+                self.frame_times.append(time.perf_counter() - t0)
+            return
         args = self.collect(self.run_inputs)
         if args is None:
             return
@@ -245,9 +335,65 @@ class StabilityTab(AnalysisTab):
         self.frame_times.append(time.perf_counter() - t0)
 
     def _live_rest(self, _value: float) -> None:
-        """At rest: a nonlinear run is computed now (a linear frame is already exact)."""
-        if self.kind_field.value() == "nonlinear":
+        """At rest: a nonlinear run is computed now (a linear frame, and the modes, are
+        already exact)."""
+        if self.view == "history" and self.kind_field.value() == "nonlinear":
             self.run()
+
+    # -- Modes -------------------------------------------------------------------------
+    def modes_request(self) -> tuple[str, GearParameters, str, Any]:
+        """(model, parameters, swept name, values) of the Modes view, checked."""
+        model = self.model_field.value()
+        axis = self.modes_axis.axis(model)
+        local = {k: v for k, v in self.point.values().items() if k != axis.name}
+        moved = {k: v for k, v in self.live.overrides().items()
+                 if k not in self.point.active_names(model) and k != axis.name}
+        params = self.session.parameters(model, exclude={axis.name, *local, *moved})
+        return model, params.replace(**local, **moved), axis.name, axis.values
+
+    def map_modes(self) -> None:
+        """Every mode against the chosen parameter (off the GUI thread: the exact crossing
+        search can take a second on a large model)."""
+        req = self.collect(self.modes_request)
+        if req is None:
+            return
+        self.view = "modes"
+        self.live.refresh()
+        self.start(modes_task, *req, label=f"modes against {req[2]}", on_done=self.show_modes)
+
+    def show_modes(self, result: ModeSweep, live: bool = False) -> None:
+        """Draw ``result``; ``live``: a frame while a parameter moves (the panels are drawn
+        again in place, the layout kept, when they show the same sweep)."""
+        shown, panels = self.modes, self._mode_panels
+        self.modes = result
+        self.view = "modes"
+        self._history = None
+        writer = (lambda path: write_modes_csv(path, result))
+        if live and shown is not None and panels is not None and \
+                all(ax in self.plot.figure.axes for ax in panels) and \
+                (shown.model, shown.name) == (result.model, result.name) and \
+                np.array_equal(shown.values, result.values):
+            redraw_mode_sweep(panels, result)
+            self.plot.redraw_now(writer)
+        else:
+            self._mode_panels = self.plot.draw(lambda fig: draw_mode_sweep(fig, result), writer)
+        sentence = describe_unstable_intervals(result.critical)
+        ambiguous = ""
+        if len(result.ambiguous):
+            ambiguous = (f" <b>{len(result.ambiguous)} step(s) where two modes come too close "
+                         "to tell apart</b> (listed in the CSV/CLI output).")
+        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
+                          if k == self.live.name)
+        self.summary.setText(
+            (f"<b>{moved}</b> (moving): " if live and moved else "")
+            + f"<b>{MODEL_TITLES[result.model]}</b>, {result.name} from {result.values[0]:g} to "
+            f"{result.values[-1]:g} {result.unit}: {describe_structure(result)}. "
+            f"<b>Stability:</b> {sentence}{ambiguous}")
+        if live:
+            self.result_drawn()
+        else:
+            self.feedback.note(f"modes drawn: {len(result.tracks)} modes")
+        self.resultShown.emit(result)
 
     @staticmethod
     def _label(text: str, spec: NumberSpec | None, tooltip: str = "") -> QLabel:
@@ -293,6 +439,8 @@ class StabilityTab(AnalysisTab):
         args = self.collect(self.run_inputs)
         if args is None:
             return
+        self.view = "history"
+        self.live.refresh()
         kind = "nonlinear" if args[4] else "linear"
         self.start(stability_run, *args, label=f"{kind} simulation", on_done=self.show_run)
 
@@ -300,6 +448,8 @@ class StabilityTab(AnalysisTab):
         """Draw ``run``; ``live``: a frame while a parameter moves (the curves are updated in
         place when the figure already holds a time history of the same states)."""
         self.last_run = run
+        self.view = "history"
+        self._mode_panels = None
         sim, ps = run.simulation, run.stability
         moved = ", ".join(f"{k} = {v:.6g} {get_model(sim.model).spec(k).unit}".rstrip()
                           for k, v in self.live.overrides().items())

@@ -303,6 +303,10 @@ class StableRegionTab(AnalysisTab):
         grid.addWidget(self.points_label, 6, 0, 1, 4)
         self.inputs.addWidget(box)
         self.form.changed.connect(self._update_points_label)
+        for name in ("e", "Fz", "V", "x", "y"):  # (a value set from a project or a script too)
+            field = self.form[f"{name}_n"]
+            assert isinstance(field, NumberField)
+            field.textChanged.connect(lambda _t: self._update_points_label())
 
         # A parameter moved continuously: the map follows while it moves (a preview), and is
         # recomputed exactly — the chosen method, the exact boundary — when it comes to rest.
@@ -550,11 +554,13 @@ class StableRegionTab(AnalysisTab):
             f"<b>{preview.stable_percent:.2f} %</b> of {preview.n_points:,} points{coarse} "
             "(Routh–Hurwitz recurrence; the boundary as the grid sees it). The exact map and "
             "boundary follow when the slider comes to rest.")
-        if self.picked is not None and self.picked.model == preview.model and \
-                set(self.picked.values) == {preview.x.name, preview.y.name}:
-            self.critical = critical_lines(preview, self.picked.values)
-            self.critical_label.setText("<br>".join(
-                f"<b>{c.title}:</b> {c.sentence}" for c in self.critical))
+        picked = self.picked
+        if picked is not None and picked.model == preview.model and \
+                set(picked.values) == {preview.x.name, preview.y.name}:
+            # the point's verdict and critical values follow too (a few milliseconds)
+            ix = int(np.argmin(np.abs(preview.x_values - picked.values[preview.x.name])))
+            iy = int(np.argmin(np.abs(preview.y_values - picked.values[preview.y.name])))
+            self._report_point(preview, picked.values, bool(preview.stable[iy, ix]))
         self.bistable_button.setEnabled(False)  # (on the exact map only)
         self.result_drawn()
 
@@ -664,23 +670,28 @@ class StableRegionTab(AnalysisTab):
         ix = int(np.argmin(np.abs(xs - x)))
         iy = int(np.argmin(np.abs(ys - y)))
         values = {r.x.name: float(xs[ix]), r.y.name: float(ys[iy])}
+        self._report_point(r, values, bool(r.stable[iy, ix]))
+        self._mark(values[r.x.name], values[r.y.name])
+        assert self.picked is not None
+        return self.picked
+
+    def _report_point(self, r: StabilityMap, values: dict[str, float], grid_stable: bool) -> None:
+        """The clicked point's verdict, modes and critical values on the map ``r``."""
         params = get_model(r.model).defaults(**{**r.fixed, **values})
         ps = point_stability(r.model, params)
-        self.picked = PickedPoint(r.model, values, bool(r.stable[iy, ix]), ps)
-        self._mark(values[r.x.name], values[r.y.name])
+        self.picked = PickedPoint(r.model, values, grid_stable, ps)
         where = ", ".join(f"{k} = {v:.6g} {spec(k, r.model).unit}".rstrip()
                           for k, v in values.items())
         verdict = "stable" if ps.stable else "unstable (shimmy)"
         freq = ps.describe_modes()
         text = (f"<b>{where}</b>: {verdict} — largest real part {ps.max_real:+.4g} 1/s, {freq}.")
-        if ps.stable != self.picked.grid_stable:
+        if ps.stable != grid_stable:
             text += " (On the boundary: the map's method classified it the other way.)"
         self.point_label.setText(text)
         self.critical = critical_lines(r, values)
         self.critical_label.setText("<br>".join(
             f"<b>{c.title}:</b> {c.sentence}" for c in self.critical))
         self._set_point_buttons(True)
-        return self.picked
 
     def _mark(self, x: float, y: float) -> None:
         ax = self.plot.figure.axes[0]
