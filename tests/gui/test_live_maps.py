@@ -256,7 +256,8 @@ def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
     assert "damping ratio" in damping.get_ylabel() and "Hz" in frequency.get_ylabel()
     assert "Re λ" in locus.get_xlabel()
     assert "Shimmies between V = 61.19 and 156.9 m/s" in stab.summary.text()
-    assert "V" not in stab.live.choice.keys()  # the swept parameter is not offered to move
+    offered = stab.live.choice.keys()
+    assert "V" not in offered  # the swept parameter is not offered to move
     # The modes follow a moved stiffness, in the same panels.
     stab.live.choice.set_value("k_psi")
     stab.live.set_position(0.3, held=True)

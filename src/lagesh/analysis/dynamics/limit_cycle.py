@@ -56,7 +56,7 @@ from lagesh.analysis.dynamics.settling import (
     peak_amplitude,
 )
 from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT, yaw_index
-from lagesh.analysis.parallel import check_workers, run_pieces
+from lagesh.analysis.parallel import check_scheduler, check_workers, run_pieces
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.verdict import point_stability
@@ -261,11 +261,14 @@ def iter_bifurcation(
     sweep: GridAxis,
     rule: SettleRule | None = None,
     workers: int = 2,
+    scheduler: str | None = None,
 ) -> Generator[float, None, Bifurcation]:
     """Limit cycle at each sweep value, yielding the fraction of points done.
 
-    ``workers`` processes run points in parallel (1: in this process).
-    Closing the generator early cancels the points not yet started.
+    ``workers`` processes run points in parallel (1: in this process), or with
+    ``scheduler`` (``tcp://HOST:PORT``) the points are tasks of that Dask cluster
+    (:func:`lagesh.analysis.parallel.run_pieces`); each point is the same pure
+    computation either way. Closing the generator early cancels the points not yet started.
     """
     rule = rule or SettleRule()
     m = get_model(model)
@@ -277,13 +280,16 @@ def iter_bifurcation(
     if sweep.n > MAX_SWEEP_POINTS:
         raise LageshInputError(
             f"{sweep.n} sweep points; allowed: at most {MAX_SWEEP_POINTS}")
-    check_workers(workers)
+    if scheduler is None:
+        check_workers(workers)
+    else:
+        scheduler = check_scheduler(scheduler)
     values = sweep.values
     critical = critical_values(model, params, sweep.name, sweep.lo, sweep.hi)
     # The model itself goes to the workers (a user's file is not known there by name).
     pieces = [(m, params.replace(**{sweep.name: float(v)}), rule) for v in values]
     results: list[LimitCycle | None] = [None] * len(values)
-    gen = run_pieces(_run_point, pieces, workers)
+    gen = run_pieces(_run_point, pieces, workers, scheduler)
     try:
         for done, (k, cycle) in enumerate(gen, start=1):
             results[k] = cycle
@@ -301,6 +307,7 @@ def bifurcation(
     sweep: GridAxis,
     rule: SettleRule | None = None,
     workers: int = 2,
+    scheduler: str | None = None,
 ) -> Bifurcation:
     """Run :func:`iter_bifurcation` to completion."""
-    return run(iter_bifurcation(model, params, sweep, rule, workers))
+    return run(iter_bifurcation(model, params, sweep, rule, workers, scheduler))

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.parallel import check_scheduler, run_pieces
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import (
     MAX_MAP_POINTS,
@@ -31,7 +32,14 @@ from lagesh.analysis.stability.maps import (
 )
 from lagesh.analysis.stability.verdict import check_method
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, check_used_by, fixed_values, get_model, spec
+from lagesh.models import (
+    GearParameters,
+    ModelLike,
+    check_used_by,
+    fixed_values,
+    get_model,
+    spec,
+)
 
 #: Most maps (rows × columns) one study may hold.
 MAX_STUDY_MAPS = 400
@@ -176,8 +184,13 @@ def iter_parameter_study(
     rows: StudyAxis,
     cols: StudyAxis | None = None,
     method: str = "routh",
+    scheduler: str | None = None,
 ) -> Generator[float, None, ParameterStudy]:
-    """Compute a study map by map (chunk by chunk), yielding the fraction done."""
+    """Compute a study map by map (chunk by chunk), yielding the fraction done.
+
+    With ``scheduler`` (``tcp://HOST:PORT``) every map is a task of that Dask cluster
+    (:func:`lagesh.analysis.parallel.run_pieces`), the same computation as here.
+    """
     m = get_model(model)
     model = m.name
     check_method(method)
@@ -193,7 +206,22 @@ def iter_parameter_study(
     total = len(rows.values) * len(col_values)
     maps: list[tuple[StabilityMap, ...]] = []
     done = 0
-    for rv in rows.values:
+    if scheduler is not None:
+        changes_list = [{rows.name: rv} | ({cols.name: cv} if cols else {})
+                        for rv in rows.values for cv in col_values]
+        pieces = [(m, params.replace(**c), x, y, method) for c in changes_list]
+        found: list[StabilityMap | None] = [None] * total
+        gen = run_pieces(_study_map, pieces, scheduler=check_scheduler(scheduler))
+        try:
+            for done, (k, one) in enumerate(gen, start=1):
+                found[k] = one
+                yield done / total
+        finally:
+            gen.close()  # a cancel: the cluster's tasks are cancelled
+        flat = [f for f in found if f is not None]
+        nc = len(col_values)
+        maps = [tuple(flat[i * nc:(i + 1) * nc]) for i in range(len(rows.values))]
+    for rv in rows.values if scheduler is None else ():
         row: list[StabilityMap] = []
         for cv in col_values:
             changes = {rows.name: rv} | ({cols.name: cv} if cols else {})
@@ -220,9 +248,16 @@ def parameter_study(
     rows: StudyAxis,
     cols: StudyAxis | None = None,
     method: str = "routh",
+    scheduler: str | None = None,
 ) -> ParameterStudy:
     """Stable share of the x–y plane for every (row, column) value; see the module doc."""
-    return run(iter_parameter_study(model, params, x, y, rows, cols, method))
+    return run(iter_parameter_study(model, params, x, y, rows, cols, method, scheduler))
+
+
+def _study_map(model: ModelLike, params: GearParameters, x: GridAxis, y: GridAxis,
+               method: str) -> StabilityMap:
+    """One map of a study (a task on a cluster: a module-level, pure function)."""
+    return run(iter_stability_map(model, params, x, y, method))
 
 
 def study_table(result: ParameterStudy) -> tuple[list[str], list[NDArray[np.float64]]]:

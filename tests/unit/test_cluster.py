@@ -1,0 +1,163 @@
+"""Runs on a real Dask distributed cluster: the same results as local processes, cancel
+reaches the cluster, a worker killed mid-run loses nothing, no Dask needed without one."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+from lagesh.analysis import parallel  # (after the skip: Dask is an extra)
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.limit_cycle import bifurcation
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.stability.study import StudyAxis, parameter_study
+from lagesh.errors import LageshInputError
+from lagesh.models import get_model
+
+BIN = Path(sys.executable).parent
+#: A short sweep through the 1dof gear's shimmy band (cycles and decays both).
+SWEEP = GridAxis("V", 60.0, 180.0, 6)
+RULE = SettleRule(t_max=8.0)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def shimmy_params():
+    return get_model("1dof").defaults(e=0.1325, Fz=10000.0)
+
+
+def same_bifurcation(a, b) -> None:
+    assert [p.status for p in a.points] == [p.status for p in b.points]
+    np.testing.assert_array_equal(a.amplitude, b.amplitude)  # bit for bit: pure pieces
+    np.testing.assert_array_equal(a.frequency_hz, b.frequency_hz)
+
+
+def test_a_bifurcation_sweep_on_the_cluster_equals_the_local_one(cluster):
+    local = bifurcation("1dof", shimmy_params(), SWEEP, RULE, workers=1)
+    remote = bifurcation("1dof", shimmy_params(), SWEEP, RULE,
+                         scheduler=cluster.scheduler_address)
+    assert {"limit cycle", "decayed"} <= {p.status for p in local.points}
+    same_bifurcation(local, remote)
+
+
+def test_a_study_on_the_cluster_equals_the_local_one(cluster):
+    args = ("2dof", get_model("2dof").defaults(), GridAxis("e", -0.1, 0.4, 61),
+            GridAxis("V", 1, 200, 50), StudyAxis("k_psi", (100000.0, 50000.0)),
+            StudyAxis("Fz", (5000.0, 20000.0)))
+    local = parameter_study(*args)
+    remote = parameter_study(*args, scheduler=cluster.scheduler_address)
+    np.testing.assert_array_equal(local.stable_percent, remote.stable_percent)
+    for lrow, rrow in zip(local.maps, remote.maps):
+        for lm, rm in zip(lrow, rrow):
+            np.testing.assert_array_equal(lm.stable, rm.stable)
+
+
+def test_a_cancel_reaches_the_cluster(cluster):
+    gen = parallel.run_pieces(time.sleep, [(0.0,)] + [(3.0,)] * 6,
+                              scheduler=cluster.scheduler_address)
+    next(gen)  # the first (instant) piece is back; the others are queued or running
+    t0 = time.perf_counter()
+    gen.close()
+    assert time.perf_counter() - t0 < 2.0
+    scheduler = cluster.scheduler
+    deadline = time.time() + 10
+    while time.time() < deadline and scheduler.tasks:
+        time.sleep(0.1)
+    assert not scheduler.tasks  # nothing of the cancelled run is left on the cluster
+
+
+def test_an_unreachable_scheduler_is_one_clear_error(monkeypatch):
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(LageshInputError, match=rf"cannot reach the Dask scheduler at "
+                                                rf"tcp://127.0.0.1:{port}"):
+        list(parallel.run_pieces(abs, [(1,)], scheduler=f"tcp://127.0.0.1:{port}"))
+    with pytest.raises(LageshInputError, match="allowed: a Dask scheduler address"):
+        list(parallel.run_pieces(abs, [(1,)], scheduler="localhost"))
+
+
+def test_without_dask_installed_local_runs_need_none_and_a_cluster_asks_for_it():
+    code = (
+        "import sys; sys.modules['distributed'] = None\n"
+        "from lagesh.analysis import parallel\n"
+        "print(dict(parallel.run_pieces(abs, [(-1,), (-2,)], workers=1)))\n"
+        "try:\n"
+        "    list(parallel.run_pieces(abs, [(1,)], scheduler='tcp://127.0.0.1:8786'))\n"
+        "except Exception as exc:\n"
+        "    print(type(exc).__name__, exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout
+    assert "{0: 1, 1: 2}" in out
+    assert 'LageshInputError running on a cluster needs Dask distributed: pip install ' \
+           '"lagesh[cluster]"' in out
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.slow
+def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
+    """`dask scheduler` and two `dask worker` processes on 127.0.0.1; one worker is killed
+    while the sweep runs; the sweep still completes, equal to the local one."""
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1",
+                               "--port", str(port), "--no-dashboard"], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [str(BIN / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                 "--no-dashboard", "--no-nanny"], env=env, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, start_new_session=True))
+        client = parallel.connect(address)
+        client.wait_for_workers(2, timeout=60)
+        client.close()
+        sweep = GridAxis("V", 60.0, 180.0, 10)
+        pieces_done = []
+        from lagesh.analysis.dynamics.limit_cycle import iter_bifurcation
+        gen = iter_bifurcation("1dof", shimmy_params(), sweep, RULE, scheduler=address)
+        try:
+            while True:
+                frac = next(gen)
+                pieces_done.append(frac)
+                if len(pieces_done) == 2:  # mid-run: kill one worker outright
+                    os.killpg(procs[1].pid, signal.SIGKILL)
+        except StopIteration as stop:
+            remote = stop.value
+        assert procs[1].wait(timeout=10) == -signal.SIGKILL
+        assert pieces_done[-1] == 1.0 and len(remote.points) == sweep.n
+        local = bifurcation("1dof", shimmy_params(), sweep, RULE, workers=2)
+        same_bifurcation(local, remote)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
