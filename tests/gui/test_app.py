@@ -113,8 +113,9 @@ def test_every_button_on_the_defaults_draws_a_labelled_plot(qtbot, window, tab_i
         for ax in axes:
             assert ax.get_ylabel(), f"{tab.title} / {button.text()}: unlabelled y axis"
             assert ax.has_data()
-        assert axes[-1].get_xlabel()
-        assert axes[0].get_title()
+        data_axes = [ax for ax in axes if ax.get_label() != "<colorbar>"]
+        assert data_axes[-1].get_xlabel(), f"{tab.title} / {button.text()}: unlabelled x axis"
+        assert axes[0].get_title() or tab.plot.figure.get_suptitle()
         assert tab.summary.text()
         assert tab.message.text() == ""
 

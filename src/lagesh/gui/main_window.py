@@ -8,7 +8,16 @@ from typing import Any
 
 from PySide6.QtCore import QSettings, Qt
 from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
-from PySide6.QtWidgets import QFileDialog, QMainWindow, QMenu, QMessageBox, QTabWidget, QWidget
+from PySide6.QtWidgets import (
+    QFileDialog,
+    QInputDialog,
+    QLabel,
+    QMainWindow,
+    QMenu,
+    QMessageBox,
+    QTabWidget,
+    QWidget,
+)
 
 from lagesh import __version__
 from lagesh.errors import LageshInputError, ProjectFileError
@@ -25,6 +34,7 @@ SETTINGS_VERSION = 1
 RECENT_KEY = "recentFiles"
 RECENT_MODELS_KEY = "recentModels"
 GEOMETRY_KEY = "geometry"
+SCHEDULER_KEY = "cluster/scheduler"
 MAX_RECENT = 8
 PROJECT_FILTER = f"LaGeSh project (*{SUFFIX} *.json);;All files (*)"
 MODEL_FILTER = "LaGeSh model (*.toml)"
@@ -70,6 +80,18 @@ class MainWindow(QMainWindow):
         self._dialog: QMessageBox | None = None
 
         self._path: Path | None = None
+        # Where long runs go (File ▸ Cluster…): kept in QSettings, shown in the status bar.
+        self.cluster_label = QLabel()
+        self.cluster_label.setToolTip("Where bifurcation sweeps, parameter studies, amplitude "
+                                      "maps and uncertainty runs are computed (File ▸ Cluster…)")
+        self.statusBar().addPermanentWidget(self.cluster_label)
+        self.session.schedulerChanged.connect(self._show_scheduler)
+        stored = QSettings().value(SCHEDULER_KEY, "")
+        try:
+            self.session.set_scheduler(str(stored or "") or None)
+        except LageshInputError:
+            QSettings().remove(SCHEDULER_KEY)  # (a value written by hand; local again)
+        self._show_scheduler(self.session.scheduler or "")
         self._build_menus()
         self._saved = self.snapshot()
         self._update_title()
@@ -140,6 +162,11 @@ class MainWindow(QMainWindow):
         self.recent_models_menu = QMenu("Open Recent M&odel", self)
         menu.addMenu(self.recent_models_menu)
         menu.addSeparator()
+        self.cluster_action = action(
+            "&Cluster (Dask scheduler)…", self.ask_scheduler, None,
+            "Run bifurcation sweeps, parameter studies, amplitude maps and uncertainty runs on "
+            "a Dask distributed cluster (pip install \"lagesh[cluster]\"), or on local processes")
+        menu.addSeparator()
         self.save_action = action("&Save", self.save_project,
                                   _shortcut(QKeySequence.StandardKey.Save, "Ctrl+S"),
                                   "Save the parameters and every tab's settings")
@@ -157,6 +184,32 @@ class MainWindow(QMainWindow):
         about = QAction("&About LaGeSh", self)
         about.triggered.connect(self._about)
         help_menu.addAction(about)
+
+    # -- the cluster -------------------------------------------------------------
+    def set_scheduler(self, address: str) -> bool:
+        """Send long runs to the Dask scheduler at ``address`` ("" for local processes) and
+        remember it; a malformed address is reported and changes nothing (False)."""
+        try:
+            self.session.set_scheduler(address.strip() or None)
+        except LageshInputError as exc:
+            self.feedback.report_problem(f"Cluster: {exc}", source="cluster")
+            return False
+        self.feedback.resolve("cluster")
+        QSettings().setValue(SCHEDULER_KEY, self.session.scheduler or "")
+        return True
+
+    def ask_scheduler(self) -> None:
+        text, ok = QInputDialog.getText(
+            self, "Cluster — LaGeSh",
+            "Dask scheduler address for long runs, tcp://HOST:PORT\n(empty: local processes; "
+            "needs pip install \"lagesh[cluster]\" and workers with LaGeSh installed)",
+            text=self.session.scheduler or "")
+        if ok:
+            self.set_scheduler(text)
+
+    def _show_scheduler(self, address: str) -> None:
+        self.cluster_label.setText(f"Runs: Dask cluster {address}" if address
+                                   else "Runs: local processes")
 
     def _about(self) -> None:
         self._open_dialog(QMessageBox.Icon.Information, "About LaGeSh",

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from PySide6.QtCore import QObject, Signal
 
+from lagesh.analysis.parallel import check_scheduler
 from lagesh.errors import ParameterError
 from lagesh.models import (
     MODELS,
@@ -68,6 +69,8 @@ class Session(QObject):
     modelsChanged = Signal()
     #: A model file was read again (the model's name): whatever shows it, rebuild.
     modelReloaded = Signal(str)
+    #: Where long runs go: the Dask scheduler's address, or "" for local processes.
+    schedulerChanged = Signal(str)
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
@@ -77,6 +80,22 @@ class Session(QObject):
         #: The values each other model had when the session last left it.
         self._earlier: dict[str, dict[str, float]] = {}
         self._models: list[str] = list(MODELS)
+        self._scheduler: str | None = None
+
+    # -- where long runs go --------------------------------------------------------
+    @property
+    def scheduler(self) -> str | None:
+        """The Dask scheduler bifurcation sweeps, studies, amplitude maps and uncertainty
+        runs go to (``tcp://HOST:PORT``), or None: local processes."""
+        return self._scheduler
+
+    def set_scheduler(self, address: str | None) -> None:
+        """Run on the cluster at ``address`` (checked: ``tcp://HOST:PORT``), or locally for
+        None or ""; raises :class:`LageshInputError` for anything else."""
+        checked = check_scheduler(address) if address else None
+        if checked != self._scheduler:
+            self._scheduler = checked
+            self.schedulerChanged.emit(checked or "")
 
     # -- the models on offer -----------------------------------------------------
     def models(self) -> tuple[str, ...]:

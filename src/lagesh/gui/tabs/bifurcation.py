@@ -290,9 +290,11 @@ class BifurcationTab(AnalysisTab):
         if args is None:
             return
         sweep, workers = args[2], args[4]
-        self.start(iter_bifurcation, *args,
-                   label=f"bifurcation sweep, {sweep.n} points on {workers} "
-                         f"process{'es' if workers > 1 else ''}",
+        scheduler = self.session.scheduler  # File ▸ Cluster…: the sweep's points go there
+        where = (f"the Dask cluster {scheduler}" if scheduler else
+                 f"{workers} process{'es' if workers > 1 else ''}")
+        self.start(iter_bifurcation, *args, scheduler,
+                   label=f"bifurcation sweep, {sweep.n} points on {where}",
                    on_done=self.show_bifurcation)
 
     def show_bifurcation(self, result: Bifurcation) -> None:

@@ -301,8 +301,10 @@ class StudyTab(AnalysisTab):
             return
         x, y, rows, cols = args[2], args[3], args[4], args[5]
         n_maps = len(rows.values) * (len(cols.values) if cols else 1)
-        self.start(iter_parameter_study, *args,
-                   label=f"study, {n_maps} maps of {x.n} × {y.n} points",
+        scheduler = self.session.scheduler  # File ▸ Cluster…: each map is a task there
+        where = f" on the Dask cluster {scheduler}" if scheduler else ""
+        self.start(iter_parameter_study, *args, scheduler,
+                   label=f"study, {n_maps} maps of {x.n} × {y.n} points{where}",
                    on_done=self.show_study)
 
     # -- showing ------------------------------------------------------------------
