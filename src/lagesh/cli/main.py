@@ -12,13 +12,13 @@ import sys
 from collections.abc import Sequence
 
 from lagesh import __version__
-from lagesh.cli import control, dynamics, models, stability
+from lagesh.cli import control, dynamics, models, stability, uncertainty
 from lagesh.cli.common import Parser, check_outputs, resolve_model
 from lagesh.cli.display import display_problem
 from lagesh.errors import LageshInputError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
-COMMAND_MODULES = [stability, dynamics, control, models]
+COMMAND_MODULES = [stability, dynamics, control, uncertainty, models]
 
 
 def build_parser() -> Parser:

@@ -23,6 +23,7 @@ from lagesh.cli.common import (
     parameters_from,
 )
 from lagesh.cli.control import add_envelope_options, check_controller_options
+from lagesh.cli.uncertainty import add_vary_options
 from lagesh.errors import LageshInputError
 
 DEFAULT_CRITICAL_SWEEP = "V=1:200"
@@ -31,6 +32,13 @@ DEFAULT_STUDY = {"x": "e=-0.1:0.4:501", "y": "V=1:200:400", "rows": "k_psi=10000
 
 
 def map_command(args: argparse.Namespace) -> int:
+    if args.vary:  # the probability of shimmy over the plane
+        from lagesh.cli.uncertainty import probability_map_command
+
+        return probability_map_command(args)
+    if args.samples is not None or args.seed is not None:
+        raise LageshInputError("--samples and --seed apply to --vary only: add --vary "
+                               "NAME=DIST, or drop them")
     check_controller_options(args)
     if args.controller and (args.bistable or args.bistable_lines or args.workers):
         raise LageshInputError("--bistable is for the open-loop map: drop it or --controller")
@@ -263,6 +271,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes of --bistable (default 2)")
     add_envelope_options(p)
+    add_vary_options(p, for_map=True)
     p.set_defaults(func=map_command)
 
     p = sub.add_parser("poles", help="eigenvalues and stability of one operating point")
