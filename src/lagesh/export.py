@@ -33,6 +33,7 @@ if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.dynamics.simulation import Simulation
     from lagesh.analysis.stability.maps import StabilityMap
     from lagesh.analysis.stability.mode_tracks import ModeSweep
+    from lagesh.analysis.uncertainty.robust import RobustSweep
 
 Progress = Generator[float, None, None]
 #: Rows formatted per block (a progress step).
@@ -210,3 +211,26 @@ def write_continuation_csv(path: str | os.PathLike[str], result: Continuation) -
                         f"{sp.amplitude:.12g}", f"{sp.period:.12g}", ""])
     with _atomic(path) as fh:
         fh.write(buf.getvalue())
+
+
+def robust_columns(result: RobustSweep) -> tuple[list[str], list[NDArray]]:
+    """One row per swept value: probability and its interval, the worst sample, the
+    deterministic verdict, and each uncertain parameter's Sobol' indices there."""
+    names = [d.name for d in result.varied]
+    conf = result.confidence
+    header = [result.name, "probability_unstable", "ci_low", "ci_high", "unstable_samples",
+              "samples", "worst_max_real", *[f"worst_{n}" for n in names],
+              "deterministic_stable", "deterministic_max_real",
+              *[f"first_order_{n}" for n in names], *[f"total_{n}" for n in names]]
+    columns = [result.values, result.probability, conf[:, 0], conf[:, 1], result.unstable,
+               np.full(result.values.size, result.n_probability), result.worst_real,
+               *[result.worst_parameters[:, j] for j in range(len(names))],
+               result.nominal_stable, result.nominal_max_real,
+               *[result.first_order[:, j] for j in range(len(names))],
+               *[result.total[:, j] for j in range(len(names))]]
+    return header, columns
+
+
+def write_robust_csv(path: str | os.PathLike[str], result: RobustSweep) -> None:
+    """``lagesh robust --csv`` and the Uncertainty tab's data export."""
+    write_table(path, *robust_columns(result))

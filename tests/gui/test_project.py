@@ -42,6 +42,7 @@ def test_menu_has_the_usual_actions_and_shortcuts(window):
     file_menu = window.menuBar().actions()[0].menu()
     texts = [a.text() for a in file_menu.actions() if a.text()]
     assert texts == ["&New", "&Open…", "Open &Recent", "Open &Model…", "Open Recent M&odel",
+                     "&Cluster (Dask scheduler)…",
                      "&Save", "Save &As…", "&Quit"]
 
 

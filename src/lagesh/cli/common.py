@@ -43,6 +43,24 @@ def add_parameters(p: argparse.ArgumentParser) -> None:
                    help="read parameters from a LaGeSh project file (--set wins)")
 
 
+def add_scheduler(p: argparse.ArgumentParser) -> None:
+    """``--scheduler tcp://HOST:PORT``: run the pieces of the work on a Dask cluster."""
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on the Dask distributed cluster of this scheduler (pip install "
+                        "\"lagesh[cluster]\"; its workers need LaGeSh installed); default: "
+                        "local processes")
+
+
+def scheduler_of(args: argparse.Namespace) -> str | None:
+    """The checked ``--scheduler`` address, or None (raises :class:`LageshInputError`)."""
+    address = getattr(args, "scheduler", None)
+    if address is None:
+        return None
+    from lagesh.analysis.parallel import check_scheduler
+
+    return check_scheduler(address)
+
+
 def add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 

@@ -16,11 +16,13 @@ from lagesh.cli.common import (
     add_json,
     add_model,
     add_parameters,
+    add_scheduler,
     complex_pairs,
     drive,
     emit_json,
     finite_or_none,
     parameters_from,
+    scheduler_of,
 )
 from lagesh.cli.control import add_envelope_options, check_controller_options
 from lagesh.cli.uncertainty import add_vary_options
@@ -218,7 +220,7 @@ def study_command(args: argparse.Namespace) -> int:
     rows = StudyAxis.parse(args.rows)
     cols = StudyAxis.parse(args.cols) if args.cols else None
     result = drive(iter_parameter_study(args.model, parameters_from(args), x, y, rows, cols,
-                                        args.method), "study")
+                                        args.method, scheduler_of(args)), "study")
     if args.csv:
         header, columns = study_table(result)
         write_table(args.csv, header, columns)
@@ -321,6 +323,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"row parameter and values (default {DEFAULT_STUDY['rows']})")
     p.add_argument("--cols", metavar="NAME=V1,V2,...",
                    help="column parameter and values (default: one column, the fixed values)")
+    add_scheduler(p)
     p.add_argument("--method", choices=METHODS, default="routh",
                    help="eigen or routh (default routh)")
     add_parameters(p)

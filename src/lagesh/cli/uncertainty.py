@@ -171,23 +171,9 @@ def _print_table(result: RobustSweep) -> None:
 
 
 def _write_robust_csv(path: str, result: RobustSweep) -> None:
-    import numpy as np
+    from lagesh.export import write_robust_csv
 
-    from lagesh.export import write_table
-
-    names = [d.name for d in result.varied]
-    conf = result.confidence
-    header = [result.name, "probability_unstable", "ci_low", "ci_high", "unstable_samples",
-              "samples", "worst_max_real", *[f"worst_{n}" for n in names],
-              "deterministic_stable", "deterministic_max_real",
-              *[f"first_order_{n}" for n in names], *[f"total_{n}" for n in names]]
-    columns = [result.values, result.probability, conf[:, 0], conf[:, 1], result.unstable,
-               np.full(result.values.size, result.n_probability), result.worst_real,
-               *[result.worst_parameters[:, j] for j in range(len(names))],
-               result.nominal_stable, result.nominal_max_real,
-               *[result.first_order[:, j] for j in range(len(names))],
-               *[result.total[:, j] for j in range(len(names))]]
-    write_table(path, header, columns)
+    write_robust_csv(path, result)
 
 
 def probability_map_command(args: argparse.Namespace) -> int:

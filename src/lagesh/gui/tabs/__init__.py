@@ -11,6 +11,7 @@ from lagesh.gui.tabs.parameters import ParametersTab
 from lagesh.gui.tabs.stability import StabilityTab
 from lagesh.gui.tabs.stable_region import StableRegionTab
 from lagesh.gui.tabs.study import StudyTab
+from lagesh.gui.tabs.uncertainty import UncertaintyTab
 
 #: What the main window builds: each entry makes one tab from the shared context.
 DEFAULT_TABS: tuple[Callable[[TabContext], Tab], ...] = (
@@ -22,9 +23,11 @@ DEFAULT_TABS: tuple[Callable[[TabContext], Tab], ...] = (
     # Beyond the thesis (issue 4), after the thesis's five.
     StudyTab,
     BifurcationTab,
+    UncertaintyTab,  # (issue 13)
 )
 
 __all__ = [
     "DEFAULT_TABS", "AnalysisTab", "BifurcationTab", "OneDofControllerTab", "ParametersTab",
     "StabilityTab", "StableRegionTab", "StudyTab", "Tab", "TabContext", "TwoDofControllerTab",
+    "UncertaintyTab",
 ]
