@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 from collections.abc import Generator, Iterator, Sequence
 from contextlib import contextmanager
@@ -28,6 +29,7 @@ from lagesh.project import atomic_text_file
 
 if TYPE_CHECKING:  # annotations only: exporting must not import the integrators
     from lagesh.analysis.control.envelope import EnvelopeMap
+    from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap
     from lagesh.analysis.dynamics.continuation import Continuation
     from lagesh.analysis.dynamics.limit_cycle import Bifurcation
     from lagesh.analysis.dynamics.simulation import Simulation
@@ -234,3 +236,48 @@ def robust_columns(result: RobustSweep) -> tuple[list[str], list[NDArray]]:
 def write_robust_csv(path: str | os.PathLike[str], result: RobustSweep) -> None:
     """``lagesh robust --csv`` and the Uncertainty tab's data export."""
     write_table(path, *robust_columns(result))
+
+
+def _numbers(a: NDArray, fmt: str = "{:.12g}") -> list[str]:
+    """Numbers as text, empty where nan (no value)."""
+    return ["" if math.isnan(v) else fmt.format(v) for v in a.tolist()]
+
+
+#: The columns after x and y of :func:`iter_write_amplitude_map_csv`.
+AMPLITUDE_MAP_COLUMNS = ("status", "amplitude_rad", "amplitude_deg", "frequency_hz", "t_run_s",
+                         "last_amplitude_rad", "linear_stable")
+
+
+def iter_write_amplitude_map_csv(path: str | os.PathLike[str], result: AmplitudeMap) -> Progress:
+    """One line per grid point (x varying fastest): x, y, status, the cycle's amplitude of ψ
+    (rad and degrees; 0 where the motion decays, empty where it does not settle), its
+    frequency (Hz), the run (s), the last window's amplitude (rad) and whether the linear
+    model is stable there (0/1)."""
+    xs, ys = result.x.values, result.y.values
+    c = result.cycles
+    status = result.status
+    rows = max(1, BLOCK_ROWS // max(xs.size, 1))
+    x_text = [f"{v:.12g}" for v in xs]
+    with _atomic(path) as fh:
+        header = [result.x.name, result.y.name, *AMPLITUDE_MAP_COLUMNS]
+        fh.write(",".join(header) + "\n")
+        for start in range(0, ys.size, rows):
+            stop = min(ys.size, start + rows)
+            block = slice(start, stop)
+            amp = c.amplitude[block].ravel()
+            columns = [
+                [x for _ in range(start, stop) for x in x_text],
+                [f"{v:.12g}" for v in ys[block] for _ in x_text],
+                status[block].ravel().tolist(),
+                _numbers(amp), _numbers(np.degrees(amp)),
+                _numbers(c.frequency_hz[block].ravel()),
+                _numbers(c.t_run[block].ravel(), "{:g}"),
+                _numbers(c.last_amplitude[block].ravel()),
+                [str(int(v)) for v in c.linear_stable[block].ravel().tolist()],
+            ]
+            fh.write("".join(",".join(line) + "\n" for line in zip(*columns)))
+            yield stop / ys.size
+
+
+def write_amplitude_map_csv(path: str | os.PathLike[str], result: AmplitudeMap) -> None:
+    run(iter_write_amplitude_map_csv(path, result))

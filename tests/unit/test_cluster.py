@@ -18,6 +18,7 @@ distributed = pytest.importorskip("distributed")
 
 from lagesh.analysis import parallel  # (after the skip: Dask is an extra)
 from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.dynamics.amplitude_map import amplitude_map, iter_amplitude_map
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.stability.study import StudyAxis, parameter_study
@@ -53,6 +54,16 @@ def test_a_bifurcation_sweep_on_the_cluster_equals_the_local_one(cluster):
                          scheduler=cluster.scheduler_address)
     assert {"limit cycle", "decayed"} <= {p.status for p in local.points}
     same_bifurcation(local, remote)
+
+
+def test_an_amplitude_map_on_the_cluster_equals_the_local_one(cluster):
+    args = ("1dof", shimmy_params(), GridAxis("e", 0.05, 0.25, 8), GridAxis("V", 60, 180, 8),
+            RULE)
+    local = amplitude_map(*args, workers=1)
+    remote = amplitude_map(*args, scheduler=cluster.scheduler_address, chunks=4)
+    assert local.counts()["limit cycle"] > 0 and local.counts()["decayed"] > 0
+    np.testing.assert_array_equal(local.code, remote.code)
+    np.testing.assert_array_equal(local.amplitude, remote.amplitude)
 
 
 def test_a_study_on_the_cluster_equals_the_local_one(cluster):
@@ -118,8 +129,9 @@ def free_port() -> int:
 
 @pytest.mark.slow
 def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
-    """`dask scheduler` and two `dask worker` processes on 127.0.0.1; one worker is killed
-    while the sweep runs; the sweep still completes, equal to the local one."""
+    """`dask scheduler` and two `dask worker` processes on 127.0.0.1: an amplitude map through
+    them equals the local one; one worker is killed while a sweep runs; the sweep still
+    completes, equal to the local one."""
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
@@ -136,6 +148,32 @@ def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
         client = parallel.connect(address)
         client.wait_for_workers(2, timeout=60)
         client.close()
+        grid = ("1dof", shimmy_params(), GridAxis("e", 0.05, 0.25, 8),
+                GridAxis("V", 60, 180, 8), RULE)
+        remote_map = amplitude_map(*grid, scheduler=address, chunks=4)
+        local_map = amplitude_map(*grid, workers=2)
+        np.testing.assert_array_equal(local_map.code, remote_map.code)
+        np.testing.assert_array_equal(local_map.amplitude, remote_map.amplitude)
+        procs.append(subprocess.Popen(  # a third worker, to be killed during the map below
+            [str(BIN / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
+             "--no-dashboard", "--no-nanny"], env=env, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, start_new_session=True))
+        client = parallel.connect(address)
+        client.wait_for_workers(3, timeout=60)
+        client.close()
+        gen = iter_amplitude_map(*grid, scheduler=address, chunks=8)
+        steps = 0
+        try:
+            while True:
+                next(gen)
+                steps += 1
+                if steps == 2:  # mid-run: kill one worker outright
+                    os.killpg(procs[-1].pid, signal.SIGKILL)
+        except StopIteration as stop:
+            killed_map = stop.value
+        assert procs[-1].wait(timeout=10) == -signal.SIGKILL
+        np.testing.assert_array_equal(local_map.code, killed_map.code)
+        np.testing.assert_array_equal(local_map.amplitude, killed_map.amplitude)
         sweep = GridAxis("V", 60.0, 180.0, 10)
         pieces_done = []
         from lagesh.analysis.dynamics.limit_cycle import iter_bifurcation

@@ -1,9 +1,12 @@
-"""Motion commands: simulate (a time history) and bifurcation (limit cycles along a sweep)."""
+"""Motion commands: simulate (a time history), bifurcation (limit cycles along a sweep),
+continuation (cycle branches) and amplitude-map (settled cycle amplitude over a plane)."""
 
 from __future__ import annotations
 
 import argparse
 import math
+
+import numpy as np
 
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.cli.common import (
@@ -11,16 +14,20 @@ from lagesh.cli.common import (
     add_model,
     add_parameters,
     add_run_options,
+    add_scheduler,
     drive,
     emit_json,
     finite_or_none,
     parameters_from,
+    scheduler_of,
 )
 
 DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
 DEFAULT_CONTINUATION_SWEEP = "V=1:200"
 #: ContinuationSettings().max_points (not imported here: that would load the integrators).
 DEFAULT_MAX_POINTS = 400
+#: amplitude_map.MAX_AMPLITUDE_MAP_POINTS (for the help text; the core enforces it).
+MAX_AMPLITUDE_MAP_POINTS = 250_000
 
 
 def simulate_command(args: argparse.Namespace) -> int:
@@ -71,7 +78,8 @@ def bifurcation_command(args: argparse.Namespace) -> int:
     sweep = GridAxis.parse(args.sweep)
     rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
     result = drive(iter_bifurcation(args.model, parameters_from(args), sweep, rule,
-                                    workers=args.workers), f"bifurcation sweep, {sweep.n} points")
+                                    workers=args.workers, scheduler=scheduler_of(args)),
+                   f"bifurcation sweep, {sweep.n} points")
     if args.csv:
         write_bifurcation_csv(args.csv, result)
     if args.png:
@@ -160,6 +168,62 @@ def continuation_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def amplitude_map_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.dynamics.amplitude_map import (
+        check_amplitude_map_request,
+        iter_amplitude_map,
+    )
+    from lagesh.export import write_amplitude_map_csv
+    from lagesh.models import MODEL_TITLES
+
+    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    check_amplitude_map_request(x, y)
+    rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
+    params = parameters_from(args)
+    result = drive(iter_amplitude_map(args.model, params, x, y, rule, workers=args.workers,
+                                      scheduler=scheduler_of(args)),
+                   f"amplitude map of {x.n * y.n:,} points")
+    if args.csv:
+        write_amplitude_map_csv(args.csv, result)
+    if args.png:
+        from lagesh.analysis.stability.boundary import map_boundary
+        from lagesh.analysis.stability.maps import stability_map
+        from lagesh.plotting.amplitude import draw_amplitude_map
+        from lagesh.plotting.figures import new_figure, save_figure
+
+        # The linear model's exact stability boundary on the same plane, for reference.
+        boundary = map_boundary(stability_map(result.model, params, x, y))
+        fig = new_figure(9, 6.5)
+        draw_amplitude_map(fig.add_subplot(), result, boundary)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict())
+        return 0
+    counts = result.counts()
+    summary = ", ".join(f"{n:,} {k}" for k, n in counts.items())
+    print(f"{MODEL_TITLES[result.model]}, nonlinear tyre, amplitude map {x.text()} × {y.text()} "
+          f"from psi0 = {rule.psi0:g} rad: {summary} ({result.n_points:,} points, "
+          f"{result.seconds:.1f} s)")
+    rng = result.amplitude_range()
+    cycles = result.status == "limit cycle"
+    if rng is None:
+        print("  no limit cycle on the plane")
+    else:
+        f = result.frequency_hz[cycles]
+        print(f"  limit-cycle amplitude of psi: {rng[0]:.4g} to {rng[1]:.4g} rad "
+              f"({math.degrees(rng[0]):.3g} to {math.degrees(rng[1]):.3g} deg), "
+              f"{np.nanmin(f):.2f} to {np.nanmax(f):.2f} Hz")
+    lin = result.cycles.linear_stable
+    print(f"  linear model unstable at {100 * np.count_nonzero(~lin) / lin.size:.2f} % of the "
+          f"points; cycles where it is stable (a large disturbance shimmies): "
+          f"{int(np.count_nonzero(cycles & lin)):,}")
+    if counts["not settled"]:
+        print(f"  not settled by t-max = {rule.t_max:g} s: no amplitude is given there "
+              f"(raise --t-max to follow them further)")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="time simulation from an initial yaw angle")
     add_model(p)
@@ -189,6 +253,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"(default {defaults.tolerance:g})")
     p.add_argument("--workers", type=int, default=2, metavar="N",
                    help="parallel worker processes (default 2; 1 runs in this process)")
+    add_scheduler(p)
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write one line per sweep point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the bifurcation diagram")
@@ -213,3 +278,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--png", metavar="FILE", help="save the continuation diagram")
     add_json(p)
     p.set_defaults(func=continuation_command)
+
+    p = sub.add_parser(
+        "amplitude-map", help="nonlinear limit-cycle amplitude of ψ over two parameters",
+        description="Amplitude map by simulation: at every point of the x × y grid the nonlinear "
+                    "model runs from psi0 until its ψ amplitude settles (limit cycle: its "
+                    "amplitude), decays, does not settle by t-max, or diverges (|ψ| > π/2) — "
+                    "the verdicts of bifurcation. The whole grid is integrated at once, in "
+                    f"parallel pieces; at most {MAX_AMPLITUDE_MAP_POINTS:,} points.")
+    add_model(p)
+    p.add_argument("--x", required=True, metavar="NAME=MIN:MAX:N", help="x axis, e.g. e=0:0.3:100")
+    p.add_argument("--y", required=True, metavar="NAME=MIN:MAX:N", help="y axis, e.g. V=1:200:100")
+    p.add_argument("--psi0", type=float, default=defaults.psi0, metavar="RAD",
+                   help=f"initial yaw angle of every run in rad (default {defaults.psi0:g})")
+    p.add_argument("--t-max", type=float, default=defaults.t_max, metavar="S",
+                   help=f"longest run per point in s (default {defaults.t_max:g})")
+    p.add_argument("--tolerance", type=float, default=defaults.tolerance, metavar="REL",
+                   help=f"relative amplitude change that counts as settled "
+                        f"(default {defaults.tolerance:g})")
+    p.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="parallel worker processes (default 2; 1 runs in this process)")
+    add_scheduler(p)
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write one line per grid point to CSV")
+    p.add_argument("--png", metavar="FILE", help="save the amplitude map (.png, .svg or .pdf)")
+    add_json(p)
+    p.set_defaults(func=amplitude_map_command)

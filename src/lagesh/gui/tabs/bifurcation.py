@@ -27,6 +27,12 @@ import numpy as np
 from matplotlib.backend_bases import MouseEvent
 from PySide6.QtWidgets import QDialog, QLabel, QPushButton, QVBoxLayout, QWidget
 
+from lagesh.analysis.dynamics.amplitude_map import (
+    MAX_AMPLITUDE_MAP_POINTS,
+    AmplitudeMap,
+    check_amplitude_map_request,
+    iter_amplitude_map,
+)
 from lagesh.analysis.dynamics.continuation import (
     Continuation,
     CyclePoint,
@@ -35,14 +41,22 @@ from lagesh.analysis.dynamics.continuation import (
 )
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.critical import describe_unstable_intervals
+from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
-from lagesh.export import write_bifurcation_csv, write_continuation_csv, write_table
+from lagesh.export import (
+    write_amplitude_map_csv,
+    write_bifurcation_csv,
+    write_continuation_csv,
+    write_table,
+)
 from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.fields import FieldError, NumberSpec
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, spec
+from lagesh.models import MODEL_TITLES, get_model, spec
+from lagesh.plotting.amplitude import draw_amplitude_map
 from lagesh.plotting.continuation import draw_continuation, draw_cycle, drawn_branches
 from lagesh.plotting.dynamics import draw_bifurcation
 
@@ -65,6 +79,25 @@ def _check_points(n: float) -> None:
     if not 2 <= n <= MAX_SWEEP_POINTS:
         raise LageshInputError(f"{int(n)} points; allowed: a whole number from 2 to "
                                f"{MAX_SWEEP_POINTS}")
+
+
+#: The amplitude map's plane: the issue's 1dof e × V map (100 × 100 points).
+DEFAULT_AMPLITUDE_X = (0.0, 0.3, 100)
+DEFAULT_AMPLITUDE_Y = (1.0, 200.0, 100)
+#: Points per axis of an amplitude map (the core caps the whole grid).
+MAX_AMPLITUDE_AXIS = 500
+
+
+def _check_amplitude_points(n: float) -> None:
+    if not 2 <= n <= MAX_AMPLITUDE_AXIS:
+        raise LageshInputError(f"{int(n)} points; allowed: a whole number from 2 to "
+                               f"{MAX_AMPLITUDE_AXIS} (at most {MAX_AMPLITUDE_MAP_POINTS:,} "
+                               "points in all)")
+
+
+AMPLITUDE_POINTS_SPEC = NumberSpec(
+    "amplitude map points", "grid points along this axis of the amplitude map", "",
+    f"a whole number from 2 to {MAX_AMPLITUDE_AXIS}", check=_check_amplitude_points, integer=True)
 
 
 def _check_workers(n: float) -> None:
@@ -222,6 +255,27 @@ class BifurcationTab(AnalysisTab):
         self.inputs.addWidget(self.ranges)
         self.sweep.choice.currentIndexChanged.connect(lambda _i: self._mark_swept())
 
+        plane = self.group("Amplitude map (a plane)",
+                           "Amplitude map runs the nonlinear model at every point of this plane "
+                           "until its motion settles (the same rule as the sweep) and maps the "
+                           "limit-cycle amplitude; the operating point's values of the two axes "
+                           "are not used.")
+        model = self.model_field.value
+        self.amp_x = ChosenAxis(self.form, "amp_x", "x", "e", "of the amplitude map",
+                                model=model, start=DEFAULT_AMPLITUDE_X,
+                                n_spec=AMPLITUDE_POINTS_SPEC, taken=lambda: ["V"])
+        self.amp_y = ChosenAxis(self.form, "amp_y", "y", "V", "of the amplitude map",
+                                model=model, start=DEFAULT_AMPLITUDE_Y,
+                                n_spec=AMPLITUDE_POINTS_SPEC, taken=lambda: [self.amp_x.name])
+        for axis in (self.amp_x, self.amp_y):
+            label = QLabel(f"{axis.which} axis")
+            label.setToolTip(axis.choice.toolTip())
+            plane.addRow(label, axis.choice)
+        self.amp_ranges = RangeGrid("Amplitude map ranges", "Each axis runs from min to max over "
+                                    "the given number of evenly spaced points.",
+                                    [self.amp_x, self.amp_y])
+        self.inputs.addWidget(self.amp_ranges)
+
         settle = self.group("Settling", "When a run counts as settled, and how it starts. A run "
                             "that has not settled by t_max is reported as such, never as a cycle.")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, DEFAULTS.psi0)
@@ -247,6 +301,17 @@ class BifurcationTab(AnalysisTab):
             "where a large disturbance starts a shimmy that the linear model calls stable")
         self.continue_button.clicked.connect(self.run_continuation)
         run.addRow(self.continue_button)
+        self.amplitude_button = QPushButton("Amplitude map")
+        self.amplitude_button.setToolTip(
+            "Run the nonlinear model at every point of the plane above until it settles — all "
+            "points at once, on the processes (or the cluster, File ▸ Cluster…) — and map the "
+            "limit-cycle amplitude of ψ; points that decay, do not settle or diverge are marked, "
+            "never given an amplitude")
+        self.amplitude_button.clicked.connect(self.run_amplitude_map)
+        run.addRow(self.amplitude_button)
+        #: What the plot shows: "sweep" (Run sweep / Continue branches) or "amplitude".
+        self.view = "sweep"
+        self.amplitude: AmplitudeMap | None = None
         self.finish_inputs()
         self.plot.canvas.mpl_connect("button_press_event", self._on_click)
         self.model_changed(self.model_field.value())
@@ -254,6 +319,10 @@ class BifurcationTab(AnalysisTab):
     def model_changed(self, model: str) -> None:
         self.point.set_model(model)
         self.sweep.set_model(model)
+        if hasattr(self, "amp_x"):
+            for axis in (self.amp_x, self.amp_y):
+                axis.set_model(model)
+            self.amp_ranges.refresh()
         self._mark_swept()
 
     @staticmethod
@@ -283,12 +352,74 @@ class BifurcationTab(AnalysisTab):
         return model, params, sweep, rule, int(v["workers"])
 
     def swept_parameters(self) -> set[str]:
+        if self.view == "amplitude":
+            return {self.amp_x.name, self.amp_y.name}
         return {self.sweep.name}
+
+    def result_inputs(self) -> dict[str, tuple[str, str]]:
+        """As every tab's, with only the inputs of the view shown (the sweep's, or the
+        amplitude map's plane)."""
+        inputs = super().result_inputs()
+        drop = "sweep_" if self.view == "amplitude" else "amp_"
+        return {k: v for k, v in inputs.items() if not k.startswith(drop)}
+
+    # -- the amplitude map ---------------------------------------------------------------
+    def amplitude_request(self) -> tuple[Any, ...]:
+        """(model, params, x, y, rule, workers), checked; raises :class:`LageshInputError`."""
+        model = self.model_field.value()
+        x, y = self.amp_x.axis(model), self.amp_y.axis(model)
+        try:
+            if x.name == y.name:
+                raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
+            check_amplitude_map_request(x, y)
+        except LageshInputError as exc:
+            raise FieldError(str(exc), [self.amp_y.choice, self.amp_x.n, self.amp_y.n]) from None
+        names = {x.name, y.name}
+        local = self.form.values([n for n in self.point.active_names(model) if n not in names])
+        params = self.session.parameters(model, exclude={*names, *local}).replace(**local)
+        _, _, _, rule, workers = self.request()
+        return model, params, x, y, rule, workers
+
+    def run_amplitude_map(self) -> None:
+        args = self.collect(self.amplitude_request)
+        if args is None:
+            return
+        x, y, workers = args[2], args[3], args[5]
+        scheduler = self.session.scheduler
+        where = (f"the Dask cluster {scheduler}" if scheduler else
+                 f"{workers} process{'es' if workers > 1 else ''}")
+        self.view = "amplitude"
+        self.start(iter_amplitude_map, *args, scheduler,
+                   label=f"amplitude map, {x.n} × {y.n} points on {where}",
+                   on_done=self.show_amplitude_map)
+
+    def show_amplitude_map(self, result: AmplitudeMap) -> None:
+        self.amplitude = result
+        self.view = "amplitude"
+        linear = stability_map(result.model, get_model(result.model).defaults(**result.fixed),
+                               result.x, result.y)
+        boundary = map_boundary(linear)
+        self.plot.draw(lambda fig: draw_amplitude_map(fig.add_subplot(), result, boundary),
+                       lambda path: write_amplitude_map_csv(path, result))
+        counts = ", ".join(f"{n:,} {k}" for k, n in result.counts().items() if n)
+        rng = result.amplitude_range()
+        amp = ("no limit cycle" if rng is None else
+               f"limit-cycle amplitude {rng[0]:.4g}–{rng[1]:.4g} rad "
+               f"({math.degrees(rng[0]):.2f}–{math.degrees(rng[1]):.2f}°)")
+        self.summary.setText(
+            f"<b>{MODEL_TITLES[result.model]}, nonlinear tyre</b>, {result.x.text()} × "
+            f"{result.y.text()} from ψ0 = {result.rule.psi0:g} rad: {counts}; <b>{amp}</b>. "
+            f"Computed in {result.seconds:.1f} s. Points that did not settle by t_max are "
+            "marked, never given an amplitude; the line is the linear model's exact "
+            "stability boundary.")
+        self.feedback.note(f"amplitude map done: {counts}")
+        self.resultShown.emit(result)
 
     def run(self) -> None:
         args = self.collect(self.request)
         if args is None:
             return
+        self.view = "sweep"
         sweep, workers = args[2], args[4]
         scheduler = self.session.scheduler  # File ▸ Cluster…: the sweep's points go there
         where = (f"the Dask cluster {scheduler}" if scheduler else
@@ -299,6 +430,7 @@ class BifurcationTab(AnalysisTab):
 
     def show_bifurcation(self, result: Bifurcation) -> None:
         self.result = result
+        self.view = "sweep"
         if self.continued is not None and not same_gear(result, self.continued):
             self.continued = None  # of another gear or range: no longer shown
         self._redraw()
@@ -311,6 +443,7 @@ class BifurcationTab(AnalysisTab):
         if args is None:
             return
         name, lo, hi = args[2:5]
+        self.view = "sweep"
         self.start(iter_continuation, *args,
                    label=f"continuation of the cycles along {name} {lo:g}…{hi:g}",
                    on_done=self.show_continuation)
@@ -322,6 +455,7 @@ class BifurcationTab(AnalysisTab):
 
     def show_continuation(self, result: Continuation) -> None:
         self.continued = result
+        self.view = "sweep"
         if self.result is not None and not same_gear(self.result, result):
             self.result = None
         self._redraw()
@@ -372,7 +506,8 @@ class BifurcationTab(AnalysisTab):
         return best
 
     def _on_click(self, event: MouseEvent) -> None:
-        if event.inaxes is None or event.button != 1 or self.plot.toolbar.mode:
+        if event.inaxes is None or event.button != 1 or self.plot.toolbar.mode or \
+                self.view != "sweep":  # (an amplitude map has no cycles to pick)
             return
         cycle = self.pick_cycle(event.x, event.y)
         if cycle is not None:

@@ -1,0 +1,216 @@
+"""Nonlinear amplitude maps: the settled limit-cycle amplitude of ψ over a plane of two parameters.
+
+At every point of an x × y grid the nonlinear model runs from ψ = ψ* +
+``psi0`` until its motion settles, exactly as
+:func:`~lagesh.analysis.dynamics.limit_cycle.limit_cycle` runs one point
+(the same windows, amplitude and verdict rule): a **limit cycle** (its
+amplitude and frequency), **decayed**, **not settled** by ``t_max`` or
+**diverged** — a point that does not settle is never given an amplitude.
+The whole grid is integrated at once by the batched integrator of
+:mod:`lagesh.analysis.dynamics.batched`.
+
+The grid's rows are dealt into ``chunks`` independent pieces (row i to
+chunk i mod chunks, so that every chunk gets its share of the slow rows
+near the stability boundary) for :func:`lagesh.analysis.parallel.run_pieces`
+— local worker processes, or a Dask cluster with ``scheduler`` — and the
+points still running after the first few windows are gathered and carried
+on together, in phases (:mod:`lagesh.analysis.dynamics.batched_parallel`).
+The arrays are identical however the grid is chunked.
+
+:func:`iter_amplitude_map` yields the fraction of the work done after every
+piece (and every window of a phase run here); closing it cancels: the
+worker processes stop at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Generator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.dynamics.batched import (
+    BATCH_STATUSES,
+    LIMIT_CYCLE,
+    BatchedCycles,
+    IntegratorSettings,
+    PointSet,
+    iter_advance,
+    start_points,
+)
+from lagesh.analysis.dynamics.batched_parallel import (
+    CHUNKS_PER_WORKER,
+    check_chunks,
+    first_phase_windows,
+    iter_phases,
+)
+from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.parallel import check_workers
+from lagesh.analysis.progress import run
+from lagesh.errors import LageshInputError
+from lagesh.models import GearModel, GearParameters, fixed_values, get_model
+
+Array = NDArray[np.float64]
+
+#: Most points an amplitude map may have (500 × 500: some ten minutes on two cores).
+MAX_AMPLITUDE_MAP_POINTS = 250_000
+
+
+@dataclass(frozen=True)
+class AmplitudeMap:
+    """Settled ψ amplitude over a grid: rows follow ``y``, columns follow ``x``."""
+
+    model: str
+    x: GridAxis
+    y: GridAxis
+    fixed: dict[str, float]  #: every other parameter's value
+    rule: SettleRule
+    cycles: BatchedCycles  #: arrays (ny, nx): verdict, amplitude, frequency, run time
+    seconds: float  #: wall time of the computation (s)
+
+    @property
+    def code(self) -> NDArray[np.int8]:
+        """Index into :data:`~lagesh.analysis.dynamics.batched.BATCH_STATUSES` (ny, nx)."""
+        return self.cycles.code
+
+    @property
+    def status(self) -> NDArray[np.str_]:
+        return self.cycles.status
+
+    @property
+    def amplitude(self) -> Array:
+        """rad: the cycle's amplitude (half peak-to-peak of ψ), 0 where the motion decayed,
+        nan where it did not settle (not settled, diverged, no equilibrium)."""
+        return self.cycles.amplitude
+
+    @property
+    def frequency_hz(self) -> Array:
+        return self.cycles.frequency_hz
+
+    @property
+    def n_points(self) -> int:
+        return int(self.code.size)
+
+    def counts(self) -> dict[str, int]:
+        return self.cycles.counts()
+
+    def amplitude_range(self) -> tuple[float, float] | None:
+        """(smallest, largest) limit-cycle amplitude in rad, or None if no point has a cycle."""
+        a = self.amplitude[self.code == LIMIT_CYCLE]
+        return (float(a.min()), float(a.max())) if a.size else None
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready: amplitude (rad) and frequency as rows × columns (null where none),
+        status as the same shape of strings, the axes with their values."""
+        def grid(a: Array) -> list[list[float | None]]:
+            return [[None if math.isnan(v) else float(v) for v in row] for row in a.tolist()]
+
+        rng = self.amplitude_range()
+        return {
+            "model": self.model,
+            "x": {"name": self.x.name, "values": self.x.values.tolist()},
+            "y": {"name": self.y.name, "values": self.y.values.tolist()},
+            "fixed": self.fixed,
+            "psi0": self.rule.psi0, "t_max": self.rule.t_max, "tolerance": self.rule.tolerance,
+            "counts": self.counts(),
+            "amplitude_range_rad": None if rng is None else list(rng),
+            "amplitude": grid(self.amplitude),
+            "status": self.status.tolist(),
+            "frequency_hz": grid(self.frequency_hz),
+            "seconds": self.seconds,
+        }
+
+
+def check_amplitude_map_request(x: GridAxis, y: GridAxis) -> None:
+    """Refuse the same axis twice or a grid beyond :data:`MAX_AMPLITUDE_MAP_POINTS`."""
+    if x.name == y.name:
+        raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
+    if x.n * y.n > MAX_AMPLITUDE_MAP_POINTS:
+        raise LageshInputError(
+            f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for an amplitude map; "
+            f"allowed: at most {MAX_AMPLITUDE_MAP_POINTS:,} points (e.g. 500 × 500)")
+
+
+def _grid_piece(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                rows: NDArray[np.intp], rule: SettleRule, settings: IntegratorSettings,
+                until: int) -> PointSet:
+    """Rows ``rows`` of the grid from the start up to ``until`` windows (module level: worker
+    processes unpickle it by name)."""
+    grid = params.replace(**{x.name: x.values[None, :], y.name: y.values[rows][:, None]})
+    pts = start_points(model, grid, rule, settings)
+    local = pts.index
+    pts.index = rows[local // x.n] * x.n + local % x.n  # place in the whole grid
+    return run(iter_advance(model, pts, rule, settings, until))
+
+
+def iter_amplitude_map(
+    model: str | GearModel,
+    params: GearParameters,
+    x: GridAxis,
+    y: GridAxis,
+    rule: SettleRule | None = None,
+    workers: int = 2,
+    scheduler: str | None = None,
+    *,
+    chunks: int | None = None,
+    settings: IntegratorSettings | None = None,
+) -> Generator[float, None, AmplitudeMap]:
+    """Settled limit-cycle amplitude of ψ over the x × y grid, yielding the fraction done.
+
+    Parameters
+    ----------
+    model
+        A model name, model file or :class:`~lagesh.models.GearModel`.
+    params
+        The other parameters (scalars).
+    x, y
+        The grid's axes (columns, rows).
+    rule
+        Start ψ0 (rad), windows and limits (s), tolerance: :class:`SettleRule`.
+    workers
+        Local worker processes (1: in this process).
+    scheduler
+        A Dask scheduler address (``tcp://HOST:PORT``) to run the pieces on instead.
+    chunks
+        Pieces of rows of the first phase (default :data:`CHUNKS_PER_WORKER` per
+        worker); the result does not depend on it.
+    settings
+        The integrator's tolerances (:class:`IntegratorSettings`).
+    """
+    started = time.perf_counter()
+    rule = rule or SettleRule()
+    settings = settings or IntegratorSettings()
+    m = get_model(model)
+    check_amplitude_map_request(x, y)
+    check_axis(m, x)
+    check_axis(m, y)
+    check_workers(workers)
+    params = m.bind(params)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of an amplitude map must be scalars")
+    check_chunks(chunks)
+    n_chunks = min(y.n, CHUNKS_PER_WORKER * workers if chunks is None else chunks)
+    rows = [np.arange(k, y.n, n_chunks) for k in range(n_chunks)]
+    pieces = [(m, params, x, y, r, rule, settings, first_phase_windows(rule)) for r in rows]
+    pts = yield from iter_phases(m, _grid_piece, pieces, x.n * y.n, rule, settings, workers,
+                                 scheduler)
+    cycles = BatchedCycles.from_points(m.name, rule, pts, (y.n, x.n), settings)
+    yield 1.0
+    return AmplitudeMap(m.name, x, y, fixed_values(m, params, (x.name, y.name)), rule, cycles,
+                        time.perf_counter() - started)
+
+
+def amplitude_map(model: str | GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                  rule: SettleRule | None = None, workers: int = 2,
+                  scheduler: str | None = None, **options: Any) -> AmplitudeMap:
+    """Run :func:`iter_amplitude_map` to completion (same arguments)."""
+    return run(iter_amplitude_map(model, params, x, y, rule, workers, scheduler, **options))
+
+
+__all__ = ["BATCH_STATUSES", "MAX_AMPLITUDE_MAP_POINTS", "AmplitudeMap", "amplitude_map",
+           "check_amplitude_map_request", "iter_amplitude_map"]
