@@ -191,6 +191,32 @@ def shoot_live(window: MainWindow, out: Path) -> None:
     window.session.set_value("Fz", fz)  # back to the defaults: closing must not ask to save
 
 
+def shoot_many_runs(window: MainWindow, out: Path) -> None:
+    """The Uncertainty tab (1dof, e = 0.1325 m, Fz = 10 kN, k_psi ±20 %, C_f_alpha ±10 %) and
+    the Bifurcation tab's amplitude map (1dof, Fz = 10 kN, e 0.05…0.25 m × V 60…180 m/s)."""
+    fz, e = window.session.value("Fz"), window.session.value("e")
+    window.session.set_value("Fz", 10000.0)
+    window.session.set_value("e", 0.1325)
+    unc = window.tab("uncertainty")
+    window.tab_widget.setCurrentWidget(unc)
+    press_and_wait(unc, unc.run_button)
+    shoot(window, out / "uncertainty.png")
+    window.session.set_value("e", e)
+    bif = window.tab("bifurcation")
+    window.tab_widget.setCurrentWidget(bif)
+    for axis, (lo, hi, n) in ((bif.amp_x, (0.05, 0.25, 60)), (bif.amp_y, (60.0, 180.0, 60))):
+        axis.min.set_value(lo)
+        axis.max.set_value(hi)
+        axis.n.set_value(n)
+    press_and_wait(bif, bif.amplitude_button)
+    shoot(window, out / "amplitude_map.png")
+    bif.reset()
+    unc.reset()
+    window.session.set_value("Fz", fz)
+    for key in ("controller_1dof", "controller_2dof", "bifurcation"):
+        window.tab(key).reset()  # (their e followed the session's there and back)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
@@ -228,6 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         shoot_analyses_beyond_the_thesis(window, args.out)
         shoot_models(window, args.out)
         shoot_live(window, args.out)
+        shoot_many_runs(window, args.out)
 
         window.shutdown()
         window.close()

@@ -31,6 +31,7 @@ def test_run_equals_the_core_and_draws_the_three_panels(qtbot, window, ui, tab):
     titles = " ".join(ax.get_title() for ax in tab.plot.figure.axes)
     assert "probability" in titles and "Sobol'" in titles
     assert "Largest probability" in tab.summary.text() and "k_psi" in tab.summary.text()
+    assert "0 &lt; P &lt; 1 at V" in tab.summary.text()  # shown as text, not read as a tag
     # The samples and the uncertain parameters are inputs: changing one makes it out of date.
     assert not tab.check_stale()
     tab.samples_field.set_value(512)

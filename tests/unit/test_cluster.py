@@ -199,3 +199,22 @@ def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("command", [
+    ["bifurcation", "--sweep", "V=60:180:3"],
+    ["study", "--x", "e=0:0.3:11", "--y", "V=1:200:11"],
+    ["amplitude-map", "--x", "e=0:0.3:5", "--y", "V=1:200:5"],
+])
+def test_the_cli_refuses_a_bad_or_unreachable_scheduler_in_one_line(command, capsys,
+                                                                   monkeypatch):
+    from lagesh.cli.main import main
+
+    assert main([*command, "--scheduler", "localhost:8786"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "allowed: a Dask scheduler address tcp://HOST:PORT" in err
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
+    port = free_port()
+    assert main([*command, "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err

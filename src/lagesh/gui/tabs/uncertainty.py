@@ -12,6 +12,7 @@ samples, and the parameters ranked by their Sobol' indices — drawn by
 from __future__ import annotations
 
 import re
+from html import escape
 from typing import Any
 
 from PySide6.QtWidgets import QLabel, QPushButton, QWidget
@@ -192,7 +193,7 @@ class UncertaintyTab(AnalysisTab):
                             if s.first_order == s.first_order)  # (NaN: undefined)
         self.summary.setText(
             f"<b>{MODEL_TITLES[result.model]}</b>, {len(result.varied)} uncertain parameter(s), "
-            f"{result.n_probability:,} samples per value: {describe_probability(result)}. "
+            f"{result.n_probability:,} samples per value: {escape(describe_probability(result))}. "
             f"Largest probability <b>{p[k]:.4g}</b> at {result.name} = {result.values[k]:.4g} "
             f"{result.unit}. <b>What drives it</b> (Sobol' first-order index, variance-weighted "
             f"over the sweep): {ranking or 'undefined (the verdict never varies)'}.")
