@@ -20,13 +20,18 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, Qt, QTimer, Signal
 from PySide6.QtWidgets import QFormLayout, QGroupBox, QHBoxLayout, QLabel, QPushButton, QWidget
 from superqt import QDoubleSlider
 
-from lagesh.gui.fields import ChoiceField
+from lagesh.gui.fields import ChoiceField, round_significant
 from lagesh.models import GearModel, ModelLike, ParameterSpec, get_model
+
+if TYPE_CHECKING:  # (the tabs import this module)
+    from lagesh.gui.session import Session
+    from lagesh.gui.tabs.base import OperatingPoint
 
 #: Slider positions (the slider moves over u ∈ [0, 1] in this many steps).
 STEPS = 1000
@@ -185,6 +190,63 @@ class FrameBudget:
         return out
 
 
+def coarse_text(stride: int) -> str:
+    """What a summary says of a frame drawn on every ``stride``-th point ("" for all)."""
+    if stride == 1:
+        return ""
+    nth = {2: "2nd", 3: "3rd"}.get(stride, f"{stride}th")
+    return f", every {nth} point in each direction to keep up"
+
+
+class PointBinding:
+    """A slider's values over a tab whose operating point has fields of its own (e, V, Fz):
+    such a parameter starts from its field, follows it until moved, and a moved value is
+    written into it (so the field always shows what the result used); every other
+    parameter starts from the Parameters tab.
+
+    ``live`` and ``loop`` are set by the tab once made (they need :meth:`base`).
+    """
+
+    def __init__(self, point: OperatingPoint, session: Session, model: Callable[[], str]) -> None:
+        self.point, self.session, self.model = point, session, model
+        self.live: LiveParameter | None = None
+        self.loop: LiveLoop | None = None
+
+    def base(self, name: str) -> float:
+        if name in self.point.active_names():
+            f = self.point.fields[name]
+            if f.is_valid():
+                return float(f.value())
+        return self.session.values_for(self.model())[name]
+
+    def others(self) -> dict[str, float]:
+        """Moved values of parameters without a field here (those with one are in it)."""
+        assert self.live is not None
+        return {k: v for k, v in self.live.overrides().items()
+                if k not in self.point.active_names()}
+
+    def follow_fields(self) -> None:
+        """A field edited here: a value not moved on the slider follows it."""
+        live = self.live
+        if live is None or self.loop is None or self.loop.pending:
+            return
+        name = live.name
+        if name is not None and name in self.point.active_names() and \
+                name not in live.overrides():
+            live.follow(name)
+
+    def write_fields(self) -> None:
+        """Before a frame: the moved values of the operating point go into its fields."""
+        assert self.live is not None
+        for name, value in self.live.overrides().items():
+            if name in self.point.active_names():
+                self.point.fields[name].set_value(round_significant(value, 6))
+
+    def described(self) -> dict[str, tuple[str, str]]:
+        assert self.live is not None
+        return self.live.described(self.point.active_names())
+
+
 class LiveParameter(QGroupBox):
     """Which parameter moves, its slider and value: a value of this tab's own.
 
@@ -252,6 +314,11 @@ class LiveParameter(QGroupBox):
         m = get_model(self._model())
         return {f"parameter {k}": (k, f"{v:.10g} {m.spec(k).unit}".rstrip())
                 for k, v in self.overrides().items() if m.uses(k) and k not in skip}
+
+    def moved_text(self) -> str:
+        """``"k_psi = 67830.2"`` for the chosen parameter if it was moved here, else ""."""
+        name = self.name
+        return f"{name} = {self._values[name]:.6g}" if name in self._values else ""
 
     def value(self) -> float | None:
         name = self.name

@@ -52,8 +52,8 @@ from lagesh.analysis.progress import run
 from lagesh.analysis.stability.verdict import marginal_band
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_envelope_csv, iter_write_table
-from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec, round_significant
-from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter
+from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
+from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter, PointBinding, coarse_text
 from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
 from lagesh.gui.tabs.controller_envelope import (
     SCHEDULED,
@@ -409,19 +409,21 @@ class ControllerTab(AnalysisTab):
         views.addRow(second)
         # A parameter moved continuously re-maps the envelope while it moves (a preview: the
         # gain re-designed at the moved point, held over the plane), exactly when it rests.
+        self.binding = PointBinding(self.point, self.session, self.model_field.value)
         self.live = LiveParameter("Move a parameter (Envelope)", self.model_field.value,
-                                  self._live_candidates, self._live_base)
+                                  self._live_candidates, self.binding.base)
         self.live.setToolTip(self.live.toolTip() + " Moving it shows the Envelope view: the "
                              "gain is designed again at the moved operating point and held "
                              "fixed over the plane, as pressing Envelope would.")
         self.live.moved.connect(self._on_live_move)
         self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
         self.session.modelChanged.connect(lambda _m: self.live.refresh())
-        self.form.changed.connect(self._follow_point_fields)
+        self.form.changed.connect(self.binding.follow_fields)
         env.addRow(self.live)
         self.envelope_inputs.plane_field.currentIndexChanged.connect(
             lambda _i: self.live.refresh())
         self.loop = LiveLoop(self._live_frame, lambda _v: self.map_envelope(), self)
+        self.binding.live, self.binding.loop = self.live, self.loop
         self.budget = FrameBudget()
         self._env_image: Any = None
         self.finish_inputs()
@@ -629,33 +631,15 @@ class ControllerTab(AnalysisTab):
         p = self.envelope_inputs.plane
         return [s.name for s in m.parameters if s.name not in (p.x, p.y)]
 
-    def _live_base(self, name: str) -> float:
-        if name in self.point.active_names():
-            f = self.point.fields[name]
-            if f.is_valid():
-                return float(f.value())
-        return self.session.values_for(self.model)[name]
-
     def parameters(self) -> GearParameters:
         """The plant at this tab's operating point: the Parameters tab's values, this tab's
         fields, and a value moved on the slider."""
-        moved = self._session_overrides() if hasattr(self, "live") else {}
+        moved = self.binding.others() if hasattr(self, "live") else {}
         return self.point.parameters(self.model).replace(**moved)
-
-    def _session_overrides(self) -> dict[str, float]:
-        """Moved values of parameters without a field here (those with one are in it)."""
-        return {k: v for k, v in self.live.overrides().items()
-                if k not in self.point.active_names()}
 
     def result_inputs(self) -> dict[str, tuple[str, str]]:
         """As every tab's, with a value moved here instead of the Parameters tab's."""
-        return {**super().result_inputs(), **self.live.described(self.point.active_names())}
-
-    def _follow_point_fields(self) -> None:
-        name = self.live.name
-        if name is not None and name in self.point.active_names() and \
-                name not in self.live.overrides() and not self.loop.pending:
-            self.live.follow(name)
+        return {**super().result_inputs(), **self.binding.described()}
 
     def _on_live_move(self, _name: str, value: float, phase: str) -> None:
         if self.runner.busy:
@@ -664,9 +648,7 @@ class ControllerTab(AnalysisTab):
 
     def _live_frame(self, _value: float) -> None:
         """Re-map the envelope for the moved value within a frame's budget."""
-        for name, value in self.live.overrides().items():
-            if name in self.point.active_names():  # the operating point's own field holds it
-                self.point.fields[name].set_value(round_significant(value, 6))
+        self.binding.write_fields()  # the operating point's own fields hold its moved values
         req = self.collect(self.envelope_request)
         if req is None:
             return
@@ -699,14 +681,11 @@ class ControllerTab(AnalysisTab):
         if d is not None:
             self.gain_label.setText(f"<b>Gains</b> ({d.label}, fixed; designed at the moved "
                                     f"point) — {design_gains_text(d)}")
-        nth = {2: "2nd", 3: "3rd"}.get(stride, f"{stride}th")
-        coarse = "" if stride == 1 else f", every {nth} point in each direction to keep up"
-        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
-                          if k == self.live.name)
         self.summary.setText(
-            f"<b>Preview while {moved or 'a parameter'} moves:</b> closed loop stable "
-            f"<b>{result.stable_percent:.2f} %</b>, open loop "
-            f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points{coarse}. "
+            f"<b>Preview while {self.live.moved_text() or 'a parameter'} moves:</b> closed "
+            f"loop stable <b>{result.stable_percent:.2f} %</b>, open loop "
+            f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points"
+            f"{coarse_text(stride)}. "
             "The exact envelope follows when the slider comes to rest.")
         self.result_drawn()
 

@@ -33,8 +33,8 @@ from lagesh.analysis.stability.mode_tracks import ModeSweep, describe_structure,
 from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError
 from lagesh.export import write_modes_csv, write_simulation_csv
-from lagesh.gui.fields import FieldError, NumberField, NumberSpec, round_significant
-from lagesh.gui.live import LiveLoop, LiveParameter
+from lagesh.gui.fields import FieldError, NumberField, NumberSpec
+from lagesh.gui.live import LiveLoop, LiveParameter, PointBinding
 from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
 from lagesh.models import MODEL_TITLES, SPECS, GearParameters, get_model
@@ -222,16 +222,18 @@ class StabilityTab(AnalysisTab):
 
         # A parameter moved continuously: a linear run follows it (exact, each frame); a
         # nonlinear run is recomputed when the slider comes to rest.
+        self.binding = PointBinding(self.point, self.session, self.model_field.value)
         self.live = LiveParameter("Move a parameter", self.model_field.value,
-                                  self._live_candidates, self._live_base)
+                                  self._live_candidates, self.binding.base)
         self.live.setToolTip(self.live.toolTip() + " A linear run and the Modes view follow "
                              "while you drag; a nonlinear run is recomputed when you let go.")
         self.live.moved.connect(self._on_live_move)
         self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
         self.session.modelChanged.connect(lambda _m: self.live.refresh())
-        self.form.changed.connect(self._follow_point_fields)
+        self.form.changed.connect(self.binding.follow_fields)
         self.inputs.addWidget(self.live)
         self.loop = LiveLoop(self._live_frame, self._live_rest, self)
+        self.binding.live, self.binding.loop = self.live, self.loop
         self._history: list[Any] | None = None  #: the time history's axes, while shown
         self.modes: ModeSweep | None = None
         self._mode_panels: list[Any] | None = None
@@ -267,7 +269,7 @@ class StabilityTab(AnalysisTab):
     def result_inputs(self) -> dict[str, tuple[str, str]]:
         """As every tab's, with a value moved here instead of the Parameters tab's, and only
         the inputs of the view shown (the run's for a time history, the sweep's for Modes)."""
-        inputs = {**super().result_inputs(), **self.live.described(self.point.active_names())}
+        inputs = {**super().result_inputs(), **self.binding.described()}
         if self.view == "modes":
             unused = {*RUN_ONLY_KEYS, f"parameter {self.modes_axis.name}",
                       self.modes_axis.name}
@@ -279,22 +281,7 @@ class StabilityTab(AnalysisTab):
     def parameters(self, model: str) -> GearParameters:
         """This tab's operating point: the Parameters tab's values, this tab's fields, and a
         value moved on the slider."""
-        moved = {k: v for k, v in self.live.overrides().items()
-                 if k not in self.point.active_names(model)}
-        return self.point.parameters(model).replace(**moved)
-
-    def _live_base(self, name: str) -> float:
-        if name in self.point.active_names():
-            f = self.point.fields[name]
-            if f.is_valid():
-                return float(f.value())
-        return self.session.values_for(self.model_field.value())[name]
-
-    def _follow_point_fields(self) -> None:
-        name = self.live.name
-        if name is not None and name in self.point.active_names() and \
-                name not in self.live.overrides() and not self.loop.pending:
-            self.live.follow(name)
+        return self.point.parameters(model).replace(**self.binding.others())
 
     def _on_live_move(self, _name: str, value: float, phase: str) -> None:
         if self.runner.busy:
@@ -304,9 +291,7 @@ class StabilityTab(AnalysisTab):
     def _live_frame(self, _value: float) -> None:
         """A linear run of the moved value, drawn in place; a nonlinear one waits for rest."""
         t0 = time.perf_counter()
-        for name, value in self.live.overrides().items():
-            if name in self.point.active_names():  # the operating point's own field holds it
-                self.point.fields[name].set_value(round_significant(value, 6))
+        self.binding.write_fields()  # the operating point's own fields hold its moved values
         if self.view == "modes":
             req = self.collect(self.modes_request)
             if req is not None:
@@ -321,10 +306,8 @@ class StabilityTab(AnalysisTab):
         if args is None:
             return
         if args[4]:  # nonlinear: integrating takes longer than a frame
-            moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
-                          if k == self.live.name)
-            self.summary.setText(f"<b>{moved}:</b> the nonlinear run is recomputed when the "
-                                 "slider comes to rest.")
+            self.summary.setText(f"<b>{self.live.moved_text()}:</b> the nonlinear run is "
+                                 "recomputed when the slider comes to rest.")
             return
         try:
             result = run_to_end(stability_run(*args))
@@ -382,8 +365,7 @@ class StabilityTab(AnalysisTab):
         if len(result.ambiguous):
             ambiguous = (f" <b>{len(result.ambiguous)} step(s) where two modes come too close "
                          "to tell apart</b> (listed in the CSV/CLI output).")
-        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
-                          if k == self.live.name)
+        moved = self.live.moved_text()
         self.summary.setText(
             (f"<b>{moved}</b> (moving): " if live and moved else "")
             + f"<b>{MODEL_TITLES[result.model]}</b>, {result.name} from {result.values[0]:g} to "

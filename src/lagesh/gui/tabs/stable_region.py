@@ -49,7 +49,7 @@ from lagesh.analysis.stability.verdict import PointStability, point_stability
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
-from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter
+from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter, coarse_text
 from lagesh.gui.tabs.axes import (
     THESIS_RANGES,
     ChosenAxis,
@@ -545,13 +545,10 @@ class StableRegionTab(AnalysisTab):
         if self._marker is not None:
             artists.append(self._marker)
         self.plot.redraw_live(artists, writer, relayout=first)
-        nth = {2: "2nd", 3: "3rd"}.get(stride, f"{stride}th")
-        coarse = "" if stride == 1 else f", every {nth} point in each direction to keep up"
-        moved = ", ".join(f"{k} = {v:.6g}" for k, v in self.live.overrides().items()
-                          if k == self.live.name)
         self.summary.setText(
-            f"<b>Preview while {moved or 'a parameter'} moves:</b> stable "
-            f"<b>{preview.stable_percent:.2f} %</b> of {preview.n_points:,} points{coarse} "
+            f"<b>Preview while {self.live.moved_text() or 'a parameter'} moves:</b> stable "
+            f"<b>{preview.stable_percent:.2f} %</b> of {preview.n_points:,} points"
+            f"{coarse_text(stride)} "
             "(Routh–Hurwitz recurrence; the boundary as the grid sees it). The exact map and "
             "boundary follow when the slider comes to rest.")
         picked = self.picked
