@@ -218,3 +218,24 @@ def test_the_cli_refuses_a_bad_or_unreachable_scheduler_in_one_line(command, cap
     assert main([*command, "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err
+
+
+@pytest.mark.parametrize("address", ["tcp://[::1:1", "tcp://a..b:1"])
+def test_an_address_dask_rejects_is_one_line_too(address, capsys, monkeypatch):
+    from lagesh.cli.main import main
+
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
+    assert main(["study", "--x", "e=0:0.3:11", "--y", "V=1:200:11", "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"cannot reach the Dask scheduler at {address}" in err
+
+
+def test_tls_is_refused_as_not_set_up():
+    with pytest.raises(LageshInputError, match="allowed: a Dask scheduler address tcp://"):
+        parallel.check_scheduler("tls://127.0.0.1:8786")
+
+
+def test_wilson_interval_is_exactly_0_and_1_at_the_ends():
+    from lagesh.analysis.uncertainty.robust import wilson_interval
+
+    assert wilson_interval(0, 64)[0] == 0.0 and wilson_interval(64, 64)[1] == 1.0

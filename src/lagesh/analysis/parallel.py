@@ -11,7 +11,7 @@ exit handler, which then failed on the closed pipe at interpreter exit).
 Workers are started with ``forkserver`` (``spawn`` where that is missing):
 never fork a process that may run GUI or worker threads.
 
-With ``scheduler="tcp://HOST:PORT"`` the pieces run on that **Dask
+With ``scheduler="tcp://HOST:PORT"`` (plain TCP: no TLS settings are passed) the pieces run on that **Dask
 distributed** cluster instead (``pip install "lagesh[cluster]"``; Dask is
 imported only then). Each piece is one task of the cluster; a worker that
 dies mid-run loses nothing — the scheduler runs its tasks again elsewhere —
@@ -43,7 +43,7 @@ def check_workers(workers: object) -> int:
 
 
 #: What a scheduler address looks like (Dask's own protocols).
-SCHEDULER_PATTERN = re.compile(r"^(tcp|tls)://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
+SCHEDULER_PATTERN = re.compile(r"^tcp://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
 #: Seconds to reach the scheduler, and to wait for a first worker, before giving up.
 CONNECT_TIMEOUT_S = 10.0
 #: How often the scheduler may lose a piece's worker before the piece counts as failed
@@ -52,10 +52,10 @@ PIECE_RETRIES = 1
 
 
 def check_scheduler(address: object) -> str:
-    """``address`` as ``tcp://HOST:PORT`` (or ``tls://``), else raise saying what is allowed."""
+    """``address`` as ``tcp://HOST:PORT``, else raise saying what is allowed."""
     if not isinstance(address, str) or not SCHEDULER_PATTERN.match(address.strip()):
         raise LageshInputError(f"scheduler {address!r}; allowed: a Dask scheduler address "
-                               "tcp://HOST:PORT (or tls://HOST:PORT)")
+                               "tcp://HOST:PORT")
     return address.strip()
 
 
@@ -107,7 +107,7 @@ def connect(address: str) -> Any:
             "without --scheduler the work runs on local processes") from None
     try:
         client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
+    except Exception as exc:  # noqa: BLE001 — refused, timed out, or an address Dask rejects
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise LageshInputError(f"cannot reach the Dask scheduler at {address} ({reason}); "
                                "start one with `dask scheduler`, or leave out --scheduler "
@@ -125,15 +125,18 @@ def connect(address: str) -> Any:
 def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
                     address: str) -> Generator[tuple[int, R], None, None]:
     client = connect(address)  # (reports a missing Dask as such)
-    from distributed import as_completed
-
-    run = uuid.uuid4().hex[:12]  # keys of this run only: never a cached result of another
-    futures = [client.submit(func, *args, key=f"lagesh-{run}-{i}", pure=False,
-                             retries=PIECE_RETRIES) for i, args in enumerate(pieces)]
-    index = {f.key: i for i, f in enumerate(futures)}
+    futures: list[Any] = []
     try:
+        from distributed import as_completed
+
+        run = uuid.uuid4().hex[:12]  # keys of this run only: never a cached result of another
+        for i, args in enumerate(pieces):
+            futures.append(client.submit(func, *args, key=f"lagesh-{run}-{i}", pure=False,
+                                         retries=PIECE_RETRIES))
+        index = {f.key: i for i, f in enumerate(futures)}
         for future in as_completed(futures, loop=client.loop):
             yield index[future.key], future.result()
     finally:  # finished, failed or cancelled: nothing of this run stays on the cluster
-        client.cancel(futures)
+        if futures:
+            client.cancel(futures)
         client.close()

@@ -82,8 +82,8 @@ class MainWindow(QMainWindow):
         self._path: Path | None = None
         # Where long runs go (File ▸ Cluster…): kept in QSettings, shown in the status bar.
         self.cluster_label = QLabel()
-        self.cluster_label.setToolTip("Where bifurcation sweeps, parameter studies, amplitude "
-                                      "maps and uncertainty runs are computed (File ▸ Cluster…)")
+        self.cluster_label.setToolTip("Where bifurcation sweeps, parameter studies and amplitude "
+                                      "maps are computed (File ▸ Cluster…)")
         self.statusBar().addPermanentWidget(self.cluster_label)
         self.session.schedulerChanged.connect(self._show_scheduler)
         stored = QSettings().value(SCHEDULER_KEY, "")
@@ -164,7 +164,7 @@ class MainWindow(QMainWindow):
         menu.addSeparator()
         self.cluster_action = action(
             "&Cluster (Dask scheduler)…", self.ask_scheduler, None,
-            "Run bifurcation sweeps, parameter studies, amplitude maps and uncertainty runs on "
+            "Run bifurcation sweeps, parameter studies and amplitude maps on "
             "a Dask distributed cluster (pip install \"lagesh[cluster]\"), or on local processes")
         menu.addSeparator()
         self.save_action = action("&Save", self.save_project,

@@ -85,8 +85,8 @@ class Session(QObject):
     # -- where long runs go --------------------------------------------------------
     @property
     def scheduler(self) -> str | None:
-        """The Dask scheduler bifurcation sweeps, studies, amplitude maps and uncertainty
-        runs go to (``tcp://HOST:PORT``), or None: local processes."""
+        """The Dask scheduler bifurcation sweeps, studies and amplitude maps go to
+        (``tcp://HOST:PORT``), or None: local processes."""
         return self._scheduler
 
     def set_scheduler(self, address: str | None) -> None:

@@ -29,7 +29,6 @@ processes stop at once.
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable, Generator, Iterator, Sequence
 from typing import Any
@@ -94,13 +93,7 @@ def _resume_piece(model: GearModel, pts: PointSet, rule: SettleRule,
 
 def _pieces(func: Callable[..., PointSet], pieces: Sequence[tuple[Any, ...]], workers: int,
             scheduler: str | None) -> Generator[tuple[int, PointSet], None, None]:
-    """:func:`run_pieces`, passing ``scheduler`` on (a run_pieces without that keyword
-    can only run locally)."""
-    if scheduler is None:
-        return run_pieces(func, pieces, workers)
-    if "scheduler" not in inspect.signature(run_pieces).parameters:
-        raise LageshInputError("this LaGeSh cannot run on a cluster: its run_pieces has no "
-                               "scheduler; leave out the scheduler to run on local processes")
+    """:func:`run_pieces` on local processes, or on the Dask cluster of ``scheduler``."""
     return run_pieces(func, pieces, workers, scheduler=scheduler)
 
 

@@ -111,7 +111,10 @@ def wilson_interval(count: NDArray | int, n: int, z: float = Z95) -> NDArray[np.
     z2 = z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z / (1 + z2 / n) * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    return np.stack([np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)], axis=-1)
+    # exactly 0 and 1 at the ends (rounding would leave ~1e-18 there)
+    lo = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))
+    hi = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
+    return np.stack([lo, hi], axis=-1)
 
 
 @dataclass(frozen=True)
