@@ -224,6 +224,22 @@ def amplitude_map_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_settle_options(p: argparse.ArgumentParser) -> None:
+    """How each run starts and when it counts as settled, and where the runs go
+    (bifurcation and amplitude-map share them)."""
+    defaults = SettleRule()
+    p.add_argument("--psi0", type=float, default=defaults.psi0, metavar="RAD",
+                   help=f"initial yaw angle of every run in rad (default {defaults.psi0:g})")
+    p.add_argument("--t-max", type=float, default=defaults.t_max, metavar="S",
+                   help=f"longest run per point in s (default {defaults.t_max:g})")
+    p.add_argument("--tolerance", type=float, default=defaults.tolerance, metavar="REL",
+                   help=f"relative amplitude change that counts as settled "
+                        f"(default {defaults.tolerance:g})")
+    p.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="parallel worker processes (default 2; 1 runs in this process)")
+    add_scheduler(p)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="time simulation from an initial yaw angle")
     add_model(p)
@@ -243,17 +259,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model(p)
     p.add_argument("--sweep", default=DEFAULT_BIFURCATION_SWEEP, metavar="NAME=MIN:MAX:N",
                    help=f"swept parameter, range and points (default {DEFAULT_BIFURCATION_SWEEP})")
-    defaults = SettleRule()
-    p.add_argument("--psi0", type=float, default=defaults.psi0, metavar="RAD",
-                   help=f"initial yaw angle of every run in rad (default {defaults.psi0:g})")
-    p.add_argument("--t-max", type=float, default=defaults.t_max, metavar="S",
-                   help=f"longest run per point in s (default {defaults.t_max:g})")
-    p.add_argument("--tolerance", type=float, default=defaults.tolerance, metavar="REL",
-                   help=f"relative amplitude change that counts as settled "
-                        f"(default {defaults.tolerance:g})")
-    p.add_argument("--workers", type=int, default=2, metavar="N",
-                   help="parallel worker processes (default 2; 1 runs in this process)")
-    add_scheduler(p)
+    add_settle_options(p)
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write one line per sweep point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the bifurcation diagram")
@@ -289,16 +295,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model(p)
     p.add_argument("--x", required=True, metavar="NAME=MIN:MAX:N", help="x axis, e.g. e=0:0.3:100")
     p.add_argument("--y", required=True, metavar="NAME=MIN:MAX:N", help="y axis, e.g. V=1:200:100")
-    p.add_argument("--psi0", type=float, default=defaults.psi0, metavar="RAD",
-                   help=f"initial yaw angle of every run in rad (default {defaults.psi0:g})")
-    p.add_argument("--t-max", type=float, default=defaults.t_max, metavar="S",
-                   help=f"longest run per point in s (default {defaults.t_max:g})")
-    p.add_argument("--tolerance", type=float, default=defaults.tolerance, metavar="REL",
-                   help=f"relative amplitude change that counts as settled "
-                        f"(default {defaults.tolerance:g})")
-    p.add_argument("--workers", type=int, default=2, metavar="N",
-                   help="parallel worker processes (default 2; 1 runs in this process)")
-    add_scheduler(p)
+    add_settle_options(p)
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write one line per grid point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the amplitude map (.png, .svg or .pdf)")

@@ -21,6 +21,7 @@ from lagesh.analysis.stability.routh import first_column_sign_changes
 from lagesh.analysis.stability.verdict import check_method, grid_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import (
+    GearModel,
     GearParameters,
     ModelLike,
     characteristic_columns,
@@ -85,6 +86,20 @@ def check_map_request(x: GridAxis, y: GridAxis) -> None:
         )
 
 
+def _checked(model: ModelLike, params: GearParameters, x: GridAxis,
+             y: GridAxis) -> tuple[GearModel, GearParameters]:
+    """The model and its bound scalar parameters for a map over ``x`` × ``y`` (raises
+    :class:`LageshInputError` for a request no map can answer)."""
+    m = get_model(model)
+    check_map_request(x, y)
+    check_axis(m, x)
+    check_axis(m, y)
+    params = m.bind(params)
+    if params.shape != ():
+        raise LageshInputError("the fixed parameters of a map must be scalars")
+    return m, params
+
+
 def iter_stability_map(
     model: str,
     params: GearParameters,
@@ -93,15 +108,9 @@ def iter_stability_map(
     method: str = "routh",
 ) -> Generator[float, None, StabilityMap]:
     """Compute a stability map chunk by chunk, yielding the fraction done."""
-    m = get_model(model)
-    model = m.name
     check_method(method)
-    check_map_request(x, y)
-    check_axis(m, x)
-    check_axis(m, y)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a map must be scalars")
+    m, params = _checked(model, params, x, y)
+    model = m.name
     xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
@@ -147,13 +156,7 @@ def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
     models; ``extras["preview"]`` marks it, and the exact map replaces it
     when the parameter comes to rest.
     """
-    m = get_model(model)
-    check_map_request(x, y)
-    check_axis(m, x)
-    check_axis(m, y)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a map must be scalars")
+    m, params = _checked(model, params, x, y)
     xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
