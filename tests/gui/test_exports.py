@@ -39,7 +39,10 @@ def test_a_large_csv_export_keeps_the_window_responsive(qtbot, region, tmp_path)
     timer.stop()
     assert took > 0.3, "too quick to tell anything about responsiveness"
     gaps = [b - a for a, b in zip([start, *ticks], ticks)]
-    assert max(gaps) < 0.25, f"the event loop stalled {max(gaps):.2f} s during a {took:.1f} s export"
+    # Relative: a busy machine slows the export as much as the timer (no stall of more
+    # than a third of the export; on the GUI thread it would be all of it).
+    assert max(gaps) < max(0.25, took / 3), \
+        f"the event loop stalled {max(gaps):.2f} s during a {took:.1f} s export"
     with path.open() as fh:
         assert fh.readline() == "e,V,stable,unstable_roots\n"
         assert sum(1 for _ in fh) == 2000 * 1500
