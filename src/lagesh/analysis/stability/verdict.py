@@ -31,8 +31,21 @@ from lagesh.models import (
 Method = Literal["eigen", "routh"]
 METHODS: tuple[Method, ...] = ("eigen", "routh")
 
-#: Eigenvalues with |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max) are "on the axis": not stable.
+#: Eigenvalues with |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max) are "on the axis": not stable
+#: (the quick band of whole-grid classifications; one operating point is judged by
+#: :func:`eigen_bounds`, each eigenvalue against its own rounding error).
 MARGINAL_RTOL = 1e-9
+#: The rounding error of a state matrix's entries, in units of eps·n·|A| (each entry is
+#: computed from the parameters in a few operations; the residual adds its own).
+ROUNDING_FACTOR = 8.0
+EPS = float(np.finfo(float).eps)
+#: Routh–Hurwitz is trusted only up to this order (beyond it the characteristic
+#: polynomial of a gear whose modes span decades cannot be judged in double precision) ...
+ROUTH_MAX_ORDER = 8
+#: ... and only where each root's real part exceeds this many times the rounding
+#: error its coefficients allow (see :func:`routh_trust`).
+ROUTH_SAFETY = 1e3
+Verdict = Literal["stable", "unstable", "marginal"]
 #: Largest |entry| of a state matrix analysed (its characteristic polynomial's
 #: coefficients are products of up to n entries and must stay finite).
 MAX_ENTRY = 1e150
@@ -48,6 +61,102 @@ def check_method(method: str) -> Method:
 def marginal_band(eigenvalues: NDArray[np.complex128]) -> NDArray[np.float64]:
     """Half-width of the band around Re = 0 inside which a root counts as marginal."""
     return MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(eigenvalues), axis=-1))
+
+
+def eigen_bounds(A: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
+    """Eigenvalues of state matrices (…, n, n) and a bound on each one's error.
+
+    The bound is first-order and a posteriori: with right eigenvectors x_i, left ones
+    y_i (rows of X⁻¹, so y_iᴴx_i = 1), residual r_i = A·x_i − λ_i·x_i and entries of A
+    known to δ = ROUNDING_FACTOR·n·eps·|A|,
+
+        |Δλ_i| ≤ |y_i|ᵀ·(|r_i| + δ·|x_i|).
+
+    It measures each eigenvalue against what its own eigenvectors touch, so it does
+    not change under a diagonal similarity (units of the states): a root of
+    −4·10⁻⁶ 1/s beside one of −3·10⁸ 1/s (V → 0) is resolved, where a band
+    relative to the largest |λ| would swallow it. Where the eigenvectors are nearly
+    dependent (a double root) the first-order bound is replaced by the Hölder one,
+    sqrt(eps)·‖A‖. Non-finite matrices get nan eigenvalues and infinite bounds.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[-1]
+    valid = np.all(np.isfinite(A), axis=(-2, -1))
+    A = np.where(valid[..., None, None], A, 0.0)
+    with np.errstate(all="ignore"):
+        w, X = np.linalg.eig(A)
+        try:
+            Y = np.linalg.inv(X)
+        except np.linalg.LinAlgError:
+            Y = np.linalg.pinv(X)
+        R = A @ X - X * w[..., None, :]
+        absA = np.abs(A)
+        delta = ROUNDING_FACTOR * n * EPS * (absA @ np.abs(X))
+        first = np.einsum("...ij,...ji->...i", np.abs(Y), np.abs(R) + delta)
+        norm = np.sqrt(np.sum(absA**2, axis=(-2, -1)) / n) if n else np.zeros(A.shape[:-2])
+        holder = np.sqrt(ROUNDING_FACTOR * n * EPS) * norm
+        err = np.minimum(np.where(np.isfinite(first), first, np.inf), holder[..., None])
+    w = np.where(valid[..., None], w, np.nan)
+    err = np.where(valid[..., None] & np.isfinite(err), err, np.inf)
+    return w, err
+
+
+def eigen_verdicts(w: NDArray[np.complex128], err: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
+    """(surely unstable roots, marginal roots) of each spectrum from :func:`eigen_bounds`.
+
+    A root is unstable when Re λ > its error bound, marginal when |Re λ| is within it:
+    the sign of its real part cannot be told in double precision.
+    """
+    with np.errstate(invalid="ignore"):
+        re = w.real
+        unstable = np.sum(re > err, axis=-1).astype(np.int16)
+        marginal = np.sum(~(re > err) & ~(re < -err), axis=-1).astype(np.int16)
+    return unstable, marginal
+
+
+def verdict_of(unstable: int, marginal: int) -> Verdict:
+    """The one verdict: unstable if a root is surely in the right half-plane, else
+    marginal if one is within its rounding error of the axis, else stable."""
+    return "unstable" if unstable else "marginal" if marginal else "stable"
+
+
+def routh_trust(coeffs: NDArray[np.float64], poles: NDArray[np.complex128],
+                err: NDArray[np.float64]) -> str | None:
+    """Why Routh–Hurwitz on ``coeffs`` cannot be trusted at this point (None: it can).
+
+    The characteristic polynomial p(s) = Σ c_k s^(n−k) is a worse representation
+    than the matrix: a root r moves by up to eps·Σ|c_k||r|^(n−k)/|p′(r)| when
+    each coefficient is rounded. Where that (times :data:`ROUTH_SAFETY`) reaches
+    |Re r| for some root r, no coefficient test can tell the root's side; above
+    :data:`ROUTH_MAX_ORDER` states the eigenvalues are used whatever the check says.
+    """
+    n = poles.size
+    if n > ROUTH_MAX_ORDER:
+        return (f"{n} states: above {ROUTH_MAX_ORDER} a characteristic polynomial is too "
+                "badly conditioned for a coefficient test; the eigenvalues decide")
+    c = np.asarray(coeffs, dtype=float)
+    if not np.all(np.isfinite(c)):
+        return "the characteristic polynomial's coefficients overflow; the eigenvalues decide"
+    if np.any(np.abs(poles.real) <= err):
+        return "a root is within its rounding error of the axis: no test can decide"
+    with np.errstate(all="ignore"):
+        r = np.abs(poles)
+        size = np.sum(np.abs(c)[None, :] * r[:, None] ** np.arange(n, -1, -1)[None, :], axis=1)
+        diff = poles[:, None] - poles[None, :]
+        np.fill_diagonal(diff, 1.0)
+        dp = np.abs(np.prod(diff, axis=1)) * abs(c[0])
+        moved = ROUTH_SAFETY * EPS * size / dp
+    bad = ~(moved < np.abs(poles.real))
+    if np.any(bad):
+        k = int(np.argmax(np.where(bad, np.abs(poles), -1.0)))
+        return (f"the characteristic polynomial cannot resolve the root {_root(poles[k])} "
+                "(its coefficients' rounding moves it across the axis); the eigenvalues decide")
+    return None
+
+
+def _root(z: complex) -> str:
+    return f"{z.real:+.4g}" + (f"{z.imag:+.4g}j" if z.imag else "") + " 1/s"
 
 
 @dataclass(frozen=True)
@@ -93,15 +202,30 @@ class PointStability:
 
     model: str
     poles: NDArray[np.complex128]  #: sorted by real part, largest first
-    stable: bool
+    stable: bool  #: every eigenvalue's real part surely negative
     max_real: float  #: 1/s
-    routh_stable: bool
+    #: Routh–Hurwitz's verdict where it can be trusted, None where not (see ``routh_note``).
+    routh_stable: bool | None
     modes: tuple[Mode, ...] = ()  #: least damped first (see :mod:`.modes`)
     equilibrium: dict[str, float] = field(default_factory=dict)  #: state → value there
+    verdict: Verdict = "unstable"  #: "stable", "unstable" or "marginal" (eigenvalues decide)
+    errors: NDArray[np.float64] | None = None  #: each pole's rounding-error bound, 1/s
+    routh_note: str | None = None  #: why Routh–Hurwitz is not trusted here (None: it is)
 
     @property
-    def verdict(self) -> str:
-        return "stable" if self.stable else "unstable"
+    def marginal_roots(self) -> int:
+        """Poles whose real part is within their own rounding error of 0."""
+        if self.errors is None:
+            return 0
+        return int(np.sum(np.abs(self.poles.real) <= self.errors))
+
+    def describe_verdict(self) -> str:
+        """"stable", "unstable" or "marginal (…)" with the reason it cannot be decided."""
+        if self.verdict != "marginal":
+            return self.verdict
+        k = self.marginal_roots
+        return (f"marginal ({k} root{'s' if k != 1 else ''} within rounding error of the "
+                "imaginary axis: stability cannot be decided in double precision)")
 
     @property
     def shimmy(self) -> Mode | None:
@@ -163,18 +287,37 @@ def point_stability(model: str, params: GearParameters) -> PointStability:
     A = lin.matrix()
     check_finite_point(A, params, m.name)
     modes = identify_modes(A, m.coordinates, m.states)
-    poles = np.linalg.eigvals(A)
-    poles = poles[np.lexsort((-poles.imag, -poles.real))]
-    band = float(marginal_band(poles))
-    routh = routh_hurwitz(characteristic_coefficients(m, params))
+    poles, err = eigen_bounds(A)
+    order = np.lexsort((-poles.imag, -poles.real))
+    poles, err = poles[order], err[order]
+    unstable, marginal = eigen_verdicts(poles, err)
+    verdict = verdict_of(int(unstable), int(marginal))
+    with np.errstate(all="ignore"):
+        coeffs = np.asarray(characteristic_coefficients(m, params), dtype=float)
+    note = routh_trust(coeffs, poles, err)
+    routh_stable: bool | None = None
+    if note is None:
+        with np.errstate(all="ignore"):
+            routh = routh_hurwitz(coeffs)
+        routh_stable = bool(routh.stable)
+        if routh_stable != (verdict == "stable"):
+            why = (" (an entry of its array is zero to its tolerance)"
+                   if bool(routh.zero_row | routh.zero_pivot) else "")
+            note = (f"Routh–Hurwitz says {'stable' if routh_stable else 'not stable'}{why}, "
+                    f"the eigenvalues (each outside its error bound) say {verdict}; "
+                    "the eigenvalues decide")
+            routh_stable = None
     return PointStability(
         model=m.name,
         poles=poles,
-        stable=bool(np.all(poles.real < -band)),
+        stable=verdict == "stable",
         max_real=float(poles.real.max()),
-        routh_stable=bool(routh.stable),
+        routh_stable=routh_stable,
         modes=modes,
         equilibrium=dict(zip(m.states, map(float, lin.x))),
+        verdict=verdict,
+        errors=err,
+        routh_note=note,
     )
 
 
