@@ -112,16 +112,22 @@ def poles_command(args: argparse.Namespace) -> int:
     ps = point_stability(args.model, parameters_from(args))
     if args.json:
         emit_json({
-            "model": ps.model, "stable": ps.stable, "routh_stable": ps.routh_stable,
+            "model": ps.model, "verdict": ps.verdict, "stable": ps.stable,
+            "decided_by": "eigenvalues", "routh_stable": ps.routh_stable,
+            "routh_reason": ps.routh_note,
             "max_real": ps.max_real, "poles": complex_pairs(ps.poles),
+            "pole_error_bounds": [finite_or_none(float(x)) for x in ps.errors]
+            if ps.errors is not None else None,
             "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
             "damping_ratio": finite_or_none(ps.damping_ratio),
             "modes": [m.as_dict() for m in ps.modes],
             "states": list(ps.equilibrium), "equilibrium": ps.equilibrium,
         })
     else:
-        print(f"{ps.model}: {ps.verdict} (largest real part {ps.max_real:+.6g} 1/s); "
+        print(f"{ps.model}: {ps.describe_verdict()} (largest real part {ps.max_real:+.6g} 1/s); "
               f"{ps.describe_modes()}")
+        if ps.routh_note:
+            print(f"Routh–Hurwitz not used here: {ps.routh_note}")
         if any(ps.equilibrium.values()):
             print("equilibrium: " + ", ".join(f"{s} = {v:.6g}" for s, v in ps.equilibrium.items()))
         print("modes (least damped first):")
