@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from lagesh.analysis.axes import check_sweep_range
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.analysis.stability.routh import routh_hurwitz
+from lagesh.analysis.stability.verdict import MAX_ENTRY, eigen_bounds, eigen_verdicts
 from lagesh.errors import LageshInputError
 from lagesh.models import (
     GearParameters,
@@ -54,8 +55,17 @@ SAMPLES = 4001
 PROBE = 1e-7
 #: How many times a probe moves out (×10) while Routh–Hurwitz cannot tell the side.
 PROBE_STEPS = 5
-#: Half-width of the bracket around an exact-method candidate (relative to its size).
+#: Half-width of the bracket around an exact-method candidate (relative to its piece's
+#: scale), widened ×10 up to CANDIDATE_WIDEN times while the root's side does not change.
 CANDIDATE_BRACKET = 1e-7
+CANDIDATE_WIDEN = 3
+#: At most this many pieces (decades of |p|) per search.
+MAX_PIECES = 400
+#: Largest work (≈ Σ size³ of the pencils' eigenvalue problems) of an exact search;
+#: beyond it (the bialternate product of ~30 states or more) the search is sampled.
+EXACT_BUDGET = 4e8
+#: Operating points per batched eigenvalue call.
+EIGEN_CHUNK = 4096
 #: A sampled search resolves stretches of this fraction of the parameter's scale ...
 SAMPLED_RESOLUTION = 1e-3
 #: ... with at most this many samples per criterion.
@@ -148,8 +158,10 @@ def _counts(model: str, params: GearParameters) -> tuple[NDArray[np.int16], NDAr
 
 
 def probe_either_side(model: str, at: Callable[[Array, NDArray[np.intp]], GearParameters],
-                      values: Array, delta: Array,
-                      limit: Array) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
+                      values: Array, delta: Array, limit: Array,
+                      counts: Callable[[str, GearParameters],
+                                       tuple[NDArray[np.int16], NDArray[np.bool_]]] | None = None,
+                      ) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
     """Unstable-root counts just below and just above each of ``values``.
 
     The probes start ``delta`` away and move out (×10 at a time, up to
@@ -158,18 +170,19 @@ def probe_either_side(model: str, at: Callable[[Array, NDArray[np.intp]], GearPa
     crossing of a model with a nearly undamped mode (dst7's fore-aft mode,
     ζ ≈ 2·10⁻⁴) the Routh array's entries are tiny for a while.
     """
+    count = _counts if counts is None else counts
     d = np.minimum(np.asarray(delta, dtype=float), limit)
     every = np.arange(values.size)
-    before, mb = _counts(model, at(values - d, every))
-    after, ma = _counts(model, at(values + d, every))
+    before, mb = count(model, at(values - d, every))
+    after, ma = count(model, at(values + d, every))
     for _ in range(PROBE_STEPS):
         unsure = (mb | ma) & (d < limit)
         if not np.any(unsure):
             break
         d = np.where(unsure, np.minimum(10 * d, limit), d)
         idx = np.flatnonzero(unsure)
-        b, mb_i = _counts(model, at(values[idx] - d[idx], idx))
-        a, ma_i = _counts(model, at(values[idx] + d[idx], idx))
+        b, mb_i = count(model, at(values[idx] - d[idx], idx))
+        a, ma_i = count(model, at(values[idx] + d[idx], idx))
         before[idx], after[idx], mb[idx], ma[idx] = b, a, mb_i, ma_i
     return before, after
 
@@ -292,6 +305,8 @@ class CriticalValues:
     #: "sampled": the criteria sampled, stretches shorter than ``resolution`` may be missed.
     method: str = "exact"
     resolution: float = 0.0  #: largest sample spacing of a sampled search (parameter's unit)
+    pieces: int = 1  #: pieces (decades of |p|) the range was searched in
+    note: str = ""  #: why a search is sampled rather than exact
 
     @property
     def unit(self) -> str:
@@ -312,7 +327,9 @@ class CriticalValues:
             "stable_at_max": self.stable_at_hi,
             "unstable_intervals": [list(iv) for iv in self.unstable_intervals],
             "search": {"method": self.method,
-                       "resolution": self.resolution if self.method == "sampled" else None},
+                       "resolution": self.resolution if self.method == "sampled" else None,
+                       "pieces": self.pieces, "decided_by": "eigenvalues",
+                       "why_sampled": self.note or None},
             "fixed": self.fixed,
         }
 
@@ -428,6 +445,251 @@ def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLE
     return sample_points(lo, hi, max(samples, need))
 
 
+def search_pieces(lo: float, hi: float, scale: float) -> list[tuple[float, float]]:
+    """[lo, hi] cut where |p| passes scale·10^k, so that no piece spans more than one
+    decade of |p| — except the one around 0 (|p| ≤ scale), where no term grows.
+
+    V = 1e-6…200 m/s (scale 100): 1e-6…1e-5, …, 10…100, 100…200; e = −1e6…1e6 m
+    (scale 0.05): −1e6…−5e5, …, −0.05…0.05, …, 5e5…1e6.
+    """
+    scale = abs(scale) if scale else max(abs(lo), abs(hi))
+
+    def decades(a: float, b: float, below: bool) -> list[float]:
+        """scale·10^k strictly inside (a, b), 0 ≤ a < b; only k ≥ 0 unless ``below``."""
+        if b <= 0:
+            return []
+        k0 = math.floor(math.log10(a / scale)) if below and a > 0 else 0
+        k1 = math.ceil(math.log10(b / scale))
+        return [c for c in (scale * 10.0**k for k in range(k0, k1 + 1)) if a < c < b]
+
+    cuts = {lo, hi}
+    if hi > 0:
+        cuts.update(decades(max(lo, 0.0), hi, lo > 0))
+    if lo < 0:
+        cuts.update(-c for c in decades(max(-hi, 0.0), -lo, hi < 0))
+    edges = sorted(cuts)
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi: float,
+                   pieces: list[tuple[float, float]], unit: str) -> None:
+    """Refuse a range reaching state matrices double precision cannot analyse (entries
+    beyond :data:`~.verdict.MAX_ENTRY` or not finite), naming the range that can be."""
+    edges = np.array(sorted({a for a, _ in pieces} | {hi}))
+    mids = np.array([0.5 * (a + b) for a, b in pieces])
+    pts = np.sort(np.concatenate([edges, mids]))
+    with np.errstate(all="ignore"):
+        A = np.asarray(matrices(pts), dtype=float)
+        size = np.max(np.abs(A), axis=(-2, -1))
+    good = np.isfinite(size) & (size <= MAX_ENTRY)
+    if np.all(good):
+        return
+    best, run, start = (0, -1), 0, 0
+    for i, ok in enumerate(good):
+        if ok:
+            if run == 0:
+                start = i
+            run += 1
+            if run > best[1] - best[0] + 1:
+                best = (start, i)
+        else:
+            run = 0
+    worst = pts[np.flatnonzero(~good)[0]]
+    trusted = (f"{name} = {pts[best[0]]:.3g}…{pts[best[1]]:.3g} {unit}" if best[1] >= best[0]
+               else "no part of it")
+    raise LageshInputError(
+        f"range {name} = {lo:g}…{hi:g} {unit} reaches state matrices beyond what double "
+        f"precision can analyse (entries above {MAX_ENTRY:.0e} at {name} = {worst:.3g} {unit}); "
+        f"the search can be trusted over {trusted}: narrow the range")
+
+
+def _eigen_counts(model: str, params: GearParameters
+                  ) -> tuple[NDArray[np.int16], NDArray[np.bool_]]:
+    """(roots not surely in the left half-plane, whether one is marginal), by eigenvalues."""
+    with np.errstate(all="ignore"):
+        A = state_matrices(model, params)[0]
+    w, err = eigen_bounds(A)
+    unstable, marginal = eigen_verdicts(w, err)
+    return (unstable + marginal).astype(np.int16), marginal > 0
+
+
+def _spectra(model: str, at: Callable[[Array], GearParameters], x: Array) -> NDArray[np.complex128]:
+    """Eigenvalues (k, n) of A at the values ``x`` (k,), nan where A is not finite."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    out = []
+    for i in range(0, x.size, EIGEN_CHUNK):
+        with np.errstate(all="ignore"):
+            A = np.asarray(state_matrices(model, at(x[i:i + EIGEN_CHUNK]))[0], dtype=float)
+        A = np.broadcast_to(A, (x[i:i + EIGEN_CHUNK].size, *A.shape[-2:]))
+        ok = np.all(np.isfinite(A), axis=(-2, -1))
+        w = np.linalg.eigvals(np.where(ok[:, None, None], A, 0.0))
+        out.append(np.where(ok[:, None], w, np.nan))
+    return np.concatenate(out) if out else np.zeros((0, 0), complex)
+
+
+def _nearest_real(w: NDArray[np.complex128], target: NDArray[np.complex128]) -> Array:
+    """Re of the eigenvalue in each row of ``w`` nearest that row's ``target``."""
+    k = np.argmin(np.abs(np.nan_to_num(w, nan=np.inf) - target[:, None]), axis=1)
+    return w[np.arange(w.shape[0]), k].real
+
+
+def _confirm_candidates(model: str, at: Callable[[Array], GearParameters], lo: float,
+                        hi: float, cands: list[tuple[float, str, float]]
+                        ) -> tuple[list[tuple[float, str, float, complex]], list[float]]:
+    """Candidates of the pencils confirmed (and refined) on the eigenvalues themselves.
+
+    For each candidate p* the root on (or nearest) the axis there is picked — the
+    upper member of a pair for "hopf", a real root for "divergence" — and its real
+    part must change sign across a bracket around p* (1e-7 of the piece's scale,
+    widened ×10 up to three times); it is then refined by Illinois steps to
+    :data:`XTOL` of that scale. A candidate whose root only touches the axis is a
+    tangency; one whose root is not there (the bialternate product's real pairs ±r,
+    rounding) is dropped. Returns ([(value, kind, scale, root)], tangencies).
+    """
+    if not cands:
+        return [], []
+    p = np.array([c[0] for c in cands])
+    sc = np.array([c[2] for c in cands])
+    w = _spectra(model, at, p)
+    with np.errstate(all="ignore"):
+        A = np.asarray(state_matrices(model, at(p))[0], dtype=float)
+    A = np.broadcast_to(A, (p.size, *A.shape[-2:]))
+    _, err = eigen_bounds(A)
+    keep, targets = [], []
+    for i, (v, kind, _s) in enumerate(cands):
+        wi, ei = w[i], err[i]
+        if np.any(np.isnan(wi)):
+            continue
+        if kind == "hopf":
+            pick = np.flatnonzero(wi.imag > np.maximum(ei, 1e-12 * np.abs(wi)))
+        else:
+            pick = np.flatnonzero(np.abs(wi.imag) <= np.maximum(ei, 1e-12 * np.abs(wi)))
+        if pick.size == 0:
+            continue
+        j = pick[np.argmin(np.abs(wi.real[pick]))]
+        keep.append(i)
+        targets.append(wi[j])
+    if not keep:
+        return [], []
+    idx = np.array(keep)
+    target = np.array(targets)
+    p, sc = p[idx], sc[idx]
+    found_a = np.full(p.size, np.nan)
+    found_b = np.full(p.size, np.nan)
+    half = CANDIDATE_BRACKET * sc
+    todo = np.arange(p.size)
+    for _ in range(CANDIDATE_WIDEN + 1):
+        if todo.size == 0:
+            break
+        a = np.clip(p[todo] - half[todo], lo, hi)
+        b = np.clip(p[todo] + half[todo], lo, hi)
+        ga = _nearest_real(_spectra(model, at, a), target[todo])
+        gb = _nearest_real(_spectra(model, at, b), target[todo])
+        change = (np.sign(ga) != np.sign(gb)) & np.isfinite(ga) & np.isfinite(gb)
+        found_a[todo[change]], found_b[todo[change]] = a[change], b[change]
+        todo = todo[~change]
+        half[todo] *= 10
+    ok = np.flatnonzero(np.isfinite(found_a))
+    tangencies = []
+    for i in np.setdiff1d(np.arange(p.size), ok):
+        if cands[idx[i]][1] == "hopf" and abs(target[i].real) <= 1e-9 * abs(target[i]) + \
+                float(np.max(err[idx[i]][np.isfinite(err[idx[i]])], initial=0.0)):
+            tangencies.append(float(p[i]))
+    if ok.size == 0:
+        return [], tangencies
+
+    def g(x: Array, j: NDArray[np.intp]) -> Array:
+        return _nearest_real(_spectra(model, at, x), target[ok][j])
+
+    a, b = found_a[ok], found_b[ok]
+    roots = refine_brackets(g, a, b, g(a, np.arange(ok.size)), g(b, np.arange(ok.size)),
+                            XTOL * sc[ok])
+    w_root = _spectra(model, at, roots)
+    out = []
+    for r, i, wr in zip(roots, ok, w_root):
+        lam = wr[np.argmin(np.abs(np.nan_to_num(wr, nan=np.inf) - target[i]))]
+        out.append((float(r), cands[idx[i]][1], float(sc[i]), complex(lam)))
+    out.sort()
+    merged: list[tuple[float, str, float, complex]] = []
+    for item in out:  # the same crossing found in two pieces (or as two candidates)
+        if merged and item[1] == merged[-1][1] and \
+                abs(item[0] - merged[-1][0]) <= 1e3 * XTOL * max(item[2], merged[-1][2]):
+            continue
+        merged.append(item)
+    return merged, tangencies
+
+
+def _exact_candidates(matrices: Callable[[Array], Array],
+                      pieces: list[tuple[float, float]], n: int
+                      ) -> tuple[list[tuple[float, str, float]] | None, str]:
+    """Pencil candidates of every piece, or (None, why) where the exact search is not used."""
+    cands: list[tuple[float, str, float]] = []
+    fits = []
+    for a, b in pieces:
+        with np.errstate(all="ignore"):
+            laurent = fit_laurent(matrices, a, b)
+        if laurent is None or not bool(np.all(laurent.fits)):
+            return None, "the state matrix is not a polynomial in the swept parameter"
+        fits.append(laurent)
+    order = max(f.high - f.low for f in fits)
+    size = n * (n - 1) // 2 * order
+    cost = len(pieces) * (size**3 + (n * order) ** 3)
+    if cost > EXACT_BUDGET:
+        return None, (f"the exact search would solve {len(pieces)} eigenvalue problem(s) of "
+                      f"size {size} (the bialternate product of {n} states)")
+    for (a, b), laurent in zip(pieces, fits):
+        c = crossing_candidates(laurent, a, b)[0]
+        sc = max(abs(a), abs(b))
+        for kind in KINDS:
+            cands.extend((float(v), kind, sc) for v in c[kind])
+    return cands, ""
+
+
+def _sampled_crossings(model: str, at: Callable[[Array], GearParameters], t: Array,
+                       lo: float, hi: float
+                       ) -> tuple[list[tuple[float, str, float, complex]], list[float]]:
+    """Stability changes from the spectral abscissa sampled at ``t`` (sign changes and
+    dips towards 0 refined by Illinois steps), and further crossings inside unstable
+    stretches from changes of the right-half-plane root count (bisected)."""
+    span = hi - lo
+
+    def abscissa(x: Array) -> Array:
+        w = _spectra(model, at, x)
+        return np.where(np.any(np.isnan(w), axis=1), np.nan, np.nanmax(w.real, axis=1)
+                        if w.size else np.nan)
+
+    w = _spectra(model, at, t)
+    alpha = np.max(w.real, axis=1)
+    if np.any(np.isnan(alpha)):
+        raise LageshInputError("the model has no equilibrium (or no finite linearisation) "
+                               "somewhere in this range: the sampled search cannot judge it")
+    roots, touch = axis_roots(abscissa, t, XTOL * span)
+    found = []
+    for r, wr in zip(roots, _spectra(model, at, roots) if roots.size else []):
+        lam = wr[np.argmax(wr.real)]
+        kind = "hopf" if abs(lam.imag) > 1e-9 * max(abs(lam), 1e-300) else "divergence"
+        found.append((float(r), kind, span, complex(abs(lam.real) + 1j * abs(lam.imag))))
+    count = np.sum(w.real > 0, axis=1)
+    i = np.flatnonzero((count[:-1] != count[1:]) & (alpha[:-1] > 0) & (alpha[1:] > 0))
+    if i.size:
+        a, b = t[i].copy(), t[i + 1].copy()
+        ca = count[i]
+        for _ in range(60):
+            m = 0.5 * (a + b)
+            cm = np.sum(_spectra(model, at, m).real > 0, axis=1)
+            same = cm == ca
+            a, b = np.where(same, m, a), np.where(same, b, m)
+            if np.all(b - a <= XTOL * span):
+                break
+        mid = 0.5 * (a + b)
+        for r, wa, wb in zip(mid, _spectra(model, at, a), _spectra(model, at, b)):
+            lam = wb[np.argmin(np.abs(wb.real))]
+            kind = "hopf" if abs(lam.imag) > 1e-9 * max(abs(lam), 1e-300) else "divergence"
+            found.append((float(r), kind, span, complex(lam)))
+    found.sort()
+    return found, [float(x) for x in touch]
+
+
 def critical_values(
     model: str,
     params: GearParameters,
@@ -442,20 +704,27 @@ def critical_values(
     Parameters
     ----------
     model
-        "1dof" or "2dof".
+        A model's name (or file).
     params
         The other parameters (scalars); ``name``'s own value is ignored.
     name, lo, hi
         The swept parameter and its range (in its unit, e.g. V in m/s).
     samples
-        Criterion samples over the range used to bracket crossings.
+        Fewest samples of a sampled search.
 
     Returns
     -------
     CriticalValues
-        Crossings located to ~1e-13 of the range on the exact criterion
-        (c_n = 0 or Δ_{n−1} = 0), each checked by Routh–Hurwitz just below
-        and above, with the Hopf frequency in Hz, and the unstable intervals.
+        The range is cut into pieces no wider than a decade of |p| (:func:`search_pieces`).
+        Where A is a Laurent polynomial in the parameter on every piece, the crossings
+        are the real roots of polynomial eigenvalue problems on the piece's scaled
+        variable (:mod:`.pencil`), each confirmed and refined on the eigenvalues (the
+        crossing root's real part changes sign), located to ~1e-13 of its piece's scale
+        (method "exact"). Otherwise (or where that would be too costly: many states)
+        the spectral abscissa is sampled with a stated resolution (method "sampled").
+        Either side of every crossing and at both ends the verdict is that of the
+        eigenvalues, each against its own rounding error (:func:`.verdict.eigen_bounds`).
+        A range whose state matrices double precision cannot analyse is refused.
     """
     m = get_model(model)
     model = m.name
@@ -466,62 +735,50 @@ def critical_values(
     if samples < 3:
         raise LageshInputError(f"samples = {samples}; allowed: at least 3")
     span = hi - lo
+    s = spec(name, m)
 
     def at(values: Array) -> GearParameters:
         return params.replace(**{name: np.clip(values, lo, hi)})
 
-    def criterion(kind: str) -> Callable[[Array], Array]:
-        return lambda v: crossing_criteria(model, at(v)).of(kind)
+    def matrices(v: Array) -> Array:
+        return state_matrices(model, at(v))[0]
 
-    with np.errstate(all="ignore"):
-        laurent = fit_laurent(lambda v: state_matrices(model, at(v))[0], lo, hi)
-    if laurent is not None and bool(laurent.fits):
-        method, resolution = "exact", 0.0
-        candidates = crossing_candidates(laurent, lo, hi)[0]
-        found, tangencies = [], []
-        for kind in KINDS:
-            roots, touch = refine_candidates(criterion(kind), candidates[kind], lo, hi)
-            found.extend((float(r), kind) for r in roots)
-            tangencies.extend(float(x) for x in touch)
+    pieces = search_pieces(lo, hi, s.default)
+    if len(pieces) > MAX_PIECES:
+        raise LageshInputError(
+            f"range {name} = {lo:g}…{hi:g} {s.unit} spans {len(pieces)} decades of {name}; "
+            f"allowed: at most {MAX_PIECES} (e.g. {name} = {lo:g}…{pieces[MAX_PIECES - 1][1]:.3g} "
+            f"{s.unit}): narrow the range")
+    _trusted_check(matrices, name, lo, hi, pieces, s.unit)
+    cands, why = _exact_candidates(matrices, pieces, m.n_states)
+    if cands is not None:
+        method, resolution, note = "exact", 0.0, ""
+        found, tangencies = _confirm_candidates(model, at, lo, hi, cands)
     else:
-        method = "sampled"
+        method, note = "sampled", why
         t = sampled_search_points(name, lo, hi, samples, model)
         resolution = float(np.max(np.diff(t)))
-        found, tangencies = [], []
-        for kind in KINDS:
-            roots, touch = axis_roots(criterion(kind), t, XTOL * span)
-            found.extend((float(r), kind) for r in roots)
-            tangencies.extend(float(x) for x in touch)
-    hopf_found = np.array([v for v, k in found if k == "hopf"])
-    if hopf_found.size:  # Δ_{n−1} also vanishes at real pairs ±r: no crossing there
-        real_pair = set(hopf_found[crossing_criteria(model, at(hopf_found)).omega2 <= 0])
-        found = [(v, k) for v, k in found if not (k == "hopf" and v in real_pair)]
-    touch_hopf = [x for x in tangencies]
-    if touch_hopf:
-        keep = crossing_criteria(model, at(np.array(touch_hopf))).omega2 > 0
-        tangencies = [x for x, ok in zip(touch_hopf, keep) if ok]
-    found.sort()
-    values = np.array([v for v, _ in found])
+        found, tangencies = _sampled_crossings(model, at, t, lo, hi)
+    values = np.array([v for v, *_ in found])
     # Probe stability on either side, closer than any neighbouring crossing.
     gaps = np.diff(np.concatenate([[lo - span], values, [hi + span]]))
     limit = 0.25 * np.minimum(gaps[:-1], gaps[1:])
     if values.size:
-        before, after = probe_either_side(model, lambda v, _i: at(v), values,
-                                          np.full(values.size, PROBE * max(span, abs(lo), abs(hi))),
-                                          limit)
+        delta = np.array([PROBE * max(sc, abs(v)) for v, _k, sc, _l in found])
+        before, after = probe_either_side(model, lambda v, _i: at(v), values, delta, limit,
+                                          counts=_eigen_counts)
     else:
         before = after = np.zeros(0, np.int16)
-    freq = crossing_criteria(model, at(values)).frequency_hz if values.size else np.zeros(0)
     crossings: list[Crossing] = []
     others: list[Crossing] = []
-    for k, (v, kind) in enumerate(found):
+    for k, (v, kind, _sc, lam) in enumerate(found):
         if before[k] == after[k]:
             tangencies.append(v)  # touched the axis and went back: no change at all
             continue
-        c = Crossing(v, kind, float(freq[k]) if kind == "hopf" else math.nan,
-                     int(before[k]), int(after[k]))
+        freq = abs(lam.imag) / (2 * np.pi) if kind == "hopf" else math.nan
+        c = Crossing(v, kind, freq, int(before[k]), int(after[k]))
         (crossings if c.changes_stability else others).append(c)
-    ends = unstable_count(model, at(np.array([lo, hi])))
+    ends = _eigen_counts(model, at(np.array([lo, hi])))[0]
     stable_lo, stable_hi = bool(ends[0] == 0), bool(ends[1] == 0)
     intervals: list[tuple[float, float]] = []
     start = None if stable_lo else lo
@@ -537,6 +794,7 @@ def critical_values(
     return CriticalValues(
         model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
         tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,
+        len(pieces), note,
     )
 
 

@@ -34,6 +34,7 @@ sampling instead, with a stated resolution.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
@@ -81,10 +82,14 @@ class LaurentMatrix:
         return np.einsum("pk,...kij->...pij", powers, np.abs(self.coeffs))
 
 
-def _probe_points(lo: float, hi: float, count: int) -> Array:
-    """``count`` distinct, irregularly spread values in [lo, hi]."""
-    frac = (np.arange(count) + 0.5) / count + 0.11 * np.sin(7.3 * np.arange(count))
-    return lo + (hi - lo) * np.clip(frac, 0.02, 0.98)
+def _probe_points(lo: float, hi: float, count: int, geometric: bool = False) -> Array:
+    """``count`` distinct, irregularly spread values in [lo, hi] (spread evenly in
+    log |p| if ``geometric`` — for negative powers, on a range of one sign)."""
+    frac = np.clip((np.arange(count) + 0.5) / count + 0.11 * np.sin(7.3 * np.arange(count)),
+                   0.02, 0.98)
+    if geometric and lo * hi > 0:
+        return np.sign(lo) * abs(lo) * (hi / lo) ** frac
+    return lo + (hi - lo) * frac
 
 
 def fit_laurent(matrix_of: MatrixOf, lo: float, hi: float) -> LaurentMatrix | None:
@@ -98,17 +103,28 @@ def fit_laurent(matrix_of: MatrixOf, lo: float, hi: float) -> LaurentMatrix | No
         if d0 < 0 and lo <= 0 <= hi:
             continue
         k = d1 - d0 + 1
-        fit_p = _probe_points(lo, hi, k + 1)
-        check_p = _probe_points(lo, hi, 2 * k + 3)[1::2]
+        fit_p = _probe_points(lo, hi, k + 1, d0 < 0)
+        check_p = _probe_points(lo, hi, 2 * k + 3, d0 < 0)[1::2]
         with np.errstate(all="ignore"):
             A_fit = np.asarray(matrix_of(fit_p), dtype=float)
             A_check = np.asarray(matrix_of(check_p), dtype=float)
         if not (np.all(np.isfinite(A_fit)) and np.all(np.isfinite(A_check))):
             return None
         lead, n = A_fit.shape[:-3], A_fit.shape[-1]
-        V = np.stack([fit_p**j for j in range(d0, d1 + 1)], axis=-1)  # (k + 1, k)
+        # Fitted in q = p/s (|q| ≤ 1): the Vandermonde matrix stays O(1) however far
+        # the range is from 1 (V = 1e-6…1e-5, e = 1e5…1e6).
+        s = max(abs(lo), abs(hi)) if d0 >= 0 else math.sqrt(abs(lo) * abs(hi))
+        V = np.stack([(fit_p / s)**j for j in range(d0, d1 + 1)], axis=-1)  # (k + 1, k)
+        col = np.max(np.abs(V), axis=0)
         rhs = np.moveaxis(A_fit, -3, 0).reshape(len(fit_p), -1)
-        sol, *_ = np.linalg.lstsq(V, rhs, rcond=None)  # (k, lines·n·n)
+        try:
+            sol, *_ = np.linalg.lstsq(V / col, rhs, rcond=None)  # (k, lines·n·n)
+        except np.linalg.LinAlgError:
+            return None
+        with np.errstate(all="ignore"):
+            sol = sol / (col * s ** np.arange(d0, d1 + 1, dtype=float))[:, None]
+        if not np.all(np.isfinite(sol)):
+            return None
         coeffs = np.moveaxis(sol.reshape((k, *lead, n, n)), 0, -3)
         laurent = LaurentMatrix(d0, coeffs, np.ones(lead, dtype=bool))
         err = np.abs(laurent(check_p) - A_check)
@@ -169,7 +185,7 @@ def pencil_real_roots(coeffs: Array, lo: float, hi: float) -> list[Array]:
     s = max(abs(lo), abs(hi), 1e-300)
     powers = s ** np.arange(m1)
     C = C * powers[None, :, None, None]
-    C = C / np.maximum(np.max(np.abs(C), axis=(1, 2, 3), keepdims=True), 1e-300)
+    C = equilibrate(C)
     out: list[Array | None] = [None] * L
     todo = np.arange(L)
     for centre in CENTRES:
@@ -198,8 +214,62 @@ def pencil_real_roots(coeffs: Array, lo: float, hi: float) -> list[Array]:
             r = np.sort((q0 + 1.0 / u.real) * s)
             out[line] = r[(r >= lo - 1e-9 * span) & (r <= hi + 1e-9 * span)]
         todo = todo[~good]
+    for line in todo:  # no regular centre: the generalized (QZ) eigenvalues of the pencil
+        out[line] = _qz_real_roots(C[line], lo / s, hi / s) * s
     result = [np.zeros(0) if r is None else r for r in out]
     return result[:1] if single else result
+
+
+def equilibrate(C: Array, sweeps: int = 8) -> Array:
+    """Two-sided diagonal scaling D₁·C_k·D₂ of pencils (L, m + 1, N, N), powers of two.
+
+    Rows and columns of Σ_k |C_k| are brought to comparable size (max-norm
+    equilibration, alternated), which changes no singular value of p — det(D₁PD₂) = 0
+    exactly where det P = 0 — but keeps an entry of 1 beside one of 10¹⁰ (a huge caster
+    length) from making every Möbius centre look singular. The result is normalised
+    to largest entry 1 per line.
+    """
+    C = np.array(C, dtype=float)
+    for _ in range(sweeps):
+        M = np.sum(np.abs(C), axis=1)  # (L, N, N)
+        r = np.max(M, axis=2)
+        r = np.where(r > 0, 2.0 ** -np.round(np.log2(np.where(r > 0, r, 1.0))), 1.0)
+        C = C * r[:, None, :, None]
+        M = np.sum(np.abs(C), axis=1)
+        c = np.max(M, axis=1)
+        c = np.where(c > 0, 2.0 ** -np.round(np.log2(np.where(c > 0, c, 1.0))), 1.0)
+        C = C * c[:, None, None, :]
+        if np.all(np.abs(np.log2(np.where(r > 0, r, 1))) <= 1) and \
+                np.all(np.abs(np.log2(np.where(c > 0, c, 1))) <= 1):
+            break
+    return C / np.maximum(np.max(np.abs(C), axis=(1, 2, 3), keepdims=True), 1e-300)
+
+
+def _qz_real_roots(C: Array, lo: float, hi: float) -> Array:
+    """Real q in [lo, hi] where Σ_k q^k C_k (m + 1, N, N) is singular: the first companion
+    linearisation's generalized eigenvalues by QZ (no regular point needed)."""
+    import scipy.linalg
+
+    m1, N = C.shape[0], C.shape[-1]
+    m = m1 - 1
+    X = np.eye(m * N)
+    X[-N:, -N:] = C[m]
+    Y = np.zeros((m * N, m * N))
+    for b in range(m - 1):
+        Y[b * N:(b + 1) * N, (b + 1) * N:(b + 2) * N] = -np.eye(N)
+    for k in range(m):
+        Y[-N:, k * N:(k + 1) * N] = C[k]
+    # (q·X + Y)·[v; q·v; …] = 0  ⇔  Σ q^k C_k v = 0
+    try:
+        alpha, beta = scipy.linalg.eigvals(-Y, X, homogeneous_eigvals=True)
+    except (np.linalg.LinAlgError, ValueError):
+        return np.zeros(0)
+    with np.errstate(all="ignore"):
+        q = alpha / beta
+    span = hi - lo
+    ok = np.isfinite(q) & (np.abs(q.imag) <= REAL_RTOL * np.maximum(np.abs(q), span))
+    r = np.sort(q[ok].real)
+    return r[(r >= lo - 1e-9 * span) & (r <= hi + 1e-9 * span)]
 
 
 def crossing_candidates(laurent: LaurentMatrix, lo: float, hi: float) -> list[dict[str, Array]]:
