@@ -21,6 +21,7 @@ import ast
 import math
 from collections.abc import Callable, Mapping
 
+import mpmath
 import sympy as sp
 
 from lagesh.errors import LageshInputError
@@ -68,33 +69,129 @@ CONSTANTS: dict[str, sp.Expr] = {"pi": sp.pi}
 ALLOWED = ("numbers, the model's names, + - * / **, comparisons < <= > >= == !=, "
            f"the functions {' '.join(FUNCTIONS)}, and pi")
 
-_BINARY = {ast.Add: sp.Add, ast.Sub: lambda a, b: a - b, ast.Mult: sp.Mul,
-           ast.Div: lambda a, b: a / b, ast.Pow: sp.Pow}
 _COMPARE = {ast.Lt: sp.Lt, ast.LtE: sp.Le, ast.Gt: sp.Gt, ast.GtE: sp.Ge,
             ast.Eq: sp.Eq, ast.NotEq: sp.Ne}
-#: Longest expression text accepted (characters) and deepest nesting of its tree.
+#: Longest expression text accepted (characters) and deepest nesting of its tree (a chain
+#: of ``+ -`` or of ``* /`` counts as one level).
 MAX_LENGTH = 20_000
 MAX_DEPTH = 100
+#: Largest integer literal (exclusive): at most 18 digits; larger numbers are written as
+#: floats (``1e20``).
+MAX_INTEGER = 10**18
+#: Numbers an expression computes exactly (literals, their products and powers) stay
+#: within 10^±MAX_EXPONENT — checked before a power is evaluated (``9**9**8`` is refused
+#: by its estimate, |exponent|·log10|base|, not computed).
+MAX_EXPONENT = 300
+#: Largest integer (or rational numerator/denominator) exponent of a non-numeric base:
+#: ``x**64`` is allowed, ``(1 + x)**100000`` (whose expansion would never end) is not.
+MAX_POWER = 64
+#: How much of an expression's text a message quotes.
+QUOTE = 40
+_NON_FINITE = (sp.zoo, sp.nan, sp.oo, sp.S.NegativeInfinity)
+COMPARISONS_ONLY_IN_WHERE = ("a comparison is a condition, not a number: comparisons only "
+                             "inside where(condition, a, b)")
 
 
-def parse_expression(text: object, symbols: Mapping[str, sp.Expr]) -> sp.Expr:
+def quote(text: str, limit: int = QUOTE) -> str:
+    """``text`` as a message quotes it: repr, shortened to about ``limit`` characters."""
+    text = " ".join(text.split())
+    return repr(text if len(text) <= limit else text[:limit - 1] + "…")
+
+
+def parse_expression(text: object, symbols: Mapping[str, sp.Expr],
+                     condition: bool = False) -> sp.Expr:
     """The sympy expression of ``text``, built from its syntax tree (see the module doc).
 
-    ``symbols`` maps every name the expression may use to its sympy object.
-    Raises :class:`ExpressionError` saying what is wrong and what is allowed.
+    ``symbols`` maps every name the expression may use to its sympy object. The result is
+    a number-valued expression; a comparison only with ``condition`` (a definition that a
+    where() takes). Every number it computes stays finite, real and within
+    10^±:data:`MAX_EXPONENT`, checked before it is computed. Raises
+    :class:`ExpressionError` (short) saying what is wrong and what is allowed, whatever
+    sympy raised inside.
     """
     if not isinstance(text, str):
-        raise ExpressionError(f"an expression must be a string of text, got {text!r}")
+        raise ExpressionError(f"an expression must be a string of text, got {quote(repr(text))}")
     if len(text) > MAX_LENGTH:
         raise ExpressionError(f"expression of {len(text):,} characters; allowed: at most "
                               f"{MAX_LENGTH:,}")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        raise ExpressionError(f"syntax error in {text!r} at column {exc.offset}: {exc.msg}") from None
+        raise ExpressionError(f"syntax error in {quote(text)} at column {exc.offset}: "
+                              f"{exc.msg}") from None
+    except (RecursionError, MemoryError):
+        raise ExpressionError(f"{quote(text)} is nested too deeply; allowed: at most "
+                              f"{MAX_DEPTH} levels") from None
+    except ValueError as exc:  # e.g. a NUL character, or too many digits for Python
+        raise ExpressionError(f"{quote(text)} cannot be read: {exc}") from None
+    try:
+        result = _Builder(symbols).build(tree.body, 0)
+    except ExpressionError:
+        raise
     except RecursionError:
-        raise ExpressionError(f"{text!r} is nested too deeply") from None
-    return _Builder(symbols).build(tree.body, 0)
+        raise ExpressionError(f"{quote(text)} is nested too deeply; allowed: at most "
+                              f"{MAX_DEPTH} levels") from None
+    except Exception as exc:  # whatever sympy raised on an expression it cannot take
+        raise ExpressionError(f"{quote(text)} cannot be used: {type(exc).__name__}: "
+                              f"{exc}") from None
+    _check_number(result)
+    if _is_condition(result) and not condition:
+        raise ExpressionError(COMPARISONS_ONLY_IN_WHERE)
+    return result
+
+
+def _is_condition(value: sp.Basic) -> bool:
+    # A Symbol is a Boolean to sympy too; a condition is a Boolean that is not an Expr.
+    return isinstance(value, sp.logic.boolalg.Boolean) and not isinstance(value, sp.Expr)
+
+
+def _number(value: sp.Basic) -> sp.Basic:
+    """``value`` if it may be a term of arithmetic; a comparison is refused."""
+    if _is_condition(value):
+        raise ExpressionError(COMPARISONS_ONLY_IN_WHERE)
+    return value
+
+
+def _check_number(value: sp.Basic) -> sp.Basic:
+    """Refuses a computed number that is infinite, undefined or beyond 10^±MAX_EXPONENT."""
+    if value.is_Number:
+        if value in _NON_FINITE:
+            raise ExpressionError("division by zero or an infinite value (e.g. 1/0, log(0), "
+                                  "0**-1); allowed: finite values only")
+        if value != 0 and abs(_log10(value)) > MAX_EXPONENT:
+            raise ExpressionError(f"a number beyond 1e±{MAX_EXPONENT}; allowed: numbers of "
+                                  f"magnitude 1e-{MAX_EXPONENT} to 1e{MAX_EXPONENT}")
+    elif value is sp.I:
+        raise ExpressionError("a complex number (e.g. sqrt(-1)); allowed: real values only")
+    return value
+
+
+def _log10(value: sp.Number) -> float:
+    """log10|value| of a finite, non-zero sympy number, without computing anything huge."""
+    if isinstance(value, sp.Integer):
+        return math.log10(abs(int(value)))
+    if isinstance(value, sp.Rational):
+        return math.log10(abs(value.p)) - math.log10(value.q)
+    return float(mpmath.log10(abs(mpmath.mpf(value._mpf_))))
+
+
+def _power(base: sp.Expr, exponent: sp.Expr) -> sp.Expr:
+    """base**exponent, refused before evaluation when its size would be out of bounds."""
+    if base.is_Number and exponent.is_Number:
+        if base != 0 and base != 1 and base != -1:
+            size = abs(float(exponent)) * abs(_log10(base))
+            if size > MAX_EXPONENT:
+                raise ExpressionError(f"a power of about 1e±{size:.3g}; allowed: numbers of "
+                                      f"magnitude up to 1e{MAX_EXPONENT}")
+        whole = exponent.is_Integer or (exponent.is_Float and float(exponent).is_integer())
+        if base < 0 and not whole:
+            raise ExpressionError("a negative number to a fractional power is complex; "
+                                  "allowed: real values only")
+    elif isinstance(exponent, sp.Rational) and \
+            (abs(exponent.p) > MAX_POWER or exponent.q > MAX_POWER):
+        raise ExpressionError(f"the power {exponent} of an expression; allowed: integer or "
+                              f"rational powers up to {MAX_POWER} (x**{MAX_POWER})")
+    return sp.Pow(base, exponent)
 
 
 class _Builder:
@@ -108,10 +205,17 @@ class _Builder:
         if isinstance(node, ast.Constant):
             v = node.value
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ExpressionError(f"constant {v!r} is not a number; allowed: {ALLOWED}")
+                raise ExpressionError(f"constant {quote(repr(v))} is not a number; allowed: "
+                                      f"{ALLOWED}")
+            if isinstance(v, int):
+                if abs(v) >= MAX_INTEGER:
+                    digits = int(v.bit_length() * math.log10(2)) + 1
+                    raise ExpressionError(f"an integer of about {digits:,} digits; allowed: "
+                                          "at most 18 digits (write larger numbers as 1e20)")
+                return sp.Integer(v)
             if not math.isfinite(v):
                 raise ExpressionError(f"constant {v!r} is not finite")
-            return sp.Integer(v) if isinstance(v, int) else sp.Float(v, 17)
+            return sp.Float(v, 17)
         if isinstance(node, ast.Name):
             if node.id in self.symbols:
                 return self.symbols[node.id]
@@ -119,27 +223,47 @@ class _Builder:
                 return CONSTANTS[node.id]
             known = ", ".join(sorted(self.symbols)) or "none"
             hint = " (a function must be called)" if node.id in FUNCTIONS else ""
-            raise ExpressionError(f"unknown name {node.id!r}{hint}; allowed names: {known}, pi")
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-            return _BINARY[type(node.op)](self.build(node.left, d), self.build(node.right, d))
+            raise ExpressionError(f"unknown name {quote(node.id)}{hint}; allowed names: "
+                                  f"{known}, pi")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub)):
+            terms = [self._term(t, d) if positive else -self._term(t, d)
+                     for t, positive in _chain(node, (ast.Add, ast.Sub), ast.Sub)]
+            return _check_number(sp.Add(*terms))
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Mult, ast.Div)):
+            factors = [self._term(f, d) if positive else _power(self._term(f, d), sp.S.NegativeOne)
+                       for f, positive in _chain(node, (ast.Mult, ast.Div), ast.Div)]
+            for f in factors:
+                _check_number(f)
+            return _check_number(sp.Mul(*factors))
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            return _check_number(_power(self._term(node.left, d), self._term(node.right, d)))
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-            operand = self.build(node.operand, d)
-            return -operand if isinstance(node.op, ast.USub) else operand
+            # A run of signs is one level: ---x is -x.
+            negative = False
+            while isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+                negative ^= isinstance(node.op, ast.USub)
+                node = node.operand
+            operand = self._term(node, d)
+            return -operand if negative else operand
         if isinstance(node, ast.Compare) and len(node.ops) == 1 and type(node.ops[0]) in _COMPARE:
-            return _COMPARE[type(node.ops[0])](self.build(node.left, d),
-                                               self.build(node.comparators[0], d))
+            return _COMPARE[type(node.ops[0])](self._term(node.left, d),
+                                               self._term(node.comparators[0], d))
         if isinstance(node, ast.Call):
-            return self._call(node, d)
+            return _check_number(self._call(node, d))
         raise ExpressionError(f"{_describe(node)} is not allowed in a model expression; "
                               f"allowed: {ALLOWED}")
+
+    def _term(self, node: ast.AST, depth: int) -> sp.Expr:
+        """An operand of arithmetic (or of a comparison, or a function's argument)."""
+        return _number(self.build(node, depth))
 
     def _call(self, node: ast.Call, depth: int) -> sp.Expr:
         if not isinstance(node.func, ast.Name):
             raise ExpressionError(f"{_describe(node.func)} is not allowed in a model expression; "
                                   f"allowed: {ALLOWED}")
         if node.func.id not in FUNCTIONS:
-            raise ExpressionError(f"calling {node.func.id!r} is not allowed; allowed functions: "
-                                  f"{' '.join(FUNCTIONS)}")
+            raise ExpressionError(f"calling {quote(node.func.id)} is not allowed; allowed "
+                                  f"functions: {' '.join(FUNCTIONS)}")
         name = node.func.id
         count, builder = FUNCTIONS[name]
         usage = f"{name}({', '.join(chr(ord('a') + k) for k in range(count))})"
@@ -148,7 +272,22 @@ class _Builder:
         if len(node.args) != count:
             raise ExpressionError(f"{name}() takes {count} argument{'s' if count > 1 else ''}, "
                                   f"got {len(node.args)}; allowed: {usage}")
-        return builder(*(self.build(a, depth) for a in node.args))
+        if name == "where":
+            cond = self.build(node.args[0], depth)
+            return builder(cond, *(self._term(a, depth) for a in node.args[1:]))
+        return builder(*(self._term(a, depth) for a in node.args))
+
+
+def _chain(node: ast.AST, ops: tuple[type, ...], inverse: type) -> list[tuple[ast.AST, bool]]:
+    """The operands of a left-nested chain a ∘ b ∘ c … of the operators ``ops`` (one
+    precedence level), each with False where it follows ``inverse`` (− or /). Built as one
+    sum or product: n terms cost n, not n², and the chain is one level deep."""
+    out: list[tuple[ast.AST, bool]] = []
+    while isinstance(node, ast.BinOp) and isinstance(node.op, ops):
+        out.append((node.right, not isinstance(node.op, inverse)))
+        node = node.left
+    out.append((node, True))
+    return out[::-1]
 
 
 def _describe(node: ast.AST) -> str:

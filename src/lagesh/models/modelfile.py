@@ -40,12 +40,30 @@ MAX_MODEL_BYTES = 1_000_000
 MAX_STATES, MAX_NAMES = 40, 400
 SECTIONS = ("model", "parameters", "definitions", "equations", "equilibrium")
 PARAMETER_KEYS = ("default", "unit", "description", "min", "max")
-#: Names reserved for the expressions' own use.
-RESERVED = {"pi", "t"}
+#: The functions an expression may call (:data:`lagesh.models.expressions.FUNCTIONS`,
+#: named here without sympy).
+FUNCTION_NAMES = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+                  "exp", "log", "sqrt", "abs", "sign", "min", "max", "clip", "where", "rad",
+                  "deg")
+#: Names reserved for the expressions' own use: the functions, the constants, time, and
+#: names sympy gives a meaning of its own (E, I, oo, zoo, nan, inf).
+RESERVED = {"pi", "t", "E", "I", "oo", "zoo", "nan", "inf", *FUNCTION_NAMES}
+#: Longest refusal message (characters): the file and the key are kept, the detail is
+#: shortened.
+MAX_MESSAGE = 200
 
 
 class ModelFileError(LageshInputError):
-    """A model file that cannot be used: the message names the file, the key and the rule."""
+    """A model file that cannot be used: the message names the file, the key and the rule.
+
+    One line of at most :data:`MAX_MESSAGE` characters, whatever it is given: the file and
+    the key come first, and a longer detail is cut (ending in "…")."""
+
+    def __init__(self, message: object = "") -> None:
+        text = " ".join(str(message).split())
+        if len(text) > MAX_MESSAGE:
+            text = text[:MAX_MESSAGE - 1].rstrip() + "…"
+        super().__init__(text)
 
 
 @dataclass(frozen=True)
@@ -96,6 +114,11 @@ def parse_model_text(text: str, origin: str) -> ModelSource:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{origin}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ModelFileError(f"{origin}: not valid TOML: arrays or tables nested too deeply; "
+                             "a model file needs only a few levels") from None
+    except (ValueError, MemoryError) as exc:  # e.g. an integer of too many digits
+        raise ModelFileError(f"{origin}: not valid TOML ({type(exc).__name__}: {exc})") from None
     unknown = sorted(set(doc) - set(SECTIONS))
     if unknown:
         raise _fail(origin, f"[{unknown[0]}]", "unknown section; allowed: "
@@ -169,21 +192,29 @@ def parse_model_text(text: str, origin: str) -> ModelSource:
 
 def _text(origin: str, key: str, value: object) -> str:
     if not isinstance(value, str):
-        raise _fail(origin, key, f"must be text (in quotes), got {value!r}")
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise _fail(origin, key, f"must be text (in quotes), got {shown}")
     return value
 
 
 def _identifier(origin: str, key: str, value: object) -> str:
     if not isinstance(value, str) or not value.isidentifier() or keyword.iskeyword(value) \
             or value.startswith("_") or value in RESERVED:
-        raise _fail(origin, key, f"{value!r} is not a usable name; allowed: letters, digits and "
-                    "_ (not first), not a Python keyword, not pi or t")
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        why = (" (the name of a function or constant of the expressions)"
+               if isinstance(value, str) and value in RESERVED else "")
+        raise _fail(origin, key, f"{shown} is not a usable name{why}; allowed: letters, digits "
+                    "and _ (not first), not a Python keyword, function, pi, E, I or t")
     return value
 
 
 def _number(origin: str, key: str, value: object) -> float:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 2**1000:
+        raise _fail(origin, key, f"an integer of {value.bit_length():,} bits; allowed: a finite "
+                    "number (float range)")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _fail(origin, key, f"must be a finite number, got {value!r}")
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:39] + "…"
+        raise _fail(origin, key, f"must be a finite number, got {shown}")
     return float(value)
 
 
