@@ -19,13 +19,16 @@ GUI tab's settings; the CLI's ``--params`` reads the model and the
 parameters. Version 1 files (the thesis models' parameters, the model in
 ``settings.parameters.model``) are read too. Saving is atomic: the document
 is written to a temporary file in the same folder and renamed over the
-target, so a crash never leaves half a file.
+target, so a crash never leaves half a file; the file gets the permissions
+a plain write would give it (an existing file's own, else 0666 less the
+umask).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -175,16 +178,41 @@ def load_project(path: str | os.PathLike[str]) -> Project:
     """Read and validate a project file; any problem raises :class:`ProjectFileError`."""
     p = Path(path)
     text = read_limited_text(p, "LaGeSh project", MAX_PROJECT_BYTES)
+    too_deep = False
     try:
-        doc = json.loads(text)
+        doc = json.loads(text, parse_int=_project_int)
     except json.JSONDecodeError as exc:
         raise ProjectFileError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except _IntegerTooLong as exc:
+        raise ProjectFileError(f"{p}: holds an integer of {exc.digits:,} digits; not a valid "
+                               f"LaGeSh project (allowed: at most {MAX_INTEGER_DIGITS} digits)"
+                               ) from None
     except RecursionError:
-        doc = None
-    if doc is None or _depth(doc, MAX_PROJECT_DEPTH) > MAX_PROJECT_DEPTH:
+        too_deep = True
+    if too_deep or _depth(doc, MAX_PROJECT_DEPTH) > MAX_PROJECT_DEPTH:
         raise ProjectFileError(f"{p}: nested deeper than {MAX_PROJECT_DEPTH} levels; "
                                "not a LaGeSh project")
     return project_from_json(doc, str(p))
+
+
+#: Longest integer literal a project file may hold: anything a project stores as an integer
+#: (a version, a grid size, a seed) has a few digits; a double holds at most 309.
+MAX_INTEGER_DIGITS = 30
+
+
+class _IntegerTooLong(ValueError):
+    def __init__(self, digits: int) -> None:
+        super().__init__(digits)
+        self.digits = digits
+
+
+def _project_int(text: str) -> int:
+    """``json.loads``'s ``parse_int``: refuses integers too long to be a project's before
+    Python converts them (beyond 4300 digits it raises ValueError; far fewer overflow a float)."""
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INTEGER_DIGITS:
+        raise _IntegerTooLong(digits)
+    return int(text)
 
 
 @contextmanager
@@ -192,8 +220,10 @@ def atomic_text_file(path: str | os.PathLike[str]) -> Iterator[TextIO]:
     """A text file that appears at ``path`` only complete: written to a temporary file
     beside it, synced and renamed over it on success, deleted on any failure or cancel."""
     target = Path(path)
+    mode = _new_file_mode(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
     try:
+        os.chmod(tmp, mode)  # mkstemp makes it 0600; the file gets what open() would give
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             yield fh
             fh.flush()
@@ -205,6 +235,30 @@ def atomic_text_file(path: str | os.PathLike[str]) -> Iterator[TextIO]:
         except FileNotFoundError:
             pass
         raise
+
+
+def _new_file_mode(target: Path) -> int:
+    """The permissions ``open(target, "w")`` would leave: an existing file's own, else
+    0o666 without the umask."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        return 0o666 & ~current_umask()
+
+
+def current_umask() -> int:
+    """The process's umask, read without changing it where the system says it (Linux);
+    elsewhere set and restored at once."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_atomic(path: str | os.PathLike[str], text: str) -> None:

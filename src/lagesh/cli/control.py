@@ -194,6 +194,11 @@ def _describe(design: ControllerDesign) -> str:
             f"kd = {s['kd']:g} Nm s/rad, tf = {s['tf']:g} s")
 
 
+def _moment(v: float) -> str:
+    """A moment in Nm to 0.1 Nm, or to 4 digits once it has more than 7 (a diverging run)."""
+    return f"{v:.1f}" if abs(v) < 1e6 else f"{v:.4g}"
+
+
 def _pole_text(re: float, im: float) -> str:
     return f"{re:.6g}{im:+.6g}j" if im else f"{re:.6g}"
 
@@ -222,7 +227,7 @@ def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
               "(M = -K x)")
     print(f"open loop {'stable' if design.open_loop_stable else 'unstable'}, closed loop "
           f"{'stable' if design.closed_loop_stable else 'UNSTABLE'}; peak moment "
-          f"{resp.peak_moment:.1f} Nm at t = {resp.peak_time:.4f} s")
+          f"{_moment(resp.peak_moment)} Nm at t = {resp.peak_time:.4f} s")
     ts = "not within the run" if doc["settling_time"] is None else f"{merit.settling_time:.4f} s"
     zeta = "—" if doc["damping_ratio"] is None else f"{merit.damping_ratio:.4f}"
     freq = "—" if doc["shimmy_frequency_hz"] is None else f"{merit.shimmy_frequency:.2f} Hz"
@@ -236,7 +241,7 @@ def report_design(args: argparse.Namespace, design: ControllerDesign) -> int:
     if act.moment_limit is not None:
         print(f"moment limit ±{act.moment_limit:g} Nm "
               f"{'reached' if resp.limit_reached else 'not reached'} "
-              f"(commanded peak {doc['commanded_peak_moment']:.1f} Nm)")
+              f"(commanded peak {_moment(doc['commanded_peak_moment'])} Nm)")
     if act.rate_limit is not None:
         print(f"rate limit {act.rate_limit:g} Nm/s "
               f"{'reached' if resp.rate_limit_reached else 'not reached'} "

@@ -274,8 +274,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also find where a stable cycle coexists with the stable equilibrium "
                         "(a large disturbance shimmies): a limit-cycle continuation along y at "
                         "each of --bistable-lines values of x, drawn in a third colour")
+    from lagesh.analysis.dynamics import bistable_settings as bi  # light: the defaults only
+
     p.add_argument("--bistable-lines", type=int, metavar="N",
-                   help="continuations of --bistable (default 21; 2 to 201)")
+                   help=f"continuations of --bistable (default {bi.BISTABLE_LINES}; "
+                        f"{bi.MIN_BISTABLE_LINES} to {bi.MAX_BISTABLE_LINES})")
     p.add_argument("--workers", type=int, metavar="N",
                    help="worker processes of --bistable (default 2)")
     add_envelope_options(p)

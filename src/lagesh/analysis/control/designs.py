@@ -40,11 +40,16 @@ from lagesh.analysis.control.settings import (
     DEFAULT_PID,
     DEFAULT_PLACE_DAMPING,
     DEFAULT_R,
+    MAX_LQR_Q,
+    MAX_LQR_R,
+    MAX_PID_GAIN,
+    MIN_LQR_R,
     PID_STATE_NAMES,
     ControllerSettings,
     default_q,
 )
 from lagesh.analysis.dynamics.simulation import (
+    SAMPLE_DT,
     Actuator,
     LinearFeedback,
     Simulation,
@@ -245,9 +250,13 @@ def check_weights(model: str, q: ArrayLike | None, r: float | None) -> tuple[NDA
         )
     if not np.all(np.isfinite(qd)) or np.any(qd < 0):
         raise LageshInputError("Q entries must be finite and ≥ 0")
+    if np.any(qd > MAX_LQR_Q):
+        raise LageshInputError(f"Q entry {qd.max():g}; allowed: 0 ≤ each entry ≤ {MAX_LQR_Q:g}")
     rr = DEFAULT_R if r is None else float(r)
     if not np.isfinite(rr) or rr <= 0:
         raise LageshInputError(f"R = {rr:g}; allowed: a finite value > 0")
+    if not MIN_LQR_R <= rr <= MAX_LQR_R:
+        raise LageshInputError(f"R = {rr:g}; allowed: {MIN_LQR_R:g} ≤ R ≤ {MAX_LQR_R:g}")
     return qd, rr
 
 
@@ -503,13 +512,20 @@ def pid_feedback(model: str, kp: float, ki: float, kd: float, tf: float) -> Line
     (ki = 0: no integrator, kd = 0: no filter): it would only add a pole
     the loop cannot move (at 0 for the integrator).
     """
-    for name, v in (("kp", kp), ("ki", ki), ("kd", kd)):
+    for name, v, unit in (("kp", kp, "Nm/rad"), ("ki", ki, "Nm/(rad s)"), ("kd", kd, "Nm s/rad")):
         if not np.isfinite(v):
             raise LageshInputError(f"PID gain {name} = {v:g}; allowed: a finite number")
+        if abs(v) > MAX_PID_GAIN:
+            raise LageshInputError(f"PID gain {name} = {v:g} {unit}; allowed: |{name}| ≤ "
+                                   f"{MAX_PID_GAIN:g} {unit}")
     if not (np.isfinite(tf) and 0 < tf <= MAX_PID_TF):
         raise LageshInputError(
             f"derivative filter time constant tf = {tf:g} s; allowed: 0 < tf ≤ {MAX_PID_TF:g} s"
         )
+    if abs(kd) > MAX_PID_GAIN * tf:
+        raise LageshInputError(
+            f"kd/tf = {kd / tf:g} Nm/rad (the filtered derivative's gain at high frequency, "
+            f"kd = {kd:g} Nm s/rad, tf = {tf:g} s); allowed: |kd/tf| ≤ {MAX_PID_GAIN:g} Nm/rad")
     n = len(STATE_NAMES[check_model(model)])
     yaw = yaw_index(model)
     kx = np.zeros(n)
@@ -644,6 +660,52 @@ def saturate_to(m: NDArray[np.float64], limit: float | None) -> NDArray[np.float
     return m if limit is None else np.clip(m, -limit, limit)
 
 
+#: Fastest oscillation a controlled run can show (Hz): the Nyquist frequency of its samples,
+#: 1/(2·SAMPLE_DT). A faster closed-loop mode would be aliased in the response, its
+#: settling time and its peak moment.
+MAX_SIMULATED_HZ = 1.0 / (2.0 * SAMPLE_DT)
+#: Fastest closed-loop pole (1/s) a controlled run follows: the integrated runs (nonlinear
+#: plant, actuator limits) take steps of about 1/|p|, so a stiffer loop takes minutes.
+MAX_SIMULATED_RATE = 2e4
+
+
+#: What to change when a design is too fast to simulate, by controller type.
+_SLOWER = {"lqr": "a larger R or smaller Q", "place": "slower poles",
+           "pid": "smaller gains or a longer tf"}
+
+
+def check_simulable(design: ControllerDesign) -> None:
+    """Refuse a design whose closed loop the simulation cannot resolve: an oscillatory mode
+    above :data:`MAX_SIMULATED_HZ` or a pole faster than :data:`MAX_SIMULATED_RATE`."""
+    p = np.asarray(design.closed_loop_poles, dtype=complex)
+    plant = np.asarray(design.open_loop_poles, dtype=complex)
+    if plant.size and np.all(np.isfinite(plant)) and (
+            np.max(np.abs(plant.imag)) / (2.0 * np.pi) > MAX_SIMULATED_HZ
+            or np.max(np.abs(plant)) > MAX_SIMULATED_RATE):
+        fastest = plant[np.argmax(np.abs(plant))]
+        raise LageshInputError(
+            f"the gear at this operating point already has a pole at {_fmt(fastest)} 1/s "
+            f"({abs(fastest.imag) / (2.0 * np.pi):.4g} Hz), before any controller; the "
+            f"simulation resolves modes up to {MAX_SIMULATED_HZ:g} Hz and poles up to "
+            f"|p| = {MAX_SIMULATED_RATE:g} 1/s: choose parameters within that")
+    if not np.all(np.isfinite(p)):
+        raise LageshInputError(f"the {design.label} closed loop has poles that are not finite "
+                               "numbers: smaller gains")
+    hz = np.abs(p.imag) / (2.0 * np.pi)
+    if hz.size and hz.max() > MAX_SIMULATED_HZ:
+        raise LageshInputError(
+            f"the {design.label} closed loop has a mode at {hz.max():.4g} Hz; the simulation "
+            f"(samples {SAMPLE_DT * 1e3:g} ms apart) resolves modes up to "
+            f"{MAX_SIMULATED_HZ:g} Hz: allowed are designs whose closed-loop modes all stay "
+            f"below it ({_SLOWER.get(design.kind, 'smaller gains')})")
+    fastest = p[np.argmax(np.abs(p))] if p.size else 0
+    if abs(fastest) > MAX_SIMULATED_RATE:
+        raise LageshInputError(
+            f"the {design.label} closed loop has a pole at {_fmt(fastest)} 1/s; the simulation "
+            f"follows poles up to |p| = {MAX_SIMULATED_RATE:g} 1/s: allowed are designs whose "
+            f"closed-loop poles all stay within it ({_SLOWER.get(design.kind, 'smaller gains')})")
+
+
 def controlled_response(design: ControllerDesign, **options: Any) -> ControlledResponse:
     """Run :func:`iter_controlled_response` to completion (same arguments)."""
     return run(iter_controlled_response(design, **options))
@@ -680,6 +742,7 @@ def iter_controlled_response(
         actuator = Actuator(moment_limit=moment_limit, rate_limit=rate_limit)
     elif moment_limit is not None or rate_limit is not None:
         raise LageshInputError("give either the limits or an actuator, not both")
+    check_simulable(design)
     common = {"psi0": psi0, "t_end": t_end, "x0": x0, "nonlinear": nonlinear}
     open_loop = yield from forward(iter_simulate(design.model, design.params, **common), 0.0, 0.5)
     closed = yield from forward(iter_simulate(design.model, design.params,

@@ -36,6 +36,11 @@ DEFAULT_Q: dict[str, tuple[float, ...]] = {
 }
 
 DEFAULT_R = 0.025
+#: The LQR weights accepted: 0 ≤ Q entries ≤ MAX_LQR_Q and MIN_LQR_R ≤ R ≤ MAX_LQR_R. The
+#: gain grows like sqrt(Q/R); past a ratio of ≈ 10²⁴ the Riccati solution (and the closed
+#: loop judged from it) is lost to rounding, and 1e300 overflows the solver.
+MAX_LQR_Q = 1e12
+MIN_LQR_R, MAX_LQR_R = 1e-12, 1e12
 
 #: The actuator moment the thesis judges available on the market (Nm).
 MARKET_MOMENT = 3500.0
@@ -54,6 +59,12 @@ DEFAULT_PLACE_DAMPING = 0.15
 
 
 PID_STATE_NAMES = ("int_psi", "psi_f")
+
+#: Largest |kp| (Nm/rad), |ki| (Nm/(rad s)), |kd| (Nm s/rad) and filtered-derivative gain
+#: |kd/tf| (Nm/rad) of a PID: 10⁵ times the default gains and ≈ 3·10⁵ times the market's
+#: 3500 Nm per rad. Beyond it the controller's entries of the closed-loop matrix dwarf the
+#: gear's, and rounding (ε·‖A‖) swamps its slow poles; larger numbers overflow outright.
+MAX_PID_GAIN = 1e9
 
 
 @dataclass(frozen=True)

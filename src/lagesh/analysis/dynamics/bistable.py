@@ -43,6 +43,13 @@ import numpy as np
 import scipy.ndimage
 from numpy.typing import NDArray
 
+# BISTABLE_LINES (the default number of lines, continuations along y), the fewest and the
+# most: stated once, in a module light enough for the CLI's help to read.
+from lagesh.analysis.dynamics.bistable_settings import (
+    BISTABLE_LINES,
+    MAX_BISTABLE_LINES,
+    MIN_BISTABLE_LINES,
+)
 from lagesh.analysis.dynamics.continuation import (
     ContinuationSettings,
     _Flow,
@@ -57,9 +64,6 @@ from lagesh.models import GearModel, GearParameters, get_model
 
 Array = NDArray[np.float64]
 
-#: Default number of lines (continuations along y), and the most allowed.
-BISTABLE_LINES = 11
-MAX_BISTABLE_LINES = 201
 #: Lines added for pieces of the plane that no line crosses.
 EXTRA_LINES = 8
 #: Fold curves: points per curve, steps (scaled: parameters over their ranges).
@@ -380,9 +384,9 @@ def iter_bistable_region(model: str | GearModel, params: GearParameters, stabili
         raise LageshInputError(f"the map is of {stability.model}, not {m.name}")
     check_workers(workers)
     if isinstance(lines, bool) or not isinstance(lines, int) or \
-            not 2 <= lines <= MAX_BISTABLE_LINES:
-        raise LageshInputError(f"{lines!r} lines; allowed: an integer from 2 to "
-                               f"{MAX_BISTABLE_LINES}")
+            not MIN_BISTABLE_LINES <= lines <= MAX_BISTABLE_LINES:
+        raise LageshInputError(f"{lines!r} lines; allowed: an integer from "
+                               f"{MIN_BISTABLE_LINES} to {MAX_BISTABLE_LINES}")
     params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a bistable region must be scalars")
