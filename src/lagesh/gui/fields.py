@@ -16,7 +16,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from PySide6.QtCore import QLocale, QObject, QSignalBlocker, Signal
+from PySide6.QtCore import QLocale, QObject, QSignalBlocker, Qt, Signal
+from PySide6.QtGui import QWheelEvent
 from PySide6.QtWidgets import QCheckBox, QComboBox, QLineEdit, QWidget
 
 from lagesh.errors import LageshInputError, ProjectFileError
@@ -281,8 +282,17 @@ class TextField(NumberField):
         return self._external
 
 
+def wheel_needs_focus(widget: QWidget) -> None:
+    """Let the mouse wheel change ``widget`` (a combo box, a slider) only once it has the
+    focus, and not give it the focus either: turning the wheel over a scrolling settings
+    panel scrolls the panel, whatever passes under the pointer. The widget's
+    ``wheelEvent`` ignores the event while unfocused, so that it goes to the panel."""
+    widget.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+
+
 class ChoiceField(QComboBox):
-    """A combo box over fixed keys, shown by their labels."""
+    """A combo box over fixed keys, shown by their labels. The mouse wheel changes it only
+    when it has the focus (see :func:`wheel_needs_focus`)."""
 
     edited = Signal()
 
@@ -297,8 +307,15 @@ class ChoiceField(QComboBox):
         # Long labels must not widen the input column: show them elided, list them in full.
         self.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
         self.setMinimumContentsLength(12)
+        wheel_needs_focus(self)
         self.set_value(value)
         self.activated.connect(lambda _i: self.edited.emit())
+
+    def wheelEvent(self, event: QWheelEvent) -> None:
+        if not self.hasFocus():
+            event.ignore()  # the settings panel behind scrolls instead
+            return
+        super().wheelEvent(event)
 
     def keys(self) -> list[str]:
         return [self.itemData(i) for i in range(self.count())]

@@ -5,6 +5,9 @@ sensible range around its value (logarithmic for a parameter that must be
 positive: stiffnesses, dampings, inertias, loads), the value with its unit —
 that holds a value of its own for this tab. It starts from the Parameters
 tab's value and follows changes made there, like the tabs' operating points.
+A moved value belongs to its model: on another model (whose k_psi may be
+another stiffness altogether) the slider starts from that model's values and
+range, and the first model's moved values are back when the tab is.
 
 :class:`LiveLoop` turns a stream of moves into frames: every move replaces
 the pending value, and a frame is computed (on the GUI thread, which a
@@ -23,10 +26,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, Qt, QTimer, Signal
+from PySide6.QtGui import QWheelEvent
 from PySide6.QtWidgets import QFormLayout, QGroupBox, QHBoxLayout, QLabel, QPushButton, QWidget
 from superqt import QDoubleSlider
 
-from lagesh.gui.fields import ChoiceField, round_significant
+from lagesh.gui.fields import ChoiceField, round_significant, wheel_needs_focus
 from lagesh.models import GearModel, ModelLike, ParameterSpec, get_model
 
 if TYPE_CHECKING:  # (the tabs import this module)
@@ -43,6 +47,9 @@ LOG_FACTOR = 4.0
 REST_MS = 300
 #: Time one live frame may spend computing (the rest of 100 ms is drawing).
 COMPUTE_BUDGET_S = 0.05
+#: The most grid points the first frame of a live sequence computes, before the cost per
+#: point is known: a 25-million-point map previews as quickly as a small one.
+FIRST_FRAME_POINTS = 20_000
 
 
 @dataclass(frozen=True)
@@ -169,15 +176,18 @@ class LiveLoop(QObject):
 
 class FrameBudget:
     """How coarse a live frame must be to fit :data:`COMPUTE_BUDGET_S`: every ``stride``-th
-    grid point in each direction, from the cost per point of the frames so far."""
+    grid point in each direction, from the cost per point of the frames so far (the first
+    frame, whose cost is not known yet, computes at most ``first_points`` points)."""
 
-    def __init__(self, budget_s: float = COMPUTE_BUDGET_S) -> None:
+    def __init__(self, budget_s: float = COMPUTE_BUDGET_S,
+                 first_points: int = FIRST_FRAME_POINTS) -> None:
         self.budget_s = budget_s
+        self.first_points = first_points
         self.cost_per_point: float | None = None
 
     def stride(self, points: int) -> int:
         if self.cost_per_point is None:
-            return 1
+            return max(1, math.ceil(math.sqrt(points / self.first_points)))
         return max(1, math.ceil(math.sqrt(points * self.cost_per_point / self.budget_s)))
 
     def timed(self, points: int, work: Callable[[], object]) -> object:
@@ -247,6 +257,22 @@ class PointBinding:
         return self.live.described(self.point.active_names())
 
 
+class LiveSlider(QDoubleSlider):
+    """The slider of a :class:`LiveParameter`: in a scrolling settings panel, the mouse
+    wheel moves it only once it has the focus (clicked or tabbed into); over it unfocused,
+    the wheel scrolls the panel."""
+
+    def __init__(self, orientation: Qt.Orientation, parent: QWidget | None = None) -> None:
+        super().__init__(orientation, parent)
+        wheel_needs_focus(self)
+
+    def wheelEvent(self, event: QWheelEvent) -> None:
+        if not self.hasFocus():
+            event.ignore()  # the panel behind scrolls instead
+            return
+        super().wheelEvent(event)
+
+
 class LiveParameter(QGroupBox):
     """Which parameter moves, its slider and value: a value of this tab's own.
 
@@ -273,7 +299,7 @@ class LiveParameter(QGroupBox):
         self.choice = ChoiceField(self._options(m, names), names[0] if names else "", "The parameter the slider moves (any parameter that "
                                   "is not an axis of the result). No unit.", self)
         layout.addRow(QLabel("Parameter"), self.choice)
-        self.slider = QDoubleSlider(Qt.Orientation.Horizontal)
+        self.slider = LiveSlider(Qt.Orientation.Horizontal)
         self.slider.setRange(0.0, 1.0)
         self.slider.setSingleStep(1.0 / STEPS)
         self.slider.setPageStep(0.05)
@@ -291,7 +317,12 @@ class LiveParameter(QGroupBox):
         layout.addRow(self.range_label)
         layout.addRow(self.reset_button)
         self.range: SliderRange | None = None
-        self._values: dict[str, float] = {}  #: this tab's own values, by name
+        #: This tab's own values of the model it is on, by name: a moved value belongs to
+        #: its model (another model with a parameter of the same name has its own).
+        self._values: dict[str, float] = {}
+        #: The values moved here on the other models, kept for when the tab is back on them.
+        self._other_models: dict[str, dict[str, float]] = {}
+        self._on_model = m.name
         self._quiet = False
         self.choice.currentIndexChanged.connect(lambda _i: self._picked())
         self.slider.valueChanged.connect(self._slid)
@@ -327,10 +358,17 @@ class LiveParameter(QGroupBox):
         return self._values.get(name, self._base(name))
 
     def refresh(self) -> None:
-        """The tab's model or axes changed: offer its fixed parameters, keep the choice."""
+        """The tab's model or axes changed: offer its fixed parameters, keep the choice. On
+        another model, the values moved on it earlier (none at first) and a range around
+        the chosen parameter's value there."""
         names = list(self._candidates())
         m = get_model(self._model())
         keep = self.name
+        switched = m.name != self._on_model
+        if switched:  # the values moved on the other model stay with it
+            self._other_models[self._on_model] = self._values
+            self._values = self._other_models.pop(m.name, {})
+            self._on_model = m.name
         self._values = {k: v for k, v in self._values.items() if k in names}
         self._quiet = True
         try:
@@ -339,7 +377,8 @@ class LiveParameter(QGroupBox):
                 self.choice.set_value(keep)
         finally:
             self._quiet = False
-        self._picked(recentre=keep != self.name)
+        # Another parameter, or the same name on another model: a range around its value.
+        self._picked(recentre=switched or keep != self.name)
 
     @staticmethod
     def _options(m: GearModel, names: Sequence[str]) -> list[tuple[str, str]]:
@@ -351,8 +390,10 @@ class LiveParameter(QGroupBox):
             self._picked(recentre=True)
 
     def forget(self) -> None:
-        """Every value moved here back to the Parameters tab's (a reset or a project opened)."""
+        """Every value moved here, on every model, back to the Parameters tab's (a reset or
+        a project opened)."""
         self._values.clear()
+        self._other_models.clear()
         self._picked(recentre=True)
 
     def reset_value(self) -> None:

@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import (
     QFormLayout,
+    QFrame,
     QGroupBox,
     QHBoxLayout,
     QLabel,
@@ -310,13 +311,27 @@ class AnalysisTab(Tab):
         self._pinned.addWidget(box)
         return layout
 
+    #: Lines of text the message under the action buttons has room for, always: a message
+    #: that appears or goes never moves the buttons (a longer one scrolls in that room).
+    MESSAGE_LINES: ClassVar[int] = 3
+
     def finish_inputs(self) -> None:
         """Call after adding the inputs: progress and messages go under the scrolling inputs,
-        with the pinned groups (the action buttons), always in view at any window height."""
-        self.message.setFixedWidth(self.INPUT_WIDTH)
+        with the pinned groups (the action buttons), always in view at any window height.
+        The message has a room of its own, of :data:`MESSAGE_LINES` lines, empty or not."""
         self.progress.setFixedWidth(self.INPUT_WIDTH)
         self._pinned.addWidget(self.progress)
-        self._pinned.addWidget(self.message)
+        self.message.setAlignment(Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignTop)
+        self.message_area = QScrollArea()
+        self.message_area.setWidget(self.message)
+        self.message_area.setWidgetResizable(True)
+        self.message_area.setFrameShape(QFrame.Shape.NoFrame)
+        self.message_area.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        self.message_area.setFixedWidth(self.INPUT_WIDTH)
+        self.message_area.setFixedHeight(
+            self.MESSAGE_LINES * self.message.fontMetrics().lineSpacing()
+            + 2 * self.message.margin() + 4)
+        self._pinned.addWidget(self.message_area)
         self.inputs.addStretch(1)
 
     def group(self, title: str, tooltip: str = "") -> QFormLayout:

@@ -151,6 +151,25 @@ def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
     return StabilityRun(ps, sim, critical, cycle)
 
 
+def _ylabel_places(panels: list[Any]) -> list[tuple[bool, tuple[float, float]]]:
+    """Where each panel's y label is: (pinned in axes coordinates, position). Unpinned, its
+    x is in display pixels, where the last draw put it."""
+    return [(ax.yaxis.label.get_transform() is ax.transAxes,
+             tuple(ax.yaxis.label.get_position())) for ax in panels]
+
+
+def _restore_ylabel_places(panels: list[Any],
+                           places: list[tuple[bool, tuple[float, float]]]) -> None:
+    """Put each y label back where :func:`_ylabel_places` found it: clearing a panel for a
+    live frame moves its label to x = 0 pixels, off the figure, where a frozen layout
+    would keep it."""
+    for ax, (pinned, (x, y)) in zip(panels, places):
+        if pinned:
+            ax.yaxis.set_label_coords(x, y)
+        else:
+            ax.yaxis.label.set_x(x)
+
+
 class StabilityTab(AnalysisTab):
     """Model, operating point, initial yaw angle, run time, linear or nonlinear; Run."""
 
@@ -318,9 +337,12 @@ class StabilityTab(AnalysisTab):
         self.frame_times.append(time.perf_counter() - t0)
 
     def _live_rest(self, _value: float) -> None:
-        """At rest: a nonlinear run is computed now (a linear frame, and the modes, are
-        already exact)."""
-        if self.view == "history" and self.kind_field.value() == "nonlinear":
+        """At rest: a nonlinear run is computed now (a linear frame is already exact); the
+        modes are drawn again as a result of their own, laid out afresh and no longer
+        "moving"."""
+        if self.view == "modes":
+            self.map_modes()
+        elif self.kind_field.value() == "nonlinear":
             self.run()
 
     # -- Modes -------------------------------------------------------------------------
@@ -356,7 +378,9 @@ class StabilityTab(AnalysisTab):
                 all(ax in self.plot.figure.axes for ax in panels) and \
                 (shown.model, shown.name) == (result.model, result.name) and \
                 np.array_equal(shown.values, result.values):
-            redraw_mode_sweep(panels, result)
+            labels = _ylabel_places(panels)
+            redraw_mode_sweep(panels, result)  # (clearing the panels resets their y labels)
+            _restore_ylabel_places(panels, labels)
             self.plot.redraw_now(writer)
         else:
             self._mode_panels = self.plot.draw(lambda fig: draw_mode_sweep(fig, result), writer)
