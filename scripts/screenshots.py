@@ -2,7 +2,7 @@
 
 Usage::
 
-    QT_QPA_PLATFORM=offscreen python scripts/screenshots.py [--out docs/screenshots]
+    QT_QPA_PLATFORM=offscreen python scripts/screenshots.py [--out docs/screenshots] [--size 1024x640]
 
 Writes parameters.png, stable_region.png, stability.png, controller_1dof.png
 and controller_2dof.png (the Start view), plus controller_*_roots.png and
@@ -217,15 +217,29 @@ def shoot_many_runs(window: MainWindow, out: Path) -> None:
         window.tab(key).reset()  # (their e followed the session's there and back)
 
 
+def window_size(text: str) -> tuple[int, int]:
+    """``"1024x640"`` → (1024, 640)."""
+    try:
+        w, h = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 1024x640") from None
+    if w < 200 or h < 200:
+        raise argparse.ArgumentTypeError(f"{text!r}: at least 200x200")
+    return w, h
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "screenshots")
+    parser.add_argument("--size", type=window_size, default=SIZE, metavar="WxH",
+                        help="window size in pixels (default %(default)s; the issue's small "
+                             "screen is 1024x640)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as settings_dir:
         isolate_settings(settings_dir)
         window = create_main_window()
-        window.resize(*SIZE)
+        window.resize(*args.size)
         window.show()
 
         window.tab_widget.setCurrentWidget(window.tab("parameters"))

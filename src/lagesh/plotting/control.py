@@ -33,6 +33,7 @@ from lagesh.plotting.figures import (
     STATE_LABELS,
     axis_label,
     fixed_caption,
+    legend_below,
     set_title,
 )
 from lagesh.plotting.maps import image_extent
@@ -137,8 +138,7 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> AxesImage:
     ax.set_xlim(result.x.lo, result.x.hi)
     ax.set_ylim(result.y.lo, result.y.hi)
     # below the map, so no region is hidden behind it
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2,
-              fontsize=8, frameon=False)
+    legend_below(ax, handles, [str(h.get_label()) for h in handles])
     set_title(ax, _envelope_title(result), fontsize=9)
     return image
 
@@ -197,7 +197,8 @@ def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | No
         fig._suptitle.set_text(headline)
     image.set_data(result.regions)
     image.set_extent(image_extent(result.x, result.y))
-    return [image, fig._suptitle]
+    # the design point's star is drawn over the image: redrawn with it, or the image hides it
+    return [image, *[line for line in ax.lines if line.get_visible()], fig._suptitle]
 
 
 def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:

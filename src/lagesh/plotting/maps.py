@@ -33,6 +33,7 @@ from lagesh.plotting.figures import (
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
+    legend_below,
     set_title,
 )
 
@@ -208,8 +209,7 @@ MODE_TITLES = {"hopf": "Hopf crossing of a further mode (already unstable)",
 def map_legend(ax: Axes, handles: Sequence[Artist], labels: Sequence[str]) -> None:
     """A map's legend: under the axes, where it hides no part of the map (and where a live
     frame need not redraw it)."""
-    ax.legend(handles=list(handles), labels=list(labels), loc="upper center",
-              bbox_to_anchor=(0.5, -0.13), ncols=2, fontsize=8, frameon=False)
+    legend_below(ax, list(handles), list(labels))
 
 
 def _merge_legend(ax: Axes, handles: list[Line2D], labels: list[str]) -> None:

@@ -22,12 +22,18 @@ from lagesh.analysis.uncertainty.robust import RobustSweep
 from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CRITICAL_COLOR,
-    GLYPH_WIDTH,
+    LEGEND_HANDLE,
+    LEGEND_SPACING,
     STABLE_COLOR,
     UNSTABLE_COLOR,
+    axes_width_pt,
     axis_label,
     fixed_caption,
+    legend_columns,
+    set_suptitle,
     set_title,
+    text_width,
+    wrap_text,
 )
 from lagesh.plotting.maps import draw_boundaries, image_extent
 
@@ -84,9 +90,27 @@ def draw_probability(ax: Axes, result: RobustSweep) -> None:
             label=f"probability ({result.n_probability:,} samples per value)")
     ax.set_xlim(v[0], v[-1])
     ax.set_ylim(-0.02, 1.1)
-    ax.set_ylabel("probability of linear instability")
+    ax.set_ylabel("probability")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
+
+
+def _spaced_ticks(ax: Axes, ticks: list[float], fontsize: float = 10) -> list[float]:
+    """Of ``ticks`` on the asinh axis, those at least a label's height apart at the axes'
+    height as the figure is now sized (0 first, then outwards)."""
+    fig = ax.get_figure()
+    if fig is None or not ticks:
+        return ticks
+    height_pt = ax.get_position().height * fig.get_figheight() * 72
+    lo, hi = (np.arcsinh(np.array(ax.get_ylim()) / RE_LINEAR))
+    per_unit = height_pt / max(hi - lo, 1e-9)
+    gap = 1.4 * fontsize
+    kept: list[float] = []
+    for t in sorted(ticks, key=abs):
+        pos = np.arcsinh(t / RE_LINEAR) * per_unit
+        if all(abs(pos - np.arcsinh(k / RE_LINEAR) * per_unit) >= gap for k in kept):
+            kept.append(t)
+    return sorted(kept)
 
 
 def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
@@ -105,15 +129,14 @@ def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
     pad = 0.1 * (high - low) + 0.5
     low, high = min(low - pad, -0.5), max(high + pad, 0.5)
     ax.set_ylim(low, high)
-    ax.yaxis.set_ticks([t for t in RE_TICKS if low <= t <= high])
+    ax.yaxis.set_ticks(_spaced_ticks(ax, [t for t in RE_TICKS if low <= t <= high]))
     ax.yaxis.set_major_formatter("{x:g}")
     ax.yaxis.set_minor_locator(NullLocator())
     ax.axhspan(0, 1e9, color=UNSTABLE_COLOR, alpha=0.12, lw=0, label="Re λ > 0: shimmy grows")
     ax.axhline(0, color="k", lw=0.8)
     ax.set_xlim(v[0], v[-1])
     ax.set_xlabel(axis_label(result.name, result.model))
-    ax.set_ylabel(f"largest real part of the eigenvalues (1/s)\n"
-                  f"(linear within ~±{RE_LINEAR:g}, log beyond)")
+    ax.set_ylabel(f"largest Re λ (1/s)\nlog beyond ±{RE_LINEAR:g}", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
 
@@ -133,8 +156,8 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
     ax.set_yticks(y, labels, fontsize=8)
     ax.set_xlim(0, 1.05)
     ax.set_ylim(-0.7, len(ranked) - 0.3)
-    ax.set_xlabel(f"Sobol' index of the instability indicator\n"
-                  f"(variance-weighted over {result.name})")
+    ax.set_xlabel(wrap_text(f"Sobol' index (variance-weighted over {result.name})",
+                            max(120.0, axes_width_pt(ax)), 9), fontsize=9)
     ax.grid(True, axis="x", alpha=0.3)
     if not np.any(np.isfinite(first)):
         ax.text(0.5, 0.5, "undefined: every sample has the same verdict\nat every "
@@ -142,11 +165,11 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
                 ha="center", va="center", fontsize=9)
         return
     ax.barh(y + 0.18, np.nan_to_num(total), height=0.34, color="none", edgecolor=TOTAL_COLOR,
-            hatch="//", label="total index (with interactions, Jansen)")
+            hatch="//", label="total index (with interactions)")
     ax.barh(y - 0.18, np.clip(np.nan_to_num(first), 0, None), height=0.34,
             color=PROBABILITY_COLOR, xerr=np.nan_to_num(ci), capsize=3,
             error_kw={"lw": 1.0, "ecolor": "0.25"},
-            label="first-order index (Saltelli), 95 % interval")
+            label="first-order index, 95 % interval")
     for yy, f, t in zip(y, first, total):
         ax.annotate(f"{f:.2f}", (max(f, 0.0), yy - 0.18), xytext=(4, -6),
                     textcoords="offset points", fontsize=7, va="center")
@@ -157,7 +180,7 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
 
 def draw_robust_sweep(fig: Figure, result: RobustSweep) -> list[Axes]:
     """Probability (top left), worst case (bottom left, same axis) and sensitivity (right).
-    Returns [probability, worst case, sensitivity]."""
+    Returns [probability, worst case, sensitivity]; the legend of all three is under them."""
     grid = fig.add_gridspec(2, 2, width_ratios=(1.9, 1))
     prob = fig.add_subplot(grid[0, 0])
     worst = fig.add_subplot(grid[1, 0], sharex=prob)
@@ -166,13 +189,25 @@ def draw_robust_sweep(fig: Figure, result: RobustSweep) -> list[Axes]:
     draw_worst_case(worst, result)
     prob.tick_params(labelbottom=False)
     draw_sensitivity(sens, result)
-    chars = max(60, int(fig.get_figwidth() * 72 / (GLYPH_WIDTH * 9)))
-    fig.suptitle(f"{MODEL_TITLES[result.model]} — robust stability against {result.name}: "
-                 f"{varied_text(result)}; N = {result.samples:,} Sobol' points (seed "
-                 f"{result.seed})\n" + fixed_caption(result.fixed, 8, result.model, width=chars),
+    # One legend for the three panels, under them (inside a panel it would cover them).
+    handles, labels = [], []
+    for ax in (prob, worst, sens):
+        for h, text in zip(*ax.get_legend_handles_labels()):
+            if text not in labels:
+                handles.append(h)
+                labels.append(text)
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    size = 7 if fig.get_figheight() * 72 < 400 else 8
+    width_pt = 0.97 * fig.get_figwidth() * 72
+    ncols = legend_columns(labels, size, width_pt)
+    fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=size,
+               frameon=False, handlelength=LEGEND_HANDLE, columnspacing=LEGEND_SPACING, labelspacing=0.3)
+    set_suptitle(fig, f"{MODEL_TITLES[result.model]} — robust stability against {result.name}: "
+                      f"{varied_text(result)}; N = {result.samples:,} Sobol' points (seed "
+                      f"{result.seed})\n" + fixed_caption(result.fixed, 8, result.model, width=400),
                  fontsize=9)
-    set_title(prob, "probability of linear instability over the uncertain parameters",
-              fontsize=9)
+    set_title(prob, "probability of linear instability", fontsize=9)
     set_title(worst, "worst case over the samples", fontsize=9)
     set_title(sens, "what drives it: Sobol' indices", fontsize=9)
     return [prob, worst, sens]
