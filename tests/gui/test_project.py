@@ -98,6 +98,10 @@ def test_save_writes_atomically_to_the_current_file(qtbot, window, tmp_path, ui)
          "settings.stable_region.plane"),
         ('{"format": "lagesh-project", "version": 1, "settings": {"controller_2dof": {"lqr": []}}}',
          "settings.controller_2dof.lqr must be an object"),
+        # a new user's findings (issue 18): a corrupt file, never an "unexpected error"
+        ('{"format": "lagesh-project", "version": 2, "parameters": {"e": ' + "1" * 5000 + "}}",
+         "holds an integer of 5,000 digits; not a valid LaGeSh project"),
+        ("null", "not a LaGeSh project (the top level must be an object)"),
     ],
 )
 def test_corrupt_file_is_reported_and_current_work_kept(qtbot, window, tmp_path, content, reason, ui):
