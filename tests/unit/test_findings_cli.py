@@ -4,6 +4,7 @@ mode of saved files, the --bistable-lines default."""
 
 from __future__ import annotations
 
+import ast
 import inspect
 import json
 import math
@@ -195,3 +196,66 @@ def test_map_help_states_the_bistable_lines_default_the_search_uses(capsys):
     assert code == 0
     text = " ".join(out.split())
     assert f"continuations of --bistable (default {BISTABLE_LINES}; 2 to 201)" in text
+
+
+# --- docstrings name what exists ----------------------------------------------------
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+ROLE = re.compile(r":(?:mod|func|class|meth|data|attr|exc):`~?(lagesh(?:\.\w+)+)`")
+
+
+def _defined(tree: ast.AST) -> dict[str, ast.AST]:
+    """Names a module (or class body) defines: functions, classes, assignments, imports."""
+    out: dict[str, ast.AST] = {}
+    for node in getattr(tree, "body", []):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            out[node.name] = node
+        elif isinstance(node, ast.Assign):
+            out.update({t.id: node for t in node.targets if isinstance(t, ast.Name)})
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            out[node.target.id] = node
+        elif isinstance(node, ast.ImportFrom):
+            out.update({a.asname or a.name: ast.ImportFrom(node.module, [a], node.level)
+                        for a in node.names})
+        elif isinstance(node, ast.Import):
+            out.update({(a.asname or a.name).split(".")[0]: node for a in node.names})
+        elif isinstance(node, (ast.If, ast.Try)):
+            out.update(_defined(node))
+    return out
+
+
+def _resolves(ref: str) -> bool:
+    parts = ref.split(".")
+    for k in range(len(parts), 0, -1):
+        base = SRC.joinpath(*parts[:k])
+        path = base / "__init__.py" if base.is_dir() else base.with_suffix(".py")
+        if path.is_file():
+            node: ast.AST = ast.parse(path.read_text(encoding="utf-8"))
+            rest = parts[k:]
+            for j, name in enumerate(rest):
+                found = _defined(node).get(name)
+                if found is None:
+                    return False
+                if isinstance(found, ast.ImportFrom) and found.module and found.level == 0:
+                    # re-exported: look it up where it comes from
+                    return _resolves(".".join([found.module, found.names[0].name, *rest[j + 1:]]))
+                node = found
+            return True
+    return False
+
+
+def test_every_docstring_reference_to_lagesh_names_something_that_exists():
+    missing = []
+    for f in sorted((SRC / "lagesh").rglob("*.py")):
+        for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1):
+            missing += [f"{f.relative_to(SRC)}:{i}: {ref}" for ref in ROLE.findall(line)
+                        if not _resolves(ref)]
+    assert missing == []
+
+
+@pytest.mark.parametrize("ref", ["lagesh.models.nonlinear", "lagesh.plotting.draw_envelope",
+                                 "lagesh.analysis.control.ControllerSettings"])
+def test_the_reference_check_catches_the_names_found_wrong(ref):
+    assert not _resolves(ref)
+    assert _resolves("lagesh.analysis.control.settings.ControllerSettings")
+    assert _resolves("lagesh.models.model.GearModel.scalar_rhs")

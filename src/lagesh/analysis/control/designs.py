@@ -289,7 +289,7 @@ def design_lqr(
     model, params
         The plant at one operating point.
     q
-        Q's diagonal, one weight per state (default: the thesis's, DESIGN.md §5).
+        Q's diagonal, one weight per state (default: the thesis's, :func:`default_q`).
     r
         The input weight R > 0 (default 0.025).
     """

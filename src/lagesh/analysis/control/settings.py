@@ -18,7 +18,7 @@ CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("lqr", "place", "pid")
 
 CONTROLLER_LABELS: dict[str, str] = {"lqr": "LQR", "place": "pole placement", "pid": "PID"}
 
-#: The thesis's weights (DESIGN.md §5): 300 on the yaw rate ψ', 100 on every other state.
+#: The thesis's weights: 300 on the yaw rate ψ', 100 on every other state.
 #: The same rule gives every model its default Q.
 DEFAULT_Q_RATE = 300.0
 DEFAULT_Q_OTHER = 100.0

@@ -1,7 +1,7 @@
 """Nonlinear shimmy: limit cycles and bifurcation diagrams by simulation.
 
-Where the linear model is unstable, the saturating tyre (DESIGN.md §2)
-bounds the motion and it settles on a limit cycle. :func:`limit_cycle`
+Where the linear model is unstable, the saturating tyre bounds the motion
+and it settles on a limit cycle. :func:`limit_cycle`
 simulates the nonlinear model window by window and judges, after each
 window, what the motion is doing:
 
@@ -27,9 +27,10 @@ only the branch reached from near rest.
 
 The integration is solve_ivp's DOP853 with the tolerances of
 :mod:`lagesh.analysis.dynamics.simulation` (RTOL, ATOL, MAX_STEP). The right-hand
-side is a float-only transcription of :mod:`lagesh.models.nonlinear`
-(checked against it by the tests), about 4× cheaper per evaluation; that is
-what makes a 50-point sweep fit in a minute.
+side is :meth:`lagesh.models.model.GearModel.scalar_rhs`, the model's
+equations lambdified on floats (checked against the numpy path
+:meth:`~lagesh.models.model.GearModel.rhs` by the tests), several times
+cheaper per evaluation; that is what makes a 50-point sweep fit in a minute.
 
 :func:`iter_bifurcation` sweeps a parameter (speed by default), running
 points in parallel in worker processes and yielding the fraction done after

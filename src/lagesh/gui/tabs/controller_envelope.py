@@ -6,7 +6,7 @@ Stable Region tab), with the open-loop map beside it
 (:func:`lagesh.analysis.control.envelope.iter_controller_envelope`); or, for
 comparison, a gain-scheduled LQR re-designed at every grid point. The map
 runs in the tab's worker (progress per chunk or row, cancellable) and is
-drawn with :func:`lagesh.plotting.draw_envelope`.
+drawn with :func:`lagesh.plotting.control.draw_envelope`.
 """
 
 from __future__ import annotations

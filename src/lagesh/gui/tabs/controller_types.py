@@ -3,8 +3,8 @@
 Each :class:`ControllerType` names a core controller kind and its editor:
 the input fields (on a sub-form of the tab, so they are validated and saved
 like every other input) that produce the core's
-:class:`~lagesh.analysis.control.ControllerSettings`. The design itself is
-:func:`lagesh.analysis.control.design_controller`, run in the worker thread.
+:class:`~lagesh.analysis.control.settings.ControllerSettings`. The design itself is
+:func:`lagesh.analysis.control.designs.design_controller`, run in the worker thread.
 Adding a type is an editor class and an entry in :data:`CONTROLLER_TYPES`.
 """
 

@@ -4,8 +4,8 @@ The map is computed by :func:`lagesh.analysis.stability.maps.iter_stability_map`
 worker thread (progress per chunk, cancellable between chunks), followed in
 the same task by its exact stability boundary
 (:func:`lagesh.analysis.stability.boundary.map_boundary`); both are drawn with
-:func:`lagesh.plotting.draw_stability_map` and
-:func:`lagesh.plotting.draw_boundaries`. Clicking the map reports the
+:func:`lagesh.plotting.maps.draw_stability_map` and
+:func:`lagesh.plotting.maps.draw_boundaries`. Clicking the map reports the
 stability of the nearest grid point, the critical values through it in words
 (:func:`lagesh.analysis.stability.critical.describe_unstable_intervals`: for a clicked
 e, the speeds at which that gear shimmies), and can send it to the Stability

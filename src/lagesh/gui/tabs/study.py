@@ -5,7 +5,7 @@ value) of two further parameters, computed map by map off the GUI thread by
 :func:`lagesh.analysis.stability.study.iter_parameter_study`. The result is shown as a
 table — stable share of each map and its percent change from the row above
 — and as the grid of small maps behind it
-(:func:`lagesh.plotting.draw_study`).
+(:func:`lagesh.plotting.maps.draw_study`).
 """
 
 from __future__ import annotations
