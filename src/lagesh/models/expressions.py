@@ -21,7 +21,6 @@ import ast
 import math
 from collections.abc import Callable, Mapping
 
-import mpmath
 import sympy as sp
 
 from lagesh.errors import LageshInputError
@@ -88,8 +87,8 @@ MAX_POWER = 64
 #: How much of an expression's text a message quotes.
 QUOTE = 40
 _NON_FINITE = (sp.zoo, sp.nan, sp.oo, sp.S.NegativeInfinity)
-COMPARISONS_ONLY_IN_WHERE = ("a comparison is a condition, not a number: comparisons only "
-                             "inside where(condition, a, b)")
+COMPARISONS_ONLY_IN_WHERE = ("comparisons only inside where(condition, a, b): a comparison "
+                             "is not a number")
 
 
 def quote(text: str, limit: int = QUOTE) -> str:
@@ -154,11 +153,13 @@ def _number(value: sp.Basic) -> sp.Basic:
 
 def _check_number(value: sp.Basic) -> sp.Basic:
     """Refuses a computed number that is infinite, undefined or beyond 10^±MAX_EXPONENT."""
-    if value.is_Number:
-        if value in _NON_FINITE:
-            raise ExpressionError("division by zero or an infinite value (e.g. 1/0, log(0), "
-                                  "0**-1); allowed: finite values only")
-        if value != 0 and abs(_log10(value)) > MAX_EXPONENT:
+    if any(value is bad for bad in _NON_FINITE):
+        raise ExpressionError("division by zero or an infinite value (e.g. 1/0, log(0), "
+                              "0**-1); allowed: finite values only")
+    if (value.is_Mul or value.is_Add) and value.args[0].is_Number:
+        _check_number(value.args[0])  # its numeric coefficient (or term)
+    elif value.is_Number:
+        if abs(_log10(value)) > MAX_EXPONENT:
             raise ExpressionError(f"a number beyond 1e±{MAX_EXPONENT}; allowed: numbers of "
                                   f"magnitude 1e-{MAX_EXPONENT} to 1e{MAX_EXPONENT}")
     elif value is sp.I:
@@ -166,20 +167,34 @@ def _check_number(value: sp.Basic) -> sp.Basic:
     return value
 
 
+_LOG10_2 = math.log10(2)
+
+
 def _log10(value: sp.Number) -> float:
-    """log10|value| of a finite, non-zero sympy number, without computing anything huge."""
-    if isinstance(value, sp.Integer):
-        return math.log10(abs(int(value)))
+    """About log10|value| (to within 1) of a finite sympy number, 0 for 0: from its bits,
+    without computing anything large."""
+    if isinstance(value, sp.Float):
+        _, mantissa, exponent, bits = value._mpf_
+        return (exponent + bits) * _LOG10_2 if mantissa else 0.0
+    if isinstance(value, sp.Rational):  # Integer too
+        if value.p == 0:
+            return 0.0
+        return (abs(value.p).bit_length() - value.q.bit_length()) * _LOG10_2
+    return 0.0
+
+
+def _exact_log10(value: sp.Number) -> float:
+    """log10|value| of a finite, non-zero sympy number within 1e±(MAX_EXPONENT + 1)."""
     if isinstance(value, sp.Rational):
         return math.log10(abs(value.p)) - math.log10(value.q)
-    return float(mpmath.log10(abs(mpmath.mpf(value._mpf_))))
+    return math.log10(abs(float(value)))
 
 
 def _power(base: sp.Expr, exponent: sp.Expr) -> sp.Expr:
     """base**exponent, refused before evaluation when its size would be out of bounds."""
     if base.is_Number and exponent.is_Number:
-        if base != 0 and base != 1 and base != -1:
-            size = abs(float(exponent)) * abs(_log10(base))
+        if not (base.is_zero or base is sp.S.One or base is sp.S.NegativeOne):
+            size = abs(float(exponent)) * abs(_exact_log10(base))
             if size > MAX_EXPONENT:
                 raise ExpressionError(f"a power of about 1e±{size:.3g}; allowed: numbers of "
                                       f"magnitude up to 1e{MAX_EXPONENT}")

@@ -25,7 +25,7 @@ their fast path; their equilibrium is the origin for every parameter value.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Generator, Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -153,13 +153,30 @@ class GearModel:
 
     @property
     def compiled(self) -> CompiledModel:
-        """The compiled equations (parsed and compiled on first use, once)."""
+        """The compiled equations (parsed and compiled on first use, once). Raises
+        :class:`~lagesh.models.modelfile.ModelFileError` (one line, the file and the key)
+        for a file that cannot be compiled, in bounded time (DESIGN.md §8.1)."""
         if self._compiled is None:
             with self._lock:
                 if self._compiled is None:
                     from lagesh.models.symbolic import compile_model
 
                     self._compiled = compile_model(self.source)
+        return self._compiled
+
+    def iter_compile(self) -> Generator[float, None, CompiledModel]:
+        """:attr:`compiled` step by step, for a caller that shows progress (the GUI, off
+        its thread): yields the fraction done (0…1) between steps, returns the compiled
+        model and caches it. Closing the generator cancels; nothing is cached then.
+        Nothing is yielded if the model is compiled already."""
+        if self._compiled is not None:
+            return self._compiled
+        from lagesh.models.symbolic import iter_compile_model
+
+        compiled = yield from iter_compile_model(self.source)
+        with self._lock:
+            if self._compiled is None:
+                self._compiled = compiled
         return self._compiled
 
     # -- the equilibrium and the linearisation ---------------------------------------

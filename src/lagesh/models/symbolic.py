@@ -43,7 +43,9 @@ numeric path computes it from the evaluated J.
 from __future__ import annotations
 
 import math
+import threading
 import time
+from functools import reduce
 from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -51,6 +53,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 from numpy.typing import NDArray
+from sympy.core.function import ArgumentIndexError
 from sympy.functions.elementary.piecewise import ExprCondPair
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
@@ -71,7 +74,8 @@ CHARPOLY_MAX_TERMS = 120
 MAX_TREE = 100_000
 #: Largest tree of all the equations and the Jacobian's entries together.
 MAX_TOTAL_TREE = 400_000
-#: Time budget of one compile (seconds), checked between its steps.
+#: Time budget of one compile (seconds of CPU time of the compiling thread), checked
+#: between its steps.
 COMPILE_SECONDS = 8.0
 #: Models up to this size are printed by sympy.lambdify (with CSE); larger ones by the
 #: DAG printer of this module.
@@ -147,15 +151,23 @@ def _symbol(name: str) -> sp.Symbol:
 
 
 class _Clock:
-    """The time budget of one compile: :meth:`check` between steps."""
+    """The time budget of one compile: :meth:`check` between steps. It counts the CPU time
+    of the thread(s) running the compile, so that a machine busy with other work does not
+    refuse a model that fits."""
 
     def __init__(self, source: ModelSource, budget: float | None) -> None:
         self.source = source
         self.budget = COMPILE_SECONDS if budget is None else float(budget)
-        self.deadline = time.perf_counter() + self.budget
+        self.used = 0.0
+        self.thread = threading.get_ident()
+        self.last = time.thread_time()
 
     def check(self, what: str) -> None:
-        if time.perf_counter() > self.deadline:
+        now, thread = time.thread_time(), threading.get_ident()
+        if thread == self.thread:
+            self.used += now - self.last
+        self.thread, self.last = thread, now
+        if self.used > self.budget or self.budget <= 0:
             raise ModelFileError(f"{self.source.where(what)}: compiling took longer than "
                                  f"{self.budget:g} s; the model is too large or its "
                                  "expressions too complex")
@@ -233,7 +245,7 @@ def _compile_steps(source: ModelSource, clock: _Clock,
     for i, (s, fi) in enumerate(zip(source.states, f)):
         where[0] = f"[equations] {s}"
         clock.check(f"{where[0]} (its derivatives)")
-        row = dag.gradient(fi)
+        row = dag.gradient(fi, clock, f"{where[0]} (its derivatives)")
         for j, entry in enumerate(row):
             dag.check(source, f"{where[0]} (its derivative by {source.states[j]})", entry)
         total += sum(dag.size(e) for e in row)
@@ -293,6 +305,7 @@ class _Dag:
         self._size: dict[int, int] = {}
         self._states: dict[int, frozenset[int]] = {}
         self._bad: dict[int, str] = {}
+        self._derivatives: dict[tuple[int, int], sp.Expr] = {}
         self._keep: list[sp.Basic] = []  # keeps every visited node alive: ids stay unique
 
     def _visit(self, root: sp.Basic) -> None:
@@ -341,28 +354,92 @@ class _Dag:
         if why is not None:
             raise ModelFileError(f"{source.where(key)}: {why}; allowed: finite, real values only")
 
-    def gradient(self, f: sp.Expr) -> list[sp.Expr]:
-        """∂f/∂x_j for every state, term by term: a term of a sum that does not contain
-        x_j is skipped unseen, and a product c·x_j (c free of x_j) gives c without sympy's
-        differentiation — what makes a 40-state linear model's 1600 entries cheap. The
-        same expressions as sympy's ``diff``."""
-        n = len(self.states)
-        parts: list[list[sp.Expr]] = [[] for _ in range(n)]
-        for term in (f.args if f.is_Add else (f,)):
-            for j in self.states_of(term):
-                xj = self.states[j]
-                parts[j].append(self._derivative(term, j, xj))
-        return [sp.Add(*p) if p else sp.S.Zero for p in parts]
+    def gradient(self, f: sp.Expr, clock: _Clock | None = None, what: str = "") -> list[sp.Expr]:
+        """∂f/∂x_j for every state (see :meth:`derivative`)."""
+        return [self.derivative(f, j, clock, what) for j in range(len(self.states))]
 
-    def _derivative(self, term: sp.Expr, j: int, xj: sp.Symbol) -> sp.Expr:
-        if term == xj:
-            return sp.S.One
-        if term.is_Mul:
-            holding = [a for a in term.args if j in self.states_of(a)]
-            if len(holding) == 1 and holding[0] == xj:
-                others = [a for a in term.args if a is not holding[0]]
-                return sp.Mul(*others)
-        return term.diff(xj)
+    def derivative(self, f: sp.Expr, j: int, clock: _Clock | None = None,
+                   what: str = "") -> sp.Expr:
+        """∂f/∂x_j by sympy's rules for each kind of node, but computed once per node of
+        the DAG (sympy's ``diff`` walks the tree: exponential in nested definitions): a
+        term that does not contain x_j is skipped unseen, so a 40-state linear model's
+        1600 entries are cheap. Gives the same expressions as sympy's ``diff``."""
+        memo = self._derivatives
+        xj = self.states[j]
+        stack = [f]
+        count = 0
+        while stack:
+            node = stack[-1]
+            key = (id(node), j)
+            if key in memo:
+                stack.pop()
+                continue
+            if j not in self.states_of(node):
+                memo[key] = sp.S.Zero
+                stack.pop()
+                continue
+            if node == xj:
+                memo[key] = sp.S.One
+                stack.pop()
+                continue
+            kids = self._differentiated_args(node)
+            missing = [a for a in kids if (id(a), j) not in memo]
+            if missing:
+                stack.extend(missing)
+                continue
+            stack.pop()
+            memo[key] = self._rule(node, j, xj)
+            self._keep.append(node)
+            count += 1
+            if clock is not None and count % 500 == 0:
+                clock.check(what)
+        return memo[(id(f), j)]
+
+    @staticmethod
+    def _differentiated_args(node: sp.Basic) -> tuple[sp.Basic, ...]:
+        if node.is_Piecewise:
+            return tuple(e for e, _ in node.args)
+        if node.is_Add or node.is_Mul or node.is_Pow or isinstance(node, sp.Abs) or (
+                isinstance(node, sp.Function) and not isinstance(node, sp.sign)):
+            return node.args
+        return ()
+
+    def _rule(self, node: sp.Basic, j: int, xj: sp.Symbol) -> sp.Expr:
+        d = {id(a): self._derivatives[(id(a), j)] for a in self._differentiated_args(node)}
+        if node.is_Add:
+            return node.func(*[d[id(a)] for a in node.args])
+        if node.is_Mul:
+            args = list(node.args)
+            terms = []
+            for i, a in enumerate(args):
+                da = d[id(a)]
+                if da:
+                    terms.append(reduce(lambda x, y: x * y, args[:i] + [da] + args[i + 1:],
+                                        sp.S.One))
+            return sp.Add.fromiter(terms)
+        if node.is_Pow:
+            base, exponent = node.args
+            return node * (d[id(exponent)] * sp.log(base) + d[id(base)] * exponent / base)
+        if node.is_Piecewise:
+            return node.func(*[(d[id(e)], c) for e, c in node.args])
+        if isinstance(node, sp.Abs):
+            arg = node.args[0]
+            if arg.is_extended_real:
+                return d[id(arg)] * sp.sign(sp.conjugate(arg))
+            return node.diff(xj)
+        if isinstance(node, sp.Function) and not isinstance(node, sp.sign):
+            terms = []
+            for i, a in enumerate(node.args, start=1):
+                da = d[id(a)]
+                if da.is_zero:
+                    continue
+                try:
+                    df = node.fdiff(i)
+                except ArgumentIndexError:
+                    df = sp.Function.fdiff(node, i)
+                terms.append(df * da)
+            return sp.Add(*terms)
+        return node.diff(xj)  # anything else: sympy's own rule
 
 
 def _bad_atom(node: sp.Basic) -> str | None:
