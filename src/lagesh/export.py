@@ -3,7 +3,9 @@
 Every writer is a progress generator (``iter_write_…``: yields the fraction
 written, a cancel point for the GUI's worker) with a plain function beside
 it that runs it (``write_…``). Writes are atomic: the file appears complete
-or not at all, also when an export is cancelled halfway.
+or not at all, also when an export is cancelled halfway, with the
+permissions a plain write would give it (an existing file's own, else 0666
+less the umask; see :func:`lagesh.project.atomic_text_file`).
 
 Grids (maps, envelopes) are written row block by row block from string
 tables of their axis values and small integer codes — several times faster

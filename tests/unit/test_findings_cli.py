@@ -259,3 +259,42 @@ def test_the_reference_check_catches_the_names_found_wrong(ref):
     assert not _resolves(ref)
     assert _resolves("lagesh.analysis.control.settings.ControllerSettings")
     assert _resolves("lagesh.models.model.GearModel.scalar_rhs")
+
+
+# --- the README ------------------------------------------------------------------
+
+README = (SRC.parent / "README.md").read_text(encoding="utf-8")
+
+
+def test_readme_points_to_no_document_outside_the_repository():
+    for pointer in ("DESIGN.md", "STYLE.md", "../shared", "shared/"):
+        assert pointer not in README
+
+
+def test_readme_names_the_map_csv_columns_the_file_has(tmp_path, capsys):
+    csv = tmp_path / "m.csv"
+    code, _, err = run(capsys, "map", "--x", "e=0:0.3:3", "--y", "V=1:100:2", "--csv", str(csv))
+    assert code == 0, err
+    assert csv.read_text().splitlines()[0] == "e,V,stable,unstable_roots"
+    assert "`e,V,stable,unstable_roots` for the map above" in README
+    assert "`x, y, stable" not in README
+    code, _, err = run(capsys, "map", "--x", "e=0:0.3:3", "--y", "V=1:100:2", "--method", "eigen",
+                       "--csv", str(csv))
+    assert csv.read_text().splitlines()[0] == "e,V,stable,unstable_roots,max_real"
+
+
+def test_readme_states_the_model_file_rules():
+    from lagesh.models.modelfile import MAX_MODEL_BYTES, MAX_NAMES, MAX_STATES, SECTIONS
+
+    section = README.split("**Writing a model file.**")[1].split("The bundled models")[0]
+    for rule in ("**exclusive** bounds", "**Every parameter must be used**", "**`[equilibrium]`**",
+                 "each must be used by an equation or a later", "every name must be distinct",
+                 f"1 to {MAX_STATES} names", f"at most {MAX_NAMES}",
+                 f"{MAX_MODEL_BYTES:,} bytes", *(f"[{s}]" for s in SECTIONS)):
+        assert rule in section, rule
+
+
+@pytest.mark.parametrize("command", ["pid --kp 1e300", "pid --kp 1e8"])
+def test_readme_refusal_examples_print_what_the_readme_says(capsys, command):
+    shown = README.split(f"$ .venv/bin/lagesh {command}\n")[1].splitlines()[0]
+    assert refused(capsys, *command.split()) == shown
