@@ -366,3 +366,29 @@ def test_a_40_state_linear_model_compiles_and_poles_finish_in_seconds(tmp_path):
     assert elapsed < 20, f"{elapsed:.1f} s"
     found = np.array([complex(re, im) for re, im in _find_poles(json.loads(proc.stdout))])
     _matches(found, cm.eigenvalues(50.0, 0.1))
+
+
+@pytest.mark.parametrize("name", ["1dof", "dst7", "1dof-friction", "2dof-friction"])
+def test_the_dag_printer_computes_what_lambdify_computes(name):
+    """The code printed for large models (one variable per shared node) gives the numbers
+    sympy.lambdify's code gives, on numpy grids and on floats, Piecewise included."""
+    model = get_model(name)
+    c = model.compiled
+    args = c._args()
+    exprs = [c.expressions[s] for s in c.states] + list(c.jacobian_expressions)
+    rng = np.random.default_rng(5)
+    n = model.n_states
+    x = [rng.uniform(-0.3, 0.3, 50) for _ in range(n)]
+    p = [np.full(50, s.default) * rng.uniform(0.5, 2.0, 50) for s in model.parameters]
+    values = [*x, *p, rng.uniform(-1, 1, 50)]
+    for modules in ("numpy", "math"):
+        dag = symbolic.generate(args, exprs, modules, small=False)
+        assert "_t" in dag.source  # shared nodes computed once
+        ref = symbolic.generate(args, exprs, modules, small=True)
+        if modules == "numpy":
+            got = np.array([np.broadcast_to(v, (50,)) for v in dag(*values)], dtype=float)
+            want = np.array([np.broadcast_to(v, (50,)) for v in ref(*values)], dtype=float)
+        else:
+            got = np.array([dag(*[float(v[k]) for v in values]) for k in range(50)], dtype=float)
+            want = np.array([ref(*[float(v[k]) for v in values]) for k in range(50)], dtype=float)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

@@ -109,7 +109,21 @@ def read_model_text(path: Path) -> str:
 
 
 def parse_model_text(text: str, origin: str) -> ModelSource:
-    """Check a model file's text (see the module doc) and return its :class:`ModelSource`."""
+    """Check a model file's text (see the module doc) and return its :class:`ModelSource`.
+    Every problem is one :class:`ModelFileError`, whatever raised it."""
+    try:
+        return _parse_model_text(text, origin)
+    except ModelFileError:
+        raise
+    except LageshInputError as exc:
+        raise ModelFileError(f"{origin}: {exc}") from None
+    except RecursionError:
+        raise ModelFileError(f"{origin}: nested too deeply to be read") from None
+    except Exception as exc:  # noqa: BLE001 — a file must never give a traceback
+        raise ModelFileError(f"{origin}: cannot be read ({type(exc).__name__}: {exc})") from None
+
+
+def _parse_model_text(text: str, origin: str) -> ModelSource:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

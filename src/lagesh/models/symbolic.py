@@ -116,6 +116,12 @@ class CompiledModel:
         F = sp.Matrix([self.expressions[s] for s in self.states])
         return list(F.jacobian([sp.Symbol(s, real=True) for s in self.states]))
 
+    def _columns(self, names: Sequence[str]) -> list[list[sp.Expr]]:
+        """∂f/∂(each parameter of ``names``), once per node of the DAG (see :class:`_Dag`)."""
+        dag = _Dag([sp.Symbol(nm, real=True) for nm in names])
+        return [[dag.derivative(self.expressions[s], k) for s in self.states]
+                for k in range(len(names))]
+
     @property
     def jacobian_scalar(self) -> Callable[..., tuple[float, ...]]:
         """∂f/∂x on floats (math), n·n entries row by row — for variational equations."""
@@ -130,8 +136,8 @@ class CompiledModel:
         right-hand side costs one call a step."""
         key = ("flow",) + tuple(names)
         if key not in self._parameter_columns:
-            F = sp.Matrix([self.expressions[s] for s in self.states])
-            cols = [F.diff(sp.Symbol(nm, real=True)) for nm in names]
+            F = [self.expressions[s] for s in self.states]
+            cols = self._columns(names)
             exprs = (*F, *self._jacobian_entries(), *(e for c in cols for e in c))
             self._parameter_columns[key] = generate(self._args(), exprs, "math", small=self.small)
         return self._parameter_columns[key]
@@ -139,8 +145,7 @@ class CompiledModel:
     def parameter_column(self, name: str) -> Callable[..., tuple[float, ...]]:
         """∂f/∂(parameter ``name``) on floats (math), n entries — for sensitivities."""
         if name not in self._parameter_columns:
-            F = sp.Matrix([self.expressions[s] for s in self.states])
-            col = F.diff(sp.Symbol(name, real=True))
+            col = self._columns((name,))[0]
             self._parameter_columns[name] = generate(self._args(), tuple(col), "math",
                                                       small=self.small)
         return self._parameter_columns[name]
