@@ -23,8 +23,7 @@ import numpy as np
 import pytest
 
 from lagesh.cli.main import main
-from lagesh.models import ModelFileError, get_model, load_model_file
-from lagesh.models import symbolic
+from lagesh.models import ModelFileError, get_model, load_model_file, symbolic
 from lagesh.models.expressions import FUNCTIONS
 from lagesh.models.model import GearModel
 from lagesh.models.modelfile import FUNCTION_NAMES, MAX_MESSAGE, model_source, parse_model_text

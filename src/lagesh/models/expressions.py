@@ -130,7 +130,7 @@ def parse_expression(text: object, symbols: Mapping[str, sp.Expr],
     except RecursionError:
         raise ExpressionError(f"{quote(text)} is nested too deeply; allowed: at most "
                               f"{MAX_DEPTH} levels") from None
-    except Exception as exc:  # whatever sympy raised on an expression it cannot take
+    except Exception as exc:  # noqa: BLE001 — whatever sympy raised on what it cannot take
         raise ExpressionError(f"{quote(text)} cannot be used: {type(exc).__name__}: "
                               f"{exc}") from None
     _check_number(result)

@@ -45,10 +45,10 @@ from __future__ import annotations
 import math
 import threading
 import time
-from functools import reduce
 from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from functools import reduce
+from typing import Any, ClassVar
 
 import numpy as np
 import sympy as sp
@@ -205,7 +205,7 @@ def iter_compile_model(source: ModelSource,
                              "compiled") from None
     except MemoryError:
         raise ModelFileError(f"{source.where(where[0])}: too large to be compiled") from None
-    except Exception as exc:  # whatever sympy, the printer or the generated code raised
+    except Exception as exc:  # noqa: BLE001 — whatever sympy, the printer or the code raised
         raise ModelFileError(f"{source.where(where[0])}: cannot be compiled "
                              f"({type(exc).__name__}: {exc})") from None
 
@@ -561,7 +561,7 @@ def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str =
 
 
 class _NamedNumPyPrinter(NumPyPrinter):
-    arg_names: dict[sp.Basic, str] = {}
+    arg_names: ClassVar[dict[sp.Basic, str]] = {}  # set on each instance
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         name = self.arg_names.get(expr)
@@ -569,7 +569,7 @@ class _NamedNumPyPrinter(NumPyPrinter):
 
 
 class _NamedPythonPrinter(PythonCodePrinter):
-    arg_names: dict[sp.Basic, str] = {}
+    arg_names: ClassVar[dict[sp.Basic, str]] = {}  # set on each instance
 
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         name = self.arg_names.get(expr)
@@ -673,7 +673,7 @@ class _DagPrinter:
         if node.is_Mul:
             return "(" + "*".join(code) + ")", depth
         if node.is_Pow:
-            base, exponent = node.args
+            exponent = node.args[1]
             if exponent == sp.S.Half:
                 return f"_f_sqrt({code[0]})", depth
             if exponent == -sp.S.Half:
@@ -735,7 +735,7 @@ def _permanent(pattern: NDArray[np.bool_]) -> int:
             product *= sum(1 for j in row if subset >> j & 1)
             if not product:
                 break
-        total += (-1) ** (n - bin(subset).count("1")) * product
+        total += (-1) ** (n - subset.bit_count()) * product
     return total
 
 
