@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from lagesh.gui.tabs.stable_region import CUSTOM
-from tests.gui.helpers import choose
+from tests.gui.helpers import choose, wait_for_model
 
 BAUTIN = Path(__file__).parents[1] / "unit" / "model_files" / "bautin_normal_form.toml"
 _NAMES = itertools.count()
@@ -22,6 +22,7 @@ def open_bautin(window, dialogs, tmp_path) -> str:  # type: ignore[no-untyped-de
     path.write_text(BAUTIN.read_text().replace('"bautin-normal-form"', f'"{name}"'))
     dialogs.model_path = str(path)
     window.open_model_action.trigger()
+    wait_for_model(window)  # (compiled off the GUI thread)
     return name
 
 

@@ -20,7 +20,7 @@ from lagesh.analysis.control.settings import default_q
 from lagesh.gui import create_main_window
 from lagesh.gui.tabs.stable_region import CUSTOM, planes_of
 from lagesh.models import MODELS, get_model
-from tests.gui.helpers import choose
+from tests.gui.helpers import choose, wait_for_model
 
 #: DESIGN.md §8.1's example, completed: the thesis's 11 parameters with DESIGN.md §1's
 #: meanings and defaults, and the three definitions and equations shown there.
@@ -77,6 +77,7 @@ def open_model(window, dialogs, path: Path) -> None:  # type: ignore[no-untyped-
     """File ▸ Open Model… on ``path``, as a user does."""
     dialogs.model_path = str(path)
     window.open_model_action.trigger()
+    wait_for_model(window)  # (compiled off the GUI thread)
 
 
 def model_selectors(window):  # type: ignore[no-untyped-def]
@@ -259,6 +260,7 @@ def test_a_missing_model_file_is_reported_and_dropped_from_the_recent_list(
     user.path.unlink()
     window.session.set_model("1dof")
     window.recent_models_menu.actions()[0].trigger()
+    wait_for_model(window)
     assert "no such file" in window.statusBar().currentMessage()
     assert window.session.model == "1dof" and window.recent_models() == []
 

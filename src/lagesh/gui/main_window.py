@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from PySide6.QtCore import QSettings, Qt
+from PySide6.QtCore import QSettings, Qt, Signal
 from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
 from PySide6.QtWidgets import (
     QFileDialog,
@@ -23,10 +23,11 @@ from lagesh import __version__
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.feedback import Feedback
 from lagesh.gui.fields import INVALID_STYLE
-from lagesh.gui.session import Session
+from lagesh.gui.session import Session, iter_load_model_file
 from lagesh.gui.tabs import DEFAULT_TABS, AnalysisTab, StableRegionTab, Tab, TabContext
 from lagesh.gui.tabs.controller import ControllerTab
-from lagesh.models import MODELS, get_model
+from lagesh.gui.worker import ProgressPanel, TaskRunner
+from lagesh.models import MODELS, GearModel, get_model
 from lagesh.project import SUFFIX, Project, load_project, save_project
 
 #: Version of the GUI's ``settings`` layout inside the project file.
@@ -51,6 +52,11 @@ def _shortcut(standard: QKeySequence.StandardKey, fallback: str) -> list[QKeySeq
 
 class MainWindow(QMainWindow):
     """LaGeSh's window: one tab per analysis, sharing a :class:`Session`."""
+
+    #: File ▸ Open Model… opened a model file (compiled off the GUI thread): its name.
+    modelOpened = Signal(str)
+    #: A model file could not be opened: the message shown (naming the file and the key).
+    modelOpenFailed = Signal(str)
 
     def __init__(self, tabs: Sequence[Callable[[TabContext], Tab]] = DEFAULT_TABS,
                  parent: QWidget | None = None) -> None:
@@ -85,6 +91,18 @@ class MainWindow(QMainWindow):
         self.cluster_label.setToolTip("Where bifurcation sweeps, parameter studies and amplitude "
                                       "maps are computed (File ▸ Cluster…)")
         self.statusBar().addPermanentWidget(self.cluster_label)
+        # File ▸ Open Model… compiles in a worker thread: its progress and Cancel, in the
+        # status bar while it runs (the window keeps working meanwhile).
+        self.model_runner = TaskRunner(self)
+        self.model_runner.failed.connect(self._model_file_failed)
+        self.model_runner.cancelled.connect(lambda label: self.feedback.note(f"{label}: cancelled"))
+        self.model_progress = ProgressPanel(self.model_runner, compact=True)
+        self.model_progress.cancel_button.setToolTip("Stop compiling the model file (nothing "
+                                                     "changes)")
+        self.model_progress.setVisible(False)
+        self.model_runner.busyChanged.connect(self.model_progress.setVisible)
+        self.statusBar().addPermanentWidget(self.model_progress)
+        self._model_path: Path | None = None  #: the model file being compiled
         self.session.schedulerChanged.connect(self._show_scheduler)
         stored = QSettings().value(SCHEDULER_KEY, "")
         try:
@@ -409,26 +427,41 @@ class MainWindow(QMainWindow):
         return project if model.source.sha256 == before else load_project(p)
 
     def open_model_file(self, path: str | Path) -> bool:
-        """Open the model file at ``path``: it joins every model selector and becomes the
-        Parameters tab's model. A file that cannot be used is reported (naming the file
-        and the key) and changes nothing."""
+        """Open the model file at ``path``: compiled off the GUI thread (progress and Cancel
+        in the status bar), it then joins every model selector and becomes the Parameters
+        tab's model (:attr:`modelOpened`). A file that cannot be used is reported, naming
+        the file and the key, and changes nothing (:attr:`modelOpenFailed`). Returns
+        whether the compile started (another one still running is superseded)."""
         p = Path(path)
-        try:
-            model = self.session.open_model_file(p)
-        except LageshInputError as exc:
-            self._report_file_problem("Cannot open model", exc)
-            if not p.exists() and str(p.resolve()) in self.recent_models():
-                self._set_recent_models([r for r in self.recent_models() if r != str(p.resolve())])
-            return False
-        except OSError as exc:
-            self._report_file_problem("Cannot open model",
-                                      LageshInputError(f"{p}: cannot be read ({exc.strerror or exc})"))
-            return False
+        self._model_path = p
+        self.model_runner.start(iter_load_model_file, p, label=f"Compiling {p.name}",
+                                on_done=lambda model: self._model_file_loaded(p, model))
+        return True
+
+    def _model_file_loaded(self, p: Path, model: GearModel) -> None:
+        self.session.offer_model_file(model)
         self.session.set_model(model.name)
         self._add_recent_model(p)
         self.feedback.note(f"opened the model {model.name} ({model.title}) from {p}; it is the "
                            "Parameters tab's model now and in every model selector")
-        return True
+        self.modelOpened.emit(model.name)
+
+    def _model_file_failed(self, exc: object) -> None:
+        """A model file that cannot be used: one message, in the status bar and a warning —
+        not the dialog of an unexpected error, whatever went wrong inside."""
+        p = self._model_path
+        if isinstance(exc, LageshInputError):
+            problem = exc
+        elif isinstance(exc, OSError):
+            problem = LageshInputError(f"{p}: cannot be read ({exc.strerror or exc})")
+        else:
+            text = f"{type(exc).__name__}: {exc}"
+            problem = LageshInputError(f"{p}: cannot be compiled "
+                                       f"({text[:150] + '…' if len(text) > 150 else text})")
+        self._report_file_problem("Cannot open model", problem)
+        if p is not None and not p.exists() and str(p.resolve()) in self.recent_models():
+            self._set_recent_models([r for r in self.recent_models() if r != str(p.resolve())])
+        self.modelOpenFailed.emit(str(problem))
 
     def ask_open_model(self) -> bool:
         path, _ = QFileDialog.getOpenFileName(self, "Open model", "", MODEL_FILTER)
@@ -495,8 +528,10 @@ class MainWindow(QMainWindow):
         return answer == QMessageBox.StandardButton.Discard
 
     def shutdown(self, msecs: int = 10000) -> bool:
-        """Stop every tab's computations and wait for their threads."""
+        """Stop every tab's computations, and a model file's compile, and wait for their
+        threads."""
         done = [tab.shutdown(msecs) for tab in self.tabs]  # every tab, even if one times out
+        done.append(self.model_runner.shutdown(msecs))
         return all(done)
 
     def closeEvent(self, event: QCloseEvent) -> None:

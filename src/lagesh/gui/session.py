@@ -18,13 +18,16 @@ keeps the last valid value and records the problem, and
 while one of them is invalid.
 
 It also lists the models on offer — the bundled ones and every model file
-opened in this session — and says when that list grows.
+opened in this session — and says when that list grows. Compiling a model
+file can take seconds: :func:`iter_load_model_file` does it in a worker
+thread, step by step, and :meth:`Session.offer_model_file` then offers the
+model (on the GUI thread).
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable
+from collections.abc import Generator, Iterable
 from pathlib import Path
 
 from PySide6.QtCore import QObject, Signal
@@ -40,10 +43,45 @@ from lagesh.models import (
     get_model,
     load_model_file,
 )
-from lagesh.models.modelfile import read_model_text
+from lagesh.models.modelfile import model_source, read_model_text
 
 #: The model a new session (and a new project) starts on.
 DEFAULT_MODEL = "1dof"
+
+
+#: Share of :func:`iter_load_model_file`'s progress given to the compile (the rest: reading
+#: the file, and registering the model).
+COMPILE_SHARE = 0.9
+
+
+def iter_load_model_file(path: str | Path) -> Generator[float, None, GearModel]:
+    """Worker task: read, check and compile the model file at ``path``, yielding the
+    fraction done; returns the model, known by its name from now on. Closing the
+    generator (Cancel) stops the compile at its next step.
+
+    Touches no Qt object: it runs off the GUI thread, which only
+    :meth:`Session.offer_model_file` the result. Raises
+    :class:`~lagesh.models.ModelFileError` (one line, naming the file and the key) for a
+    file that cannot be used, :class:`OSError` for one that cannot be read.
+    """
+    p = Path(path)
+    source = model_source(p)  # read and parsed; refused here if it is not a model file
+    yield 0.05
+    trial = GearModel(source)  # (not registered: compiled step by step, cancellable)
+    steps = trial.iter_compile()
+    try:
+        while True:
+            try:
+                fraction = next(steps)
+            except StopIteration:
+                break
+            yield 0.05 + COMPILE_SHARE * fraction
+    finally:
+        steps.close()
+    yield 0.05 + COMPILE_SHARE
+    # Registering the file compiles it again, in this thread, until the registry can take
+    # a model compiled already; a file changed meanwhile is read as it is now.
+    return load_model_file(p)
 
 
 class SessionProblem(ParameterError):
@@ -116,7 +154,12 @@ class Session(QObject):
         Raises :class:`~lagesh.models.ModelFileError` (naming the file and the key) for a
         file that cannot be used; nothing changes then. Opening a file again re-reads it.
         """
-        model = load_model_file(path)
+        return self.offer_model_file(load_model_file(path))
+
+    def offer_model_file(self, model: GearModel) -> GearModel:
+        """Offer ``model``, a model file just loaded (e.g. by :func:`iter_load_model_file`),
+        as :meth:`open_model_file` does: not yet the current model; a file opened again
+        replaces its earlier version."""
         again = model.name in self._models
         self.add_model(model)
         if model.name in self._earlier:
