@@ -9,6 +9,15 @@ sympy objects node by node. Nothing else is accepted: no attribute access
 (``__import__('os')``), and the text never reaches ``eval``, ``exec`` or
 sympy's own ``sympify``/``parse_expr`` (which evaluate it).
 
+Limits are checked before sympy computes anything large: integer literals
+of at most 18 digits, every number an expression computes exactly within
+10^±300 (a power is estimated as |exponent|·log10|base| first: ``9**9**8``
+is refused, not evaluated), integer and rational powers of expressions up to
+64, no division by zero or other infinite, undefined or complex constant
+(``1/0``, ``log(0)``, ``sqrt(-1)``), and comparisons only as the condition of
+``where`` (``(x < 1) + x`` is refused). Whatever sympy raises on the way is
+one short :class:`ExpressionError`.
+
 The piecewise functions are written as :class:`sympy.Piecewise` with the
 derivative each needs at its kinks: ``clip(x, lo, hi)`` has slope 1 only
 strictly inside (lo, hi), so a dead band of zero width (freeplay 0) leaves a
