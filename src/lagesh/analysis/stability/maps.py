@@ -5,6 +5,17 @@ memory stays bounded whatever the resolution. :func:`iter_stability_map` is
 a generator that yields the fraction done after each chunk (a point where
 the GUI's worker can cancel) and returns the :class:`StabilityMap`;
 :func:`stability_map` just runs it.
+
+Methods: ``routh`` only where Routh–Hurwitz is trustworthy for the request
+(:mod:`.trust`; elsewhere it is refused with one line), ``eigen`` always;
+no method (None) means routh where trustworthy and eigen otherwise, the
+map's ``extras["method_note"]`` saying so. Eigenvalue maps of models of
+:data:`~.certified.CERTIFIED_MIN_STATES` states or more are decided by the
+certified block method (:mod:`.certified`: the eigenvalues' verdict at every
+point, eigen-decompositions only near the curves where a root crosses the
+axis); their ``max_real`` is exact where eigenvalues were computed
+(``extras["max_real_exact"]``) and NaN where the verdict was certified by a
+bound.
 """
 
 from __future__ import annotations
@@ -17,8 +28,10 @@ from numpy.typing import NDArray
 
 from lagesh.analysis.axes import GridAxis, check_axis
 from lagesh.analysis.progress import run
+from lagesh.analysis.stability.certified import iter_certified_grid, uses_certified
 from lagesh.analysis.stability.routh import first_column_sign_changes
-from lagesh.analysis.stability.verdict import check_method, grid_stability
+from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, choose_method, routh_trust_for
+from lagesh.analysis.stability.verdict import grid_stability
 from lagesh.errors import LageshInputError
 from lagesh.models import (
     GearModel,
@@ -49,7 +62,9 @@ class StabilityMap:
     fixed: dict[str, float]  #: every other parameter's value
     stable: NDArray[np.bool_]  #: (ny, nx)
     unstable_roots: NDArray[np.int16]  #: (ny, nx)
-    max_real: NDArray[np.float64] | None  #: (ny, nx), eigen method only
+    #: (ny, nx), eigen method only; NaN where a certified map did not compute eigenvalues
+    #: (``extras["max_real_exact"]`` marks where it did)
+    max_real: NDArray[np.float64] | None
     extras: dict[str, object] = field(default_factory=dict)
 
     @property
@@ -105,12 +120,25 @@ def iter_stability_map(
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,
-    method: str = "routh",
+    method: str | None = None,
 ) -> Generator[float, None, StabilityMap]:
-    """Compute a stability map chunk by chunk, yielding the fraction done."""
-    check_method(method)
+    """Compute a stability map chunk by chunk, yielding the fraction done.
+
+    ``method``: "routh" (refused where not trustworthy), "eigen", or None — routh where
+    trustworthy, eigen otherwise (see the module doc).
+    """
     m, params = _checked(model, params, x, y)
+    method, note = choose_method(m, params, x, y, method)
     model = m.name
+    fixed = fixed_values(m, params, (x.name, y.name))
+    extras: dict[str, object] = {"method_note": note} if note else {}
+    if method == "eigen" and uses_certified(m):
+        res = yield from iter_certified_grid(m, params, x, y)
+        extras |= {"max_real_exact": res.exact,
+                   "certified": {"eigen_points": res.eigen_points, "direct": res.direct,
+                                 "centres": res.centres, "by_block": dict(res.certified)}}
+        return StabilityMap(model, method, x, y, fixed, res.stable, res.unstable_roots,
+                            res.max_real, extras)
     xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
@@ -119,14 +147,13 @@ def iter_stability_map(
     for start in range(0, y.n, rows):
         stop = min(y.n, start + rows)
         grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
-        g = grid_stability(model, grid, method)
+        g = grid_stability(model, grid, method, trusted=True)
         stable[start:stop] = g.stable
         roots[start:stop] = g.unstable_roots
         if max_real is not None and g.max_real is not None:
             max_real[start:stop] = g.max_real
         yield stop / y.n
-    fixed = fixed_values(m, params, (x.name, y.name))
-    return StabilityMap(model, method, x, y, fixed, stable, roots, max_real)
+    return StabilityMap(model, method, x, y, fixed, stable, roots, max_real, extras)
 
 
 #: Points per vectorised chunk of :func:`quick_stability_map` (its recurrence keeps
@@ -134,10 +161,15 @@ def iter_stability_map(
 QUICK_CHUNK_POINTS = 1 << 16
 
 
-def quick_grid_stability(model: ModelLike, grid: GearParameters,
+def quick_grid_stability(model: ModelLike, grid: GearParameters, *, trusted: bool = False,
                          ) -> tuple[NDArray[np.bool_], NDArray[np.int16]]:
     """(stable, right-half-plane roots; −1 where not analysable) of every point held in
-    ``grid`` by the plain Routh recurrence (see :func:`quick_stability_map`)."""
+    ``grid`` by the plain Routh recurrence (see :func:`quick_stability_map`) — by the
+    eigenvalues where Routh–Hurwitz is not trustworthy (:mod:`.trust`; ``trusted``: the
+    caller checked)."""
+    if not trusted and not routh_trust_for(model, grid).trusted:
+        g = grid_stability(get_model(model).name, grid, "eigen")
+        return g.stable, g.unstable_roots
     cols = [np.broadcast_to(c, grid.shape) for c in characteristic_columns(model, grid)]
     changes, decided = first_column_sign_changes(cols)
     valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
@@ -155,8 +187,26 @@ def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
     axis). About six times faster than :func:`stability_map` on the thesis
     models; ``extras["preview"]`` marks it, and the exact map replaces it
     when the parameter comes to rest.
+
+    Where Routh–Hurwitz is not trustworthy for the model (:mod:`.trust`) the
+    preview is an eigenvalue map instead (``method`` "eigen", certified for
+    large models), costlier per point: the caller's frame budget coarsens it.
+    ``extras["method_note"]`` says so.
     """
     m, params = _checked(model, params, x, y)
+    fixed = fixed_values(m, params, (x.name, y.name))
+    trust = routh_trust_for(m, params, x, y, PREVIEW_SAMPLES)
+    if not trust.trusted:
+        _, note = choose_method(m, params, x, y, None)
+        if uses_certified(m):
+            res = run(iter_certified_grid(m, params, x, y))
+            stable, roots = res.stable, res.unstable_roots
+        else:
+            g = grid_stability(m.name, params.replace(**{x.name: x.values[None, :],
+                                                         y.name: y.values[:, None]}), "eigen")
+            stable, roots = g.stable, g.unstable_roots
+        return StabilityMap(m.name, "eigen", x, y, fixed, stable, roots, None,
+                            {"preview": True, "method_note": note})
     xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
@@ -164,8 +214,7 @@ def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
     for start in range(0, y.n, rows):
         stop = min(y.n, start + rows)
         grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
-        stable[start:stop], roots[start:stop] = quick_grid_stability(m, grid)
-    fixed = fixed_values(m, params, (x.name, y.name))
+        stable[start:stop], roots[start:stop] = quick_grid_stability(m, grid, trusted=True)
     return StabilityMap(m.name, "routh", x, y, fixed, stable, roots, None, {"preview": True})
 
 
@@ -174,7 +223,7 @@ def stability_map(
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,
-    method: str = "routh",
+    method: str | None = None,
 ) -> StabilityMap:
     """Stability map of ``model`` over ``x`` × ``y`` with the other parameters fixed."""
     return run(iter_stability_map(model, params, x, y, method))

@@ -168,13 +168,21 @@ class GridStability:
     max_real: NDArray[np.float64] | None  #: largest real part, 1/s (eigen method only)
 
 
-def grid_stability(model: str, params: GearParameters, method: str = "routh") -> GridStability:
+def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
+                   trusted: bool = False) -> GridStability:
     """Classify every operating point held (as arrays) in ``params``.
 
     A point where the model has no equilibrium (or its linearisation is not
     finite) is not stable and gets ``unstable_roots = -1``: not analysable.
+    ``routh`` is refused (:class:`~.trust.RouthUntrusted`) where it is not
+    trustworthy (:mod:`.trust`), unless the caller checked the request
+    already (``trusted``).
     """
     if check_method(method) == "routh":
+        if not trusted:
+            from lagesh.analysis.stability.trust import require_routh
+
+            require_routh(model, params)
         # One array per coefficient: never stacked into a (…, n+1) array,
         # whose short last axis numpy handles slowly.
         cols = [np.broadcast_to(c, params.shape) for c in characteristic_columns(model, params)]

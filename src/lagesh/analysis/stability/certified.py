@@ -1,0 +1,377 @@
+"""Eigenvalue verdicts of a whole map plane without an eigen-decomposition at every point.
+
+A map of a 20-state model on a 1000 × 1000 grid costs, by batched
+:func:`numpy.linalg.eigvals`, about two minutes on this kind of machine. Yet
+away from the stability boundary (and from the curves where a further mode
+crosses the axis) the verdict of neighbouring points is the same, and that
+can be *proved* from one eigen-decomposition per block of points:
+
+**Blocks.** The grid is cut into tiles of :data:`TOP` rows × a few hundred
+columns (the Jacobian's entries of one tile are evaluated once and kept:
+memory stays bounded whatever the grid), each tile into blocks of
+32, 16, 8, 4 and 2 points a side. At a block's centre c (a grid point) A(c)
+is decomposed, A(c)·V = V·Λ, W = V⁻¹. Every matrix below is first balanced
+by one fixed diagonal similarity (power-of-two Osborne scaling of A at the
+plane's centre; eigenvalues unchanged).
+
+**A linear model of the block.** Two matrices A_x, A_y are fitted to the
+block's points by least squares (any choice is sound; a good one makes the
+remainder small): A(p) = A(c) + Δx·A_x + Δy·A_y + R(p), with Δx, Δy the
+point's offset from the centre in grid steps and R(p) computed exactly at
+every point. Then, with P = W·A_x·V, Q = W·A_y·V and E₀ = W·A(c)·V − Λ
+(the decomposition's own residual),
+
+    W·A(p)·V = Λ + E₀ + Δx·P + Δy·Q + W·R(p)·V,
+
+a matrix similar to A(p). **Gershgorin** on its row i: every eigenvalue of
+A(p) lies in a disk of centre z_i = λ_i + E₀,ii + Δx·P_ii + Δy·Q_ii (the
+first-order motion of λ_i) and radius
+ρ_i = Σ_{j≠i}(|E₀,ij| + |Δx|·|P_ij| + |Δy|·|Q_ij|) + n·‖W_i‖₂·‖R(p)‖_F
+(‖V‖_F = √n, unit eigenvectors; plus a rounding allowance).
+
+**The certificate.** Along A(c) + t·(A(p) − A(c)), t ∈ [0, 1], the disks'
+real extents move linearly (their radii at most linearly) in t. If at t = 0
+and t = 1 every disk lies strictly on one side of the line
+Re s = −band (the eigenvalue method's marginal band), no eigenvalue of
+any matrix on the path lies on that line, so A(p) has exactly as many
+eigenvalues right of it as A(c): the eigenvalue verdict and the count of
+unstable roots at p are those at c. Points not certified go down to the
+next, smaller block; after blocks of 2 the rest get their eigenvalues
+directly (batched :func:`numpy.linalg.eigvals`, as the eigenvalue map).
+The work then grows with the length of the curves where a root crosses the
+axis, not with the area.
+
+Points where the model has no equilibrium (a non-finite linearisation) get
+``unstable_roots = −1``, as in the eigenvalue map.
+
+**max_real.** Exact (the largest real part of the computed eigenvalues)
+where eigenvalues were computed — block centres and the directly decided
+points — and NaN where the verdict was certified by the bound;
+:class:`CertifiedGrid` says which is which (``exact``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.stability.verdict import MARGINAL_RTOL
+from lagesh.models import GearModel, GearParameters, get_model, state_matrices
+from lagesh.models.charpoly import _balance
+
+#: Eigenvalue maps of models with at least this many states use the certified method
+#: (smaller ones keep one batched eigen-decomposition per point: cheap, and max_real
+#: exact everywhere).
+CERTIFIED_MIN_STATES = 9
+#: Block sizes (points a side), coarsest first; the tile height is the first.
+LEVELS = (32, 16, 8, 4, 2)
+TOP = LEVELS[0]
+#: Jacobian entries (non-constant entries × points) held per tile (≈ 32 MB).
+TILE_ENTRIES = 1 << 22
+EPS = float(np.finfo(float).eps)
+#: Rounding allowance of the certificate, in units of eps·n·‖W_i‖·‖V‖_F·‖A‖_F.
+ROUNDING_ALLOWANCE = 64.0
+
+
+@dataclass
+class CertifiedGrid:
+    """Eigenvalue verdicts of every point of a grid (rows follow y, columns x)."""
+
+    stable: NDArray[np.bool_]
+    unstable_roots: NDArray[np.int16]  #: roots with Re ≥ −band; −1: not analysable
+    max_real: NDArray[np.float64]  #: exact where ``exact``, NaN elsewhere
+    exact: NDArray[np.bool_]  #: eigenvalues computed at this point
+    certified: dict[int, int] = field(default_factory=dict)  #: block size → points it decided
+    direct: int = 0  #: points given eigenvalues because no block could decide them
+    centres: int = 0  #: block centres decomposed
+
+    @property
+    def eigen_points(self) -> int:
+        """Points whose eigenvalues were computed (centres and direct)."""
+        return int(np.count_nonzero(self.exact))
+
+
+def uses_certified(model: GearModel | str) -> bool:
+    """Whether eigenvalue maps of ``model`` use the certified method."""
+    return get_model(model).n_states >= CERTIFIED_MIN_STATES
+
+
+def _eigen_rows(A: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.int16],
+                                                 NDArray[np.float64]]:
+    """(stable, unstable roots, max real) of matrices (K, n, n) — exactly the eigenvalue
+    map's classification (:func:`~lagesh.analysis.stability.verdict.grid_stability`)."""
+    valid = np.all(np.isfinite(A), axis=(-2, -1))
+    with np.errstate(all="ignore"):
+        ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
+    re = ev.real
+    band = (MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(ev), axis=-1)))[..., None]
+    unstable = np.where(valid, np.sum(re >= -band, axis=-1), -1).astype(np.int16)
+    return (unstable == 0) & valid, unstable, np.where(valid, re.max(axis=-1), np.nan)
+
+
+def balancing_weights(m: GearModel, params: GearParameters, x: GridAxis,
+                      y: GridAxis) -> NDArray[np.float64]:
+    """(n, n) factors d_j/d_i of the balancing D⁻¹·A·D, from A at the plane's centre
+    (ones where it is not finite)."""
+    n = m.n_states
+    centre = params.replace(**{x.name: float(x.values[x.n // 2]),
+                               y.name: float(y.values[y.n // 2])})
+    with np.errstate(all="ignore"):
+        A = np.asarray(state_matrices(m, centre)[0], dtype=float).reshape(n, n)
+    if not np.all(np.isfinite(A)):
+        return np.ones((n, n))
+    _, d = _balance(A[None])
+    d = d[0]
+    return d[None, :] / d[:, None]
+
+
+BLOCK_POINTS = TOP * TOP
+_BITS = TOP.bit_length() - 1
+
+
+def _morton(r: NDArray[np.intp], c: NDArray[np.intp]) -> NDArray[np.intp]:
+    """Z-order index of (row, column) inside a TOP × TOP block: every aligned sub-block of
+    b × b points (b a power of two) is then b² consecutive indices."""
+    z = np.zeros_like(r)
+    for k in range(_BITS):
+        z |= ((c >> k) & 1) << (2 * k) | ((r >> k) & 1) << (2 * k + 1)
+    return z
+
+
+_LOCAL_R, _LOCAL_C = np.divmod(np.arange(BLOCK_POINTS), TOP)
+_Z = _morton(_LOCAL_R, _LOCAL_C)
+_ZR = np.empty(BLOCK_POINTS, dtype=np.intp)
+_ZC = np.empty(BLOCK_POINTS, dtype=np.intp)
+_ZR[_Z], _ZC[_Z] = _LOCAL_R, _LOCAL_C  # row and column of each Z-order index
+
+
+class _Tile:
+    """The balanced Jacobian of one tile: ``TOP`` rows × ``nbc``·TOP columns of points,
+    stored by column block and in Z-order inside it (point f = bc·TOP² + z(r, c)), each
+    non-constant entry one contiguous row of ``J``."""
+
+    def __init__(self, m: GearModel, grid: GearParameters, nbc: int,
+                 weights: NDArray[np.float64]) -> None:
+        n = m.n_states
+        with np.errstate(all="ignore"):
+            lin = m.linearise(grid)
+        flat_w = weights.reshape(-1)
+        self.n, self.nbc = n, nbc
+        self.P = nbc * BLOCK_POINTS
+        shape = (nbc, TOP, TOP)
+        # row-major (bc, r, c) → Z-order inside each block
+        perm = (np.arange(nbc)[:, None] * BLOCK_POINTS + (_ZR * TOP + _ZC)[None, :]).reshape(-1)
+        self.const = np.zeros(n * n)
+        var = [e for e, v in enumerate(lin.jacobian) if np.ndim(v) != 0]
+        for e, v in enumerate(lin.jacobian):
+            if np.ndim(v) == 0:
+                self.const[e] = float(v) * flat_w[e]
+        self.var = np.asarray(var, dtype=np.intp)
+        self.J = np.empty((len(var), self.P))
+        for k, e in enumerate(var):
+            a = np.broadcast_to(np.asarray(lin.jacobian[e], dtype=float), shape).reshape(-1)
+            np.take(a, perm, out=self.J[k])
+        del lin
+        wv = flat_w[self.var]
+        if self.var.size and not np.all(wv == 1.0):
+            self.J *= wv[:, None]
+        with np.errstate(all="ignore"):
+            total = self.J.sum(axis=0) if self.J.size else np.zeros(self.P)
+            self.valid = np.isfinite(total)
+            if not np.all(self.valid):  # an overflowing sum of finite entries is still valid
+                self.valid = np.all(np.isfinite(self.J), axis=0)
+        if not np.all(np.isfinite(self.const)):
+            self.valid[:] = False
+
+    def matrices(self, idx: NDArray[np.intp]) -> NDArray[np.float64]:
+        """The balanced A at the points ``idx`` (K, n, n)."""
+        M = np.tile(self.const, (idx.size, 1))
+        if self.var.size:
+            M[:, self.var] = self.J[:, idx].T
+        return M.reshape(-1, self.n, self.n)
+
+    def full(self, entries: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Matrices (nb, n, n) with the non-constant entries (m, nb) and zeros elsewhere."""
+        nb = entries.shape[1]
+        M = np.zeros((nb, self.n * self.n))
+        if self.var.size:
+            M[:, self.var] = entries.T
+        return M.reshape(nb, self.n, self.n)
+
+    def to_rows(self, v: NDArray) -> NDArray:
+        """A per-point array (P,) in row-major (TOP, nbc·TOP) order."""
+        blocks = v.reshape(self.nbc, BLOCK_POINTS)[:, _Z].reshape(self.nbc, TOP, TOP)
+        return blocks.transpose(1, 0, 2).reshape(TOP, self.nbc * TOP)
+
+
+def _decompose(Ac: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArray[np.complex128],
+                                               NDArray[np.complex128], NDArray[np.bool_]]:
+    """(λ, V, W = V⁻¹, usable) of the centre matrices (nb, n, n)."""
+    ok = np.all(np.isfinite(Ac), axis=(1, 2))
+    with np.errstate(all="ignore"):
+        lam, V = np.linalg.eig(np.where(ok[:, None, None], Ac, 0.0))
+        try:
+            W = np.linalg.inv(V)
+        except np.linalg.LinAlgError:
+            W = np.empty_like(V)
+            for k in range(V.shape[0]):
+                try:
+                    W[k] = np.linalg.inv(V[k])
+                except np.linalg.LinAlgError:
+                    W[k] = np.nan
+                    ok[k] = False
+    ok &= np.all(np.isfinite(W), axis=(1, 2)) & np.all(np.isfinite(lam), axis=1)
+    return lam, V, W, ok
+
+
+def _offdiag_abs_sum(M: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """Σ_{j≠i} |M_ij| for each row i: (nb, n)."""
+    a = np.abs(M)
+    return a.sum(axis=-1) - np.abs(np.diagonal(M, axis1=-2, axis2=-1))
+
+
+def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> None:
+    """Blocks of ``b`` points a side: every block holding an undecided point is decomposed
+    at its centre and its points certified where the bound allows (see the module doc)."""
+    n, bp = t.n, b * b
+    m = t.J.shape[0]
+    undecided = ~out["done"].reshape(-1, bp)
+    sel = np.flatnonzero(undecided.any(axis=1))
+    if sel.size == 0:
+        return
+    nb = sel.size
+    zr, zc = _ZR[:bp], _ZC[:bp]  # a b-block's Z-order prefix covers rows/cols 0…b−1
+    cl = int(_morton(np.array([b // 2]), np.array([b // 2]))[0])
+    dx = (zc - b // 2).astype(float)
+    dy = (zr - b // 2).astype(float)
+    cidx = sel * bp + cl
+    J3 = t.J.reshape(m, -1, bp)
+    D = np.take(J3, sel, axis=1)  # (m, nb, bp)
+    D -= D[:, :, cl:cl + 1].copy()
+    valid = t.valid.reshape(-1, bp)[sel]  # (nb, bp)
+    if not np.all(valid):
+        D[:, ~valid] = 0.0
+    wgt = valid.astype(float)
+    sxx, sxy, syy = wgt @ (dx * dx), wgt @ (dx * dy), wgt @ (dy * dy)
+    X = np.stack([dx, dy], axis=1)  # (bp, 2)
+    rhs = (D.reshape(m * nb, bp) @ X).reshape(m, nb, 2)
+    det = sxx * syy - sxy * sxy
+    good = det > 1e-9 * np.maximum(sxx * syy, 1e-300)
+    with np.errstate(all="ignore"):
+        inv_det = np.where(good, 1.0 / np.where(good, det, 1.0), 0.0)
+        ax = (syy * rhs[..., 0] - sxy * rhs[..., 1]) * inv_det  # (m, nb)
+        ay = (sxx * rhs[..., 1] - sxy * rhs[..., 0]) * inv_det
+    dd = np.einsum("mbp,mbp->bp", D, D)
+    coef = np.stack([ax, ay], axis=-1)  # (m, nb, 2)
+    DA = np.einsum("mbp,mbk->bpk", D, coef, optimize=True) if nb > 64 else \
+        np.stack([D[:, k, :].T @ coef[:, k, :] for k in range(nb)])  # (nb, bp, 2)
+    del D
+    aa = np.einsum("mb,mb->b", ax, ax)[:, None]
+    ab = np.einsum("mb,mb->b", ax, ay)[:, None]
+    bb = np.einsum("mb,mb->b", ay, ay)[:, None]
+    quad = dx * dx * aa + 2 * dx * dy * ab + dy * dy * bb
+    cross = dx * DA[..., 0] + dy * DA[..., 1]
+    # ‖R(p)‖² by expansion, with its rounding allowed for (relative to the terms).
+    rn = np.sqrt(np.maximum(dd - 2 * cross + quad, 0.0)
+                 + 16 * (m + 4) * EPS * (dd + 2 * np.abs(cross) + quad))  # (nb, bp)
+    Ac = t.matrices(cidx)
+    lam, V, W, ok = _decompose(Ac)
+    stats.centres += nb
+    with np.errstate(all="ignore"):
+        re = lam.real
+        band = MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(lam), axis=1))
+        # the centres themselves: their eigenvalues decide them (as the eigenvalue map)
+        cvalid = np.all(np.isfinite(Ac), axis=(1, 2))
+        croots = np.where(cvalid, np.sum(re >= -band[:, None], axis=1), -1).astype(np.int16)
+        out["stable"][cidx] = (croots == 0) & cvalid
+        out["roots"][cidx] = croots
+        out["max_real"][cidx] = np.where(cvalid, re.max(axis=1), np.nan)
+        out["exact"][cidx] = cvalid
+        out["done"][cidx] = True
+        E0 = W @ Ac @ V
+        Pm = W @ t.full(ax) @ V
+        Qm = W @ t.full(ay) @ V
+        z0 = np.diagonal(E0, axis1=1, axis2=2).real  # Re(λ_i + E₀,ii)
+        e0r = _offdiag_abs_sum(E0)
+        pd, qd = np.diagonal(Pm, axis1=1, axis2=2).real, np.diagonal(Qm, axis1=1, axis2=2).real
+        pr, qr = _offdiag_abs_sum(Pm), _offdiag_abs_sum(Qm)
+        g = n * np.sqrt(np.sum(np.abs(W) ** 2, axis=2))  # n·‖W_i‖₂ ≥ √n·‖W_i‖₂·‖V‖₂
+        anorm = np.sqrt(np.sum(Ac * Ac, axis=(1, 2)))
+        slack = ROUNDING_ALLOWANCE * EPS * g * anorm[:, None]
+        right_of = (band)[:, None]  # a root right of the line: every point > −band + 2·band
+        left_of = (-3 * band)[:, None]  # left: every point < −band − 2·band
+        right = re > -band[:, None]  # the side of each eigenvalue at the centre
+        ok0 = np.where(right, z0 - e0r - slack > right_of, z0 + e0r + slack < left_of)
+        usable = ok & cvalid & np.all(ok0, axis=1) & np.all(np.isfinite(g), axis=1)
+        # (nb, bp, n): each point's disks
+        zr_ = z0[:, None, :] + dx[None, :, None] * pd[:, None, :] + dy[None, :, None] * qd[:, None, :]
+        rad = (e0r[:, None, :] + np.abs(dx)[None, :, None] * pr[:, None, :]
+               + np.abs(dy)[None, :, None] * qr[:, None, :]
+               + g[:, None, :] * rn[:, :, None] + slack[:, None, :])
+        side = np.where(right[:, None, :], zr_ - rad > right_of[:, None, :],
+                        zr_ + rad < left_of[:, None, :])
+    cert = usable[:, None] & np.all(side, axis=2) & valid
+    cert &= ~out["done"].reshape(-1, bp)[sel]
+    k = np.sum(right, axis=1).astype(np.int16)
+    bi, pi = np.nonzero(cert)
+    idx = sel[bi] * bp + pi
+    out["stable"][idx] = k[bi] == 0
+    out["roots"][idx] = k[bi]
+    out["done"][idx] = True
+    stats.certified[b] = stats.certified.get(b, 0) + int(idx.size)
+
+
+def _tile_result(m: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                 rows: NDArray[np.intp], cols: NDArray[np.intp],
+                 weights: NDArray[np.float64], stats: CertifiedGrid) -> dict[str, NDArray]:
+    nbc = cols.size // TOP
+    xs = x.values[cols].reshape(nbc, 1, TOP)
+    ys = y.values[rows].reshape(1, TOP, 1)
+    t = _Tile(m, params.replace(**{x.name: xs, y.name: ys}), nbc, weights)
+    out: dict[str, NDArray] = {
+        "stable": np.zeros(t.P, dtype=bool), "roots": np.full(t.P, -1, dtype=np.int16),
+        "max_real": np.full(t.P, np.nan), "exact": np.zeros(t.P, dtype=bool),
+        "done": ~t.valid,
+    }
+    for b in LEVELS:
+        _level(t, b, out, stats)
+    U = np.flatnonzero(~out["done"])
+    if U.size:
+        s, u, mr = _eigen_rows(t.matrices(U))
+        out["stable"][U], out["roots"][U], out["max_real"][U] = s, u, mr
+        out["exact"][U] = True
+        stats.direct += int(U.size)
+    return {k: t.to_rows(v) for k, v in out.items()}
+
+
+def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridAxis,
+                        y: GridAxis) -> Generator[float, None, CertifiedGrid]:
+    """The eigenvalue verdict at every point of ``x`` × ``y`` (see the module doc), tile by
+    tile, yielding the fraction done."""
+    m = get_model(model)
+    n = m.n_states
+    weights = balancing_weights(m, params, x, y)
+    res = CertifiedGrid(np.zeros((y.n, x.n), dtype=bool),
+                        np.full((y.n, x.n), -1, dtype=np.int16),
+                        np.full((y.n, x.n), np.nan), np.zeros((y.n, x.n), dtype=bool))
+    per_point = max(1, n * n)
+    width = max(TOP, (TILE_ENTRIES // (per_point * TOP)) // TOP * TOP)
+    width = min(width, -(-x.n // TOP) * TOP)
+    tiles = [(r0, c0) for r0 in range(0, y.n, TOP) for c0 in range(0, x.n, width)]
+    for k, (r0, c0) in enumerate(tiles):
+        # Whole blocks at the grid's edge: the last row / column repeated (copies of real
+        # points, dropped afterwards).
+        rows = np.minimum(np.arange(r0, r0 + TOP), y.n - 1)
+        cols = np.minimum(np.arange(c0, c0 + width), x.n - 1)
+        out = _tile_result(m, params, x, y, rows, cols, weights, res)
+        hr, wc = min(TOP, y.n - r0), min(width, x.n - c0)
+        sl = (slice(r0, r0 + hr), slice(c0, c0 + wc))
+        for key, target in (("stable", res.stable), ("roots", res.unstable_roots),
+                            ("max_real", res.max_real), ("exact", res.exact)):
+            target[sl] = out[key][:hr, :wc]
+        yield (k + 1) / len(tiles)
+    return res
