@@ -295,6 +295,26 @@ def test_the_symbolic_characteristic_polynomial_is_not_attempted_for_a_large_mod
     assert c.charpoly is None and not c.small
 
 
+def test_a_small_but_dense_model_skips_the_symbolic_characteristic_polynomial(
+        tmp_path, monkeypatch):
+    """6 states, every Jacobian entry non-constant: det(sI − J) expands to 720 terms
+    (Berkowitz + expand would take minutes at 7-8 states): skipped before it starts."""
+    states = [f"q{k}" for k in range(6)]
+    total = " + ".join(states)
+    text = ('[model]\nname = "dense6"\nstates = [' + ", ".join(f'"{q}"' for q in states)
+            + ']\n\n[parameters]\ng = { default = 0.1 }\n\n[equations]\n'
+            + "".join(f'{q} = "-{q} + g*sin({total})*{q}"\n' for q in states))
+    path = tmp_path / "dense6.toml"
+    path.write_text(text)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("charpoly attempted")
+
+    monkeypatch.setattr("sympy.Matrix.charpoly", refuse)
+    c = symbolic.compile_model(parse_model_text(text, str(path)))
+    assert c.charpoly is None and c.jacobian_sparsity.all()
+
+
 def _poles(path: Path, capsys: pytest.CaptureFixture[str]) -> np.ndarray:
     assert main(["poles", "--model", str(path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
