@@ -60,6 +60,7 @@ def map_command(args: argparse.Namespace) -> int:
                                "add --bistable, or drop them")
     result = drive(iter_stability_map(args.model, params, x, y, args.method),
                    f"map of {x.n * y.n:,} points")
+    method_note = str(result.extras.get("method_note", ""))
     region = None
     if args.bistable:
         from lagesh.analysis.dynamics.bistable import BISTABLE_LINES, iter_bistable_region
@@ -68,8 +69,16 @@ def map_command(args: argparse.Namespace) -> int:
         region = drive(iter_bistable_region(args.model, params, result, lines,
                                             workers=2 if args.workers is None else args.workers),
                        f"bistable region ({lines} continuations and the fold curves)")
-    # The exact boundary (independent of the grid) is cheap: draw it and summarise it.
-    boundary = map_boundary(result) if args.png or args.json else None
+    # The exact boundary (independent of the grid) is cheap: draw it and summarise it —
+    # where the characteristic polynomial it comes from is trustworthy.
+    boundary, boundary_note = None, ""
+    if args.png or args.json:
+        from lagesh.analysis.stability.trust import RouthUntrusted
+
+        try:
+            boundary = map_boundary(result)
+        except RouthUntrusted as exc:
+            boundary_note = str(exc)
     if args.csv:
         write_map_csv(args.csv, result, None if region is None else region.mask)
     if args.png:
@@ -79,7 +88,8 @@ def map_command(args: argparse.Namespace) -> int:
         fig = new_figure(8, 6)
         ax = fig.add_subplot()
         draw_stability_map(ax, result, region)
-        draw_boundaries(ax, boundary)
+        if boundary is not None:
+            draw_boundaries(ax, boundary)
         save_figure(fig, args.png)
     if args.json:
         emit_json({
@@ -87,11 +97,22 @@ def map_command(args: argparse.Namespace) -> int:
             "x": {"name": result.x.name, "min": result.x.lo, "max": result.x.hi, "n": result.x.n},
             "y": {"name": result.y.name, "min": result.y.lo, "max": result.y.hi, "n": result.y.n},
             "n_points": result.n_points, "stable_percent": result.stable_percent,
-            "fixed": result.fixed, "boundary": boundary.summary(),
-        } | ({} if region is None else {"bistable": region.summary()}))
+            "fixed": result.fixed,
+            "boundary": None if boundary is None else boundary.summary(),
+        } | ({"method_note": method_note} if method_note else {})
+          | ({"boundary_note": boundary_note} if boundary_note else {})
+          | ({} if region is None else {"bistable": region.summary()}))
     else:
         print(f"{result.model} {result.method} map {result.x.text()} × {result.y.text()}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable")
+        if method_note:
+            print(f"  {method_note}")
+        exact = result.extras.get("max_real_exact")
+        if args.csv and isinstance(exact, np.ndarray):
+            print(f"  max_real: exact at the {int(exact.sum()):,} points given eigenvalues; NaN "
+                  f"at the {int(exact.size - exact.sum()):,} whose verdict a block bound certified")
+        if boundary_note:
+            print(f"  {boundary_note}")
         if region is not None:
             closed = sum(c.closed for c in region.curves)
             print(f"  bistable (stable, but a large disturbance shimmies): "
@@ -157,6 +178,10 @@ def critical_command(args: argparse.Namespace) -> int:
     for c in result.crossings + result.mode_crossings:
         freq = f"{c.frequency_hz:7.3f} Hz" if c.kind == "hopf" else "   (real root)"
         print(f"  {name} = {_value(c.value):>12} {unit}  {c.kind:<10}  {c.direction:<13}  {freq}")
+    if result.method == "sampled":
+        print(f"  sampled search ({result.note}): eigenvalues every {result.resolution:.3g} "
+              f"{unit}, crossings refined by bisection to 1e-13 of the range; a stable or "
+              f"unstable stretch shorter than {result.resolution:.3g} {unit} may be missed")
     return 0
 
 
@@ -243,6 +268,8 @@ def study_command(args: argparse.Namespace) -> int:
     share, change = result.stable_percent, result.row_change_percent
     print(f"{result.model} {result.method} study over {x.text()} × {y.text()}: stable share (%), "
           "change from the row above in brackets")
+    if result.method_note:
+        print(f"  {result.method_note}")
     head = f"{rows.name} ({rows.unit})"
     labels = [f"{cols.name} = {v:g}" for v in cols.values] if cols else ["stable %"]
     width = max(18, *(len(s) + 2 for s in labels))
@@ -264,8 +291,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_model(p)
     p.add_argument("--x", required=True, metavar="NAME=MIN:MAX:N", help="x axis, e.g. e=-0.1:0.4:501")
     p.add_argument("--y", required=True, metavar="NAME=MIN:MAX:N", help="y axis, e.g. V=1:200:400")
-    p.add_argument("--method", choices=METHODS, default="routh",
-                   help="eigen (eigenvalues of A) or routh (Routh–Hurwitz); default routh")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="eigen (eigenvalues of A) or routh (Routh–Hurwitz, only where it is "
+                        "trustworthy for the model); default: routh where trustworthy, eigen "
+                        "otherwise")
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write every grid point to CSV")
     p.add_argument("--png", metavar="FILE", help="save the map figure (.png, .svg or .pdf)")
@@ -333,8 +362,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cols", metavar="NAME=V1,V2,...",
                    help="column parameter and values (default: one column, the fixed values)")
     add_scheduler(p)
-    p.add_argument("--method", choices=METHODS, default="routh",
-                   help="eigen or routh (default routh)")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="eigen or routh (routh only where trustworthy; default: routh where "
+                        "trustworthy, eigen otherwise)")
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write the table (one line per map) to CSV")
     p.add_argument("--png", metavar="FILE", help="save the grid of small maps (.png, .svg, .pdf)")

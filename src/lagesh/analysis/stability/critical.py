@@ -372,15 +372,16 @@ def _golden_min(
 
 
 def axis_roots(
-    evaluate: Callable[[Array], Array], t: Array, xtol: float
+    evaluate: Callable[[Array], Array], t: Array, xtol: float, f: Array | None = None
 ) -> tuple[Array, Array]:
     """Every sign change of a sampled scalar function, refined; plus tangency candidates.
 
     ``evaluate(t)`` is vectorised. Dips of |f| towards zero between samples
     are minimised; a dip that crosses zero yields two roots, one that only
-    touches zero (to 1e-12) is returned as a tangency.
+    touches zero (to 1e-12) is returned as a tangency. ``f``: the values at ``t``, if
+    already known.
     """
-    f = evaluate(t)
+    f = evaluate(t) if f is None else f
     s = np.where(f >= 0, 1.0, -1.0)
     i = np.nonzero(s[:-1] != s[1:])[0]
     lo, hi, flo, fhi = t[i], t[i + 1], f[i], f[i + 1]
@@ -663,7 +664,7 @@ def _sampled_crossings(model: str, at: Callable[[Array], GearParameters], t: Arr
     if np.any(np.isnan(alpha)):
         raise LageshInputError("the model has no equilibrium (or no finite linearisation) "
                                "somewhere in this range: the sampled search cannot judge it")
-    roots, touch = axis_roots(abscissa, t, XTOL * span)
+    roots, touch = axis_roots(abscissa, t, XTOL * span, alpha)
     found = []
     for r, wr in zip(roots, _spectra(model, at, roots) if roots.size else []):
         lam = wr[np.argmax(wr.real)]
