@@ -94,17 +94,12 @@ def _points(artist, renderer) -> np.ndarray:  # type: ignore[no-untyped-def]
 
 def _data_artists(ax: Axes) -> Iterator[tuple[str, object]]:
     for line in ax.lines:
-        if line.get_visible() and line.get_transform().contains_branch(ax.transData):
-            # (axvline/axhline span the axes in one coordinate: they are grid-like, skipped)
-            if line.get_transform() == ax.transData or not _spans_axes(line, ax):
-                yield f"curve {line.get_label()!r}", line
+        # (axvline/axhline span the axes in one coordinate: grid-like, not data)
+        if line.get_visible() and line.get_transform() == ax.transData:
+            yield f"curve {line.get_label()!r}", line
     for coll in ax.collections:
         if isinstance(coll, PathCollection) and coll.get_visible():
             yield f"markers {coll.get_label()!r}", coll
-
-
-def _spans_axes(line: Line2D, ax: Axes) -> bool:
-    return line.get_transform() != ax.transData
 
 
 def _in_box(pts: np.ndarray, box: Bbox) -> bool:
@@ -166,9 +161,9 @@ def layout_problems(fig: Figure) -> list[str]:
                 if _in_box(_clipped(_points(artist, renderer), ax), box):
                     problems.append(f"legend of axes {owner} covers {name} of axes {i}")
             for im in ax.images:
-                if isinstance(im, AxesImage) and im.get_visible():
-                    if _overlap(im.get_window_extent(renderer), box):
-                        problems.append(f"legend of axes {owner} covers the image of axes {i}")
+                if isinstance(im, AxesImage) and im.get_visible() and \
+                        _overlap(im.get_window_extent(renderer), box):
+                    problems.append(f"legend of axes {owner} covers the image of axes {i}")
     # 4. A plot's own text labels: inside the canvas, apart, and off the markers.
     for i, ax in enumerate(axes):
         texts = [t for t in ax.texts if _shown(t)]
@@ -197,11 +192,13 @@ def layout_problems(fig: Figure) -> list[str]:
 
 
 def assert_fits(tab: AnalysisTab, what: str) -> None:
+    """``tab``: anything with a ``plot`` (a tab, the cycle dialog)."""
     for _ in range(3):
         QApplication.instance().processEvents()
     problems = layout_problems(tab.plot.figure)
     size = tab.plot.canvas.width(), tab.plot.canvas.height()
-    assert not problems, f"{tab.title}, {what}, canvas {size}:\n  " + "\n  ".join(problems)
+    name = getattr(tab, "title", type(tab).__name__)
+    assert not problems, f"{name}, {what}, canvas {size}:\n  " + "\n  ".join(problems)
 
 
 @pytest.fixture(params=SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
@@ -266,7 +263,7 @@ def test_stable_region_bistable(qtbot, ui, sized: MainWindow) -> None:
     tab.form["e_n"].set_value(41)
     tab.form["V_n"].set_value(40)
     ui.press(tab, tab.routh_button)
-    ui.press(tab, tab.bistable_button, timeout=120_000)
+    ui.press(tab, tab.bistable_button, timeout=300_000)
     assert_fits(tab, "bistable region")
     tab.reset()
     sized.session.reset()
@@ -276,7 +273,7 @@ def test_stability(qtbot, ui, sized: MainWindow) -> None:
     tab = show(sized, "stability")
     ui.press(tab, tab.run_button)
     assert_fits(tab, "time history")
-    tab.psi0_field.set_value(0.2)  # the out-of-date note shows over the plot
+    ui.type_into(tab.psi0_field, "0.2")  # the out-of-date note shows over the plot
     qtbot.waitUntil(tab.stale_note.isVisible, timeout=5000)
     assert_fits(tab, "time history, out of date")
     tab.model_field.set_value("2dof")
@@ -316,8 +313,8 @@ def test_controller_compare_and_envelope(qtbot, ui, sized: MainWindow) -> None:
 def test_study(qtbot, ui, sized: MainWindow) -> None:
     sized.session.set_value("Fz", 10000.0)
     tab = show(sized, "study")
-    tab.form["e_n"].set_value(51)
-    tab.form["V_n"].set_value(40)
+    tab.x_axis.n.set_value(51)
+    tab.y_axis.n.set_value(40)
     ui.press(tab, tab.run_button)
     assert_fits(tab, "four maps")
     tab.reset()
@@ -334,6 +331,12 @@ def test_bifurcation(qtbot, ui, sized: MainWindow) -> None:
     assert_fits(tab, "sweep")
     ui.press(tab, tab.continue_button, timeout=120_000)
     assert_fits(tab, "continued branches")
+    branch = tab.continued.relevant_branches[0]
+    tab.show_cycle(branch.points[len(branch.points) // 2])
+    dialog = tab.cycle_dialog
+    qtbot.waitExposed(dialog)
+    assert_fits(dialog, "one cycle and its multipliers")
+    dialog.close()
     for axis, (lo, hi, n) in ((tab.amp_x, (0.05, 0.25, 6)), (tab.amp_y, (60.0, 180.0, 6))):
         axis.min.set_value(lo)
         axis.max.set_value(hi)

@@ -101,6 +101,7 @@ class PlotPanel(QWidget):
         self._live_key: tuple[Any, ...] | None = None
         self._laid_out = False  #: the figure has been drawn since :meth:`draw` changed it
         self.canvas.mpl_connect("draw_event", lambda _e: setattr(self, "_laid_out", True))
+        self.canvas.mpl_connect("resize_event", lambda _e: self._lay_out_again())
         self.show_placeholder(placeholder)
 
     @property
@@ -190,6 +191,16 @@ class PlotPanel(QWidget):
             fig.set_layout_engine("none")
         self._background = None
         self.canvas.draw()
+
+    def _lay_out_again(self) -> None:
+        """The canvas changed size (a note shown above it, the window resized): a layout a
+        live sequence froze no longer fits it — the titles would leave the top — so the
+        figure is laid out again at its next draw."""
+        if self._has_plot and not isinstance(self.figure.get_layout_engine(),
+                                             ConstrainedLayoutEngine):
+            self.figure.set_layout_engine("constrained")
+            self._laid_out = False
+            self._background = None
 
     def export_figure(self, path: str | Path) -> None:
         """Save the figure (format by suffix: png, svg, pdf) off the GUI thread.

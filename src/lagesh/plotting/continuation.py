@@ -31,6 +31,7 @@ from lagesh.plotting.figures import (
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
+    legend_below,
     set_title,
 )
 
@@ -137,7 +138,7 @@ def _dedupe_legend(ax: Axes) -> None:
     seen: dict[str, object] = {}
     for h, lab in zip(handles, labels):
         seen.setdefault(lab, h)
-    ax.legend(list(seen.values()), list(seen.keys()), loc="best", fontsize=8, framealpha=0.9)
+    legend_below(ax, list(seen.values()), list(seen.keys()), most=3)
 
 
 def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
@@ -170,7 +171,7 @@ def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
     a2.grid(True, alpha=0.3)
     a2.set_ylabel("Im μ")
     set_title(a2, "Floquet multipliers", fontsize=9)
-    a2.legend(fontsize=7, loc="lower left")
+    legend_below(a2, *a2.get_legend_handles_labels(), fontsize=7, most=1)
     listed = sorted(rest, key=lambda z: -abs(z))[:4]
     text = "\n".join(f"|μ| = {abs(z):.6f}" + (f", arg {np.degrees(np.angle(z)):.1f}°"
                                                if abs(z.imag) > 1e-9 else "")

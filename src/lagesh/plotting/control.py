@@ -34,7 +34,9 @@ from lagesh.plotting.figures import (
     axis_label,
     fixed_caption,
     legend_below,
+    legend_right,
     set_title,
+    set_title_lines,
 )
 from lagesh.plotting.maps import image_extent
 
@@ -52,7 +54,7 @@ def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     ax.set_xlabel("time t (s)")
     ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
+    legend_below(ax, *ax.get_legend_handles_labels(), most=4)  # (ψ(t) fills the axes)
     set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
                  fontsize=10)
 
@@ -68,7 +70,7 @@ def draw_poles(ax: Axes, design: ControllerDesign) -> None:
     ax.set_xlabel("real part (1/s)")
     ax.set_ylabel("imaginary part (rad/s)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
+    legend_below(ax, *ax.get_legend_handles_labels(), most=4)
     verdict = "stable" if design.closed_loop_stable else "UNSTABLE"
     set_title(ax, f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
                  f"(closed loop {verdict})", fontsize=10)
@@ -91,7 +93,7 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right")
+    legend_below(ax, *ax.get_legend_handles_labels(), most=4)
     set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
                  fontsize=10)
 
@@ -188,10 +190,15 @@ def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | No
             for text, c in zip(legend.get_texts(), REGION_ORDER):
                 text.set_text(REGION_LABELS[c])
         others = {k: v for k, v in result.fixed.items() if k != moved}
-        set_title(ax, f"{MODEL_TITLES[result.model]} — {result.label} (Routh–Hurwitz preview "
-                      f"while {moved or 'a parameter'} moves)\n"
-                      + fixed_caption(others, model=result.model), fontsize=9)
-        fig.suptitle(headline, fontsize=10, fontweight="bold")
+        first_line = (f"{MODEL_TITLES[result.model]} — {result.label} (Routh–Hurwitz preview "
+                      f"while {moved or 'a parameter'} moves)")
+        rest = fixed_caption(others, model=result.model)
+        # in the lines the exact envelope's title took, so that the map stays where it was
+        exact_lines = ax.get_title().count("\n") + 1 if ax.get_title() else 0
+        set_title_lines(ax, [f"{first_line}\n{rest}",
+                             f"{first_line}; {rest.replace(chr(10), ', ')}"],
+                        max(1, exact_lines - 1), fontsize=9)
+        fig.suptitle(headline, fontsize=9, fontweight="bold")
     else:
         assert fig._suptitle is not None  # (set by the first frame)
         fig._suptitle.set_text(headline)
@@ -220,7 +227,7 @@ def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend_below(ax, *ax.get_legend_handles_labels(), most=4)
     notes = []
     if act.moment_limit is not None:
         notes.append("moment limit " + ("reached" if resp.limit_reached else "not reached"))
@@ -260,9 +267,9 @@ def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> Non
         ax.plot(cl.t, cl.yaw, lw=1.2, color=KIND_COLORS.get(resp.design.kind),
                 ls=KIND_STYLES.get(resp.design.kind, "-"), label=resp.design.label)
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"))
+    ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"), fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend_right(ax, *ax.get_legend_handles_labels())  # (beside: the table above takes height)
     set_title(ax, f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)
 
 
@@ -279,9 +286,9 @@ def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
             ax.axhline(sgn * limit, color=LIMIT_COLOR, ls=":", lw=1.0,
                        label=f"limit ±{limit:.0f} Nm" if sgn > 0 else None)
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel("moment M (Nm)")
+    ax.set_ylabel("moment M (Nm)", fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend_right(ax, *ax.get_legend_handles_labels())
     set_title(ax, "actuator moment", fontsize=10)
 
 

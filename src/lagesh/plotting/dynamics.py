@@ -24,6 +24,7 @@ from lagesh.plotting.figures import (
     UNSTABLE_COLOR,
     axis_label,
     fixed_caption,
+    legend_below,
     set_title,
 )
 
@@ -121,7 +122,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     sec = ax.secondary_yaxis("right", functions=(np.degrees, np.radians))
     sec.set_ylabel("amplitude of ψ (°)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    legend_below(ax, *ax.get_legend_handles_labels(), most=3)  # (the curves fill the axes)
     set_title(ax,
         f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
@@ -143,7 +144,7 @@ def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
     a1.set_xlabel("time t (s)")
     a1.set_ylabel("amplitude of ψ (rad)")
     a1.grid(True, alpha=0.3)
-    a1.legend(loc="upper right", fontsize=8)
+    legend_below(a1, *a1.get_legend_handles_labels(), most=2)
     set_title(a1, f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
                  f"{result.describe()}", fontsize=9)
     a2.plot(result.t_last, result.psi_last, lw=0.9, color=CYCLE_COLOR)

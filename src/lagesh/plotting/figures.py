@@ -7,6 +7,7 @@ import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
 from matplotlib import rcParams
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -142,6 +143,41 @@ def legend_below(ax: Axes, handles: list, labels: list[str], fontsize: float = 8
                      handlelength=LEGEND_HANDLE, columnspacing=LEGEND_SPACING)
 
 
+def asinh_ticks(ax: Axes, which: str, ticks: list[float], linear_width: float,
+                lo: float, hi: float, fontsize: float = 10, share: float = 0.8) -> list[float]:
+    """Of ``ticks`` within [lo, hi] on an asinh axis (``which``: "x" or "y"), those whose
+    labels stay apart at the axes' length as the figure is now sized (``share`` of it: the
+    layout takes some): 0 first, then outwards."""
+    inside = [t for t in ticks if lo <= t <= hi]
+    fig = ax.get_figure()
+    if fig is None or not inside:
+        return inside
+    pos = ax.get_position()
+    length = share * (pos.width * fig.get_figwidth() if which == "x"
+                      else pos.height * fig.get_figheight()) * 72
+    a, b = np.arcsinh(np.array([lo, hi]) / linear_width)
+    per_unit = length / max(b - a, 1e-12)
+
+    def room(t: float) -> float:  # half the room a label needs along the axis
+        return (text_width(f"{t:g}", fontsize) / 2 + 3) if which == "x" else 0.7 * fontsize
+
+    kept: list[float] = []
+    for t in sorted(inside, key=abs):
+        p = np.arcsinh(t / linear_width) * per_unit
+        if all(abs(p - np.arcsinh(k / linear_width) * per_unit) >= room(t) + room(k)
+               for k in kept):
+            kept.append(t)
+    return sorted(kept)
+
+
+def legend_right(ax: Axes, handles: list, labels: list[str], fontsize: float = 8) -> Legend:
+    """The legend of ``ax`` to the right of it (beside a short, wide plot whose curves fill
+    it, where a legend under it would take the height the plot needs)."""
+    return ax.legend(handles=list(handles), labels=list(labels), loc="upper left",
+                     bbox_to_anchor=(1.01, 1.0), fontsize=fontsize, frameon=False,
+                     borderaxespad=0.0, handlelength=LEGEND_HANDLE)
+
+
 def set_title(ax: Axes, text: str, fontsize: float = 10) -> None:
     """Title ``ax`` with each line of ``text`` wrapped to the axes' width.
 
@@ -149,7 +185,20 @@ def set_title(ax: Axes, text: str, fontsize: float = 10) -> None:
     edge: the width available is read off the figure as it is now (the GUI's
     canvas size, or the ``--png`` figure size).
     """
-    ax.set_title(wrap_text(text, axes_width_pt(ax), fontsize), fontsize=fontsize)
+    # (the layout may narrow the axes for its labels: a little room to spare)
+    ax.set_title(wrap_text(text, 0.92 * axes_width_pt(ax), fontsize), fontsize=fontsize)
+
+
+def set_title_lines(ax: Axes, variants: list[str], lines: int, fontsize: float = 10) -> None:
+    """Title ``ax`` with the first of ``variants`` that wraps to at most ``lines`` lines,
+    padded with blank lines to exactly ``lines`` (a live frame that keeps the plot where the
+    exact frame put it); with none that short, the shortest."""
+    width = 0.92 * axes_width_pt(ax)
+    wrapped = [wrap_text(v, width, fontsize) for v in variants]
+    fits = [w for w in wrapped if w.count("\n") + 1 <= lines]
+    text = fits[0] if fits else min(wrapped, key=lambda w: w.count("\n"))
+    text += "\n" * max(0, lines - (text.count("\n") + 1))
+    ax.set_title(text, fontsize=fontsize)
 
 
 def set_suptitle(fig: Figure, text: str, fontsize: float = 9, weight: str = "normal",

@@ -35,6 +35,7 @@ from lagesh.plotting.figures import (
     fixed_caption,
     legend_below,
     set_title,
+    set_title_lines,
 )
 
 if TYPE_CHECKING:  # a map without --bistable must not load the integrators
@@ -183,8 +184,13 @@ def show_preview(image: AxesImage, result: StabilityMap, moved: str | None, *,
                 line.remove()
         handles = _map_handles(result, None, True)
         map_legend(ax, handles, [str(h.get_label()) for h in handles])
-        set_title(ax, caption, fontsize=9)
-        fig.suptitle(headline, fontsize=10, fontweight="bold")
+        # The headline and the caption take the lines the exact map's title took, so that
+        # the map stays where it was (where they can: else one line more).
+        exact_lines = ax.get_title().count("\n") + 1 if ax.get_title() else 0
+        first_line, rest = caption.split("\n", 1)
+        set_title_lines(ax, [caption, f"{first_line}; {rest.replace(chr(10), ', ')}"],
+                        max(1, exact_lines - 1), fontsize=9)
+        fig.suptitle(headline, fontsize=9, fontweight="bold")
     else:
         assert fig._suptitle is not None  # (set by the first frame)
         fig._suptitle.set_text(headline)

@@ -23,10 +23,12 @@ from lagesh.analysis.stability.mode_tracks import ModeSweep, ModeTrack
 from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CRITICAL_COLOR,
-    GLYPH_WIDTH,
     UNSTABLE_COLOR,
+    asinh_ticks,
     axis_label,
     fixed_caption,
+    legend_columns,
+    set_suptitle,
     set_title,
 )
 
@@ -58,9 +60,12 @@ def mode_color(result: ModeSweep, track: ModeTrack) -> str:
     return MODE_COLORS[result.tracks.index(track) % len(MODE_COLORS)]
 
 
-def _ticks(axis: XAxis | YAxis, ticks: tuple[float, ...], lo: float, hi: float) -> None:
-    """Fixed, plainly written ticks within [lo, hi] on a non-linear axis."""
-    axis.set_ticks([t for t in ticks if lo <= t <= hi])
+def _ticks(axis: XAxis | YAxis, ticks: tuple[float, ...], lo: float, hi: float,
+           linear_width: float) -> None:
+    """Fixed, plainly written ticks within [lo, hi] on an asinh axis, as many as stay apart
+    at the axes' size."""
+    which = "x" if isinstance(axis, XAxis) else "y"
+    axis.set_ticks(asinh_ticks(axis.axes, which, list(ticks), linear_width, lo, hi))
     axis.set_major_formatter("{x:g}")
     axis.set_minor_locator(NullLocator())
 
@@ -104,13 +109,13 @@ def draw_damping(ax: Axes, result: ModeSweep, legend: bool = True) -> None:
     low = min([-0.5 * ZETA_LINEAR] + [1.3 * float(np.nanmin(z)) for z in zs])
     high = min(1.05, max([2 * ZETA_LINEAR] + [1.3 * float(np.nanmax(z)) for z in zs]))
     ax.set_yscale("asinh", linear_width=ZETA_LINEAR)
-    _ticks(ax.yaxis, ZETA_TICKS, low, high)
+    _ticks(ax.yaxis, ZETA_TICKS, low, high, ZETA_LINEAR)
     ax.axhspan(-2.0, 0, color=UNSTABLE_COLOR, alpha=0.15, lw=0, label="ζ < 0: " + UNSTABLE_LABEL)
     ax.axhline(0, color="k", lw=0.8)
     _mark_changes(ax, result, label=True)
     ax.set_xlim(v[0], v[-1])
     ax.set_ylim(low, high)
-    ax.set_ylabel(f"damping ratio ζ = −Re λ/|λ|\n(linear within ~±{ZETA_LINEAR:g}, log beyond)")
+    ax.set_ylabel("damping ratio ζ", fontsize=8)
     ax.grid(True, alpha=0.3)
     if legend:
         ax.legend(loc="best", fontsize=8, framealpha=0.9)
@@ -130,7 +135,7 @@ def draw_frequency(ax: Axes, result: ModeSweep) -> None:
             ax.plot(c.value, c.frequency_hz, "o", mfc="w", mec="k", ms=6, zorder=5)
     ax.set_xlim(v[0], v[-1])
     ax.set_xlabel(axis_label(result.name, result.model))
-    ax.set_ylabel("damped frequency |Im λ|/2π (Hz)")
+    ax.set_ylabel("|Im λ|/2π (Hz)", fontsize=8)
     ax.grid(True, alpha=0.3)
 
 
@@ -163,20 +168,27 @@ def draw_root_locus(ax: Axes, result: ModeSweep, legend: bool = True) -> PathCol
     ax.axvspan(0, 2 * right, color=UNSTABLE_COLOR, alpha=0.15, lw=0,
                label="Re λ > 0: " + UNSTABLE_LABEL)
     ax.set_xlim(right=1.5 * right)
-    _ticks(ax.xaxis, RE_TICKS, *ax.get_xlim())
+    _ticks(ax.xaxis, RE_TICKS, *ax.get_xlim(), RE_LINEAR)
     top = max([1.0] + [float(np.nanmax(t.poles.imag)) for t in result.tracks
                        if np.any(t.exists)])
+    # Each stability change: a star on the imaginary axis, its value to the left of it (the
+    # stars all lie on Re λ = 0, so no label covers one); labels of close crossings are
+    # stacked upwards a label's height apart, so that they stay legible.
     level, last = 0, -math.inf
+    fig = ax.get_figure()
+    height_pt = ax.get_position().height * fig.get_figheight() * 72 if fig is not None else 300.0
     for c in sorted(result.changes, key=lambda c: c.frequency_hz if c.kind == "hopf" else 0):
         w = 2 * np.pi * c.frequency_hz if c.kind == "hopf" else 0.0
-        level = level + 1 if w - last < LABEL_GAP * top else 0
-        last = w
+        close = (w - last) / max(top, 1e-12) * height_pt < 14.0 * (level + 1)
+        level = level + 1 if close else 0
+        last = w if not close else last
         ax.plot(0, w, "*", color="k", ms=10, zorder=6)
         ax.annotate(f"{result.name} = {c.value:.4g} {result.unit}", (0, w),
-                    xytext=(5, 4 + 10 * level), textcoords="offset points", fontsize=7,
+                    xytext=(-8, 14 * level), textcoords="offset points", fontsize=7,
+                    ha="right", va="bottom" if level else "center",
                     color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
     ax.set_ylim(bottom=-0.03 * max(1.0, ax.get_ylim()[1]))
-    ax.set_xlabel(f"real part Re λ (1/s; linear within ~±{RE_LINEAR:g}, log beyond)")
+    ax.set_xlabel(f"real part Re λ (1/s)\nlog beyond ±{RE_LINEAR:g}", fontsize=9)
     ax.set_ylabel("imaginary part Im λ (rad/s)")
     sec = ax.secondary_yaxis("right", functions=(lambda w: w / (2 * np.pi),
                                                  lambda f: 2 * np.pi * f))
@@ -206,18 +218,19 @@ def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
     for ax in (damping, locus):
         for h, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, h)
+    ncols = legend_columns(list(handles), 8, 0.96 * fig.get_figwidth() * 72, handle=2.0,
+                           spacing=2.0)
     fig.legend(list(handles.values()), list(handles), loc="outside lower center",
-               ncols=min(len(handles), 6 if fig.get_figwidth() >= 11 else 3), fontsize=8,
-               frameon=False)
+               ncols=ncols, fontsize=8, frameon=False)
     return [damping, frequency, locus]
 
 
 def _titles(fig: Figure, axes: list[Axes], result: ModeSweep) -> None:
     # The caption wrapped to the figure's width (the GUI's canvas, or the --png size).
-    chars = max(60, int(fig.get_figwidth() * 72 / (GLYPH_WIDTH * 9)))
-    fig.suptitle(f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
-                 + fixed_caption(result.fixed, 8, result.model, width=chars), fontsize=9)
-    set_title(axes[0], "damping ratio of each oscillatory mode", fontsize=9)
+    set_suptitle(fig, f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
+                 + fixed_caption(result.fixed, 8, result.model, width=400), fontsize=9)
+    set_title(axes[0], f"damping ratio of each oscillatory mode (linear within "
+                       f"±{ZETA_LINEAR:g}, log beyond) and its damped frequency", fontsize=9)
     set_title(axes[2], f"root locus (upper half-plane; colour: {result.name})", fontsize=9)
 
 

@@ -26,13 +26,13 @@ from lagesh.plotting.figures import (
     LEGEND_SPACING,
     STABLE_COLOR,
     UNSTABLE_COLOR,
+    asinh_ticks,
     axes_width_pt,
     axis_label,
     fixed_caption,
     legend_columns,
     set_suptitle,
     set_title,
-    text_width,
     wrap_text,
 )
 from lagesh.plotting.maps import draw_boundaries, image_extent
@@ -95,24 +95,6 @@ def draw_probability(ax: Axes, result: RobustSweep) -> None:
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
 
 
-def _spaced_ticks(ax: Axes, ticks: list[float], fontsize: float = 10) -> list[float]:
-    """Of ``ticks`` on the asinh axis, those at least a label's height apart at the axes'
-    height as the figure is now sized (0 first, then outwards)."""
-    fig = ax.get_figure()
-    if fig is None or not ticks:
-        return ticks
-    height_pt = ax.get_position().height * fig.get_figheight() * 72
-    lo, hi = (np.arcsinh(np.array(ax.get_ylim()) / RE_LINEAR))
-    per_unit = height_pt / max(hi - lo, 1e-9)
-    gap = 1.4 * fontsize
-    kept: list[float] = []
-    for t in sorted(ticks, key=abs):
-        pos = np.arcsinh(t / RE_LINEAR) * per_unit
-        if all(abs(pos - np.arcsinh(k / RE_LINEAR) * per_unit) >= gap for k in kept):
-            kept.append(t)
-    return sorted(kept)
-
-
 def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
     """Worst case over the samples — the largest real part of the eigenvalues — and the
     deterministic one, against the swept value; the unstable side (> 0) shaded."""
@@ -129,7 +111,7 @@ def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
     pad = 0.1 * (high - low) + 0.5
     low, high = min(low - pad, -0.5), max(high + pad, 0.5)
     ax.set_ylim(low, high)
-    ax.yaxis.set_ticks(_spaced_ticks(ax, [t for t in RE_TICKS if low <= t <= high]))
+    ax.yaxis.set_ticks(asinh_ticks(ax, "y", list(RE_TICKS), RE_LINEAR, low, high))
     ax.yaxis.set_major_formatter("{x:g}")
     ax.yaxis.set_minor_locator(NullLocator())
     ax.axhspan(0, 1e9, color=UNSTABLE_COLOR, alpha=0.12, lw=0, label="Re λ > 0: shimmy grows")

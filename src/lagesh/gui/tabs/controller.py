@@ -23,7 +23,6 @@ from numpy.typing import NDArray
 from PySide6.QtWidgets import (
     QAbstractItemView,
     QHBoxLayout,
-    QHeaderView,
     QLabel,
     QPushButton,
     QSizePolicy,
@@ -73,6 +72,7 @@ from lagesh.gui.tabs.controller_types import (
 )
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.tabs.stable_region import planes_of
+from lagesh.gui.tabs.tables import fit_columns, keep_columns_fitted
 from lagesh.gui.worker import one_step
 from lagesh.models import MODEL_TITLES, GearParameters, get_model, state_matrices
 from lagesh.plotting.control import (
@@ -434,7 +434,7 @@ class ControllerTab(AnalysisTab):
         self.merit_table = QTableWidget()
         self.merit_table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
         self.merit_table.verticalHeader().setVisible(False)
-        self.merit_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        keep_columns_fitted(self.merit_table)  # (no column cut at the right edge)
         self.merit_table.setToolTip("Figures of merit of the compared controllers")
         # One line per controller, whatever the model's mode names: a long cell is elided
         # and shown in full in its tooltip (the plot keeps its room at 1024 × 640).
@@ -558,7 +558,7 @@ class ControllerTab(AnalysisTab):
             f"<span style='color:{cl_colour}'><b>{cl}</b></span> "
             f"(largest real part {d.closed_loop_poles.real.max():+.4g} 1/s). "
             f"{plant.capitalize()} run: {merit_text(run.merit)}. The peak is {within} the "
-            f"{MARKET_MOMENT:.0f} Nm actuators on the market deliver."
+            f"{MARKET_MOMENT:.0f} Nm that actuators on the market deliver."
             + (f" Poles placed at {poles_text(d.closed_loop_poles)} 1/s." if d.kind == "place" else "")
         )
         self.feedback.note(f"{self.title}: {view.button} drawn")
@@ -598,6 +598,7 @@ class ControllerTab(AnalysisTab):
                 t.setItem(i, j, item)
         t.show()
         t.resizeRowsToContents()
+        fit_columns(t)
         height = t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
         t.setFixedHeight(height + 2 * t.frameWidth())
         self.gain_label.setText(

@@ -48,6 +48,7 @@ from lagesh.gui.tabs.axes import (
 )
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
 from lagesh.gui.tabs.stable_region import METHOD_LABELS
+from lagesh.gui.tabs.tables import fit_columns, keep_columns_fitted, on_resize
 from lagesh.models import MODEL_TITLES, ModelLike, spec
 from lagesh.plotting.maps import draw_study
 
@@ -239,7 +240,6 @@ class StudyTab(AnalysisTab):
         self.table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
         self.table.setToolTip("Stable share of each map, and its change from the row above "
                               "(percent of the row above's share)")
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
         self.table.verticalHeader().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
         # The table sits under the small maps; the user can drag the split.
         splitter = QSplitter(Qt.Orientation.Vertical)
@@ -251,6 +251,10 @@ class StudyTab(AnalysisTab):
         splitter.setChildrenCollapsible(False)
         self.below_plot.insertWidget(0, splitter, 1)
         self.splitter = splitter
+        # The out-of-date note, or a smaller window, takes height: the table keeps its rows
+        # (the maps give way), and its columns fit its width.
+        on_resize(splitter, self._fit_table)
+        keep_columns_fitted(self.table)
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
@@ -353,6 +357,7 @@ class StudyTab(AnalysisTab):
                        f"{share[i, j]:.2f} % vs {share[i - 1, j]:.2f} % in the row above")
                 t.setItem(i, 2 * j + 1, _cell(text, float(c), why))
         t.resizeRowsToContents()
+        fit_columns(t)
         self._fit_table()
 
     def _fit_table(self) -> None:
@@ -360,6 +365,8 @@ class StudyTab(AnalysisTab):
         t = self.table
         need = (t.horizontalHeader().sizeHint().height() + t.verticalHeader().length()
                 + 2 * t.frameWidth() + 2)
+        if t.horizontalScrollBar().isVisible():
+            need += t.horizontalScrollBar().height()
         total = sum(self.splitter.sizes())
         if total > 0:
             h = min(need, total // 2)
