@@ -121,8 +121,9 @@ def _atomic(path: str | os.PathLike[str]) -> Iterator[TextIO]:
 
 def iter_write_map_csv(path: str | os.PathLike[str], result: StabilityMap,
                        bistable: NDArray | None = None) -> Progress:
-    """One row per grid point: x, y, stable (0/1), unstable_roots[, max_real][, bistable
-    (0/1: stable, but a large disturbance shimmies)]."""
+    """One row per grid point: the x and y values (columns named after the two parameters,
+    e.g. ``e,V``), stable (0/1), unstable_roots[, max_real][, bistable (0/1: stable, but a
+    large disturbance shimmies)]."""
     columns: list[tuple[str, NDArray]] = [("stable", result.stable.astype(np.int8)),
                                           ("unstable_roots", result.unstable_roots)]
     if result.max_real is not None:
