@@ -56,7 +56,7 @@ class NotAScheduler:
             while not self.stop.is_set() and time.monotonic() < end:
                 try:
                     conn, _ = self.sock.accept()
-                except (socket.timeout, OSError):
+                except OSError:  # (a timeout is one)
                     continue
                 self.accepted += 1
                 if self.mode == "http":
@@ -165,7 +165,7 @@ def test_a_scheduler_without_workers_is_one_clear_error(monkeypatch):
 def run_cli(*args: str) -> tuple[subprocess.CompletedProcess[str], float]:
     t0 = time.monotonic()
     done = subprocess.run([str(BIN / "lagesh"), *args], capture_output=True, text=True,
-                          timeout=180, env={**os.environ, "PYTHONWARNINGS": "default"})
+                          check=False, timeout=180, env={**os.environ, "PYTHONWARNINGS": "default"})
     return done, time.monotonic() - t0
 
 
@@ -355,3 +355,34 @@ def test_the_cli_reports_a_dead_last_worker_in_one_line(scheduler):
                           f"no worker left ({worker} gone); ")
     assert "pieces were not done" in err and out == ""
     assert elapsed < CLI_BOUND_S
+
+
+SCHEDULER_DIES = """
+import os, signal, sys, time
+from lagesh.analysis import parallel
+address, scheduler_pid = sys.argv[1], int(sys.argv[2])
+gen = parallel.run_pieces(time.sleep, [(0.0,)] + [(2.0,)] * 12, scheduler=address)
+next(gen)
+os.killpg(scheduler_pid, signal.SIGKILL)
+killed = time.monotonic()
+try:
+    list(gen)
+except parallel.ClusterError as exc:
+    print(f"{time.monotonic() - killed:.1f}", exc)
+"""
+
+
+@pytest.mark.slow
+def test_a_run_whose_scheduler_dies_fails_in_one_line_and_exits_quietly(scheduler):
+    """The scheduler killed mid-run: one ClusterError soon after, and nothing on stderr at
+    exit (Dask's client would log its cancelled reconnect as a traceback)."""
+    address, control, procs = scheduler
+    add_worker(address, control, procs)
+    done = subprocess.run([sys.executable, "-c", SCHEDULER_DIES, address, str(procs[0].pid)],
+                          capture_output=True, text=True, check=False, timeout=180)
+    assert done.returncode == 0, done.stderr
+    elapsed, message = done.stdout.rstrip("\n").split(" ", 1)
+    assert message.startswith(f"lost the connection to the Dask scheduler at {address}; ")
+    assert message.endswith(" of 13 pieces were not done; check the scheduler and run again")
+    assert float(elapsed) < IN_PROCESS_BOUND_S
+    assert done.stderr == ""

@@ -11,8 +11,8 @@ exit handler, which then failed on the closed pipe at interpreter exit).
 Workers are started with ``forkserver`` (``spawn`` where that is missing):
 never fork a process that may run GUI or worker threads.
 
-With ``scheduler="tcp://HOST:PORT"`` (plain TCP: no TLS settings are passed) the pieces run on that **Dask
-distributed** cluster instead (``pip install "lagesh[cluster]"``; Dask is
+With ``scheduler="tcp://HOST:PORT"`` (plain TCP: no TLS settings are passed) the pieces
+run on that **Dask distributed** cluster instead (``pip install "lagesh[cluster]"``; Dask is
 imported only then). Each piece is one task of the cluster; a worker that
 dies mid-run loses nothing — the scheduler runs its tasks again elsewhere —
 and closing the generator (a cancel) cancels the tasks still queued or
@@ -31,6 +31,7 @@ and how many pieces were not done.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import re
 import time
@@ -133,15 +134,18 @@ async def _ask_identity(address: str, deadline: float) -> tuple[str, Any]:
     """Dask's handshake and an ``identity`` request to ``address``: a connection before
     ``deadline`` (``time.monotonic()``), then :data:`HANDSHAKE_TIMEOUT_S` for the answers.
     ``("reply", identity)``, ``("unreachable", reason)`` when no connection is made, or
-    ``("not dask", reason)`` when something answered that does not speak Dask's protocol. The connection is ours from the first byte, so it is closed
-    whatever happens (no dangling comm, no warning at exit)."""
+    ``("not dask", reason)`` when something answered that does not speak Dask's protocol.
+    The connection is ours from the first byte, so it is closed whatever happens (no
+    dangling comm, no warning at exit)."""
     import asyncio
 
     from distributed.comm.addressing import parse_address
     from distributed.comm.registry import get_backend
 
+    limit = deadline  # of the connection, then of the answers
+
     def left() -> float:
-        return max(0.0, deadline - time.monotonic())
+        return max(0.0, limit - time.monotonic())
 
     try:
         scheme, location = parse_address(address)
@@ -163,7 +167,8 @@ async def _ask_identity(address: str, deadline: float) -> tuple[str, Any]:
             backoff = min(2 * backoff, 0.5)
         except Exception as exc:  # noqa: BLE001 — e.g. a host name Dask cannot parse
             return "unreachable", _reason(exc)
-    deadline = time.monotonic() + HANDSHAKE_TIMEOUT_S
+    limit = time.monotonic() + HANDSHAKE_TIMEOUT_S
+    waited_for = "no Dask handshake"
     try:
         local = comm.handshake_info()
         await asyncio.wait_for(comm.write(local), left())
@@ -174,10 +179,11 @@ async def _ask_identity(address: str, deadline: float) -> tuple[str, Any]:
         comm.local_info = {**local, "address": comm.local_address}
         comm.handshake_options = comm.handshake_configuration(comm.local_info,
                                                               comm.remote_info)
+        waited_for = "no answer to Dask's identity request"
         await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), left())
         return "reply", await asyncio.wait_for(comm.read(), left())
     except asyncio.TimeoutError:
-        return "not dask", (f"it accepted the connection but sent no Dask handshake within "
+        return "not dask", (f"it accepted the connection but sent {waited_for} within "
                             f"{HANDSHAKE_TIMEOUT_S:g} s")
     except OSError:  # closed on us (CommClosedError is an OSError)
         return "not dask", "it closed the connection without a Dask handshake"
@@ -189,8 +195,9 @@ async def _ask_identity(address: str, deadline: float) -> tuple[str, Any]:
 
 def probe_scheduler(address: str) -> dict[str, Any]:
     """The identity of the Dask scheduler at ``address``, asked within
-    :data:`CONNECT_TIMEOUT_S` + :data:`HANDSHAKE_TIMEOUT_S`; raises :class:`ClusterError` when nothing answers there or what
-    answers is not a Dask scheduler (an HTTP server, garbage, silence, a Dask worker)."""
+    :data:`CONNECT_TIMEOUT_S` + :data:`HANDSHAKE_TIMEOUT_S`; raises :class:`ClusterError`
+    when nothing answers there or what answers is not a Dask scheduler (an HTTP server,
+    garbage, silence, a Dask worker)."""
     import asyncio
     import threading
 
@@ -214,7 +221,8 @@ def probe_scheduler(address: str) -> dict[str, Any]:
                            "to run on local processes")
     if kind == "reply" and not (isinstance(detail, dict) and detail.get("type") == "Scheduler"):
         what = detail.get("type") if isinstance(detail, dict) else None
-        detail = (f"it is a Dask {what.lower()}, not the scheduler" if isinstance(what, str) and what
+        detail = (f"it is a Dask {what.lower()}, not the scheduler"
+                  if isinstance(what, str) and what
                   else "it answers Dask's handshake but not as a scheduler")
         kind = "not dask"
     if kind == "not dask":
@@ -222,6 +230,21 @@ def probe_scheduler(address: str) -> dict[str, Any]:
                            "start one with `dask scheduler`, or leave out --scheduler to run "
                            "on local processes")
     return detail
+
+
+class _NoShutdownNoise:
+    """Drops the ``CancelledError`` tracebacks ``distributed.client`` logs when Python exits
+    while a client that lost its scheduler is still retrying to reconnect (the run has
+    already failed in one line; a traceback at exit would say nothing more)."""
+
+    def filter(self, record: Any) -> bool:
+        import asyncio
+
+        exc = record.exc_info[1] if record.exc_info else None
+        return not isinstance(exc, asyncio.CancelledError)
+
+
+_QUIET = _NoShutdownNoise()
 
 
 def connect(address: str) -> Any:
@@ -238,6 +261,9 @@ def connect(address: str) -> Any:
             "running on a cluster needs Dask distributed: pip install \"lagesh[cluster]\"; "
             "without --scheduler the work runs on local processes") from None
     probe_scheduler(address)
+    import logging
+
+    logging.getLogger("distributed.client").addFilter(_QUIET)  # (once: filters are a set)
     try:
         client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 — gone between the probe and now
@@ -256,10 +282,8 @@ def connect(address: str) -> Any:
 
 def _close(client: Any) -> None:
     """Close ``client`` within a few seconds, whatever state the cluster is in."""
-    try:
+    with contextlib.suppress(Exception):  # the scheduler is gone: nothing left to close
         client.close(timeout=CLOSE_TIMEOUT_S)
-    except Exception:  # noqa: BLE001 — the scheduler is gone: nothing left to close there
-        pass
 
 
 def _names(addresses: Sequence[str]) -> str:
@@ -293,8 +317,9 @@ class _Watch:
                                     callback_timeout=CLOSE_TIMEOUT_S)
             workers = dict(info.get("workers") or {})
         except Exception as exc:  # noqa: BLE001 — the scheduler is gone or frozen
-            workers, problem = {}, f"lost the connection to the Dask scheduler at " \
-                                   f"{self.address} ({_reason(exc)})"
+            workers = {}
+            problem = (f"lost the connection to the Dask scheduler at {self.address} "
+                       f"({_reason(exc)})")
         alive = []
         for name, worker in workers.items():
             beat = worker.get("last_seen", worker.get("last-seen"))
@@ -327,6 +352,8 @@ def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
     client = connect(address)  # (reports a missing Dask as such)
     futures: list[Any] = []
     try:
+        from concurrent.futures import CancelledError  # (what a cancelled Future raises)
+
         from distributed import KilledWorker, as_completed
 
         run = uuid.uuid4().hex[:12]  # keys of this run only: never a cached result of another
@@ -351,12 +378,18 @@ def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
                         f"piece {index[future.key] + 1} of {len(futures)} was lost with the "
                         f"workers that died running it ({_reason(exc)}); "
                         f"{len(futures) - done} of {len(futures)} pieces were not done") from None
+                except CancelledError as exc:  # not by us: we cancel only after the loop
+                    lost = "scheduler-connection-lost" in str(exc)
+                    what = (f"lost the connection to the Dask scheduler at {address}" if lost
+                            else f"piece {index[future.key] + 1} of {len(futures)} was "
+                                 f"cancelled on the Dask cluster at {address}")
+                    raise ClusterError(f"{what}; {len(futures) - done} of {len(futures)} "
+                                       "pieces were not done; check the scheduler and run "
+                                       "again") from None
                 done += 1
                 yield index[future.key], result
     finally:  # finished, failed or cancelled: nothing of this run stays on the cluster
         if futures:
-            try:
+            with contextlib.suppress(Exception):  # the scheduler is gone: nothing to cancel
                 client.cancel(futures)
-            except Exception:  # noqa: BLE001 — the scheduler is gone: nothing to cancel
-                pass
         _close(client)
