@@ -330,17 +330,20 @@ def envelope_map_command(args: argparse.Namespace) -> int:
         iter_envelope_map,
         iter_scheduled_map,
     )
+    from lagesh.analysis.stability.trust import choose_method
     from lagesh.export import write_envelope_csv
 
     params = parameters_from(args)
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
     kind = args.controller
     settings = settings_from(args, kind)
+    # No --method: Routh–Hurwitz where the plant's polynomials can be trusted, else eigenvalues.
+    method, method_note = choose_method(args.model, params, x, y, args.method)
     if kind == "scheduled-lqr":
         result = drive(iter_scheduled_map(args.model, params, x, y, settings.q, settings.r,
-                                          args.method), "gain-scheduled envelope")
+                                          method), "gain-scheduled envelope")
     else:
-        result = drive(iter_envelope_map(args.model, params, x, y, settings, args.method),
+        result = drive(iter_envelope_map(args.model, params, x, y, settings, method),
                        "envelope")
     if args.csv:
         write_envelope_csv(args.csv, result)
@@ -370,7 +373,7 @@ def envelope_map_command(args: argparse.Namespace) -> int:
             "not_designable_points": (None if result.not_designable is None
                                       else int(np.count_nonzero(result.not_designable))),
             "fixed": result.fixed,
-        })
+        } | ({"method_note": method_note} if method_note else {}))
     else:
         where = ("re-designed at every point" if result.design is None else "designed at "
                  + ", ".join(f"{k} = {v:g}" for k, v in result.base.items()))
@@ -378,6 +381,8 @@ def envelope_map_command(args: argparse.Namespace) -> int:
               f"{where}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable with the "
               f"controller, {result.open_loop_stable_percent:.2f} % without")
+        if method_note:
+            print(f"  {method_note}")
         for code, v in shares.items():
             print(f"  {REGION_LABELS[code]}: {v:.2f} %")
     return 0

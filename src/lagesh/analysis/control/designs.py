@@ -189,7 +189,12 @@ def _point(model: str, params: GearParameters) -> tuple[NDArray[np.float64], NDA
     params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("a controller is designed at one operating point (scalar parameters)")
-    return state_matrices(model, params)
+    A, B = state_matrices(model, params)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise LageshInputError("the gear's state matrices at this operating point are not finite "
+                               "numbers (a parameter of extreme magnitude): no controller can "
+                               "be designed there")
+    return A, B
 
 
 def uncontrollable_modes(A: ArrayLike, B: ArrayLike) -> NDArray[np.complex128]:
@@ -665,7 +670,8 @@ def saturate_to(m: NDArray[np.float64], limit: float | None) -> NDArray[np.float
 #: settling time and its peak moment.
 MAX_SIMULATED_HZ = 1.0 / (2.0 * SAMPLE_DT)
 #: Fastest closed-loop pole (1/s) a controlled run follows: the integrated runs (nonlinear
-#: plant, actuator limits) take steps of about 1/|p|, so a stiffer loop takes minutes.
+#: plant, actuator limits) take steps of about 1/|p|: at 10⁵ 1/s a 1 s nonlinear run took
+#: about a minute here, at this limit seconds.
 MAX_SIMULATED_RATE = 2e4
 
 
@@ -679,7 +685,10 @@ def check_simulable(design: ControllerDesign) -> None:
     above :data:`MAX_SIMULATED_HZ` or a pole faster than :data:`MAX_SIMULATED_RATE`."""
     p = np.asarray(design.closed_loop_poles, dtype=complex)
     plant = np.asarray(design.open_loop_poles, dtype=complex)
-    if plant.size and np.all(np.isfinite(plant)) and (
+    if not np.all(np.isfinite(plant)):
+        raise LageshInputError("the gear at this operating point has poles that are not finite "
+                               "numbers: choose parameters of a smaller magnitude")
+    if plant.size and (
             np.max(np.abs(plant.imag)) / (2.0 * np.pi) > MAX_SIMULATED_HZ
             or np.max(np.abs(plant)) > MAX_SIMULATED_RATE):
         fastest = plant[np.argmax(np.abs(plant))]
