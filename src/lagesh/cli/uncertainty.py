@@ -186,8 +186,9 @@ def probability_map_command(args: argparse.Namespace) -> int:
                                "or --controller")
     if args.bistable or args.bistable_lines is not None or args.workers is not None:
         raise LageshInputError("--bistable is not computed with --vary: drop one of them")
-    if args.method != "routh":
-        raise LageshInputError("--vary classifies every sample by Routh–Hurwitz: drop "
+    if args.method not in (None, "routh"):
+        raise LageshInputError("--vary classifies every sample by Routh–Hurwitz where it is "
+                               "trustworthy, by eigenvalues otherwise: drop "
                                f"--method {args.method}")
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
     params = parameters_from(args)

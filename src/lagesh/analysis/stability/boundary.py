@@ -18,6 +18,10 @@ really changes form the stability boundary (``borders_stable``); crossings
 of a further mode inside an unstable region are kept, flagged, for the
 plot to show differently.
 
+Only where Routh–Hurwitz is trustworthy for the plane (:mod:`.trust`): for
+other models the boundary is refused (:class:`~.trust.RouthUntrusted`, one
+line); their maps' eigenvalue verdicts are what there is.
+
 Limits: a closed curve smaller than one sampling cell, or a curve that
 crosses one cell edge twice, can be missed; where a Hopf curve ends on a
 divergence curve (ω² → 0) the drawn curve stops up to one cell short.
@@ -40,6 +44,7 @@ from lagesh.analysis.stability.critical import (
 )
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
+from lagesh.analysis.stability.trust import RouthUntrusted, routh_trust_for
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
 
@@ -304,6 +309,12 @@ def stability_boundary(
     params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a boundary must be scalars")
+    trust = routh_trust_for(m, params, x, y)
+    if not trust.trusted:
+        # The curves come from the characteristic polynomial's criteria (Hurwitz
+        # determinants): where it is not trustworthy there are no exact curves to draw.
+        raise RouthUntrusted("no exact boundary curves: " + trust.reason.removesuffix(
+            "; use --method eigen") + " (the map's eigenvalue verdicts stand)")
     xa, ya, crit = _sample(model, params, x, y, res)
     # Along every sampling line where A is polynomial in the line's parameter, the exact
     # crossings show whether the sampled grid saw them all; if not, sample once as finely as

@@ -30,6 +30,7 @@ from lagesh.analysis.stability.maps import (
     check_map_request,
     iter_stability_map,
 )
+from lagesh.analysis.stability.trust import choose_method
 from lagesh.analysis.stability.verdict import check_method
 from lagesh.errors import LageshInputError
 from lagesh.models import (
@@ -102,6 +103,7 @@ class ParameterStudy:
     cols: StudyAxis | None  #: None: a single column at the fixed parameters
     fixed: dict[str, float]  #: every parameter not on an axis, a row or a column
     maps: tuple[tuple[StabilityMap, ...], ...]  #: [row][col]
+    method_note: str = ""  #: why the default method is eigen (Routh–Hurwitz not trusted)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -153,7 +155,7 @@ class ParameterStudy:
             "row_change_percent": nan_none(self.row_change_percent),
             "row_change_points": self.row_change_points.tolist(),
             "fixed": self.fixed,
-        }
+        } | ({"method_note": self.method_note} if self.method_note else {})
 
 
 def check_study_request(x: GridAxis, y: GridAxis, rows: StudyAxis, cols: StudyAxis | None) -> None:
@@ -183,17 +185,20 @@ def iter_parameter_study(
     y: GridAxis,
     rows: StudyAxis,
     cols: StudyAxis | None = None,
-    method: str = "routh",
+    method: str | None = None,
     scheduler: str | None = None,
 ) -> Generator[float, None, ParameterStudy]:
     """Compute a study map by map (chunk by chunk), yielding the fraction done.
 
+    ``method``: "routh" (refused unless trustworthy for every map of the study),
+    "eigen", or None — routh if it is trustworthy for every map, else eigen for all.
     With ``scheduler`` (``tcp://HOST:PORT``) every map is a task of that Dask cluster
     (:func:`lagesh.analysis.parallel.run_pieces`), the same computation as here.
     """
     m = get_model(model)
     model = m.name
-    check_method(method)
+    if method is not None:
+        check_method(method)
     check_study_request(x, y, rows, cols)
     check_axis(m, x)
     check_axis(m, y)
@@ -203,6 +208,15 @@ def iter_parameter_study(
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a study must be scalars")
     col_values: Sequence[float | None] = cols.values if cols else [None]
+    # One method for every map: routh only if it is trustworthy for each of them.
+    note = ""
+    for rv in rows.values:
+        for cv in col_values:
+            changes = {rows.name: rv} | ({cols.name: cv} if cols else {})
+            chosen, why = choose_method(m, params.replace(**changes), x, y, method)
+            if chosen == "eigen" and method is None:
+                method, note = "eigen", why
+    method = method or "routh"
     total = len(rows.values) * len(col_values)
     maps: list[tuple[StabilityMap, ...]] = []
     done = 0
@@ -237,7 +251,7 @@ def iter_parameter_study(
         maps.append(tuple(row))
     used = {x.name, y.name, rows.name} | ({cols.name} if cols else set())
     fixed = fixed_values(m, params, used)
-    return ParameterStudy(model, method, x, y, rows, cols, fixed, tuple(maps))
+    return ParameterStudy(model, method, x, y, rows, cols, fixed, tuple(maps), note)
 
 
 def parameter_study(
@@ -247,7 +261,7 @@ def parameter_study(
     y: GridAxis,
     rows: StudyAxis,
     cols: StudyAxis | None = None,
-    method: str = "routh",
+    method: str | None = None,
     scheduler: str | None = None,
 ) -> ParameterStudy:
     """Stable share of the x–y plane for every (row, column) value; see the module doc."""

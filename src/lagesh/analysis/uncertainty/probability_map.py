@@ -8,7 +8,10 @@ recurrence, vectorised over grid points × samples in chunks of at most
 The probability of linear instability at a point is the unstable share of
 its N samples, with a 95 % Wilson interval (see :mod:`.robust`). The
 deterministic map (the current values, exact Routh–Hurwitz) comes with it,
-for reference.
+for reference. Where Routh–Hurwitz is not trustworthy for the model (a
+sample of the plane × samples is checked,
+:mod:`lagesh.analysis.stability.trust`) the samples are classified by their
+eigenvalues instead, and the deterministic map is an eigenvalue map.
 """
 
 from __future__ import annotations
@@ -32,9 +35,12 @@ from lagesh.analysis.uncertainty.distributions import (
 )
 from lagesh.analysis.uncertainty.robust import (
     CHUNK_EVALUATIONS,
+    EIGEN_CHUNK_EVALUATIONS,
     ROW_BLOCK,
     check_evaluations,
+    eigen_not_stable,
     not_stable,
+    routh_trusted,
     wilson_interval,
 )
 from lagesh.errors import LageshInputError
@@ -141,10 +147,18 @@ def iter_probability_map(
     yield 0.0
 
     xs, ys = x.values, y.values
+    pick_x = np.unique(np.linspace(0, x.n - 1, min(x.n, 8)).round().astype(np.intp))
+    pick_y = np.unique(np.linspace(0, y.n - 1, min(y.n, 8)).round().astype(np.intp))
+    pick_r = np.unique(np.linspace(0, N - 1, min(N, 4)).round().astype(np.intp))
+    corners = params.replace(**{x.name: np.tile(xs[pick_x], pick_y.size)[:, None],
+                                y.name: np.repeat(ys[pick_y], pick_x.size)[:, None]},
+                             **{n: X[pick_r, j][None, :] for j, n in enumerate(names)})
+    routh = routh_trusted(m, corners)
     unstable = np.zeros(n_points, dtype=np.int64)
     unanalysable = 0
-    R = min(N, ROW_BLOCK)
-    G = max(1, CHUNK_EVALUATIONS // R)
+    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
+    R = min(N, ROW_BLOCK, chunk)
+    G = max(1, chunk // R)
     chunks = math.ceil(n_points / G) * math.ceil(N / R)
     done = 0
     for g0 in range(0, n_points, G):
@@ -153,13 +167,13 @@ def iter_probability_map(
                                  y.name: ys[flat // x.n][:, None]})
         for r0 in range(0, N, R):
             grid = base.replace(**{n: X[r0:r0 + R, j][None, :] for j, n in enumerate(names)})
-            _, unst, valid = not_stable(m, grid)
+            _, unst, valid = (not_stable if routh else eigen_not_stable)(m, grid)
             unstable[flat] += unst.sum(axis=1)
             unanalysable += int(np.count_nonzero(~valid))
             done += 1
             yield 0.9 * done / chunks
-    deterministic = yield from forward(iter_stability_map(m.name, params, x, y, "routh"),
-                                       0.9, 1.0)
+    deterministic = yield from forward(
+        iter_stability_map(m.name, params, x, y, "routh" if routh else "eigen"), 0.9, 1.0)
     return ProbabilityMap(
         model=m.name, x=x, y=y, varied=varied, samples=N, seed=seed,
         fixed=fixed_values(m, params, (x.name, y.name, *names)),

@@ -10,6 +10,13 @@ stability.routh.first_column_sign_changes`, as the live maps use). A
 sample counts as *unstable* when it is not stable: a root in the closed
 right half-plane, or (never for the thesis models) no equilibrium.
 
+**Large models.** Where Routh–Hurwitz is not trustworthy for the model
+(:mod:`lagesh.analysis.stability.trust`: above 8 states, or a badly
+conditioned characteristic polynomial on a sample of the sweep × samples)
+every sample is classified by its eigenvalues instead (the eigenvalue map's
+verdict, in chunks of :data:`EIGEN_CHUNK_EVALUATIONS`), and the worst case
+is the largest real part over all of them — no screen is needed.
+
 **Design.** Saltelli's: two N × k matrices A and B (the first and last k
 coordinates of a 2k-dimensional Sobol' sequence, N = ``samples``, a power
 of 2) and, for each parameter i, AB_i = A with column i taken from B;
@@ -89,6 +96,8 @@ Array = NDArray[np.float64]
 CHUNK_EVALUATIONS = 1 << 15
 #: Sample rows per chunk (a chunk is a block of rows × a block of swept values).
 ROW_BLOCK = 1 << 12
+#: Operating points per call where the eigenvalues classify (each holds its state matrix).
+EIGEN_CHUNK_EVALUATIONS = 1 << 12
 #: Largest analysis accepted (model evaluations: samples · (k + 2) · swept values).
 MAX_EVALUATIONS = 1_000_000_000
 #: Samples per swept value given eigenvalues before the shifted Routh screen starts.
@@ -230,9 +239,27 @@ class RobustSweep:
 # --- the vectorised verdicts ----------------------------------------------------------
 
 
+def routh_trusted(model: GearModel, grid: GearParameters) -> bool:
+    """Whether the Routh recurrence may classify the points of ``grid`` (a sample of them
+    is checked: :mod:`lagesh.analysis.stability.trust`)."""
+    from lagesh.analysis.stability.trust import TRUST_SAMPLES, routh_trust_for
+
+    return routh_trust_for(model, grid, samples=TRUST_SAMPLES * TRUST_SAMPLES).trusted
+
+
+def eigen_not_stable(model: GearModel, grid: GearParameters,
+                     ) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
+    """(largest real part, not stable, analysable) at every point held in ``grid``, by the
+    eigenvalues (the eigenvalue map's verdict)."""
+    g = grid_stability(model.name, grid, "eigen")
+    return (np.asarray(g.max_real), ~np.asarray(g.stable),
+            np.asarray(g.unstable_roots) >= 0)
+
+
 def not_stable(model: GearModel, grid: GearParameters,
                ) -> tuple[list[Array], NDArray[np.bool_], NDArray[np.bool_]]:
-    """(characteristic columns, not stable, analysable) at every point held in ``grid``."""
+    """(characteristic columns, not stable, analysable) at every point held in ``grid``, by
+    the Routh recurrence (where it is trusted; else :func:`eigen_not_stable`)."""
     with np.errstate(all="ignore"):
         cols = [np.broadcast_to(np.asarray(c, dtype=float), grid.shape)
                 for c in characteristic_columns(model, grid)]
@@ -291,6 +318,18 @@ class _Worst:
             first_v, first = np.unique(gv[better], return_index=True)
             self.real[first_v] = best[first_v]
             self.sample[first_v] = r_offset + ir[better][first]
+
+    def take(self, alpha: Array, v0: int, rows: NDArray[np.intp], r_offset: int) -> None:
+        """Update the worst case with the largest real parts ``alpha`` (values ``v0…`` ×
+        ``rows``) of a chunk classified by eigenvalues."""
+        a = np.where(np.isfinite(alpha), alpha, -np.inf)
+        self.eigen_evaluations += int(a.size)
+        best = np.argmax(a, axis=1)
+        top = a[np.arange(a.shape[0]), best]
+        vs = slice(v0, v0 + a.shape[0])
+        better = top > self.real[vs]
+        self.real[vs] = np.where(better, top, self.real[vs])
+        self.sample[vs] = np.where(better, r_offset + rows[best], self.sample[vs])
 
     def screen(self, model: GearModel, params: GearParameters, name: str, values: Array,
                X: Array, names: Sequence[str], cols: list[Array], valid: NDArray[np.bool_],
@@ -386,6 +425,10 @@ def iter_robust_sweep(
     check_evaluations(N * (k + 2) * nv, f"a robust sweep of {nv} values × {N} samples × "
                                         f"({k} + 2) matrices")
     XA, XB = sample_matrices(varied, N, seed)
+    pick_v = np.unique(np.linspace(0, nv - 1, min(nv, 16)).round().astype(np.intp))
+    pick_r = np.unique(np.linspace(0, N - 1, min(N, 16)).round().astype(np.intp))
+    routh = routh_trusted(m, _rows_at(params.replace(**{sweep.name: values[pick_v, None]}),
+                                      names, XA, pick_r))
     yield 0.0
 
     count_a = np.zeros(nv, dtype=np.int64)
@@ -396,8 +439,9 @@ def iter_robust_sweep(
     g1 = np.zeros(k)  # row-wise terms of the variance-weighted first-order numerators …
     g2 = np.zeros(k)  # … and their squares (for its confidence half-width)
     worst = _Worst(nv)
-    R = min(N, ROW_BLOCK)
-    vb = max(1, CHUNK_EVALUATIONS // R)
+    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
+    R = min(N, ROW_BLOCK, chunk)
+    vb = max(1, chunk // R)
     total_chunks = math.ceil(N / R) * math.ceil(nv / vb)
     done = 0
     for r0 in range(0, N, R):
@@ -407,19 +451,28 @@ def iter_robust_sweep(
             v = values[v0:v0 + vb, None]
             base = params.replace(**{sweep.name: v})
 
-            cols_a, fa, valid_a = not_stable(m, _rows_at(base, names, XA, rows))
-            cols_b, fb, valid_b = not_stable(m, _rows_at(base, names, XB, rows))
+            cols_a, fa, valid_a = (not_stable if routh else eigen_not_stable)(
+                m, _rows_at(base, names, XA, rows))
+            cols_b, fb, valid_b = (not_stable if routh else eigen_not_stable)(
+                m, _rows_at(base, names, XB, rows))
             count_a[v0:v0 + vb] += fa.sum(axis=1)
             count_b[v0:v0 + vb] += fb.sum(axis=1)
             unanalysable[v0:v0 + vb] += (~valid_a).sum(axis=1) + (~valid_b).sum(axis=1)
             for i in range(k):
-                fab = not_stable(m, _rows_at(base, names, XA, rows, XB, i))[1]
+                fab = (not_stable if routh else eigen_not_stable)(
+                    m, _rows_at(base, names, XA, rows, XB, i))[1]
                 term = fb.astype(np.int8) * (fab.astype(np.int8) - fa.astype(np.int8))
                 s1[v0:v0 + vb, i] += term.sum(axis=1)
                 st[v0:v0 + vb, i] += (fa != fab).sum(axis=1)
                 g_rows[i] += term.sum(axis=0)
-            worst.screen(m, params, sweep.name, values, XA, names, cols_a, valid_a, v0, rows, 0)
-            worst.screen(m, params, sweep.name, values, XB, names, cols_b, valid_b, v0, rows, N)
+            if routh:
+                worst.screen(m, params, sweep.name, values, XA, names, cols_a, valid_a, v0,
+                             rows, 0)
+                worst.screen(m, params, sweep.name, values, XB, names, cols_b, valid_b, v0,
+                             rows, N)
+            else:  # the eigenvalues are there already: the largest real part of each sample
+                worst.take(np.asarray(cols_a), v0, rows, 0)
+                worst.take(np.asarray(cols_b), v0, rows, N)
             done += 1
             yield done / total_chunks
         g1 += g_rows.sum(axis=1)
@@ -452,8 +505,10 @@ def iter_robust_sweep(
     worst_real = np.where(np.isfinite(worst.real), worst.real, np.nan)
 
     nominal_grid = params.replace(**{sweep.name: values})
-    nominal = grid_stability(m.name, nominal_grid, "routh")
-    nominal_real = grid_stability(m.name, nominal_grid, "eigen").max_real
+    nominal_eigen = grid_stability(m.name, nominal_grid, "eigen")
+    nominal = grid_stability(m.name, nominal_grid, "routh", trusted=True) if \
+        routh and routh_trusted(m, nominal_grid) else nominal_eigen
+    nominal_real = nominal_eigen.max_real
     try:
         crit: CriticalValues | None = critical_values(m.name, params, sweep.name, sweep.lo,
                                                       sweep.hi)
