@@ -473,18 +473,36 @@ def search_pieces(lo: float, hi: float, scale: float) -> list[tuple[float, float
 
 
 def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi: float,
-                   pieces: list[tuple[float, float]], unit: str) -> None:
-    """Refuse a range reaching state matrices double precision cannot analyse (entries
-    beyond :data:`~.verdict.MAX_ENTRY` or not finite), naming the range that can be."""
+                   pieces: list[tuple[float, float]], unit: str
+                   ) -> tuple[Array, NDArray[np.int16]]:
+    """Refuse a range reaching state matrices double precision cannot analyse, naming
+    the range that can be: entries beyond :data:`~.verdict.MAX_ENTRY` or not finite,
+    or eigenvalues whose sign no computation in double precision can tell (the 1-DOF
+    gear at V = 1e50 m/s: roots of −25 1/s beside one of −3·10⁵⁰ 1/s are lost).
+
+    Checked at every piece's ends and middle; returns those values and the number of
+    roots not surely stable at each (for the search's own consistency check).
+    """
     edges = np.array(sorted({a for a, _ in pieces} | {hi}))
     mids = np.array([0.5 * (a + b) for a, b in pieces])
     pts = np.sort(np.concatenate([edges, mids]))
     with np.errstate(all="ignore"):
         A = np.asarray(matrices(pts), dtype=float)
+        A = np.broadcast_to(A, (pts.size, *A.shape[-2:]))
         size = np.max(np.abs(A), axis=(-2, -1))
     good = np.isfinite(size) & (size <= MAX_ENTRY)
-    if np.all(good):
-        return
+    w, err = eigen_bounds(np.where(good[:, None, None], A, 0.0))
+    unstable, marginal = eigen_verdicts(w, err)
+    decidable = good & (marginal == 0)
+    if np.all(decidable):
+        return pts, (unstable + marginal).astype(np.int16)
+    k = int(np.flatnonzero(~decidable)[0])
+    if good[k]:  # the eigenvalues are lost, not the entries
+        problem = (f"at {name} = {pts[k]:.3g} {unit} roots from {np.nanmin(np.abs(w[k])):.3g} "
+                   f"to {np.nanmax(np.abs(w[k])):.3g} 1/s, whose signs it cannot tell")
+    else:
+        problem = f"entries above {MAX_ENTRY:.0e} at {name} = {pts[k]:.3g} {unit}"
+    good = decidable
     best, run, start = (0, -1), 0, 0
     for i, ok in enumerate(good):
         if ok:
@@ -500,8 +518,29 @@ def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi:
                else "no part of it")
     raise LageshInputError(
         f"range {name} = {lo:g}…{hi:g} {unit} reaches state matrices beyond what double "
-        f"precision can analyse (entries above {MAX_ENTRY:.0e} at {name} = {worst:.3g} {unit}); "
-        f"the search can be trusted over {trusted}: narrow the range")
+        f"precision can analyse ({problem}); the search can be trusted over {trusted}: "
+        "narrow the range")
+
+
+def _check_consistent(name: str, unit: str, pts: Array, counts: NDArray[np.int16],
+                      intervals: list[tuple[float, float]], values: Array,
+                      delta_used: Array) -> None:
+    """The search's answer against the eigenvalues at every piece's ends and middle:
+    unstable exactly inside the unstable stretches (points next to a crossing aside).
+    A contradiction — a crossing missed — is refused, never printed."""
+    near = np.zeros(pts.size, dtype=bool)
+    for v, d in zip(values, delta_used):
+        near |= np.abs(pts - v) <= max(d, 1e-12 * max(abs(v), 1e-300))
+    inside = np.zeros(pts.size, dtype=bool)
+    for a, b in intervals:
+        inside |= (pts >= a) & (pts <= b)
+    bad = ~near & (inside != (counts > 0))
+    if np.any(bad):
+        x = pts[np.flatnonzero(bad)[0]]
+        raise LageshInputError(
+            f"the crossing search contradicts the eigenvalues at {name} = {x:.6g} {unit} "
+            f"({'unstable' if counts[bad][0] else 'stable'} there): a crossing was missed; "
+            "narrow the range")
 
 
 def _eigen_counts(model: str, params: GearParameters
@@ -750,7 +789,7 @@ def critical_values(
             f"range {name} = {lo:g}…{hi:g} {s.unit} spans {len(pieces)} decades of {name}; "
             f"allowed: at most {MAX_PIECES} (e.g. {name} = {lo:g}…{pieces[MAX_PIECES - 1][1]:.3g} "
             f"{s.unit}): narrow the range")
-    _trusted_check(matrices, name, lo, hi, pieces, s.unit)
+    checked, checked_counts = _trusted_check(matrices, name, lo, hi, pieces, s.unit)
     cands, why = _exact_candidates(matrices, pieces, m.n_states)
     if cands is not None:
         method, resolution, note = "exact", 0.0, ""
@@ -791,6 +830,8 @@ def critical_values(
             start = None
     if start is not None:
         intervals.append((start, hi))
+    _check_consistent(name, s.unit, checked, checked_counts, intervals, values, delta_used=
+                      limit if values.size else np.zeros(0))
     fixed = fixed_values(m, params, (name,))
     return CriticalValues(
         model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),

@@ -75,9 +75,10 @@ def eigen_bounds(A: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArra
     It measures each eigenvalue against what its own eigenvectors touch, so it does
     not change under a diagonal similarity (units of the states): a root of
     −4·10⁻⁶ 1/s beside one of −3·10⁸ 1/s (V → 0) is resolved, where a band
-    relative to the largest |λ| would swallow it. Where the eigenvectors are nearly
-    dependent (a double root) the first-order bound is replaced by the Hölder one,
-    sqrt(eps)·‖A‖. Non-finite matrices get nan eigenvalues and infinite bounds.
+    relative to the largest |λ| would swallow it. Where the error discs of m
+    eigenvalues overlap (a multiple root: eigenvectors nearly dependent) the Hölder
+    bound ‖A‖·(δ/‖A‖)^(1/m) is used if larger. Non-finite matrices get nan eigenvalues and
+    infinite bounds.
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[-1]
@@ -93,9 +94,17 @@ def eigen_bounds(A: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArra
         absA = np.abs(A)
         delta = ROUNDING_FACTOR * n * EPS * (absA @ np.abs(X))
         first = np.einsum("...ij,...ji->...i", np.abs(Y), np.abs(R) + delta)
-        norm = np.sqrt(np.sum(absA**2, axis=(-2, -1)) / n) if n else np.zeros(A.shape[:-2])
-        holder = np.sqrt(ROUNDING_FACTOR * n * EPS) * norm
-        err = np.minimum(np.where(np.isfinite(first), first, np.inf), holder[..., None])
+        norm = np.sqrt(np.sum(absA**2, axis=(-2, -1)))[..., None] if n else 0.0
+        # First-order theory holds while an eigenvalue's error disc holds no other
+        # eigenvalue. Where m of them overlap (a multiple root, nearly dependent
+        # eigenvectors) they can move by up to ‖A‖·(δ/‖A‖)^(1/m) (Hölder): the larger
+        # of the two is used.
+        first = np.where(np.isfinite(first), first, np.inf)
+        tol = ROUNDING_FACTOR * n * EPS
+        reach = np.maximum(first[..., :, None], first[..., None, :])
+        cluster = np.sum(np.abs(w[..., :, None] - w[..., None, :]) <= reach, axis=-1)
+        holder = norm * tol ** (1.0 / np.maximum(cluster, 1))
+        err = np.where(cluster > 1, np.maximum(first, holder), first)
     w = np.where(valid[..., None], w, np.nan)
     err = np.where(valid[..., None] & np.isfinite(err), err, np.inf)
     return w, err
