@@ -199,8 +199,8 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start(*args: str) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+def start(*args: str, path: list[str] | None = None) -> subprocess.Popen[bytes]:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path if path is None else path)}
     return subprocess.Popen([str(BIN / "dask"), *args], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
@@ -235,11 +235,12 @@ def scheduler():
         stop(procs)
 
 
-def add_worker(address: str, control, procs) -> tuple[subprocess.Popen[bytes], str]:
+def add_worker(address: str, control, procs,
+               path: list[str] | None = None) -> tuple[subprocess.Popen[bytes], str]:
     """Start one `dask worker` (no nanny: killed means gone); its process and address."""
     before = set(control.scheduler_info()["workers"])
     proc = start("worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                 "--no-nanny")
+                 "--no-nanny", path=path)
     procs.append(proc)
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
@@ -272,7 +273,7 @@ def test_a_run_whose_last_worker_dies_fails_naming_it_and_the_pieces_left(schedu
     assert message.startswith(f"the Dask cluster at {address} has no worker left "
                               f"({worker} gone); ")
     assert f"; {13 - len(got)} of 13 pieces were not done; start a worker with " \
-           f"`dask worker {address}` and run again" in message
+           f"`dask worker {address}` (this version of LaGeSh installed" in message
     assert len(got) < 13 and "\n" not in message
     assert elapsed < IN_PROCESS_BOUND_S
     deadline = time.monotonic() + 20
@@ -386,3 +387,40 @@ def test_a_run_whose_scheduler_dies_fails_in_one_line_and_exits_quietly(schedule
     assert message.endswith(" of 13 pieces were not done; check the scheduler and run again")
     assert float(elapsed) < IN_PROCESS_BOUND_S
     assert done.stderr == ""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheduler_has_it", [False, True])
+def test_a_cluster_that_cannot_import_the_work_is_one_line(scheduler_has_it, tmp_path,
+                                                          monkeypatch):
+    """A module only this process (and perhaps the scheduler) can import stands for a
+    scheduler or a worker without LaGeSh."""
+    (tmp_path / "only_here_pieces.py").write_text("def twice(x):\n    return 2 * x\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import only_here_pieces
+
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                   path=sys.path if scheduler_has_it else
+                   [p for p in sys.path if p != str(tmp_path)])]
+    control = None
+    try:
+        control = distributed.Client(address, timeout=60, set_as_default=False)
+        add_worker(address, control, procs, path=[p for p in sys.path if p != str(tmp_path)])
+        with pytest.raises(parallel.ClusterError) as info:
+            list(parallel.run_pieces(only_here_pieces.twice, [(1,), (2,)], scheduler=address))
+    finally:
+        if control is not None:
+            control.close(timeout=10)
+        stop(procs)
+    message = str(info.value)
+    if scheduler_has_it:  # Dask drops a worker that cannot read what it is sent
+        assert message.startswith(f"the Dask cluster at {address} has no worker left (")
+        assert message.endswith("2 of 2 pieces were not done; start a worker with `dask "
+                                f"worker {address}` (this version of LaGeSh installed: a "
+                                "worker that cannot import the work drops out) and run again")
+    else:
+        assert message == (f"the Dask scheduler at {address} cannot read the work (its "
+                           "Python environment differs from this one); install this version "
+                           "of LaGeSh on the scheduler and every worker")

@@ -344,7 +344,9 @@ class _Watch:
             problem = (f"the Dask cluster at {self.address} has no worker left"
                        + (f" ({'; '.join(parts)})" if parts else ""))
         raise ClusterError(f"{problem}; {left} of {total} pieces were not done; start a "
-                           f"worker with `dask worker {self.address}` and run again")
+                           f"worker with `dask worker {self.address}` (this version of LaGeSh "
+                           "installed: a worker that cannot import the work drops out) and "
+                           "run again")
 
 
 def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
@@ -378,6 +380,13 @@ def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
                         f"piece {index[future.key] + 1} of {len(futures)} was lost with the "
                         f"workers that died running it ({_reason(exc)}); "
                         f"{len(futures) - done} of {len(futures)} pieces were not done") from None
+                except RuntimeError as exc:
+                    if "deserialization of the task graph" not in str(exc):
+                        raise
+                    raise ClusterError(
+                        f"the Dask scheduler at {address} cannot read the work (its Python "
+                        "environment differs from this one); install this version of LaGeSh "
+                        "on the scheduler and every worker") from None
                 except CancelledError as exc:  # not by us: we cancel only after the loop
                     lost = "scheduler-connection-lost" in str(exc)
                     what = (f"lost the connection to the Dask scheduler at {address}" if lost
