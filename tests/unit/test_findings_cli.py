@@ -80,6 +80,21 @@ def test_a_plant_too_fast_to_simulate_is_named_as_the_plant(capsys):
     assert "the gear at this operating point already has a pole" in line
 
 
+@pytest.mark.parametrize("command", ["pid", "lqr", "place", "compare"])
+@pytest.mark.parametrize("point", ["e=1e305", "Iz=1e-320"])
+def test_a_plant_with_infinite_matrices_is_refused_not_a_traceback(capsys, command, point):
+    assert "state matrices at this operating point are not finite" in refused(
+        capsys, command, "--set", point)
+
+
+def test_the_envelope_runs_without_a_method_given(capsys):
+    code, out, err = run(capsys, "map", "--x", "Fz=0:50000:21", "--y", "V=1:200:20", "--set",
+                         "e=0.1325", "--set", "V=120", "--controller", "lqr", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["method"] == "routh" and 0 < doc["stable_percent"] <= 100
+
+
 def test_the_largest_accepted_gain_gives_finite_figures(capsys):
     code, out, err = run(capsys, "pid", "--kp", "1e7", "--json")
     assert code == 0, err

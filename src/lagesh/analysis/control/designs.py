@@ -189,7 +189,8 @@ def _point(model: str, params: GearParameters) -> tuple[NDArray[np.float64], NDA
     params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("a controller is designed at one operating point (scalar parameters)")
-    A, B = state_matrices(model, params)
+    with np.errstate(all="ignore"):  # an overflow is caught just below, in one line
+        A, B = state_matrices(model, params)
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
         raise LageshInputError("the gear's state matrices at this operating point are not finite "
                                "numbers (a parameter of extreme magnitude): no controller can "
