@@ -199,8 +199,10 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start(*args: str, path: list[str] | None = None) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path if path is None else path)}
+def start(*args: str, path: list[str] | None = None,
+          env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+    env = {**os.environ, **(env or {}),
+           "PYTHONPATH": os.pathsep.join(sys.path if path is None else path)}
     return subprocess.Popen([str(BIN / "dask"), *args], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
@@ -424,3 +426,31 @@ def test_a_cluster_that_cannot_import_the_work_is_one_line(scheduler_has_it, tmp
         assert message == (f"the Dask scheduler at {address} cannot read the work (its "
                            "Python environment differs from this one); install this version "
                            "of LaGeSh on the scheduler and every worker")
+
+
+@pytest.mark.slow
+def test_a_piece_that_kills_its_workers_is_one_line():
+    """Dask gives up on a piece whose workers die running it (KilledWorker; here at the
+    first death): one line, while another worker is still there."""
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                   env={"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"})]
+    control = None
+    try:
+        control = distributed.Client(address, timeout=60, set_as_default=False)
+        add_worker(address, control, procs)
+        add_worker(address, control, procs)
+        t0 = time.monotonic()
+        with pytest.raises(parallel.ClusterError) as info:
+            list(parallel.run_pieces(os._exit, [(3,)], scheduler=address))
+        elapsed = time.monotonic() - t0
+    finally:
+        if control is not None:
+            control.close(timeout=10)
+        stop(procs)
+    message = str(info.value)
+    assert message.startswith("piece 1 of 1 was lost with the workers that died running it (")
+    assert message.endswith("; 1 of 1 pieces were not done; see the workers' logs (out of "
+                            "memory?) and run again")
+    assert "\n" not in message and elapsed < IN_PROCESS_BOUND_S

@@ -305,6 +305,7 @@ class _Watch:
         self.seen: dict[str, tuple[Any, float]] = {}  # worker -> (last heartbeat, noticed)
         self.lost_since: float | None = None
         self.next_poll = 0.0
+        self.silent_after = WORKER_SILENT_S
 
     def check(self, left: int, total: int) -> None:
         now = time.monotonic()
@@ -321,12 +322,15 @@ class _Watch:
             problem = (f"lost the connection to the Dask scheduler at {self.address} "
                        f"({_reason(exc)})")
         alive = []
+        n = len(workers)  # Dask's heartbeat interval grows with the cluster:
+        beat_s = 0.5 if n <= 10 else 1.0 if n < 50 else 2.0 if n < 200 else n / 200 + 1
+        self.silent_after = max(WORKER_SILENT_S, 3.0 * beat_s)
         for name, worker in workers.items():
             beat = worker.get("last_seen", worker.get("last-seen"))
             before = self.seen.get(name)
             if before is None or before[0] != beat:
                 self.seen[name] = (beat, now)
-            elif now - before[1] > WORKER_SILENT_S:
+            elif now - before[1] > self.silent_after:
                 continue  # listed, but silent: counts as lost
             alive.append(name)
         if alive:
@@ -340,7 +344,7 @@ class _Watch:
             gone = [n for n in self.seen if n not in workers]
             silent = [n for n in self.seen if n in workers]
             parts = ([f"{_names(gone)} gone"] if gone else []) + (
-                [f"{_names(silent)} silent for {WORKER_SILENT_S:g} s"] if silent else [])
+                [f"{_names(silent)} silent for {self.silent_after:g} s"] if silent else [])
             problem = (f"the Dask cluster at {self.address} has no worker left"
                        + (f" ({'; '.join(parts)})" if parts else ""))
         raise ClusterError(f"{problem}; {left} of {total} pieces were not done; start a "
@@ -379,7 +383,8 @@ def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
                     raise ClusterError(
                         f"piece {index[future.key] + 1} of {len(futures)} was lost with the "
                         f"workers that died running it ({_reason(exc)}); "
-                        f"{len(futures) - done} of {len(futures)} pieces were not done") from None
+                        f"{len(futures) - done} of {len(futures)} pieces were not done; see "
+                        "the workers' logs (out of memory?) and run again") from None
                 except RuntimeError as exc:
                     if "deserialization of the task graph" not in str(exc):
                         raise
