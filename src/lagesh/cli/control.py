@@ -311,9 +311,9 @@ def compare_command(args: argparse.Namespace) -> int:
           f"psi0 = {args.psi0:g} rad, {args.t_end:g} s "
           f"{'nonlinear' if args.nonlinear else 'linear'} run"
           + (f", moment limit ±{args.moment_limit:g} Nm" if args.moment_limit is not None else ""))
-    print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+    print("  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip())
     for r in rows:
-        print("  ".join(v.ljust(w) for v, w in zip(r, widths)))
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
     return 0
 
 
