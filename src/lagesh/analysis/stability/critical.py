@@ -448,20 +448,21 @@ def sampled_search_points(name: str, lo: float, hi: float, samples: int = SAMPLE
 
 def search_pieces(lo: float, hi: float, scale: float) -> list[tuple[float, float]]:
     """[lo, hi] cut where |p| passes scale·10^k, so that no piece spans more than one
-    decade of |p| — except the one around 0 (|p| ≤ scale), where no term grows.
+    decade of |p| — except the one around 0 (|p| ≤ 10·scale), where no term grows.
 
     V = 1e-6…200 m/s (scale 100): 1e-6…1e-5, …, 10…100, 100…200; e = −1e6…1e6 m
-    (scale 0.05): −1e6…−5e5, …, −0.05…0.05, …, 5e5…1e6.
+    (scale 0.05): −1e6…−5e5, …, −0.5…0.5, …, 5e5…1e6; V = 0…200 m/s (scale 50): one.
     """
     scale = abs(scale) if scale else max(abs(lo), abs(hi))
 
     def decades(a: float, b: float, below: bool) -> list[float]:
-        """scale·10^k strictly inside (a, b), 0 ≤ a < b; only k ≥ 0 unless ``below``."""
+        """scale·10^k strictly inside (a, b), 0 ≤ a < b; only k ≥ 1 unless ``below``."""
         if b <= 0:
             return []
-        k0 = math.floor(math.log10(a / scale)) if below and a > 0 else 0
+        k0 = math.floor(math.log10(a / scale)) if below and a > 0 else 1
         k1 = math.ceil(math.log10(b / scale))
-        return [c for c in (scale * 10.0**k for k in range(k0, k1 + 1)) if a < c < b]
+        return [c for c in (float(f"{scale * 10.0**k:.15g}") for k in range(k0, k1 + 1))
+                if a < c < b]
 
     cuts = {lo, hi}
     if hi > 0:

@@ -196,12 +196,14 @@ def pencil_real_roots(coeffs: Array, lo: float, hi: float) -> list[Array]:
         D = np.stack([sum(comb(k, j) * q0 ** (k - j) * C[todo, k] for k in range(j, m1))
                       for j in range(m1)], axis=1)
         lead = D[:, 0]
-        cond = np.linalg.cond(lead)
+        inv = _inverses(lead)
+        with np.errstate(all="ignore"):  # 1-norm condition number, from the inverse itself
+            cond = (np.max(np.sum(np.abs(lead), axis=-2), axis=-1)
+                    * np.max(np.sum(np.abs(inv), axis=-2), axis=-1))
         good = np.isfinite(cond) & (cond < 1e12)
         if not np.any(good):
             continue
-        idx, D = todo[good], D[good]
-        inv = np.linalg.inv(D[:, 0])
+        idx, D, inv = todo[good], D[good], inv[good]
         comp = np.zeros((idx.size, m * N, m * N))
         for b in range(m - 1):
             comp[:, (b + 1) * N:(b + 2) * N, b * N:(b + 1) * N] = np.eye(N)
@@ -218,6 +220,20 @@ def pencil_real_roots(coeffs: Array, lo: float, hi: float) -> list[Array]:
         out[line] = _qz_real_roots(C[line], lo / s, hi / s) * s
     result = [np.zeros(0) if r is None else r for r in out]
     return result[:1] if single else result
+
+
+def _inverses(M: Array) -> Array:
+    """Inverses of square matrices (L, N, N); nan for a singular one."""
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        out = np.full(M.shape, np.nan)
+        for i, Mi in enumerate(M):
+            try:
+                out[i] = np.linalg.inv(Mi)
+            except np.linalg.LinAlgError:
+                pass
+        return out
 
 
 def equilibrate(C: Array, sweeps: int = 8) -> Array:
