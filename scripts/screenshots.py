@@ -35,7 +35,7 @@ from lagesh.gui import MainWindow, create_main_window
 from lagesh.gui.tabs import AnalysisTab
 
 SIZE = (1280, 860)
-TIMEOUT_MS = 120_000
+TIMEOUT_MS = 300_000  # (a loaded machine: the amplitude map took > 120 s)
 
 
 def isolate_settings(folder: str) -> None:

@@ -27,6 +27,8 @@ from lagesh.analysis.stability.boundary import StabilityBoundary
 from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     BISTABLE_LABEL,
+    PACKED,
+    PACKED_WIDTH,
     UNSETTLED_COLOR,
     axis_label,
     fixed_caption,
@@ -52,7 +54,7 @@ def amplitude_title(result: AmplitudeMap) -> str:
     counts = ", ".join(f"{n:,} {k}" for k, n in result.counts().items() if n)
     return (f"{MODEL_TITLES[result.model]}, nonlinear tyre — settled amplitude of ψ from "
             f"ψ0 = {result.rule.psi0:g} rad ({counts} of {result.n_points:,} points)\n"
-            + fixed_caption(result.fixed, model=result.model))
+            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
 
 
 def draw_amplitude_map(ax: Axes, result: AmplitudeMap,

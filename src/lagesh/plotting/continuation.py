@@ -26,6 +26,8 @@ from lagesh.plotting.figures import (
     BISTABLE_LABEL,
     CRITICAL_COLOR,
     CYCLE_COLOR,
+    PACKED,
+    PACKED_WIDTH,
     STABLE_COLOR,
     STATE_LABELS,
     UNSTABLE_COLOR,
@@ -130,7 +132,7 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
     _dedupe_legend(ax)
     set_title(ax,
               f"{MODEL_TITLES[result.model]} — limit cycles by continuation\n"
-              + fixed_caption(result.fixed, 6, result.model), fontsize=9)
+              + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH), fontsize=9)
 
 
 def _dedupe_legend(ax: Axes) -> None:
@@ -171,10 +173,10 @@ def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
     a2.grid(True, alpha=0.3)
     a2.set_ylabel("Im μ")
     set_title(a2, "Floquet multipliers", fontsize=9)
-    legend_below(a2, *a2.get_legend_handles_labels(), fontsize=7, most=1)
     listed = sorted(rest, key=lambda z: -abs(z))[:4]
     text = "\n".join(f"|μ| = {abs(z):.6f}" + (f", arg {np.degrees(np.angle(z)):.1f}°"
                                                if abs(z.imag) > 1e-9 else "")
                      for z in listed)
     a2.set_xlabel("Re μ\n\nlargest non-trivial multipliers:\n" + text, fontsize=8)
+    legend_below(a2, *a2.get_legend_handles_labels(), fontsize=7, most=2)  # (under the label)
     return [a1, a2]

@@ -30,6 +30,8 @@ from lagesh.plotting.figures import (
     CLOSED_COLOR,
     METHOD_TITLES,
     OPEN_COLOR,
+    PACKED,
+    PACKED_WIDTH,
     STATE_LABELS,
     axis_label,
     fixed_caption,
@@ -162,7 +164,7 @@ def _envelope_title(result: EnvelopeMap) -> str:
     return (f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
             f"closed loop stable {result.stable_percent:.2f} %, open loop "
             f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
-            + fixed_caption(result.fixed, model=result.model))
+            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
 
 
 def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | None, *,
@@ -192,7 +194,7 @@ def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | No
         others = {k: v for k, v in result.fixed.items() if k != moved}
         first_line = (f"{MODEL_TITLES[result.model]} — {result.label} (Routh–Hurwitz preview "
                       f"while {moved or 'a parameter'} moves)")
-        rest = fixed_caption(others, model=result.model)
+        rest = fixed_caption(others, PACKED, result.model, width=PACKED_WIDTH)
         # in the lines the exact envelope's title took, so that the map stays where it was
         exact_lines = ax.get_title().count("\n") + 1 if ax.get_title() else 0
         set_title_lines(ax, [f"{first_line}\n{rest}",

@@ -19,6 +19,8 @@ from lagesh.plotting.figures import (
     CLOSED_COLOR,
     CRITICAL_COLOR,
     CYCLE_COLOR,
+    PACKED,
+    PACKED_WIDTH,
     STATE_LABELS,
     UNSETTLED_COLOR,
     UNSTABLE_COLOR,
@@ -126,7 +128,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     set_title(ax,
         f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
-        + fixed_caption(result.fixed, 6, result.model),
+        + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH),
         fontsize=9,
     )
 

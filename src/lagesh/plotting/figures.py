@@ -45,6 +45,12 @@ def axis_label(name: str, model: str | None = None) -> str:
     return f"{s.description} {name}{unit}"
 
 
+#: ``fixed_caption(..., PACKED, width=PACKED_WIDTH)``: one line, for :func:`set_title` to break
+#: (after commas) where the figure's width ends.
+PACKED = 1000
+PACKED_WIDTH = 100_000
+
+
 def fixed_caption(fixed: Mapping[str, float], per_line: int = 5, model: str | None = None,
                   width: int = 96) -> str:
     """The fixed parameters as ``name = value unit`` lines: at most ``per_line`` items and

@@ -29,6 +29,8 @@ from lagesh.plotting.figures import (
     BISTABLE_COLOR,
     BISTABLE_LABEL,
     METHOD_TITLES,
+    PACKED,
+    PACKED_WIDTH,
     STABLE_COLOR,
     UNSTABLE_COLOR,
     axis_label,
@@ -94,7 +96,7 @@ def map_title(result: StabilityMap) -> str:
         how += " (preview while a parameter moves)"
     return (f"{MODEL_TITLES[result.model]} — {how}: "
             f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
-            + fixed_caption(result.fixed, model=result.model))
+            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
 
 
 def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion | None = None,
@@ -155,7 +157,7 @@ def preview_texts(result: StabilityMap, moved: str | None) -> tuple[str, str]:
     model = result.model
     others = {k: v for k, v in result.fixed.items() if k != moved}
     caption = (f"{MODEL_TITLES[model]} — {METHOD_TITLES[result.method]} preview while "
-               f"{moved or 'a parameter'} moves\n" + fixed_caption(others, model=model))
+               f"{moved or 'a parameter'} moves\n" + fixed_caption(others, PACKED, model, width=PACKED_WIDTH))
     value = ""
     if moved is not None and moved in result.fixed:
         value = f"{moved} = {result.fixed[moved]:.6g} {spec(moved, model).unit}".rstrip() + ": "

@@ -24,6 +24,8 @@ from lagesh.plotting.figures import (
     CRITICAL_COLOR,
     LEGEND_HANDLE,
     LEGEND_SPACING,
+    PACKED,
+    PACKED_WIDTH,
     STABLE_COLOR,
     UNSTABLE_COLOR,
     asinh_ticks,
@@ -138,7 +140,7 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
     ax.set_yticks(y, labels, fontsize=8)
     ax.set_xlim(0, 1.05)
     ax.set_ylim(-0.7, len(ranked) - 0.3)
-    ax.set_xlabel(wrap_text(f"Sobol' index (variance-weighted over {result.name})",
+    ax.set_xlabel(wrap_text(f"Sobol' index (weighted over {result.name})",
                             max(120.0, axes_width_pt(ax)), 9), fontsize=9)
     ax.grid(True, axis="x", alpha=0.3)
     if not np.any(np.isfinite(first)):
@@ -220,5 +222,6 @@ def draw_probability_map(ax: Axes, result: ProbabilityMap,
                   f"P = 0 at {zero:.1f} %, 0 < P < 1 at {between:.1f} %, P = 1 at {one:.1f} % "
                   f"of {result.n_points:,} points; deterministic: "
                   f"{result.deterministic.stable_percent:.2f} % stable\n"
-                  + fixed_caption(result.fixed, model=result.model), fontsize=9)
+                  + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH),
+              fontsize=9)
     return image
