@@ -323,8 +323,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "critical", help="every stability change of one swept parameter, located exactly",
         description="Critical values of one parameter: where the gear starts or stops shimmying "
-                    "(Hopf) or diverging, each located to 1e-6 relative or better on the exact "
-                    "characteristic-polynomial criterion.")
+                    "(Hopf) or diverging. The range is searched decade by decade: each crossing "
+                    "a root of a polynomial eigenvalue problem on the scaled parameter, confirmed "
+                    "and located to 1e-6 relative or better on the eigenvalues (a sampled search, "
+                    "with its resolution stated, where the model is not polynomial in the "
+                    "parameter or too large); a range double precision cannot analyse is refused "
+                    "with the range that can be.")
     add_model(p)
     p.add_argument("--sweep", default=DEFAULT_CRITICAL_SWEEP, metavar="NAME=MIN:MAX",
                    help=f"swept parameter and range (default {DEFAULT_CRITICAL_SWEEP})")

@@ -1,24 +1,30 @@
 """Critical values of one swept parameter: every stability change, located exactly.
 
-A root of det(sI − A) can reach the imaginary axis in two ways, each with
-an exact polynomial criterion (A's characteristic polynomial is monic):
+A root of det(sI − A) reaches the imaginary axis in two ways:
 
-* **divergence** — a real root passes through s = 0: the constant
-  coefficient c_n changes sign;
-* **Hopf** (flutter, shimmy onset) — a complex pair ±jω crosses the axis:
-  the Hurwitz determinant Δ_{n−1} changes sign with ω² > 0. At such a point
-  the Routh array's s¹ row vanishes and its s² row α·s² + c_n gives
-  ω² = c_n·Δ_{n−3}/Δ_{n−2}.
+* **divergence** — a real root passes through s = 0: det A = 0 (c_n changes sign);
+* **Hopf** (flutter, shimmy onset) — a complex pair ±jω crosses the axis: two
+  eigenvalues sum to 0, the bialternate product 2A⊙I is singular (the Hurwitz
+  determinant Δ_{n−1} changes sign with ω² > 0).
 
-(Δ_{n−1} also vanishes where two real roots sit at ±r, ω² < 0: that is no
-crossing and is ignored.)
+:func:`critical_values` cuts the range into pieces no wider than a decade of |p|
+(:func:`search_pieces`: V = 1e-6…200 m/s is nine pieces, e = −1e6…1e6 m fifteen)
+and, where A is a Laurent polynomial in p on every piece, finds every candidate
+as a real root of those two polynomial eigenvalue problems on the piece's scaled
+variable (:mod:`.pencil`). Each candidate is confirmed on the eigenvalues — the
+crossing root's real part must change sign across it — and refined there by
+Illinois steps (:func:`refine_brackets`, shared with :mod:`.boundary`). The sides
+of each crossing, the range's ends and every piece's ends and middle are judged by
+the one verdict of :mod:`.verdict` (eigenvalues, each against its own rounding
+error); a search whose crossings contradict those is refused, and so is a range
+reaching state matrices double precision cannot analyse (with the range that can
+be). Where A is not polynomial in p, or the pencils would be too large (the
+bialternate product of ~30 states or more has 435+ rows), the spectral abscissa
+is sampled on a grid tied to the parameter's scale instead, with its resolution
+stated.
 
-:func:`critical_values` samples both criteria densely over the range,
-brackets every sign change (and every dip of a criterion towards zero, so a
-close pair of crossings or a tangency is not missed), refines all brackets
-at once with a vectorised Illinois/bisection iteration (:func:`refine_brackets`,
-shared with :mod:`lagesh.analysis.stability.boundary`), and then checks with Routh–
-Hurwitz on either side that each crossing really changes stability.
+The coefficient criteria (:func:`crossing_criteria`: c_n and Δ_{n−1}, with
+ω² = c_n·Δ_{n−3}/Δ_{n−2}) are kept for the maps' boundaries of small models.
 """
 
 from __future__ import annotations
