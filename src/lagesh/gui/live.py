@@ -336,7 +336,10 @@ class LiveParameter(QGroupBox):
         return value if isinstance(value, str) else None
 
     def overrides(self) -> dict[str, float]:
-        """This tab's own values: of every parameter moved here (and not reset since)."""
+        """This tab's own values on its model: of every parameter moved here (and not reset
+        since)."""
+        if get_model(self._model()).name != self._on_model:
+            self.refresh()  # (asked before the tab heard of its new model)
         return dict(self._values)
 
     def described(self, skip: Sequence[str] = ()) -> dict[str, tuple[str, str]]:

@@ -379,6 +379,7 @@ class MainWindow(QMainWindow):
         for tab in self.tabs:
             if isinstance(tab, AnalysisTab):
                 tab.runner.cancel()  # a result of the old project must not land in the new one
+        self.model_runner.cancel()  # (nor a model file still compiling for the old one)
         self.session.reset(project.parameters, project.model)
         for key, tab in self._tabs.items():
             tab.apply_settings(checked[key])
