@@ -273,9 +273,16 @@ def test_stability(qtbot, ui, sized: MainWindow) -> None:
     tab = show(sized, "stability")
     ui.press(tab, tab.run_button)
     assert_fits(tab, "time history")
-    ui.type_into(tab.psi0_field, "0.2")  # the out-of-date note shows over the plot
+    tab.live.choice.set_value("k_psi")  # a live frame freezes the layout …
+    tab.live.set_position(0.1, held=True)
+    qtbot.waitUntil(lambda: not tab.loop.pending, timeout=20_000)
+    assert_fits(tab, "time history, live frame")
+    ui.type_into(tab.psi0_field, "0.2")  # … and the out-of-date note takes height from it
     qtbot.waitUntil(tab.stale_note.isVisible, timeout=5000)
-    assert_fits(tab, "time history, out of date")
+    assert_fits(tab, "time history, out of date after a live frame")
+    tab.live.set_position(0.1, held=False)
+    tab.live.forget()
+    qtbot.waitUntil(lambda: not tab.runner.busy and not tab.loop.pending, timeout=30_000)
     tab.model_field.set_value("2dof")
     tab.point.set_values({"e": 0.1325, "Fz": 10000.0})
     ui.press(tab, tab.modes_button)

@@ -100,6 +100,7 @@ class PlotPanel(QWidget):
         self._background: Any = None  #: the figure under a live frame's artists
         self._live_key: tuple[Any, ...] | None = None
         self._laid_out = False  #: the figure has been drawn since :meth:`draw` changed it
+        self._frozen_lines: tuple[int, ...] = ()  #: title lines when the layout was frozen
         self.canvas.mpl_connect("draw_event", lambda _e: setattr(self, "_laid_out", True))
         self.canvas.mpl_connect("resize_event", lambda _e: self._lay_out_again())
         self.show_placeholder(placeholder)
@@ -183,7 +184,13 @@ class PlotPanel(QWidget):
         if data_writer is not None:
             self._data_writer = data_writer
         fig = self.figure
+        if not isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine) and \
+                self._title_lines() != self._frozen_lines:
+            # a title grew (or shrank) by a line: the frozen layout would push it off the top
+            fig.set_layout_engine("constrained")
+            self._laid_out = False
         if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine) and self._laid_out:
+            self._frozen_lines = self._title_lines()
             for ax in fig.axes:
                 # (after a draw the label's x is in display pixels, its y in axes units)
                 x_px = ax.yaxis.label.get_position()[0]
@@ -191,6 +198,13 @@ class PlotPanel(QWidget):
             fig.set_layout_engine("none")
         self._background = None
         self.canvas.draw()
+
+    def _title_lines(self) -> tuple[int, ...]:
+        """How many lines each title of the figure has (what a frozen layout made room for)."""
+        fig = self.figure
+        texts = [ax.title.get_text() for ax in fig.axes]
+        texts.append(fig._suptitle.get_text() if fig._suptitle is not None else "")
+        return tuple(t.count("\n") + 1 if t else 0 for t in texts)
 
     def _lay_out_again(self) -> None:
         """The canvas changed size (a note shown above it, the window resized): a layout a
