@@ -369,6 +369,7 @@ def _run_on_cluster(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]],
         index = {f.key: i for i, f in enumerate(futures)}
         pending = as_completed(futures, loop=client.loop)
         watch = _Watch(client, address)
+        watch.check(len(futures), len(futures))  # the workers there are now, to name them
         done = 0
         while not pending.is_empty():
             batch = pending.next_batch(block=False)
