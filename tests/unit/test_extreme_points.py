@@ -297,3 +297,32 @@ def test_critical_frequencies_are_those_of_the_eigenvalues(capsys):
             assert c["frequency_hz"] == pytest.approx(abs(pair.imag) / (2 * math.pi), rel=1e-7)
         else:
             assert c["frequency_hz"] is None and abs(pair.imag) == 0
+
+
+SYMMETRIC = """[model]
+name = "knob"
+title = "a root p: divergence exactly at p = 0"
+states = ["x", "y"]
+
+[parameters]
+p = { default = 0.05, unit = "m", description = "knob" }
+
+[equations]
+x = "p*x + y"
+y = "-y"
+"""
+
+
+def test_a_crossing_exactly_on_a_piece_boundary_and_at_an_end(capsys, tmp_path):
+    path = tmp_path / "knob.toml"
+    path.write_text(SYMMETRIC)
+    doc = run_json(capsys, "critical", "--model", str(path), "--sweep", "p=-1e6:1e6")
+    (c,) = doc["crossings"]
+    assert c["kind"] == "divergence" and abs(c["value"]) < 1e-12
+    assert doc["unstable_intervals"] == [[c["value"], 1e6]]
+    # the crossing at the range's end: marginal there, a root p > 0 beyond it
+    doc = run_json(capsys, "critical", "--model", str(path), "--sweep", "p=0:1")
+    assert doc["stable_at_min"] is False and doc["unstable_intervals"] == [[0.0, 1.0]]
+    assert doc["summary"].startswith("Diverges for all p")
+    assert run_json(capsys, "poles", "--model", str(path), "--set", "p=0")["verdict"] \
+        == "marginal"

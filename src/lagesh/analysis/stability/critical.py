@@ -313,6 +313,9 @@ class CriticalValues:
     resolution: float = 0.0  #: largest sample spacing of a sampled search (parameter's unit)
     pieces: int = 1  #: pieces (decades of |p|) the range was searched in
     note: str = ""  #: why a search is sampled rather than exact
+    #: per unstable interval: "shimmies" (a complex pair in the right half-plane in its
+    #: middle) or "diverges" (only real roots there); empty: judged from the crossings
+    interval_kinds: tuple[str, ...] = ()
 
     @property
     def unit(self) -> str:
@@ -501,6 +504,24 @@ def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi:
     w, err = eigen_bounds(np.where(good[:, None, None], A, 0.0))
     unstable, marginal = eigen_verdicts(w, err)
     decidable = good & (marginal == 0)
+    on_axis = np.flatnonzero(good & (marginal > 0))
+    if on_axis.size:  # a crossing exactly there (e = 0 by symmetry)? then not nearby
+        x = pts[on_axis]
+        d = 1e-6 * np.maximum(np.abs(x), 1e-3 * (hi - lo))
+        below = np.where(x - d < lo, x + d, x - d)  # an end: its inward side twice
+        above = np.where(x + d > hi, x - d, x + d)
+        near = np.concatenate([below, above])
+        with np.errstate(all="ignore"):
+            An = np.asarray(matrices(near), dtype=float)
+        An = np.broadcast_to(An, (near.size, *An.shape[-2:]))
+        ok = np.all(np.isfinite(An), axis=(-2, -1))
+        _, mn = eigen_verdicts(*eigen_bounds(np.where(ok[:, None, None], An, 0.0)))
+        clear = (ok & (mn == 0)).reshape(2, -1).all(axis=0)
+        decidable[on_axis[clear]] = True
+        keep = np.ones(pts.size, dtype=bool)
+        keep[on_axis[clear]] = False  # no verdict to check the search against there
+        if np.all(decidable):
+            return pts[keep], (unstable + marginal)[keep].astype(np.int16)
     if np.all(decidable):
         return pts, (unstable + marginal).astype(np.int16)
     k = int(np.flatnonzero(~decidable)[0])
@@ -839,11 +860,18 @@ def critical_values(
         intervals.append((start, hi))
     _check_consistent(name, s.unit, checked, checked_counts, intervals, values, delta_used=
                       limit if values.size else np.zeros(0))
+    kinds: list[str] = []
+    if intervals:
+        w = _spectra(model, at, np.array([0.5 * (a + b) for a, b in intervals]))
+        for wi in w:
+            rhp = wi[wi.real > 0]
+            kinds.append("shimmies" if np.any(np.abs(rhp.imag) > 1e-9 * np.abs(rhp))
+                         else "diverges")
     fixed = fixed_values(m, params, (name,))
     return CriticalValues(
         model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
         tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,
-        len(pieces), note,
+        len(pieces), note, tuple(kinds),
     )
 
 
@@ -866,10 +894,12 @@ def describe_unstable_intervals(result: CriticalValues) -> str:
     if not result.unstable_intervals:
         return f"Stable for all {n} from {result.lo:g} to {result.hi:g} {u}."
     parts = []
-    for lo, hi in result.unstable_intervals:
+    for k, (lo, hi) in enumerate(result.unstable_intervals):
         ends = [c for c in result.crossings if c.value in (lo, hi)]
         hopf = [c.frequency_hz for c in ends if c.kind == "hopf"]
         verb = "shimmies" if hopf or not ends else "diverges"
+        if not ends and k < len(result.interval_kinds):
+            verb = result.interval_kinds[k]
         if lo == result.lo and hi == result.hi:
             where = f"for all {n} from {lo:g} to {hi:g} {u}"
         elif lo == result.lo:
