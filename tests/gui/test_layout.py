@@ -244,11 +244,15 @@ def test_stable_region(qtbot, ui, sized: MainWindow) -> None:
     ui.press(tab, tab.eigen_button)
     tab.pick(0.13, 100.0)
     assert_fits(tab, "eigenvalue map with its boundary and a clicked point")
+    exact = tab.plot.figure.axes[0].get_window_extent().extents
     tab.live.choice.set_value("k_psi")
     for u in (0.45, 0.4):
         tab.live.set_position(u, held=True)
         qtbot.waitUntil(lambda: not tab.loop.pending, timeout=20_000)
     assert_fits(tab, "live preview")
+    # The preview's headline and caption take the exact map's title lines: the map stays put.
+    live = tab.plot.figure.axes[0].get_window_extent().extents
+    assert np.abs(live - exact).max() <= 6, (exact, live)
     tab.live.set_position(0.4, held=False)
     tab.live.forget()
     tab.reset()
