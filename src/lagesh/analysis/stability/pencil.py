@@ -22,8 +22,16 @@ Möbius-transformed Q(μ) = μ^m·P(p0 + 1/μ), whose leading coefficient P(p0)
 is regular for a p0 that is no root, is singular at μ = 1/(r − p0); Q's
 block-companion matrix gives all of them as one standard eigenvalue
 problem, batched over many lines at once (a map's sampling lines). Its real
-finite roots in the range are the candidates, which the callers refine on
-the exact criteria and check by Routh–Hurwitz.
+finite roots in the range are the candidates, which the callers confirm and
+refine (:mod:`.critical`: on the eigenvalues themselves).
+
+The pencil is first written in the scaled variable q = p/s (|q| ≤ 1 on the
+range) and equilibrated by a two-sided diagonal scaling (which moves no
+singular point), so that an entry of 1 beside one of 10¹⁰ (a caster length of
+10 km) does not make every Möbius centre look singular; a line without a
+regular centre is solved by QZ on the companion linearisation. Over ranges
+spanning decades the callers solve one piece per decade
+(:func:`.critical.search_pieces`): within a piece every term has its own size.
 
 Whether A(p) has that form is established numerically: the coefficients are
 fitted at a few values of p and the fit is verified at others to 1e-9 of
