@@ -129,42 +129,19 @@ def balancing_weights(m: GearModel, params: GearParameters, x: GridAxis,
     return d[None, :] / d[:, None]
 
 
-BLOCK_POINTS = TOP * TOP
-_BITS = TOP.bit_length() - 1
-
-
-def _morton(r: NDArray[np.intp], c: NDArray[np.intp]) -> NDArray[np.intp]:
-    """Z-order index of (row, column) inside a TOP × TOP block: every aligned sub-block of
-    b × b points (b a power of two) is then b² consecutive indices."""
-    z = np.zeros_like(r)
-    for k in range(_BITS):
-        z |= ((c >> k) & 1) << (2 * k) | ((r >> k) & 1) << (2 * k + 1)
-    return z
-
-
-_LOCAL_R, _LOCAL_C = np.divmod(np.arange(BLOCK_POINTS), TOP)
-_Z = _morton(_LOCAL_R, _LOCAL_C)
-_ZR = np.empty(BLOCK_POINTS, dtype=np.intp)
-_ZC = np.empty(BLOCK_POINTS, dtype=np.intp)
-_ZR[_Z], _ZC[_Z] = _LOCAL_R, _LOCAL_C  # row and column of each Z-order index
-
-
 class _Tile:
-    """The balanced Jacobian of one tile: ``TOP`` rows × ``nbc``·TOP columns of points,
-    stored by column block and in Z-order inside it (point f = bc·TOP² + z(r, c)), each
-    non-constant entry one contiguous row of ``J``."""
+    """The balanced Jacobian of one tile of ``TOP`` rows × ``w`` columns of points (row-major,
+    point f = r·w + c), each non-constant entry one contiguous row of ``J``."""
 
-    def __init__(self, m: GearModel, grid: GearParameters, nbc: int,
+    def __init__(self, m: GearModel, grid: GearParameters, w: int,
                  weights: NDArray[np.float64]) -> None:
         n = m.n_states
         with np.errstate(all="ignore"):
             lin = m.linearise(grid)
         flat_w = weights.reshape(-1)
-        self.n, self.nbc = n, nbc
-        self.P = nbc * BLOCK_POINTS
-        shape = (nbc, TOP, TOP)
-        # row-major (bc, r, c) → Z-order inside each block
-        perm = (np.arange(nbc)[:, None] * BLOCK_POINTS + (_ZR * TOP + _ZC)[None, :]).reshape(-1)
+        self.n, self.h, self.w = n, TOP, w
+        self.P = TOP * w
+        shape = (TOP, w)
         self.const = np.zeros(n * n)
         var = [e for e, v in enumerate(lin.jacobian) if np.ndim(v) != 0]
         for e, v in enumerate(lin.jacobian):
@@ -173,8 +150,8 @@ class _Tile:
         self.var = np.asarray(var, dtype=np.intp)
         self.J = np.empty((len(var), self.P))
         for k, e in enumerate(var):
-            a = np.broadcast_to(np.asarray(lin.jacobian[e], dtype=float), shape).reshape(-1)
-            np.take(a, perm, out=self.J[k])
+            self.J[k] = np.broadcast_to(np.asarray(lin.jacobian[e], dtype=float),
+                                        shape).reshape(-1)
         del lin
         wv = flat_w[self.var]
         if self.var.size and not np.all(wv == 1.0):
@@ -186,6 +163,12 @@ class _Tile:
                 self.valid = np.all(np.isfinite(self.J), axis=0)
         if not np.all(np.isfinite(self.const)):
             self.valid[:] = False
+
+    def blocks(self, a: NDArray, b: int) -> NDArray:
+        """A view of per-point data (…, P) as (…, TOP/b, w/b, b, b): blocks of b × b."""
+        lead = a.shape[:-1]
+        v = a.reshape(*lead, TOP // b, b, self.w // b, b)
+        return np.moveaxis(v, -3, -2)
 
     def matrices(self, idx: NDArray[np.intp]) -> NDArray[np.float64]:
         """The balanced A at the points ``idx`` (K, n, n)."""
@@ -201,11 +184,6 @@ class _Tile:
         if self.var.size:
             M[:, self.var] = entries.T
         return M.reshape(nb, self.n, self.n)
-
-    def to_rows(self, v: NDArray) -> NDArray:
-        """A per-point array (P,) in row-major (TOP, nbc·TOP) order."""
-        blocks = v.reshape(self.nbc, BLOCK_POINTS)[:, _Z].reshape(self.nbc, TOP, TOP)
-        return blocks.transpose(1, 0, 2).reshape(TOP, self.nbc * TOP)
 
 
 def _decompose(Ac: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArray[np.complex128],
@@ -239,45 +217,54 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
     at its centre and its points certified where the bound allows (see the module doc)."""
     n, bp = t.n, b * b
     m = t.J.shape[0]
-    undecided = ~out["done"].reshape(-1, bp)
-    sel = np.flatnonzero(undecided.any(axis=1))
+    done_b = t.blocks(out["done"], b).reshape(-1, bp)  # (blocks, bp) copy, block-major
+    sel = np.flatnonzero(~done_b.all(axis=1))
     if sel.size == 0:
         return
     nb = sel.size
-    zr, zc = _ZR[:bp], _ZC[:bp]  # a b-block's Z-order prefix covers rows/cols 0…b−1
-    cl = int(_morton(np.array([b // 2]), np.array([b // 2]))[0])
-    dx = (zc - b // 2).astype(float)
-    dy = (zr - b // 2).astype(float)
-    cidx = sel * bp + cl
-    J3 = t.J.reshape(m, -1, bp)
-    D = np.take(J3, sel, axis=1)  # (m, nb, bp)
-    D -= D[:, :, cl:cl + 1].copy()
-    valid = t.valid.reshape(-1, bp)[sel]  # (nb, bp)
+    nbc = t.w // b
+    lr, lc = np.divmod(np.arange(bp), b)  # each block's points, row-major inside it
+    cl = (b // 2) * b + b // 2
+    dx = (lc - b // 2).astype(float)
+    dy = (lr - b // 2).astype(float)
+    br, bc = np.divmod(sel, nbc)
+    # tile indices of every point of the selected blocks, and of their centres
+    pidx = ((br * b)[:, None] + lr[None, :]) * t.w + (bc * b)[:, None] + lc[None, :]
+    cidx = pidx[:, cl]
+    J5 = t.blocks(t.J, b)  # (m, TOP/b, w/b, b, b) view
+    if nb == done_b.shape[0]:  # every block (the coarsest level, usually): no gather
+        D = np.empty((m, TOP // b, nbc, b, b))  # C order: the reshape below is free
+        np.subtract(J5, J5[..., b // 2:b // 2 + 1, b // 2:b // 2 + 1], out=D)
+        D = D.reshape(m, nb, bp)
+    else:
+        D = J5[:, br, bc].reshape(m, nb, bp)
+        D -= D[:, :, cl:cl + 1].copy()
+    valid = t.valid[pidx]  # (nb, bp)
     if not np.all(valid):
         D[:, ~valid] = 0.0
+    # The block's model: A(c) + Σ_k X_k(p)·A_k with the regressors X = (Δx, Δy), fitted by
+    # least squares (quadratic terms were tried: 40 % more work, no more points decided).
+    X = np.stack([dx, dy], axis=1)  # (bp, K)
+    K = X.shape[1]
     wgt = valid.astype(float)
-    sxx, sxy, syy = wgt @ (dx * dx), wgt @ (dx * dy), wgt @ (dy * dy)
-    X = np.stack([dx, dy], axis=1)  # (bp, 2)
-    rhs = (D.reshape(m * nb, bp) @ X).reshape(m, nb, 2)
-    det = sxx * syy - sxy * sxy
-    good = det > 1e-9 * np.maximum(sxx * syy, 1e-300)
+    S = np.einsum("bp,pk,pl->bkl", wgt, X, X)  # (nb, K, K) normal equations
+    rhs = (D.reshape(m * nb, bp) @ X).reshape(m, nb, K)
     with np.errstate(all="ignore"):
-        inv_det = np.where(good, 1.0 / np.where(good, det, 1.0), 0.0)
-        ax = (syy * rhs[..., 0] - sxy * rhs[..., 1]) * inv_det  # (m, nb)
-        ay = (sxx * rhs[..., 1] - sxy * rhs[..., 0]) * inv_det
+        Sinv = np.linalg.pinv(S)  # singular (a block at the edge, few valid points): still fine
+        coef = np.einsum("bkl,mbl->mbk", Sinv, rhs)  # (m, nb, K)
+    coef = np.where(np.isfinite(coef), coef, 0.0)  # any choice is sound; a good one is small
     dd = np.einsum("mbp,mbp->bp", D, D)
-    coef = np.stack([ax, ay], axis=-1)  # (m, nb, 2)
-    DA = np.einsum("mbp,mbk->bpk", D, coef, optimize=True) if nb > 64 else \
-        np.stack([D[:, k, :].T @ coef[:, k, :] for k in range(nb)])  # (nb, bp, 2)
+    DA = np.einsum("mbp,mbk->bpk", D, coef) if nb > 256 else \
+        np.stack([(coef[:, k, :].T @ D[:, k, :]).T for k in range(nb)])  # (nb, bp, K)
     del D
-    aa = np.einsum("mb,mb->b", ax, ax)[:, None]
-    ab = np.einsum("mb,mb->b", ax, ay)[:, None]
-    bb = np.einsum("mb,mb->b", ay, ay)[:, None]
-    quad = dx * dx * aa + 2 * dx * dy * ab + dy * dy * bb
-    cross = dx * DA[..., 0] + dy * DA[..., 1]
+    G = np.einsum("mbk,mbl->bkl", coef, coef)  # (nb, K, K)
+    quad = np.einsum("pk,bkl,pl->bp", X, G, X)
+    cross = np.einsum("pk,bpk->bp", X, DA)
+    aquad = np.einsum("pk,bkl,pl->bp", np.abs(X), np.abs(G), np.abs(X))
+    across = np.einsum("pk,bpk->bp", np.abs(X), np.abs(DA))
     # ‖R(p)‖² by expansion, with its rounding allowed for (relative to the terms).
     rn = np.sqrt(np.maximum(dd - 2 * cross + quad, 0.0)
-                 + 16 * (m + 4) * EPS * (dd + 2 * np.abs(cross) + quad))  # (nb, bp)
+                 + 16 * (m + 4 * K) * EPS * (dd + 2 * across + aquad))  # (nb, bp)
     Ac = t.matrices(cidx)
     lam, V, W, ok = _decompose(Ac)
     stats.centres += nb
@@ -293,12 +280,14 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
         out["exact"][cidx] = cvalid
         out["done"][cidx] = True
         E0 = W @ Ac @ V
-        Pm = W @ t.full(ax) @ V
-        Qm = W @ t.full(ay) @ V
         z0 = np.diagonal(E0, axis1=1, axis2=2).real  # Re(λ_i + E₀,ii)
         e0r = _offdiag_abs_sum(E0)
-        pd, qd = np.diagonal(Pm, axis1=1, axis2=2).real, np.diagonal(Qm, axis1=1, axis2=2).real
-        pr, qr = _offdiag_abs_sum(Pm), _offdiag_abs_sum(Qm)
+        drift = np.empty((K, nb, n))  # Re (W·A_k·V)_ii: the eigenvalues' motion
+        spread = np.empty((K, nb, n))  # Σ_{j≠i} |(W·A_k·V)_ij|
+        for k in range(K):
+            Mk = W @ t.full(coef[:, :, k]) @ V
+            drift[k] = np.diagonal(Mk, axis1=1, axis2=2).real
+            spread[k] = _offdiag_abs_sum(Mk)
         g = n * np.sqrt(np.sum(np.abs(W) ** 2, axis=2))  # n·‖W_i‖₂ ≥ √n·‖W_i‖₂·‖V‖₂
         anorm = np.sqrt(np.sum(Ac * Ac, axis=(1, 2)))
         slack = ROUNDING_ALLOWANCE * EPS * g * anorm[:, None]
@@ -308,17 +297,16 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
         ok0 = np.where(right, z0 - e0r - slack > right_of, z0 + e0r + slack < left_of)
         usable = ok & cvalid & np.all(ok0, axis=1) & np.all(np.isfinite(g), axis=1)
         # (nb, bp, n): each point's disks
-        zr_ = z0[:, None, :] + dx[None, :, None] * pd[:, None, :] + dy[None, :, None] * qd[:, None, :]
-        rad = (e0r[:, None, :] + np.abs(dx)[None, :, None] * pr[:, None, :]
-               + np.abs(dy)[None, :, None] * qr[:, None, :]
+        zr_ = z0[:, None, :] + np.einsum("pk,kbi->bpi", X, drift)
+        rad = (e0r[:, None, :] + np.einsum("pk,kbi->bpi", np.abs(X), spread)
                + g[:, None, :] * rn[:, :, None] + slack[:, None, :])
         side = np.where(right[:, None, :], zr_ - rad > right_of[:, None, :],
                         zr_ + rad < left_of[:, None, :])
     cert = usable[:, None] & np.all(side, axis=2) & valid
-    cert &= ~out["done"].reshape(-1, bp)[sel]
+    cert &= ~out["done"][pidx]
     k = np.sum(right, axis=1).astype(np.int16)
     bi, pi = np.nonzero(cert)
-    idx = sel[bi] * bp + pi
+    idx = pidx[bi, pi]
     out["stable"][idx] = k[bi] == 0
     out["roots"][idx] = k[bi]
     out["done"][idx] = True
@@ -328,10 +316,9 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
 def _tile_result(m: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                  rows: NDArray[np.intp], cols: NDArray[np.intp],
                  weights: NDArray[np.float64], stats: CertifiedGrid) -> dict[str, NDArray]:
-    nbc = cols.size // TOP
-    xs = x.values[cols].reshape(nbc, 1, TOP)
-    ys = y.values[rows].reshape(1, TOP, 1)
-    t = _Tile(m, params.replace(**{x.name: xs, y.name: ys}), nbc, weights)
+    xs = x.values[cols][None, :]
+    ys = y.values[rows][:, None]
+    t = _Tile(m, params.replace(**{x.name: xs, y.name: ys}), cols.size, weights)
     out: dict[str, NDArray] = {
         "stable": np.zeros(t.P, dtype=bool), "roots": np.full(t.P, -1, dtype=np.int16),
         "max_real": np.full(t.P, np.nan), "exact": np.zeros(t.P, dtype=bool),
@@ -345,7 +332,7 @@ def _tile_result(m: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
         out["stable"][U], out["roots"][U], out["max_real"][U] = s, u, mr
         out["exact"][U] = True
         stats.direct += int(U.size)
-    return {k: t.to_rows(v) for k, v in out.items()}
+    return {k: v.reshape(TOP, t.w) for k, v in out.items()}
 
 
 def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridAxis,
