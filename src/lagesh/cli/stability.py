@@ -179,10 +179,16 @@ def critical_command(args: argparse.Namespace) -> int:
         freq = f"{c.frequency_hz:7.3f} Hz" if c.kind == "hopf" else "   (real root)"
         print(f"  {name} = {_value(c.value):>12} {unit}  {c.kind:<10}  {c.direction:<13}  {freq}")
     if result.method == "sampled":
-        print(f"  sampled search ({result.note}): eigenvalues every {result.resolution:.3g} "
-              f"{unit}, crossings refined by bisection to 1e-13 of the range; a stable or "
-              f"unstable stretch shorter than {result.resolution:.3g} {unit} may be missed")
+        print(_sampled_note(result))
     return 0
+
+
+def _sampled_note(result) -> str:  # noqa: ANN001 (a CriticalValues)
+    """What a sampled crossing search may miss, and why it was not exact."""
+    r, unit = result.resolution, result.unit
+    return (f"  sampled search ({result.note}): eigenvalues every {r:.3g} {unit}, crossings "
+            f"refined by bisection to 1e-13 of the range; a stable or unstable stretch "
+            f"shorter than {r:.3g} {unit} may be missed")
 
 
 def modes_command(args: argparse.Namespace) -> int:
@@ -236,6 +242,8 @@ def modes_command(args: argparse.Namespace) -> int:
         more = f", … ({len(result.ambiguous)} in all)" if len(result.ambiguous) > 5 else ""
         print(f"  tracking ambiguous (two modes too close to tell apart) at {name} = "
               f"{shown}{more} {unit}")
+    if result.critical.method == "sampled":
+        print(_sampled_note(result.critical))
     if np.any(result.unanalysable):
         print(f"  no equilibrium (not analysed) at {int(np.sum(result.unanalysable))} of "
               f"{sweep.n} values")
