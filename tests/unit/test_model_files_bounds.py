@@ -411,3 +411,29 @@ def test_the_dag_printer_computes_what_lambdify_computes(name):
             got = np.array([dag(*[float(v[k]) for v in values]) for k in range(50)], dtype=float)
             want = np.array([ref(*[float(v[k]) for v in values]) for k in range(50)], dtype=float)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_a_model_compiled_off_the_registry_is_registered_without_compiling_again(
+        tmp_path, monkeypatch):
+    from lagesh.models import symbolic
+    from lagesh.models.model import GearModel
+    from lagesh.models.modelfile import model_source
+    from lagesh.models.registry import get_model, load_model_file
+
+    path = constructed_model(10, seed=3, name="precompiled10").write(tmp_path)
+    trial = GearModel(model_source(path))
+    _ = trial.compiled
+    calls = []
+    real = symbolic.iter_compile_model
+
+    def counted(source, *args, **kwargs):
+        calls.append(source)
+        return (yield from real(source, *args, **kwargs))
+
+    monkeypatch.setattr(symbolic, "iter_compile_model", counted)
+    model = load_model_file(path, compiled=trial)
+    assert model is trial and calls == [] and get_model("precompiled10") is trial
+    # The file edited since the trial compile: compiled again, from its present text.
+    path.write_text(path.read_text().replace("constructed linear", "edited linear"))
+    again = load_model_file(path, compiled=trial)
+    assert again is not trial and len(calls) == 1 and "edited" in again.title

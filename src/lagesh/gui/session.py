@@ -79,9 +79,8 @@ def iter_load_model_file(path: str | Path) -> Generator[float, None, GearModel]:
     finally:
         steps.close()
     yield 0.05 + COMPILE_SHARE
-    # Registering the file compiles it again, in this thread, until the registry can take
-    # a model compiled already; a file changed meanwhile is read as it is now.
-    return load_model_file(p)
+    # Registered as compiled here; a file changed meanwhile is read and compiled as it is now.
+    return load_model_file(p, compiled=trial)
 
 
 class SessionProblem(ParameterError):

@@ -79,27 +79,29 @@ def get_model(model: str | Path | GearModel) -> GearModel:
                          "of a model file (.toml)")
 
 
-def load_model_file(path: str | Path) -> GearModel:
+def load_model_file(path: str | Path, compiled: GearModel | None = None) -> GearModel:
     """Open the model file at ``path``: checked, compiled, and known by its name from now on.
 
     Opening the same file again re-reads it (an edited file replaces the old
     version). A file whose name is a bundled model's, or another open file's,
-    is refused.
+    is refused. ``compiled`` is a model of this file already compiled (off the
+    GUI thread, say): used as it is when it was made from the file's present
+    text, so the file is not compiled twice. The compile runs outside the
+    registry's lock: other threads looking up models do not wait for it.
     """
     p = Path(path)
     resolved = str(p.resolve())
     source = model_source(p)
     with _lock:
-        if source.name in BUNDLED:
-            raise ModelFileError(f"{p}: [model] name: {source.name!r} is a bundled model's name; "
-                                 "give the file's model another name")
-        other = _models.get(source.name)
-        if other is not None and other.source.origin != str(p) and \
-                _paths.get(resolved) != source.name:
-            raise ModelFileError(f"{p}: [model] name: {source.name!r} is already the name of "
-                                 f"{other.source.origin}; give this model another name")
+        _check_name_free(p, resolved, source)
+    if compiled is not None and compiled.source.sha256 == source.sha256 \
+            and compiled.source.origin == source.origin and compiled._compiled is not None:
+        model = compiled
+    else:
         model = GearModel(source)
         _ = model.compiled  # compile now: a bad expression is refused here, naming its key
+    with _lock:
+        _check_name_free(p, resolved, source)  # (another thread may have opened one since)
         _models[source.name] = model
         _paths[resolved] = source.name
         try:
@@ -109,6 +111,18 @@ def load_model_file(path: str | Path) -> GearModel:
         _models[str(p)] = model
         _models[resolved] = model
         return model
+
+
+def _check_name_free(p: Path, resolved: str, source: ModelSource) -> None:
+    """Refuse a file whose model name is a bundled model's or another open file's."""
+    if source.name in BUNDLED:
+        raise ModelFileError(f"{p}: [model] name: {source.name!r} is a bundled model's name; "
+                             "give the file's model another name")
+    other = _models.get(source.name)
+    if other is not None and other.source.origin != str(p) and \
+            _paths.get(resolved) != source.name:
+        raise ModelFileError(f"{p}: [model] name: {source.name!r} is already the name of "
+                             f"{other.source.origin}; give this model another name")
 
 
 def _restore(name: str, source: ModelSource) -> GearModel:
