@@ -318,6 +318,22 @@ def test_controller_compare_and_envelope(qtbot, ui, sized: MainWindow) -> None:
     tab.envelope_inputs.plane_field.set_value("V-Fz")
     ui.press(tab, tab.envelope_button, timeout=120_000)
     assert_fits(tab, "envelope")
+    (star,) = [line for line in tab.plot.figure.axes[0].lines if line.get_marker() == "*"]
+    tab.live.choice.set_value("k_psi")
+    for u in (0.45, 0.42, 0.4):
+        tab.live.set_position(u, held=True)
+        qtbot.waitUntil(lambda: not tab.loop.pending, timeout=30_000)
+        # The design point's star is drawn over each frame's pixels (white, as on the exact
+        # map), not hidden under them.
+        ax = tab.plot.figure.axes[0]
+        x, y = ax.transData.transform(star.get_xydata()[0])
+        pixels = np.asarray(tab.plot.canvas.buffer_rgba())
+        centre = pixels[int(round(pixels.shape[0] - y)), int(round(x))][:3]
+        assert tuple(centre) == (255, 255, 255), f"frame at {u}: {centre}"
+    assert_fits(tab, "envelope preview")
+    tab.live.set_position(0.45, held=False)
+    tab.live.forget()
+    qtbot.waitUntil(lambda: not tab.runner.busy and not tab.loop.pending, timeout=120_000)
     tab.reset()
 
 
