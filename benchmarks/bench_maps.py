@@ -9,7 +9,7 @@
     polynomial — ``stability_map(..., method="routh")``.
 
 The grid is the thesis's e–V plane (e −0.1…0.4 m, V 1…200 m/s), every other
-parameter at its DESIGN.md default. Prints points per second, the time
+parameter at its default. Prints points per second, the time
 ratios, the peak memory of (c) (measured in a fresh interpreter), whether
 the three agree on the subsample, and the issue's targets: (c) at least
 10 × faster than (b), under 1 s for the million points, peak memory under

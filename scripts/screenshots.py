@@ -106,7 +106,7 @@ def shoot_controllers_beyond_the_thesis(window: MainWindow, out: Path) -> None:
 def shoot_analyses_beyond_the_thesis(window: MainWindow, out: Path) -> None:
     """Parameter Study (the thesis's k_psi table at Fz = 10000 N) and Bifurcation tabs."""
     fz = window.session.value("Fz")
-    window.session.set_value("Fz", 10000.0)  # as on the Parameters tab: DESIGN.md §3's load
+    window.session.set_value("Fz", 10000.0)  # as on the Parameters tab: the thesis's load
     study = window.tab("study")
     window.tab_widget.setCurrentWidget(study)
     press_and_wait(study, study.run_button)  # rows k_psi = 100000, 75000, 50000, 25000

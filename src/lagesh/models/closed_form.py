@@ -2,7 +2,7 @@
 
 The bundled ``1dof`` and ``2dof`` model files state the thesis's nonlinear
 equations; their Jacobian at the origin (their equilibrium for every
-parameter value) is the matrix A of DESIGN.md §2, written out here by hand
+parameter value) is the thesis's matrix A (of ``files/1dof.toml`` and ``files/2dof.toml``), written out here by hand
 as their fast path. Both builders broadcast: any parameter may be an
 array, and the result has that broadcast shape in front of the matrix axes.
 The characteristic polynomial det(sI − A) is computed in closed form from
@@ -45,7 +45,7 @@ class MatrixEntries:
 
 
 def matrix_entries(p: GearParameters, lateral: bool = True) -> MatrixEntries:
-    """Entries of A (DESIGN.md §2); ``lateral=False``: the 1-DOF model's only (the δ rows,
+    """Entries of A (the thesis's linearised model); ``lateral=False``: the 1-DOF model's only (the δ rows,
     whose parameters a 1-DOF set does not hold, are 0)."""
     if lateral:
         a30, a32, a33 = p.Fz * p.e / p.Ix, -p.k_delta / p.Ix, -p.c_delta / p.Ix

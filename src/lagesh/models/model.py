@@ -155,7 +155,7 @@ class GearModel:
     def compiled(self) -> CompiledModel:
         """The compiled equations (parsed and compiled on first use, once). Raises
         :class:`~lagesh.models.modelfile.ModelFileError` (one line, the file and the key)
-        for a file that cannot be compiled, in bounded time (DESIGN.md §8.1)."""
+        for a file that cannot be compiled, in bounded time (the limits in :mod:`lagesh.models.symbolic`)."""
         if self._compiled is None:
             with self._lock:
                 if self._compiled is None:

@@ -1,4 +1,4 @@
-"""Reading a model file (TOML, DESIGN.md §8.1): its structure, checked, without sympy.
+"""Reading a model file (TOML; README: Any gear model as a file): its structure, checked, without sympy.
 
 A model file states a gear model as data::
 

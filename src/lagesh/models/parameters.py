@@ -1,7 +1,7 @@
 """A gear's parameters: what each one means and which values it takes; a set of values.
 
 A :class:`ParameterSpec` states one parameter (name, description, unit,
-default, exclusive bounds) — the thesis's table (DESIGN.md §1) or a model
+default, exclusive bounds) — the thesis's table (README: Parameters) or a model
 file's ``[parameters]``. A :class:`GearParameters` is an immutable set of
 values checked against its specs; any value may be a numpy array instead of
 a float, and every model broadcasts, so a whole grid of operating points is
@@ -82,7 +82,7 @@ def _thesis(name: str, description: str, unit: str, default: float,
     return ParameterSpec(name, description, unit, default, 0.0 if positive else None)
 
 
-#: The thesis's parameters (DESIGN.md §1), in display order; the bundled 1dof and
+#: The thesis's parameters (README: Parameters), in display order; the bundled 1dof and
 #: 2dof model files state the same (a test holds them to it).
 THESIS_SPECS: tuple[ParameterSpec, ...] = (
     _thesis("k_psi", "torsional (yaw) spring rate", "Nm/rad", 100000.0),
