@@ -326,3 +326,26 @@ def test_a_crossing_exactly_on_a_piece_boundary_and_at_an_end(capsys, tmp_path):
     assert doc["summary"].startswith("Diverges for all p")
     assert run_json(capsys, "poles", "--model", str(path), "--set", "p=0")["verdict"] \
         == "marginal"
+
+
+@pytest.mark.parametrize("n", [20, 40])
+def test_each_eigenvalue_s_error_bound_is_tight_on_gear_sized_matrices(n):
+    # κ(T) = 1000: modes 1–60 Hz seen through a badly scaled similarity. Every point's
+    # verdict is the true one off a 1e-6 band, and no bound reaches 1e-7 of its root.
+    from lagesh.analysis.stability.verdict import eigen_bounds, eigen_verdicts
+
+    cm = constructed_model(n, kappa=1000.0)
+    rng = np.random.default_rng(n)
+    V, e = rng.uniform(0, 200, 400), rng.uniform(-0.3, 0.3, 400)
+    w, err = eigen_bounds(cm.A0 + V[:, None, None] * cm.A1 + e[:, None, None] * cm.A2)
+    unstable, marginal = eigen_verdicts(w, err)
+    truth = cm.stable(V, e)
+    off = ~cm.near_boundary(V, e, 1e-6)
+    assert np.array_equal(((unstable == 0) & (marginal == 0))[off], truth[off])
+    assert truth[off].any() and (~truth[off]).any()
+    assert np.all(err < 1e-7 * np.abs(w))
+    # and the bound is a bound: the known eigenvalues are within it
+    known = np.sort_complex(cm.eigenvalues(V, e))
+    order = np.argsort(w, axis=1)  # sort_complex order, to pair them up
+    np.testing.assert_array_less(np.abs(np.take_along_axis(w, order, 1) - known),
+                                 np.take_along_axis(err, order, 1))
