@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.progress import run
 from lagesh.analysis.stability.certified import CERTIFIED_MIN_STATES, iter_certified_grid
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map
 from lagesh.analysis.stability.study import StudyAxis, parameter_study
 from lagesh.analysis.stability.trust import RouthUntrusted, routh_trust_for
 from lagesh.analysis.stability.verdict import grid_stability
-from lagesh.analysis.progress import run
 from lagesh.analysis.uncertainty.distributions import parse_vary
 from lagesh.analysis.uncertainty.probability_map import probability_map
 from lagesh.analysis.uncertainty.robust import robust_sweep, sample_matrices
@@ -140,14 +140,14 @@ def test_untrusted_by_conditioning_is_refused_with_the_reason(folder, monkeypatc
 
 def one_line_refusal(capsys, argv: list[str]) -> str:
     assert main(argv) == 2
-    out, err = capsys.readouterr()
+    _, err = capsys.readouterr()
     assert "Traceback" not in err and err.count("\n") == 1, err
     return err
 
 
 @pytest.mark.parametrize("n", [10, 20])
 def test_cli_map_methods(folder, capsys, n):
-    cm, m, path = model(folder, n, 0)
+    cm, _, path = model(folder, n, 0)
     grid = ["--x", X_AXIS.format(n=60), "--y", Y_AXIS.format(n=60)]
     err = one_line_refusal(capsys, ["map", "--model", str(path), *grid, "--method", "routh"])
     assert f"Routh–Hurwitz is not trustworthy for this {n}-state model" in err
@@ -168,7 +168,7 @@ def test_cli_map_methods(folder, capsys, n):
 
 
 def test_cli_study_methods(folder, capsys):
-    cm, m, path = shifted_model(folder, 20, 0)
+    _, _, path = shifted_model(folder, 20, 0)
     grid = ["--x", X_AXIS.format(n=40), "--y", Y_AXIS.format(n=40), "--rows", "k=0,30"]
     err = one_line_refusal(capsys, ["study", "--model", str(path), *grid, "--method", "routh"])
     assert "not trustworthy for this 20-state model" in err

@@ -129,6 +129,41 @@ def balancing_weights(m: GearModel, params: GearParameters, x: GridAxis,
     return d[None, :] / d[:, None]
 
 
+_equilibrium_known: dict[str, bool] = {}
+
+
+def _guess_is_equilibrium(m: GearModel) -> bool:
+    """Whether f(guess, p, 0) ≡ 0 symbolically (a linear homogeneous model, usually): then
+    the equilibrium is the guess at every parameter value, and the Jacobian can be
+    evaluated without Newton or a residual check."""
+    key = m.source.sha256
+    if key not in _equilibrium_known:
+        import sympy as sp
+
+        c = m.compiled
+        subs = {sp.Symbol(s, real=True): (sp.Integer(0) if g == 0 else sp.Float(float(g)))
+                for s, g in zip(m.states, m._guess())}
+        if m.input:
+            subs[sp.Symbol(m.input, real=True)] = sp.Integer(0)
+        try:
+            known = bool(c.expressions) and all(
+                c.expressions[s].xreplace(subs) == 0 for s in m.states)
+        except Exception:  # noqa: BLE001 — any failure: not known, use the general path
+            known = False
+        _equilibrium_known[key] = known
+    return _equilibrium_known[key]
+
+
+def _jacobian_entries(m: GearModel, grid: GearParameters) -> list[object]:
+    """The Jacobian's entries at the equilibrium of every point of ``grid`` (NaN where none)."""
+    if m.closed is None and _guess_is_equilibrium(m):
+        args = [float(g) for g in m._guess()] + m._arguments(grid) + [0.0]
+        with np.errstate(all="ignore"):
+            return list(m.compiled.jacobian(*args))
+    with np.errstate(all="ignore"):
+        return list(m.linearise(grid).jacobian)
+
+
 class _Tile:
     """The balanced Jacobian of one tile of ``TOP`` rows × ``w`` columns of points (row-major,
     point f = r·w + c), each non-constant entry one contiguous row of ``J``."""
@@ -136,23 +171,22 @@ class _Tile:
     def __init__(self, m: GearModel, grid: GearParameters, w: int,
                  weights: NDArray[np.float64]) -> None:
         n = m.n_states
-        with np.errstate(all="ignore"):
-            lin = m.linearise(grid)
+        jacobian = _jacobian_entries(m, grid)
         flat_w = weights.reshape(-1)
         self.n, self.h, self.w = n, TOP, w
         self.P = TOP * w
         shape = (TOP, w)
         self.const = np.zeros(n * n)
-        var = [e for e, v in enumerate(lin.jacobian) if np.ndim(v) != 0]
-        for e, v in enumerate(lin.jacobian):
+        var = [e for e, v in enumerate(jacobian) if np.ndim(v) != 0]
+        for e, v in enumerate(jacobian):
             if np.ndim(v) == 0:
                 self.const[e] = float(v) * flat_w[e]
         self.var = np.asarray(var, dtype=np.intp)
         self.J = np.empty((len(var), self.P))
         for k, e in enumerate(var):
-            self.J[k] = np.broadcast_to(np.asarray(lin.jacobian[e], dtype=float),
+            self.J[k] = np.broadcast_to(np.asarray(jacobian[e], dtype=float),
                                         shape).reshape(-1)
-        del lin
+        del jacobian
         wv = flat_w[self.var]
         if self.var.size and not np.all(wv == 1.0):
             self.J *= wv[:, None]

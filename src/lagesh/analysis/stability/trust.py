@@ -216,8 +216,12 @@ def _key(m: GearModel, params: GearParameters, x: GridAxis | None,
          y: GridAxis | None, samples: int) -> tuple[object, ...] | None:
     if params.shape != () or x is None or y is None:
         return None
-    fixed = tuple(sorted((k, float(v)) for k, v in params.scalar_dict().items()
-                         if k not in (x.name, y.name)))
+    # A live preview (PREVIEW_SAMPLES) is checked again when a fixed value changes in its
+    # first two significant digits (frames come every few tens of ms; the exact map the
+    # slider's rest brings is checked at its own values).
+    digits = 2 if samples == PREVIEW_SAMPLES else 17
+    fixed = tuple(sorted((k, float(f"{float(v):.{digits}g}"))
+                         for k, v in params.scalar_dict().items() if k not in (x.name, y.name)))
     return (m.name, m.source.sha256, x, y, fixed, samples)
 
 
