@@ -287,3 +287,15 @@ def test_certified_map_equals_batched_eigenvalues_where_it_matters(folder):
     assert sum(cert.certified.values()) > 0.1 * cert.stable.size
     np.testing.assert_allclose(cert.max_real[cert.exact & ok], ref.max_real[cert.exact & ok],
                                rtol=1e-9, atol=1e-9)
+
+
+def test_boundary_of_a_large_model_is_refused_and_the_map_keeps(folder):
+    from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
+
+    _, m, _ = model(folder, 20, 0)
+    x, y = axes(40)
+    with pytest.raises(RouthUntrusted, match="no exact boundary curves"):
+        stability_boundary(m.name, m.defaults(), x, y)
+    b = map_boundary(stability_map(m.name, m.defaults(), x, y))
+    assert b.curves == () and "not trustworthy for this 20-state model" in b.problem
+    assert b.summary()["problem"] == b.problem

@@ -73,12 +73,9 @@ def map_command(args: argparse.Namespace) -> int:
     # where the characteristic polynomial it comes from is trustworthy.
     boundary, boundary_note = None, ""
     if args.png or args.json:
-        from lagesh.analysis.stability.trust import RouthUntrusted
-
-        try:
-            boundary = map_boundary(result)
-        except RouthUntrusted as exc:
-            boundary_note = str(exc)
+        boundary = map_boundary(result)
+        if boundary.problem:
+            boundary, boundary_note = None, boundary.problem
     if args.csv:
         write_map_csv(args.csv, result, None if region is None else region.mask)
     if args.png:

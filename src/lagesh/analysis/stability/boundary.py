@@ -97,6 +97,9 @@ class StabilityBoundary:
     #: Exact crossings along the sampling lines that even the finest sampling could not
     #: separate (they lie closer together than a cell); not part of any drawn curve.
     unresolved: int = 0
+    #: Why there are no curves at all ("" if there was no obstacle): the characteristic
+    #: polynomial they come from is not trustworthy for the model (:mod:`.trust`).
+    problem: str = ""
 
     def select(self, kind: str | None = None, borders_stable: bool | None = None) -> list[BoundaryCurve]:
         return [c for c in self.curves
@@ -125,7 +128,7 @@ class StabilityBoundary:
             "other_mode_points": int(sum(c.n_points for c in self.select(None, False))),
             "hopf_frequency_hz": [float(f.min()), float(f.max())] if f.size else None,
             "unresolved_crossings": self.unresolved,
-        }
+        } | ({"problem": self.problem} if self.problem else {})
 
 
 def _check_resolution(resolution: int) -> int:
@@ -404,6 +407,13 @@ def _off_samples(roots: Array, samples: Array) -> int:
 
 
 def map_boundary(result: StabilityMap, resolution: int = DEFAULT_RESOLUTION) -> StabilityBoundary:
-    """The exact boundary of the plane a :class:`StabilityMap` covers."""
+    """The exact boundary of the plane a :class:`StabilityMap` covers — with no curves and
+    its ``problem`` saying why where they cannot be trusted (the map itself stands)."""
     params = get_model(result.model).defaults(**result.fixed)
-    return stability_boundary(result.model, params, result.x, result.y, resolution)
+    try:
+        return stability_boundary(result.model, params, result.x, result.y, resolution)
+    except RouthUntrusted as exc:
+        x, y = result.x, result.y
+        return StabilityBoundary(result.model, x.name, y.name, (x.lo, x.hi), (y.lo, y.hi),
+                                 dict(result.fixed), _check_resolution(resolution), (),
+                                 problem=str(exc))
