@@ -9,8 +9,7 @@ one-line refusal with exit status 2.
 import json
 import math
 import re
-import sys
-from pathlib import Path
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -18,9 +17,7 @@ import pytest
 from lagesh.analysis.stability import critical
 from lagesh.cli.main import main
 from lagesh.models import GearParameters, state_matrices
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from support.constructed import E_REF, V_REF, constructed_model  # noqa: E402
+from tests.support.constructed import E_REF, V_REF, constructed_model
 
 P1 = GearParameters()  # the 1-DOF defaults: k_psi 1e5, Fz 9000, C_m −2, C_f 20, e 0.05
 
@@ -122,7 +119,7 @@ def test_an_order_above_eight_is_decided_by_eigenvalues_only(capsys):
     from lagesh.analysis.stability.verdict import eigen_bounds, eigen_verdicts, routh_trust
 
     w, err = eigen_bounds(A)
-    unstable, marginal = eigen_verdicts(w, err)
+    unstable, _ = eigen_verdicts(w, err)
     assert unstable == 0  # the perturbation theory of a Jordan block: not "unstable"
     note = routh_trust(np.poly(np.full(9, -1.0)), w, err)
     assert note is not None and "9 states" in note
@@ -222,7 +219,7 @@ def known_crossings(cm, e, lo, hi):
     mids = 0.5 * (edges[:-1] + edges[1:])
     unstable = ~cm.stable(mids, e)
     intervals = []
-    for (a, b), u in zip(zip(edges[:-1], edges[1:]), unstable):
+    for (a, b), u in zip(pairwise(edges), unstable):
         if u and intervals and intervals[-1][1] == a:
             intervals[-1][1] = b
         elif u:

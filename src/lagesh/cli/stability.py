@@ -180,8 +180,8 @@ def critical_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sampled_note(result) -> str:  # noqa: ANN001 (a CriticalValues)
-    """What a sampled crossing search may miss, and why it was not exact."""
+def _sampled_note(result) -> str:
+    """What a sampled crossing search (a CriticalValues) may miss, and why it was not exact."""
     r, unit = result.resolution, result.unit
     return (f"  sampled search ({result.note}): eigenvalues every {r:.3g} {unit}, crossings "
             f"refined by bisection to 1e-13 of the range; a stable or unstable stretch "

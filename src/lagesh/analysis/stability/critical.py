@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import NDArray
@@ -478,8 +479,7 @@ def search_pieces(lo: float, hi: float, scale: float) -> list[tuple[float, float
         cuts.update(decades(max(lo, 0.0), hi, lo > 0))
     if lo < 0:
         cuts.update(-c for c in decades(max(-hi, 0.0), -lo, hi < 0))
-    edges = sorted(cuts)
-    return list(zip(edges[:-1], edges[1:]))
+    return list(pairwise(sorted(cuts)))
 
 
 def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi: float,
@@ -541,7 +541,6 @@ def _trusted_check(matrices: Callable[[Array], Array], name: str, lo: float, hi:
                 best = (start, i)
         else:
             run = 0
-    worst = pts[np.flatnonzero(~good)[0]]
     trusted = (f"{name} = {pts[best[0]]:.3g}…{pts[best[1]]:.3g} {unit}" if best[1] >= best[0]
                else "no part of it")
     raise LageshInputError(
