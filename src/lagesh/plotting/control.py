@@ -87,7 +87,8 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     k = resp.peak_index
     ax.plot(t[k], m[k], "o", color=OPEN_COLOR, label=f"peak |M| = {resp.peak_moment:.0f} Nm")
     ax.annotate(f"{resp.peak_moment:.0f} Nm at {t[k]*1000:.1f} ms", (t[k], m[k]),
-                xytext=(12, -4), textcoords="offset points", fontsize=9)
+                xytext=(12, -4), textcoords="offset points", fontsize=9,
+                bbox={"boxstyle": "square,pad=0.15", "fc": "w", "ec": "none", "alpha": 0.85})
     if limit is not None:
         for sgn in (1, -1):
             ax.axhline(sgn * limit, color="0.3", ls="--", lw=0.8,
@@ -221,7 +222,8 @@ def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
     k = resp.peak_index
     ax.plot(t[k], m[k], "o", color=OPEN_COLOR, label=f"peak |M| = {resp.peak_moment:.0f} Nm")
     ax.annotate(f"{resp.peak_moment:.0f} Nm at {t[k] * 1000:.1f} ms", (t[k], m[k]),
-                xytext=(12, -4), textcoords="offset points", fontsize=9)
+                xytext=(12, -4), textcoords="offset points", fontsize=9,
+                bbox={"boxstyle": "square,pad=0.15", "fc": "w", "ec": "none", "alpha": 0.85})
     if act.moment_limit is not None:
         for sgn in (1, -1):
             ax.axhline(sgn * act.moment_limit, color=LIMIT_COLOR, ls=":", lw=1.0,
