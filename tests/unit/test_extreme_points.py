@@ -346,3 +346,19 @@ def test_each_eigenvalue_s_error_bound_is_tight_on_gear_sized_matrices(n):
     order = np.argsort(w, axis=1)  # sort_complex order, to pair them up
     np.testing.assert_array_less(np.abs(np.take_along_axis(w, order, 1) - known),
                                  np.take_along_axis(err, order, 1))
+
+
+@pytest.mark.slow
+def test_a_20_state_gear_over_kilometres_of_caster_finds_every_mode_crossing(capsys, model20):
+    cm, path = model20
+    V = 50.0
+    doc = run_json(capsys, "critical", "--model", str(path), "--set", f"V={V}",
+                   "--sweep", "e=-9e5:9e5")
+    assert doc["search"]["method"] == "exact" and doc["search"]["pieces"] > 10
+    expected = np.sort(E_REF * (cm.zeta - cm.alpha * V / V_REF) / cm.beta)
+    got = sorted(c["value"] for c in doc["crossings"] + doc["other_crossings"])
+    np.testing.assert_allclose(got, expected, rtol=1e-6)  # a pair 1 mm apart among them
+    mids = 0.5 * (np.concatenate([[-9e5], expected]) + np.concatenate([expected, [9e5]]))
+    for m in mids:
+        inside = any(a <= m <= b for a, b in doc["unstable_intervals"])
+        assert inside is not bool(cm.stable(V, m))
