@@ -164,25 +164,45 @@ def _jacobian_entries(m: GearModel, grid: GearParameters) -> list[object]:
         return list(m.linearise(grid).jacobian)
 
 
+BLOCK_POINTS = TOP * TOP
+
+
+class _Buffers:
+    """Scratch arrays reused from tile to tile (fresh ones of tens of MB cost page faults)."""
+
+    def __init__(self) -> None:
+        self._arrays: dict[str, NDArray[np.float64]] = {}
+
+    def get(self, name: str, shape: tuple[int, ...]) -> NDArray[np.float64]:
+        size = int(np.prod(shape))
+        a = self._arrays.get(name)
+        if a is None or a.size < size:
+            a = self._arrays[name] = np.empty(size)
+        return a[:size].reshape(shape)
+
+
 class _Tile:
-    """The balanced Jacobian of one tile of ``TOP`` rows × ``w`` columns of points (row-major,
-    point f = r·w + c), each non-constant entry one contiguous row of ``J``."""
+    """The balanced Jacobian of one tile of ``TOP`` rows × ``w`` columns of points, stored by
+    column block of TOP × TOP points (point f = bc·TOP² + r·TOP + c for column block bc,
+    row r and column c inside it: the coarsest blocks are contiguous), each non-constant
+    entry one contiguous row of ``J``."""
 
     def __init__(self, m: GearModel, grid: GearParameters, w: int,
-                 weights: NDArray[np.float64]) -> None:
+                 weights: NDArray[np.float64], buffers: _Buffers) -> None:
         n = m.n_states
         jacobian = _jacobian_entries(m, grid)
         flat_w = weights.reshape(-1)
         self.n, self.h, self.w = n, TOP, w
+        self.nbc = w // TOP
         self.P = TOP * w
-        shape = (TOP, w)
+        shape = (self.nbc, TOP, TOP)
         self.const = np.zeros(n * n)
         var = [e for e, v in enumerate(jacobian) if np.ndim(v) != 0]
         for e, v in enumerate(jacobian):
             if np.ndim(v) == 0:
                 self.const[e] = float(v) * flat_w[e]
         self.var = np.asarray(var, dtype=np.intp)
-        self.J = np.empty((len(var), self.P))
+        self.J = buffers.get("J", (len(var), self.P))
         for k, e in enumerate(var):
             self.J[k] = np.broadcast_to(np.asarray(jacobian[e], dtype=float),
                                         shape).reshape(-1)
@@ -199,10 +219,15 @@ class _Tile:
             self.valid[:] = False
 
     def blocks(self, a: NDArray, b: int) -> NDArray:
-        """A view of per-point data (…, P) as (…, TOP/b, w/b, b, b): blocks of b × b."""
+        """A view of per-point data (…, P) as (…, nbc, TOP/b, TOP/b, b, b): blocks of b × b
+        (contiguous for b = TOP)."""
         lead = a.shape[:-1]
-        v = a.reshape(*lead, TOP // b, b, self.w // b, b)
+        v = a.reshape(*lead, self.nbc, TOP // b, b, TOP // b, b)
         return np.moveaxis(v, -3, -2)
+
+    def to_rows(self, v: NDArray) -> NDArray:
+        """Per-point data (P,) as the tile's rows (TOP, w)."""
+        return v.reshape(self.nbc, TOP, TOP).transpose(1, 0, 2).reshape(TOP, self.w)
 
     def matrices(self, idx: NDArray[np.intp]) -> NDArray[np.float64]:
         """The balanced A at the points ``idx`` (K, n, n)."""
@@ -246,7 +271,8 @@ def _offdiag_abs_sum(M: NDArray[np.complex128]) -> NDArray[np.float64]:
     return a.sum(axis=-1) - np.abs(np.diagonal(M, axis1=-2, axis2=-1))
 
 
-def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> None:
+def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
+           buffers: _Buffers) -> None:
     """Blocks of ``b`` points a side: every block holding an undecided point is decomposed
     at its centre and its points certified where the bound allows (see the module doc)."""
     n, bp = t.n, b * b
@@ -256,37 +282,42 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
     if sel.size == 0:
         return
     nb = sel.size
-    nbc = t.w // b
+    per = TOP // b
     lr, lc = np.divmod(np.arange(bp), b)  # each block's points, row-major inside it
     cl = (b // 2) * b + b // 2
     dx = (lc - b // 2).astype(float)
     dy = (lr - b // 2).astype(float)
-    br, bc = np.divmod(sel, nbc)
+    bcol, rest = np.divmod(sel, per * per)
+    br, bc = np.divmod(rest, per)  # the block's row and column inside its TOP × TOP block
     # tile indices of every point of the selected blocks, and of their centres
-    pidx = ((br * b)[:, None] + lr[None, :]) * t.w + (bc * b)[:, None] + lc[None, :]
+    pidx = (bcol * BLOCK_POINTS)[:, None] + ((br * b)[:, None] + lr[None, :]) * TOP \
+        + (bc * b)[:, None] + lc[None, :]
     cidx = pidx[:, cl]
-    J5 = t.blocks(t.J, b)  # (m, TOP/b, w/b, b, b) view
-    if nb == done_b.shape[0]:  # every block (the coarsest level, usually): no gather
-        D = np.empty((m, TOP // b, nbc, b, b))  # C order: the reshape below is free
-        np.subtract(J5, J5[..., b // 2:b // 2 + 1, b // 2:b // 2 + 1], out=D)
-        D = D.reshape(m, nb, bp)
+    if nb == done_b.shape[0] and b == TOP:  # every coarsest block: contiguous, no gather
+        J3 = t.J.reshape(m, nb, bp)
+        D = np.subtract(J3, J3[:, :, cl:cl + 1], out=buffers.get("D", (m, nb, bp)))
     else:
-        D = J5[:, br, bc].reshape(m, nb, bp)
+        J6 = t.blocks(t.J, b)  # (m, nbc, per, per, b, b) view
+        D = J6[:, bcol, br, bc].reshape(m, nb, bp)
         D -= D[:, :, cl:cl + 1].copy()
     valid = t.valid[pidx]  # (nb, bp)
     if not np.all(valid):
         D[:, ~valid] = 0.0
-    # The block's model: A(c) + Σ_k X_k(p)·A_k with the regressors X = (Δx, Δy), fitted by
-    # least squares (quadratic terms were tried: 40 % more work, no more points decided).
+    # The block's model: A(c) + Δx·A_x + Δy·A_y, A_x and A_y the secants through the block's
+    # edge points on the centre's row and column (any choice is sound — the remainder is
+    # computed exactly at every point; a least-squares fit decided no more points, for one
+    # more pass over the entries).
     X = np.stack([dx, dy], axis=1)  # (bp, K)
     K = X.shape[1]
-    wgt = valid.astype(float)
-    S = np.einsum("bp,pk,pl->bkl", wgt, X, X)  # (nb, K, K) normal equations
-    rhs = (D.reshape(m * nb, bp) @ X).reshape(m, nb, K)
+    h = b // 2
+    ends = np.array([h * b, h * b + b - 1, h, (b - 1) * b + h])  # left, right, top, bottom
+    Dends = D[:, :, ends]  # (m, nb, 4), relative to the centre
+    ok_ends = valid[:, ends]
     with np.errstate(all="ignore"):
-        Sinv = np.linalg.pinv(S)  # singular (a block at the edge, few valid points): still fine
-        coef = np.einsum("bkl,mbl->mbk", Sinv, rhs)  # (m, nb, K)
-    coef = np.where(np.isfinite(coef), coef, 0.0)  # any choice is sound; a good one is small
+        coef = np.stack([(Dends[..., 1] - Dends[..., 0]) / (b - 1 if b > 1 else 1),
+                         (Dends[..., 3] - Dends[..., 2]) / (b - 1 if b > 1 else 1)], axis=-1)
+    usable_fit = np.stack([ok_ends[:, 0] & ok_ends[:, 1], ok_ends[:, 2] & ok_ends[:, 3]], axis=-1)
+    coef = np.where(usable_fit[None] & np.isfinite(coef), coef, 0.0)  # (m, nb, K)
     dd = np.einsum("mbp,mbp->bp", D, D)
     DA = np.einsum("mbp,mbk->bpk", D, coef) if nb > 256 else \
         np.stack([(coef[:, k, :].T @ D[:, k, :]).T for k in range(nb)])  # (nb, bp, K)
@@ -349,24 +380,25 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid) -> N
 
 def _tile_result(m: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                  rows: NDArray[np.intp], cols: NDArray[np.intp],
-                 weights: NDArray[np.float64], stats: CertifiedGrid) -> dict[str, NDArray]:
-    xs = x.values[cols][None, :]
-    ys = y.values[rows][:, None]
-    t = _Tile(m, params.replace(**{x.name: xs, y.name: ys}), cols.size, weights)
+                 weights: NDArray[np.float64], stats: CertifiedGrid,
+                 buffers: _Buffers) -> dict[str, NDArray]:
+    xs = x.values[cols].reshape(-1, 1, TOP)  # (nbc, 1, TOP): block-major points
+    ys = y.values[rows].reshape(1, TOP, 1)
+    t = _Tile(m, params.replace(**{x.name: xs, y.name: ys}), cols.size, weights, buffers)
     out: dict[str, NDArray] = {
         "stable": np.zeros(t.P, dtype=bool), "roots": np.full(t.P, -1, dtype=np.int16),
         "max_real": np.full(t.P, np.nan), "exact": np.zeros(t.P, dtype=bool),
         "done": ~t.valid,
     }
     for b in LEVELS:
-        _level(t, b, out, stats)
+        _level(t, b, out, stats, buffers)
     U = np.flatnonzero(~out["done"])
     if U.size:
         s, u, mr = _eigen_rows(t.matrices(U))
         out["stable"][U], out["roots"][U], out["max_real"][U] = s, u, mr
         out["exact"][U] = True
         stats.direct += int(U.size)
-    return {k: v.reshape(TOP, t.w) for k, v in out.items()}
+    return {k: t.to_rows(v) for k, v in out.items()}
 
 
 def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridAxis,
@@ -383,12 +415,13 @@ def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridA
     width = max(TOP, (TILE_ENTRIES // (per_point * TOP)) // TOP * TOP)
     width = min(width, -(-x.n // TOP) * TOP)
     tiles = [(r0, c0) for r0 in range(0, y.n, TOP) for c0 in range(0, x.n, width)]
+    buffers = _Buffers()
     for k, (r0, c0) in enumerate(tiles):
         # Whole blocks at the grid's edge: the last row / column repeated (copies of real
         # points, dropped afterwards).
         rows = np.minimum(np.arange(r0, r0 + TOP), y.n - 1)
         cols = np.minimum(np.arange(c0, c0 + width), x.n - 1)
-        out = _tile_result(m, params, x, y, rows, cols, weights, res)
+        out = _tile_result(m, params, x, y, rows, cols, weights, res, buffers)
         hr, wc = min(TOP, y.n - r0), min(width, x.n - c0)
         sl = (slice(r0, r0 + hr), slice(c0, c0 + wc))
         for key, target in (("stable", res.stable), ("roots", res.unstable_roots),
