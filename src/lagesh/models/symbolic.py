@@ -18,7 +18,7 @@ that only the whitelist could build, so no text of the file reaches it, and
 every symbol is printed under a name of its own (``_a0``, ``_a1``, …), so no
 name of the file can shadow a function of the generated code.
 
-Compiling is bounded before each expensive step (DESIGN.md §8.1): every
+Compiling is bounded before each expensive step: every
 definition and equation at most :data:`MAX_TREE` nodes as a tree (with the
 definitions substituted; counted on the DAG, so counting is cheap), all of
 them and the Jacobian at most :data:`MAX_TOTAL_TREE`, and a time budget
@@ -535,11 +535,13 @@ def _check_at_defaults(source: ModelSource, rhs: Callable[..., Any], jac: Callab
 
 
 def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str = "numpy",
-             small: bool | None = None) -> Callable[..., Any]:
+             small: bool | None = None, *, where: bool = False) -> Callable[..., Any]:
     """A function of ``args`` returning the list of ``exprs``, on numpy arrays (broadcasting)
     or floats (``modules="math"``). Every argument is printed as ``_a<k>``. Small
     expression sets go through :func:`sympy.lambdify` with CSE; large ones (``small``
-    False, or by their size) through :class:`_DagPrinter`."""
+    False, or by their size) through :class:`_DagPrinter`. ``where`` (numpy only): every
+    Piecewise printed as nested ``numpy.where`` instead of ``select`` — the same values,
+    several times cheaper on short arrays (the DAG printer always prints ``where``)."""
     exprs = list(exprs)
     names = {a: f"_a{k}" for k, a in enumerate(args)}
     if small is None:
@@ -550,7 +552,8 @@ def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str =
             return _DagPrinter(names, modules).function(exprs)
         except _Unsupported:
             pass
-    printer = (_NamedNumPyPrinter if modules == "numpy" else _NamedPythonPrinter)(
+    printer = ((_NamedWherePrinter if where else _NamedNumPyPrinter) if modules == "numpy"
+               else _NamedPythonPrinter)(
         {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True,
          "user_functions": {}})
     printer.arg_names = names
@@ -566,6 +569,20 @@ class _NamedNumPyPrinter(NumPyPrinter):
     def _print_Symbol(self, expr: sp.Symbol) -> str:
         name = self.arg_names.get(expr)
         return name if name is not None else super()._print_Symbol(expr)
+
+
+class _NamedWherePrinter(_NamedNumPyPrinter):
+    """:class:`_NamedNumPyPrinter` with every Piecewise as nested ``where`` (a condition
+    that is true everywhere ends the chain; without one, nan where no condition holds)."""
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        pieces = list(expr.args)
+        out = (self._print(pieces.pop().expr) if pieces[-1].cond == sp.true
+               else self._module_format("numpy.nan"))
+        fn = self._module_format("numpy.where")
+        for piece in reversed(pieces):
+            out = f"{fn}({self._print(piece.cond)}, {self._print(piece.expr)}, {out})"
+        return out
 
 
 class _NamedPythonPrinter(PythonCodePrinter):

@@ -26,11 +26,11 @@ interpolant through ψ, ψ' and ψ'' at both ends of a step (its error is
 ≈ 3·10⁻⁶ of the amplitude at the ≈ 1.7 ms steps taken here; it is free,
 since ψ' is a state and ψ'' is in the stages).
 
-The right-hand side is the model's own equations
-(:attr:`~lagesh.models.symbolic.CompiledModel.expressions`), printed for
-numpy with ``where`` in place of ``select`` (several times cheaper on the
-short arrays of a shrinking batch). Every operation on the batch is
-element-wise — no BLAS product, no sum across points — so a point's result
+The right-hand side is the model's own equations as
+:mod:`lagesh.models.symbolic` generates them (:func:`batch_rhs`: every
+argument under a name of its own; with ``where`` in place of ``select``,
+several times cheaper on the short arrays of a shrinking batch). Every
+operation on the batch is element-wise — no BLAS product, no sum across points — so a point's result
 does not depend on which other points share its batch: a map computed in
 one chunk or in many gives identical arrays. That is also what lets work
 be resumed: :class:`PointSet` is the state of some points at a window
@@ -121,29 +121,29 @@ def batch_rhs(model: GearModel) -> Callable[..., list[Any]]:
     """f(states…, parameters…, M) of ``model`` on numpy arrays, with Piecewise as ``where``.
 
     The same expressions as :attr:`CompiledModel.rhs
-    <lagesh.models.symbolic.CompiledModel.rhs>`, which prints them with
-    ``select`` (≈ 15 µs a call whatever the length of the arrays).
+    <lagesh.models.symbolic.CompiledModel.rhs>`, and the same generated code
+    for a large model (its DAG printer prints ``where`` already: nothing is
+    generated here). A small model's ``rhs`` prints Piecewise with ``select``
+    (≈ 15 µs a call whatever the length of the arrays), so f is printed again
+    by :func:`~lagesh.models.symbolic.generate` with ``where=True``: sympy's
+    printer with CSE, every argument under a name of its own (``_a<k>``), so
+    that no name of the model (a parameter called ``numpy``, ``select`` or
+    ``x0``) can shadow the generated code.
     """
     fn = _RHS_CACHE.get(model)
     if fn is None:
-        import sympy as sp
-        from sympy.printing.numpy import NumPyPrinter
-
-        class WherePrinter(NumPyPrinter):  # type: ignore[misc]
-            def _print_Piecewise(self, expr: Any) -> str:
-                pieces = list(expr.args)
-                out = (self._print(pieces.pop().expr) if pieces[-1].cond == sp.true
-                       else self._module_format("numpy.nan"))
-                where = self._module_format("numpy.where")
-                for piece in reversed(pieces):
-                    out = f"{where}({self._print(piece.cond)}, {self._print(piece.expr)}, {out})"
-                return out
-
         c = model.compiled
-        symbols = [sp.Symbol(s, real=True) for s in (*c.states, *c.parameters)]
-        symbols.append(sp.Symbol(c.input or "_no_input", real=True))
-        fn = sp.lambdify(symbols, [c.expressions[s] for s in c.states], modules="numpy",
-                         printer=WherePrinter, cse=True)
+        if c.small:
+            import sympy as sp
+
+            from lagesh.models.symbolic import generate
+
+            symbols = [sp.Symbol(s, real=True) for s in (*c.states, *c.parameters)]
+            symbols.append(sp.Symbol(c.input or "_no_input", real=True))
+            fn = generate(symbols, [c.expressions[s] for s in c.states], "numpy", small=True,
+                          where=True)
+        else:
+            fn = c.rhs
         _RHS_CACHE[model] = fn
     return fn
 
