@@ -7,18 +7,22 @@ crosses the axis) the verdict of neighbouring points is the same, and that
 can be *proved* from one eigen-decomposition per block of points:
 
 **Blocks.** The grid is cut into tiles of :data:`TOP` rows × a few hundred
-columns (the Jacobian's entries of one tile are evaluated once and kept:
-memory stays bounded whatever the grid), each tile into blocks of
-32, 16, 8, 4 and 2 points a side. At a block's centre c (a grid point) A(c)
+columns (the Jacobian's entries of one tile are evaluated once and kept,
+about :data:`TILE_ENTRIES` numbers: memory stays bounded whatever the grid;
+where f(guess, p) ≡ 0 symbolically the Jacobian is evaluated directly, with
+no Newton iteration), each tile into blocks of 32, 16, 8, 4 and 2 points a
+side. At a block's centre c (a grid point) A(c)
 is decomposed, A(c)·V = V·Λ, W = V⁻¹. Every matrix below is first balanced
 by one fixed diagonal similarity (power-of-two Osborne scaling of A at the
 plane's centre; eigenvalues unchanged).
 
-**A linear model of the block.** Two matrices A_x, A_y are fitted to the
-block's points by least squares (any choice is sound; a good one makes the
-remainder small): A(p) = A(c) + Δx·A_x + Δy·A_y + R(p), with Δx, Δy the
-point's offset from the centre in grid steps and R(p) computed exactly at
-every point. Then, with P = W·A_x·V, Q = W·A_y·V and E₀ = W·A(c)·V − Λ
+**A linear model of the block.** Two matrices A_x, A_y — the secants
+through the block's edge points on the centre's row and column (any choice
+is sound; a good one makes the remainder small) — give
+A(p) = A(c) + Δx·A_x + Δy·A_y + R(p), with Δx, Δy the point's offset from
+the centre in grid steps and ‖R(p)‖_F computed at every point (expanded
+from ‖A(p) − A(c)‖² and the model's terms, with an allowance for the
+expansion's rounding). Then, with P = W·A_x·V, Q = W·A_y·V and E₀ = W·A(c)·V − Λ
 (the decomposition's own residual),
 
     W·A(p)·V = Λ + E₀ + Δx·P + Δy·Q + W·R(p)·V,
