@@ -16,6 +16,9 @@ analysis tabs beyond the thesis, bifurcation_continuation.png the continued
 branches over the sweep and cycle.png one cycle opened by a click;
 parameters_dst7.png a bundled model beyond the thesis and
 stable_region_bistable.png the bistable region of 1dof-friction.
+
+``--size WxH`` sets the window size (default 1280x860); the small-screen set in
+docs/screenshots/1024x640 is made with ``--size 1024x640 --out docs/screenshots/1024x640``.
 """
 
 from __future__ import annotations
