@@ -235,6 +235,20 @@ def test_the_checks_see_a_legend_over_a_curve_and_a_clipped_title() -> None:
     assert any("overlaps" in p for p in layout_problems(fig))
 
 
+@pytest.mark.parametrize("width", [60, 90, 120, 160, 200, 260])
+def test_titles_wrap_between_numbers_never_inside_one(width: float) -> None:
+    """A number keeps its unit, an item its value: "+0.0191 1/s", "0.5 %", "k_psi = 100000"."""
+    from lagesh.plotting.figures import wrap_text
+
+    text = ("open loop unstable (largest real part +0.0191 1/s), closed loop stable; start "
+            "ψ0 = 0.1 rad, settled to 0.5 %; stable 76.45 % (-12.2 % vs k_psi = 100000)")
+    lines = wrap_text(text, width, 9).split("\n")
+    assert len(lines) > 1
+    joined = "\n".join(lines)
+    for whole in ("+0.0191 1/s", "0.5 %", "76.45 %", "-12.2 %", "k_psi = 100000", "0.1 rad"):
+        assert whole in joined, (whole, lines)
+
+
 def test_stable_region(qtbot, ui, sized: MainWindow) -> None:
     tab = show(sized, "stable_region")
     tab.form["e_n"].set_value(101)
