@@ -323,8 +323,10 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
     usable_fit = np.stack([ok_ends[:, 0] & ok_ends[:, 1], ok_ends[:, 2] & ok_ends[:, 3]], axis=-1)
     coef = np.where(usable_fit[None] & np.isfinite(coef), coef, 0.0)  # (m, nb, K)
     dd = np.einsum("mbp,mbp->bp", D, D)
-    DA = np.einsum("mbp,mbk->bpk", D, coef) if nb > 256 else \
-        np.stack([(coef[:, k, :].T @ D[:, k, :]).T for k in range(nb)])  # (nb, bp, K)
+    # Σ_m D·coef per block: one small BLAS product each (einsum's loop is far slower)
+    DA = np.empty((nb, bp, K))
+    for k in range(nb):
+        np.matmul(D[:, k, :].T, coef[:, k, :], out=DA[k])
     del D
     G = np.einsum("mbk,mbl->bkl", coef, coef)  # (nb, K, K)
     quad = np.einsum("pk,bkl,pl->bp", X, G, X)
