@@ -298,7 +298,14 @@ def test_stability(qtbot, ui, sized: MainWindow) -> None:
     ui.type_into(tab.psi0_field, "0.2")  # … and the out-of-date note takes height from it
     qtbot.waitUntil(tab.stale_note.isVisible, timeout=5000)
     assert_fits(tab, "time history, out of date after a live frame")
-    tab.live.set_position(0.1, held=False)
+    for u in (0.15, 0.2):  # frames after the new layout: the y labels stay on the figure
+        tab.live.set_position(u, held=True)
+        qtbot.waitUntil(lambda: not tab.loop.pending, timeout=20_000)
+    assert_fits(tab, "time history, live frames after the out-of-date note")
+    for ax in tab.plot.figure.axes:
+        assert ax.get_ylabel()
+        assert ax.yaxis.label.get_window_extent().x1 < ax.get_window_extent().x0
+    tab.live.set_position(0.2, held=False)
     tab.live.forget()
     qtbot.waitUntil(lambda: not tab.runner.busy and not tab.loop.pending, timeout=30_000)
     tab.model_field.set_value("2dof")

@@ -21,6 +21,7 @@ from matplotlib.artist import Artist
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg, NavigationToolbar2QT
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
+from matplotlib.transforms import IdentityTransform, blended_transform_factory
 from PySide6.QtCore import Signal
 from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QFileDialog, QSizePolicy, QVBoxLayout, QWidget
@@ -187,11 +188,12 @@ class PlotPanel(QWidget):
         if not isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine) and \
                 self._title_lines() != self._frozen_lines:
             # a title grew (or shrank) by a line: the frozen layout would push it off the top
-            fig.set_layout_engine("constrained")
-            self._laid_out = False
+            self._unfreeze()
         if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine) and self._laid_out:
             self._frozen_lines = self._title_lines()
             for ax in fig.axes:
+                if ax.yaxis.label.get_transform() is ax.transAxes:
+                    continue  # pinned already (its x in axes units)
                 # (after a draw the label's x is in display pixels, its y in axes units)
                 x_px = ax.yaxis.label.get_position()[0]
                 ax.yaxis.set_label_coords(ax.transAxes.inverted().transform((x_px, 0))[0], 0.5)
@@ -212,9 +214,21 @@ class PlotPanel(QWidget):
         figure is laid out again at its next draw."""
         if self._has_plot and not isinstance(self.figure.get_layout_engine(),
                                              ConstrainedLayoutEngine):
-            self.figure.set_layout_engine("constrained")
-            self._laid_out = False
+            self._unfreeze()
             self._background = None
+
+    def _unfreeze(self) -> None:
+        """Lay the figure out again at its next draw, the y labels :meth:`redraw_now` pinned
+        placed by the layout again (pinned where the old layout had them, a new one would
+        leave them there: off the figure, or over the tick labels)."""
+        self.figure.set_layout_engine("constrained")
+        self._laid_out = False
+        for ax in self.figure.axes:
+            label = ax.yaxis.label
+            if label.get_transform() is ax.transAxes:
+                label.set_transform(blended_transform_factory(IdentityTransform(), ax.transAxes))
+                label.set_position((0.0, 0.5))
+                ax.yaxis._autolabelpos = True
 
     def export_figure(self, path: str | Path) -> None:
         """Save the figure (format by suffix: png, svg, pdf) off the GUI thread.
