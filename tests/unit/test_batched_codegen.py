@@ -132,6 +132,63 @@ def test_a_40_state_model_gets_its_right_hand_side_without_generating_code(const
     np.testing.assert_allclose(out, want, rtol=0, atol=1e-11 * np.abs(want).max())
 
 
+def test_a_large_model_computes_what_is_free_of_the_states_once_a_window(constructed40):
+    """The integrator of a large model takes the 1600 coefficients a0 + a1·V + a2·e out of
+    f (computed once a window, not at every stage): the same f, number for number, and a
+    stage costs at most half as much (≈ 3.4× less measured, 2 points)."""
+    _, m = constructed40
+    integ = _Integrator(m, SettleRule(), IntegratorSettings())
+    assert integ.hoist is not None
+    rng = np.random.default_rng(1)
+    N = 2
+    x = rng.normal(size=(40, N))
+    params = [rng.uniform(0, 200, N), rng.uniform(-0.3, 0.3, N)]
+    work = integ.arguments(params)
+    assert len(work) == 3 + 1600
+    got = integ.rhs(x, work)
+    want = np.array([np.broadcast_to(v, (N,)) for v in batch_rhs(m)(*x, *params, 0.0)])
+    assert np.array_equal(got, want)
+
+    def cost(call):
+        best = np.inf
+        for _ in range(5):
+            t = time.thread_time()
+            for _ in range(20):
+                call()
+            best = min(best, time.thread_time() - t)
+        return best
+
+    full = batch_rhs(m)
+    assert cost(lambda: integ.rhs(x, work)) < 0.5 * cost(lambda: full(*x, *params, 0.0))
+
+
+def test_a_large_nonlinear_model_keeps_its_numbers_when_parts_are_taken_out(tmp_path):
+    """A 10-state model (printed by the DAG printer) with where(), clip and functions of the
+    parameters inside and around them (a condition free of the states, a branch of value
+    and condition free of them): f with its state-free parts taken out is f."""
+    text = constructed_model(10, name="bent10").text()
+    text = text.replace('x3 = "', 'x3 = "where(x0 > V/1000, e*x1*cos(V/50), -sin(e)*x2) '
+                        '+ clip(x4, -e, e)*exp(-V/100) + where(e > 0, 2*x5, x5*V/100) '
+                        '+ where(x6 > 0, V/100, e*e) + ')
+    path = tmp_path / "bent10.toml"
+    path.write_text(text)
+    m = load_model_file(path)
+    assert not m.compiled.small
+    integ = _Integrator(m, SettleRule(), IntegratorSettings())
+    assert integ.hoist is not None
+    rng = np.random.default_rng(2)
+    N = 3000
+    x = rng.normal(0.0, 0.3, size=(10, N))
+    params = [rng.uniform(0, 200, N), rng.uniform(-0.3, 0.3, N)]
+    got = integ.rhs(x, integ.arguments(params))
+    want = np.array([np.broadcast_to(v, (N,)) for v in batch_rhs(m)(*x, *params, 0.0)])
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+    # Scalar parameters (the same everywhere) stay scalars.
+    got = integ.rhs(x, integ.arguments([60.0, 0.2]))
+    want = np.array([np.broadcast_to(v, (N,)) for v in batch_rhs(m)(*x, 60.0, 0.2, 0.0)])
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+
+
 def test_a_40_state_model_is_integrated_as_its_exact_solution(constructed40):
     """One 20 ms window of the batched DOP853 from ψ (x0) = 0.1 at two operating points:
     the state at its end is exp(A·t)·x(0) to the integrator's tolerance."""

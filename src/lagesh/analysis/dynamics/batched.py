@@ -29,9 +29,11 @@ since ψ' is a state and ψ'' is in the stages).
 The right-hand side is the model's own equations as
 :mod:`lagesh.models.symbolic` generates them (:func:`batch_rhs`: every
 argument under a name of its own; with ``where`` in place of ``select``,
-several times cheaper on the short arrays of a shrinking batch). Every
-operation on the batch is element-wise — no BLAS product, no sum across points — so a point's result
-does not depend on which other points share its batch: a map computed in
+several times cheaper on the short arrays of a shrinking batch; for a large
+model, its parts free of the states computed once a window:
+:func:`_batch_parts`). Every operation on the batch is element-wise — no
+BLAS product, no sum across points — so a point's result does not depend
+on which other points share its batch: a map computed in
 one chunk or in many gives identical arrays. That is also what lets work
 be resumed: :class:`PointSet` is the state of some points at a window
 boundary (picklable), :func:`iter_advance` carries it on, and the points
@@ -146,6 +148,80 @@ def batch_rhs(model: GearModel) -> Callable[..., list[Any]]:
             fn = c.rhs
         _RHS_CACHE[model] = fn
     return fn
+
+
+_PARTS_CACHE: weakref.WeakKeyDictionary[
+    GearModel, tuple[Callable[..., list[Any]] | None, Callable[..., list[Any]]]] = \
+    weakref.WeakKeyDictionary()
+
+
+def _state_free_parts(exprs: Sequence[Any], states: set[Any]) -> list[Any]:
+    """The largest subexpressions of ``exprs`` free of ``states`` that are not atoms: each
+    is computed once a window instead of at every stage (walked as a DAG: once a node)."""
+    from sympy.functions.elementary.piecewise import ExprCondPair
+
+    order: list[Any] = []  # every node once, its arguments before it
+    seen: set[int] = set()
+    for root in exprs:
+        stack: list[tuple[Any, bool]] = [(root, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if expanded:
+                order.append(node)
+                continue
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            stack.append((node, True))
+            stack.extend((a, False) for a in node.args if id(a) not in seen)
+    depends: dict[int, bool] = {}
+    for node in order:
+        # A condition–value pair is printed by its Piecewise: never taken out whole.
+        if isinstance(node, ExprCondPair) or node in states:
+            depends[id(node)] = True
+        else:
+            depends[id(node)] = any(depends[id(a)] for a in node.args)
+    parts: dict[Any, None] = {}
+    for node in order:
+        if depends[id(node)]:
+            for a in node.args:
+                if a.args and not depends[id(a)]:
+                    parts.setdefault(a)
+    for root in exprs:
+        if root.args and not depends[id(root)]:
+            parts.setdefault(root)
+    return list(parts)
+
+
+def _batch_parts(model: GearModel) -> tuple[Callable[..., list[Any]] | None,
+                                            Callable[..., list[Any]]]:
+    """(``hoist``, ``f``) for the integrator: ``hoist(parameters…, M)`` the subexpressions
+    of f free of the states (:func:`_state_free_parts`), ``f(states…, parameters…, M,
+    hoisted…)``. Only for a large model whose f the DAG printer printed (its code grows
+    with the model; a 40-state linear file: 1600 coefficients a0 + a1·V + a2·e once a
+    window, not at each of DOP853's 13 stages); otherwise ``hoist`` is None and ``f`` is
+    :func:`batch_rhs`, unchanged."""
+    parts = _PARTS_CACHE.get(model)
+    if parts is None:
+        c = model.compiled
+        parts = (None, batch_rhs(model))
+        if not c.small and hasattr(c.rhs, "source"):  # printed by the DAG printer
+            import sympy as sp
+
+            from lagesh.models.symbolic import generate
+
+            x = [sp.Symbol(s, real=True) for s in c.states]
+            rest = [sp.Symbol(s, real=True) for s in c.parameters]
+            rest.append(sp.Symbol(c.input or "_no_input", real=True))
+            f = [c.expressions[s] for s in c.states]
+            hoisted = _state_free_parts(f, set(x))
+            if hoisted:
+                hoist = generate(rest, hoisted, "numpy", small=False)
+                fn = generate([*x, *rest, *hoisted], f, "numpy", small=False)
+                if hasattr(hoist, "source") and hasattr(fn, "source"):
+                    parts = (hoist, fn)
+        _PARTS_CACHE[model] = parts
+    return parts
 
 
 # --- the window amplitude and the verdict, row by row ------------------------------------
@@ -310,7 +386,7 @@ class _Integrator:
     """The batched DOP853 of one model under one rule (see the module doc)."""
 
     def __init__(self, m: GearModel, rule: SettleRule, settings: IntegratorSettings) -> None:
-        self.fn = batch_rhs(m)
+        self.hoist, self.fn = _batch_parts(m)
         self.n = m.n_states
         self.yaw = yaw_index(m.name)
         rate = m.coordinates.get(m.states[self.yaw])
@@ -318,8 +394,18 @@ class _Integrator:
         self.rule, self.settings = rule, settings
         self.n_win = max(8, round(rule.window / SAMPLE_DT))  # as limit_cycle samples
 
+    def arguments(self, args: list[Any]) -> list[Any]:
+        """The arguments of f after the states, from the model's parameters ``args`` (M = 0,
+        then the subexpressions free of the states, if any): what the other methods take as
+        ``args`` (a float, or one value a point, like the parameters)."""
+        work = [*args, 0.0]
+        if self.hoist is not None:
+            work.extend(self.hoist(*work))
+        return work
+
     def rhs(self, y: Array, args: list[Any]) -> Array:
-        vals = self.fn(*y, *args, 0.0)
+        """f at states ``y`` (n, points); ``args`` from :meth:`arguments`."""
+        vals = self.fn(*y, *args)
         out = np.empty_like(y)
         for i, v in enumerate(vals):
             out[i] = v
@@ -393,7 +479,7 @@ class _Integrator:
         # The work set: positions into ``active``, shrinking as points reach t_end.
         pos = np.arange(m)
         y, f, h = pts.y[:, active], pts.f[:, active], pts.h[active]
-        args = [a[active] if np.ndim(a) else a for a in pts.args]
+        args = self.arguments([a[active] if np.ndim(a) else a for a in pts.args])
         eq = pts.psi_eq[active]
         nxt = np.ones(m, dtype=np.intp)  # next sample
         rejected = np.zeros(m, dtype=bool)
@@ -518,8 +604,9 @@ def start_points(model: str | GearModel, params: GearParameters, rule: SettleRul
     y[yaw] += rule.psi0
     y[:, ~found] = 0.0
     with np.errstate(all="ignore"):
-        f = integ.rhs(y, args)
-        h = integ.initial_step(y, f, args)
+        work = integ.arguments(args)
+        f = integ.rhs(y, work)
+        h = integ.initial_step(y, f, work)
     code = np.where(found, RUNNING, NO_EQUILIBRIUM).astype(np.int8)
     return PointSet(np.arange(size), args, y, f, h, x_eq[:, yaw].copy(), stable, max_real,
                     np.full((size, HISTORY), np.nan), code, np.full(size, np.nan),
