@@ -115,14 +115,24 @@ def constructed40(tmp_path_factory):
     return cm, m
 
 
-def test_a_40_state_model_gets_its_right_hand_side_without_generating_code(constructed40):
+def test_a_40_state_model_gets_its_right_hand_side_without_generating_code(constructed40,
+                                                                         monkeypatch):
     """sympy.lambdify with CSE took 4.4 s of CPU (over 20 s on a busy machine) for this
     model's f alone; now the compiled model's own f (the DAG printer's, generated when the
     file is compiled) is reused: nothing more is generated. Its numbers are A(V, e)·x."""
+    import sympy
+
+    from lagesh.models import symbolic
+
     cm, m = constructed40
-    t = time.thread_time()
+
+    def no_codegen(*args, **kwargs):
+        raise AssertionError("code generated for a model compiled already")
+
+    monkeypatch.setattr(symbolic, "generate", no_codegen)
+    monkeypatch.setattr(sympy, "lambdify", no_codegen)
     fn = batch_rhs(m)
-    assert time.thread_time() - t < 0.5
+    monkeypatch.undo()
     rng = np.random.default_rng(0)
     N = 7
     x = rng.normal(size=(40, N))
