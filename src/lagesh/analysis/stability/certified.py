@@ -71,6 +71,8 @@ from lagesh.models.charpoly import _balance
 #: (smaller ones keep one batched eigen-decomposition per point: cheap, and max_real
 #: exact everywhere).
 CERTIFIED_MIN_STATES = 9
+#: ... on grids of at least this many points (the blocks' fixed costs dominate below).
+CERTIFIED_MIN_POINTS = 1024
 #: Block sizes (points a side), coarsest first; the tile height is the first.
 LEVELS = (32, 16, 8, 4, 2)
 TOP = LEVELS[0]
@@ -99,9 +101,11 @@ class CertifiedGrid:
         return int(np.count_nonzero(self.exact))
 
 
-def uses_certified(model: GearModel | str) -> bool:
-    """Whether eigenvalue maps of ``model`` use the certified method."""
-    return get_model(model).n_states >= CERTIFIED_MIN_STATES
+def uses_certified(model: GearModel | str, points: int | None = None) -> bool:
+    """Whether an eigenvalue map of ``model`` (of ``points`` points) uses the certified method
+    (below :data:`CERTIFIED_MIN_POINTS` one batched decomposition per point is cheaper)."""
+    return get_model(model).n_states >= CERTIFIED_MIN_STATES and (
+        points is None or points >= CERTIFIED_MIN_POINTS)
 
 
 def _eigen_rows(A: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.int16],

@@ -10,7 +10,8 @@ Methods: ``routh`` only where Routh–Hurwitz is trustworthy for the request
 (:mod:`.trust`; elsewhere it is refused with one line), ``eigen`` always;
 no method (None) means routh where trustworthy and eigen otherwise, the
 map's ``extras["method_note"]`` saying so. Eigenvalue maps of models of
-:data:`~.certified.CERTIFIED_MIN_STATES` states or more are decided by the
+:data:`~.certified.CERTIFIED_MIN_STATES` states or more (and grids of
+:data:`~.certified.CERTIFIED_MIN_POINTS` points or more) are decided by the
 certified block method (:mod:`.certified`: the eigenvalues' verdict at every
 point, eigen-decompositions only near the curves where a root crosses the
 axis); their ``max_real`` is exact where eigenvalues were computed
@@ -132,7 +133,7 @@ def iter_stability_map(
     model = m.name
     fixed = fixed_values(m, params, (x.name, y.name))
     extras: dict[str, object] = {"method_note": note} if note else {}
-    if method == "eigen" and uses_certified(m):
+    if method == "eigen" and uses_certified(m, x.n * y.n):
         res = yield from iter_certified_grid(m, params, x, y)
         extras |= {"max_real_exact": res.exact,
                    "certified": {"eigen_points": res.eigen_points, "direct": res.direct,
@@ -198,7 +199,7 @@ def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
     trust = routh_trust_for(m, params, x, y, PREVIEW_SAMPLES)
     if not trust.trusted:
         _, note = choose_method(m, params, x, y, None)
-        if uses_certified(m):
+        if uses_certified(m, x.n * y.n):
             res = run(iter_certified_grid(m, params, x, y))
             stable, roots = res.stable, res.unstable_roots
         else:
