@@ -31,7 +31,8 @@ a matrix similar to A(p). **Gershgorin** on its row i: every eigenvalue of
 A(p) lies in a disk of centre z_i = λ_i + E₀,ii + Δx·P_ii + Δy·Q_ii (the
 first-order motion of λ_i) and radius
 ρ_i = Σ_{j≠i}(|E₀,ij| + |Δx|·|P_ij| + |Δy|·|Q_ij|) + n·‖W_i‖₂·‖R(p)‖_F
-(‖V‖_F = √n, unit eigenvectors; plus a rounding allowance).
+(‖V‖_F = √n, unit eigenvectors; plus a rounding allowance, and the
+effect of W being V⁻¹ only to rounding, from the computed W·V − I).
 
 **The certificate.** Along A(c) + t·(A(p) − A(c)), t ∈ [0, 1], the disks'
 real extents move linearly (their radii at most linearly) in t. If at t = 0
@@ -366,6 +367,14 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
         g = n * np.sqrt(np.sum(np.abs(W) ** 2, axis=2))  # n·‖W_i‖₂ ≥ √n·‖W_i‖₂·‖V‖₂
         anorm = np.sqrt(np.sum(Ac * Ac, axis=(1, 2)))
         slack = ROUNDING_ALLOWANCE * EPS * g * anorm[:, None]
+        # W is V⁻¹ only to rounding: W·V = I + F. The exact similarity V⁻¹·A·V differs from
+        # W·A·V by −F·(W·A·V) to first order; its rows are bounded by g_k·‖A‖_F (every entry
+        # |(W·A·V)_kj| ≤ ‖W_k‖·‖A‖·‖V_j‖, unit V_j), so row i moves by at most
+        # 2·Σ_k |F_ik|·g_k·‖A‖_F (the factor 2 covers the higher orders while ‖F‖ ≪ 1).
+        F = W @ V
+        F[:, np.arange(n), np.arange(n)] -= 1.0
+        fg = 2.0 * np.einsum("bik,bk->bi", np.abs(F), g)  # × ‖A(p)‖_F per point
+        slack += fg * anorm[:, None]
         right_of = (band)[:, None]  # a root right of the line: every point > −band + 2·band
         left_of = (-3 * band)[:, None]  # left: every point < −band − 2·band
         right = re > -band[:, None]  # the side of each eigenvalue at the centre
@@ -374,7 +383,8 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
         # (nb, bp, n): each point's disks
         zr_ = z0[:, None, :] + np.einsum("pk,kbi->bpi", X, drift)
         rad = (e0r[:, None, :] + np.einsum("pk,kbi->bpi", np.abs(X), spread)
-               + g[:, None, :] * rn[:, :, None] + slack[:, None, :])
+               + g[:, None, :] * rn[:, :, None] + slack[:, None, :]
+               + fg[:, None, :] * np.sqrt(dd)[:, :, None])  # ‖A(p)‖ ≤ ‖A(c)‖ + ‖A(p) − A(c)‖
         side = np.where(right[:, None, :], zr_ - rad > right_of[:, None, :],
                         zr_ + rad < left_of[:, None, :])
     cert = usable[:, None] & np.all(side, axis=2) & valid
