@@ -70,8 +70,7 @@ def shifted_model(folder: Path, n: int, seed: int):
     return cm, load_model_file(path), path
 
 
-CASES = [(10, 0), pytest.param(10, 4, marks=pytest.mark.slow), (20, 0),
-         pytest.param(20, 1, marks=pytest.mark.slow), pytest.param(40, 0, marks=pytest.mark.slow)]
+CASES = [(10, 0), (10, 4), (20, 0), (20, 1), pytest.param(40, 0, marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize(("n", "seed"), CASES)
@@ -185,6 +184,12 @@ def test_quick_map_of_a_large_model_uses_eigenvalues(folder):
     assert "not trustworthy" in preview.extras["method_note"]
     want, decidable = truth(cm, x, y)
     assert np.count_nonzero((preview.stable != want) & decidable) == 0
+    # a coarse frame (fewer points than the blocks pay off for): batched eigenvalues
+    x, y = axes(24)
+    coarse = quick_stability_map(m.name, m.defaults(), x, y)
+    want, decidable = truth(cm, x, y)
+    assert coarse.method == "eigen" and coarse.extras["preview"] is True
+    assert np.count_nonzero((coarse.stable != want) & decidable) == 0
 
 
 def test_study_of_a_large_model(folder):
