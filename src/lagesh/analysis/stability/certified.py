@@ -64,7 +64,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.axes import GridAxis
-from lagesh.analysis.stability.verdict import MARGINAL_RTOL
+from lagesh.analysis.stability.verdict import MARGINAL_RTOL, classify_spectra
 from lagesh.models import GearModel, GearParameters, get_model, state_matrices
 from lagesh.models.charpoly import _balance
 
@@ -113,13 +113,7 @@ def _eigen_rows(A: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.i
                                                  NDArray[np.float64]]:
     """(stable, unstable roots, max real) of matrices (K, n, n) — exactly the eigenvalue
     map's classification (:func:`~lagesh.analysis.stability.verdict.grid_stability`)."""
-    valid = np.all(np.isfinite(A), axis=(-2, -1))
-    with np.errstate(all="ignore"):
-        ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
-    re = ev.real
-    band = (MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(ev), axis=-1)))[..., None]
-    unstable = np.where(valid, np.sum(re >= -band, axis=-1), -1).astype(np.int16)
-    return (unstable == 0) & valid, unstable, np.where(valid, re.max(axis=-1), np.nan)
+    return classify_spectra(A)
 
 
 def balancing_weights(m: GearModel, params: GearParameters, x: GridAxis,
@@ -349,10 +343,8 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
         band = MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(lam), axis=1))
         # the centres themselves: their eigenvalues decide them (as the eigenvalue map)
         cvalid = np.all(np.isfinite(Ac), axis=(1, 2))
-        croots = np.where(cvalid, np.sum(re >= -band[:, None], axis=1), -1).astype(np.int16)
-        out["stable"][cidx] = (croots == 0) & cvalid
-        out["roots"][cidx] = croots
-        out["max_real"][cidx] = np.where(cvalid, re.max(axis=1), np.nan)
+        out["stable"][cidx], out["roots"][cidx], out["max_real"][cidx] = classify_spectra(
+            Ac, np.where(cvalid[:, None], lam, np.nan))
         out["exact"][cidx] = cvalid
         out["done"][cidx] = True
         E0 = W @ Ac @ V

@@ -199,18 +199,52 @@ def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
             r = routh_hurwitz_columns(cols)
         unstable = (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16)
         valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
+        stable = r.stable & valid
+        # Where the array met a zero (to its tolerance) the test cannot decide: on the
+        # boundary itself, or where the polynomial's roots differ by many decades (V → 0).
+        # There the eigenvalues decide, as for a single point.
+        undecided = valid & (r.zero_row | r.zero_pivot)
+        if np.any(undecided):
+            A, _ = state_matrices(model, params)
+            A = np.broadcast_to(A, params.shape + A.shape[-2:])[undecided]
+            s_, u_, _ = classify_spectra(A)
+            stable = stable.copy()
+            stable[undecided] = s_
+            unstable[undecided] = u_
         if not np.all(valid):
             unstable = np.where(valid, unstable, -1).astype(np.int16)
-        return GridStability(r.stable & valid, unstable, None)
+        return GridStability(stable, unstable, None)
     A, _ = state_matrices(model, params)
+    return GridStability(*classify_spectra(A))
+
+
+def classify_spectra(A: NDArray[np.float64], ev: NDArray[np.complex128] | None = None
+                     ) -> tuple[NDArray[np.bool_], NDArray[np.int16], NDArray[np.float64]]:
+    """(stable, roots not surely stable, largest real part) of state matrices (…, n, n):
+    the eigenvalue map's classification, the same as :func:`point_stability`'s verdict.
+
+    Every point is first judged against the broad band of :func:`marginal_band`
+    (relative to its largest |λ|); a point with a root inside that band — near
+    the axis, or beside a much larger root (V → 0) — is judged again by each
+    root's own error bound (:func:`eigen_bounds`): stable when every real part is
+    surely negative. ``ev`` are the eigenvalues if computed already. Non-finite
+    matrices: not stable, −1 roots (not analysable), nan.
+    """
+    A = np.asarray(A, dtype=float)
     valid = np.all(np.isfinite(A), axis=(-2, -1))
-    ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
+    if ev is None:
+        with np.errstate(all="ignore"):
+            ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
     re = ev.real
     band = marginal_band(ev)[..., None]
     unstable = np.sum(re >= -band, axis=-1).astype(np.int16)
+    near = valid & np.any(np.abs(re) <= band, axis=-1)
+    if np.any(near):
+        w, err = eigen_bounds(A[near])
+        surely, marginal = eigen_verdicts(w, err)
+        unstable[near] = surely + marginal
     unstable = np.where(valid, unstable, -1).astype(np.int16)
-    return GridStability((unstable == 0) & valid, unstable,
-                         np.where(valid, re.max(axis=-1), np.nan))
+    return (unstable == 0) & valid, unstable, np.where(valid, re.max(axis=-1), np.nan)
 
 
 @dataclass(frozen=True)

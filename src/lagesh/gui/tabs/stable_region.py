@@ -14,6 +14,7 @@ or controller tab.
 
 from __future__ import annotations
 
+import html
 import time
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -186,6 +187,14 @@ def critical_lines(result: StabilityMap, values: dict[str, float]) -> list[Criti
         cv = critical_values(result.model, params, swept, axis.lo, axis.hi)
         lines.append(CriticalLine(swept, held, values[held], cv))
     return lines
+
+
+def preview_method_text(preview: StabilityMap) -> str:
+    """How a live preview was computed, in a few words (and why, for a large model)."""
+    if preview.method == "routh":
+        return "Routh–Hurwitz recurrence"
+    note = preview.extras.get("method_note")
+    return f"eigenvalues{f': {note}' if note else ''}"
 
 
 def boundary_text(boundary: StabilityBoundary) -> str:
@@ -549,8 +558,8 @@ class StableRegionTab(AnalysisTab):
             f"<b>Preview while {self.live.moved_text() or 'a parameter'} moves:</b> stable "
             f"<b>{preview.stable_percent:.2f} %</b> of {preview.n_points:,} points"
             f"{coarse_text(stride)} "
-            "(Routh–Hurwitz recurrence; the boundary as the grid sees it). The exact map and "
-            "boundary follow when the slider comes to rest.")
+            f"({preview_method_text(preview)}; the boundary as the grid sees it). The exact "
+            "map and boundary follow when the slider comes to rest.")
         picked = self.picked
         if picked is not None and picked.model == preview.model and \
                 set(picked.values) == {preview.x.name, preview.y.name}:
@@ -621,6 +630,8 @@ class StableRegionTab(AnalysisTab):
         mask = None if region is None else region.mask
         self.plot.draw(paint, lambda path: iter_write_map_csv(path, result, mask))
         edge = f" Exact boundary (lines): {boundary_text(boundary)}." if boundary else ""
+        if boundary is not None and boundary.problem:
+            edge = f" No boundary curves: {html.escape(boundary.problem)}."
         if region is not None:
             edge += (f" <span style='color:#6a1b9a'><b>Bistable (stable, but a large "
                      f"disturbance shimmies): {region.bistable_percent:.2f} %</b></span> of the "
