@@ -59,6 +59,24 @@ def _runs(points: Sequence[CyclePoint]) -> list[tuple[bool, list[CyclePoint]]]:
     return runs
 
 
+def _beside(branch: Branch, hopf: float, point: CyclePoint, span: float) -> bool:
+    """Whether ``point`` is a small cycle just beside the Hopf point ``hopf`` (within 2 % of
+    the range, a quarter of the branch's largest amplitude): only then is the stretch
+    between them the normal form's square root."""
+    top = max(c.amplitude for c in branch.points)
+    return abs(point.value - hopf) <= 0.02 * abs(span) and point.amplitude <= 0.25 * top
+
+
+def _from_hopf(hopf: float, first: CyclePoint, samples: int = 16
+               ) -> tuple[list[float], list[float]]:
+    """From a Hopf point (amplitude 0) to the branch's cycle ``first`` beside it: the
+    amplitude grows as √|p − p_H| (the normal form's leading order), ending exactly on
+    ``first``."""
+    u = np.linspace(0.0, 1.0, samples) ** 2  # dense where the root is steep
+    v = hopf + u * (first.value - hopf)
+    return list(v), list(first.amplitude * np.sqrt(u))
+
+
 def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool = False) -> None:
     """Cycle amplitude of ψ against the swept parameter, by continuation.
 
@@ -92,9 +110,20 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
             shown[bad] = True
     labelled = {True: False, False: False}
     for branch in drawn_branches(result):
-        for stable, pts in _runs(branch.points):
+        runs = _runs(branch.points)
+        for k, (stable, pts) in enumerate(runs):
             v = [c.value for c in pts]
             amp = [c.amplitude for c in pts]
+            # The branch starts at its Hopf point (and may end at another): the cycles
+            # there are born at zero amplitude, growing as the square root of the distance
+            # (the Hopf normal form) — drawn so, not cut off at the first cycle computed.
+            if k == 0 and _beside(branch, branch.hopf.value, pts[0], hi - lo):
+                hv, ha = _from_hopf(branch.hopf.value, pts[0])
+                v, amp = [*hv, *v[1:]], [*ha, *amp[1:]]
+            if k == len(runs) - 1 and branch.ends_at is not None and \
+                    _beside(branch, branch.ends_at, pts[-1], hi - lo):
+                hv, ha = _from_hopf(branch.ends_at, pts[-1])
+                v, amp = [*v[:-1], *hv[::-1]], [*amp[:-1], *ha[::-1]]
             ax.plot(v, amp, color=CYCLE_COLOR if stable else UNSTABLE_CYCLE_COLOR,
                     ls="-" if stable else "--", lw=1.8 if stable else 1.4,
                     label=None if labelled[stable] else
