@@ -11,12 +11,14 @@ x_i' = Σ_j (a0_ij + a1_ij·V + a2_ij·e)·x_j. The eigenvalues at every
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 V_REF, E_REF = 200.0, 0.3
+_UNNAMED = itertools.count()
 
 
 @dataclass(frozen=True)
@@ -106,5 +108,7 @@ def constructed_model(n: int, seed: int = 0, kappa: float = 30.0,
     B1 = blocks(omega * alpha / V_REF, np.zeros(m))
     B2 = blocks(omega * beta / E_REF, np.zeros(m))
     A0, A1, A2 = (T @ B @ Tinv for B in (B0, B1, B2))
+    # A model file's name is known process-wide once opened: unnamed models get a name of
+    # their own, so tests in one process (or one xdist worker) never clash.
     return ConstructedModel(n, omega, zeta, alpha, beta, A0, A1, A2,
-                            name or f"constructed{n}")
+                            name or f"constructed{n}-{seed}-{next(_UNNAMED)}")

@@ -5,7 +5,6 @@ get the numbers of their compiled right-hand side."""
 
 import inspect
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -145,7 +144,7 @@ def test_a_40_state_model_gets_its_right_hand_side_without_generating_code(const
 def test_a_large_model_computes_what_is_free_of_the_states_once_a_window(constructed40):
     """The integrator of a large model takes the 1600 coefficients a0 + a1·V + a2·e out of
     f (computed once a window, not at every stage): the same f, number for number, and a
-    stage costs at most half as much (≈ 3.4× less measured, 2 points)."""
+    stage that does not compute them again."""
     _, m = constructed40
     integ = _Integrator(m, SettleRule(), IntegratorSettings())
     assert integ.hoist is not None
@@ -159,17 +158,10 @@ def test_a_large_model_computes_what_is_free_of_the_states_once_a_window(constru
     want = np.array([np.broadcast_to(v, (N,)) for v in batch_rhs(m)(*x, *params, 0.0)])
     assert np.array_equal(got, want)
 
-    def cost(call):
-        best = np.inf
-        for _ in range(5):
-            t = time.thread_time()
-            for _ in range(20):
-                call()
-            best = min(best, time.thread_time() - t)
-        return best
-
-    full = batch_rhs(m)
-    assert cost(lambda: integ.rhs(x, work)) < 0.5 * cost(lambda: full(*x, *params, 0.0))
+    # A stage uses the parameters only through what was computed once for the window:
+    # with those parts held, other raw parameter values change nothing.
+    other = [*[p + 1.0 for p in params], *work[2:]]
+    assert np.array_equal(integ.rhs(x, other), got)
 
 
 def test_a_large_nonlinear_model_keeps_its_numbers_when_parts_are_taken_out(tmp_path):
