@@ -284,3 +284,13 @@ def test_a_bad_model_file_is_a_message_not_an_unexpected_error(qtbot, window, tm
     assert "bad.toml" in window.statusBar().currentMessage()
     assert window._dialog is not None and "unexpected" not in window._dialog.windowTitle()
     assert not window.feedback.failures()
+
+
+def test_a_window_fits_a_small_screen_down_to_the_size_it_is_laid_out_for():
+    from lagesh.gui.main_window import MINIMUM_SIZE, fitted_size
+
+    assert fitted_size((1280, 860), (1920, 1080)) == (1280, 860)  # room: kept
+    assert fitted_size((1280, 860), (1024, 640)) == (1024, 640)  # shrunk to the screen
+    assert fitted_size((1280, 860), (1100, 700)) == (1100, 700)
+    assert fitted_size((1280, 860), (800, 600)) == MINIMUM_SIZE  # never below the design
+    assert fitted_size((900, 500), (800, 600)) == (900, 500)  # a smaller saved size is kept

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from PySide6.QtCore import QSettings, Qt, Signal
-from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
+from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QKeySequence
 from PySide6.QtWidgets import (
     QFileDialog,
     QInputDialog,
@@ -43,6 +43,15 @@ MODEL_FILTER = "LaGeSh model (*.toml)"
 #: first when the project is opened (``[{"name", "path", "sha256"}, ...]``).
 MODEL_FILES_KEY = "model_files"
 DEFAULT_SIZE = (1280, 860)
+#: The smallest window the tabs are laid out for (a smaller screen gets this and scrolls).
+MINIMUM_SIZE = (1024, 640)
+
+
+def fitted_size(size: tuple[int, int], available: tuple[int, int]) -> tuple[int, int]:
+    """``size`` shrunk to fit the screen's ``available`` area, but not below
+    :data:`MINIMUM_SIZE` (what the layout is designed for)."""
+    return (max(min(size[0], available[0]), min(size[0], MINIMUM_SIZE[0])),
+            max(min(size[1], available[1]), min(size[1], MINIMUM_SIZE[1])))
 
 
 def _shortcut(standard: QKeySequence.StandardKey, fallback: str) -> list[QKeySequence]:
@@ -547,6 +556,16 @@ class MainWindow(QMainWindow):
         geometry = QSettings().value(GEOMETRY_KEY)
         if geometry is None or not self.restoreGeometry(geometry):
             self.resize(*DEFAULT_SIZE)
+        # A window larger than the screen hides its right and lower parts (the
+        # Parameters tab's values, the action buttons) on a small desktop.
+        # (The offscreen platform's screen is a fiction: sizes there are the caller's.)
+        screen = self.screen()
+        if screen is not None and QGuiApplication.platformName() != "offscreen":
+            avail = screen.availableGeometry()
+            w, h = fitted_size((self.width(), self.height()), (avail.width(), avail.height()))
+            if (w, h) != (self.width(), self.height()):
+                self.resize(w, h)
+                self.move(avail.topLeft())
 
     # -- dialogs ----------------------------------------------------------------
     def _show_failure(self, summary: str, details: str) -> None:
