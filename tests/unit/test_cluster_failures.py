@@ -454,3 +454,21 @@ def test_a_piece_that_kills_its_workers_is_one_line():
     assert message.endswith("; 1 of 1 pieces were not done; see the workers' logs (out of "
                             "memory?) and run again")
     assert "\n" not in message and elapsed < IN_PROCESS_BOUND_S
+
+
+def test_an_unretrieved_time_out_of_a_lost_cluster_is_not_printed_at_exit():
+    """After a lost cluster, the client's own futures can be collected holding a time-out:
+    asyncio would log "Future exception was never retrieved" under the one-line error.
+    That record (and only that kind) is dropped; other asyncio errors still show."""
+    import logging
+
+    def record(msg, exc):
+        return logging.LogRecord("asyncio", logging.ERROR, __file__, 1, msg, None,
+                                 (type(exc), exc, None) if exc else None)
+
+    quiet = parallel._QUIET
+    assert not quiet.filter(record("Future exception was never retrieved\nfuture: <Future>",
+                                   TimeoutError("Timeout")))
+    assert not quiet.filter(record("Future exception was never retrieved", OSError("closed")))
+    assert quiet.filter(record("Future exception was never retrieved", ValueError("a bug")))
+    assert quiet.filter(record("Task was destroyed but it is pending!", None))

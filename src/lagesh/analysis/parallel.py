@@ -234,14 +234,21 @@ def probe_scheduler(address: str) -> dict[str, Any]:
 
 class _NoShutdownNoise:
     """Drops the ``CancelledError`` tracebacks ``distributed.client`` logs when Python exits
-    while a client that lost its scheduler is still retrying to reconnect (the run has
-    already failed in one line; a traceback at exit would say nothing more)."""
+    while a client that lost its scheduler is still retrying to reconnect, and the
+    "Future exception was never retrieved" (a time-out or a closed connection) asyncio
+    logs when the client's own futures are collected after a lost cluster: the run has
+    already failed in one line; a traceback at exit would say nothing more."""
 
     def filter(self, record: Any) -> bool:
         import asyncio
 
         exc = record.exc_info[1] if record.exc_info else None
-        return not isinstance(exc, asyncio.CancelledError)
+        if isinstance(exc, asyncio.CancelledError):
+            return False
+        if record.name == "asyncio" and str(record.msg).startswith(
+                "Future exception was never retrieved"):
+            return not isinstance(exc, (TimeoutError, asyncio.TimeoutError, OSError))
+        return True
 
 
 _QUIET = _NoShutdownNoise()
@@ -263,7 +270,8 @@ def connect(address: str) -> Any:
     probe_scheduler(address)
     import logging
 
-    logging.getLogger("distributed.client").addFilter(_QUIET)  # (once: filters are a set)
+    for name in ("distributed.client", "asyncio"):
+        logging.getLogger(name).addFilter(_QUIET)  # (once: filters are a set)
     try:
         client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 — gone between the probe and now
