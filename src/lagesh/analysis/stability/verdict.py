@@ -31,9 +31,9 @@ from lagesh.models import (
 Method = Literal["eigen", "routh"]
 METHODS: tuple[Method, ...] = ("eigen", "routh")
 
-#: Eigenvalues with |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max) are "on the axis": not stable
-#: (the quick band of whole-grid classifications; one operating point is judged by
-#: :func:`eigen_bounds`, each eigenvalue against its own rounding error).
+#: The broad band of whole-grid classifications: |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max).
+#: A grid point with a root inside it, and every single operating point, is judged by
+#: :func:`eigen_bounds` (each eigenvalue against its own rounding error).
 MARGINAL_RTOL = 1e-9
 #: The rounding error of a state matrix's entries, in units of eps·n·|A| (each entry is
 #: computed from the parameters in a few operations; the residual adds its own).
