@@ -437,3 +437,17 @@ def test_a_model_compiled_off_the_registry_is_registered_without_compiling_again
     path.write_text(path.read_text().replace("constructed linear", "edited linear"))
     again = load_model_file(path, compiled=trial)
     assert again is not trial and len(calls) == 1 and "edited" in again.title
+
+
+def test_generated_code_is_checked_to_hold_only_the_printers_vocabulary():
+    """What the DAG printer compiles is refused unless every token is its own: generated
+    names, numbers and operators — never a string, an attribute or another name."""
+    from lagesh.models.symbolic import check_generated
+
+    ok = "def _generated(_a0, _a1):\n    _t0 = (_a0*_a1)\n    return [_f_sin(_t0) + -1.5e-3]\n"
+    check_generated(ok)
+    for bad in ("def _generated(_a0):\n    return [__import__('os')]\n",
+                "def _generated(_a0):\n    return [_a0.__class__]\n",
+                "def _generated(_a0):\n    return [open]\n"):
+        with pytest.raises(ModelFileError, match="never writes"):
+            check_generated(bad)

@@ -42,9 +42,12 @@ numeric path computes it from the evaluated J.
 
 from __future__ import annotations
 
+import io
 import math
+import re
 import threading
 import time
+import tokenize
 from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import reduce
@@ -618,6 +621,63 @@ _RELATIONS = {sp.Lt: "<", sp.Le: "<=", sp.Gt: ">", sp.Ge: ">=", sp.Eq: "==", sp.
 _MAX_INLINE_DEPTH = 40
 
 
+def postorder(roots: Iterable[Any], leaf: Callable[[Any], bool] = lambda node: False
+              ) -> list[Any]:
+    """Every node of the expressions ``roots`` once (a DAG: a shared node is one node),
+    its arguments before it; the arguments of a ``leaf`` node are not visited."""
+    order: list[Any] = []
+    seen: set[int] = set()
+    for root in roots:
+        stack: list[tuple[Any, bool]] = [(root, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if expanded:
+                order.append(node)
+                continue
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            stack.append((node, True))
+            if not leaf(node):
+                stack.extend((a, False) for a in node.args if id(a) not in seen)
+    return order
+
+
+#: The names generated code may contain: its own keywords, the arguments (``_a<k>``), the
+#: shared subexpressions (``_t<k>``) and the functions of its namespace (``_f_<name>``).
+_GENERATED_KEYWORDS = {"def", "return", "_generated", "True", "False", "and", "or", "not",
+                       "if", "else"}
+_GENERATED_NAME = re.compile(r"_a\d+|_t\d+|_f_[A-Za-z0-9]+")
+
+
+def check_generated(source: str) -> None:
+    """Refuse generated source that holds anything but the printer's own vocabulary.
+
+    The printer builds its code from sympy trees that only the expression whitelist
+    could build, printing numbers as ``repr`` of int or float and names as ``_a<k>``:
+    no text of a model file can reach it. This check makes that a property of what is
+    compiled, not of the printer's correctness: every name token must be one of the
+    generated names or keywords, and no string, attribute access (``.`` outside a
+    number) or other token may appear. Raises :class:`ModelFileError` otherwise."""
+    allowed_ops = set("()[],:=+-*/<>!") | {"**", "<=", ">=", "==", "!="}
+    try:
+        tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
+    except (tokenize.TokenError, SyntaxError) as exc:  # pragma: no cover — printer bug
+        raise ModelFileError(f"generated code does not tokenize ({exc})") from None
+    for tok in tokens:
+        kind, text = tok.type, tok.string
+        if kind in (tokenize.NEWLINE, tokenize.NL, tokenize.INDENT, tokenize.DEDENT,
+                    tokenize.ENDMARKER, tokenize.NUMBER):
+            continue
+        if kind == tokenize.NAME and (text in _GENERATED_KEYWORDS
+                                      or _GENERATED_NAME.fullmatch(text)):
+            continue
+        if kind == tokenize.OP and text in allowed_ops:
+            continue
+        raise ModelFileError(f"generated code holds {text[:20]!r}, which the printer never "
+                             "writes; refused (a LaGeSh bug, please report it)")
+
+
 class _DagPrinter:
     """Python source for a list of expressions, printed from their DAG: every node that is
     used more than once (or nested deeply) is computed once, into a variable ``_t<k>``.
@@ -634,26 +694,10 @@ class _DagPrinter:
                               _f_nan=math.nan)
 
     def function(self, exprs: Sequence[sp.Expr]) -> Callable[..., Any]:
+        order = postorder(exprs, self._leaf)
         refs: dict[int, int] = {}
-        order: list[sp.Basic] = []
-        seen: set[int] = set()
-        for root in exprs:
-            refs[id(root)] = refs.get(id(root), 0) + 1
-            stack: list[tuple[sp.Basic, bool]] = [(root, False)]
-            while stack:
-                node, expanded = stack.pop()
-                if expanded:
-                    order.append(node)
-                    continue
-                if id(node) in seen:
-                    continue
-                seen.add(id(node))
-                stack.append((node, True))
-                if not self._leaf(node):
-                    for a in node.args:
-                        refs[id(a)] = refs.get(id(a), 0) + 1
-                        if id(a) not in seen:
-                            stack.append((a, False))
+        for node in (*exprs, *(a for n in order if not self._leaf(n) for a in n.args)):
+            refs[id(node)] = refs.get(id(node), 0) + 1
         text: dict[int, tuple[str, int]] = {}  # node → (its code, its nesting depth)
         lines: list[str] = []
         for node in order:
@@ -666,8 +710,9 @@ class _DagPrinter:
         body = ", ".join(text[id(e)][0] for e in exprs)
         source = (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
                   + ("\n" if lines else "") + f"    return [{body}]\n")
+        check_generated(source)
         namespace = dict(self.namespace)
-        exec(compile(source, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — our code
+        exec(compile(source, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
         fn = namespace["_generated"]
         fn.source = source
         return fn  # type: ignore[no-any-return]

@@ -160,20 +160,9 @@ def _state_free_parts(exprs: Sequence[Any], states: set[Any]) -> list[Any]:
     is computed once a window instead of at every stage (walked as a DAG: once a node)."""
     from sympy.functions.elementary.piecewise import ExprCondPair
 
-    order: list[Any] = []  # every node once, its arguments before it
-    seen: set[int] = set()
-    for root in exprs:
-        stack: list[tuple[Any, bool]] = [(root, False)]
-        while stack:
-            node, expanded = stack.pop()
-            if expanded:
-                order.append(node)
-                continue
-            if id(node) in seen:
-                continue
-            seen.add(id(node))
-            stack.append((node, True))
-            stack.extend((a, False) for a in node.args if id(a) not in seen)
+    from lagesh.models.symbolic import postorder
+
+    order = postorder(exprs)  # every node once, its arguments before it
     depends: dict[int, bool] = {}
     for node in order:
         # A condition–value pair is printed by its Piecewise: never taken out whole.
