@@ -472,3 +472,7 @@ def test_an_unretrieved_time_out_of_a_lost_cluster_is_not_printed_at_exit():
     assert not quiet.filter(record("Future exception was never retrieved", OSError("closed")))
     assert quiet.filter(record("Future exception was never retrieved", ValueError("a bug")))
     assert quiet.filter(record("Task was destroyed but it is pending!", None))
+    lost = logging.LogRecord("distributed.client", logging.ERROR, __file__, 1,
+                             "Failed to reconnect to scheduler after 10.00 seconds, closing "
+                             "client", None, None)
+    assert not quiet.filter(lost)

@@ -245,6 +245,9 @@ class _NoShutdownNoise:
         exc = record.exc_info[1] if record.exc_info else None
         if isinstance(exc, asyncio.CancelledError):
             return False
+        if record.name == "distributed.client" and str(record.msg).startswith(
+                "Failed to reconnect to scheduler"):
+            return False  # the run has failed already, saying the scheduler was lost
         if record.name == "asyncio" and str(record.msg).startswith(
                 "Future exception was never retrieved"):
             return not isinstance(exc, (TimeoutError, asyncio.TimeoutError, OSError))
