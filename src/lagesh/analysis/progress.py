@@ -7,10 +7,13 @@ worker honours a cancel request; the CLI just drives it with :func:`run`.
 
 from __future__ import annotations
 
-from collections.abc import Generator
-from typing import TypeVar
+from collections.abc import Callable, Generator
+from typing import Any, TypeVar
 
 T = TypeVar("T")
+
+#: A long computation: yields progress fractions 0…1, returns its result.
+Work = Generator[float, None, T]
 
 
 def run(gen: Generator[float, None, T]) -> T:
@@ -37,3 +40,9 @@ def forward(gen: Generator[float, None, T], lo: float = 0.0, hi: float = 1.0,
             yield lo + (hi - lo) * frac
     finally:
         gen.close()
+
+
+def one_step(func: Callable[..., T], *args: Any, **kwargs: Any) -> Generator[float, None, T]:
+    """Run a plain function as work: one ``yield`` (cancellable before it starts)."""
+    yield 0.0
+    return func(*args, **kwargs)
