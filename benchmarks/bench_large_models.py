@@ -56,7 +56,7 @@ def lagesh_poles(path: Path) -> float:
 def measure(n: int, points: int, rows: int, folder: Path) -> dict[str, object]:
     from tests.support.constructed import constructed_model
 
-    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.stability.maps import stability_map
     from lagesh.analysis.stability.verdict import grid_stability, point_stability
     from lagesh.models import load_model_file

@@ -38,7 +38,7 @@ GiB = 1 << 30
 
 
 def grid_axes():
-    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.sweep import GridAxis
 
     return GridAxis("e", -0.1, 0.4, N_X), GridAxis("V", 1.0, 200.0, N_Y)
 

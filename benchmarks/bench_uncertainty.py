@@ -48,7 +48,7 @@ def best_of(fn, repeats: int = 3) -> tuple[float, object]:
 
 def measure(name: str, N: int, sweep) -> tuple:
     """(name, evaluations, t_a, t_b, t_c, rate of (c), eigenvalue share, agree, met, result)."""
-    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.uncertainty import robust
     from lagesh.analysis.uncertainty.distributions import parse_vary
     from lagesh.models import get_model, state_matrices
@@ -116,7 +116,7 @@ def main(argv: list[str]) -> int:
     import scipy.stats  # noqa: F401  (the Sobol' engine's module: a one-off per process)
 
     import_s = time.perf_counter() - t0
-    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.uncertainty.distributions import parse_vary
     from lagesh.analysis.uncertainty.probability_map import probability_map
     from lagesh.models import get_model

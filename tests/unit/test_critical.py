@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import parse_range
+from lagesh.analysis.sweep import parse_range
 from lagesh.analysis.stability import critical, pencil
 from lagesh.analysis.stability.critical import (
     axis_roots,

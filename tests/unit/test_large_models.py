@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.certified import CERTIFIED_MIN_STATES, iter_certified_grid
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map

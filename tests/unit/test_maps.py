@@ -11,7 +11,7 @@ left out of the comparison; the number of such points must be tiny.
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability import maps
 from lagesh.analysis.stability.maps import iter_stability_map, stability_map
 from lagesh.analysis.stability.verdict import grid_stability, point_stability

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagesh.analysis.axes import GridAxis, every_nth
+from lagesh.analysis.sweep import GridAxis, every_nth
 from lagesh.analysis.control.envelope import envelope_map, iter_envelope_map
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.maps import stability_map

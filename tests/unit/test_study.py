@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.stability.study import (
     StudyAxis,

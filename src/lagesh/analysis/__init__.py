@@ -5,7 +5,7 @@
 * :mod:`lagesh.analysis.dynamics` — simulation, limit cycles, bifurcation sweeps;
 * :mod:`lagesh.analysis.control` — controller designs, figures of merit, envelopes.
 
-Shared by all three: :mod:`lagesh.analysis.axes` (swept parameters) and
+Shared by all three: :mod:`lagesh.analysis.sweep` (swept parameters) and
 :mod:`lagesh.analysis.progress` (progress generators). Each layer imports only
 the ones below it: control → dynamics → stability.
 """

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.stability.critical import (
     KINDS,
     Criteria,

@@ -63,7 +63,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.verdict import MARGINAL_RTOL, classify_spectra
 from lagesh.models import GearModel, GearParameters, get_model, state_matrices
 from lagesh.models.charpoly import _balance

@@ -37,7 +37,7 @@ from itertools import pairwise
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import check_sweep_range
+from lagesh.analysis.sweep import check_sweep_range
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.analysis.stability.routh import routh_hurwitz
 from lagesh.analysis.stability.verdict import MAX_ENTRY, eigen_bounds, eigen_verdicts

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.certified import iter_certified_grid, uses_certified
 from lagesh.analysis.stability.routh import first_column_sign_changes

@@ -67,7 +67,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from lagesh.analysis.axes import check_sweep_range
+from lagesh.analysis.sweep import check_sweep_range
 from lagesh.analysis.stability.critical import CriticalValues, Crossing, critical_values
 from lagesh.analysis.stability.modes import (
     COORDINATE_NAMES,

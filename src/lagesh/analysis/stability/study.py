@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.parallel import check_scheduler, run_pieces
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import (

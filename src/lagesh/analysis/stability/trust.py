@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.verdict import MARGINAL_RTOL, ROUTH_MAX_ORDER, check_method
 from lagesh.errors import LageshInputError
 from lagesh.models import (

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import forward, run
 from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
 from lagesh.analysis.uncertainty.distributions import (

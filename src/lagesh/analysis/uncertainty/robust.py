@@ -65,7 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.routh import first_column_sign_changes

@@ -1,0 +1,101 @@
+"""Swept parameters: a grid axis (NAME=MIN:MAX:N) and a sweep range (NAME=MIN:MAX).
+
+An axis is only a name and a range; which names a model has, and which
+values they may take, is the model's: :func:`check_axis` and
+:func:`check_sweep_range` hold an axis to a model before any work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.errors import LageshInputError
+from lagesh.models import ModelLike, check_used_by, get_model
+
+__all__ = ["GridAxis", "check_axis", "check_sweep_range", "every_nth", "parse_range"]
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """A parameter swept over ``n`` evenly spaced values from ``lo`` to ``hi``."""
+
+    name: str
+    lo: float
+    hi: float
+    n: int
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.lo) and np.isfinite(self.hi)) or not self.lo < self.hi:
+            raise LageshInputError(
+                f"range of {self.name} must have finite MIN < MAX, got {self.lo:g}:{self.hi:g}"
+            )
+        if not isinstance(self.n, (int, np.integer)) or self.n < 2:
+            raise LageshInputError(f"{self.name} needs N ≥ 2 points, got {self.n}")
+
+    @property
+    def values(self) -> NDArray[np.float64]:
+        return np.linspace(self.lo, self.hi, int(self.n))
+
+    @classmethod
+    def parse(cls, text: str) -> GridAxis:
+        """Parse ``NAME=MIN:MAX:N``."""
+        name, sep, rng = text.partition("=")
+        parts = rng.split(":")
+        if not sep or len(parts) != 3 or not name.strip():
+            raise LageshInputError(f"{text!r} is not NAME=MIN:MAX:N (e.g. V=1:200:400)")
+        try:
+            lo, hi = float(parts[0]), float(parts[1])
+            n = int(parts[2])
+        except ValueError:
+            raise LageshInputError(
+                f"{text!r}: MIN and MAX must be numbers and N an integer (e.g. V=1:200:400)"
+            ) from None
+        return cls(name.strip(), lo, hi, n)
+
+    def text(self) -> str:
+        return f"{self.name}={self.lo:g}:{self.hi:g}:{self.n}"
+
+
+def check_axis(model: ModelLike, axis: GridAxis) -> None:
+    """Refuse an axis ``model`` does not have, or one whose values it may not take."""
+    check_sweep_range(axis.name, axis.lo, axis.hi, model)
+
+
+def check_sweep_range(name: str, lo: float, hi: float, model: ModelLike = "2dof") -> None:
+    """Refuse an unknown parameter, a non-finite or empty range, or values it may not take."""
+    check_used_by(model, name)
+    s = get_model(model).spec(name)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+        raise LageshInputError(f"range of {name} must have finite MIN < MAX, got {lo:g}:{hi:g}")
+    for end, v in (("starts", lo), ("ends", hi)):
+        if not s.allows(v):
+            raise LageshInputError(f"{name} range {end} at {v:g}; allowed: {s.allowed} ({s.unit})")
+
+
+def parse_range(text: str, model: ModelLike = "2dof") -> tuple[str, float, float]:
+    """Parse ``NAME=MIN:MAX`` into a ``(name, lo, hi)`` checked against ``model``."""
+    name, sep, rng = text.partition("=")
+    parts = rng.split(":")
+    if not sep or len(parts) != 2 or not name.strip():
+        raise LageshInputError(f"{text!r} is not NAME=MIN:MAX (e.g. V=1:200)")
+    name = name.strip()
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise LageshInputError(f"{text!r}: MIN and MAX must be numbers (e.g. V=1:200)") from None
+    check_sweep_range(name, lo, hi, model)
+    return name, lo, hi
+
+
+def every_nth(axis: GridAxis, stride: int) -> GridAxis:
+    """Every ``stride``-th value of ``axis`` from its first (a coarser grid on the same
+    points, for a preview that must fit a time budget); ``stride`` 1 is ``axis`` itself."""
+    if stride <= 1:
+        return axis
+    n = max(2, (axis.n - 1) // stride + 1)
+    step = (axis.hi - axis.lo) / (axis.n - 1)
+    return GridAxis(axis.name, axis.lo, axis.lo + (n - 1) * stride * step, n)
