@@ -1,8 +1,8 @@
 """Nonlinear amplitude maps: the settled limit-cycle amplitude of ψ over a plane.
 
 Draws a core :class:`~lagesh.analysis.dynamics.amplitude_map.AmplitudeMap`
-onto Axes it is given (with a colour bar in the Axes' figure) and never
-touches pyplot.
+onto Axes it is given (with a colour bar in the Axes' figure), never touches
+pyplot, and returns the :class:`~lagesh.plotting.plot.Plot` of what it drew.
 """
 
 from __future__ import annotations
@@ -10,11 +10,9 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap, Normalize
-from matplotlib.image import AxesImage
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap
 from lagesh.analysis.dynamics.batched import (
     DECAYED,
@@ -24,7 +22,7 @@ from lagesh.analysis.dynamics.batched import (
     NOT_SETTLED,
 )
 from lagesh.analysis.stability.boundary import StabilityBoundary
-from lagesh.models import MODEL_TITLES
+from lagesh.analysis.sweep import GridAxis
 from lagesh.plotting.figures import (
     BISTABLE_LABEL,
     PACKED,
@@ -35,6 +33,7 @@ from lagesh.plotting.figures import (
     set_title,
 )
 from lagesh.plotting.maps import draw_boundaries, image_extent, map_legend
+from lagesh.plotting.plot import Plot, drawn, existing
 
 #: The cycle amplitude's colour map (perceptually uniform, colour-blind safe).
 AMPLITUDE_CMAP = "viridis"
@@ -52,13 +51,13 @@ _CLASS_COLORS = {DECAYED: DECAYED_COLOR, NOT_SETTLED: NOT_SETTLED_COLOR,
 
 def amplitude_title(result: AmplitudeMap) -> str:
     counts = ", ".join(f"{n:,} {k}" for k, n in result.counts().items() if n)
-    return (f"{MODEL_TITLES[result.model]}, nonlinear tyre — settled amplitude of ψ from "
+    return (f"{result.model.title}, nonlinear tyre — settled amplitude of ψ from "
             f"ψ0 = {result.rule.psi0:g} rad ({counts} of {result.n_points:,} points)\n"
-            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
+            + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH))
 
 
 def draw_amplitude_map(ax: Axes, result: AmplitudeMap,
-                       boundary: StabilityBoundary | None = None) -> AxesImage:
+                       boundary: StabilityBoundary | None = None) -> Plot:
     """The cycle amplitude of ψ in degrees over the plane, with a colour bar.
 
     Points where the motion decays are neutral grey; points that do not
@@ -66,8 +65,10 @@ def draw_amplitude_map(ax: Axes, result: AmplitudeMap,
     (dark grey), are marked in colours outside the amplitude's map, each
     with a legend entry — none of them is given an amplitude. With
     ``boundary`` (the linear model's exact stability boundary on the same
-    plane) its curves are drawn for reference. Returns the amplitude image.
+    plane) its curves are drawn for reference. The Plot's ``image`` is the
+    amplitude's (its other image the points without a cycle), with its colour bar.
     """
+    before = existing(ax)
     extent = image_extent(result.x, result.y)
     code = result.code
     kinds = sorted(_CLASS_COLORS)
@@ -109,7 +110,7 @@ def draw_amplitude_map(ax: Axes, result: AmplitudeMap,
     if boundary is not None:
         draw_boundaries(ax, boundary)
     set_title(ax, amplitude_title(result), fontsize=9)
-    return image
+    return drawn([ax], before, image=image, colorbar=bar)
 
 
 def _hatch_cells(ax: Axes, result: AmplitudeMap, mask: NDArray[np.bool_]) -> None:

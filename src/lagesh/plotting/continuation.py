@@ -1,7 +1,8 @@
 """Continued limit cycles: the bifurcation diagram by continuation.
 
-Every function draws a core result onto Axes it is given and never touches
-pyplot.
+Every draw function draws a core result onto Axes (or into a Figure) it is
+given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
+of what it drew.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from lagesh.analysis.dynamics.continuation import (
     CyclePoint,
     Orbit,
 )
-from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     BISTABLE_COLOR,
     BISTABLE_LABEL,
@@ -36,6 +36,7 @@ from lagesh.plotting.figures import (
     legend_below,
     set_title,
 )
+from lagesh.plotting.plot import Plot, drawn, existing
 
 UNSTABLE_CYCLE_COLOR = "#D62728"
 SPECIAL_MARKERS = {"fold": "D", "period-doubling": "v", "torus": "*", "branch-point": "X"}
@@ -77,7 +78,7 @@ def _from_hopf(hopf: float, first: CyclePoint, samples: int = 16
     return list(v), list(first.amplitude * np.sqrt(u))
 
 
-def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool = False) -> None:
+def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool = False) -> Plot:
     """Cycle amplitude of ψ against the swept parameter, by continuation.
 
     The equilibrium on zero (solid where stable, dotted where it shimmies),
@@ -87,8 +88,9 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
     branch point ✕), each labelled with its value, and the bistable stretches
     shaded in the third colour. With ``over_simulation`` the axes already
     hold a simulation sweep (:func:`~lagesh.plotting.dynamics.draw_bifurcation`):
-    only the continuation's own layers are added.
+    only the continuation's own layers are added (the Plot's artists are those).
     """
+    before = existing(ax)
     lo, hi = result.lo, result.hi
     unstable = result.critical.unstable_intervals
     for k, (a, b) in enumerate(result.bistable):
@@ -148,7 +150,7 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
                         color=CRITICAL_COLOR)
     if over_simulation:
         _dedupe_legend(ax)
-        return
+        return drawn([ax], before)
     ax.set_xlim(lo, hi)
     top = max((c.amplitude for b in drawn_branches(result) for c in b.points
                if result.in_range(c.value)), default=0.0)
@@ -160,8 +162,9 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
     ax.grid(True, alpha=0.3)
     _dedupe_legend(ax)
     set_title(ax,
-              f"{MODEL_TITLES[result.model]} — limit cycles by continuation\n"
-              + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH), fontsize=9)
+              f"{result.model.title} — limit cycles by continuation\n"
+              + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH), fontsize=9)
+    return drawn([ax], before)
 
 
 def _dedupe_legend(ax: Axes) -> None:
@@ -172,7 +175,7 @@ def _dedupe_legend(ax: Axes) -> None:
     legend_below(ax, list(seen.values()), list(seen.keys()), most=3)
 
 
-def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
+def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> Plot:
     """One continued cycle: ψ over a period, and its Floquet multipliers against the unit
     circle."""
     cycle = orbit.cycle
@@ -208,4 +211,4 @@ def draw_cycle(fig: Figure, orbit: Orbit, name: str, unit: str) -> list[Axes]:
                      for z in listed)
     a2.set_xlabel("Re μ\n\nlargest non-trivial multipliers:\n" + text, fontsize=8)
     legend_below(a2, *a2.get_legend_handles_labels(), fontsize=7, most=2)  # (under the label)
-    return [a1, a2]
+    return drawn([a1, a2])

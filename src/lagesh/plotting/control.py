@@ -1,7 +1,8 @@
 """Control: a controller's response, poles and moment, actuator limits, comparison, envelope.
 
-Every function draws a core result onto Axes (or into a Figure) it is given
-and never touches pyplot.
+Every draw function draws a core result onto Axes (or into a Figure) it is
+given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
+of what it drew.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
-from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -25,7 +25,6 @@ from lagesh.analysis.control.envelope import (
     EnvelopeMap,
 )
 from lagesh.analysis.control.merit import ControllerComparison, FiguresOfMerit
-from lagesh.models import MODEL_TITLES, spec
 from lagesh.plotting.figures import (
     CLOSED_COLOR,
     METHOD_TITLES,
@@ -41,6 +40,7 @@ from lagesh.plotting.figures import (
     set_title_lines,
 )
 from lagesh.plotting.maps import image_extent
+from lagesh.plotting.plot import Plot, drawn, existing
 
 
 def controller_name(design: ControllerDesign) -> str:
@@ -48,8 +48,9 @@ def controller_name(design: ControllerDesign) -> str:
     return str(getattr(design, "label", design.kind.upper()))
 
 
-def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
+def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> Plot:
     """ψ(t) without and with the controller on one axis."""
+    before = existing(ax)
     ol, cl = resp.open_loop, resp.closed_loop
     ax.plot(ol.t, ol.yaw, color=OPEN_COLOR, lw=0.9, label="without controller")
     ax.plot(cl.t, cl.yaw, color=CLOSED_COLOR, lw=1.4, label="with controller")
@@ -57,12 +58,14 @@ def draw_controlled_response(ax: Axes, resp: ControlledResponse) -> None:
     ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"))
     ax.grid(True, alpha=0.3)
     legend_below(ax, *ax.get_legend_handles_labels(), most=4)  # (ψ(t) fills the axes)
-    set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} controller",
+    set_title(ax, f"{resp.design.model.title} — {controller_name(resp.design)} controller",
                  fontsize=10)
+    return drawn([ax], before)
 
 
-def draw_poles(ax: Axes, design: ControllerDesign) -> None:
+def draw_poles(ax: Axes, design: ControllerDesign) -> Plot:
     """Open- (×) and closed-loop (○) poles on the complex plane."""
+    before = existing(ax)
     ol, cl = design.open_loop_poles, design.closed_loop_poles
     ax.axvline(0.0, color="0.4", lw=0.8)
     ax.axhline(0.0, color="0.4", lw=0.8)
@@ -74,12 +77,14 @@ def draw_poles(ax: Axes, design: ControllerDesign) -> None:
     ax.grid(True, alpha=0.3)
     legend_below(ax, *ax.get_legend_handles_labels(), most=4)
     verdict = "stable" if design.closed_loop_stable else "UNSTABLE"
-    set_title(ax, f"{MODEL_TITLES[design.model]} — {controller_name(design)} poles "
+    set_title(ax, f"{design.model.title} — {controller_name(design)} poles "
                  f"(closed loop {verdict})", fontsize=10)
+    return drawn([ax], before)
 
 
-def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) -> None:
+def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) -> Plot:
     """Actuator moment M(t) with its peak marked (and ±limit if given)."""
+    before = existing(ax)
     t, m = resp.closed_loop.t, resp.moment
     if limit is None:
         limit = resp.actuator.moment_limit
@@ -97,8 +102,9 @@ def draw_moment(ax: Axes, resp: ControlledResponse, limit: float | None = None) 
     ax.set_ylabel("moment M (Nm)")
     ax.grid(True, alpha=0.3)
     legend_below(ax, *ax.get_legend_handles_labels(), most=4)
-    set_title(ax, f"{MODEL_TITLES[resp.design.model]} — {controller_name(resp.design)} actuator moment",
+    set_title(ax, f"{resp.design.model.title} — {controller_name(resp.design)} actuator moment",
                  fontsize=10)
+    return drawn([ax], before)
 
 
 #: Region colours (index = region code); blue/green/purple/orange stay
@@ -117,14 +123,16 @@ COMMANDED_COLOR = "0.45"
 LIMIT_COLOR = "0.2"
 
 
-def draw_envelope(ax: Axes, result: EnvelopeMap) -> AxesImage:
+def draw_envelope(ax: Axes, result: EnvelopeMap) -> Plot:
     """Open- and closed-loop stable regions of ``result`` overlaid on one map.
 
     Four regions (stable with and without the controller, stabilised by it,
     destabilised by it, unstable either way), each with its share of the
     grid in the legend; the base (design) point is starred. The map is one
-    image; :func:`update_envelope` redraws it for a new result in place.
+    image (the Plot's ``image``); :func:`show_envelope_preview` redraws it for a
+    new result in place.
     """
+    before = existing(ax)
     codes = sorted(REGION_COLORS)
     cmap = ListedColormap([REGION_COLORS[c] for c in codes])
     image = ax.imshow(result.regions, cmap=cmap, vmin=-0.5, vmax=3.5, origin="lower",
@@ -145,7 +153,7 @@ def draw_envelope(ax: Axes, result: EnvelopeMap) -> AxesImage:
     # below the map, so no region is hidden behind it
     legend_below(ax, handles, [str(h.get_label()) for h in handles])
     set_title(ax, _envelope_title(result), fontsize=9)
-    return image
+    return drawn([ax], before, image=image)
 
 
 REGION_ORDER = (STABLE_BOTH, STABILISED, DESTABILISED, UNSTABLE_BOTH)
@@ -162,29 +170,31 @@ def _envelope_title(result: EnvelopeMap) -> str:
         how = f"open loop: {how}, closed loop: {METHOD_TITLES[result.closed_loop.method]}"
     if result.extras.get("preview"):
         how += ", preview while a parameter moves"
-    return (f"{MODEL_TITLES[result.model]} — {result.label} ({how})\n"
+    return (f"{result.model.title} — {result.label} ({how})\n"
             f"closed loop stable {result.stable_percent:.2f} %, open loop "
             f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points\n"
-            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
+            + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH))
 
 
-def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | None, *,
+def show_envelope_preview(plot: Plot, result: EnvelopeMap, moved: str | None, *,
                           first: bool) -> list[Artist]:
-    """Show the preview ``result`` (same plane and design point; any resolution) in
-    ``image`` drawn by :func:`draw_envelope`, and return the artists that changed: the
-    image and the headline (the moved value and both shares, as the figure's suptitle).
+    """Show the preview ``result`` (same plane and design point; any resolution) in the
+    envelope ``plot`` drawn by :func:`draw_envelope`, and return the artists that changed:
+    the image and the headline (the moved value and both shares, as the figure's suptitle).
 
     ``first``: the first preview frame over this figure: the legend names the regions
     without their shares (the headline has the closed-loop one), and the axes' title
     becomes the caption of what stays fixed.
     """
-    ax = image.axes
+    image = plot.image
+    assert image is not None  # (an envelope's plot holds its image)
+    ax = plot.ax
     fig = ax.get_figure()
     assert fig is not None
     value = ""
     if moved is not None and moved in result.fixed:
         value = (f"{moved} = {result.fixed[moved]:.6g} "
-                 f"{spec(moved, result.model).unit}".rstrip() + ": ")
+                 f"{result.model.spec(moved).unit}".rstrip() + ": ")
     headline = (f"{value}closed loop stable {result.stable_percent:.2f} %, open loop "
                 f"{result.open_loop_stable_percent:.2f} % of {result.n_points:,} points")
     if first:
@@ -193,9 +203,9 @@ def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | No
             for text, c in zip(legend.get_texts(), REGION_ORDER):
                 text.set_text(REGION_LABELS[c])
         others = {k: v for k, v in result.fixed.items() if k != moved}
-        first_line = (f"{MODEL_TITLES[result.model]} — {result.label} (Routh–Hurwitz preview "
+        first_line = (f"{result.model.title} — {result.label} (Routh–Hurwitz preview "
                       f"while {moved or 'a parameter'} moves)")
-        rest = fixed_caption(others, PACKED, result.model, width=PACKED_WIDTH)
+        rest = fixed_caption(others, result.model, PACKED, width=PACKED_WIDTH)
         # in the lines the exact envelope's title took, so that the map stays where it was
         exact_lines = ax.get_title().count("\n") + 1 if ax.get_title() else 0
         set_title_lines(ax, [f"{first_line}\n{rest}",
@@ -211,8 +221,9 @@ def show_envelope_preview(image: AxesImage, result: EnvelopeMap, moved: str | No
     return [image, *[line for line in ax.lines if line.get_visible()], fig._suptitle]
 
 
-def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
+def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> Plot:
     """Delivered moment M(t), the commanded one where they differ, limits and peak."""
+    before = existing(ax)
     t, m = resp.closed_loop.t, resp.moment
     act = resp.actuator
     if act.limited:
@@ -238,14 +249,15 @@ def draw_actuator_moment(ax: Axes, resp: ControlledResponse) -> None:
     if act.rate_limit is not None:
         notes.append(f"rate limit {act.rate_limit:.3g} Nm/s "
                      + ("reached" if resp.rate_limit_reached else "not reached"))
-    title = f"{MODEL_TITLES[resp.design.model]} — {resp.design.label} actuator moment"
+    title = f"{resp.design.model.title} — {resp.design.label} actuator moment"
     if notes:
         title += "\n" + ", ".join(notes)
     set_title(ax, title, fontsize=10)
+    return drawn([ax], before)
 
 
 def draw_controller_figure(fig: Figure, resp: ControlledResponse,
-                           merit: FiguresOfMerit | None = None) -> list[Axes]:
+                           merit: FiguresOfMerit | None = None) -> Plot:
     """Start, Roots and Moment of one design stacked in ``fig`` (the CLI's ``--png``)."""
     axes = fig.subplots(3, 1)
     draw_controlled_response(axes[0], resp)
@@ -259,11 +271,12 @@ def draw_controller_figure(fig: Figure, resp: ControlledResponse,
         )
     draw_poles(axes[1], resp.design)
     draw_actuator_moment(axes[2], resp)
-    return list(axes)
+    return drawn(list(axes))
 
 
-def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> None:
+def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> Plot:
     """ψ(t) without a controller and with each compared controller."""
+    before = existing(ax)
     ol = comparison.open_loop
     ax.plot(ol.t, ol.yaw, color=OPEN_COLOR, lw=0.7, alpha=0.7, label="without controller")
     for resp in comparison.responses:
@@ -274,11 +287,13 @@ def draw_comparison_responses(ax: Axes, comparison: ControllerComparison) -> Non
     ax.set_ylabel(STATE_LABELS.get(ol.yaw_name, f"{ol.yaw_name} (rad)"), fontsize=9)
     ax.grid(True, alpha=0.3)
     legend_right(ax, *ax.get_legend_handles_labels())  # (beside: the table above takes height)
-    set_title(ax, f"{MODEL_TITLES[comparison.model]} — controllers compared", fontsize=10)
+    set_title(ax, f"{comparison.model.title} — controllers compared", fontsize=10)
+    return drawn([ax], before)
 
 
-def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
+def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> Plot:
     """Delivered actuator moment of each compared controller."""
+    before = existing(ax)
     limit = None
     for resp in comparison.responses:
         cl = resp.closed_loop
@@ -294,6 +309,7 @@ def draw_comparison_moments(ax: Axes, comparison: ControllerComparison) -> None:
     ax.grid(True, alpha=0.3)
     legend_right(ax, *ax.get_legend_handles_labels())
     set_title(ax, "actuator moment", fontsize=10)
+    return drawn([ax], before)
 
 
 def merit_rows(comparison: ControllerComparison) -> tuple[list[str], list[list[str]]]:
@@ -323,8 +339,10 @@ def least_damped_text(m: FiguresOfMerit) -> str:
             f"{m.least_damped_frequency:.1f} Hz")
 
 
-def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> None:
-    """The figures of merit of each compared controller as a table on ``ax``."""
+def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> Plot:
+    """The figures of merit of each compared controller as a table on ``ax`` (the Plot's
+    one artist)."""
+    before = existing(ax)
     header, rows = merit_rows(comparison)
     ax.set_axis_off()
     table = ax.table(cellText=rows, colLabels=header, loc="upper center", cellLoc="center")
@@ -337,12 +355,13 @@ def draw_merit_table(ax: Axes, comparison: ControllerComparison) -> None:
             cell.set_facecolor("#E8E8E8")
             cell.set_text_props(weight="bold")
     set_title(ax, "figures of merit", fontsize=10)
+    return drawn([ax], before)
 
 
-def draw_comparison_figure(fig: Figure, comparison: ControllerComparison) -> list[Axes]:
+def draw_comparison_figure(fig: Figure, comparison: ControllerComparison) -> Plot:
     """Responses, moments and the merit table stacked in ``fig`` (``lagesh compare --png``)."""
     axes = fig.subplots(3, 1, height_ratios=[3, 3, 1.6])
     draw_comparison_responses(axes[0], comparison)
     draw_comparison_moments(axes[1], comparison)
     draw_merit_table(axes[2], comparison)
-    return list(axes)
+    return drawn(list(axes))

@@ -1,7 +1,8 @@
 """Motion over time: time histories, limit cycles and bifurcation diagrams.
 
-Every function draws a core result onto Axes (or into a Figure) it is given
-and never touches pyplot.
+Every draw function draws a core result onto Axes (or into a Figure) it is
+given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
+of what it drew.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from matplotlib.figure import Figure
 
 from lagesh.analysis.dynamics.limit_cycle import Bifurcation, LimitCycle
 from lagesh.analysis.dynamics.simulation import Simulation
-from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CLOSED_COLOR,
     CRITICAL_COLOR,
@@ -29,6 +29,7 @@ from lagesh.plotting.figures import (
     legend_below,
     set_title,
 )
+from lagesh.plotting.plot import Plot, drawn, existing
 
 
 def _history_names(sim: Simulation) -> list[str]:
@@ -37,7 +38,7 @@ def _history_names(sim: Simulation) -> list[str]:
 
 def _history_title(sim: Simulation, verdict: str | None, moved: str = "") -> str:
     kind = "nonlinear" if sim.nonlinear else "linear"
-    title = f"{MODEL_TITLES[sim.model]}, {kind} model"
+    title = f"{sim.model.title}, {kind} model"
     if verdict:
         title += f" — {verdict}"
     if moved:
@@ -48,9 +49,10 @@ def _history_title(sim: Simulation, verdict: str | None, moved: str = "") -> str
 
 
 def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None,
-                      moved: str = "") -> list[Axes]:
+                      moved: str = "") -> Plot:
     """ψ(t) (and δ(t), y₁(t) where the model has them), one axis each, shared time;
-    ``moved``: a line under the title (a parameter being moved, with its value)."""
+    ``moved``: a line under the title (a parameter being moved, with its value). The
+    Plot's Axes and lines are the states', top to bottom."""
     names = _history_names(sim)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names):
@@ -59,13 +61,14 @@ def draw_time_history(fig: Figure, sim: Simulation, verdict: str | None = None,
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time t (s)")
     set_title(axes[0], _history_title(sim, verdict, moved), fontsize=10)
-    return list(axes)
+    return drawn(list(axes))
 
 
-def update_time_history(axes: list[Axes], sim: Simulation, verdict: str | None = None,
+def update_time_history(plot: Plot, sim: Simulation, verdict: str | None = None,
                         moved: str = "") -> bool:
-    """Show ``sim`` in the ``axes`` drawn by :func:`draw_time_history` (new data and title,
-    limits rescaled, no new artist); False if they cannot hold it (other states)."""
+    """Show ``sim`` in the ``plot`` drawn by :func:`draw_time_history` (new data and title,
+    limits rescaled, no new artist); False if it cannot hold it (other states)."""
+    axes = plot.axes
     names = _history_names(sim)
     if len(names) != len(axes) or any(len(ax.lines) != 1 for ax in axes):
         return False
@@ -77,7 +80,7 @@ def update_time_history(axes: list[Axes], sim: Simulation, verdict: str | None =
     return True
 
 
-def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
+def draw_bifurcation(ax: Axes, result: Bifurcation) -> Plot:
     """Limit-cycle amplitude of ψ against the swept parameter.
 
     Filled dots: settled limit cycles (joined); hollow dots on zero: the
@@ -86,6 +89,7 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     diverged. Dashed vertical lines: the linear model's exact stability
     changes; shading: where the linear model is unstable.
     """
+    before = existing(ax)
     v = result.values
     status = result.status
     for k, (lo, hi) in enumerate(result.critical.unstable_intervals):
@@ -126,14 +130,15 @@ def draw_bifurcation(ax: Axes, result: Bifurcation) -> None:
     ax.grid(True, alpha=0.3)
     legend_below(ax, *ax.get_legend_handles_labels(), most=3)  # (the curves fill the axes)
     set_title(ax,
-        f"{MODEL_TITLES[result.model]}, nonlinear tyre — bifurcation diagram "
+        f"{result.model.title}, nonlinear tyre — bifurcation diagram "
         f"(start ψ0 = {result.rule.psi0:g} rad, settled to {100 * result.rule.tolerance:g} %)\n"
-        + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH),
+        + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH),
         fontsize=9,
     )
+    return drawn([ax], before)
 
 
-def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
+def draw_limit_cycle(fig: Figure, result: LimitCycle) -> Plot:
     """Two panels: ψ amplitude per window over the run, and ψ(t) over the last window."""
     a1, a2 = fig.subplots(2, 1)
     w = result.rule.window
@@ -147,11 +152,11 @@ def draw_limit_cycle(fig: Figure, result: LimitCycle) -> list[Axes]:
     a1.set_ylabel("amplitude of ψ (rad)")
     a1.grid(True, alpha=0.3)
     legend_below(a1, *a1.get_legend_handles_labels(), most=2)
-    set_title(a1, f"{MODEL_TITLES[result.model]}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
+    set_title(a1, f"{result.model.title}, nonlinear tyre, start ψ0 = {result.rule.psi0:g} rad\n"
                  f"{result.describe()}", fontsize=9)
     a2.plot(result.t_last, result.psi_last, lw=0.9, color=CYCLE_COLOR)
     a2.set_xlabel("time t (s)")
     a2.set_ylabel("yaw angle ψ (rad)")
     a2.grid(True, alpha=0.3)
     set_title(a2, f"last window ({result.t_last[0]:.2f}–{result.t_last[-1]:.2f} s)", fontsize=9)
-    return [a1, a2]
+    return drawn([a1, a2])

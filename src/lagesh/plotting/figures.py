@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from matplotlib.textpath import TextToPath
 from matplotlib.transforms import ScaledTranslation
 
 from lagesh.errors import LageshInputError
-from lagesh.models import spec
+from lagesh.models import GearModel
 
 #: Stable and unstable colours: blue/orange stay distinct for colour-blind readers.
 STABLE_COLOR = "#4C9BE8"
@@ -27,6 +26,9 @@ BISTABLE_COLOR = "#B07AA1"
 BISTABLE_LABEL = "stable, but a large disturbance shimmies"
 OPEN_COLOR = "#D62728"
 CLOSED_COLOR = "#1F77B4"
+CYCLE_COLOR = "#1F77B4"
+UNSETTLED_COLOR = "#D62728"
+CRITICAL_COLOR = "0.35"
 METHOD_TITLES = {"eigen": "eigenvalues", "routh": "Routh–Hurwitz"}
 STATE_LABELS = {
     "psi": "yaw angle ψ (rad)",
@@ -38,9 +40,9 @@ STATE_LABELS = {
 FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
-def axis_label(name: str, model: str | None = None) -> str:
-    """``"caster length (trail) e (m)"``-style label of a parameter (of ``model``)."""
-    s = spec(name, model)
+def axis_label(name: str, model: GearModel) -> str:
+    """``"caster length (trail) e (m)"``-style label of ``model``'s parameter ``name``."""
+    s = model.spec(name)
     unit = f" ({s.unit})" if s.unit else ""
     return f"{s.description} {name}{unit}"
 
@@ -51,11 +53,11 @@ PACKED = 1000
 PACKED_WIDTH = 100_000
 
 
-def fixed_caption(fixed: Mapping[str, float], per_line: int = 5, model: str | None = None,
+def fixed_caption(fixed: Mapping[str, float], model: GearModel, per_line: int = 5,
                   width: int = 96) -> str:
-    """The fixed parameters as ``name = value unit`` lines: at most ``per_line`` items and
-    ``width`` characters a line, never breaking an item."""
-    items = [f"{k} = {v:g} {spec(k, model).unit}".rstrip() for k, v in fixed.items()]
+    """The fixed parameters of ``model`` as ``name = value unit`` lines: at most ``per_line``
+    items and ``width`` characters a line, never breaking an item."""
+    items = [f"{k} = {v:g} {model.spec(k).unit}".rstrip() for k, v in fixed.items()]
     lines: list[list[str]] = [[]]
     for item in items:
         line = lines[-1]
@@ -267,27 +269,6 @@ def _wrap_measured(line: str, width_pt: float, fontsize: float, weight: str) -> 
     return out
 
 
-def _wrap(line: str, chars: int) -> list[str]:
-    """``line`` in pieces of at most ``chars``, at spaces; a caption line of
-    ``name = value unit`` items only after its commas, so that no item is split."""
-    if len(line) <= chars:
-        return [line]
-    if not all(" = " in chunk for chunk in line.split(", ")):
-        return textwrap.wrap(line, chars, break_on_hyphens=False) or [""]
-    packed: list[str] = []
-    for chunk in line.split(", "):
-        if packed and len(packed[-1]) + 2 + len(chunk) <= chars:
-            packed[-1] += ", " + chunk
-        else:
-            if packed:
-                packed[-1] += ","
-            packed.append(chunk)
-    out = []
-    for piece in packed:
-        out += textwrap.wrap(piece, chars, break_on_hyphens=False) or [""]
-    return out
-
-
 def new_figure(width: float = 8.0, height: float = 6.0, dpi: int = 100) -> Figure:
     """A Figure not attached to pyplot, laid out with constrained layout."""
     return Figure(figsize=(width, height), dpi=dpi, layout="constrained")
@@ -304,24 +285,3 @@ def save_figure(fig: Figure, path: str | Path) -> None:
         fig.savefig(path, format=suffix)
     except OSError as exc:
         raise LageshInputError(f"{path}: cannot be written ({exc.strerror or exc})") from None
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-CYCLE_COLOR = "#1F77B4"
-
-
-UNSETTLED_COLOR = "#D62728"
-
-
-CRITICAL_COLOR = "0.35"

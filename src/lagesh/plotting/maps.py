@@ -1,7 +1,8 @@
 """Maps: stable regions, their exact boundaries, and the parameter study's grid of small maps.
 
-Every function draws a core result onto Axes (or into a Figure) it is given
-and never touches pyplot.
+Every draw function draws a core result onto Axes (or into a Figure) it is
+given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
+of what it drew.
 """
 
 from __future__ import annotations
@@ -15,16 +16,14 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap, to_rgba
 from matplotlib.figure import Figure
-from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability.boundary import StabilityBoundary
 from lagesh.analysis.stability.maps import StabilityMap
 from lagesh.analysis.stability.study import ParameterStudy
-from lagesh.models import MODEL_TITLES, spec
+from lagesh.analysis.sweep import GridAxis
 from lagesh.plotting.figures import (
     BISTABLE_COLOR,
     BISTABLE_LABEL,
@@ -39,6 +38,7 @@ from lagesh.plotting.figures import (
     set_title,
     set_title_lines,
 )
+from lagesh.plotting.plot import Plot, drawn, existing
 
 if TYPE_CHECKING:  # a map without --bistable must not load the integrators
     from lagesh.analysis.dynamics.bistable import BistableRegion
@@ -94,20 +94,22 @@ def map_title(result: StabilityMap) -> str:
     how = METHOD_TITLES[result.method]
     if result.extras.get("preview"):
         how += " (preview while a parameter moves)"
-    return (f"{MODEL_TITLES[result.model]} — {how}: "
+    return (f"{result.model.title} — {how}: "
             f"stable {result.stable_percent:.2f} % of {result.n_points:,} points\n"
-            + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH))
+            + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH))
 
 
 def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion | None = None,
-                       *, edges: bool = False) -> AxesImage:
+                       *, edges: bool = False) -> Plot:
     """Stable/unstable regions of ``result`` with legend, labels, share and caption; with
     ``bistable``, the stable points where a large disturbance shimmies in a third colour;
     ``edges``: the boundary as the grid sees it, in the image (a preview's).
 
-    The grid is uniform, so the map is one image (its pixels the grid's points);
-    :func:`update_stability_map` redraws it for a new result without new artists.
+    The grid is uniform, so the map is one image (its pixels the grid's points, the
+    Plot's ``image``); :func:`show_preview` redraws it for a new result without new
+    artists.
     """
+    before = existing(ax)
     cmap = ListedColormap(MAP_COLORS)
     image = ax.imshow(map_codes(result, bistable, edges), cmap=cmap, vmin=-0.5,
                       vmax=len(MAP_COLORS) - 0.5, origin="lower", aspect="auto",
@@ -122,7 +124,7 @@ def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion 
     handles = _map_handles(result, bistable, edges)
     map_legend(ax, handles, [str(h.get_label()) for h in handles])
     set_title(ax, map_title(result), fontsize=9)
-    return image
+    return drawn([ax], before, image=image)
 
 
 def _map_handles(result: StabilityMap, bistable: BistableRegion | None,
@@ -156,27 +158,31 @@ def preview_texts(result: StabilityMap, moved: str | None) -> tuple[str, str]:
     frame — and everything else that holds while the value moves."""
     model = result.model
     others = {k: v for k, v in result.fixed.items() if k != moved}
-    caption = (f"{MODEL_TITLES[model]} — {METHOD_TITLES[result.method]} preview while "
-               f"{moved or 'a parameter'} moves\n" + fixed_caption(others, PACKED, model, width=PACKED_WIDTH))
+    caption = (f"{model.title} — {METHOD_TITLES[result.method]} preview while "
+               f"{moved or 'a parameter'} moves\n"
+               + fixed_caption(others, model, PACKED, width=PACKED_WIDTH))
     value = ""
     if moved is not None and moved in result.fixed:
-        value = f"{moved} = {result.fixed[moved]:.6g} {spec(moved, model).unit}".rstrip() + ": "
+        value = f"{moved} = {result.fixed[moved]:.6g} {model.spec(moved).unit}".rstrip() + ": "
     return (f"{value}stable {result.stable_percent:.2f} % of {result.n_points:,} points",
             caption)
 
 
-def show_preview(image: AxesImage, result: StabilityMap, moved: str | None, *,
+def show_preview(plot: Plot, result: StabilityMap, moved: str | None, *,
                  first: bool) -> list[Artist]:
-    """Show the preview ``result`` (same axes names; any resolution) in ``image`` drawn by
+    """Show the preview ``result`` (same plane; any resolution) in the map ``plot`` drawn by
     :func:`draw_stability_map`, and return the artists that changed: the image and the
     headline (the moved value and the share, as the figure's suptitle) — nothing else
     needs redrawing for the next frame, and no artist is created after the first.
 
     ``first``: the first preview frame over this figure: the curves of an exact map
     (boundary, folds) no longer hold and go, except lines labelled ``_keep…``; the legend
-    says what is shown; the axes' title becomes the caption of what stays fixed.
+    says what is shown; the axes' title becomes the caption of what stays fixed. (So
+    ``plot`` holds the image as it is shown, but no longer the lines or legend it lists.)
     """
-    ax = image.axes
+    image = plot.image
+    assert image is not None  # (a map's plot holds its image)
+    ax = plot.ax
     fig = ax.get_figure()
     assert fig is not None
     headline, caption = preview_texts(result, moved)
@@ -229,13 +235,15 @@ def _merge_legend(ax: Axes, handles: list[Line2D], labels: list[str]) -> None:
     map_legend(ax, handles, labels)
 
 
-def draw_boundaries(ax: Axes, boundary: StabilityBoundary, *, legend: bool = True) -> None:
+def draw_boundaries(ax: Axes, boundary: StabilityBoundary, *, legend: bool = True) -> Plot:
     """Draw the exact boundary curves, one legend entry per kind present.
 
     Solid: the stable region's edge (Hopf, with its frequency range, or
     divergence). Dotted: a further mode crossing the axis inside an already
-    unstable region.
+    unstable region. The Plot holds the curves and the legend merged with the one
+    already on ``ax``.
     """
+    before = existing(ax)
     handles: list[Line2D] = []
     labels: list[str] = []
     for kind in ("hopf", "divergence"):
@@ -258,6 +266,7 @@ def draw_boundaries(ax: Axes, boundary: StabilityBoundary, *, legend: bool = Tru
             labels.append(label)
     if legend and handles:
         _merge_legend(ax, handles, labels)
+    return drawn([ax], before)
 
 
 def study_layout(result: ParameterStudy) -> tuple[int, int]:
@@ -275,12 +284,13 @@ def study_figure_size(result: ParameterStudy) -> tuple[float, float]:
     return max(7.0, min(16.0, 0.8 + 3.2 * c)), min(20.0, 1.9 + 2.6 * r)
 
 
-def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
+def draw_study(fig: Figure, result: ParameterStudy) -> Plot:
     """A grid of the study's small maps, each titled with its values and stable share.
 
     With columns the grid is the table itself (rows × columns); with a
-    single column the maps fill a near-square grid in row order. Returns
-    the Axes in table order (row by row).
+    single column the maps fill a near-square grid in row order. The Plot's
+    Axes and images are the maps' in table order (row by row); its legend is
+    the figure's.
     """
     nr, nc = result.shape
     gr, gc = study_layout(result)
@@ -288,7 +298,7 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
     cmap = ListedColormap([UNSTABLE_COLOR, STABLE_COLOR])
     share = result.stable_percent
     change = result.row_change_percent
-    drawn: list[Axes] = []
+    drawn_axes: list[Axes] = []
     for i in range(nr):
         for j in range(nc):
             k = i * nc + j
@@ -305,22 +315,22 @@ def draw_study(fig: Figure, result: ParameterStudy) -> list[Axes]:
                          f"{result.rows.values[i - 1]:g})"
             set_title(ax, title, fontsize=8)
             ax.tick_params(labelsize=7)
-            drawn.append(ax)
+            drawn_axes.append(ax)
     for k in range(nr * nc, gr * gc):
         grid[k // gc, k % gc].set_visible(False)
     for ax in grid[-1, :]:
-        ax.set_xlabel(f"{result.x.name} ({spec(result.x.name, result.model).unit})", fontsize=8)
+        ax.set_xlabel(f"{result.x.name} ({result.model.spec(result.x.name).unit})", fontsize=8)
     for ax in grid[:, 0]:
-        ax.set_ylabel(f"{result.y.name} ({spec(result.y.name, result.model).unit})", fontsize=8)
+        ax.set_ylabel(f"{result.y.name} ({result.model.spec(result.y.name).unit})", fontsize=8)
     cols = "" if result.cols is None else f" × columns {result.cols.name} ({result.cols.unit})"
     fig.suptitle(
-        f"{MODEL_TITLES[result.model]} — {METHOD_TITLES[result.method]} parameter study\n"
+        f"{result.model.title} — {METHOD_TITLES[result.method]} parameter study\n"
         f"rows {result.rows.name} ({result.rows.unit}){cols}; {result.x.name}–{result.y.name} "
         f"plane, {result.x.n} × {result.y.n} points per map\n"
-        + fixed_caption(result.fixed, 4 if gc < 3 else 6, result.model),
+        + fixed_caption(result.fixed, result.model, 4 if gc < 3 else 6),
         fontsize=9,
     )
     fig.legend(handles=[Line2D([], [], color=STABLE_COLOR, lw=6, label="stable"),
                         Line2D([], [], color=UNSTABLE_COLOR, lw=6, label="unstable (shimmy)")],
                loc="outside lower center", ncols=2, fontsize=8, frameon=False)
-    return drawn
+    return drawn(drawn_axes)

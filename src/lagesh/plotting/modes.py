@@ -1,13 +1,16 @@
 """Every mode against a swept parameter: damping, frequency and the root locus (the V–g plot).
 
-Every function draws a :class:`~lagesh.analysis.stability.mode_tracks.ModeSweep`
-onto Axes it is given and never touches pyplot; :func:`draw_mode_sweep` lays
+Every draw function draws a :class:`~lagesh.analysis.stability.mode_tracks.ModeSweep`
+onto Axes it is given, never touches pyplot, and returns the
+:class:`~lagesh.plotting.plot.Plot` of what it drew; :func:`draw_mode_sweep` lays
 the three panels out in a Figure (the CLI's ``--png``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from matplotlib import colormaps
@@ -20,7 +23,6 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullLocator
 
 from lagesh.analysis.stability.mode_tracks import ModeSweep, ModeTrack
-from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CRITICAL_COLOR,
     UNSTABLE_COLOR,
@@ -31,6 +33,7 @@ from lagesh.plotting.figures import (
     set_suptitle,
     set_title,
 )
+from lagesh.plotting.plot import Plot, drawn, existing
 
 #: One colour per mode, in the order of the sweep's tracks (least damped first).
 MODE_COLORS = ("#1F77B4", "#D62728", "#2CA02C", "#9467BD", "#8C564B", "#E377C2", "#7F7F7F",
@@ -96,8 +99,9 @@ def _mark_changes(ax: Axes, result: ModeSweep, *, label: bool) -> None:
                     fontsize=7, color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
 
 
-def draw_damping(ax: Axes, result: ModeSweep, legend: bool = True) -> None:
+def draw_damping(ax: Axes, result: ModeSweep, legend: bool = True) -> Plot:
     """Damping ratio ζ of every oscillatory mode against the parameter; ζ < 0 shaded."""
+    before = existing(ax)
     v = result.values
     zs = []
     for t in result.tracks:
@@ -119,10 +123,12 @@ def draw_damping(ax: Axes, result: ModeSweep, legend: bool = True) -> None:
     ax.grid(True, alpha=0.3)
     if legend:
         ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    return drawn([ax], before)
 
 
-def draw_frequency(ax: Axes, result: ModeSweep) -> None:
+def draw_frequency(ax: Axes, result: ModeSweep) -> Plot:
     """Damped frequency |Im λ|/2π of every oscillatory mode against the parameter."""
+    before = existing(ax)
     v = result.values
     for t in result.tracks:
         f = _oscillatory(t, t.frequency_hz)
@@ -137,14 +143,23 @@ def draw_frequency(ax: Axes, result: ModeSweep) -> None:
     ax.set_xlabel(axis_label(result.name, result.model))
     ax.set_ylabel("|Im λ|/2π (Hz)", fontsize=8)
     ax.grid(True, alpha=0.3)
+    return drawn([ax], before)
 
 
-def draw_root_locus(ax: Axes, result: ModeSweep, legend: bool = True) -> PathCollection | None:
+def draw_root_locus(ax: Axes, result: ModeSweep, legend: bool = True) -> Plot:
     """Every mode's pole in the upper half-plane, coloured by the parameter; Re λ > 0 shaded.
 
-    Real poles lie on the real axis. Returns the scatter (for a colour bar:
-    :func:`draw_mode_sweep` adds one), or None if nothing could be drawn.
+    Real poles lie on the real axis. The poles are scatters among the Plot's
+    artists (:func:`draw_mode_sweep` adds a colour bar of the parameter).
     """
+    before = existing(ax)
+    _root_locus(ax, result, legend)
+    return drawn([ax], before)
+
+
+def _root_locus(ax: Axes, result: ModeSweep, legend: bool) -> PathCollection | None:
+    """Draw :func:`draw_root_locus`'s picture; the last scatter of poles (for a colour bar),
+    or None if nothing could be drawn."""
     v = result.values
     norm = Normalize(v[0], v[-1])
     cmap = colormaps[PARAMETER_CMAP]
@@ -199,9 +214,10 @@ def draw_root_locus(ax: Axes, result: ModeSweep, legend: bool = True) -> PathCol
     return points
 
 
-def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
+def draw_mode_sweep(fig: Figure, result: ModeSweep) -> Plot:
     """The three panels: damping (top left), frequency (bottom left, same parameter axis)
-    and the root locus with its colour bar (right). Returns [damping, frequency, locus]."""
+    and the root locus with its colour bar (right): the Plot's Axes are (damping,
+    frequency, locus), its legend the figure's, under the panels."""
     grid = fig.add_gridspec(2, 2, width_ratios=(1.15, 1))
     damping = fig.add_subplot(grid[0, 0])
     frequency = fig.add_subplot(grid[1, 0], sharex=damping)
@@ -209,9 +225,10 @@ def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
     draw_damping(damping, result, legend=False)
     draw_frequency(frequency, result)
     damping.tick_params(labelbottom=False)
-    points = draw_root_locus(locus, result, legend=False)
+    points = _root_locus(locus, result, legend=False)
+    bar = None
     if points is not None:
-        fig.colorbar(points, ax=locus, label=axis_label(result.name, result.model), pad=0.1)
+        bar = fig.colorbar(points, ax=locus, label=axis_label(result.name, result.model), pad=0.1)
     _titles(fig, [damping, frequency, locus], result)
     # One legend for the three panels, under them: inside a panel it hides the crossings.
     handles: dict[str, Artist] = {}
@@ -222,31 +239,35 @@ def draw_mode_sweep(fig: Figure, result: ModeSweep) -> list[Axes]:
                            spacing=2.0)
     fig.legend(list(handles.values()), list(handles), loc="outside lower center",
                ncols=ncols, fontsize=8, frameon=False)
-    return [damping, frequency, locus]
+    return drawn([damping, frequency, locus], colorbar=bar)
 
 
-def _titles(fig: Figure, axes: list[Axes], result: ModeSweep) -> None:
+def _titles(fig: Figure, axes: Sequence[Axes], result: ModeSweep) -> None:
     # The caption wrapped to the figure's width (the GUI's canvas, or the --png size).
-    set_suptitle(fig, f"{MODEL_TITLES[result.model]} — every mode against {result.name}\n"
-                 + fixed_caption(result.fixed, 8, result.model, width=400), fontsize=9)
+    set_suptitle(fig, f"{result.model.title} — every mode against {result.name}\n"
+                 + fixed_caption(result.fixed, result.model, 8, width=400), fontsize=9)
     set_title(axes[0], f"damping ratio of each oscillatory mode (linear within "
                        f"±{ZETA_LINEAR:g}, log beyond) and its damped frequency", fontsize=9)
     set_title(axes[2], f"root locus (upper half-plane; colour: {result.name})", fontsize=9)
 
 
-def redraw_mode_sweep(axes: list[Axes], result: ModeSweep) -> None:
-    """Draw ``result`` again into the panels :func:`draw_mode_sweep` made (same parameter and
-    range: the colour bar holds), for a live frame: the layout stays, the contents are new."""
+def redraw_mode_sweep(plot: Plot, result: ModeSweep) -> Plot:
+    """Draw ``result`` again into the panels of the ``plot`` :func:`draw_mode_sweep` made
+    (same parameter and range: the colour bar holds), for a live frame: the layout stays,
+    the contents are new — and so is the Plot of them returned (with the figure's legend
+    and colour bar, which stay)."""
+    axes = plot.axes
     damping, frequency, locus = axes
     for ax in axes:
         ax.clear()
     draw_damping(damping, result, legend=False)
     draw_frequency(frequency, result)
     damping.tick_params(labelbottom=False)
-    draw_root_locus(locus, result, legend=False)  # (the figure's legend stays)
+    _root_locus(locus, result, legend=False)  # (the figure's legend stays)
     fig = locus.get_figure()
     assert isinstance(fig, Figure)
     _titles(fig, axes, result)
+    return replace(drawn(list(axes)), colorbar=plot.colorbar)
 
 
 #: Width and height (inches) of the figure :func:`draw_mode_sweep` fills.

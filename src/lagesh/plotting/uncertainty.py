@@ -1,8 +1,9 @@
 """Uncertain parameters: probability of shimmy along a sweep and over a plane, sensitivities.
 
-Every function draws a core result (:class:`~lagesh.analysis.uncertainty.robust.RobustSweep`,
+Every draw function draws a core result (:class:`~lagesh.analysis.uncertainty.robust.RobustSweep`,
 :class:`~lagesh.analysis.uncertainty.probability_map.ProbabilityMap`) onto Axes or
-into a Figure it is given and never touches pyplot.
+into a Figure it is given, never touches pyplot, and returns the
+:class:`~lagesh.plotting.plot.Plot` of what it drew.
 """
 
 from __future__ import annotations
@@ -13,13 +14,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import LinearSegmentedColormap
 from matplotlib.figure import Figure
-from matplotlib.image import AxesImage
 from matplotlib.ticker import NullLocator
 
 from lagesh.analysis.stability.boundary import StabilityBoundary
 from lagesh.analysis.uncertainty.probability_map import ProbabilityMap
 from lagesh.analysis.uncertainty.robust import RobustSweep
-from lagesh.models import MODEL_TITLES
 from lagesh.plotting.figures import (
     CRITICAL_COLOR,
     LEGEND_HANDLE,
@@ -38,6 +37,7 @@ from lagesh.plotting.figures import (
     wrap_text,
 )
 from lagesh.plotting.maps import draw_boundaries, image_extent
+from lagesh.plotting.plot import Plot, drawn, existing
 
 PROBABILITY_COLOR = "#B8336A"
 NOMINAL_COLOR = "0.2"
@@ -81,8 +81,9 @@ def _mark_critical(ax: Axes, result: RobustSweep, *, label: bool) -> None:
                         color=CRITICAL_COLOR, zorder=6, bbox=LABEL_BOX)
 
 
-def draw_probability(ax: Axes, result: RobustSweep) -> None:
+def draw_probability(ax: Axes, result: RobustSweep) -> Plot:
     """Probability of linear instability against the swept value, with its 95 % band."""
+    before = existing(ax)
     v = result.values
     conf = result.confidence
     _mark_critical(ax, result, label=True)
@@ -95,11 +96,13 @@ def draw_probability(ax: Axes, result: RobustSweep) -> None:
     ax.set_ylabel("probability")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    return drawn([ax], before)
 
 
-def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
+def draw_worst_case(ax: Axes, result: RobustSweep) -> Plot:
     """Worst case over the samples — the largest real part of the eigenvalues — and the
     deterministic one, against the swept value; the unstable side (> 0) shaded."""
+    before = existing(ax)
     v = result.values
     _mark_critical(ax, result, label=False)
     ax.plot(v, result.worst_real, color=PROBABILITY_COLOR, lw=1.6, label="worst sample")
@@ -123,11 +126,13 @@ def draw_worst_case(ax: Axes, result: RobustSweep) -> None:
     ax.set_ylabel(f"largest Re λ (1/s)\nlog beyond ±{RE_LINEAR:g}", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    return drawn([ax], before)
 
 
-def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
+def draw_sensitivity(ax: Axes, result: RobustSweep) -> Plot:
     """Bar chart of the Sobol' indices over the sweep: first-order (with its 95 % half-width)
     and total, largest first-order on top."""
+    before = existing(ax)
     ranked = list(result.sensitivity)
     y = np.arange(len(ranked))[::-1]
     first = np.array([s.first_order for s in ranked])
@@ -147,7 +152,7 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
         ax.text(0.5, 0.5, "undefined: every sample has the same verdict\nat every "
                 f"{result.name} (no variance to explain)", transform=ax.transAxes,
                 ha="center", va="center", fontsize=9)
-        return
+        return drawn([ax], before)
     ax.barh(y + 0.18, np.nan_to_num(total), height=0.34, color="none", edgecolor=TOTAL_COLOR,
             hatch="//", label="total index (with interactions)")
     ax.barh(y - 0.18, np.clip(np.nan_to_num(first), 0, None), height=0.34,
@@ -160,11 +165,13 @@ def draw_sensitivity(ax: Axes, result: RobustSweep) -> None:
         ax.annotate(f"{t:.2f}", (t, yy + 0.18), xytext=(4, 0), textcoords="offset points",
                     fontsize=7, va="center", color="0.35")
     ax.legend(loc="lower right", fontsize=7, framealpha=0.9)
+    return drawn([ax], before)
 
 
-def draw_robust_sweep(fig: Figure, result: RobustSweep) -> list[Axes]:
-    """Probability (top left), worst case (bottom left, same axis) and sensitivity (right).
-    Returns [probability, worst case, sensitivity]; the legend of all three is under them."""
+def draw_robust_sweep(fig: Figure, result: RobustSweep) -> Plot:
+    """Probability (top left), worst case (bottom left, same axis) and sensitivity (right):
+    the Plot's Axes are (probability, worst case, sensitivity); its legend, the figure's,
+    is that of all three, under them."""
     grid = fig.add_gridspec(2, 2, width_ratios=(1.9, 1))
     prob = fig.add_subplot(grid[0, 0])
     worst = fig.add_subplot(grid[1, 0], sharex=prob)
@@ -187,20 +194,21 @@ def draw_robust_sweep(fig: Figure, result: RobustSweep) -> list[Axes]:
     ncols = legend_columns(labels, size, width_pt)
     fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=size,
                frameon=False, handlelength=LEGEND_HANDLE, columnspacing=LEGEND_SPACING, labelspacing=0.3)
-    set_suptitle(fig, f"{MODEL_TITLES[result.model]} — robust stability against {result.name}: "
+    set_suptitle(fig, f"{result.model.title} — robust stability against {result.name}: "
                       f"{varied_text(result)}; N = {result.samples:,} Sobol' points (seed "
-                      f"{result.seed})\n" + fixed_caption(result.fixed, 8, result.model, width=400),
+                      f"{result.seed})\n" + fixed_caption(result.fixed, result.model, 8, width=400),
                  fontsize=9)
     set_title(prob, "probability of linear instability", fontsize=9)
     set_title(worst, "worst case over the samples", fontsize=9)
     set_title(sens, "what drives it: Sobol' indices", fontsize=9)
-    return [prob, worst, sens]
+    return drawn([prob, worst, sens])
 
 
 def draw_probability_map(ax: Axes, result: ProbabilityMap,
-                         boundary: StabilityBoundary | None = None) -> AxesImage:
+                         boundary: StabilityBoundary | None = None) -> Plot:
     """The probability of shimmy over the plane (0…1, with a colour bar), and the
     deterministic boundary (exact, at the current values) if given."""
+    before = existing(ax)
     image = ax.imshow(result.probability, cmap=PROBABILITY_CMAP, vmin=0.0, vmax=1.0,
                       origin="lower", aspect="auto", interpolation="nearest",
                       extent=image_extent(result.x, result.y))
@@ -209,19 +217,20 @@ def draw_probability_map(ax: Axes, result: ProbabilityMap,
     ax.set_xlim(result.x.lo, result.x.hi)
     ax.set_ylim(result.y.lo, result.y.hi)
     fig = ax.get_figure()
+    bar = None
     if isinstance(fig, Figure):
-        fig.colorbar(image, ax=ax, label="probability of shimmy (linear instability)")
+        bar = fig.colorbar(image, ax=ax, label="probability of shimmy (linear instability)")
     if boundary is not None:
         draw_boundaries(ax, boundary)
         legend = ax.get_legend()
         if legend is not None:
             legend.set_title("deterministic boundary (current values)", prop={"size": 8})
     zero, between, one = result.shares()
-    set_title(ax, f"{MODEL_TITLES[result.model]} — probability of shimmy: {varied_text(result)}"
+    set_title(ax, f"{result.model.title} — probability of shimmy: {varied_text(result)}"
                   f"; N = {result.samples:,} Sobol' points per point (seed {result.seed})\n"
                   f"P = 0 at {zero:.1f} %, 0 < P < 1 at {between:.1f} %, P = 1 at {one:.1f} % "
                   f"of {result.n_points:,} points; deterministic: "
                   f"{result.deterministic.stable_percent:.2f} % stable\n"
-                  + fixed_caption(result.fixed, PACKED, result.model, width=PACKED_WIDTH),
+                  + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH),
               fontsize=9)
-    return image
+    return drawn([ax], before, image=image, colorbar=bar)
