@@ -1,23 +1,30 @@
-"""The thesis models' state matrices and characteristic polynomials in closed form.
+"""The thesis models' linearisation in closed form: the fast path of their files.
 
-The bundled ``1dof`` and ``2dof`` model files state the thesis's nonlinear
-equations; their Jacobian at the origin (their equilibrium for every
-parameter value) is the thesis's matrix A (of ``files/1dof.toml`` and ``files/2dof.toml``), written out here by hand
-as their fast path. Both builders broadcast: any parameter may be an
-array, and the result has that broadcast shape in front of the matrix axes.
-The characteristic polynomial det(sI − A) is computed in closed form from
-the parameters (no matrix is built), which is what makes million-point maps
-cheap. A test holds the closed forms to the files' exact Jacobians.
+The bundled ``1dof`` and ``2dof`` model files (``files/1dof.toml``,
+``files/2dof.toml``) are the models: their states, parameters and nonlinear
+equations. Their Jacobian at the origin (their equilibrium for every
+parameter value) is the thesis's matrix A, written out here by hand; a
+:class:`ClosedForm` (:data:`ONE_DOF`, :data:`TWO_DOF`) is attached to the
+bundled file's model as its strategy for equilibria, state matrices and
+characteristic polynomials (:class:`~lagesh.models.linearisation.LinearisationPath`).
+Every builder broadcasts: any parameter may be an array, and the result has
+that broadcast shape in front of the matrix axes. The characteristic
+polynomial det(sI − A) is computed in closed form from the parameters (no
+matrix is built), which is what makes million-point maps cheap. Tests hold
+the closed forms to the files' exact Jacobians, characteristic polynomials
+and equilibria.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.models.linearisation import Equilibrium, Linearisation
 from lagesh.models.parameters import GearParameters
 
 Array = NDArray[np.float64]
@@ -107,10 +114,6 @@ def two_dof_matrices(p: GearParameters) -> tuple[Array, Array]:
     return A, _input(5, p)
 
 
-#: The thesis models with a closed form: their name → (A and B builder, number of states).
-MATRICES = {"1dof": one_dof_matrices, "2dof": two_dof_matrices}
-
-
 # --- characteristic polynomial in closed form --------------------------------
 # Polynomials are lists of broadcastable coefficient arrays, highest power first.
 Poly = list
@@ -138,7 +141,7 @@ def _pscale(p: Sequence[object], c: object) -> Poly:
     return [c * a for a in p]  # type: ignore[operator]
 
 
-def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]:
+def characteristic_columns(p: GearParameters, lateral: bool = True) -> list[Array | float]:
     """The coefficients of det(sI − A), highest power first, one array per power.
 
     Not broadcast to a common shape: a coefficient that depends on one grid
@@ -147,14 +150,14 @@ def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]
     D(s)Δ = a30·Ψ + a3y·Y with D = s² − a33·s − a32, and the tyre as
     (s − ayy)Y = (V + (e−a)s)Ψ + lg·sΔ:
 
-    * 1-DOF: det = P·(s − ayy) − a1y·(V + (e−a)s)
+    * 1-DOF (``lateral=False``): det = P·(s − ayy) − a1y·(V + (e−a)s)
     * 2-DOF: det = P·D·(s − ayy) − a3y·lg·s·P − a1y·(a30·lg·s + D·(V + (e−a)s))
     """
-    m = matrix_entries(p, lateral=model != "1dof")
+    m = matrix_entries(p, lateral)
     P = [1.0, -m.a11, -m.a10]
     tyre = [1.0, -m.ayy]
     drive = [m.ay1, m.ay0]  # (e − a)s + V
-    if model == "1dof":
+    if not lateral:
         poly = _padd(_pmul(P, tyre), _pscale(drive, -m.a1y))
     else:
         D = [1.0, -m.a33, -m.a32]
@@ -164,3 +167,57 @@ def characteristic_columns(model: str, p: GearParameters) -> list[Array | float]
             _pscale(_padd([m.a30 * m.ay3, 0.0], _pmul(D, drive)), -m.a1y),
         )
     return poly  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    """A thesis model's linearisation in closed form (see the module doc): the strategy
+    its :class:`~lagesh.models.model.GearModel` delegates to, for the bundled file whose
+    states and parameters these are. Its equilibrium is the origin everywhere."""
+
+    name: str  #: the bundled model it belongs to
+    states: tuple[str, ...]
+    parameters: tuple[str, ...]  #: the parameters its formulas read
+    lateral: bool  #: the 2-DOF model's δ rows
+    matrices: Callable[[GearParameters], tuple[Array, Array]]
+    coordinate_pairs: tuple[tuple[str, str], ...]  #: coordinate → its rate state
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (by_name, (self.name,))
+
+    @property
+    def coordinates(self) -> dict[str, str]:
+        return dict(self.coordinate_pairs)
+
+    def state_matrices(self, params: GearParameters) -> tuple[Array, Array]:
+        return self.matrices(params)
+
+    def characteristic_columns(self, params: GearParameters) -> list[Any]:
+        return characteristic_columns(params, self.lateral)
+
+    def equilibrium(self, params: GearParameters) -> Equilibrium:
+        shape = params.shape
+        return Equilibrium(np.zeros(shape + (len(self.states),)), np.ones(shape, dtype=bool), 0)
+
+    def linearise(self, params: GearParameters) -> Linearisation:
+        A, b = self.matrices(params)
+        n = len(self.states)
+        eq = self.equilibrium(params)
+        return Linearisation(params.shape, eq.x, eq.found, 0,
+                             [A[..., i, j] for i in range(n) for j in range(n)],
+                             [b[..., i, 0] for i in range(n)])
+
+
+_YAW = ("k_psi", "c_psi", "Iz", "K", "Fz", "C_m_alpha", "C_f_alpha", "a", "e", "V", "sigma")
+ONE_DOF = ClosedForm("1dof", ("psi", "dpsi", "y1"), _YAW, False, one_dof_matrices,
+                     (("psi", "dpsi"),))
+TWO_DOF = ClosedForm("2dof", ("psi", "dpsi", "delta", "ddelta", "y1"),
+                     _YAW + ("k_delta", "c_delta", "Ix", "lg"), True, two_dof_matrices,
+                     (("psi", "dpsi"), ("delta", "ddelta")))
+#: The closed forms there are, by the name of the bundled model each belongs to.
+CLOSED_FORMS = {c.name: c for c in (ONE_DOF, TWO_DOF)}
+
+
+def by_name(name: str) -> ClosedForm:
+    """The closed form of bundled model ``name`` (how one is unpickled)."""
+    return CLOSED_FORMS[name]

@@ -6,10 +6,7 @@ sympy; the equations are compiled on first use (:mod:`lagesh.models.symbolic`).
 Every analysis asks a model for the same few things, for a whole grid of
 parameter values at once:
 
-* :meth:`GearModel.equilibrium` — the state where f(x, p, 0) = 0, by a
-  vectorised Newton iteration from the origin or the file's guesses; a
-  point where Newton does not converge is reported as such (NaN), never
-  guessed;
+* :meth:`GearModel.equilibrium` — the state where f(x, p, 0) = 0;
 * :meth:`GearModel.state_matrices` — the exact Jacobian A = ∂f/∂x and the
   input column B = ∂f/∂M at the equilibrium;
 * :meth:`GearModel.characteristic_columns` — the coefficients of
@@ -17,75 +14,49 @@ parameter values at once:
 * :meth:`GearModel.rhs` / :meth:`GearModel.scalar_rhs` — f itself, for
   simulation.
 
-The thesis's ``1dof`` and ``2dof`` have hand-derived closed forms of A and
-of the characteristic polynomial (:mod:`lagesh.models.closed_form`), used as
-their fast path; their equilibrium is the origin for every parameter value.
+The first three are a strategy's (:mod:`lagesh.models.linearisation`): the
+file's compiled equations, or — for the thesis's ``1dof`` and ``2dof`` — the
+closed form attached to the bundled file as its fast path
+(:mod:`lagesh.models.closed_form`).
+
+A model is a value: it pickles as its source (:class:`ModelSource`, the
+file's text checked), and :func:`shared_model` rebuilds it in the receiving
+process — once per source there, so a worker compiles a model once.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Generator, Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Generator, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import ParameterError
-from lagesh.models import closed_form
+from lagesh.models.linearisation import Equilibrium, Linearisation, SymbolicPath
 from lagesh.models.modelfile import ModelSource
 from lagesh.models.parameters import GearParameters, ParameterSpec
 
 if TYPE_CHECKING:
+    from lagesh.models.closed_form import ClosedForm
+    from lagesh.models.linearisation import LinearisationPath
     from lagesh.models.symbolic import CompiledModel
 
 Array = NDArray[np.float64]
 Rhs = Callable[[float, Array, Any], Array]
 
-#: Newton stops when every step is below this, relative to 1 + |x| ...
-NEWTON_XTOL = 1e-12
-#: ... and accepts the point when every residual is below this, relative to the size
-#: of the change a relative perturbation of x makes in it (Σ_j |J_ij|·(1 + |x_j|)).
-NEWTON_FTOL = 1e-9
-MAX_NEWTON = 40
-
-
-@dataclass(frozen=True)
-class Equilibrium:
-    """The equilibrium at every point of a grid: ``x[..., i]`` is state i; NaN where none."""
-
-    x: Array  #: (…, n)
-    found: NDArray[np.bool_]  #: (…)
-    iterations: int  #: Newton iterations the hardest point took
-
-
-@dataclass(frozen=True)
-class Linearisation:
-    """Equilibrium and Jacobian at every point of a grid of shape ``shape``."""
-
-    shape: tuple[int, ...]
-    x: Array  #: (…, n) equilibrium states, NaN where none was found
-    found: NDArray[np.bool_]  #: (…)
-    iterations: int
-    jacobian: list[Any]  #: n·n entries ∂f_i/∂x_j (row by row), each broadcasting to shape
-    input_column: list[Any]  #: n entries ∂f_i/∂M
-
-    def matrix(self) -> Array:
-        """A as one (…, n, n) array."""
-        n = len(self.input_column)
-        return _stack(self.jacobian, self.shape, (n, n))
-
-    def input_matrix(self) -> Array:
-        """B as one (…, n, 1) array."""
-        n = len(self.input_column)
-        return _stack(self.input_column, self.shape, (n, 1))
+__all__ = ["Equilibrium", "GearModel", "Linearisation", "shared_model"]
 
 
 class GearModel:
-    """One model (see the module doc). Use :func:`lagesh.models.get_model` to obtain one."""
+    """One model (see the module doc). Use :func:`lagesh.models.get_model` to obtain one.
 
-    def __init__(self, source: ModelSource, closed: str | None = None) -> None:
+    ``fast_path``: a closed form of this model's equations (the bundled thesis models');
+    without one, the compiled file answers everything.
+    """
+
+    def __init__(self, source: ModelSource, fast_path: ClosedForm | None = None) -> None:
         self.source = source
         self.name = source.name
         self.title = source.title
@@ -93,7 +64,12 @@ class GearModel:
         self.input = source.input
         self.parameters: tuple[ParameterSpec, ...] = source.parameters
         self.spec_map = {s.name: s for s in source.parameters}
-        self.closed = closed  #: name of the closed form in :mod:`.closed_form`, if any
+        if fast_path is not None and (fast_path.states != self.states or
+                                      not set(fast_path.parameters) <= set(self.spec_map)):
+            raise ValueError(f"the closed form {fast_path.name} is not of {source.origin}")
+        self.fast_path = fast_path
+        self._path: LinearisationPath = (fast_path if fast_path is not None else
+                                         SymbolicPath(lambda: self.compiled, self._guess()))
         self._compiled: CompiledModel | None = None
         self._lock = threading.Lock()
 
@@ -101,10 +77,8 @@ class GearModel:
         return f"GearModel({self.name!r}, {self.source.origin})"
 
     def __reduce__(self) -> tuple[Any, ...]:
-        # Worker processes look the model up again (its compiled code is not picklable).
-        from lagesh.models.registry import _restore
-
-        return (_restore, (self.name, self.source))
+        # By its source: the compiled code is not picklable, and is rebuilt once per process.
+        return (shared_model, (self.source, self.fast_path))
 
     # -- metadata --------------------------------------------------------------------
     @property
@@ -114,6 +88,11 @@ class GearModel:
     @property
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(self.spec_map)
+
+    @property
+    def closed(self) -> str | None:
+        """The name of the closed form attached as the fast path, if any."""
+        return None if self.fast_path is None else self.fast_path.name
 
     def spec(self, name: str) -> ParameterSpec:
         """The spec of parameter ``name``; another name raises with the model's list."""
@@ -138,18 +117,15 @@ class GearModel:
     def bind(self, params: GearParameters | Mapping[str, object]) -> GearParameters:
         """This model's parameters taken from ``params`` (a superset is fine), the missing
         ones at the model's defaults, each checked against the model's bounds."""
-        values = params.as_dict() if isinstance(params, GearParameters) else dict(params)
-        return GearParameters({k: v for k, v in values.items() if k in self.spec_map},
+        if isinstance(params, GearParameters):
+            return params.restricted(self.parameters)
+        return GearParameters({k: v for k, v in params.items() if k in self.spec_map},
                               specs=self.parameters)
 
     @property
     def coordinates(self) -> dict[str, str]:
         """Mechanical coordinates and their rate states (equations of the form q' = dq)."""
-        if self.closed == "1dof":
-            return {"psi": "dpsi"}
-        if self.closed == "2dof":
-            return {"psi": "dpsi", "delta": "ddelta"}
-        return dict(self.compiled.coordinates)
+        return self._path.coordinates
 
     @property
     def compiled(self) -> CompiledModel:
@@ -179,10 +155,9 @@ class GearModel:
                 self._compiled = compiled
         return self._compiled
 
-    # -- the equilibrium and the linearisation ---------------------------------------
+    # -- the equilibrium and the linearisation (the strategy's) ----------------------
     def _arguments(self, params: GearParameters) -> list[Any]:
-        bound = self.bind(params)
-        return [bound.as_dict()[n] for n in self.spec_map]
+        return list(self.bind(params).as_dict().values())
 
     def _guess(self) -> Array:
         guess = np.zeros(self.n_states)
@@ -191,114 +166,22 @@ class GearModel:
         return guess
 
     def linearise(self, params: GearParameters) -> Linearisation:
-        """Equilibrium and Jacobian entries at every point held in ``params``.
-
-        Newton runs on as small a grid as it can: with one grid axis collapsed
-        to its first value (a map over V and Fz: the sag depends on Fz only),
-        and the result is accepted only where it is verified on the full grid
-        (residual, see :data:`NEWTON_FTOL`); elsewhere Newton runs per point.
-        The Jacobian of that verification is the one returned: computed once.
-        """
-        bound = self.bind(params)
-        shape = bound.shape
-        n = self.n_states
-        if self.closed is not None:
-            A, b = closed_form.MATRICES[self.closed](bound)
-            return Linearisation(shape, np.zeros(shape + (n,)), np.ones(shape, dtype=bool), 0,
-                                 [A[..., i, j] for i in range(n) for j in range(n)],
-                                 [b[..., i, 0] for i in range(n)])
-        c = self.compiled
-        values = [np.asarray(v, dtype=float) for v in self._arguments(bound)]
-        guess = self._guess()
-        # The guess itself (the origin, usually) may be the equilibrium everywhere, exactly.
-        with np.errstate(all="ignore"):
-            at_guess = c.rhs(*guess, *values, 0.0)
-        if all(np.all(np.asarray(v) == 0) for v in at_guess):
-            x = np.broadcast_to(guess, shape + (n,))
-            return self._evaluate(x, values, shape, np.ones(shape, dtype=bool), 0)
-        for axis in sorted(range(len(shape)), key=lambda k: -shape[k]):
-            if shape[axis] == 1:
-                continue
-            pick = tuple(slice(0, 1) if k == axis else slice(None) for k in range(len(shape)))
-            sub = tuple(1 if k == axis else s for k, s in enumerate(shape))
-            reduced = [np.broadcast_to(v, shape)[pick].reshape(-1) for v in values]
-            xr, okr, it = _newton(c, reduced, guess, int(np.prod(sub)))
-            if not np.all(okr):
-                continue
-            x = np.broadcast_to(xr.reshape(sub + (n,)), shape + (n,))
-            lin = self._verify(x, values, shape, it)
-            if lin is not None:
-                return lin
-        N = int(np.prod(shape))
-        flat = [np.broadcast_to(v, shape).reshape(-1) for v in values]
-        x, ok, it = _newton(c, flat, guess, N)
-        x = x.reshape(shape + (n,))
-        lin = self._evaluate(x, values, shape, ok.reshape(shape), it)
-        return lin
-
-    def _evaluate(self, x: Array, values: list[Array], shape: tuple[int, ...],
-                  found: NDArray[np.bool_], iterations: int) -> Linearisation:
-        c = self.compiled
-        n = self.n_states
-        args = [x[..., i] for i in range(n)] + list(values) + [0.0]
-        with np.errstate(all="ignore"):
-            jac = [np.asarray(v, dtype=float) for v in c.jacobian(*args)]
-            col = [np.asarray(v, dtype=float) for v in c.input_column(*args)]
-        if not np.all(found):
-            jac = [np.where(found, np.broadcast_to(v, shape), np.nan) for v in jac]
-            col = [np.where(found, np.broadcast_to(v, shape), np.nan) for v in col]
-        return Linearisation(shape, x, found, iterations, jac, col)
-
-    def _verify(self, x: Array, values: list[Array], shape: tuple[int, ...],
-                iterations: int) -> Linearisation | None:
-        """The linearisation at ``x`` if x is an equilibrium at every point, else None."""
-        c = self.compiled
-        n = self.n_states
-        args = [x[..., i] for i in range(n)] + list(values) + [0.0]
-        with np.errstate(all="ignore"):
-            F = [np.asarray(v, dtype=float) for v in c.rhs(*args)]
-            lin = self._evaluate(x, values, shape, np.ones(shape, dtype=bool), iterations)
-            for i in range(n):
-                scale = sum(np.abs(lin.jacobian[i * n + j]) * (1 + np.abs(x[..., j]))
-                            for j in range(n))
-                if not np.all(np.abs(F[i]) <= NEWTON_FTOL * np.maximum(scale, 1e-300)):
-                    return None
-        return lin
+        """Equilibrium and Jacobian entries at every point held in ``params``
+        (:meth:`lagesh.models.linearisation.SymbolicPath.linearise`, or the closed form)."""
+        return self._path.linearise(self.bind(params))
 
     def equilibrium(self, params: GearParameters) -> Equilibrium:
-        """The equilibrium at every point held in ``params`` (see :meth:`linearise`)."""
-        lin = self.linearise(params)
-        return Equilibrium(lin.x, lin.found, lin.iterations)
+        """The equilibrium at every point held in ``params``; NaN where none was found."""
+        return self._path.equilibrium(self.bind(params))
 
     def state_matrices(self, params: GearParameters) -> tuple[Array, Array]:
         """A (…, n, n) and B (…, n, 1) at the equilibrium; NaN where none was found."""
-        if self.closed is not None:
-            return closed_form.MATRICES[self.closed](params)
-        lin = self.linearise(params)
-        return lin.matrix(), lin.input_matrix()
+        return self._path.state_matrices(self.bind(params))
 
     def characteristic_columns(self, params: GearParameters) -> list[Any]:
-        """Coefficients of det(sI − A), highest power first (leading 1), one array each.
-
-        Closed form for the thesis models; otherwise from the symbolic
-        characteristic polynomial in A's entries when the model has one
-        (evaluated on the entries as computed, contiguous arrays), or the
-        Faddeev–LeVerrier recurrence on A.
-        """
-        if self.closed is not None:
-            return closed_form.characteristic_columns(self.closed, params)
-        lin = self.linearise(params)
-        c = self.compiled
-        n = self.n_states
-        if c.charpoly is not None:
-            with np.errstate(all="ignore"):
-                cols = c.charpoly(*(lin.jacobian[i * n + j] for i, j in c.charpoly_entries))
-            return [np.ones(lin.shape)] + [np.broadcast_to(np.asarray(v, dtype=float), lin.shape)
-                                            for v in cols]
-        from lagesh.models.charpoly import faddeev_leverrier
-
-        coeffs = faddeev_leverrier(lin.matrix())[0]
-        return [coeffs[..., k] for k in range(n + 1)]
+        """Coefficients of det(sI − A), highest power first (leading 1), one array each:
+        in closed form for the thesis models, else from the compiled equations."""
+        return self._path.characteristic_columns(self.bind(params))
 
     # -- the equations themselves ----------------------------------------------------
     def rhs(self, params: GearParameters) -> Rhs:
@@ -326,80 +209,36 @@ class GearModel:
         return f
 
 
-def _stack(entries: Iterable[Any], lead: tuple[int, ...], tail: tuple[int, ...]) -> Array:
-    """Generated entries (arrays or Python numbers), each of shape ``lead``, as one array
-    of shape ``lead + tail``."""
-    flat = [np.broadcast_to(np.asarray(v, dtype=float), lead) for v in entries]
-    return np.stack(flat, axis=-1).reshape(lead + tail)
+_shared: dict[tuple[str, str, str | None], GearModel] = {}
+_shared_lock = threading.Lock()
 
 
-def _newton(c: CompiledModel, values: list[Array], guess: Array,
-            size: int) -> tuple[Array, NDArray[np.bool_], int]:
-    """Vectorised Newton from ``guess`` at ``size`` points: (x (size, n), found, iterations)."""
-    n = len(c.states)
-    x = np.tile(guess, (size, 1))
-    active = np.arange(size)
-    found = np.zeros(size, dtype=bool)
-    iterations = 0
-    with np.errstate(all="ignore"):
-        for it in range(MAX_NEWTON + 1):
-            if active.size == 0:
-                break
-            vals = [v if v.size == 1 else v[active] for v in values]
-            xa = x[active]
-            F = np.stack(np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in
-                                               c.rhs(*xa.T, *vals, 0.0)]), axis=-1)
-            F = np.broadcast_to(F, (active.size, n))
-            if it == 0:
-                zero = np.all(F == 0, axis=-1)  # at the guess exactly (the origin, usually)
-                found[active[zero]] = True
-                active, xa, F = active[~zero], xa[~zero], F[~zero]
-                vals = [v if v.size == 1 else v[~zero] for v in vals]
-                if active.size == 0:
-                    break
-            J = _stack(c.jacobian(*xa.T, *vals, 0.0), (active.size,), (n, n))
-            ok = np.all(np.isfinite(J), axis=(1, 2)) & np.all(np.isfinite(F), axis=1)
-            step = np.full_like(xa, np.nan)
-            if np.any(ok):
-                try:
-                    step[ok] = np.linalg.solve(J[ok], -F[ok][..., None])[..., 0]
-                except np.linalg.LinAlgError:
-                    step[ok] = _safe_solve(J[ok], -F[ok])
-            xa = xa + step
-            x[active] = xa
-            small = np.all(np.abs(step) <= NEWTON_XTOL * (1 + np.abs(xa)), axis=1)
-            bad = ~np.all(np.isfinite(xa), axis=1)
-            iterations = it + 1
-            if np.any(small):
-                idx = active[small]
-                good = _verified(c, x[idx], [v if v.size == 1 else v[active][small] for v in values])
-                found[idx[good]] = True
-                bad[np.flatnonzero(small)[~good]] = True
-            keep = ~(small | bad)
-            active = active[keep]
-    x[~found] = np.nan
-    return x, found, iterations
+def _key(source: ModelSource, fast_path: ClosedForm | None) -> tuple[str, str, str | None]:
+    return (source.sha256, source.origin, None if fast_path is None else fast_path.name)
 
 
-def _safe_solve(J: Array, F: Array) -> Array:
-    out = np.full_like(F, np.nan)
-    for k in range(J.shape[0]):
-        try:
-            out[k] = np.linalg.solve(J[k], F[k])
-        except np.linalg.LinAlgError:
-            pass
-    return out
+def shared_model(source: ModelSource, fast_path: ClosedForm | None = None) -> GearModel:
+    """This process's model of ``source`` (and ``fast_path``): built on the first call, the
+    same object afterwards — how a model is unpickled, so that a worker process compiles
+    each model it is sent once."""
+    key = _key(source, fast_path)
+    with _shared_lock:
+        model = _shared.get(key)
+        if model is None:
+            model = _shared[key] = GearModel(source, fast_path)
+        return model
 
 
-def _verified(c: CompiledModel, x: Array, values: list[Array]) -> NDArray[np.bool_]:
-    """Where x (N, n) satisfies f = 0 to NEWTON_FTOL of the size of its terms' changes."""
-    n = len(c.states)
-    with np.errstate(all="ignore"):
-        F = np.stack(np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in
-                                           c.rhs(*x.T, *values, 0.0)]), axis=-1)
-        F = np.broadcast_to(F, x.shape)
-        J = _stack(c.jacobian(*x.T, *values, 0.0), (x.shape[0],), (n, n))
-        scale = np.einsum("kij,kj->ki", np.abs(J), 1 + np.abs(x))
-    return np.all(np.isfinite(F) & (np.abs(F) <= NEWTON_FTOL * np.maximum(scale, 1e-300)),
-                  axis=1)
+def share(model: GearModel) -> GearModel:
+    """Make ``model`` the one :func:`shared_model` returns for its source (a model opened
+    and compiled in this process is not built again when a copy of it is unpickled)."""
+    with _shared_lock:
+        _shared[_key(model.source, model.fast_path)] = model
+    return model
 
+
+def shared_named(name: str) -> GearModel | None:
+    """The model called ``name`` that :func:`shared_model` built last, if any (a model
+    unpickled in a worker process, known there by its name)."""
+    with _shared_lock:
+        return next((m for m in reversed(_shared.values()) if m.name == name), None)

@@ -17,17 +17,19 @@ expressions (never executing them). Every problem is a
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import keyword
 import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from lagesh.errors import LageshInputError
-from lagesh.models.parameters import ParameterSpec
+from lagesh.models.spec import ParameterSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -262,6 +264,17 @@ def model_source(path: str | Path) -> ModelSource:
     """Read and check the model file at ``path``."""
     p = Path(path)
     return parse_model_text(read_model_text(p), str(p))
+
+
+@functools.cache
+def bundled_source(name: str) -> ModelSource:
+    """The bundled model file ``files/<name>.toml``, read and checked once per process
+    (its metadata only: no sympy)."""
+    path = resources.files("lagesh.models").joinpath("files", f"{name}.toml")
+    source = parse_model_text(path.read_text("utf-8"), f"bundled model {name}")
+    if source.name != name:  # pragma: no cover — a packaging mistake
+        raise ModelFileError(f"bundled model {name}: its [model] name is {source.name!r}")
+    return source
 
 
 def describe(source: ModelSource) -> dict[str, Any]:

@@ -1,8 +1,10 @@
-"""A gear's parameters: what each one means and which values it takes; a set of values.
+"""A gear's parameters: a set of values, checked against what each one means.
 
-A :class:`ParameterSpec` states one parameter (name, description, unit,
-default, exclusive bounds) — the thesis's table (README: Parameters) or a model
-file's ``[parameters]``. A :class:`GearParameters` is an immutable set of
+A :class:`~lagesh.models.spec.ParameterSpec` states one parameter (name,
+description, unit, default, exclusive bounds) — a model file's
+``[parameters]``; the thesis's table (README: Parameters) is that of the
+bundled ``1dof`` and ``2dof`` files (:data:`THESIS_SPECS`, read from them).
+A :class:`GearParameters` is an immutable set of
 values checked against its specs; any value may be a numpy array instead of
 a float, and every model broadcasts, so a whole grid of operating points is
 one object and one call.
@@ -16,91 +18,35 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from lagesh.errors import ParameterError
-
-Value = float | NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """What one parameter means and which values it may take (bounds are exclusive)."""
-
-    name: str
-    description: str
-    unit: str
-    default: float
-    minimum: float | None = None  #: values must be > minimum (None: no bound)
-    maximum: float | None = None  #: values must be < maximum
-
-    @property
-    def positive(self) -> bool:
-        """Only values > 0 are allowed (the bound that matters for logarithmic ranges)."""
-        return self.minimum is not None and self.minimum >= 0
-
-    @property
-    def allowed(self) -> str:
-        """Human-readable allowed range."""
-        bounds = [f"> {self.minimum:g}" if self.minimum is not None else "",
-                  f"< {self.maximum:g}" if self.maximum is not None else ""]
-        text = " and ".join(b for b in bounds if b)
-        return "a finite number" + (f" {text}" if text else "")
-
-    def allows(self, value: float) -> bool:
-        return (math.isfinite(value)
-                and (self.minimum is None or value > self.minimum)
-                and (self.maximum is None or value < self.maximum))
-
-    def check(self, value: object) -> Value:
-        """Return ``value`` as float or float array, or raise :class:`ParameterError`."""
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"{self.name} = {value!r} is not a number; allowed: {self.allowed} ({self.unit})"
-            ) from None
-        bad = ~np.isfinite(arr)
-        if self.minimum is not None:
-            bad |= ~(arr > self.minimum)
-        if self.maximum is not None:
-            bad |= ~(arr < self.maximum)
-        if np.any(bad):
-            shown = arr[bad].flat[0] if arr.ndim else float(arr)
-            raise ParameterError(
-                f"{self.name} = {shown:g} is out of range; allowed: {self.allowed} ({self.unit})"
-            )
-        return float(arr) if arr.ndim == 0 else arr
+from lagesh.models.modelfile import ModelFileError, bundled_source
+from lagesh.models.spec import ParameterSpec, Value
 
 
-def _thesis(name: str, description: str, unit: str, default: float,
-            positive: bool = False) -> ParameterSpec:
-    return ParameterSpec(name, description, unit, default, 0.0 if positive else None)
+#: The thesis's models: their bundled files state the thesis's parameters (README:
+#: Parameters); 2dof's are 1dof's and the lateral ones.
+THESIS_MODELS = ("1dof", "2dof")
 
 
-#: The thesis's parameters (README: Parameters), in display order; the bundled 1dof and
-#: 2dof model files state the same (a test holds them to it).
-THESIS_SPECS: tuple[ParameterSpec, ...] = (
-    _thesis("k_psi", "torsional (yaw) spring rate", "Nm/rad", 100000.0),
-    _thesis("c_psi", "torsional damping constant", "Nm s/rad", 50.0),
-    _thesis("Iz", "yaw moment of inertia of the lower gear", "kg m²", 1.0, True),
-    _thesis("K", "tread-width moment constant", "Nm²/rad", -270.0),
-    _thesis("Fz", "vertical (normal) tyre force", "N", 9000.0),
-    _thesis("C_m_alpha", "tyre self-aligning moment derivative (per Fz)", "m/rad", -2.0),
-    _thesis("C_f_alpha", "tyre side-force derivative (per Fz)", "1/rad", 20.0),
-    _thesis("a", "half contact length of the tyre", "m", 0.1),
-    _thesis("e", "caster length (trail)", "m", 0.05),
-    _thesis("V", "aircraft (rolling) speed", "m/s", 100.0, True),
-    _thesis("sigma", "tyre relaxation length", "m", 0.3, True),
-    _thesis("k_delta", "lateral (bending) spring rate", "Nm/rad", 6100000.0),
-    _thesis("c_delta", "lateral damping constant", "Nm s/rad", 300.0),
-    _thesis("Ix", "lateral moment of inertia", "kg m²", 600.0, True),
-    _thesis("lg", "landing gear height", "m", 2.5),
-)
+def _thesis_specs() -> tuple[ParameterSpec, ...]:
+    """The thesis's parameters as the bundled 1dof and 2dof files state them, in display
+    order (1dof's, then those only 2dof has); a parameter both state must mean the same."""
+    specs: dict[str, ParameterSpec] = {}
+    for model in THESIS_MODELS:
+        for s in bundled_source(model).parameters:
+            if specs.setdefault(s.name, s) != s:  # pragma: no cover — a packaging mistake
+                raise ModelFileError(f"bundled model {model}: [parameters] {s.name} differs "
+                                     f"from {THESIS_MODELS[0]}'s")
+    return tuple(specs.values())
+
+
+#: The thesis's parameters (README: Parameters), in display order, read from the bundled
+#: files (:data:`THESIS_MODELS`): the default specs of :class:`GearParameters`.
+THESIS_SPECS: tuple[ParameterSpec, ...] = _thesis_specs()
 THESIS_SPEC_MAP: dict[str, ParameterSpec] = {s.name: s for s in THESIS_SPECS}
 
 
@@ -193,6 +139,21 @@ class GearParameters:
         object.__setattr__(new, "_specs", self._specs)
         object.__setattr__(new, "_values", vals)
         return new
+
+    def restricted(self, specs: Iterable[ParameterSpec]) -> GearParameters:
+        """These values for the parameters ``specs`` (others dropped, the missing ones at
+        their defaults); a value is checked again only where its spec differs from this
+        set's (a model's :meth:`~lagesh.models.model.GearModel.bind`)."""
+        spec_map = {s.name: s for s in specs}
+        vals: dict[str, Value] = {}
+        for name, s in spec_map.items():
+            if name not in self._values:
+                vals[name] = s.default
+            elif self._specs[name] == s:
+                vals[name] = self._values[name]
+            else:
+                vals[name] = s.check(self._values[name])
+        return _rebuild(tuple(spec_map.values()), vals)
 
     def as_dict(self, names: Iterable[str] | None = None) -> dict[str, Value]:
         """``{name: value}`` for ``names`` (default: all), in display order."""

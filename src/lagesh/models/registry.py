@@ -2,8 +2,9 @@
 
 ``get_model("dst7")`` or ``get_model("path/to/gear.toml")`` returns the
 :class:`~lagesh.models.model.GearModel`; a model once loaded is known by its
-name (``[model] name``) for the rest of the process, so results, captions
-and worker processes refer to it by that name. Asked for by its path again,
+name (``[model] name``) for the rest of the process, so results and captions
+refer to it by that name (a model sent to a worker process travels as its
+source: :func:`lagesh.models.model.shared_model`). Asked for by its path again,
 a file edited since is re-read, and one removed is refused. A user file is
 compiled when it is opened, so that a bad expression is refused at once,
 with the file and the key; a bundled model is compiled on first use.
@@ -13,17 +14,15 @@ from __future__ import annotations
 
 import os
 import threading
-from importlib import resources
 from pathlib import Path
 
 from lagesh.errors import ParameterError
-from lagesh.models.model import GearModel
-from lagesh.models.modelfile import ModelFileError, ModelSource, model_source, parse_model_text
+from lagesh.models.closed_form import CLOSED_FORMS
+from lagesh.models.model import GearModel, share, shared_model, shared_named
+from lagesh.models.modelfile import ModelFileError, ModelSource, bundled_source, model_source
 
 #: The bundled models, in the order they are offered.
 BUNDLED: tuple[str, ...] = ("1dof", "2dof", "dst5", "dst7", "1dof-friction", "2dof-friction")
-#: Bundled models with a hand-derived closed form (:mod:`lagesh.models.closed_form`).
-CLOSED_FORMS = {"1dof": "1dof", "2dof": "2dof"}
 
 _models: dict[str, GearModel] = {}
 _paths: dict[str, str] = {}  # resolved path of a user file → its model's name
@@ -37,11 +36,9 @@ def _stamp(path: str) -> tuple[int, int]:
 
 
 def _bundled(name: str) -> GearModel:
-    text = resources.files("lagesh.models").joinpath("files", f"{name}.toml").read_text("utf-8")
-    source = parse_model_text(text, f"bundled model {name}")
-    if source.name != name:  # pragma: no cover — a packaging mistake
-        raise ModelFileError(f"bundled model {name}: its [model] name is {source.name!r}")
-    return GearModel(source, CLOSED_FORMS.get(name))
+    """A bundled model: its file, with its closed form attached as the fast path if it has
+    one (:data:`lagesh.models.closed_form.CLOSED_FORMS`)."""
+    return shared_model(bundled_source(name), CLOSED_FORMS.get(name))
 
 
 def get_model(model: str | Path | GearModel) -> GearModel:
@@ -73,6 +70,9 @@ def get_model(model: str | Path | GearModel) -> GearModel:
         if key in BUNDLED:
             _models[key] = _bundled(key)
             return _models[key]
+        received = shared_named(key)  # a model sent to this (worker) process
+        if received is not None:
+            return received
         if isinstance(model, Path) or key.endswith(".toml") or "/" in key or Path(key).is_file():
             return load_model_file(key)
     raise ParameterError(f"unknown model {key!r}; allowed: {', '.join(BUNDLED)}, or the path "
@@ -110,7 +110,7 @@ def load_model_file(path: str | Path, compiled: GearModel | None = None) -> Gear
             _stamps.pop(resolved, None)
         _models[str(p)] = model
         _models[resolved] = model
-        return model
+        return share(model)
 
 
 def _check_name_free(p: Path, resolved: str, source: ModelSource) -> None:
@@ -123,19 +123,6 @@ def _check_name_free(p: Path, resolved: str, source: ModelSource) -> None:
             _paths.get(resolved) != source.name:
         raise ModelFileError(f"{p}: [model] name: {source.name!r} is already the name of "
                              f"{other.source.origin}; give this model another name")
-
-
-def _restore(name: str, source: ModelSource) -> GearModel:
-    """Unpickle a model (in a worker process): the one registered, or this source's."""
-    with _lock:
-        known = _models.get(name)
-        if known is not None and known.source.sha256 == source.sha256:
-            return known
-        if name in BUNDLED and source.origin.startswith("bundled"):
-            return get_model(name)
-        model = GearModel(source, CLOSED_FORMS.get(name) if name in BUNDLED else None)
-        _models[name] = model
-        return model
 
 
 def known_models() -> list[GearModel]:
