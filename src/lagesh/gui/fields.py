@@ -1,27 +1,45 @@
 """Validated input fields and the forms that group them.
 
-Every number a user types goes through a :class:`NumberField`: parsed in the
-C locale (``1.5``, never ``1,5``; no group separators), checked by the core's
-own rule (``ParameterSpec.check`` and friends), and marked with the dynamic
-property ``invalid`` — which :data:`INVALID_STYLE` paints red — plus a
-message saying what is allowed. A :class:`Form` names a tab's fields, collects
-their values (refusing to hand out any invalid one) and turns them into, and
-back from, the tab's part of the project file.
+Every value a user types goes through a :class:`LineField`: a number
+(:class:`NumberField`), a list of numbers (:class:`NumberListField`) or a
+text with a rule of its own (:class:`TextField`). Each is parsed in the C
+locale (:mod:`lagesh.gui.number_text`), checked by the core's own rule
+(``ParameterSpec.check`` and friends), and marked with the dynamic property
+``invalid`` — which :data:`INVALID_STYLE` paints red — plus a message saying
+what is allowed. A :class:`Form` names a tab's fields (these and the choices
+of :mod:`lagesh.gui.choices`), collects their values (refusing to hand out any
+invalid one) and turns them into, and back from, the tab's part of the
+project file.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, Generic, TypeVar
 
-from PySide6.QtCore import QLocale, QObject, QSignalBlocker, Qt, Signal
-from PySide6.QtGui import QWheelEvent
-from PySide6.QtWidgets import QCheckBox, QComboBox, QLineEdit, QWidget
+from PySide6.QtCore import QObject, Signal
+from PySide6.QtWidgets import QLineEdit, QWidget
 
 from lagesh.errors import LageshInputError, ProjectFileError
-from lagesh.models import ModelLike, spec
+from lagesh.gui.choices import CheckField, ChoiceField, wheel_needs_focus
+from lagesh.gui.number_text import (
+    C_LOCALE,
+    NumberSpec,
+    check_number,
+    check_number_setting,
+    format_number,
+    parameter_spec,
+    parse_number,
+    parse_number_list,
+    round_significant,
+)
+
+__all__ = [
+    "C_LOCALE", "INVALID_STYLE", "CheckField", "ChoiceField", "Field", "FieldError", "Form",
+    "LineField", "NumberField", "NumberListField", "NumberSpec", "TextField", "check_number",
+    "check_number_setting", "format_number", "parameter_spec", "parse_number",
+    "parse_number_list", "round_significant", "wheel_needs_focus",
+]
 
 #: Painted on any field whose ``invalid`` property is true.
 INVALID_STYLE = """
@@ -33,14 +51,8 @@ QLineEdit[invalid="true"] {
 }
 """
 
-#: The C locale with group separators refused: "1,000" is an error, not 1000.
-C_LOCALE = QLocale.c()
-C_LOCALE.setNumberOptions(
-    QLocale.NumberOption.OmitGroupSeparator | QLocale.NumberOption.RejectGroupSeparator
-)
-
-Check = Callable[[float], object]
 Default = Any  # a value, or a zero-argument callable returning one
+V = TypeVar("V")
 
 
 class FieldError(LageshInputError):
@@ -51,107 +63,25 @@ class FieldError(LageshInputError):
         self.fields = tuple(fields)
 
 
-@dataclass(frozen=True)
-class NumberSpec:
-    """What a number field holds: its name on screen, meaning, unit and rule.
-
-    ``check`` raises :class:`LageshInputError` (with the allowed range in its
-    message) for a value that is not allowed; ``allowed`` is the same rule in
-    words, used when the text is not a number at all.
-    """
-
-    label: str
-    description: str
-    unit: str
-    allowed: str
-    check: Check | None = None
-    integer: bool = False
-
-    @property
-    def tooltip(self) -> str:
-        unit = self.unit or "no unit"
-        return f"{self.label}: {self.description} ({unit}).\nAllowed: {self.allowed}."
-
-
-def parameter_spec(name: str, model: ModelLike | None = None) -> NumberSpec:
-    """The :class:`NumberSpec` of a gear parameter, from its :class:`ParameterSpec` — that of
-    ``model`` if given (its description, unit and bounds), else the thesis's."""
-    s = spec(name, model)
-    return NumberSpec(name, s.description, s.unit, s.allowed, s.check)
-
-
-def format_number(value: float, integer: bool = False) -> str:
-    """Locale-independent text of ``value`` that parses back to exactly the same float."""
-    if integer:
-        return str(int(value))
-    text = repr(float(value))  # the shortest exact round trip
-    return text.removesuffix(".0")
-
-
-def round_significant(value: float, digits: int) -> float:
-    """``value`` rounded to ``digits`` significant digits (for values that come from a
-    computation, e.g. a clicked grid point: 99.7519, not 99.75187969924812)."""
-    return float(f"{float(value):.{digits}g}")
-
-
-def parse_number(text: str, integer: bool = False) -> float | int | None:
-    """``text`` as a number in the C locale, or ``None`` if it is not one."""
-    t = text.strip()
-    if not t:
-        return None
-    if integer:
-        n, ok = C_LOCALE.toInt(t)
-        return int(n) if ok else None
-    v, ok = C_LOCALE.toDouble(t)
-    if ok:
-        return float(v)
-    # Qt refuses a number too large for a double ("1e400") just like text; call it
-    # infinite instead, so the field says "not finite" rather than "not a number".
-    try:
-        big = float(t)
-    except ValueError:
-        return None
-    return big if math.isinf(big) else None
-
-
-def check_number(s: NumberSpec, value: float) -> None:
-    """Raise :class:`LageshInputError` if ``value`` is not allowed by ``s``."""
-    if s.integer and value != int(value):
-        raise LageshInputError(f"{s.label} = {value:g} is not a whole number; allowed: {s.allowed}")
-    if not s.integer and not math.isfinite(value):
-        raise LageshInputError(
-            f"{s.label} = {value:g} is not finite; allowed: {s.allowed}"
-            + (f" ({s.unit})" if s.unit else "")
-        )
-    if s.check is not None:
-        s.check(value)
-
-
-def check_number_setting(s: NumberSpec, value: object, where: str) -> float | int:
-    """A number read from a file for a field with spec ``s``, checked; raises
-    :class:`ProjectFileError` naming ``where`` (the key)."""
-    try:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise LageshInputError(f"{value!r} is not a number")
-        check_number(s, float(value))
-    except LageshInputError as exc:
-        raise ProjectFileError(f"{where}: {exc}") from None
-    return int(value) if s.integer else float(value)
-
-
 def _resolve(default: Default) -> Any:
     return default() if callable(default) else default
 
 
-class NumberField(QLineEdit):
-    """A line edit for one number, validated as the user types."""
+class LineField(QLineEdit, Generic[V]):
+    """A line edit for one value of type ``V``, validated as the user types.
+
+    A kind of field says how its text reads (:meth:`parse`), how a value is
+    shown (:meth:`format`), what a text that does not read says
+    (:meth:`unreadable`) and which values are allowed (:meth:`check_value`,
+    also applied to a value from a project file by :meth:`checked_setting`).
+    """
 
     #: The user changed the text (not emitted for programmatic changes).
     edited = Signal()
     #: The field became valid (True) or invalid (False).
     validityChanged = Signal(bool)
 
-    def __init__(self, spec: NumberSpec, value: float, parent: QWidget | None = None) -> None:
+    def __init__(self, spec: NumberSpec, value: V, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.spec = spec
         self._external: str | None = None
@@ -162,6 +92,29 @@ class NumberField(QLineEdit):
         self.textEdited.connect(self._on_edited)
         self.set_value(value)
 
+    # -- what a kind of field defines --------------------------------------------
+    def parse(self, text: str) -> V | None:
+        """``text`` as a value (not yet checked), or None if it does not read as one."""
+        raise NotImplementedError
+
+    def format(self, value: V) -> str:
+        """How ``value`` is shown."""
+        raise NotImplementedError
+
+    def unreadable(self) -> str:
+        """The message for a text :meth:`parse` cannot read."""
+        s = self.spec
+        return f"{s.label} = {self.text().strip()!r} is not allowed: {s.allowed}"
+
+    def check_value(self, value: Any) -> None:
+        """Raise :class:`LageshInputError` if ``value`` is not allowed here."""
+        raise NotImplementedError
+
+    def checked_setting(self, value: object) -> V:
+        """A value read from a project file, checked (raises :class:`LageshInputError`) and
+        as the field holds it."""
+        raise NotImplementedError
+
     # -- value ---------------------------------------------------------------
     def error(self) -> str | None:
         """Why the current text is not allowed, or ``None`` if it is."""
@@ -170,20 +123,17 @@ class NumberField(QLineEdit):
     def is_valid(self) -> bool:
         return self._error is None
 
-    def value(self) -> float | int:
+    def value(self) -> V:
         """The checked value; raises :class:`FieldError` if the text is not allowed."""
         if self._error is not None:
             raise FieldError(self._error, (self,))
-        v = parse_number(self.text(), self.spec.integer)
+        v = self.parse(self.text())
         assert v is not None
         return v
 
-    def set_value(self, value: float) -> None:
+    def set_value(self, value: V) -> None:
         """Show ``value`` (clears any mark if it is allowed)."""
-        self._external = None
-        self.setText(format_number(value, self.spec.integer))
-        self.setCursorPosition(0)
-        self._revalidate()
+        self.set_text(self.format(value))
 
     def set_text(self, text: str) -> None:
         """Show ``text`` as typed (checked and marked), without it counting as a user edit."""
@@ -211,10 +161,6 @@ class NumberField(QLineEdit):
             self._external = None
             self._revalidate()
 
-    def check_value(self, value: float) -> None:
-        """Raise :class:`LageshInputError` if ``value`` is not allowed here."""
-        check_number(self.spec, value)
-
     # -- internals -----------------------------------------------------------
     def _on_edited(self, _text: str) -> None:
         self._external = None
@@ -222,12 +168,9 @@ class NumberField(QLineEdit):
         self.edited.emit()
 
     def _compute_error(self) -> str | None:
-        s = self.spec
-        v = parse_number(self.text(), s.integer)
+        v = self.parse(self.text())
         if v is None:
-            kind = "a whole number" if s.integer else "a number"
-            unit = f" ({s.unit})" if s.unit else ""
-            return f"{s.label} = {self.text().strip()!r} is not {kind}; allowed: {s.allowed}{unit}"
+            return self.unreadable()
         try:
             self.check_value(v)
         except LageshInputError as exc:
@@ -248,135 +191,69 @@ class NumberField(QLineEdit):
             self.validityChanged.emit(not invalid)
 
 
-class TextField(NumberField):
-    """A line edit for text checked by a rule (e.g. a list of complex poles).
+class NumberField(LineField[float]):
+    """A line edit for one number (a whole number if ``spec.integer``)."""
 
-    Same interface as :class:`NumberField` (so a :class:`Form` validates, saves and
-    restores it), but its value is the stripped text, saved as a JSON string, and
-    ``spec.check`` takes that text.
-    """
+    def parse(self, text: str) -> float | None:
+        return parse_number(text, self.spec.integer)
 
-    def value(self) -> str:  # type: ignore[override]
-        if self._error is not None:
-            raise FieldError(self._error, (self,))
-        return self.text().strip()
+    def format(self, value: float) -> str:
+        return format_number(value, self.spec.integer)
 
-    def set_value(self, value: str) -> None:  # type: ignore[override]
-        self._external = None
-        self.setText(str(value))
-        self.setCursorPosition(0)
-        self._revalidate()
+    def unreadable(self) -> str:
+        s = self.spec
+        kind = "a whole number" if s.integer else "a number"
+        unit = f" ({s.unit})" if s.unit else ""
+        return f"{s.label} = {self.text().strip()!r} is not {kind}; allowed: {s.allowed}{unit}"
+
+    def check_value(self, value: float) -> None:
+        check_number(self.spec, value)
+
+    def checked_setting(self, value: object) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise LageshInputError(f"{value!r} is not a number")
+        self.check_value(float(value))
+        return int(value) if self.spec.integer else float(value)
+
+
+class TextField(LineField[str]):
+    """A line edit for text checked by a rule (e.g. a list of complex poles): its value is
+    the stripped text, saved as a JSON string, and ``spec.check`` takes that text."""
+
+    def parse(self, text: str) -> str:
+        return text.strip()
+
+    def format(self, value: str) -> str:
+        return str(value)
 
     def check_value(self, value: object) -> None:
         s = self.spec
         if not isinstance(value, str):
             raise LageshInputError(f"{s.label} = {value!r} is not text; allowed: {s.allowed}")
         if s.check is not None:
-            s.check(value.strip())  # type: ignore[arg-type]
+            s.check(value.strip())
 
-    def _compute_error(self) -> str | None:
-        try:
-            self.check_value(self.text())
-        except LageshInputError as exc:
-            return str(exc)
-        return self._external
+    def checked_setting(self, value: object) -> str:
+        self.check_value(value)
+        assert isinstance(value, str)
+        return value
 
 
-def wheel_needs_focus(widget: QWidget) -> None:
-    """Let the mouse wheel change ``widget`` (a combo box, a slider) only once it has the
-    focus, and not give it the focus either: turning the wheel over a scrolling settings
-    panel scrolls the panel, whatever passes under the pointer. The widget's
-    ``wheelEvent`` ignores the event while unfocused, so that it goes to the panel."""
-    widget.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+class NumberListField(LineField[tuple[float, ...]]):
+    """A line edit for a comma-separated list of distinct numbers, e.g. ``100000, 75000``:
+    its value is a tuple of floats, saved as a JSON list; ``spec.check`` is applied to each
+    value."""
 
+    def parse(self, text: str) -> tuple[float, ...] | None:
+        return parse_number_list(text)
 
-class ChoiceField(QComboBox):
-    """A combo box over fixed keys, shown by their labels. The mouse wheel changes it only
-    when it has the focus (see :func:`wheel_needs_focus`)."""
+    def format(self, value: Iterable[float]) -> str:
+        return ", ".join(format_number(v) for v in value)
 
-    edited = Signal()
-
-    def __init__(
-        self, options: Sequence[tuple[str, str]], value: str, tooltip: str,
-        parent: QWidget | None = None,
-    ) -> None:
-        super().__init__(parent)
-        for key, label in options:
-            self.addItem(label, key)
-        self.setToolTip(tooltip)
-        # Long labels must not widen the input column: show them elided, list them in full.
-        self.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
-        self.setMinimumContentsLength(12)
-        wheel_needs_focus(self)
-        self.set_value(value)
-        self.activated.connect(lambda _i: self.edited.emit())
-
-    def wheelEvent(self, event: QWheelEvent) -> None:
-        if not self.hasFocus():
-            event.ignore()  # the settings panel behind scrolls instead
-            return
-        super().wheelEvent(event)
-
-    def keys(self) -> list[str]:
-        return [self.itemData(i) for i in range(self.count())]
-
-    def offers(self, key: str) -> bool:
-        return self.findData(key) >= 0
-
-    def set_options(self, options: Sequence[tuple[str, str]], fallback: str | None = None) -> None:
-        """Offer ``options`` instead; the current key stays if it is among them, else
-        ``fallback`` (default: the first). ``currentIndexChanged`` is emitted once, and only
-        if the current key changed."""
-        before = self.value() if self.count() else None
-        if [(k, t) for k, t in options] == [(self.itemData(i), self.itemText(i))
-                                           for i in range(self.count())]:
-            return
-        keys = [k for k, _ in options]
-        key = before if before in keys else (fallback if fallback in keys else
-                                             (keys[0] if keys else None))
-        with QSignalBlocker(self):
-            self.clear()
-            for k, label in options:
-                self.addItem(label, k)
-            if key is not None:
-                self.setCurrentIndex(self.findData(key))
-        if key != before:
-            self.currentIndexChanged.emit(self.currentIndex())
-
-    def value(self) -> str:
-        return str(self.currentData())
-
-    def set_value(self, key: str) -> None:
-        i = self.findData(key)
-        if i < 0:
-            raise LageshInputError(f"{key!r} is not one of {', '.join(self.keys())}")
-        self.setCurrentIndex(i)
-
-    def check_value(self, key: object) -> None:
-        if key not in self.keys():
-            raise LageshInputError(f"{key!r}; allowed: {', '.join(map(repr, self.keys()))}")
-
-
-class NumberListField(NumberField):
-    """A line edit for a comma-separated list of distinct numbers, e.g. ``100000, 75000``.
-
-    Same interface as :class:`NumberField` (so a :class:`Form` validates, saves and
-    restores it), but its value is a tuple of floats and it is saved as a JSON list.
-    ``spec.check`` is applied to each value.
-    """
-
-    def value(self) -> tuple[float, ...]:  # type: ignore[override]
-        if self._error is not None:
-            raise FieldError(self._error, (self,))
-        values = parse_number_list(self.text())
-        assert values is not None
-        return values
-
-    def set_value(self, value: Iterable[float]) -> None:  # type: ignore[override]
-        self._external = None
-        self.setText(", ".join(format_number(v) for v in value))
-        self.setCursorPosition(0)
-        self._revalidate()
+    def unreadable(self) -> str:
+        s = self.spec
+        return (f"{s.label} = {self.text().strip()!r} is not a comma-separated list of "
+                f"numbers; allowed: {s.allowed}")
 
     def check_value(self, value: object) -> None:
         s = self.spec
@@ -388,57 +265,17 @@ class NumberListField(NumberField):
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise LageshInputError(f"{s.label}: {v!r} is not a number; allowed: {s.allowed}")
-            super().check_value(float(v))
+            check_number(s, float(v))
         if len(set(values)) != len(values):
             raise LageshInputError(f"{s.label}: values repeat; allowed: {s.allowed}")
 
-    def _compute_error(self) -> str | None:
-        s = self.spec
-        values = parse_number_list(self.text())
-        if values is None:
-            return (f"{s.label} = {self.text().strip()!r} is not a comma-separated list of "
-                    f"numbers; allowed: {s.allowed}")
-        try:
-            self.check_value(values)
-        except LageshInputError as exc:
-            return str(exc)
-        return self._external
+    def checked_setting(self, value: object) -> tuple[float, ...]:
+        self.check_value(value)
+        assert isinstance(value, Iterable)
+        return tuple(float(x) for x in value)
 
 
-def parse_number_list(text: str) -> tuple[float, ...] | None:
-    """``"1, 2.5,3"`` as numbers (C locale), or ``None`` if any item is not a number."""
-    items = [t.strip() for t in text.split(",")]
-    if items == [""]:
-        return ()
-    values = [parse_number(t) for t in items]
-    if any(v is None for v in values):
-        return None
-    return tuple(float(v) for v in values if v is not None)
-
-
-class CheckField(QCheckBox):
-    """A check box for an on/off setting, saved as a JSON boolean."""
-
-    edited = Signal()
-
-    def __init__(self, text: str, value: bool, tooltip: str, parent: QWidget | None = None) -> None:
-        super().__init__(text, parent)
-        self.setToolTip(tooltip)
-        self.set_value(value)
-        self.clicked.connect(lambda _checked: self.edited.emit())
-
-    def value(self) -> bool:
-        return self.isChecked()
-
-    def set_value(self, value: bool) -> None:
-        self.setChecked(bool(value))
-
-    def check_value(self, value: object) -> None:
-        if not isinstance(value, bool):
-            raise LageshInputError(f"{value!r}; allowed: true or false")
-
-
-Field = NumberField | ChoiceField | CheckField
+Field = LineField[Any] | ChoiceField | CheckField
 
 
 class Form(QObject):
@@ -468,7 +305,7 @@ class Form(QObject):
         self._fields[key] = field
         self._defaults[key] = default
         field.edited.connect(self._on_field_edited)
-        if isinstance(field, NumberField):
+        if isinstance(field, LineField):
             field.validityChanged.connect(self._on_validity)
         return field
 
@@ -493,7 +330,7 @@ class Form(QObject):
         field = self._fields.pop(key)
         del self._defaults[key]
         field.edited.disconnect(self._on_field_edited)
-        if isinstance(field, NumberField):
+        if isinstance(field, LineField):
             field.validityChanged.disconnect(self._on_validity)
         return field
 
@@ -516,7 +353,7 @@ class Form(QObject):
 
     def _on_field_edited(self) -> None:
         # A cross-field problem (min ≥ max, too many points) may be gone: recheck on the next run.
-        for f in self.number_fields():
+        for f in self.line_fields():
             f.clear_error()
         self.changed.emit()
 
@@ -527,20 +364,21 @@ class Form(QObject):
     def sub(self, key: str) -> Form:
         return self._subforms[key]
 
-    def number_fields(self) -> Iterable[NumberField]:
+    def line_fields(self) -> Iterable[LineField[Any]]:
+        """Every field that can be invalid (the typed ones), sub-forms' included."""
         for f in self._fields.values():
-            if isinstance(f, NumberField):
+            if isinstance(f, LineField):
                 yield f
         for sub in self._subforms.values():
-            yield from sub.number_fields()
+            yield from sub.line_fields()
 
-    def errors(self, keys: Iterable[str] | None = None) -> list[tuple[NumberField, str]]:
+    def errors(self, keys: Iterable[str] | None = None) -> list[tuple[LineField[Any], str]]:
         """(field, message) for every invalid field among ``keys`` (default: all, recursively)."""
-        fields: Iterable[NumberField]
+        fields: Iterable[LineField[Any]]
         if keys is None:
-            fields = self.number_fields()
+            fields = self.line_fields()
         else:
-            fields = [f for k in keys if isinstance(f := self._fields[k], NumberField)]
+            fields = [f for k in keys if isinstance(f := self._fields[k], LineField)]
         return [(f, e) for f in fields if (e := f.error()) is not None]
 
     def value(self, key: str) -> Any:
@@ -568,7 +406,7 @@ class Form(QObject):
     def snapshot(self) -> dict[str, Any]:
         """The raw state of every field (text as typed), for change detection."""
         out: dict[str, Any] = {
-            k: (f.text() if isinstance(f, NumberField) else f.value())
+            k: (f.text() if isinstance(f, LineField) else f.value())
             for k, f in self._fields.items()
         }
         for k, sub in self._subforms.items():
@@ -582,7 +420,7 @@ class Form(QObject):
         """
         out: dict[str, tuple[str, str]] = {}
         for k, f in self._fields.items():
-            if isinstance(f, NumberField):
+            if isinstance(f, LineField):
                 label, shown = f.spec.label, f.text().strip()
             elif isinstance(f, ChoiceField):
                 label, shown = k.replace("_", " "), f.currentText()
@@ -606,16 +444,8 @@ class Form(QObject):
                 continue
             v = doc[key]
             try:
-                if isinstance(field, TextField):
-                    field.check_value(v)
-                elif isinstance(field, NumberListField):
-                    field.check_value(v)
-                    v = [float(x) for x in v]
-                elif isinstance(field, NumberField):
-                    if isinstance(v, bool) or not isinstance(v, (int, float)):
-                        raise LageshInputError(f"{v!r} is not a number")
-                    field.check_value(float(v))
-                    v = int(v) if field.spec.integer else float(v)
+                if isinstance(field, LineField):
+                    v = field.checked_setting(v)
                 else:
                     field.check_value(v)
             except LageshInputError as exc:
