@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map
 from lagesh.analysis.dynamics.settling import SettleRule
 

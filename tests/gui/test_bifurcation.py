@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics import limit_cycle as core
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule

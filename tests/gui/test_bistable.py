@@ -32,20 +32,20 @@ def test_a_model_without_any_thesis_parameter_works_on_every_tab(qtbot, window, 
     params = window.tab("parameters")
     window.tab_widget.setCurrentWidget(params)
     choose(params.model_field, name)
-    assert window.session.model == name
+    assert window.session.model.name == name
     region = window.tab("stable_region")
     window.tab_widget.setCurrentWidget(region)
     assert region.plane_field.keys() == [CUSTOM]
     assert {region.custom["x"].name, region.custom["y"].name} <= {"mu", "beta", "w"}
     result = ui.press(region, region.routh_button)
-    assert result.model == name
+    assert result.model.name == name
     stab = window.tab("stability")
     window.tab_widget.setCurrentWidget(stab)
     ui.type_into(stab.form["t_end"], "0.5")
-    assert ui.press(stab, stab.run_button).simulation.model == name
+    assert ui.press(stab, stab.run_button).simulation.model.name == name
     study = window.tab("study")
     window.tab_widget.setCurrentWidget(study)
-    assert ui.press(study, study.run_button).model == name
+    assert ui.press(study, study.run_button).model.name == name
     bif = window.tab("bifurcation")
     window.tab_widget.setCurrentWidget(bif)
     choose(bif.sweep.choice, "mu")
@@ -74,7 +74,7 @@ def test_bistable_region_is_drawn_in_a_third_colour_over_the_map(qtbot, window, 
     ui.press(region, region.routh_button)
     assert region.bistable_button.isEnabled()
     result = ui.press(region, region.bistable_button)
-    assert result.model == name and region.region is not None
+    assert result.model.name == name and region.region is not None
     ax = region.plot.figure.axes[0]
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert any(t.startswith("stable, but a large disturbance shimmies") for t in labels)

@@ -7,7 +7,7 @@ import time
 import pytest
 from PySide6.QtCore import QTimer
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.models import GearParameters
 

@@ -64,7 +64,7 @@ def test_a_moved_value_stays_with_its_model(qtbot, window, region, ui):
     assert not region.live.overrides()
     assert region.live.range == slider_range(own, own.default)  # its own range, not 1dof's
     result = ui.press(region, region.routh_button, timeout=300_000)
-    assert result.model == "dst7" and result.fixed["k_psi"] == own.default
+    assert result.model.name == "dst7" and result.fixed["k_psi"] == own.default
 
     # Back on 1dof, its moved value is there again, on its range.
     choose(params.model_field, "1dof")
@@ -252,7 +252,7 @@ def test_open_model_compiles_off_the_gui_thread(qtbot, window, tmp_path):
     total = time.perf_counter() - t0
     timer.stop()
     assert not failed, failed
-    assert window.session.model == "big_gear_40"
+    assert window.session.model.name == "big_gear_40"
     assert window.tab("stable_region").model_field.offers("big_gear_40")
     # The event loop kept running: the timer ticked through the compile, with no gap
     # longer than a third of the compile (and at least 0.5 s), however busy the machine.
@@ -267,7 +267,7 @@ def test_open_model_can_be_cancelled(qtbot, window, tmp_path):
     assert window.model_runner.busy
     window.model_progress.cancel_button.click()
     assert not window.model_runner.busy
-    assert window.session.model == "1dof"
+    assert window.session.model.name == "1dof"
     assert "cancelled_gear_40" not in window.session.models()
 
 
@@ -280,7 +280,7 @@ def test_a_bad_model_file_is_a_message_not_an_unexpected_error(qtbot, window, tm
         window.open_model_file(path)
     text = blocker.args[0]
     assert "bad.toml" in text and len(text) <= 400
-    assert window.session.model == "1dof" and "bad" not in window.session.models()
+    assert window.session.model.name == "1dof" and "bad" not in window.session.models()
     assert "bad.toml" in window.statusBar().currentMessage()
     assert window._dialog is not None and "unexpected" not in window._dialog.windowTitle()
     assert not window.feedback.failures()

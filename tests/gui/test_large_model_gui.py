@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import quick_stability_map
 from lagesh.gui.tabs.stable_region import preview_method_text
 from lagesh.models import get_model

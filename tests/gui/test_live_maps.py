@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.envelope import envelope_map
 from lagesh.analysis.dynamics.simulation import simulate
 from lagesh.analysis.stability.critical import critical_values
@@ -197,7 +197,7 @@ def test_a_linear_run_follows_the_slider(qtbot, window, ui):
     qtbot.waitUntil(lambda: not stab.loop.pending)
     k = stab.live.value()
     run = stab.last_run
-    assert run.stability.model == "1dof" and stab.plot.figure.axes == axes  # drawn in place
+    assert run.stability.model.name == "1dof" and stab.plot.figure.axes == axes  # drawn in place
     point = stab.point.values()  # e, V, Fz of this tab
     base = window.session.parameters("1dof").replace(**point)
     assert base.k_psi == 100000.0  # the Parameters tab keeps its own value

@@ -102,9 +102,9 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
     m = get_model(model)
     params = window.tab("parameters")
     window.tab_widget.setCurrentWidget(params)
-    if window.session.model != model:
+    if window.session.model.name != model:
         choose(params.model_field, model)
-    assert window.session.model == model
+    assert window.session.model.name == model
     assert [params.table.item(r, 0).text() for r in range(params.table.rowCount())] == \
         list(m.parameter_names)
     for s in m.parameters:
@@ -123,7 +123,7 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
     ui.type_into(region.form[f"{x}_n"], "21")
     ui.type_into(region.form["V_n"], "16")
     for result in press_all(ui, region, [region.routh_button, region.eigen_button], model):
-        assert result.model == model and result.stable.shape == (16, 21)
+        assert result.model.name == model and result.stable.shape == (16, 21)
 
     stab = window.tab("stability")
     window.tab_widget.setCurrentWidget(stab)
@@ -135,7 +135,7 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
     for kind in ("linear", "nonlinear"):
         choose(stab.kind_field, kind)
         (run,) = press_all(ui, stab, [stab.run_button], model)
-        assert run.simulation.model == model and run.simulation.nonlinear == (kind == "nonlinear")
+        assert run.simulation.model.name == model and run.simulation.nonlinear == (kind == "nonlinear")
 
     for key, title in (("controller_1dof", "1-DOF Controller"), ("controller_2dof", "2-DOF Controller")):
         ctrl = window.tab(key)
@@ -152,11 +152,11 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
         ui.type_into(env["V_n"], "7")
         buttons = [*ctrl.view_buttons.values(), ctrl.compare_button]
         start, _roots, _moment, cmp = press_all(ui, ctrl, buttons, model)
-        assert start.design.model == model and start.design.closed_loop_stable
-        assert cmp.model == model
+        assert start.design.model.name == model and start.design.closed_loop_stable
+        assert cmp.model.name == model
         compared[key] = ctrl.summary.text()
         (envelope,) = press_all(ui, ctrl, [ctrl.envelope_button], model)
-        assert envelope.model == model and envelope.x.n * envelope.y.n == 63
+        assert envelope.model.name == model and envelope.x.n * envelope.y.n == 63
 
     study = window.tab("study")
     window.tab_widget.setCurrentWidget(study)
@@ -168,7 +168,7 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
     d = m.spec(rows).default
     ui.type_into(study.form["rows_values"], f"{d:g}, {1.5 * d:g}")
     (result,) = press_all(ui, study, [study.run_button], model)
-    assert result.model == model and result.stable_percent.shape == (2, 1)
+    assert result.model.name == model and result.stable_percent.shape == (2, 1)
 
     bif = window.tab("bifurcation")
     window.tab_widget.setCurrentWidget(bif)
@@ -178,7 +178,7 @@ def walk_every_tab(window, ui, model: str) -> dict[str, str]:  # type: ignore[no
                       ("sweep_n", "3"), ("t_max", "3"), ("workers", "1")):
         ui.type_into(bif.form[key], text)
     (result,) = press_all(ui, bif, [bif.run_button], model)
-    assert result.model == model and len(result.points) == 3
+    assert result.model.name == model and len(result.points) == 3
     return compared
 
 
@@ -194,7 +194,7 @@ def test_every_tab_works_on_dst7(qtbot, window, ui):
 
 def test_every_tab_works_on_a_user_model_file(qtbot, window, dialogs, user, ui):
     open_model(window, dialogs, user.path)
-    assert window.session.model == user.name
+    assert window.session.model.name == user.name
     assert f"opened the model {user.name}" in window.statusBar().currentMessage()
     for key, field in model_selectors(window).items():
         if key.startswith("controller"):
@@ -223,7 +223,7 @@ def test_the_user_file_maps_as_the_bundled_1dof(qtbot, window, dialogs, user, ui
             maps[model, method] = ui.press(region, button)
     for method in ("routh", "eigen"):
         mine, bundled = maps[user.name, method], maps["1dof", method]
-        assert mine.model == user.name and bundled.model == "1dof"
+        assert mine.model.name == user.name and bundled.model.name == "1dof"
         assert mine.fixed == bundled.fixed
         assert mine.stable.shape == (31, 41) and 0 < mine.stable.mean() < 1
         np.testing.assert_array_equal(mine.stable, bundled.stable)
@@ -247,7 +247,7 @@ def test_a_model_file_that_would_run_code_is_refused(qtbot, window, dialogs, tmp
     assert str(evil) in message and "[equations] psi" in message and "allowed:" in message
     assert window._dialog is not None and str(evil) in window._dialog.text()
     assert window._dialog.windowModality().name == "WindowModal"
-    assert window.session.model == "1dof" and window.session.models() == MODELS
+    assert window.session.model.name == "1dof" and window.session.models() == MODELS
     assert {key: field.keys() for key, field in model_selectors(window).items()} == offered
     assert window.snapshot() == before and not window.isWindowModified()
     assert window.recent_models() == []
@@ -262,7 +262,7 @@ def test_a_missing_model_file_is_reported_and_dropped_from_the_recent_list(
     window.recent_models_menu.actions()[0].trigger()
     wait_for_model(window)
     assert "no such file" in window.statusBar().currentMessage()
-    assert window.session.model == "1dof" and window.recent_models() == []
+    assert window.session.model.name == "1dof" and window.recent_models() == []
 
 
 def test_the_session_keeps_values_per_model_and_carries_shared_ones(qtbot, window, ui):
@@ -309,7 +309,7 @@ def test_a_model_without_fz_offers_only_its_parameters(qtbot, window, dialogs, t
     path = tmp_path / "nofz.toml"
     path.write_text(NO_FZ_MODEL.replace('"somieski-1dof"', f'"{name}"'), encoding="utf-8")
     open_model(window, dialogs, path)
-    assert window.session.model == name
+    assert window.session.model.name == name
     region = window.tab("stable_region")
     assert region.plane_field.keys() == ["V-e", CUSTOM]  # no V–Fz plane without Fz
     for key in ("stability", "controller_1dof", "bifurcation"):
@@ -344,10 +344,10 @@ def test_a_project_on_a_user_model_reopens_it(qtbot, window, dialogs, user, tmp_
                             "sha256": get_model(user.name).source.sha256}
     assert doc["parameters"]["k_psi"] == 75000.0 and "lg" not in doc["parameters"]
 
-    assert window.new_project() and window.session.model == "1dof"
+    assert window.new_project() and window.session.model.name == "1dof"
     assert window.open_project(path)
     assert window.snapshot() == before and not window.isWindowModified()
-    assert window.session.model == user.name and window.session.value("k_psi") == 75000.0
+    assert window.session.model.name == user.name and window.session.value("k_psi") == 75000.0
     assert ctrl.model == user.name and ctrl.form.sub("lqr").value("Q_y1") == 50.0
 
     # A window that has never seen the file opens the project: the model joins its selectors.
@@ -356,7 +356,7 @@ def test_a_project_on_a_user_model_reopens_it(qtbot, window, dialogs, user, tmp_
     try:
         assert user.name not in other.session.models()
         assert other.open_project(path)
-        assert other.session.model == user.name
+        assert other.session.model.name == user.name
         assert all(f.offers(user.name) for f in model_selectors(other).values())
         assert other.snapshot() == before
     finally:
@@ -397,7 +397,7 @@ def test_a_tab_on_another_model_file_reopens_that_file_too(qtbot, window, dialog
     try:
         assert other.open_project(path)
         assert other.tab("stability").model_field.value() == user.name
-        assert other.session.model == "2dof"
+        assert other.session.model.name == "2dof"
     finally:
         assert other.shutdown(20_000)
 
@@ -418,7 +418,7 @@ def test_a_dst7_map_point_goes_to_a_controller_tab_switched_to_dst7(qtbot, windo
     assert ctrl.form.value("e") == pytest.approx(region.picked.values["e"], rel=1e-5)
     assert ctrl.form.value("V") == pytest.approx(region.picked.values["V"], rel=1e-5)
     ui.press(ctrl, ctrl.view_buttons["start"])
-    assert ctrl.response.design.model == "dst7"
+    assert ctrl.response.design.model.name == "dst7"
     # The next dst7 point goes to the tab already on dst7, not to the 2-DOF one.
     window.tab("controller_2dof").model_field.set_value("2dof")
     window.tab_widget.setCurrentWidget(region)

@@ -69,7 +69,7 @@ def test_save_then_open_round_trip(window, tmp_path, dialogs, ui):
 
     assert window.open_project(path)
     assert window.snapshot() == before
-    assert window.session.model == "2dof"
+    assert window.session.model.name == "2dof"
     assert window.tab("stable_region").form.value("Fz_max") == 40000.0
     assert window.tab("stability").form.value("e") == 0.1325
     assert not window.isWindowModified()

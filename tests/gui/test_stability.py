@@ -49,7 +49,7 @@ def test_run_on_the_defaults_1dof(qtbot, stab, ui):
 def test_run_2dof_shows_three_states(qtbot, stab, ui):
     stab.model_field.set_value("2dof")
     run = ui.press(stab, stab.run_button)
-    assert run.simulation.model == "2dof"
+    assert run.simulation.model.name == "2dof"
     assert [ax.get_ylabel() for ax in stab.plot.figure.axes] == [
         "yaw angle ψ (rad)", "lateral angle δ (rad)", "tyre deflection y₁ (m)"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.study import StudyAxis, parameter_study, study_table
 from lagesh.gui.worker import active_workers
 from lagesh.models import GearParameters

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.uncertainty.distributions import parse_vary
 from lagesh.analysis.uncertainty.robust import robust_sweep
 from lagesh.models import get_model

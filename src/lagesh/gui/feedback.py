@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from PySide6.QtCore import QObject, Signal
 
-from lagesh.errors import LageshInputError
+from lagesh.errors import LageshError
 
 INFO, PROBLEM, FAILURE = "info", "problem", "failure"
 
@@ -63,7 +63,7 @@ class Feedback(QObject):
     def report_exception(self, exc: BaseException, context: str = "", source: str = "") -> None:
         """A user error becomes a problem; anything else a failure with its traceback."""
         prefix = f"{context}: " if context else ""
-        if isinstance(exc, LageshInputError):
+        if isinstance(exc, LageshError):
             self.report_problem(prefix + str(exc), source)
             return
         summary = f"{prefix}unexpected error — {type(exc).__name__}: {exc}"

@@ -30,12 +30,13 @@ from PySide6.QtGui import QWheelEvent
 from PySide6.QtWidgets import QFormLayout, QGroupBox, QHBoxLayout, QLabel, QPushButton, QWidget
 from superqt import QDoubleSlider
 
-from lagesh.gui.fields import ChoiceField, round_significant, wheel_needs_focus
-from lagesh.models import GearModel, ModelLike, ParameterSpec, get_model
+from lagesh.gui.choices import ChoiceField, wheel_needs_focus
+from lagesh.gui.number_text import round_significant
+from lagesh.gui.session import ModelRef, Session, as_model
+from lagesh.models import GearModel, ParameterSpec
 
 if TYPE_CHECKING:  # (the tabs import this module)
-    from lagesh.gui.session import Session
-    from lagesh.gui.tabs.base import OperatingPoint
+    from lagesh.gui.tabs.operating_point import OperatingPoint
 
 #: Slider positions (the slider moves over u ∈ [0, 1] in this many steps).
 STEPS = 1000
@@ -217,7 +218,8 @@ class PointBinding:
     ``live`` and ``loop`` are set by the tab once made (they need :meth:`base`).
     """
 
-    def __init__(self, point: OperatingPoint, session: Session, model: Callable[[], str]) -> None:
+    def __init__(self, point: OperatingPoint, session: Session,
+                 model: Callable[[], ModelRef]) -> None:
         self.point, self.session, self.model = point, session, model
         self.live: LiveParameter | None = None
         self.loop: LiveLoop | None = None
@@ -285,7 +287,7 @@ class LiveParameter(QGroupBox):
 
     moved = Signal(str, float, str)
 
-    def __init__(self, title: str, model: Callable[[], ModelLike],
+    def __init__(self, title: str, model: Callable[[], ModelRef],
                  candidates: Callable[[], Sequence[str]], base: Callable[[str], float],
                  parent: QWidget | None = None) -> None:
         super().__init__(title, parent)
@@ -295,7 +297,7 @@ class LiveParameter(QGroupBox):
                         "own; it starts from the Parameters tab and follows its changes.")
         layout = QFormLayout(self)
         names = list(candidates())
-        m = get_model(model())
+        m = as_model(model())
         self.choice = ChoiceField(self._options(m, names), names[0] if names else "", "The parameter the slider moves (any parameter that "
                                   "is not an axis of the result). No unit.", self)
         layout.addRow(QLabel("Parameter"), self.choice)
@@ -329,6 +331,10 @@ class LiveParameter(QGroupBox):
         self.slider.sliderReleased.connect(lambda: self._slid(self.slider.value(), released=True))
         self.refresh()
 
+    def model(self) -> GearModel:
+        """The tab's model."""
+        return as_model(self._model())
+
     # -- what moves --------------------------------------------------------------
     @property
     def name(self) -> str | None:
@@ -338,14 +344,14 @@ class LiveParameter(QGroupBox):
     def overrides(self) -> dict[str, float]:
         """This tab's own values on its model: of every parameter moved here (and not reset
         since)."""
-        if get_model(self._model()).name != self._on_model:
+        if self.model().name != self._on_model:
             self.refresh()  # (asked before the tab heard of its new model)
         return dict(self._values)
 
     def described(self, skip: Sequence[str] = ()) -> dict[str, tuple[str, str]]:
         """The moved value as a result's input (see ``AnalysisTab.result_inputs``), unless
         it is one of ``skip`` (a value a field of the tab holds, described there)."""
-        m = get_model(self._model())
+        m = self.model()
         return {f"parameter {k}": (k, f"{v:.10g} {m.spec(k).unit}".rstrip())
                 for k, v in self.overrides().items() if m.uses(k) and k not in skip}
 
@@ -365,7 +371,7 @@ class LiveParameter(QGroupBox):
         another model, the values moved on it earlier (none at first) and a range around
         the chosen parameter's value there."""
         names = list(self._candidates())
-        m = get_model(self._model())
+        m = self.model()
         keep = self.name
         switched = m.name != self._on_model
         if switched:  # the values moved on the other model stay with it
@@ -417,7 +423,7 @@ class LiveParameter(QGroupBox):
             return
         value = self.value()
         assert value is not None
-        s = get_model(self._model()).spec(name)
+        s = self.model().spec(name)
         if recentre or self.range is None:
             self.range = slider_range(s, value)
         self._show(value)
@@ -427,7 +433,7 @@ class LiveParameter(QGroupBox):
         finally:
             self._quiet = False
         text = f"Range {self.range.text()} {s.unit}".rstrip()
-        m = get_model(self._model())
+        m = self.model()
         others = [f"{k} = {v:.6g} {m.spec(k).unit}".rstrip()
                   for k, v in self._values.items() if k != name]
         if others:
@@ -436,7 +442,7 @@ class LiveParameter(QGroupBox):
 
     def _show(self, value: float) -> None:
         name = self.name
-        unit = get_model(self._model()).spec(name).unit if name else ""
+        unit = self.model().spec(name).unit if name else ""
         self.value_label.setText(f"{value:.6g} {unit}".rstrip())
         self.value_label.setToolTip(f"{name} = {value:.10g} {unit}".rstrip())
 

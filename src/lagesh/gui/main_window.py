@@ -1,4 +1,9 @@
-"""The main window: the tabs, the File menu, project files and QSettings."""
+"""The main window: the tabs, the File menu, project files and QSettings.
+
+The window is the GUI's edge for models: File ▸ Open Model… and a project's
+model files become models on offer in the session
+(:class:`~lagesh.gui.session.Session`), which every tab then works with.
+"""
 
 from __future__ import annotations
 
@@ -20,15 +25,22 @@ from PySide6.QtWidgets import (
 )
 
 from lagesh import __version__
-from lagesh.errors import LageshInputError, ProjectFileError
+from lagesh.errors import LageshError, LageshInputError
 from lagesh.gui.feedback import Feedback
 from lagesh.gui.fields import INVALID_STYLE
+from lagesh.gui.project_models import (
+    MODEL_FILES_KEY,
+    load_current_project,
+    model_files_in_use,
+    reopen_model_files,
+)
+from lagesh.gui.recent import MAX_RECENT, RecentList
 from lagesh.gui.session import Session, iter_load_model_file
 from lagesh.gui.tabs import DEFAULT_TABS, AnalysisTab, StableRegionTab, Tab, TabContext
 from lagesh.gui.tabs.controller import ControllerTab
 from lagesh.gui.worker import ProgressPanel, TaskRunner
-from lagesh.models import MODELS, GearModel, get_model
-from lagesh.project import SUFFIX, Project, load_project, save_project
+from lagesh.models import GearModel
+from lagesh.project import SUFFIX, Project, save_project
 
 #: Version of the GUI's ``settings`` layout inside the project file.
 SETTINGS_VERSION = 1
@@ -36,12 +48,9 @@ RECENT_KEY = "recentFiles"
 RECENT_MODELS_KEY = "recentModels"
 GEOMETRY_KEY = "geometry"
 SCHEDULER_KEY = "cluster/scheduler"
-MAX_RECENT = 8
 PROJECT_FILTER = f"LaGeSh project (*{SUFFIX} *.json);;All files (*)"
 MODEL_FILTER = "LaGeSh model (*.toml)"
-#: In the settings: the model files the tabs use besides the project's own model, reopened
-#: first when the project is opened (``[{"name", "path", "sha256"}, ...]``).
-MODEL_FILES_KEY = "model_files"
+__all__ = ["MAX_RECENT", "MODEL_FILES_KEY", "MainWindow", "fitted_size"]
 DEFAULT_SIZE = (1280, 860)
 #: The smallest window the tabs are laid out for (a smaller screen gets this and scrolls).
 MINIMUM_SIZE = (1024, 640)
@@ -116,7 +125,7 @@ class MainWindow(QMainWindow):
         stored = QSettings().value(SCHEDULER_KEY, "")
         try:
             self.session.set_scheduler(str(stored or "") or None)
-        except LageshInputError:
+        except LageshError:
             QSettings().remove(SCHEDULER_KEY)  # (a value written by hand; local again)
         self._show_scheduler(self.session.scheduler or "")
         self._build_menus()
@@ -135,7 +144,8 @@ class MainWindow(QMainWindow):
         return list(self._tabs.values())
 
     def receive_point(self, target: str, model: str, values: dict[str, float]) -> None:
-        """Send a map point to the Stability tab or a controller tab, and show it.
+        """Send a map point of the model named ``model`` to the Stability tab or a
+        controller tab, and show it.
 
         A controller tab on the map's model takes it; else the thesis's tab of that model
         (``controller_1dof`` for 1dof), else the first controller tab, switched to the model.
@@ -161,51 +171,52 @@ class MainWindow(QMainWindow):
     # -- menus ----------------------------------------------------------------
     def _build_menus(self) -> None:
         menu = self.menuBar().addMenu("&File")
-
-        def action(text: str, slot: Callable[[], Any], keys: list[QKeySequence] | None,
-                   tip: str) -> QAction:
-            a = QAction(text, self)
-            if keys:
-                a.setShortcuts(keys)
-            a.setStatusTip(tip)
-            a.setToolTip(tip)
-            a.triggered.connect(lambda _checked=False: slot())
-            menu.addAction(a)
-            return a
-
-        self.new_action = action("&New", self.new_project,
-                                 _shortcut(QKeySequence.StandardKey.New, "Ctrl+N"),
-                                 "Start again from the default parameters and settings")
-        self.open_action = action("&Open…", self.ask_open,
-                                  _shortcut(QKeySequence.StandardKey.Open, "Ctrl+O"),
-                                  "Open a LaGeSh project file")
-        self.recent_menu = QMenu("Open &Recent", self)
-        menu.addMenu(self.recent_menu)
-        menu.addSeparator()
-        self.open_model_action = action(
-            "Open &Model…", self.ask_open_model, [QKeySequence("Ctrl+M")],
-            "Open a gear model file (TOML, DESIGN.md §8.1): it joins every model selector "
-            "and becomes the Parameters tab's model")
-        self.recent_models_menu = QMenu("Open Recent M&odel", self)
-        menu.addMenu(self.recent_models_menu)
-        menu.addSeparator()
-        self.cluster_action = action(
-            "&Cluster (Dask scheduler)…", self.ask_scheduler, None,
-            "Run bifurcation sweeps, parameter studies and amplitude maps on "
-            "a Dask distributed cluster (pip install \"lagesh[cluster]\"), or on local processes")
-        menu.addSeparator()
-        self.save_action = action("&Save", self.save_project,
-                                  _shortcut(QKeySequence.StandardKey.Save, "Ctrl+S"),
-                                  "Save the parameters and every tab's settings")
-        self.save_as_action = action("Save &As…", self.save_project_as,
-                                     _shortcut(QKeySequence.StandardKey.SaveAs, "Ctrl+Shift+S"),
-                                     "Save the project under a new name")
-        menu.addSeparator()
-        self.quit_action = action("&Quit", self.close,
-                                  _shortcut(QKeySequence.StandardKey.Quit, "Ctrl+Q"),
-                                  "Close LaGeSh")
-        self._rebuild_recent_menu()
-        self._rebuild_recent_models_menu()
+        std = QKeySequence.StandardKey
+        recent_menu = QMenu("Open &Recent", self)
+        recent_models_menu = QMenu("Open Recent M&odel", self)
+        # (attribute, text, slot, shortcut keys, tip); a QMenu is a submenu, None a separator
+        entries: list[tuple[str, str, Callable[[], Any], list[QKeySequence] | None, str]
+                     | QMenu | None] = [
+            ("new_action", "&New", self.new_project, _shortcut(std.New, "Ctrl+N"),
+             "Start again from the default parameters and settings"),
+            ("open_action", "&Open…", self.ask_open, _shortcut(std.Open, "Ctrl+O"),
+             "Open a LaGeSh project file"),
+            recent_menu, None,
+            ("open_model_action", "Open &Model…", self.ask_open_model, [QKeySequence("Ctrl+M")],
+             ("Open a gear model file (TOML, DESIGN.md §8.1): it joins every model selector "
+              "and becomes the Parameters tab's model")),
+            recent_models_menu, None,
+            ("cluster_action", "&Cluster (Dask scheduler)…", self.ask_scheduler, None,
+             ("Run bifurcation sweeps, parameter studies and amplitude maps on "
+              "a Dask distributed cluster (pip install \"lagesh[cluster]\"), or on local "
+              "processes")),
+            None,
+            ("save_action", "&Save", self.save_project, _shortcut(std.Save, "Ctrl+S"),
+             "Save the parameters and every tab's settings"),
+            ("save_as_action", "Save &As…", self.save_project_as,
+             _shortcut(std.SaveAs, "Ctrl+Shift+S"), "Save the project under a new name"),
+            None,
+            ("quit_action", "&Quit", self.close, _shortcut(std.Quit, "Ctrl+Q"), "Close LaGeSh"),
+        ]
+        for entry in entries:
+            if entry is None:
+                menu.addSeparator()
+            elif isinstance(entry, QMenu):
+                menu.addMenu(entry)
+            else:
+                attribute, text, slot, keys, tip = entry
+                a = QAction(text, self)
+                if keys:
+                    a.setShortcuts(keys)
+                a.setStatusTip(tip)
+                a.setToolTip(tip)
+                a.triggered.connect(lambda _checked=False, slot=slot: slot())
+                menu.addAction(a)
+                setattr(self, attribute, a)
+        self.recent_menu, self.recent_models_menu = recent_menu, recent_models_menu
+        self.recent_projects = RecentList(RECENT_KEY, recent_menu, self.open_recent)
+        self.recent_model_files = RecentList(RECENT_MODELS_KEY, recent_models_menu,
+                                             self.open_model_file)
 
         help_menu = self.menuBar().addMenu("&Help")
         about = QAction("&About LaGeSh", self)
@@ -245,57 +256,11 @@ class MainWindow(QMainWindow):
                           "1-DOF and 2-DOF, the bundled ones, or a model file.")
 
     # -- recent files ---------------------------------------------------------
-    @staticmethod
-    def _recent(key: str) -> list[str]:
-        value = QSettings().value(key, [])
-        if isinstance(value, str):
-            value = [value]
-        return [str(v) for v in (value or [])]
-
     def recent_files(self) -> list[str]:
-        return self._recent(RECENT_KEY)
+        return self.recent_projects.paths()
 
     def recent_models(self) -> list[str]:
-        return self._recent(RECENT_MODELS_KEY)
-
-    def _set_recent(self, paths: list[str]) -> None:
-        QSettings().setValue(RECENT_KEY, paths[:MAX_RECENT])
-        self._rebuild_recent_menu()
-
-    def _set_recent_models(self, paths: list[str]) -> None:
-        QSettings().setValue(RECENT_MODELS_KEY, paths[:MAX_RECENT])
-        self._rebuild_recent_models_menu()
-
-    def _add_recent(self, path: Path) -> None:
-        p = str(path.resolve())
-        self._set_recent([p] + [r for r in self.recent_files() if r != p])
-
-    def _add_recent_model(self, path: Path) -> None:
-        p = str(path.resolve())
-        self._set_recent_models([p] + [r for r in self.recent_models() if r != p])
-
-    @staticmethod
-    def _fill_recent(menu: QMenu, recent: list[str], open_one: Callable[[str], Any],
-                     clear: Callable[[], Any]) -> None:
-        menu.clear()
-        for i, p in enumerate(recent, start=1):
-            a = menu.addAction(f"&{i} {Path(p).name}")
-            a.setToolTip(p)
-            a.setStatusTip(p)
-            a.triggered.connect(lambda _checked=False, p=p: open_one(p))
-        if recent:
-            menu.addSeparator()
-        clear_action = menu.addAction("Clear list")
-        clear_action.setEnabled(bool(recent))
-        clear_action.triggered.connect(lambda: clear())
-
-    def _rebuild_recent_menu(self) -> None:
-        self._fill_recent(self.recent_menu, self.recent_files(), self.open_recent,
-                          lambda: self._set_recent([]))
-
-    def _rebuild_recent_models_menu(self) -> None:
-        self._fill_recent(self.recent_models_menu, self.recent_models(), self.open_model_file,
-                          lambda: self._set_recent_models([]))
+        return self.recent_model_files.paths()
 
     # -- state ----------------------------------------------------------------
     @property
@@ -328,51 +293,11 @@ class MainWindow(QMainWindow):
                 self.tab_widget.setCurrentWidget(tab)
                 raise LageshInputError(f"cannot save while the {tab.title} tab has an invalid "
                                        f"value: {exc}") from None
-        files = self._model_files_in_use()
+        files = model_files_in_use(self.session, self.tabs)
         if files:
             settings[MODEL_FILES_KEY] = files
         model = self.session.model
-        return Project(self.session.parameters(model), settings, model=model)
-
-    def _model_files_in_use(self) -> list[dict[str, str]]:
-        """The model files a tab is on, besides the session's own model (recorded in the
-        project by the core): name, path and sha256 of each."""
-        used = {tab.current_model() for tab in self.tabs if getattr(tab, "model_field", None)}
-        out = []
-        for name in sorted(used - {self.session.model} - set(MODELS)):
-            m = get_model(name)
-            out.append({"name": m.name, "path": str(Path(m.source.origin).resolve()),
-                        "sha256": m.source.sha256})
-        return out
-
-    def _reopen_model_files(self, project: Project, source: str) -> list[str]:
-        """Offer the project's model, and reopen the other model files its tabs use; returns
-        notes on what could not be reopened or has changed (a tab that needs a model that
-        could not be reopened is then refused by its settings check, naming the key)."""
-        self.session.add_model(project.model)
-        entries = project.settings.get(MODEL_FILES_KEY, [])
-        if not isinstance(entries, list):
-            raise ProjectFileError(f"{source}: settings.{MODEL_FILES_KEY} must be a list")
-        notes = []
-        for i, entry in enumerate(entries):
-            where = f"settings.{MODEL_FILES_KEY}[{i}]"
-            if not isinstance(entry, dict) or not isinstance(entry.get("path"), str) \
-                    or not isinstance(entry.get("name"), str):
-                raise ProjectFileError(f"{source}: {where} must be an object with a name and "
-                                       "a path")
-            try:
-                model = self.session.refresh_model_file(get_model(Path(entry["path"])))
-            except LageshInputError as exc:
-                notes.append(f"the model file of {entry['name']} cannot be reopened — {exc}")
-                continue
-            if model.name != entry["name"]:
-                notes.append(f"{entry['path']} now holds the model {model.name!r}, not "
-                             f"{entry['name']!r}")
-                continue
-            if entry.get("sha256") not in (None, model.source.sha256):
-                notes.append(f"the model file {entry['path']} has changed since this project "
-                             "was saved")
-        return notes
+        return Project(self.session.parameters(model), settings, model=model.name)
 
     def apply_project(self, project: Project, source: str = "project") -> list[str]:
         """Show ``project``; its settings are checked first, so a bad one changes nothing.
@@ -381,7 +306,7 @@ class MainWindow(QMainWindow):
         (the project's own, e.g. a changed model file, and those of reopening files).
         """
         doc = project.settings
-        notes = list(project.notes) + self._reopen_model_files(project, source)
+        notes = list(project.notes) + reopen_model_files(self.session, project, source)
         checked = {key: tab.check_settings(doc.get(key, {}), f"{source}: settings.{key}",
                                            project.model)
                    for key, tab in self._tabs.items()}
@@ -409,32 +334,17 @@ class MainWindow(QMainWindow):
         """Open ``path``; a missing, corrupt or invalid file is reported and changes nothing."""
         p = Path(path)
         try:
-            project = self._load_project(p)
+            project = load_current_project(self.session, p)
             notes = self.apply_project(project, str(p))
-        except LageshInputError as exc:
+        except LageshError as exc:
             self._report_file_problem("Cannot open project", exc)
-            if not p.exists() and str(p.resolve()) in self.recent_files():
-                self._set_recent([r for r in self.recent_files() if r != str(p.resolve())])
+            self.recent_projects.forget_missing(p)
             return False
         self._path = p
-        self._add_recent(p)
+        self.recent_projects.add(p)
         self._mark_saved()
         self.feedback.note(f"opened {p}" + "".join(f" — note: {n}" for n in notes))
         return True
-
-    def _load_project(self, p: Path) -> Project:
-        """:func:`load_project`, with the project's model file as it is on disk now: one
-        opened earlier in this session and edited since is read again (and the project's
-        note says it changed); one that is gone is refused, as a fresh start would."""
-        project = load_project(p)
-        if project.model in MODELS:
-            return project
-        before = get_model(project.model).source.sha256
-        try:
-            model = self.session.refresh_model_file(project.model)
-        except LageshInputError as exc:
-            raise ProjectFileError(f"{p}: its model file cannot be opened — {exc}") from None
-        return project if model.source.sha256 == before else load_project(p)
 
     def open_model_file(self, path: str | Path) -> bool:
         """Open the model file at ``path``: compiled off the GUI thread (progress and Cancel
@@ -450,8 +360,8 @@ class MainWindow(QMainWindow):
 
     def _model_file_loaded(self, p: Path, model: GearModel) -> None:
         self.session.offer_model_file(model)
-        self.session.set_model(model.name)
-        self._add_recent_model(p)
+        self.session.set_model(model)
+        self.recent_model_files.add(p)
         self.feedback.note(f"opened the model {model.name} ({model.title}) from {p}; it is the "
                            "Parameters tab's model now and in every model selector")
         self.modelOpened.emit(model.name)
@@ -460,7 +370,7 @@ class MainWindow(QMainWindow):
         """A model file that cannot be used: one message, in the status bar and a warning —
         not the dialog of an unexpected error, whatever went wrong inside."""
         p = self._model_path
-        if isinstance(exc, LageshInputError):
+        if isinstance(exc, LageshError):
             problem = exc
         elif isinstance(exc, OSError):
             problem = LageshInputError(f"{p}: cannot be read ({exc.strerror or exc})")
@@ -469,8 +379,7 @@ class MainWindow(QMainWindow):
             problem = LageshInputError(f"{p}: cannot be compiled "
                                        f"({text[:150] + '…' if len(text) > 150 else text})")
         self._report_file_problem("Cannot open model", problem)
-        if p is not None and not p.exists() and str(p.resolve()) in self.recent_models():
-            self._set_recent_models([r for r in self.recent_models() if r != str(p.resolve())])
+        self.recent_model_files.forget_missing(p)
         self.modelOpenFailed.emit(str(problem))
 
     def ask_open_model(self) -> bool:
@@ -485,11 +394,11 @@ class MainWindow(QMainWindow):
         assert p is not None
         try:
             save_project(p, self.current_project())
-        except LageshInputError as exc:
+        except LageshError as exc:
             self._report_file_problem("Cannot save project", exc)
             return False
         self._path = p
-        self._add_recent(p)
+        self.recent_projects.add(p)
         self._mark_saved()
         self.feedback.note(f"saved {p}")
         return True

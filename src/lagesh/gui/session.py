@@ -4,6 +4,14 @@ One small observable object between the core and the widgets. The
 Parameters tab writes to it; the other tabs read it when they run, and
 follow its signals to keep their starting values in step.
 
+It holds models as values (:class:`~lagesh.models.GearModel`): the current
+one, and every model on offer. The model selectors show names; a tab turns
+its selector's name into the model with :meth:`Session.model_named`, the
+GUI's one door to the registry (bundled models, model files by path) —
+tabs hand the analyses the model itself. A model file read again replaces
+its model here; results computed before keep the model they were computed
+with.
+
 It keeps values *per model*: the current model's, and those every other
 model had earlier in this session. Switching the model starts the new one
 from its earlier values (or its defaults), overlaid with the current values
@@ -38,11 +46,13 @@ from lagesh.models import (
     MODELS,
     GearModel,
     GearParameters,
-    ModelLike,
     ParameterSpec,
     get_model,
     load_model_file,
 )
+
+#: A model, its name, or (for a model file) its path.
+ModelRef = str | Path | GearModel
 from lagesh.models.modelfile import model_source, read_model_text
 
 #: The model a new session (and a new project) starts on.
@@ -83,6 +93,14 @@ def iter_load_model_file(path: str | Path) -> Generator[float, None, GearModel]:
     return load_model_file(p, compiled=trial)
 
 
+def as_model(model: ModelRef) -> GearModel:
+    """``model`` itself; a name or a model file's path looked up in the registry (a bundled
+    model, or the file read) — the GUI's one look-up there. :meth:`Session.model_named`
+    asks it for a model not on offer; a widget asks it for a name a tab hands it instead
+    of the model (transitional, until every tab hands models: issue 19)."""
+    return model if isinstance(model, GearModel) else get_model(model)
+
+
 class SessionProblem(ParameterError):
     """A parameter a computation needs is invalid in the Parameters tab."""
 
@@ -98,7 +116,8 @@ class Session(QObject):
 
     #: A parameter of the current model changed: (name, new value).
     parameterChanged = Signal(str, float)
-    #: The current model changed (its name); its values may all differ.
+    #: The current model changed (its name, the key of every model selector); its values may
+    #: all differ.
     modelChanged = Signal(str)
     #: A parameter became invalid in the Parameters tab, or valid again.
     problemsChanged = Signal()
@@ -111,12 +130,15 @@ class Session(QObject):
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
-        self._model = DEFAULT_MODEL
-        self._values: dict[str, float] = get_model(DEFAULT_MODEL).defaults().scalar_dict()
+        #: Every model on offer, by name: the bundled ones, then the files opened, in order.
+        self._offered: dict[str, GearModel] = {}
+        for name in MODELS:
+            self._offered[name] = self.model_named(name)
+        self._model = self._offered[DEFAULT_MODEL]
+        self._values: dict[str, float] = self._model.defaults().scalar_dict()
         self._problems: dict[str, str] = {}
         #: The values each other model had when the session last left it.
         self._earlier: dict[str, dict[str, float]] = {}
-        self._models: list[str] = list(MODELS)
         self._scheduler: str | None = None
 
     # -- where long runs go --------------------------------------------------------
@@ -136,16 +158,35 @@ class Session(QObject):
 
     # -- the models on offer -----------------------------------------------------
     def models(self) -> tuple[str, ...]:
-        """Every model on offer: the bundled ones, then the files opened, in order."""
-        return tuple(self._models)
+        """The names of every model on offer: the bundled ones, then the files opened, in
+        order (the keys of the model selectors)."""
+        return tuple(self._offered)
 
-    def add_model(self, model: ModelLike) -> str:
-        """Offer ``model`` (a registered model or its name) from now on; returns its name."""
-        name = get_model(model).name
-        if name not in self._models:
-            self._models.append(name)
+    def offered_models(self) -> tuple[GearModel, ...]:
+        """Every model on offer, in the order of :meth:`models`."""
+        return tuple(self._offered.values())
+
+    def model_named(self, model: ModelRef) -> GearModel:
+        """The model a selector's key (or a project's model name, or a model file's path)
+        stands for: the one on offer by that name, else the registry's (a bundled model, or
+        the file read). A model is returned as it is.
+
+        Raises :class:`~lagesh.errors.LageshInputError` for a name no model has (naming the
+        known ones) or a model file that cannot be used.
+        """
+        if isinstance(model, str) and model in self._offered:
+            return self._offered[model]
+        return as_model(model)
+
+    def add_model(self, model: ModelRef) -> str:
+        """Offer ``model`` (a model, or what :meth:`model_named` resolves) from now on;
+        returns its name. A model of a name already on offer replaces it there."""
+        m = self.model_named(model)
+        new = m.name not in self._offered
+        self._offered[m.name] = m
+        if new:
             self.modelsChanged.emit()
-        return name
+        return m.name
 
     def open_model_file(self, path: str | Path) -> GearModel:
         """Open the model file at ``path`` and offer its model (not yet the current one).
@@ -159,11 +200,12 @@ class Session(QObject):
         """Offer ``model``, a model file just loaded (e.g. by :func:`iter_load_model_file`),
         as :meth:`open_model_file` does: not yet the current model; a file opened again
         replaces its earlier version."""
-        again = model.name in self._models
+        again = model.name in self._offered
         self.add_model(model)
         if model.name in self._earlier:
             self._earlier[model.name] = self._bound(model, self._earlier[model.name])
-        if model.name == self._model:  # re-read: hold the values to the file as it is now
+        if model.name == self._model.name:  # re-read: hold the values to the file as it is now
+            self._model = model
             self._values = self._bound(model, self._values)
             self._problems = {k: v for k, v in self._problems.items() if model.uses(k)}
             self.modelChanged.emit(model.name)
@@ -171,11 +213,11 @@ class Session(QObject):
             self.modelReloaded.emit(model.name)
         return model
 
-    def refresh_model_file(self, model: ModelLike) -> GearModel:
+    def refresh_model_file(self, model: ModelRef) -> GearModel:
         """``model`` as its file is now: re-read (and offered) if the file changed since it
         was opened; a bundled model as it is. Raises
         :class:`~lagesh.models.ModelFileError` if the file is gone or no longer valid."""
-        m = get_model(model)
+        m = self.model_named(model)
         if m.source.origin.startswith("bundled"):
             return m
         path = Path(m.source.origin)
@@ -187,22 +229,23 @@ class Session(QObject):
 
     # -- the current model -------------------------------------------------------
     @property
-    def model(self) -> str:
+    def model(self) -> GearModel:
+        """The current model (the Parameters tab's)."""
         return self._model
 
-    def set_model(self, model: ModelLike) -> None:
+    def set_model(self, model: ModelRef) -> None:
         """Switch to ``model``: its earlier values (or defaults), overlaid with the current
         values of the parameters both share (see :func:`carries`)."""
-        m = get_model(model)
-        if m.name == self._model:
+        m = self.model_named(model)
+        if m.name == self._model.name:
             return
         self.add_model(m)
         new = self.values_for(m)
         carried = self.shared_names(m)
-        self._earlier[self._model] = dict(self._values)
+        self._earlier[self._model.name] = dict(self._values)
         problems = {k: v for k, v in self._problems.items() if k in carried}
         changed = problems != self._problems
-        self._model, self._values, self._problems = m.name, new, problems
+        self._model, self._values, self._problems = m, new, problems
         if changed:
             self.problemsChanged.emit()
         self.modelChanged.emit(m.name)
@@ -211,21 +254,21 @@ class Session(QObject):
     def value(self, name: str) -> float:
         """The current model's value of ``name``."""
         if name not in self._values:
-            get_model(self._model).spec(name)  # raises, naming the model's parameters
+            self._model.spec(name)  # raises, naming the model's parameters
         return self._values[name]
 
     def values(self) -> dict[str, float]:
         """The current model's values."""
         return dict(self._values)
 
-    def values_for(self, model: ModelLike) -> dict[str, float]:
+    def values_for(self, model: ModelRef) -> dict[str, float]:
         """``model``'s values as the session holds them (no check for problems): the current
         ones for the current model; for another, its earlier values (or defaults) overlaid
         with the current values of the parameters both share."""
-        m = get_model(model)
-        if m.name == self._model:
+        m = self.model_named(model)
+        if m.name == self._model.name:
             return dict(self._values)
-        current = get_model(self._model)
+        current = self._model
         earlier = self._earlier.get(m.name, {})
         out: dict[str, float] = {}
         for s in m.parameters:
@@ -236,20 +279,20 @@ class Session(QObject):
             out[s.name] = v if s.allows(v) else s.default
         return out
 
-    def shared_names(self, model: ModelLike) -> set[str]:
+    def shared_names(self, model: ModelRef) -> set[str]:
         """The parameters whose current value ``model`` takes: all of them for the current
         model, else those the two models share (:func:`carries`)."""
-        m = get_model(model)
-        if m.name == self._model:
+        m = self.model_named(model)
+        if m.name == self._model.name:
             return set(self._values)
-        current = get_model(self._model)
+        current = self._model
         return {s.name for s in m.parameters
                 if (c := current.spec_map.get(s.name)) is not None and carries(c, s)}
 
     def set_value(self, name: str, value: float) -> None:
         """Set a parameter of the current model (validated by its spec) and clear any
         problem recorded for it."""
-        v = float(get_model(self._model).spec(name).check(value))
+        v = float(self._model.spec(name).check(value))
         if self._problems.pop(name, None) is not None:
             self.problemsChanged.emit()
         if v != self._values[name]:
@@ -258,26 +301,26 @@ class Session(QObject):
 
     def set_problem(self, name: str, message: str) -> None:
         """Record that the Parameters tab holds an invalid entry for ``name``."""
-        get_model(self._model).spec(name)
+        self._model.spec(name)
         if self._problems.get(name) != message:
             self._problems[name] = message
             self.problemsChanged.emit()
 
-    def problems(self, model: ModelLike | None = None, exclude: Iterable[str] = ()) -> dict[str, str]:
+    def problems(self, model: ModelRef | None = None, exclude: Iterable[str] = ()) -> dict[str, str]:
         """Recorded problems, limited to the parameters ``model`` takes from the current
         model if given (all of the current model's for itself)."""
         used = set(self._values) if model is None else self.shared_names(model)
         used -= set(exclude)
         return {k: v for k, v in self._problems.items() if k in used}
 
-    def parameters(self, model: ModelLike | None = None,
+    def parameters(self, model: ModelRef | None = None,
                    exclude: Iterable[str] = ()) -> GearParameters:
         """``model``'s parameters (default: the current model's); raises
         :class:`SessionProblem` if one it takes from the Parameters tab is invalid there.
 
         ``exclude`` names parameters the caller replaces anyway (their problems don't matter).
         """
-        m = get_model(self._model if model is None else model)
+        m = self._model if model is None else self.model_named(model)
         bad = self.problems(m, exclude)
         if bad:
             raise SessionProblem(
@@ -291,23 +334,23 @@ class Session(QObject):
         if self._problems:
             self._problems.clear()
             self.problemsChanged.emit()
-        for s in get_model(self._model).parameters:
+        for s in self._model.parameters:
             if self._values[s.name] != s.default:
                 self._values[s.name] = s.default
                 self.parameterChanged.emit(s.name, s.default)
 
-    def reset(self, params: GearParameters | None = None, model: ModelLike = DEFAULT_MODEL) -> None:
+    def reset(self, params: GearParameters | None = None, model: ModelRef = DEFAULT_MODEL) -> None:
         """Start again on ``model`` with ``params`` (its defaults if None); every other
         model's earlier values are forgotten."""
-        m = get_model(model)
+        m = self.model_named(model)
         self.add_model(m)
         new = (m.defaults() if params is None else m.bind(params)).scalar_dict()
         self._earlier.clear()
         if self._problems:
             self._problems.clear()
             self.problemsChanged.emit()
-        switched = m.name != self._model
-        self._model, self._values = m.name, new
+        switched = m.name != self._model.name
+        self._model, self._values = m, new
         if switched:
             self.modelChanged.emit(m.name)
         for name, v in new.items():

@@ -29,7 +29,7 @@ import inspect
 import threading
 import time
 from collections.abc import Callable, Generator
-from typing import Any, TypeVar
+from typing import Any
 
 from PySide6.QtCore import QObject, Signal, Slot
 from PySide6.QtWidgets import (
@@ -41,7 +41,11 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-T = TypeVar("T")
+from lagesh.analysis.progress import one_step
+
+#: ``one_step`` lives in :mod:`lagesh.analysis.progress`; named here only for the Controller
+#: tab, which imports it from this module until it switches (issue 19).
+__all__ = ["ProgressPanel", "TaskRunner", "active_workers", "one_step", "wait_for_workers"]
 
 #: Every task whose thread has not been joined yet, across all runners.
 _LIVE: set[_Task] = set()
@@ -61,12 +65,6 @@ def wait_for_workers(msecs: int = 10000) -> bool:
     for task in list(_LIVE):
         task.thread.join(max(0.0, deadline - time.monotonic()))
     return active_workers() == 0
-
-
-def one_step(func: Callable[..., T], *args: Any, **kwargs: Any) -> Generator[float, None, T]:
-    """Run a plain function as a task: one ``yield`` (cancellable before it starts)."""
-    yield 0.0
-    return func(*args, **kwargs)
 
 
 class _Task(QObject):

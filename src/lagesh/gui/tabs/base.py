@@ -5,13 +5,16 @@ A tab is a QWidget with a ``key`` (its section in the project file's
 ``settings()``, ``check_settings()``, ``apply_settings()``, ``reset()``,
 ``snapshot()`` and ``shutdown()`` — so new tabs need no change to it beyond
 being listed.
+
+A tab with a model selector works on :meth:`Tab.current_model`, the
+:class:`~lagesh.models.GearModel` its selector's name stands for in the
+session; that model, not its name, is what the tab hands the analyses.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 from PySide6.QtCore import Qt, QTimer, Signal
@@ -27,20 +30,29 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.errors import LageshInputError
+from lagesh.errors import LageshError, LageshInputError
 from lagesh.gui.canvas import PlotPanel
 from lagesh.gui.feedback import Feedback
-from lagesh.gui.fields import (
-    ChoiceField,
-    FieldError,
-    Form,
-    NumberField,
-    parameter_spec,
-    round_significant,
+from lagesh.gui.fields import ChoiceField, FieldError, Form
+from lagesh.gui.session import Session, SessionProblem
+from lagesh.gui.tabs.labels import (
+    MODEL_TOOLTIP,
+    field_label,
+    model_label,
+    model_options,
+    set_field_label,
+    unit_text,
 )
-from lagesh.gui.session import Session, SessionProblem, carries
+from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
 from lagesh.gui.worker import ProgressPanel, TaskRunner
-from lagesh.models import SPECS, GearParameters, ModelLike, get_model, spec
+from lagesh.models import GearModel
+
+#: Named here for the tabs that import them from this module (they live in
+#: :mod:`lagesh.gui.tabs.labels` and :mod:`lagesh.gui.tabs.operating_point`).
+__all__ = [
+    "MODEL_TOOLTIP", "SHIMMY_POINT", "AnalysisTab", "OperatingPoint", "Tab", "TabContext",
+    "field_label", "model_label", "model_options", "set_field_label", "unit_text",
+]
 
 PROBLEM_STYLE = "color: #b71c1c;"
 STALE_STYLE = ("background-color: #fff3cd; color: #5c4400; border: 1px solid #e0b400; "
@@ -53,50 +65,6 @@ class TabContext:
 
     session: Session
     feedback: Feedback
-
-
-def model_label(model: ModelLike) -> str:
-    """How a selector shows a model: its title, and for a model file the file's name."""
-    m = get_model(model)
-    if m.source.origin.startswith("bundled"):
-        return m.title
-    return f"{m.title} — {Path(m.source.origin).name}"
-
-
-def model_options(models: Sequence[str]) -> list[tuple[str, str]]:
-    return [(m, model_label(m)) for m in models]
-
-
-MODEL_TOOLTIP = (
-    "Model: the thesis's 1-DOF (yaw with an elastic tyre, 3rd order) and 2-DOF (yaw and "
-    "lateral bending, 5th order), the DST nose-gear models with rake (dst5, dst7), the "
-    "thesis's models with freeplay and friction, and every model file opened with "
-    "File ▸ Open Model…. No unit."
-)
-
-
-def unit_text(unit: str) -> str:
-    """``" (m)"``, or nothing for a parameter without a unit."""
-    return f" ({unit})" if unit else ""
-
-
-def field_label(name: str, text: str | None = None, model: ModelLike | None = None) -> QLabel:
-    """A label ``"e (m)"`` for a parameter, with its description as tooltip."""
-    label = QLabel()
-    set_field_label(label, name, text, model)
-    return label
-
-
-def set_field_label(label: QLabel, name: str, text: str | None = None,
-                    model: ModelLike | None = None) -> None:
-    """Show parameter ``name`` of ``model`` (default: the thesis's) on ``label``."""
-    try:
-        s = spec(name, model)
-    except LageshInputError:
-        label.setText(text or name)
-        return
-    label.setText(text or f"{name}{unit_text(s.unit)}")
-    label.setToolTip(f"{name}: {s.description}{unit_text(s.unit) or ' (no unit)'}")
 
 
 class Tab(QWidget):
@@ -135,17 +103,18 @@ class Tab(QWidget):
         return self.form.check_settings(doc, where)
 
     def settings_model(self, checked: Mapping[str, Any], model: str | None) -> str:
-        """The model this tab will be on with the ``checked`` settings applied."""
+        """The name of the model this tab will be on with the ``checked`` settings applied
+        (``model``: the project's)."""
         field = getattr(self, "model_field", None)
         if field is None:
-            return model or self.session.model
+            return model or self.session.model.name
         key = next((k for k in self.form.field_keys() if self.form[k] is field), "model")
         if key in checked:
             return str(checked[key])
         default = self.form.default(key)
         if isinstance(default, str):
             return default
-        return model or self.session.model
+        return model or self.session.model.name
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
         self.form.apply(settings)
@@ -171,10 +140,12 @@ class Tab(QWidget):
         the model calls :meth:`model_changed`.
         """
         def options() -> list[tuple[str, str]]:
-            return model_options(offered() if offered else self.session.models())
+            names = offered() if offered else self.session.models()
+            return model_options(self.session.model_named(n) for n in names)
 
         field = self.form.choice(key, options(),
-                                 default=(lambda: self.session.model) if default is None else default,
+                                 default=(lambda: self.session.model.name) if default is None
+                                 else default,
                                  tooltip=tooltip)
         self.session.modelsChanged.connect(lambda: field.set_options(options()))
         if default is None:
@@ -189,7 +160,8 @@ class Tab(QWidget):
         return field
 
     def model_changed(self, model: str) -> None:
-        """The tab's model is now ``model``: rebuild what depends on it (override)."""
+        """The tab's model is now the one named ``model`` (:meth:`current_model`): rebuild
+        what depends on it (override)."""
 
     # -- reporting ------------------------------------------------------------
     def show_problem(self, text: str, from_session: bool = False) -> None:
@@ -215,7 +187,7 @@ class Tab(QWidget):
             for f in exc.fields:
                 f.setFocus()
                 break
-        text = str(exc) if isinstance(exc, LageshInputError) else f"{type(exc).__name__}: {exc}"
+        text = str(exc) if isinstance(exc, LageshError) else f"{type(exc).__name__}: {exc}"
         self._set_message(text)
         self.feedback.report_exception(exc, self.title, source=self.key)
 
@@ -231,10 +203,11 @@ class Tab(QWidget):
         """Whether the Parameters tab still holds an invalid value this tab needs."""
         return bool(self.session.problems(self.current_model()))
 
-    def current_model(self) -> str:
-        """The model this tab works on (its own selector, or the Parameters tab's)."""
+    def current_model(self) -> GearModel:
+        """The model this tab works on (its own selector's, or the Parameters tab's)."""
         field = getattr(self, "model_field", None)
-        return field.value() if field is not None else self.session.model
+        return self.session.model_named(field.value()) if field is not None \
+            else self.session.model
 
     def _on_session_problems(self) -> None:
         # "Fix the Parameters tab first" is gone once the Parameters tab is valid again.
@@ -384,9 +357,8 @@ class AnalysisTab(Tab):
         Parameters tab (those this tab sets itself, or sweeps, excepted).
         """
         inputs = self.form.described()
-        model = self.current_model()
         try:
-            m = get_model(model)
+            m = self.current_model()
         except LageshInputError:
             return inputs
         values = self.session.values_for(m)
@@ -436,110 +408,3 @@ class AnalysisTab(Tab):
     def shutdown(self, msecs: int = 10000) -> bool:
         done = [self.runner.shutdown(msecs), self.plot.shutdown(msecs)]  # both, even if one waits
         return all(done)
-
-
-#: An operating point the thesis controls: the 1-DOF gear shimmies there (DESIGN.md §3).
-SHIMMY_POINT: dict[str, float] = {"e": 0.1325, "V": 120.0}
-
-
-class OperatingPoint:
-    """Fields for the parameters a tab lets you set locally (e, V, Fz — those its model has).
-
-    They start from the Parameters tab (the session's values for the tab's
-    model) and follow every change made there that reaches the tab's model;
-    editing them here changes only this tab. All other parameters come from
-    the Parameters tab. A field the tab's model does not have is hidden and
-    not used.
-    """
-
-    NAMES: ClassVar[tuple[str, ...]] = ("e", "V", "Fz")
-    TOOLTIP = ("These values start from the Parameters tab and follow its changes; "
-               "editing them here changes this tab only. All other parameters are "
-               "taken from the Parameters tab.")
-
-    def __init__(self, form: Form, session: Session, layout: QFormLayout,
-                 model: Callable[[], str], names: Iterable[str] = NAMES,
-                 defaults: Mapping[str, float] | None = None) -> None:
-        """``model()``: the tab's model. ``defaults``: where this tab starts instead of the
-        Parameters tab's value (e.g. an operating point that shimmies) — for models whose
-        parameter means what the thesis's does; it still follows later changes there."""
-        self.form = form
-        self.session = session
-        self.model = model
-        self._layout = layout
-        self._starts = dict(defaults or {})
-        self.names = tuple(names)
-        self.fields: dict[str, NumberField] = {}
-        self.labels: dict[str, QLabel] = {}
-        self._shown_model = model()
-        for name in self.names:
-            f = form.number(name, self._spec(name, self._shown_model),
-                            default=lambda n=name: self.start_value(n))
-            self.fields[name] = f
-            self.labels[name] = field_label(name)
-            layout.addRow(self.labels[name], f)
-        session.parameterChanged.connect(self._follow)
-        self._show(self._shown_model)
-
-    @staticmethod
-    def _spec(name: str, model: str) -> Any:
-        m = get_model(model)
-        return parameter_spec(name, m if m.uses(name) else None)
-
-    def active_names(self, model: str | None = None) -> tuple[str, ...]:
-        """The names the tab's model (or ``model``) has, of those this point offers."""
-        m = get_model(model or self.model())
-        return tuple(n for n in self.names if m.uses(n))
-
-    def start_value(self, name: str) -> float:
-        """Where the field of ``name`` starts for the tab's model."""
-        m = get_model(self.model())
-        if not m.uses(name):
-            f = self.fields.get(name)
-            return f.value() if f is not None and f.is_valid() else SPECS[name].default
-        start = self._starts.get(name)
-        if start is not None and name in SPECS and carries(SPECS[name], m.spec(name)):
-            return start
-        return self.session.values_for(m)[name]
-
-    def set_model(self, model: str) -> None:
-        """The tab's model is now ``model``: show its fields; a value it shares with the
-        previous model (same name, unit and default) stays, the others start afresh."""
-        old, new = get_model(self._shown_model), get_model(model)
-        self._shown_model = new.name
-        self._show(new.name)
-        for name in self.active_names(new.name):
-            f = self.fields[name]
-            if not (old.uses(name) and carries(old.spec(name), new.spec(name)) and f.is_valid()):
-                f.set_value(self.start_value(name))
-
-    def _show(self, model: str) -> None:
-        m = get_model(model)
-        for name, f in self.fields.items():
-            used = m.uses(name)
-            self._layout.setRowVisible(f, used)
-            f.set_spec(self._spec(name, model))
-            set_field_label(self.labels[name], name, model=m if used else None)
-
-    def _follow(self, name: str, value: float) -> None:
-        f = self.fields.get(name)
-        if f is not None and name in self.active_names() and \
-                name in self.session.shared_names(self.model()):
-            f.set_value(value)
-
-    def values(self) -> dict[str, float]:
-        """The local values the tab's model uses (raises :class:`FieldError` if any is invalid)."""
-        return self.form.values(self.active_names())
-
-    def set_values(self, values: Mapping[str, float], digits: int | None = None) -> None:
-        """Show ``values``; ``digits``: round computed ones to that many significant digits."""
-        active = self.active_names()
-        for name, v in values.items():
-            if name in active:
-                self.fields[name].set_value(v if digits is None else round_significant(v, digits))
-
-    def parameters(self, model: str | None = None) -> GearParameters:
-        """Session parameters for ``model`` (default: the tab's) with this tab's local values."""
-        model = model or self.model()
-        local = self.form.values(self.active_names(model))
-        return self.session.parameters(model, exclude=local).replace(**local)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.backend_bases import MouseEvent
-from PySide6.QtWidgets import QDialog, QLabel, QPushButton, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QLabel, QPushButton, QWidget
 
 from lagesh.analysis.dynamics.amplitude_map import (
     MAX_AMPLITUDE_MAP_POINTS,
@@ -33,31 +33,25 @@ from lagesh.analysis.dynamics.amplitude_map import (
     check_amplitude_map_request,
     iter_amplitude_map,
 )
-from lagesh.analysis.dynamics.continuation import (
-    Continuation,
-    CyclePoint,
-    Orbit,
-    iter_continuation,
-)
+from lagesh.analysis.dynamics.continuation import Continuation, CyclePoint, iter_continuation
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.stability.boundary import map_boundary
-from lagesh.analysis.stability.critical import describe_unstable_intervals
 from lagesh.analysis.stability.maps import stability_map
-from lagesh.errors import LageshInputError
-from lagesh.export import (
-    write_amplitude_map_csv,
-    write_bifurcation_csv,
-    write_continuation_csv,
-    write_table,
-)
-from lagesh.gui.canvas import PlotPanel
+from lagesh.errors import LageshError, LageshInputError
+from lagesh.export import write_amplitude_map_csv, write_bifurcation_csv, write_continuation_csv
 from lagesh.gui.fields import FieldError, NumberSpec
-from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
-from lagesh.gui.tabs.base import SHIMMY_POINT, AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, get_model, spec
+from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.bifurcation_results import (
+    CycleDialog,
+    bifurcation_summary,
+    continuation_summary,
+    same_gear,
+)
+from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
+from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
 from lagesh.plotting.amplitude import draw_amplitude_map
-from lagesh.plotting.continuation import draw_continuation, draw_cycle, drawn_branches
+from lagesh.plotting.continuation import draw_continuation, drawn_branches
 from lagesh.plotting.dynamics import draw_bifurcation
 
 DEFAULTS = SettleRule()
@@ -121,98 +115,6 @@ WORKERS_SPEC = NumberSpec("processes", "worker processes that simulate points in
                           integer=True)
 
 
-def bifurcation_summary(result: Bifurcation) -> str:
-    """What the sweep found, in a few sentences (rich text)."""
-    name, unit = result.sweep.name, spec(result.sweep.name, result.model).unit
-    counts = result.counts()
-    n = len(result.points)
-    parts = []
-    cyc = result.status == "limit cycle"
-    if counts["limit cycle"]:
-        amp = result.amplitude[cyc]
-        freq = result.frequency_hz[cyc]
-        at = result.values[cyc][int(np.argmax(amp))]
-        parts.append(
-            f"<b>limit cycles at {counts['limit cycle']} of {n} points</b>, ψ amplitude up to "
-            f"<b>{amp.max():.4g} rad ({math.degrees(amp.max()):.2f}°)</b> at {name} = {at:.4g} "
-            f"{unit}, {np.nanmin(freq):.1f}–{np.nanmax(freq):.1f} Hz")
-    if counts["decayed"]:
-        parts.append(f"{counts['decayed']} decay to rest")
-    if counts["not settled"]:
-        parts.append(f"<span style='color:#b71c1c'>{counts['not settled']} not settled after "
-                     f"{result.rule.t_max:g} s</span> (no cycle claimed; raise t_max)")
-    if counts["diverged"]:
-        parts.append(f"<span style='color:#b71c1c'>{counts['diverged']} diverged</span> "
-                     "(|ψ| > π/2)")
-    return (f"<b>{MODEL_TITLES[result.model]}, nonlinear tyre,</b> {result.sweep.text()}: "
-            + "; ".join(parts) + ".<br><b>Linear model:</b> "
-            + describe_unstable_intervals(result.critical))
-
-
-def continuation_summary(result: Continuation) -> str:
-    """What the continuation found, in a few sentences (rich text)."""
-    name, unit = result.name, spec(result.name, result.model).unit
-    parts = []
-    for h in result.hopf:
-        if not result.in_range(h.value):
-            continue
-        side = {1: "above", -1: "below", 0: ""}[h.cycle_side]
-        parts.append(f"Hopf at {name} = {h.value:.4g} {unit} ({h.frequency_hz:.1f} Hz): "
-                     f"<b>{h.criticality}</b>" + (f", cycles born {side}" if side else ""))
-    if not parts:
-        parts.append("no Hopf point in the range")
-    for b in drawn_branches(result):
-        n_stable = sum(c.stable for c in b.points)
-        text = (f"branch from {b.hopf.value:.4g}: {len(b.points)} cycles ({n_stable} stable, "
-                f"{len(b.points) - n_stable} unstable)")
-        for sp in b.special:
-            text += f", {sp.kind} at {sp.value:.4g}"
-        parts.append(text)
-    if result.bistable:
-        stretches = ", ".join(f"{a:.4g}–{b:.4g}" for a, b in result.bistable)
-        parts.append(f"<span style='color:#6a1b9a'><b>bistable — stable, but a large "
-                     f"disturbance shimmies — for {name} {stretches} {unit}</b></span>")
-    else:
-        parts.append("no stable cycle beside the stable equilibrium (not bistable)")
-    return ("<b>Continuation:</b> " + "; ".join(parts)
-            + ". Click a continued cycle to see it and its Floquet multipliers.")
-
-
-def same_gear(sweep: Bifurcation, cont: Continuation) -> bool:
-    """Whether a simulation sweep and a continuation are of the same gear and range (so they
-    can be drawn together, the sweep a check of the continuation)."""
-    return (sweep.model == cont.model and sweep.sweep.name == cont.name
-            and (sweep.sweep.lo, sweep.sweep.hi) == (cont.lo, cont.hi)
-            and sweep.fixed == cont.fixed)
-
-
-class CycleDialog(QDialog):
-    """One continued cycle over a period, with its Floquet multipliers (and export)."""
-
-    def __init__(self, parent: QWidget | None = None) -> None:
-        super().__init__(parent)
-        self.setWindowTitle("Limit cycle")
-        self.resize(900, 420)
-        self.plot = PlotPanel("Click a continued cycle in the Bifurcation tab.")
-        layout = QVBoxLayout(self)
-        layout.addWidget(self.plot)
-        self.orbit: Orbit | None = None
-
-    def show_orbit(self, orbit: Orbit, name: str, unit: str) -> None:
-        self.orbit = orbit
-        c = orbit.cycle
-        self.setWindowTitle(f"{'Stable' if c.stable else 'Unstable'} limit cycle at {name} = "
-                            f"{c.value:.6g} {unit}")
-
-        def data(path: str) -> None:
-            write_table(path, ["t", *orbit.state_names],
-                        [orbit.t, *(orbit.states[k] for k in range(orbit.states.shape[0]))])
-
-        self.plot.draw(lambda fig: draw_cycle(fig, orbit, name, unit), data)
-        self.show()
-        self.raise_()
-
-
 class BifurcationTab(AnalysisTab):
     """Model, operating point, sweep parameter and range, settle options; Run → the diagram."""
 
@@ -234,13 +136,13 @@ class BifurcationTab(AnalysisTab):
                            + " The swept parameter's own value is not used.")
         # Opens on a gear that shimmies between about 88 and 121 m/s, so the default sweep
         # shows limit cycles, not only decays.
-        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value,
+        self.point = OperatingPoint(self.form, self.session, point, self.current_model,
                                     defaults={"e": SHIMMY_POINT["e"]})
 
         sweep = self.group("Sweep")
         self.sweep = ChosenAxis(
             self.form, "sweep", "swept", DEFAULT_SWEEP[0], "of the sweep",
-            model=self.model_field.value,
+            model=self.current_model,
             tooltip="The swept parameter (speed V by default): any parameter of the model. "
                     "No unit.",
             start=DEFAULT_SWEEP[1:],
@@ -260,7 +162,7 @@ class BifurcationTab(AnalysisTab):
                            "until its motion settles (the same rule as the sweep) and maps the "
                            "limit-cycle amplitude; the operating point's values of the two axes "
                            "are not used.")
-        model = self.model_field.value
+        model = self.current_model
         self.amp_x = ChosenAxis(self.form, "amp_x", "x", "e", "of the amplitude map",
                                 model=model, start=DEFAULT_AMPLITUDE_X,
                                 n_spec=AMPLITUDE_POINTS_SPEC, taken=lambda: ["V"])
@@ -317,11 +219,12 @@ class BifurcationTab(AnalysisTab):
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
-        self.point.set_model(model)
-        self.sweep.set_model(model)
+        m = self.session.model_named(model)
+        self.point.set_model(m)
+        self.sweep.set_model(m)
         if hasattr(self, "amp_x"):
             for axis in (self.amp_x, self.amp_y):
-                axis.set_model(model)
+                axis.set_model(m)
             self.amp_ranges.refresh()
         self._mark_swept()
 
@@ -340,7 +243,7 @@ class BifurcationTab(AnalysisTab):
     # -- computing --------------------------------------------------------------
     def request(self) -> tuple[Any, ...]:
         """(model, params, sweep, rule, workers), checked; raises :class:`LageshInputError`."""
-        model = self.model_field.value()
+        model = self.current_model()
         sweep = self.sweep.axis(model)
         local = self.form.values([n for n in self.point.active_names(model) if n != sweep.name])
         params = self.session.parameters(model, exclude={sweep.name, *local}).replace(**local)
@@ -366,7 +269,7 @@ class BifurcationTab(AnalysisTab):
     # -- the amplitude map ---------------------------------------------------------------
     def amplitude_request(self) -> tuple[Any, ...]:
         """(model, params, x, y, rule, workers), checked; raises :class:`LageshInputError`."""
-        model = self.model_field.value()
+        model = self.current_model()
         x, y = self.amp_x.axis(model), self.amp_y.axis(model)
         try:
             if x.name == y.name:
@@ -396,7 +299,7 @@ class BifurcationTab(AnalysisTab):
     def show_amplitude_map(self, result: AmplitudeMap) -> None:
         self.amplitude = result
         self.view = "amplitude"
-        linear = stability_map(result.model, get_model(result.model).defaults(**result.fixed),
+        linear = stability_map(result.model, result.model.defaults(**result.fixed),
                                result.x, result.y)
         boundary = map_boundary(linear)
         self.plot.draw(lambda fig: draw_amplitude_map(fig.add_subplot(), result, boundary),
@@ -407,7 +310,7 @@ class BifurcationTab(AnalysisTab):
                f"limit-cycle amplitude {rng[0]:.4g}–{rng[1]:.4g} rad "
                f"({math.degrees(rng[0]):.2f}–{math.degrees(rng[1]):.2f}°)")
         self.summary.setText(
-            f"<b>{MODEL_TITLES[result.model]}, nonlinear tyre</b>, {result.x.text()} × "
+            f"<b>{result.model.title}, nonlinear tyre</b>, {result.x.text()} × "
             f"{result.y.text()} from ψ0 = {result.rule.psi0:g} rad: {counts}; <b>{amp}</b>. "
             f"Computed in {result.seconds:.1f} s. Points that did not settle by t_max are "
             "marked, never given an amplitude; the line is the linear model's exact "
@@ -519,12 +422,12 @@ class BifurcationTab(AnalysisTab):
         assert cont is not None
         try:
             orbit = cont.orbit(cycle)  # one period: milliseconds
-        except LageshInputError as exc:
+        except LageshError as exc:
             self.report(exc)
             return
         if self.cycle_dialog is None:
             self.cycle_dialog = CycleDialog(self)
-        self.cycle_dialog.show_orbit(orbit, cont.name, spec(cont.name, cont.model).unit)
+        self.cycle_dialog.show_orbit(orbit, cont.name, cont.model.spec(cont.name).unit)
 
     def shutdown(self, msecs: int = 10000) -> bool:
         done = [super().shutdown(msecs)]
@@ -534,7 +437,8 @@ class BifurcationTab(AnalysisTab):
 
     def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         checked = super().check_settings(doc, where, model)
-        self.sweep.check_settings(checked, self.settings_model(checked, model), where)
+        self.sweep.check_settings(
+            checked, self.session.model_named(self.settings_model(checked, model)), where)
         return checked
 
     def apply_settings(self, settings: Any) -> None:

@@ -21,8 +21,9 @@ from PySide6.QtWidgets import (
 
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import NumberField, parameter_spec, parse_number, round_significant
-from lagesh.gui.tabs.base import MODEL_TOOLTIP, Tab, TabContext, model_options, unit_text
-from lagesh.models import derived_K, get_model
+from lagesh.gui.tabs.base import Tab, TabContext
+from lagesh.gui.tabs.labels import MODEL_TOOLTIP, model_options, unit_text
+from lagesh.models import GearModel, derived_K
 
 COLUMNS = ("Parameter", "Description", "Unit", "Value")
 INTRO = (
@@ -48,12 +49,13 @@ class ParametersTab(Tab):
         intro.setWordWrap(True)
 
         self.model_field = self.form.choice(
-            MODEL_KEY, model_options(self.session.models()), default=lambda: self.session.model,
+            MODEL_KEY, model_options(self.session.offered_models()),
+            default=lambda: self.session.model.name,
             tooltip=MODEL_TOOLTIP + " Shows that model's parameters.")
         self.model_field.edited.connect(lambda: self.session.set_model(self.model_field.value()))
         self.session.modelChanged.connect(self._on_session_model)
         self.session.modelsChanged.connect(
-            lambda: self.model_field.set_options(model_options(self.session.models())))
+            lambda: self.model_field.set_options(model_options(self.session.offered_models())))
 
         self.defaults_button = QPushButton("Restore defaults")
         self.defaults_button.setToolTip("Set every parameter of this model back to its default "
@@ -103,13 +105,12 @@ class ParametersTab(Tab):
         self._show_model(self.session.model)
 
     # -- the table ----------------------------------------------------------------
-    def _show_model(self, model: str) -> None:
-        """One row per parameter of ``model``, its value from the session.
+    def _show_model(self, m: GearModel) -> None:
+        """One row per parameter of model ``m``, its value from the session.
 
         An invalid entry of a parameter the new model takes over (same name, unit and
         default) stays as typed, as the session keeps its problem.
         """
-        m = get_model(model)
         typed = {name: f.text() for name, f in self.fields.items() if not f.is_valid()}
         problems = self.session.problems()
         for name in list(self.fields):
@@ -151,7 +152,7 @@ class ParametersTab(Tab):
 
     def _on_session_model(self, model: str) -> None:
         self.model_field.set_value(model)
-        self._show_model(model)
+        self._show_model(self.session.model)
 
     # -- actions --------------------------------------------------------------
     def restore_defaults(self) -> None:
@@ -162,7 +163,7 @@ class ParametersTab(Tab):
 
     def derive_k(self) -> None:
         if not all(n in self.fields for n in K_FROM_FZ):
-            self.report(LageshInputError(f"the {self.session.model} model has no "
+            self.report(LageshInputError(f"the {self.session.model.name} model has no "
                                          + ", ".join(K_FROM_FZ) + " to derive K from"))
             return
         try:
@@ -193,6 +194,6 @@ class ParametersTab(Tab):
         return {}  # (a version 1 file's "model" is read by the core as the project's model)
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:
-        self.model_field.set_value(self.session.model)
+        self.model_field.set_value(self.session.model.name)
         self._show_model(self.session.model)
         self._set_message("")

@@ -12,17 +12,18 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Generator, Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QWidget
 
-from lagesh.analysis.axes import check_sweep_range
 from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.dynamics.simulation import Simulation, check_run, simulate
+from lagesh.analysis.progress import Work, forward, one_step
 from lagesh.analysis.progress import run as run_to_end
 from lagesh.analysis.stability.critical import (
     CriticalValues,
@@ -31,15 +32,18 @@ from lagesh.analysis.stability.critical import (
 )
 from lagesh.analysis.stability.mode_tracks import ModeSweep, describe_structure, mode_tracks
 from lagesh.analysis.stability.verdict import PointStability, point_stability
-from lagesh.errors import LageshInputError
+from lagesh.analysis.sweep import check_sweep_range
+from lagesh.errors import LageshError, LageshInputError
 from lagesh.export import write_modes_csv, write_simulation_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec
 from lagesh.gui.live import LiveLoop, LiveParameter, PointBinding
-from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
-from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint, TabContext
-from lagesh.models import MODEL_TITLES, SPECS, GearParameters, get_model
+from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.operating_point import OperatingPoint
+from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
+from lagesh.models import SPECS, GearModel, GearParameters
 from lagesh.plotting.dynamics import draw_time_history, update_time_history
 from lagesh.plotting.modes import draw_mode_sweep, redraw_mode_sweep
+from lagesh.plotting.plot import Plot
 
 PSI0_SPEC = NumberSpec("psi0", "initial yaw angle ψ0 (all other states start at 0)", "rad",
                        "a finite angle with |psi0| ≤ π/2", check=lambda v: check_run(v, 1.0))
@@ -58,13 +62,6 @@ MODES_POINTS_SPEC = NumberSpec(
     check=lambda v: _check_points(v, MAX_MODES_POINTS), integer=True)
 #: Inputs of the time history that the Modes view does not use.
 RUN_ONLY_KEYS = ("psi0", "t_end", "simulation", "critical_V_min", "critical_V_max")
-
-
-def modes_task(model: str, params: GearParameters, name: str,
-               values: Any) -> Generator[float, None, ModeSweep]:
-    """Worker task: the tracked modes (one vectorised step)."""
-    yield 0.0
-    return mode_tracks(model, params, name, values)
 
 
 #: Where the motion of a nonlinear run is judged; its start ψ0 must be in this range.
@@ -103,29 +100,31 @@ class StabilityRun:
         return f"linearised {ps.verdict}, largest real part {ps.max_real:+.3g} 1/s, {shimmy}"
 
 
+#: How the summary words what a nonlinear run settles to (rich text; filled by
+#: :meth:`LimitCycle.describe`).
+LIMIT_CYCLE_WORDING = {
+    "limit cycle": "settles on a <b>limit cycle</b>: ψ amplitude <b>{amplitude} rad "
+                   "({degrees}°)</b> at <b>{frequency} Hz</b> (settled after {t_run} s)",
+    "decayed": "<b>decayed</b> to rest (checked over {t_run} s)",
+    "diverged": "<b>diverged</b>: |ψ| passed π/2 at about {t_run} s",
+    "not settled": "<b>not settled</b> after {t_run} s — the ψ amplitude is still changing "
+                   "(last {last} rad, {last_degrees}°); no limit cycle is claimed",
+}
+
+
 def limit_cycle_text(cycle: LimitCycle) -> str:
     """What a nonlinear run settles to, with the amplitude in rad and degrees."""
-    if cycle.status == "limit cycle":
-        return (f"settles on a <b>limit cycle</b>: ψ amplitude <b>{cycle.amplitude:.4g} rad "
-                f"({math.degrees(cycle.amplitude):.2f}°)</b> at <b>{cycle.frequency_hz:.2f} Hz</b> "
-                f"(settled after {cycle.t_run:g} s)")
-    if cycle.status == "decayed":
-        return f"<b>decayed</b> to rest (checked over {cycle.t_run:g} s)"
-    if cycle.status == "diverged":
-        return f"<b>diverged</b>: |ψ| passed π/2 at about {cycle.t_run:g} s"
-    return (f"<b>not settled</b> after {cycle.t_run:g} s — the ψ amplitude is still changing "
-            f"(last {cycle.last_amplitude:.4g} rad, {math.degrees(cycle.last_amplitude):.2f}°); "
-            "no limit cycle is claimed")
+    return cycle.describe(LIMIT_CYCLE_WORDING)
 
 
-def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
+def stability_run(model: GearModel, params: GearParameters, psi0: float, t_end: float,
                   nonlinear: bool, v_lo: float = CRITICAL_SPEEDS[0],
-                  v_hi: float = CRITICAL_SPEEDS[1]) -> Generator[float, None, StabilityRun]:
+                  v_hi: float = CRITICAL_SPEEDS[1]) -> Work[StabilityRun]:
     """Worker task: eigen-analysis and critical speeds, the simulation, and (nonlinear) the
     limit cycle — pure core calls, yielding progress between them."""
     yield 0.0
     ps = point_stability(model, params)
-    critical = (critical_values(model, params, "V", v_lo, v_hi) if get_model(model).uses("V")
+    critical = (critical_values(model, params, "V", v_lo, v_hi) if model.uses("V")
                 else None)  # (a model without a speed has no critical speeds)
     yield 0.05
     sim = simulate(model, params, psi0=psi0, t_end=t_end, nonlinear=nonlinear)
@@ -137,28 +136,18 @@ def stability_run(model: str, params: GearParameters, psi0: float, t_end: float,
     yield 0.3
     # What the motion settles to is judged on a check run of its own from the same start
     # (up to SettleRule.t_max), usually longer than the run shown: the text says so.
-    gen = iter_limit_cycle(model, params, SettleRule(psi0=psi0))
-    try:
-        while True:
-            try:
-                frac = next(gen)
-            except StopIteration as stop:
-                cycle: LimitCycle = stop.value
-                break
-            yield 0.3 + 0.7 * frac
-    finally:
-        gen.close()
+    cycle = yield from forward(iter_limit_cycle(model, params, SettleRule(psi0=psi0)), 0.3, 1.0)
     return StabilityRun(ps, sim, critical, cycle)
 
 
-def _ylabel_places(panels: list[Any]) -> list[tuple[bool, tuple[float, float]]]:
+def _ylabel_places(panels: Sequence[Axes]) -> list[tuple[bool, tuple[float, float]]]:
     """Where each panel's y label is: (pinned in axes coordinates, position). Unpinned, its
     x is in display pixels, where the last draw put it."""
     return [(ax.yaxis.label.get_transform() is ax.transAxes,
              tuple(ax.yaxis.label.get_position())) for ax in panels]
 
 
-def _restore_ylabel_places(panels: list[Any],
+def _restore_ylabel_places(panels: Sequence[Axes],
                            places: list[tuple[bool, tuple[float, float]]]) -> None:
     """Put each y label back where :func:`_ylabel_places` found it: clearing a panel for a
     live frame moves its label to x = 0 pixels, off the figure, where a frozen layout
@@ -185,7 +174,7 @@ class StabilityTab(AnalysisTab):
         self.model_field = self.add_model_field(setup)
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
-        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value)
+        self.point = OperatingPoint(self.form, self.session, point, self.current_model)
 
         run = self.group("Simulation")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
@@ -228,7 +217,7 @@ class StabilityTab(AnalysisTab):
                            "from value to value, and the root locus. The operating point's own "
                            "value of the swept parameter is not used.")
         self.modes_axis = ChosenAxis(
-            self.form, "modes", "swept", "V", "of the Modes view", model=self.model_field.value,
+            self.form, "modes", "swept", "V", "of the Modes view", model=self.current_model,
             start=MODES_SWEEP, n_spec=MODES_POINTS_SPEC)
         label = QLabel("Parameter")
         label.setToolTip(self.modes_axis.choice.toolTip())
@@ -241,8 +230,8 @@ class StabilityTab(AnalysisTab):
 
         # A parameter moved continuously: a linear run follows it (exact, each frame); a
         # nonlinear run is recomputed when the slider comes to rest.
-        self.binding = PointBinding(self.point, self.session, self.model_field.value)
-        self.live = LiveParameter("Move a parameter", self.model_field.value,
+        self.binding = PointBinding(self.point, self.session, self.current_model)
+        self.live = LiveParameter("Move a parameter", self.current_model,
                                   self._live_candidates, self.binding.base)
         self.live.setToolTip(self.live.toolTip() + " A linear run and the Modes view follow "
                              "while you drag; a nonlinear run is recomputed when you let go.")
@@ -253,9 +242,9 @@ class StabilityTab(AnalysisTab):
         self.inputs.addWidget(self.live)
         self.loop = LiveLoop(self._live_frame, self._live_rest, self)
         self.binding.live, self.binding.loop = self.live, self.loop
-        self._history: list[Any] | None = None  #: the time history's axes, while shown
+        self._history: Plot | None = None  #: the time history, while shown
         self.modes: ModeSweep | None = None
-        self._mode_panels: list[Any] | None = None
+        self._mode_panels: Plot | None = None  #: the Modes view's panels, while shown
         #: What the plot shows: "history" (Run) or "modes" (Modes).
         self.view = "history"
         #: Seconds each live frame took (newest last).
@@ -264,10 +253,11 @@ class StabilityTab(AnalysisTab):
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
-        self.point.set_model(model)
-        self._critical_box.setVisible(get_model(model).uses("V"))
+        m = self.session.model_named(model)
+        self.point.set_model(m)
+        self._critical_box.setVisible(m.uses("V"))
         if hasattr(self, "modes_axis"):
-            self.modes_axis.set_model(model)
+            self.modes_axis.set_model(m)
             self.modes_ranges.refresh()
         if hasattr(self, "live"):
             self.live.refresh()
@@ -277,7 +267,7 @@ class StabilityTab(AnalysisTab):
             self.live.refresh()  # the Modes view's swept parameter is not offered to move
 
     def _live_candidates(self) -> list[str]:
-        names = [s.name for s in get_model(self.model_field.value()).parameters]
+        names = [s.name for s in self.current_model().parameters]
         if getattr(self, "view", "history") == "modes" and hasattr(self, "modes_axis"):
             names = [n for n in names if n != self.modes_axis.name]
         return names
@@ -297,7 +287,7 @@ class StabilityTab(AnalysisTab):
         return {k: v for k, v in inputs.items() if k not in unused}
 
     # -- moving a parameter ---------------------------------------------------------
-    def parameters(self, model: str) -> GearParameters:
+    def parameters(self, model: GearModel) -> GearParameters:
         """This tab's operating point: the Parameters tab's values, this tab's fields, and a
         value moved on the slider."""
         return self.point.parameters(model).replace(**self.binding.others())
@@ -316,7 +306,7 @@ class StabilityTab(AnalysisTab):
             if req is not None:
                 try:
                     self.show_modes(mode_tracks(*req), live=True)
-                except LageshInputError as exc:
+                except LageshError as exc:
                     self.report(exc)
                     return
                 self.frame_times.append(time.perf_counter() - t0)
@@ -330,7 +320,7 @@ class StabilityTab(AnalysisTab):
             return
         try:
             result = run_to_end(stability_run(*args))
-        except LageshInputError as exc:
+        except LageshError as exc:
             self.report(exc)
             return
         self.show_run(result, live=True)
@@ -346,9 +336,9 @@ class StabilityTab(AnalysisTab):
             self.run()
 
     # -- Modes -------------------------------------------------------------------------
-    def modes_request(self) -> tuple[str, GearParameters, str, Any]:
+    def modes_request(self) -> tuple[GearModel, GearParameters, str, Any]:
         """(model, parameters, swept name, values) of the Modes view, checked."""
-        model = self.model_field.value()
+        model = self.current_model()
         axis = self.modes_axis.axis(model)
         local = {k: v for k, v in self.point.values().items() if k != axis.name}
         moved = {k: v for k, v in self.live.overrides().items()
@@ -364,7 +354,8 @@ class StabilityTab(AnalysisTab):
             return
         self.view = "modes"
         self.live.refresh()
-        self.start(modes_task, *req, label=f"modes against {req[2]}", on_done=self.show_modes)
+        self.start(one_step, mode_tracks, *req, label=f"modes against {req[2]}",
+                   on_done=self.show_modes)
 
     def show_modes(self, result: ModeSweep, live: bool = False) -> None:
         """Draw ``result``; ``live``: a frame while a parameter moves (the panels are drawn
@@ -375,12 +366,13 @@ class StabilityTab(AnalysisTab):
         self._history = None
         writer = (lambda path: write_modes_csv(path, result))
         if live and shown is not None and panels is not None and \
-                all(ax in self.plot.figure.axes for ax in panels) and \
-                (shown.model, shown.name) == (result.model, result.name) and \
+                all(ax in self.plot.figure.axes for ax in panels.axes) and \
+                (shown.model.name, shown.name) == (result.model.name, result.name) and \
                 np.array_equal(shown.values, result.values):
-            labels = _ylabel_places(panels)
-            redraw_mode_sweep(panels, result)  # (clearing the panels resets their y labels)
-            _restore_ylabel_places(panels, labels)
+            labels = _ylabel_places(panels.axes)
+            # (clearing the panels resets their y labels)
+            self._mode_panels = redraw_mode_sweep(panels, result)
+            _restore_ylabel_places(panels.axes, labels)
             self.plot.redraw_now(writer)
         else:
             self._mode_panels = self.plot.draw(lambda fig: draw_mode_sweep(fig, result), writer)
@@ -392,7 +384,7 @@ class StabilityTab(AnalysisTab):
         moved = self.live.moved_text()
         self.summary.setText(
             (f"<b>{moved}</b> (moving): " if live and moved else "")
-            + f"<b>{MODEL_TITLES[result.model]}</b>, {result.name} from {result.values[0]:g} to "
+            + f"<b>{result.model.title}</b>, {result.name} from {result.values[0]:g} to "
             f"{result.values[-1]:g} {result.unit}: {describe_structure(result)}. "
             f"<b>Stability:</b> {sentence}{ambiguous}")
         if live:
@@ -408,7 +400,8 @@ class StabilityTab(AnalysisTab):
         return label
 
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
-        """Take an operating point from elsewhere (e.g. a click on a stability map)."""
+        """Take an operating point of the model named ``model`` from elsewhere (e.g. a click
+        on a stability map)."""
         self.model_field.set_value(model)
         self.point.set_values(values, digits=6)  # a grid point: six significant digits
         self.form.changed.emit()
@@ -420,8 +413,8 @@ class StabilityTab(AnalysisTab):
         """The critical-speed search range; marks both fields if it is not a range."""
         v = self.form.values(["critical_V_min", "critical_V_max"])
         lo, hi = v["critical_V_min"], v["critical_V_max"]
-        model = self.model_field.value()
-        if not get_model(model).uses("V"):
+        model = self.current_model()
+        if not model.uses("V"):
             return lo, hi  # not searched
         try:
             check_sweep_range("V", lo, hi, model)
@@ -432,9 +425,9 @@ class StabilityTab(AnalysisTab):
             raise FieldError(str(exc), fields) from None
         return lo, hi
 
-    def run_inputs(self) -> tuple[str, GearParameters, float, float, bool, float, float]:
+    def run_inputs(self) -> tuple[GearModel, GearParameters, float, float, bool, float, float]:
         """The arguments of :func:`stability_run`, checked (marks the fields on a problem)."""
-        model = self.model_field.value()
+        model = self.current_model()
         v = self.form.values(["psi0", "t_end"])
         params = self.parameters(model)
         lo, hi = self.speed_range()
@@ -457,11 +450,12 @@ class StabilityTab(AnalysisTab):
         self.view = "history"
         self._mode_panels = None
         sim, ps = run.simulation, run.stability
-        moved = ", ".join(f"{k} = {v:.6g} {get_model(sim.model).spec(k).unit}".rstrip()
+        moved = ", ".join(f"{k} = {v:.6g} {sim.model.spec(k).unit}".rstrip()
                           for k, v in self.live.overrides().items())
         writer = (lambda path: write_simulation_csv(path, sim))
         history = self._history
-        if live and history is not None and all(ax in self.plot.figure.axes for ax in history) \
+        if live and history is not None and \
+                all(ax in self.plot.figure.axes for ax in history.axes) \
                 and update_time_history(history, sim, run.verdict, moved):
             self.plot.redraw_now(writer)
         else:
@@ -476,7 +470,7 @@ class StabilityTab(AnalysisTab):
         if sim.diverged:
             extra = f" The run stopped at t = {sim.t[-1]:.3g} s where the state exceeded 10⁶."
         lines = [(
-            f"<b>{MODEL_TITLES[ps.model]}:</b> <span style='color:{colour}'><b>{verdict}</b></span>"
+            f"<b>{ps.model.title}:</b> <span style='color:{colour}'><b>{verdict}</b></span>"
             f" (linearised). Largest real part <b>{ps.max_real:+.4g} 1/s</b>; "
             f"<b>{freq}</b>.{extra}"
         )]

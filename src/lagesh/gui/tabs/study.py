@@ -37,7 +37,9 @@ from lagesh.analysis.stability.verdict import METHODS
 from lagesh.errors import LageshInputError
 from lagesh.export import iter_write_table
 from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
-from lagesh.gui.tabs.axes import (
+from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.stable_region import METHOD_LABELS
+from lagesh.gui.tabs.sweep_fields import (
     ChosenAxis,
     ParameterChoice,
     RangeGrid,
@@ -46,10 +48,8 @@ from lagesh.gui.tabs.axes import (
     parameter_options,
     pick_parameter,
 )
-from lagesh.gui.tabs.base import AnalysisTab, TabContext
-from lagesh.gui.tabs.stable_region import METHOD_LABELS
 from lagesh.gui.tabs.tables import fit_columns, keep_columns_fitted, on_resize
-from lagesh.models import MODEL_TITLES, ModelLike, spec
+from lagesh.models import GearModel, spec
 from lagesh.plotting.maps import draw_study
 
 #: The thesis's table: stable share of the e–V plane as the yaw stiffness falls.
@@ -62,7 +62,7 @@ DEFAULT_VALUES: dict[str, tuple[float, ...]] = {
 }
 
 
-def default_values(name: str, model: ModelLike | None = None) -> tuple[float, ...]:
+def default_values(name: str, model: GearModel | None = None) -> tuple[float, ...]:
     """A short list of values around ``name``'s default in ``model`` (or the thesis's list,
     where known and allowed)."""
     s = spec(name, model)
@@ -109,10 +109,10 @@ class ValuesChoice:
         self.choice.currentIndexChanged.connect(lambda _i: self._sync())
         self._sync()
 
-    def _options(self, model: str) -> list[tuple[str, str]]:
+    def _options(self, model: GearModel) -> list[tuple[str, str]]:
         return parameter_options(model, self.NONE_LABEL if self.optional else None)
 
-    def fallback(self, model: str) -> str:
+    def fallback(self, model: GearModel) -> str:
         """The choice on ``model`` when there is no other: the default (none for the
         columns), else one the tab's other choices do not hold."""
         if self.optional and self.default == NO_COLUMNS:
@@ -130,7 +130,7 @@ class ValuesChoice:
     def choice_ready(self) -> bool:
         return hasattr(self, "choice") and self.choice.count() > 0
 
-    def set_model(self, model: str) -> None:
+    def set_model(self, model: GearModel) -> None:
         """List ``model``'s parameters; the choice stays if it has it, else falls back
         (with that parameter's own values)."""
         before = self.name
@@ -138,7 +138,7 @@ class ValuesChoice:
         if self.name != before:
             self._on_pick()
 
-    def check_settings(self, checked: Mapping[str, Any], model: str, where: str) -> None:
+    def check_settings(self, checked: Mapping[str, Any], model: GearModel, where: str) -> None:
         check_parameter_setting(checked, f"{self.key}_param", model, where)
 
     @property
@@ -152,7 +152,7 @@ class ValuesChoice:
     def _sync(self) -> None:
         self.values.setEnabled(bool(self.name))
 
-    def axis(self, model: str) -> StudyAxis | None:
+    def axis(self, model: GearModel) -> StudyAxis | None:
         """The checked :class:`StudyAxis` (None for "no columns")."""
         if not self.name:
             return None
@@ -200,7 +200,7 @@ class StudyTab(AnalysisTab):
         plane = self.group("Plane of every map",
                            "Each small map covers this x–y plane; every parameter not on an axis, "
                            "a row or a column comes from the Parameters tab.")
-        model = self.model_field.value
+        model = self.current_model
         self.x_axis = ChosenAxis(self.form, "x", "x", "e", "of every map", model=model,
                                  taken=lambda: ["V"])
         self.y_axis = ChosenAxis(self.form, "y", "y", "V", "of every map", model=model,
@@ -258,14 +258,15 @@ class StudyTab(AnalysisTab):
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
+        m = self.session.model_named(model)
         for axis in (self.x_axis, self.y_axis):
-            axis.set_model(model)
+            axis.set_model(m)
         for vc in (self.rows, self.cols):
-            vc.set_model(model)
+            vc.set_model(m)
 
     def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         checked = super().check_settings(doc, where, model)
-        m = self.settings_model(checked, model)
+        m = self.session.model_named(self.settings_model(checked, model))
         for axis in (self.x_axis, self.y_axis):
             axis.check_settings(checked, m, where)
         for vc in (self.rows, self.cols):
@@ -275,7 +276,7 @@ class StudyTab(AnalysisTab):
     # -- computing --------------------------------------------------------------
     def request(self) -> tuple[Any, ...]:
         """(model, params, x, y, rows, cols, method), checked; raises :class:`LageshInputError`."""
-        model = self.model_field.value()
+        model = self.current_model()
         x, y = self.x_axis.axis(model), self.y_axis.axis(model)
         rows, cols = self.rows.axis(model), self.cols.axis(model)
         assert rows is not None
@@ -324,7 +325,7 @@ class StudyTab(AnalysisTab):
         span = "; ".join(("" if result.cols is None else f"{label}: ") + f"{a:.2f} % → {b:.2f} %"
                          for label, a, b in zip(result.col_labels, first, last))
         self.summary.setText(
-            f"<b>{MODEL_TITLES[result.model]}, {METHOD_LABELS[result.method]} method:</b> "
+            f"<b>{result.model.title}, {METHOD_LABELS[result.method]} method:</b> "
             f"{len(result.rows.values)} rows{cols} of {result.x.text()} × {result.y.text()} maps. "
             f"Stable share from the first row ({result.row_labels[0]}) to the last "
             f"({result.row_labels[-1]}): <b>{span}</b>."

@@ -33,9 +33,9 @@ from lagesh.analysis.uncertainty.robust import (
 from lagesh.errors import LageshInputError
 from lagesh.export import write_robust_csv
 from lagesh.gui.fields import FieldError, NumberSpec, TextField
-from lagesh.gui.tabs.axes import ChosenAxis, RangeGrid
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
-from lagesh.models import MODEL_TITLES
+from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
+from lagesh.models import GearModel, GearParameters
 from lagesh.plotting.uncertainty import draw_robust_sweep
 
 #: The issue's example: the thesis's gear with its yaw stiffness and tyre known to ±20 %/±10 %.
@@ -105,7 +105,7 @@ class UncertaintyTab(AnalysisTab):
                            "parameter; every parameter neither swept nor uncertain comes from "
                            "the Parameters tab.")
         self.sweep = ChosenAxis(self.form, "sweep", "swept", "V", "of the uncertainty sweep",
-                                model=self.model_field.value, start=DEFAULT_SWEEP)
+                                model=self.current_model, start=DEFAULT_SWEEP)
         label = QLabel("Parameter")
         label.setToolTip(self.sweep.choice.toolTip())
         sweep.addRow(label, self.sweep.choice)
@@ -140,16 +140,17 @@ class UncertaintyTab(AnalysisTab):
         self.model_changed(self.model_field.value())
 
     def model_changed(self, model: str) -> None:
-        self.sweep.set_model(model)
+        self.sweep.set_model(self.session.model_named(model))
         self.ranges.refresh()
 
     def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         checked = super().check_settings(doc, where, model)
-        self.sweep.check_settings(checked, self.settings_model(checked, model), where)
+        self.sweep.check_settings(
+            checked, self.session.model_named(self.settings_model(checked, model)), where)
         return checked
 
     # -- computing -----------------------------------------------------------------
-    def varied(self, model: str, params: Any) -> list[ParameterDistribution]:
+    def varied(self, model: GearModel, params: GearParameters) -> list[ParameterDistribution]:
         """The uncertain parameters, checked for ``model`` (marks the field on a problem)."""
         try:
             varied = [parse_vary(item, model, params)
@@ -163,7 +164,7 @@ class UncertaintyTab(AnalysisTab):
         return varied
 
     def request(self) -> tuple[Any, ...]:
-        model = self.model_field.value()
+        model = self.current_model()
         sweep = self.sweep.axis(model)
         params = self.session.parameters(model, exclude={sweep.name})
         varied = self.varied(model, params)
@@ -192,7 +193,7 @@ class UncertaintyTab(AnalysisTab):
         ranking = ", ".join(f"{s.name} {s.first_order:.3g}" for s in result.sensitivity
                             if s.first_order == s.first_order)  # (NaN: undefined)
         self.summary.setText(
-            f"<b>{MODEL_TITLES[result.model]}</b>, {len(result.varied)} uncertain parameter(s), "
+            f"<b>{result.model.title}</b>, {len(result.varied)} uncertain parameter(s), "
             f"{result.n_probability:,} samples per value: {escape(describe_probability(result))}. "
             f"Largest probability <b>{p[k]:.4g}</b> at {result.name} = {result.values[k]:.4g} "
             f"{result.unit}. <b>What drives it</b> (Sobol' first-order index, variance-weighted "
