@@ -3,6 +3,7 @@ form's square root to the first cycle computed, not cut off at that cycle."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,9 @@ HOPF = Path(__file__).parent / "model_files" / "hopf_normal_form.toml"
 @pytest.fixture(scope="module")
 def normal_form():
     m = load_model_file(HOPF)
-    return continuation(m, m.defaults().replace(l1=-1.0), "mu", -1.0, 1.0)
+    r = continuation(m, m.defaults().replace(l1=-1.0), "mu", -1.0, 1.0)
+    # (transitional: a result that still holds the model's name is given the model)
+    return dataclasses.replace(r, model=m) if isinstance(r.model, str) else r
 
 
 def test_the_branch_is_drawn_from_its_hopf_point_as_the_normal_form(normal_form):
