@@ -13,7 +13,7 @@ from lagesh.analysis.control.designs import (
 from lagesh.analysis.control.merit import figures_of_merit
 from lagesh.analysis.dynamics.simulation import Actuator, simulate
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)
 #: strongly unstable (max Re ≈ +45 1/s): a weak actuator cannot hold it
@@ -23,7 +23,7 @@ VIOLENT = GearParameters(e=0.2, V=120.0, Fz=40000.0)
 @pytest.mark.parametrize("nonlinear", [False, True])
 @pytest.mark.parametrize("design", [design_lqr, design_place, design_pid])
 def test_moment_never_exceeds_the_limit(design, nonlinear):
-    d = design("1dof", UNSTABLE)
+    d = design(get_model("1dof"), UNSTABLE)
     free = controlled_response(d, t_end=0.3, nonlinear=nonlinear)
     limit = 0.5 * free.peak_moment
     resp = controlled_response(d, t_end=0.3, nonlinear=nonlinear, moment_limit=limit)
@@ -37,7 +37,7 @@ def test_moment_never_exceeds_the_limit(design, nonlinear):
 
 
 def test_saturated_linear_run_matches_solve_ivp():
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     limit = 800.0
     resp = controlled_response(d, t_end=0.2, moment_limit=limit)
     A, B = state_matrices("1dof", UNSTABLE)
@@ -54,7 +54,7 @@ def test_saturated_linear_run_matches_solve_ivp():
 
 @pytest.mark.parametrize("nonlinear", [False, True])
 def test_rate_limit_is_respected(nonlinear):
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     rate = 3e5  # Nm/s — well below what the unconstrained loop asks for
     resp = controlled_response(d, t_end=0.3, nonlinear=nonlinear, rate_limit=rate, moment_limit=2500.0)
     m, t = resp.moment, resp.closed_loop.t
@@ -68,7 +68,7 @@ def test_rate_limit_is_respected(nonlinear):
 
 
 def test_rate_limited_actuator_matches_solve_ivp():
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     act = Actuator(moment_limit=2000.0, rate_limit=4e5, time_constant=5e-4)
     resp = controlled_response(d, t_end=0.15, actuator=act)
     A, B = state_matrices("1dof", UNSTABLE)
@@ -87,10 +87,10 @@ def test_rate_limited_actuator_matches_solve_ivp():
 
 
 def test_convergence_with_and_without_enough_moment():
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     ok = figures_of_merit(controlled_response(d, t_end=1.0, moment_limit=500.0))
     assert ok.limit_reached and ok.converged
-    d = design_lqr("1dof", VIOLENT)
+    d = design_lqr(get_model("1dof"), VIOLENT)
     assert figures_of_merit(controlled_response(d, t_end=1.0)).converged
     weak = figures_of_merit(controlled_response(d, t_end=1.0, moment_limit=2000.0))
     assert weak.limit_reached and not weak.converged
@@ -101,7 +101,7 @@ def test_convergence_with_and_without_enough_moment():
 @pytest.mark.parametrize("kw", [{"moment_limit": -5.0}, {"moment_limit": 0.0},
                                 {"rate_limit": -1.0}, {"moment_limit": float("nan")}])
 def test_bad_limits(kw):
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     with pytest.raises(LageshInputError, match="allowed: a finite value > 0"):
         controlled_response(d, **kw)
 
@@ -109,16 +109,16 @@ def test_bad_limits(kw):
 def test_bad_actuator_time_constant_and_mixed_arguments():
     with pytest.raises(LageshInputError, match="time constant"):
         Actuator(rate_limit=1e5, time_constant=0.0)
-    d = design_lqr("1dof", UNSTABLE)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
     with pytest.raises(LageshInputError, match="not both"):
         controlled_response(d, moment_limit=100.0, actuator=Actuator())
     with pytest.raises(LageshInputError, match="not both"):
-        simulate("1dof", UNSTABLE, gain=d.gain, feedback=d.feedback)
+        simulate(get_model("1dof"), UNSTABLE, gain=d.gain, feedback=d.feedback)
 
 
 def test_old_call_style_still_works():
-    d = design_lqr("1dof", UNSTABLE)
-    sim = simulate("1dof", UNSTABLE, gain=d.gain, moment_limit=1000.0, t_end=0.1)
+    d = design_lqr(get_model("1dof"), UNSTABLE)
+    sim = simulate(get_model("1dof"), UNSTABLE, gain=d.gain, moment_limit=1000.0, t_end=0.1)
     assert sim.moment is not None and np.abs(sim.moment).max() <= 1000.0
     resp = controlled_response(d, t_end=0.1)
     assert resp.design is d and resp.peak_moment > 0 and 0 <= resp.peak_time <= 0.1

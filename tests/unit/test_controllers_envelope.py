@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.designs import design_controller, design_lqr
 from lagesh.analysis.control.envelope import (
     REGION_LABELS,
@@ -16,7 +16,7 @@ from lagesh.analysis.control.envelope import (
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 from lagesh.models.charpoly import balance, characteristic_polynomials, faddeev_leverrier
 
 BASE = GearParameters(e=0.1325, V=120.0)
@@ -55,6 +55,7 @@ def per_point_closed_loop(design, model, params, x, y):
 @pytest.mark.parametrize("kind", ["lqr", "place", "pid"])
 @pytest.mark.parametrize("method", ["routh", "eigen"])
 def test_fixed_gain_map_matches_per_point_eigenvalues(model, kind, method):
+    model = get_model(model)
     result = envelope_map(model, BASE, FZ, V, ControllerSettings(kind=kind), method)
     design = design_controller(model, BASE, ControllerSettings(kind=kind))
     np.testing.assert_allclose(result.design.gain, design.gain)
@@ -75,7 +76,7 @@ def test_fixed_gain_map_matches_per_point_eigenvalues(model, kind, method):
 
 
 def test_shares_and_regions():
-    r = envelope_map("1dof", BASE, GridAxis("Fz", 0, 50000, 51), GridAxis("V", 1, 200, 41))
+    r = envelope_map(get_model("1dof"), BASE, GridAxis("Fz", 0, 50000, 51), GridAxis("V", 1, 200, 41))
     shares = r.region_percent()
     assert set(shares) == set(REGION_LABELS)
     assert sum(shares.values()) == pytest.approx(100.0)
@@ -90,7 +91,7 @@ def test_base_point_region_is_closed_loop_stable():
     x = GridAxis("e", 0.0, 0.265, 21)  # 0.1325 is the middle point
     y = GridAxis("V", 40.0, 200.0, 17)  # 120 is the middle point
     for kind in ("lqr", "place", "pid"):
-        r = envelope_map("1dof", BASE, x, y, ControllerSettings(kind=kind))
+        r = envelope_map(get_model("1dof"), BASE, x, y, ControllerSettings(kind=kind))
         assert r.base == {"e": 0.1325, "V": 120.0} and r.base_in_grid
         i, j = 8, 10
         assert x.values[j] == pytest.approx(0.1325) and y.values[i] == pytest.approx(120.0)
@@ -99,7 +100,7 @@ def test_base_point_region_is_closed_loop_stable():
 
 
 def test_progress_generator():
-    gen = iter_envelope_map("2dof", BASE, FZ, V, ControllerSettings(kind="pid"), "eigen")
+    gen = iter_envelope_map(get_model("2dof"), BASE, FZ, V, ControllerSettings(kind="pid"), "eigen")
     fractions = []
     while True:
         try:
@@ -143,6 +144,7 @@ GRID = BASE.replace(e=RANDOM.uniform(-0.1, 0.4, 30), V=RANDOM.uniform(1, 200, 30
      ControllerSettings(kind="pid"), ControllerSettings(kind="pid", tf=1e-5, ki=1e5)],
 )
 def test_closed_loop_polynomials(model, settings):
+    model = get_model(model)
     d = design_controller(model, BASE, settings)
     M = d.closed_loop_matrices(GRID)
     A, B = state_matrices(model, GRID)
@@ -157,7 +159,7 @@ def test_closed_loop_polynomials(model, settings):
 
 def test_closed_loop_polynomials_exact():
     sympy = pytest.importorskip("sympy")
-    d = design_controller("2dof", BASE, ControllerSettings(kind="pid", tf=1e-5, ki=1e5))
+    d = design_controller(get_model("2dof"), BASE, ControllerSettings(kind="pid", tf=1e-5, ki=1e5))
     M = d.closed_loop_matrices(GRID)
     A, B = state_matrices("2dof", GRID)
     got = closed_loop_polynomials(d.feedback, A, B)
@@ -169,30 +171,30 @@ def test_closed_loop_polynomials_exact():
 
 def test_scheduled_lqr_is_stable_wherever_designable():
     x, y = GridAxis("Fz", 0.0, 50000.0, 11), GridAxis("V", 1.0, 200.0, 9)
-    r = scheduled_map("1dof", BASE, x, y)
+    r = scheduled_map(get_model("1dof"), BASE, x, y)
     assert r.kind == "scheduled-lqr" and r.design is None
     designable = ~r.not_designable
     assert designable.all()  # the 1-DOF plant is stabilisable everywhere
     assert r.closed_loop.stable[designable].all()
     assert r.stable_percent == 100.0
     # spot check one point against a separate design
-    d = design_lqr("1dof", BASE.replace(Fz=x.values[7], V=y.values[3]))
+    d = design_lqr(get_model("1dof"), BASE.replace(Fz=x.values[7], V=y.values[3]))
     assert d.closed_loop_stable
     np.testing.assert_allclose(r.closed_loop.max_real[3, 7], d.closed_loop_poles.real.max(),
                                rtol=1e-8)
     # the fixed gain is worse than the scheduled one here
-    fixed = envelope_map("1dof", BASE, x, y)
+    fixed = envelope_map(get_model("1dof"), BASE, x, y)
     assert fixed.stable_percent < r.stable_percent
 
 
 def test_scheduled_grid_is_capped():
     n = int(np.sqrt(MAX_SCHEDULED_POINTS)) + 2
     with pytest.raises(LageshInputError, match="at most"):
-        scheduled_map("1dof", BASE, GridAxis("Fz", 0, 5e4, n), GridAxis("V", 1, 200, n))
+        scheduled_map(get_model("1dof"), BASE, GridAxis("Fz", 0, 5e4, n), GridAxis("V", 1, 200, n))
 
 
 def test_selector_entry_point():
-    gen = iter_controller_envelope("1dof", BASE, FZ, V, "scheduled-lqr")
+    gen = iter_controller_envelope(get_model("1dof"), BASE, FZ, V, "scheduled-lqr")
     while True:
         try:
             next(gen)
@@ -200,16 +202,16 @@ def test_selector_entry_point():
             assert stop.value.kind == "scheduled-lqr"
             break
     with pytest.raises(LageshInputError, match="allowed"):
-        next(iter_controller_envelope("1dof", BASE, FZ, V, "h-infinity"))
+        next(iter_controller_envelope(get_model("1dof"), BASE, FZ, V, "h-infinity"))
 
 
 def test_bad_envelope_requests():
     with pytest.raises(LageshInputError, match="different"):
-        envelope_map("1dof", BASE, V, V)
+        envelope_map(get_model("1dof"), BASE, V, V)
     with pytest.raises(LageshInputError, match="Q needs 3"):
-        envelope_map("1dof", BASE, FZ, V, ControllerSettings(q=(1.0, 2.0)))
+        envelope_map(get_model("1dof"), BASE, FZ, V, ControllerSettings(q=(1.0, 2.0)))
     with pytest.raises(LageshInputError, match="R ="):
-        scheduled_map("1dof", BASE, FZ, V, r=0.0)
+        scheduled_map(get_model("1dof"), BASE, FZ, V, r=0.0)
     with pytest.raises(LageshInputError, match="conjugate"):
-        envelope_map("1dof", BASE, FZ, V, ControllerSettings(kind="place",
+        envelope_map(get_model("1dof"), BASE, FZ, V, ControllerSettings(kind="place",
                                                                poles=(-1 + 1j, -2, -3)))

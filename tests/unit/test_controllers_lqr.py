@@ -11,7 +11,7 @@ from lagesh.analysis.control.designs import (
 )
 from lagesh.analysis.control.settings import ControllerSettings
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)
 
@@ -35,7 +35,7 @@ def test_unstabilisable_plant():
 
 def test_uncontrollable_but_stable_mode_is_fine():
     p = GearParameters(e=0.4, a=0.1, sigma=0.3, V=120.0)  # y1 mode uncontrollable, but stable
-    d = design_lqr("1dof", p)
+    d = design_lqr(get_model("1dof"), p)
     assert d.closed_loop_stable
 
 
@@ -47,20 +47,20 @@ def test_uncontrollable_but_stable_mode_is_fine():
 )
 def test_bad_weights(q, r, message):
     with pytest.raises(LageshInputError, match=message):
-        design_lqr("1dof", UNSTABLE, q, r)
+        design_lqr(get_model("1dof"), UNSTABLE, q, r)
 
 
 def test_design_interface_is_uniform():
     for kind in ("lqr", "place", "pid"):
-        d = design_controller("2dof", UNSTABLE, ControllerSettings(kind=kind))
+        d = design_controller(get_model("2dof"), UNSTABLE, ControllerSettings(kind=kind))
         A, _ = state_matrices("2dof", UNSTABLE)
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(d.closed_loop_matrix)),
                                    np.sort_complex(d.closed_loop_poles), rtol=1e-10)
         np.testing.assert_allclose(np.sort_complex(d.open_loop_poles),
                                    np.sort_complex(np.linalg.eigvals(A)), rtol=1e-12)
         assert d.gain.size == len(d.state_names)
-        assert d.closed_loop_stable and d.model == "2dof" and d.kind == kind
+        assert d.closed_loop_stable and d.model.name == "2dof" and d.kind == kind
     with pytest.raises(LageshInputError, match="allowed: lqr, place, pid"):
         ControllerSettings(kind="hinf")
     with pytest.raises(LageshInputError, match="one operating point"):
-        design_lqr("1dof", UNSTABLE.replace(V=np.array([100.0, 120.0])))
+        design_lqr(get_model("1dof"), UNSTABLE.replace(V=np.array([100.0, 120.0])))

@@ -8,7 +8,7 @@ import scipy.integrate
 from lagesh.analysis.control.designs import controlled_response, design_pid
 from lagesh.analysis.control.settings import DEFAULT_PID
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, nonlinear_rhs, state_matrices
+from lagesh.models import GearParameters, get_model, nonlinear_rhs, state_matrices
 
 UNSTABLE = GearParameters(e=0.1325, V=120.0)
 
@@ -32,6 +32,7 @@ def pid_tf(kp, ki, kd, tf):
      {"kp": 10000.0, "ki": 50000.0, "kd": 80.0, "tf": 2e-3}],
 )
 def test_poles_match_python_control_feedback(model, gains):
+    model = get_model(model)
     d = design_pid(model, UNSTABLE, **gains)
     A, B = state_matrices(model, UNSTABLE)
     C = np.zeros((1, A.shape[0]))
@@ -54,20 +55,20 @@ def test_1dof_poles_match_hand_derived_polynomial():
     chi_ol = np.polysub(np.polymul([1, -a11, -a10], [1, -ayy]), a1y * np.array([p.e - p.a, p.V]))
     chi_cl = np.polyadd(np.polymul(chi_ol, [tf, 1.0, 0.0]),
                         np.polymul([kp * tf + kd, kp + ki * tf, ki], [1 / p.Iz, -ayy / p.Iz]))
-    d = design_pid("1dof", p, kp=kp, ki=ki, kd=kd, tf=tf)
+    d = design_pid(get_model("1dof"), p, kp=kp, ki=ki, kd=kd, tf=tf)
     np.testing.assert_allclose(sorted_poles(d.closed_loop_poles), sorted_poles(np.roots(chi_cl)),
                                rtol=1e-8, atol=1e-6)
 
 
 @pytest.mark.parametrize("model", ["1dof", "2dof"])
 def test_defaults_stabilise_the_thesis_point(model):
-    d = design_pid(model, UNSTABLE)
+    d = design_pid(get_model(model), UNSTABLE)
     assert d.closed_loop_stable
     assert d.closed_loop_poles.size == (5 if model == "1dof" else 7)
     resp = controlled_response(d, t_end=1.0)
     assert abs(resp.closed_loop.state("psi")[-200:]).max() < 1e-3
     assert resp.peak_moment < 3500.0
-    assert not design_pid("1dof", UNSTABLE, kp=0, ki=0, kd=0).closed_loop_stable
+    assert not design_pid(get_model("1dof"), UNSTABLE, kp=0, ki=0, kd=0).closed_loop_stable
 
 
 def _pid_rhs(A, B, kp, ki, kd, tf, f=None):
@@ -83,7 +84,7 @@ def _pid_rhs(A, B, kp, ki, kd, tf, f=None):
 @pytest.mark.parametrize("nonlinear", [False, True])
 def test_simulation_matches_solve_ivp(nonlinear):
     g = dict(DEFAULT_PID)
-    d = design_pid("1dof", UNSTABLE, **g)
+    d = design_pid(get_model("1dof"), UNSTABLE, **g)
     resp = controlled_response(d, psi0=0.05, t_end=0.3, nonlinear=nonlinear)
     A, B = state_matrices("1dof", UNSTABLE)
     f = nonlinear_rhs("1dof", UNSTABLE) if nonlinear else None
@@ -98,19 +99,19 @@ def test_simulation_matches_solve_ivp(nonlinear):
 
 
 def test_zero_gains_drop_their_states():
-    pd = design_pid("1dof", UNSTABLE, kp=0.0, ki=0.0, kd=80.0)
+    pd = design_pid(get_model("1dof"), UNSTABLE, kp=0.0, ki=0.0, kd=80.0)
     assert pd.controller_state_names == ("psi_f",) and pd.closed_loop_poles.size == 4
     assert pd.closed_loop_stable
-    pi = design_pid("1dof", UNSTABLE, kp=100.0, ki=10.0, kd=0.0)
+    pi = design_pid(get_model("1dof"), UNSTABLE, kp=100.0, ki=10.0, kd=0.0)
     assert pi.controller_state_names == ("int_psi",)
-    p = design_pid("1dof", UNSTABLE, kp=100.0, ki=0.0, kd=0.0)
+    p = design_pid(get_model("1dof"), UNSTABLE, kp=100.0, ki=0.0, kd=0.0)
     assert p.controller_state_names == () and p.gain.tolist() == [100.0, 0.0, 0.0]
     resp = controlled_response(p, t_end=0.05)
     np.testing.assert_allclose(resp.moment, -100.0 * resp.closed_loop.state("psi"))
 
 
 def test_no_derivative_kick_at_start():
-    d = design_pid("1dof", UNSTABLE)
+    d = design_pid(get_model("1dof"), UNSTABLE)
     resp = controlled_response(d, psi0=0.1, t_end=0.1)
     np.testing.assert_allclose(resp.moment[0], -DEFAULT_PID["kp"] * 0.1)
 
@@ -122,4 +123,4 @@ def test_no_derivative_kick_at_start():
 )
 def test_bad_pid_settings(kw, message):
     with pytest.raises(LageshInputError, match=message):
-        design_pid("1dof", UNSTABLE, **kw)
+        design_pid(get_model("1dof"), UNSTABLE, **kw)

@@ -43,7 +43,7 @@ def ackermann(A, B, poles):
     ],
 )
 def test_1dof_gain_matches_ackermann(poles):
-    d = design_place("1dof", UNSTABLE, poles)
+    d = design_place(get_model("1dof"), UNSTABLE, poles)
     A, B = state_matrices("1dof", UNSTABLE)
     k_ack = ackermann(A, B, poles)
     np.testing.assert_allclose(d.gain, k_ack, rtol=1e-7, atol=1e-9 * np.abs(k_ack).max())
@@ -57,7 +57,7 @@ def test_1dof_gain_matches_ackermann(poles):
 
 def test_2dof_achieved_poles_equal_requested():
     poles = (-20 + 100j, -20 - 100j, -60 + 350j, -60 - 350j, -450)
-    d = design_place("2dof", UNSTABLE, poles)
+    d = design_place(get_model("2dof"), UNSTABLE, poles)
     np.testing.assert_allclose(sorted_poles(d.closed_loop_poles), sorted_poles(poles),
                                rtol=1e-8, atol=1e-6)
     A, B = state_matrices("2dof", UNSTABLE)
@@ -65,7 +65,7 @@ def test_2dof_achieved_poles_equal_requested():
 
 
 def test_repeated_poles_use_ackermann():
-    d = design_place("1dof", UNSTABLE, (-300.0, -300.0, -300.0))
+    d = design_place(get_model("1dof"), UNSTABLE, (-300.0, -300.0, -300.0))
     assert d.settings["method"] == "ackermann"
     np.testing.assert_allclose(d.closed_loop_poles, [-300, -300, -300], atol=0.5)
     A, B = state_matrices("1dof", UNSTABLE)
@@ -73,13 +73,13 @@ def test_repeated_poles_use_ackermann():
 
 
 def test_default_poles_damp_the_shimmy_mode_only():
-    poles = np.array(default_poles("1dof", UNSTABLE, damping=0.15))
+    poles = np.array(default_poles(get_model("1dof"), UNSTABLE, damping=0.15))
     ol = np.linalg.eigvals(state_matrices("1dof", UNSTABLE)[0])
     osc = poles[poles.imag > 0][0]
     np.testing.assert_allclose(-osc.real / abs(osc), 0.15, rtol=1e-12)
     np.testing.assert_allclose(abs(osc), abs(ol[np.argmax(ol.imag)]), rtol=1e-12)
     np.testing.assert_allclose(poles[poles.imag == 0].real, ol[np.abs(ol.imag) < 1e-9].real)
-    d = design_place("1dof", UNSTABLE)
+    d = design_place(get_model("1dof"), UNSTABLE)
     assert d.settings["default"] is True and d.closed_loop_stable
 
 
@@ -95,7 +95,7 @@ def test_default_poles_damp_the_shimmy_mode_only():
 )
 def test_impossible_pole_sets(poles, message):
     with pytest.raises(LageshInputError, match=message):
-        design_place("1dof", UNSTABLE, poles)
+        design_place(get_model("1dof"), UNSTABLE, poles)
 
 
 def test_a_mode_the_input_cannot_move_must_be_kept_and_the_others_are_placed():
@@ -105,8 +105,8 @@ def test_a_mode_the_input_cannot_move_must_be_kept_and_the_others_are_placed():
     modes = uncontrollable_modes(A, B)
     np.testing.assert_allclose(modes, [-120.0 / 0.3], rtol=1e-9)
     with pytest.raises(LageshInputError, match="keep them among the poles unchanged"):
-        design_place("1dof", p, (-50 + 300j, -50 - 300j, -300))
-    d = design_place("1dof", p, (-50 + 300j, -50 - 300j, -400))
+        design_place(get_model("1dof"), p, (-50 + 300j, -50 - 300j, -300))
+    d = design_place(get_model("1dof"), p, (-50 + 300j, -50 - 300j, -400))
     np.testing.assert_allclose(sorted(d.closed_loop_poles, key=lambda z: (z.real, z.imag)),
                                sorted([-400, -50 - 300j, -50 + 300j],
                                       key=lambda z: (z.real, z.imag)), rtol=1e-6)
@@ -128,7 +128,7 @@ def test_dst7_keeps_its_fore_aft_mode_and_places_the_rest():
     A, B = state_matrices("dst7", p)
     stuck = uncontrollable_modes(A, B)
     assert stuck.size == 2  # the fore-aft bending pair
-    d = design_place("dst7", p)  # the default set: weak modes damped to 0.15
+    d = design_place(get_model("dst7"), p)  # the default set: weak modes damped to 0.15
     cl = np.asarray(d.closed_loop_poles)
     for z in stuck:
         assert np.min(np.abs(cl - z)) < 1e-6 * abs(z)

@@ -10,7 +10,7 @@ from lagesh.analysis.control.designs import controlled_response, design_lqr, lqr
 from lagesh.analysis.control.settings import DEFAULT_Q, DEFAULT_R, MARKET_MOMENT
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 SCALAR_CASES = [(-2.0, 1.0, 1.0, 1.0), (0.0, 0.5, 10.0, 0.1), (3.0, 2.0, 1.0, 0.025), (1.0, 1.0, 100.0, 1.0)]
 
@@ -63,7 +63,7 @@ def test_design_solves_the_riccati_equation(model, params):
     A, B = state_matrices(model, params)
     Q = np.diag(DEFAULT_Q[model])
     R = np.array([[DEFAULT_R]])
-    d = design_lqr(model, params)
+    d = design_lqr(get_model(model), params)
     assert d.settings == {"Q": list(DEFAULT_Q[model]), "R": DEFAULT_R}
     P = scipy.linalg.solve_continuous_are(A, B, Q, R)
     residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
@@ -79,7 +79,7 @@ def test_design_solves_the_riccati_equation(model, params):
     np.testing.assert_allclose(np.sort_complex(d.closed_loop_poles), np.sort_complex(cl), rtol=1e-9)
     np.testing.assert_allclose(np.sort_complex(d.open_loop_poles), np.sort_complex(np.linalg.eigvals(A)),
                                rtol=1e-9)
-    assert d.open_loop_stable is point_stability(model, params).stable
+    assert d.open_loop_stable is point_stability(get_model(model), params).stable
 
 
 @pytest.mark.parametrize("model", ["1dof", "2dof"])
@@ -87,7 +87,7 @@ def test_lqr_cost_is_the_riccati_value(model):
     # optimality, independently of the solver: J(x0) = x0ᵀ P x0 along the closed loop
     params = POINTS[model][1]
     A, B = state_matrices(model, params)
-    d = design_lqr(model, params)
+    d = design_lqr(get_model(model), params)
     Q = np.diag(DEFAULT_Q[model])
     x0 = np.zeros(A.shape[0])
     x0[0] = 0.1
@@ -113,8 +113,8 @@ def test_lqr_cost_is_the_riccati_value(model):
      ("2dof", GearParameters(e=0.1325, V=150.0, Fz=10000.0))],
 )
 def test_thesis_claim_stable_loop_within_market_moment(model, params):
-    assert not point_stability(model, params).stable
-    d = design_lqr(model, params)
+    assert not point_stability(get_model(model), params).stable
+    d = design_lqr(get_model(model), params)
     assert d.closed_loop_stable
     resp = controlled_response(d, psi0=0.1, t_end=1.0)
     assert 0 < resp.peak_moment < MARKET_MOMENT
@@ -133,7 +133,7 @@ def test_thesis_claim_stable_loop_within_market_moment(model, params):
 def test_closed_loop_response_is_exact():
     # the controlled run against an independent matrix-exponential propagation
     params = GearParameters(e=0.1325, V=120.0)
-    d = design_lqr("1dof", params)
+    d = design_lqr(get_model("1dof"), params)
     resp = controlled_response(d, psi0=0.1, t_end=0.2)
     A, B = state_matrices("1dof", params)
     t = resp.closed_loop.t
@@ -149,9 +149,9 @@ def test_closed_loop_response_is_exact():
 )
 def test_bad_weights_are_refused(q, r, match):
     with pytest.raises(LageshInputError, match=match):
-        design_lqr("1dof", GearParameters(), q, r)
+        design_lqr(get_model("1dof"), GearParameters(), q, r)
 
 
 def test_lqr_needs_a_single_point():
     with pytest.raises(LageshInputError, match="one operating point"):
-        design_lqr("1dof", GearParameters(V=np.array([10.0, 20.0])))
+        design_lqr(get_model("1dof"), GearParameters(V=np.array([10.0, 20.0])))

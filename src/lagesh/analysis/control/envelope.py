@@ -14,7 +14,12 @@ grid, controller fixed), then classified
 * ``method="eigen"`` — by batched eigenvalues,
 
 in bounded chunks, with no Python loop over points. The open-loop map is
-computed beside it the usual way.
+computed beside it the usual way. Routh–Hurwitz is used only where the
+stability package's rule trusts it (:mod:`lagesh.analysis.stability.trust`):
+a plant it does not trust is refused for ``routh`` (a live preview judges
+it by eigenvalues instead), and a closed loop of more states than
+:data:`~lagesh.analysis.stability.trust.ROUTH_MAX_STATES` (a 7-state plant
+with a PID's two) is judged by its eigenvalues.
 
 :func:`iter_scheduled_map` is the comparison: an LQR re-designed at every
 point (gain scheduling). That needs one Riccati solution per point, so its
@@ -26,19 +31,16 @@ like :func:`lagesh.analysis.stability.maps.iter_stability_map`.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+import dataclasses
 from dataclasses import dataclass, field
+from typing import Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
-from lagesh.analysis.control.designs import (
-    ControllerDesign,
-    check_weights,
-    design_controller,
-    lqr_gain,
-)
+from lagesh.analysis.control.controller_design import ControllerDesign
+from lagesh.analysis.control.designs import design_controller
+from lagesh.analysis.control.lqr import check_weights, lqr_gain
 from lagesh.analysis.control.settings import (
     CONTROLLER_LABELS,
     ENVELOPE_KINDS,
@@ -46,12 +48,14 @@ from lagesh.analysis.control.settings import (
     ControllerSettings,
 )
 from lagesh.analysis.dynamics.simulation import LinearFeedback
-from lagesh.analysis.progress import run
-from lagesh.analysis.stability.maps import StabilityMap, check_map_request, quick_grid_stability
+from lagesh.analysis.progress import Work, run
+from lagesh.analysis.stability.maps import StabilityMap, map_parameters, quick_grid_stability
 from lagesh.analysis.stability.routh import first_column_sign_changes, routh_hurwitz
+from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, ROUTH_MAX_STATES, routh_trust_for
 from lagesh.analysis.stability.verdict import check_method, grid_stability, marginal_band
+from lagesh.analysis.sweep import GridAxis, plane, row_chunks
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
+from lagesh.models import GearModel, GearParameters, fixed_values
 from lagesh.models.charpoly import characteristic_polynomials, faddeev_leverrier
 
 #: Points per vectorised chunk of closed-loop matrices (≤ 7 × 7 each).
@@ -68,13 +72,28 @@ REGION_LABELS: dict[int, str] = {
     UNSTABLE_BOTH: "unstable with the controller (shimmy either way)",
 }
 
+T = TypeVar("T")
+
+
+class _OfClosedLoop(Generic[T]):
+    """An attribute of an envelope read from its closed-loop map (the model, the grid and
+    the fixed values both maps share)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    def __get__(self, envelope: EnvelopeMap, owner: type | None = None) -> T:
+        value: T = getattr(envelope.closed_loop, self._name)
+        return value
+
 
 @dataclass(frozen=True)
 class EnvelopeMap:
     """Open- and closed-loop stability over a plane for one controller.
 
     ``closed_loop`` and ``open_loop`` are ordinary :class:`StabilityMap`s
-    over the same grid (rows follow ``y``, columns ``x``).
+    over the same grid (rows follow ``y``, columns ``x``); ``model``, ``x``,
+    ``y``, ``fixed`` and ``n_points`` are theirs.
     """
 
     kind: str  #: "lqr", "place", "pid" or "scheduled-lqr"
@@ -86,41 +105,24 @@ class EnvelopeMap:
     not_designable: NDArray[np.bool_] | None = None  #: scheduled: no LQR exists there
     extras: dict[str, object] = field(default_factory=dict)
 
-    @property
-    def model(self) -> str:
-        return self.closed_loop.model
+    model = _OfClosedLoop[GearModel]()
+    x = _OfClosedLoop[GridAxis]()
+    y = _OfClosedLoop[GridAxis]()
+    fixed = _OfClosedLoop[dict[str, float]]()
+    n_points = _OfClosedLoop[int]()
+    stable_percent = _OfClosedLoop[float]()  #: closed-loop stable share of the grid (%)
 
     @property
     def method(self) -> str:
-        """The requested method (the open-loop map's; the scheduled closed loop uses eigen)."""
+        """The requested method (the open-loop map's; the closed loop may use eigen, see
+        the module doc)."""
         return self.open_loop.method
-
-    @property
-    def x(self) -> GridAxis:
-        return self.closed_loop.x
-
-    @property
-    def y(self) -> GridAxis:
-        return self.closed_loop.y
-
-    @property
-    def fixed(self) -> dict[str, float]:
-        return self.closed_loop.fixed
-
-    @property
-    def n_points(self) -> int:
-        return self.closed_loop.n_points
 
     @property
     def label(self) -> str:
         if self.kind == "scheduled-lqr":
             return "gain-scheduled LQR"
         return f"fixed {CONTROLLER_LABELS[self.kind]}"
-
-    @property
-    def stable_percent(self) -> float:
-        """Closed-loop stable share of the grid (%)."""
-        return self.closed_loop.stable_percent
 
     @property
     def open_loop_stable_percent(self) -> float:
@@ -228,31 +230,45 @@ def classify_polynomials(coeffs: NDArray[np.float64], preview: bool = False,
 # --- maps -----------------------------------------------------------------------
 
 
-def _prepare(model: str, params: GearParameters, x: GridAxis, y: GridAxis, method: str,
-             limit: int, what: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _envelope_parameters(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                         method: str, limit: int, what: str) -> GearParameters:
+    """``model``'s scalar base point for an envelope over ``x`` × ``y`` of at most
+    ``limit`` points (raises for a request no envelope can answer)."""
     check_method(method)
-    check_map_request(x, y)
-    check_axis(model, x)
-    check_axis(model, y)
+    params = map_parameters(model, params, x, y, what)
     if x.n * y.n > limit:
         raise LageshInputError(
             f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for {what}; "
             f"allowed: at most {limit:,} points"
         )
-    if params.shape != ():
-        raise LageshInputError("the base point of an envelope map must be scalar parameters")
-    return x.values, y.values
+    return params
 
 
-def iter_envelope_map(
-    model: str,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    settings: ControllerSettings | None = None,
-    method: str = "routh",
-    preview: bool = False,
-) -> Generator[float, None, EnvelopeMap]:
+def closed_loop_method(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                       method: str, order: int, preview: bool = False) -> str:
+    """How the closed loop of ``order`` states is classified for a ``method`` envelope:
+    "routh" only where the trust rule allows (:mod:`lagesh.analysis.stability.trust`),
+    else "eigen". A plant not trusted for a full ``routh`` map is refused
+    (:class:`~lagesh.analysis.stability.trust.RouthUntrusted`)."""
+    if method == "eigen":
+        return "eigen"
+    if not preview:
+        routh_trust_for(model, params, x, y).require()
+    elif not routh_trust_for(model, params, x, y, PREVIEW_SAMPLES).trusted:
+        return "eigen"
+    return "routh" if order <= ROUTH_MAX_STATES else "eigen"
+
+
+def _envelope_result(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                     ) -> tuple[dict[str, float], dict[str, float]]:
+    """(fixed values, base values of the swept two) of an envelope at ``params``."""
+    fixed = fixed_values(model, params, (x.name, y.name))
+    return fixed, {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
+
+
+def iter_envelope_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                      settings: ControllerSettings | None = None, method: str = "routh",
+                      preview: bool = False) -> Work[EnvelopeMap]:
     """Fixed-gain envelope: design at ``params``, map closed-loop stability over x × y.
 
     Parameters
@@ -265,63 +281,59 @@ def iter_envelope_map(
     settings
         The controller (default LQR with the thesis weights).
     method
-        "routh" (characteristic polynomials + Routh–Hurwitz) or "eigen".
+        "routh" (characteristic polynomials + Routh–Hurwitz, where trusted; see the
+        module doc) or "eigen".
     preview
         With "routh": the plain Routh recurrence for both loops (a live preview while a
         parameter moves, about twice as fast; the same verdicts off the boundary), marked
         ``extras["preview"]``.
 
-    Yields the fraction done after each chunk; returns an :class:`EnvelopeMap`.
+    Yields the fraction done after each chunk; returns an :class:`EnvelopeMap`. A design
+    refused at the base point raises
+    :class:`~lagesh.analysis.control.controller_design.DesignRefused` naming its type.
     """
     s = settings or ControllerSettings()
-    model = get_model(model).name
-    params = get_model(model).bind(params)
-    xs, ys = _prepare(model, params, x, y, method, MAX_ENVELOPE_POINTS, "an envelope map")
+    params = _envelope_parameters(model, params, x, y, method, MAX_ENVELOPE_POINTS,
+                                  "an envelope map")
     design = design_controller(model, params, s)
     fb = design.feedback
-    cl = _Maps(y.n, x.n, method)
+    cl_method = closed_loop_method(model, params, x, y, method, fb.n_plant + fb.n_controller,
+                                   preview)
+    quick = preview and method == "routh"
+    cl = _Maps(y.n, x.n, cl_method)
     ol = _Maps(y.n, x.n, method)
-    rows = max(1, CHUNK_POINTS[method] // x.n)
-    for start in range(0, y.n, rows):
-        stop = min(y.n, start + rows)
-        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
-        A, B = state_matrices(model, grid)
-        if method == "routh":
-            cl.put(start, stop, *classify_polynomials(closed_loop_polynomials(fb, A, B), preview))
+    for rows in row_chunks(x, y, CHUNK_POINTS[method]):
+        grid = plane(params, x, y, rows)
+        A, B = model.state_matrices(grid)
+        if cl_method == "routh":
+            cl.put(rows, *classify_polynomials(closed_loop_polynomials(fb, A, B), quick))
         else:
-            cl.put(start, stop, *classify(fb.closed_loop_matrix(A, B), "eigen"))
-        if preview and method == "routh":
-            ol.put(start, stop, *quick_grid_stability(model, grid), None)
+            cl.put(rows, *classify(fb.closed_loop_matrix(A, B), "eigen"))
+        if quick:
+            ol.put(rows, *quick_grid_stability(model, grid), None)
         else:
-            g = grid_stability(model, grid, method)
-            ol.put(start, stop, g.stable, g.unstable_roots, g.max_real)
-        yield stop / y.n
-    fixed = fixed_values(model, params, (x.name, y.name))
-    base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
-    marks = {"preview": True} if preview and method == "routh" else {}
+            g = grid_stability(model, grid, method, trusted=True)
+            ol.put(rows, g.stable, g.unstable_roots, g.max_real)
+        yield rows.stop / y.n
+    fixed, base = _envelope_result(model, params, x, y)
+    marks = {"preview": True} if quick else {}
     return EnvelopeMap(
         kind=s.kind, settings=s, base=base, design=design,
         open_loop=ol.result(model, method, x, y, fixed, dict(marks)),
-        closed_loop=cl.result(model, method, x, y, fixed, {"controller": s.kind, **marks}),
+        closed_loop=cl.result(model, cl_method, x, y, fixed, {"controller": s.kind, **marks}),
         extras=dict(marks),
     )
 
 
-def envelope_map(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+def envelope_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                  settings: ControllerSettings | None = None, method: str = "routh") -> EnvelopeMap:
     """Run :func:`iter_envelope_map` to completion."""
     return run(iter_envelope_map(model, params, x, y, settings, method))
 
 
-def iter_scheduled_map(
-    model: str,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    q: ArrayLike | None = None,
-    r: float | None = None,
-    method: str = "routh",
-) -> Generator[float, None, EnvelopeMap]:
+def iter_scheduled_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                       q: ArrayLike | None = None, r: float | None = None,
+                       method: str = "routh") -> Work[EnvelopeMap]:
     """Gain-scheduled LQR: re-designed at every grid point, closed-loop stability mapped.
 
     Points where no LQR exists (the plant is not stabilisable there, or the
@@ -331,18 +343,19 @@ def iter_scheduled_map(
     :data:`MAX_SCHEDULED_POINTS` points (one Riccati solution each). Yields
     the fraction done after each grid row.
     """
-    model = get_model(model).name
-    params = get_model(model).bind(params)
     qd, rr = check_weights(model, q, r)
-    xs, ys = _prepare(model, params, x, y, method, MAX_SCHEDULED_POINTS,
-                      "a gain-scheduled LQR map (one Riccati solution per point)")
+    params = _envelope_parameters(model, params, x, y, method, MAX_SCHEDULED_POINTS,
+                                  "a gain-scheduled LQR map (one Riccati solution per point)")
+    if method == "routh":
+        routh_trust_for(model, params, x, y).require()
     n = qd.size
     cl = _Maps(y.n, x.n, "eigen")
     ol = _Maps(y.n, x.n, method)
     failed = np.zeros((y.n, x.n), dtype=bool)
     for i in range(y.n):
-        grid = params.replace(**{x.name: xs, y.name: ys[i]})
-        A, B = state_matrices(model, grid)
+        row = slice(i, i + 1)
+        grid = params.replace(**{x.name: x.values, y.name: y.values[i]})
+        A, B = model.state_matrices(grid)
         A = np.broadcast_to(A, (x.n, n, n))
         B = np.broadcast_to(B, (x.n, n, 1))
         K = np.zeros((x.n, n))
@@ -352,12 +365,11 @@ def iter_scheduled_map(
             except LageshInputError:
                 failed[i, j] = True
         stable, unstable, max_real = classify(A - B * K[:, None, :], "eigen")
-        cl.put(i, i + 1, stable & ~failed[i], np.where(failed[i], n, unstable), max_real)
-        g = grid_stability(model, grid, method)
-        ol.put(i, i + 1, g.stable, g.unstable_roots, g.max_real)
+        cl.put(row, stable & ~failed[i], np.where(failed[i], n, unstable), max_real)
+        g = grid_stability(model, grid, method, trusted=True)
+        ol.put(row, g.stable, g.unstable_roots, g.max_real)
         yield (i + 1) / y.n
-    fixed = fixed_values(model, params, (x.name, y.name))
-    base = {x.name: float(getattr(params, x.name)), y.name: float(getattr(params, y.name))}
+    fixed, base = _envelope_result(model, params, x, y)
     s = ControllerSettings(kind="lqr", q=tuple(qd.tolist()), r=rr)
     return EnvelopeMap(
         kind="scheduled-lqr", settings=s, base=base, design=None,
@@ -367,22 +379,16 @@ def iter_scheduled_map(
     )
 
 
-def scheduled_map(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+def scheduled_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                   q: ArrayLike | None = None, r: float | None = None,
                   method: str = "routh") -> EnvelopeMap:
     """Run :func:`iter_scheduled_map` to completion."""
     return run(iter_scheduled_map(model, params, x, y, q, r, method))
 
 
-def iter_controller_envelope(
-    model: str,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    kind: str,
-    settings: ControllerSettings | None = None,
-    method: str = "routh",
-) -> Generator[float, None, EnvelopeMap]:
+def iter_controller_envelope(model: GearModel, params: GearParameters, x: GridAxis,
+                             y: GridAxis, kind: str, settings: ControllerSettings | None = None,
+                             method: str = "routh") -> Work[EnvelopeMap]:
     """One entry point for the selector: ``kind`` in :data:`ENVELOPE_KINDS`.
 
     "scheduled-lqr" takes Q and R from ``settings``; the others design
@@ -393,8 +399,7 @@ def iter_controller_envelope(
     if kind == "scheduled-lqr":
         return (yield from iter_scheduled_map(model, params, x, y, s.q, s.r, method))
     if s.kind != kind:
-        s = ControllerSettings(kind=kind, q=s.q, r=s.r, poles=s.poles, kp=s.kp, ki=s.ki,
-                               kd=s.kd, tf=s.tf)
+        s = dataclasses.replace(s, kind=kind)
     return (yield from iter_envelope_map(model, params, x, y, s, method))
 
 
@@ -406,14 +411,14 @@ class _Maps:
         self.roots = np.empty((ny, nx), dtype=np.int16)
         self.max_real = np.empty((ny, nx)) if method == "eigen" else None
 
-    def put(self, start: int, stop: int, stable: NDArray[np.bool_], roots: NDArray[np.int16],
+    def put(self, rows: slice, stable: NDArray[np.bool_], roots: NDArray[np.int16],
             max_real: NDArray[np.float64] | None) -> None:
-        self.stable[start:stop] = stable
-        self.roots[start:stop] = roots
+        self.stable[rows] = stable
+        self.roots[rows] = roots
         if self.max_real is not None and max_real is not None:
-            self.max_real[start:stop] = max_real
+            self.max_real[rows] = max_real
 
-    def result(self, model: str, method: str, x: GridAxis, y: GridAxis, fixed: dict[str, float],
-               extras: dict[str, object] | None = None) -> StabilityMap:
+    def result(self, model: GearModel, method: str, x: GridAxis, y: GridAxis,
+               fixed: dict[str, float], extras: dict[str, object] | None = None) -> StabilityMap:
         return StabilityMap(model, method, x, y, fixed, self.stable, self.roots, self.max_real,
                             extras or {})
