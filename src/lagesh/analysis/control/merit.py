@@ -23,22 +23,20 @@ Definitions (all from the closed-loop run and poles of one design):
 
 from __future__ import annotations
 
-from collections.abc import Generator, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.control.designs import (
-    ControlledResponse,
-    ControllerDesign,
-    design_controller,
-    iter_controlled_response,
-)
-from lagesh.analysis.control.settings import CONTROLLER_KINDS, ControllerSettings
+from lagesh.analysis.control.controller_design import ControllerDesign, DesignRefused
+from lagesh.analysis.control.designs import design_controller
+from lagesh.analysis.control.placement import placement_refusal
+from lagesh.analysis.control.response import ControlledResponse, iter_controlled_response
+from lagesh.analysis.control.settings import CONTROLLER_KINDS, CONTROLLER_LABELS, ControllerSettings
 from lagesh.analysis.dynamics.simulation import Simulation
-from lagesh.analysis.progress import forward, run
+from lagesh.analysis.progress import Work, forward, run
 from lagesh.analysis.stability.modes import (
     Mode,
     identify_modes,
@@ -46,7 +44,7 @@ from lagesh.analysis.stability.modes import (
     mode_of,
 )
 from lagesh.errors import LageshInputError
-from lagesh.models import COORDINATES, STATE_NAMES, GearParameters
+from lagesh.models import GearModel, GearParameters
 
 SETTLING_BAND = 0.02  #: of ψ_ref
 CONVERGENCE_WINDOW = 0.10  #: last fraction of the run
@@ -96,8 +94,8 @@ def converges(sim: Simulation, psi_ref: float | None = None) -> bool:
 
 def closed_loop_modes(design: ControllerDesign) -> tuple[Mode, ...]:
     """The closed loop's modes, named by what moves in them (:mod:`~lagesh.analysis.stability.modes`)."""
-    return identify_modes(design.closed_loop_matrix, COORDINATES[design.model],
-                          STATE_NAMES[design.model])
+    return identify_modes(design.closed_loop_matrix, design.model.coordinates,
+                          design.model.states)
 
 
 @dataclass(frozen=True)
@@ -158,12 +156,18 @@ def figures_of_merit(resp: ControlledResponse) -> FiguresOfMerit:
 
 @dataclass(frozen=True)
 class ControllerComparison:
-    """Several controller types at the same operating point, same start, same actuator."""
+    """Several controller types at the same operating point, same start, same actuator.
 
-    model: str
+    ``refused`` holds the types left out, with why: a type that cannot act on this plant
+    whatever its inputs (pole placement with an unstable mode the actuator moment cannot
+    move, see :func:`~lagesh.analysis.control.placement.placement_refusal`).
+    """
+
+    model: GearModel
     params: GearParameters
     responses: tuple[ControlledResponse, ...]
     merits: tuple[FiguresOfMerit, ...]
+    refused: dict[str, str] = field(default_factory=dict)  #: kind → why it was left out
 
     @property
     def open_loop(self) -> Simulation:
@@ -181,15 +185,25 @@ class ControllerComparison:
         return rows
 
 
-def compare_controllers(model: str, params: GearParameters,
+def compare_controllers(model: GearModel, params: GearParameters,
                         settings: Sequence[ControllerSettings] | None = None,
                         **options: Any) -> ControllerComparison:
     """Run :func:`iter_compare_controllers` to completion (same arguments)."""
     return run(iter_compare_controllers(model, params, settings, **options))
 
 
+def comparison_refusal(model: GearModel, params: GearParameters, kind: str) -> str | None:
+    """Why controller type ``kind`` is left out of a comparison on ``model`` at ``params``
+    whatever its inputs, or None if it takes part."""
+    return placement_refusal(model, params) if kind == "place" else None
+
+
+#: Share of a comparison's progress spent designing (the rest simulates).
+_DESIGN_SHARE = 0.1
+
+
 def iter_compare_controllers(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     settings: Sequence[ControllerSettings] | None = None,
     *,
@@ -198,24 +212,46 @@ def iter_compare_controllers(
     nonlinear: bool = False,
     moment_limit: float | None = None,
     rate_limit: float | None = None,
-) -> Generator[float, None, ControllerComparison]:
-    """Design each controller (default: LQR, pole placement, PID with their defaults).
+) -> Work[ControllerComparison]:
+    """Compare controllers (default: LQR, pole placement, PID with their defaults).
 
-    Each design is simulated from the same start with the same actuator, and
-    its :class:`FiguresOfMerit` computed; yields the fraction done.
+    Each type is designed once, then simulated from the same start with the same
+    actuator, and its :class:`FiguresOfMerit` computed; yields the fraction done.
+    A type that cannot act on this plant whatever its inputs (:func:`comparison_refusal`) is
+    left out, with the reason, in ``refused``, instead of stopping the rest; a
+    design refused for its inputs raises
+    :class:`~lagesh.analysis.control.controller_design.DesignRefused` naming its type.
+    If every type is left out, the comparison is refused with their reasons.
     """
     chosen = tuple(settings) if settings is not None else tuple(
         ControllerSettings(kind=k) for k in CONTROLLER_KINDS)
     if not chosen:
         raise LageshInputError("nothing to compare: give at least one controller")
-    responses = []
+    yield 0.0
+    refused: dict[str, str] = {}
+    designs: list[ControllerDesign] = []
     for k, s in enumerate(chosen):
-        gen = iter_controlled_response(design_controller(model, params, s), psi0=psi0,
-                                       t_end=t_end, nonlinear=nonlinear,
+        try:
+            why = comparison_refusal(model, params, s.kind)
+        except LageshInputError as exc:
+            raise DesignRefused(str(exc), s.kind) from None
+        if why is not None:
+            refused[s.kind] = why
+        else:
+            designs.append(design_controller(model, params, s))
+        yield _DESIGN_SHARE * (k + 1) / len(chosen)
+    if not designs:
+        raise LageshInputError("nothing to compare: " + "; ".join(
+            f"{CONTROLLER_LABELS.get(k, k)} is left out: {why}" for k, why in refused.items()))
+    responses = []
+    span = (1.0 - _DESIGN_SHARE) / len(designs)
+    for k, d in enumerate(designs):
+        gen = iter_controlled_response(d, psi0=psi0, t_end=t_end, nonlinear=nonlinear,
                                        moment_limit=moment_limit, rate_limit=rate_limit)
-        responses.append((yield from forward(gen, k / len(chosen), (k + 1) / len(chosen))))
+        lo = _DESIGN_SHARE + k * span
+        responses.append((yield from forward(gen, lo, lo + span)))
     return ControllerComparison(model, params, tuple(responses),
-                                tuple(figures_of_merit(r) for r in responses))
+                                tuple(figures_of_merit(r) for r in responses), refused)
 
 
 def merit_array(comparison: ControllerComparison, name: str) -> NDArray[np.float64]:
