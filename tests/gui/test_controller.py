@@ -13,7 +13,7 @@ from PySide6.QtCore import Qt
 
 from lagesh.analysis.control.designs import design_lqr
 from lagesh.analysis.control.settings import DEFAULT_PID, DEFAULT_Q, DEFAULT_R, MARKET_MOMENT
-from lagesh.models import STATE_NAMES
+from lagesh.models import STATE_NAMES, get_model
 
 
 @pytest.fixture(params=["1dof", "2dof"])
@@ -53,7 +53,7 @@ def test_start_plots_without_and_with_the_controller(qtbot, ctrl, ui):
     assert [ln.get_label() for ln in ax.lines] == ["without controller", "with controller"]
     assert ax.get_xlabel() == "time t (s)" and ax.get_ylabel() == "yaw angle ψ (rad)"
     assert "LQR controller" in ax.get_title()
-    expected = design_lqr(ctrl.model, ctrl.point.parameters(ctrl.model))
+    expected = design_lqr(get_model(ctrl.model), ctrl.point.parameters(ctrl.model))
     np.testing.assert_allclose(resp.design.gain, expected.gain)
     for k in expected.gain:
         assert f"{k:.5g}" in ctrl.gain_label.text()

@@ -8,6 +8,7 @@ from PySide6.QtCore import Qt
 
 from lagesh.analysis.control.designs import controlled_response, design_controller
 from lagesh.analysis.control.merit import figures_of_merit
+from lagesh.models import get_model
 
 
 @pytest.fixture(params=["1dof", "2dof"])
@@ -19,7 +20,7 @@ def ctrl(request, window):
 
 def core_response(ctrl, **run):  # type: ignore[no-untyped-def]
     """The same design and run computed by the core directly."""
-    d = design_controller(ctrl.model, ctrl.point.parameters(ctrl.model),
+    d = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
                           ctrl.editor.controller_settings())
     return controlled_response(d, psi0=ctrl.form.value("psi0"), t_end=ctrl.form.value("t_end"), **run)
 

@@ -7,11 +7,12 @@ import pytest
 from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.designs import design_controller
 from lagesh.analysis.control.envelope import REGION_LABELS, envelope_map, scheduled_map
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.gui.tabs import stable_region
+from lagesh.models import get_model
 
 
 @pytest.fixture(params=["1dof", "2dof"])
@@ -50,13 +51,13 @@ def test_fixed_gain_envelope_equals_the_core_s(qtbot, ctrl, kind, plane, ui):
     lo, hi, _ = stable_region.DEFAULT_RANGES[x_name]
     x, y = GridAxis(x_name, lo, hi, 21), GridAxis("V", 1.0, 200.0, 17)
     settings = ctrl.editors[kind].controller_settings()
-    expected = envelope_map(ctrl.model, params, x, y, settings, "routh")
+    expected = envelope_map(get_model(ctrl.model), params, x, y, settings, "routh")
     assert result.region_percent() == expected.region_percent()
     assert result.stable_percent == expected.stable_percent
     assert result.open_loop_stable_percent == expected.open_loop_stable_percent
     np.testing.assert_array_equal(result.regions, expected.regions)
     np.testing.assert_allclose(result.design.gain,
-                               design_controller(ctrl.model, params, settings).gain, rtol=1e-12)
+                               design_controller(get_model(ctrl.model), params, settings).gain, rtol=1e-12)
     assert result.base == {x_name: getattr(params, x_name), "V": 120.0}
 
     (ax,) = ctrl.plot.figure.axes
@@ -83,7 +84,7 @@ def test_gain_scheduled_lqr_envelope_equals_the_core_s(qtbot, ctrl, ui):
     set_grid(ui, ctrl, "V-Fz", 6, 5)
     assert f"at most {MAX_SCHEDULED_POINTS:,}" in ctrl.envelope_inputs.points_label.text()
     result = ui.press(ctrl, ctrl.envelope_button)
-    expected = scheduled_map(ctrl.model, ctrl.point.parameters(ctrl.model),
+    expected = scheduled_map(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
                              GridAxis("Fz", 0.0, 50000.0, 6), GridAxis("V", 1.0, 200.0, 5),
                              q=ctrl.editors["lqr"].controller_settings().q, r=0.05)
     assert result.kind == "scheduled-lqr" and result.design is None
@@ -157,5 +158,5 @@ def test_a_design_the_core_refuses_stops_the_envelope(qtbot, ctrl, ui):
     assert not ctrl.plot.has_plot
     # A fixed design inside the map is one ControllerSettings: the core's own check agrees.
     with pytest.raises(Exception, match="cannot be placed"):
-        design_controller(ctrl.model, ctrl.point.parameters(ctrl.model),
+        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
                           ControllerSettings("place", poles=ctrl.editors["place"].requested_poles()))

@@ -10,7 +10,7 @@ from PySide6.QtCore import Qt
 from lagesh.analysis.control.designs import default_poles, design_controller, sort_poles
 from lagesh.analysis.control.settings import ControllerSettings
 from lagesh.gui.tabs.controller_types import gain_text, parse_pole_text
-from lagesh.models import STATE_NAMES
+from lagesh.models import STATE_NAMES, get_model
 
 REQUESTED = {
     "1dof": "-60+300j, -60-300j, -400",
@@ -37,7 +37,7 @@ def test_each_type_designs_on_the_defaults_and_every_view_draws(qtbot, ctrl, kin
     ctrl.type_field.set_value(kind)
     resp = ui.press(ctrl, ctrl.view_buttons["start"])
     settings = ctrl.editors[kind].controller_settings()
-    expected = design_controller(ctrl.model, ctrl.point.parameters(ctrl.model), settings)
+    expected = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model), settings)
     assert resp.design.kind == kind
     np.testing.assert_allclose(resp.design.gain, expected.gain, rtol=1e-12)
     assert resp.design.state_names == expected.state_names
@@ -107,7 +107,7 @@ def test_default_poles_can_be_filled_in_and_edited(qtbot, ctrl, ui):
     ui.click(ctrl.editors["place"].fill_button)
     field = ctrl.form.sub("place")["poles"]
     filled = parse_pole_text(ctrl.model, field.value())
-    expected = default_poles(ctrl.model, ctrl.point.parameters(ctrl.model))
+    expected = default_poles(get_model(ctrl.model), ctrl.point.parameters(ctrl.model))
     np.testing.assert_allclose(sort_poles(filled), sort_poles(expected), rtol=1e-5)
     resp = ui.press(ctrl, ctrl.view_buttons["roots"])
     np.testing.assert_allclose(resp.design.closed_loop_poles, sort_poles(filled), rtol=1e-6)
@@ -138,7 +138,7 @@ def test_an_impossible_pole_set_gets_the_core_s_message_at_the_field(qtbot, ctrl
     ui.type_into(field, IMPOSSIBLE[ctrl.model])
     assert field.property("invalid") is False  # well-formed: only the design can tell
     with pytest.raises(Exception, match="cannot be placed accurately"):
-        design_controller(ctrl.model, ctrl.point.parameters(ctrl.model),
+        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
                           ControllerSettings("place", poles=parse_pole_text(ctrl.model, field.text())))
     with qtbot.waitSignal(ctrl.runner.failed, timeout=30_000):
         ctrl.view_buttons["start"].click()

@@ -11,14 +11,14 @@ from matplotlib.colors import to_rgba
 from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt, QTimer
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability import maps
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.stability.verdict import point_stability
+from lagesh.app import maps as app_maps
 from lagesh.gui.fields import round_significant
-from lagesh.gui.tabs import stable_region
 from lagesh.gui.worker import active_workers
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 
 REFERENCE_SHARE = 87.09  # DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000
 
@@ -84,7 +84,7 @@ def test_v_fz_plane_matches_the_core(qtbot, region, ui):
     region.plane_field.set_value("V-Fz")
     assert region.form["Fz_min"].isVisible() and not region.form["e_min"].isVisible()
     result = ui.press(region, region.routh_button)
-    expected = stability_map("1dof", GearParameters(), GridAxis("Fz", 0, 50000, 501),
+    expected = stability_map(get_model("1dof"), GearParameters(), GridAxis("Fz", 0, 50000, 501),
                              GridAxis("V", 1, 200, 400), "routh")
     np.testing.assert_array_equal(result.stable, expected.stable)
     assert 0 < result.stable_percent < 100
@@ -96,7 +96,7 @@ def test_v_fz_plane_matches_the_core(qtbot, region, ui):
 def test_2dof_map_follows_the_model_selector(qtbot, region, ui):
     region.model_field.set_value("2dof")
     result = ui.press(region, region.routh_button)
-    assert result.model == "2dof"
+    assert result.model.name == "2dof"
     assert "2-DOF" in region.plot.figure.axes[0].get_title()
     assert "lg = 2.5 m" in region.plot.figure.axes[0].get_title()
 
@@ -126,7 +126,7 @@ def test_clicking_the_map_reports_the_point_and_sends_it(qtbot, window, region, 
     run = ui.press(stability, stability.run_button)
     assert not run.stability.stable
     sent = {k: round_significant(v, 6) for k, v in region.picked.values.items()}
-    expected = point_stability("1dof", GearParameters.from_mapping({**region.result.fixed, **sent}))
+    expected = point_stability(get_model("1dof"), GearParameters.from_mapping({**region.result.fixed, **sent}))
     assert run.stability.max_real == pytest.approx(expected.max_real, rel=1e-9)
 
 
@@ -244,7 +244,7 @@ class Gate:
 
 def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
-    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    monkeypatch.setattr(app_maps, "iter_stability_map", gate.run)
     ui.type_into(region.form["e_n"], "1000")
     ui.type_into(region.form["V_n"], "1000")  # eigen: 8 chunks
     with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
@@ -266,7 +266,7 @@ def test_cancel_stops_a_running_map_between_chunks(qtbot, monkeypatch, region, u
 
 def test_a_new_request_supersedes_the_running_one(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
-    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    monkeypatch.setattr(app_maps, "iter_stability_map", gate.run)
     ui.type_into(region.form["e_n"], "1000")
     ui.type_into(region.form["V_n"], "1000")
     with qtbot.waitSignal(region.runner.progressed, timeout=30_000):
@@ -318,7 +318,7 @@ def test_window_stays_responsive_during_a_million_point_map(qtbot, window, regio
 
 def test_escape_cancels_the_running_map(qtbot, monkeypatch, region, ui):
     gate = Gate(hold_method="eigen")
-    monkeypatch.setattr(stable_region, "iter_stability_map", gate.run)
+    monkeypatch.setattr(app_maps, "iter_stability_map", gate.run)
     ui.type_into(region.form["e_n"], "1000")
     ui.type_into(region.form["V_n"], "1000")
     with qtbot.waitSignal(region.runner.progressed, timeout=30_000):

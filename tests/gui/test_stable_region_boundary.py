@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
 from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.gui.tabs.axes import default_range
-from lagesh.models import GearParameters, model_parameters
+from lagesh.models import GearParameters, get_model, model_parameters
 from lagesh.plotting.maps import KIND_COLORS
 from tests.gui.helpers import choose
 
@@ -63,7 +63,7 @@ def test_divergence_and_hopf_are_labelled_by_kind(qtbot, region, ui):
     result = ui.press(region, region.routh_button)
     assert (result.x.name, result.y.name) == ("e", "Fz")
     b = region.boundary
-    expected = stability_boundary("1dof", GearParameters(), GridAxis("e", -1, 0.4, 2),
+    expected = stability_boundary(get_model("1dof"), GearParameters(), GridAxis("e", -1, 0.4, 2),
                                   GridAxis("Fz", 0, 50000, 2))
     assert b.counts() == expected.counts()
     assert b.counts()["divergence"] > 0 and b.counts()["hopf"] > 0
@@ -82,7 +82,7 @@ def test_clicked_point_gives_the_critical_speeds_in_words(qtbot, region, ui):
     ui.click_data_point(region, 0.1325, 100.0)
     picked = region.picked
     assert picked.values["e"] == pytest.approx(0.1325, abs=1e-12)
-    speeds = critical_values("1dof", GearParameters(e=picked.values["e"]), "V", 1.0, 200.0)
+    speeds = critical_values(get_model("1dof"), GearParameters(e=picked.values["e"]), "V", 1.0, 200.0)
     sentence = describe_unstable_intervals(speeds)
     assert sentence == ("Shimmies between V = 87.67 and 120.7 m/s (55.1–56.4 Hz); "
                         "stable elsewhere in 1–200 m/s.")
@@ -94,7 +94,7 @@ def test_clicked_point_gives_the_critical_speeds_in_words(qtbot, region, ui):
     assert "Critical speeds at e = 0.1325 m:" in text and sentence in text
     # …and along e at the clicked speed.
     v = picked.values["V"]
-    es = critical_values("1dof", GearParameters(V=v), "e", -0.1, 0.4)
+    es = critical_values(get_model("1dof"), GearParameters(V=v), "e", -0.1, 0.4)
     assert along_e.swept == "e" and describe_unstable_intervals(es) in text
     assert f"Critical e at V = {v:.6g} m/s:" in text
 
@@ -109,7 +109,7 @@ def test_custom_plane_k_psi_v_equals_the_core_map(qtbot, region, ui):
     ui.type_into(region.form["y_n"], "120")
     assert "141 × 120 = 16,920 points" in region.points_label.text()
     result = ui.press(region, region.eigen_button)
-    expected = stability_map("1dof", GearParameters(), GridAxis("k_psi", 10000, 150000, 141),
+    expected = stability_map(get_model("1dof"), GearParameters(), GridAxis("k_psi", 10000, 150000, 141),
                              GridAxis("V", 1, 200, 120), "eigen")
     np.testing.assert_array_equal(result.stable, expected.stable)
     assert result.stable_percent == expected.stable_percent

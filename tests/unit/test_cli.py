@@ -14,10 +14,10 @@ import sys
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.cli.main import main
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 from lagesh.project import Project, save_project
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -77,7 +77,7 @@ def test_map_json(capsys, model, method):
                    "--method", method)
     assert doc["method"] == method
     assert doc["n_points"] == 41 * 31
-    expected = stability_map(model, GearParameters(), GridAxis("e", -0.1, 0.4, 41),
+    expected = stability_map(get_model(model), GearParameters(), GridAxis("e", -0.1, 0.4, 41),
                              GridAxis("V", 1.0, 200.0, 31), method)
     assert doc["stable_percent"] == pytest.approx(expected.stable_percent, abs=1e-12)
     assert 0.0 < doc["stable_percent"] < 100.0

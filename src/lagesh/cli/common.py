@@ -9,14 +9,22 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Generator, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO, TypeVar
 
 import numpy as np
 
+from lagesh.analysis.progress import Work, run
 from lagesh.errors import LageshInputError
-from lagesh.models import MODELS, GearParameters, check_used_by, get_model, parse_assignment
+from lagesh.models import (
+    MODELS,
+    GearModel,
+    GearParameters,
+    check_used_by,
+    get_model,
+    parse_assignment,
+)
 from lagesh.project import load_project
 
 T = TypeVar("T")
@@ -74,7 +82,8 @@ def add_run_options(p: argparse.ArgumentParser, t_end: float = 1.0) -> None:
 
 
 def resolve_model(args: argparse.Namespace) -> None:
-    """Settle ``args.model`` (a model name) and ``args.project`` before a command runs.
+    """Settle ``args.model`` (the :class:`GearModel` every command passes on) and
+    ``args.project`` before a command runs.
 
     The model is ``--model`` (a name, or a model file, which is opened and
     checked now), else the ``--params`` project's, else 1dof. A project of
@@ -91,13 +100,13 @@ def resolve_model(args: argparse.Namespace) -> None:
             raise LageshInputError(
                 f"--params {args.params} is a project of the {project.model} model, not "
                 f"{chosen.name}; drop --model to use it, or give --model {project.model}")
-    args.model = chosen.name
+    args.model = chosen
     args.project = project
 
 
 def parameters_from(args: argparse.Namespace) -> GearParameters:
     """The model's defaults, then the project file's parameters, then each --set."""
-    model = get_model(args.model)
+    model: GearModel = args.model
     project = getattr(args, "project", None)
     base = model.bind(project.parameters) if project is not None else model.defaults()
     changes = dict(parse_assignment(a, model.spec_map) for a in args.assignments)
@@ -156,9 +165,10 @@ PROGRESS_AFTER = 1.0
 PROGRESS_EVERY = 0.2
 
 
-def drive(gen: Generator[float, None, T], label: str, stream: TextIO | None = None) -> T:
+def drive(work: Work[T], label: str, stream: TextIO | None = None) -> T:
     """Run a core progress generator to its result; on a terminal, show how far it is.
 
+    The CLI's one driver (:func:`lagesh.analysis.progress.run` with a display).
     Nothing is printed for work done within :data:`PROGRESS_AFTER` or when
     stderr is not a terminal (pipes, logs, ``--json`` consumers). Interrupting
     (Ctrl+C) closes the generator, which stops its worker processes.
@@ -167,19 +177,18 @@ def drive(gen: Generator[float, None, T], label: str, stream: TextIO | None = No
     show = out.isatty()
     start = last = time.monotonic()
     drawn = False
+
+    def display(frac: float) -> None:
+        nonlocal last, drawn
+        now = time.monotonic()
+        if show and now - start >= PROGRESS_AFTER and now - last >= PROGRESS_EVERY:
+            out.write(f"\r{label}… {100 * float(frac):3.0f} % ({now - start:.0f} s)")
+            out.flush()
+            last, drawn = now, True
+
     try:
-        while True:
-            try:
-                frac = next(gen)
-            except StopIteration as stop:
-                return stop.value
-            now = time.monotonic()
-            if show and now - start >= PROGRESS_AFTER and now - last >= PROGRESS_EVERY:
-                out.write(f"\r{label}… {100 * float(frac):3.0f} % ({now - start:.0f} s)")
-                out.flush()
-                last, drawn = now, True
+        return run(work, display)
     finally:
-        gen.close()
         if drawn:
             out.write("\r\033[K")
             out.flush()

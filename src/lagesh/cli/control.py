@@ -39,6 +39,7 @@ from lagesh.errors import LageshInputError
 if TYPE_CHECKING:
     from lagesh.analysis.control.designs import ControlledResponse, ControllerDesign
     from lagesh.analysis.control.merit import FiguresOfMerit
+    from lagesh.app.compare import RunSettings
 
 #: The options of each controller type, as argparse destinations and as typed.
 CONTROLLER_OPTIONS: dict[str, dict[str, str]] = {
@@ -146,7 +147,7 @@ def response_from(args: argparse.Namespace, design: ControllerDesign) -> Control
 def design_document(design: ControllerDesign, resp: ControlledResponse,
                     merit: FiguresOfMerit) -> dict[str, Any]:
     """The JSON object of ``lagesh lqr|place|pid --json``."""
-    doc: dict[str, Any] = {"model": design.model, "controller": design.kind}
+    doc: dict[str, Any] = {"model": design.model.name, "controller": design.kind}
     if design.kind == "lqr":
         doc.update(Q=design.settings["Q"], R=design.settings["R"])
     elif design.kind == "place":
@@ -184,13 +185,13 @@ def design_document(design: ControllerDesign, resp: ControlledResponse,
 def _describe(design: ControllerDesign) -> str:
     if design.kind == "lqr":
         q = ", ".join(f"{v:g}" for v in design.settings["Q"])  # type: ignore[attr-defined]
-        return f"{design.model} LQR, Q = diag({q}), R = {design.settings['R']:g}"
+        return f"{design.model.name} LQR, Q = diag({q}), R = {design.settings['R']:g}"
     if design.kind == "place":
         req = ", ".join(_pole_text(re, im) for re, im in design.settings["requested_poles"])  # type: ignore[attr-defined]
         how = "default poles" if design.settings.get("default") else "requested poles"
-        return f"{design.model} pole placement ({design.settings['method']}), {how} {req}"
+        return f"{design.model.name} pole placement ({design.settings['method']}), {how} {req}"
     s = design.settings
-    return (f"{design.model} PID, kp = {s['kp']:g} Nm/rad, ki = {s['ki']:g} Nm/(rad s), "
+    return (f"{design.model.name} PID, kp = {s['kp']:g} Nm/rad, ki = {s['ki']:g} Nm/(rad s), "
             f"kd = {s['kd']:g} Nm s/rad, tf = {s['tf']:g} s")
 
 
@@ -277,15 +278,19 @@ def pid_command(args: argparse.Namespace) -> int:
 # --- comparison -------------------------------------------------------------------
 
 
-def compare_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.control.merit import iter_compare_controllers
+def run_settings_from(args: argparse.Namespace) -> RunSettings:
+    """The start, run time, plant and actuator the options ask for."""
+    from lagesh.app.compare import RunSettings
 
-    params = parameters_from(args)
+    return RunSettings(args.psi0, args.t_end, args.nonlinear, args.moment_limit, args.rate_limit)
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    from lagesh.app.compare import compare, comparison_document, refused_texts
+
+    run = run_settings_from(args)
     settings = [settings_from(args, k) for k in CONTROLLER_KINDS]
-    cmp = drive(iter_compare_controllers(args.model, params, settings, psi0=args.psi0,
-                                         t_end=args.t_end, nonlinear=args.nonlinear,
-                                         moment_limit=args.moment_limit,
-                                         rate_limit=args.rate_limit), "comparison")
+    cmp = drive(compare(args.model, parameters_from(args), settings, run), "comparison")
     if args.png:
         from lagesh.plotting.control import draw_comparison_figure
         from lagesh.plotting.figures import new_figure, save_figure
@@ -294,26 +299,22 @@ def compare_command(args: argparse.Namespace) -> int:
         draw_comparison_figure(fig, cmp)
         save_figure(fig, args.png)
     if args.json:
-        emit_json({
-            "model": cmp.model, "psi0": args.psi0, "t_end": args.t_end,
-            "nonlinear": args.nonlinear, "moment_limit": args.moment_limit,
-            "rate_limit": args.rate_limit,
-            "open_loop_stable": cmp.responses[0].design.open_loop_stable,
-            "controllers": cmp.table(),
-        })
+        emit_json(comparison_document(cmp, run))
         return 0
     from lagesh.plotting.control import merit_rows
 
     header, rows = merit_rows(cmp)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    print(f"{cmp.model}: open loop "
+    print(f"{cmp.model.name}: open loop "
           f"{'stable' if cmp.responses[0].design.open_loop_stable else 'unstable'}; "
-          f"psi0 = {args.psi0:g} rad, {args.t_end:g} s "
-          f"{'nonlinear' if args.nonlinear else 'linear'} run"
-          + (f", moment limit ±{args.moment_limit:g} Nm" if args.moment_limit is not None else ""))
+          f"psi0 = {run.psi0:g} rad, {run.t_end:g} s "
+          f"{'nonlinear' if run.nonlinear else 'linear'} run"
+          + (f", moment limit ±{run.moment_limit:g} Nm" if run.moment_limit is not None else ""))
     print("  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip())
     for r in rows:
         print("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
+    for text in refused_texts(cmp):
+        print(text)
     return 0
 
 
@@ -324,13 +325,13 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     """``lagesh map ... --controller KIND``: closed-loop stability over the plane."""
     import numpy as np
 
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.control.envelope import (
         REGION_LABELS,
         iter_envelope_map,
         iter_scheduled_map,
     )
     from lagesh.analysis.stability.trust import choose_method
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.export import write_envelope_csv
 
     params = parameters_from(args)
@@ -358,7 +359,7 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     if args.json:
         d = result.design
         emit_json({
-            "model": result.model, "method": result.method,
+            "model": result.model.name, "method": result.method,
             "closed_loop_method": result.closed_loop.method, "controller": result.kind,
             "x": {"name": x.name, "min": x.lo, "max": x.hi, "n": x.n},
             "y": {"name": y.name, "min": y.lo, "max": y.hi, "n": y.n},
@@ -377,7 +378,7 @@ def envelope_map_command(args: argparse.Namespace) -> int:
     else:
         where = ("re-designed at every point" if result.design is None else "designed at "
                  + ", ".join(f"{k} = {v:g}" for k, v in result.base.items()))
-        print(f"{result.model} {result.method} map {x.text()} × {y.text()}, {result.label} "
+        print(f"{result.model.name} {result.method} map {x.text()} × {y.text()}, {result.label} "
               f"{where}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable with the "
               f"controller, {result.open_loop_stable_percent:.2f} % without")

@@ -48,12 +48,12 @@ def simulate_command(args: argparse.Namespace) -> int:
         from lagesh.plotting.dynamics import draw_time_history
         from lagesh.plotting.figures import new_figure, save_figure
 
-        fig = new_figure(8, 2.4 * (3 if args.model == "2dof" else 2) + 0.6)
+        fig = new_figure(8, 2.4 * (3 if args.model.name == "2dof" else 2) + 0.6)
         draw_time_history(fig, sim, verdict)
         save_figure(fig, args.png)
     if args.json:
         emit_json({
-            "model": sim.model, "nonlinear": sim.nonlinear, "psi0": args.psi0,
+            "model": sim.model.name, "nonlinear": sim.nonlinear, "psi0": args.psi0,
             "t_end": float(sim.t[-1]), "n_samples": int(sim.t.size), "diverged": sim.diverged,
             "linear_stable": ps.stable, "max_real": ps.max_real,
             "shimmy_frequency_hz": finite_or_none(ps.shimmy_frequency),
@@ -61,7 +61,7 @@ def simulate_command(args: argparse.Namespace) -> int:
             "final_state": dict(zip(sim.state_names, map(float, sim.states[-1]))),
         })
     else:
-        print(f"{sim.model} {'nonlinear' if sim.nonlinear else 'linear'} run to "
+        print(f"{sim.model.name} {'nonlinear' if sim.nonlinear else 'linear'} run to "
               f"t = {sim.t[-1]:g} s ({sim.t.size} samples): {verdict}; "
               f"max |psi| = {abs(sim.yaw).max():.4g} rad"
               + (" (diverged)" if sim.diverged else ""))
@@ -69,11 +69,10 @@ def simulate_command(args: argparse.Namespace) -> int:
 
 
 def bifurcation_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.dynamics.limit_cycle import iter_bifurcation
     from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.export import write_bifurcation_csv
-    from lagesh.models import MODEL_TITLES, SPECS
 
     sweep = GridAxis.parse(args.sweep)
     rule = SettleRule(psi0=args.psi0, t_max=args.t_max, tolerance=args.tolerance)
@@ -92,9 +91,9 @@ def bifurcation_command(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(result.as_dict())
         return 0
-    unit = SPECS[sweep.name].unit
+    unit = result.model.spec(sweep.name).unit
     counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
-    print(f"{MODEL_TITLES[result.model]}, nonlinear tyre, {sweep.text()} from psi0 = "
+    print(f"{result.model.title}, nonlinear tyre, {sweep.text()} from psi0 = "
           f"{rule.psi0:g} rad: {counts}")
     print("  linear model: " + describe_unstable_intervals(result.critical))
     print(f"  {sweep.name + ' (' + unit + ')':>14}  {'status':<12} {'amplitude (rad)':>16} "
@@ -109,11 +108,10 @@ def bifurcation_command(args: argparse.Namespace) -> int:
 
 
 def continuation_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import parse_range
     from lagesh.analysis.dynamics.continuation import ContinuationSettings, iter_continuation
     from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.analysis.sweep import parse_range
     from lagesh.export import write_continuation_csv
-    from lagesh.models import MODEL_TITLES, spec
 
     name, lo, hi = parse_range(args.sweep, args.model)
     settings = ContinuationSettings(max_points=args.max_points)
@@ -131,8 +129,8 @@ def continuation_command(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(result.as_dict())
         return 0
-    unit = spec(name, result.model).unit
-    print(f"{MODEL_TITLES[result.model]}, {name} from {lo:g} to {hi:g} {unit}, limit cycles by "
+    unit = result.model.spec(name).unit
+    print(f"{result.model.title}, {name} from {lo:g} to {hi:g} {unit}, limit cycles by "
           "continuation:")
     print("  equilibrium: " + describe_unstable_intervals(result.critical))
     branches = result.relevant_branches
@@ -169,13 +167,12 @@ def continuation_command(args: argparse.Namespace) -> int:
 
 
 def amplitude_map_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.dynamics.amplitude_map import (
         check_amplitude_map_request,
         iter_amplitude_map,
     )
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.export import write_amplitude_map_csv
-    from lagesh.models import MODEL_TITLES
 
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
     check_amplitude_map_request(x, y)
@@ -202,7 +199,7 @@ def amplitude_map_command(args: argparse.Namespace) -> int:
         return 0
     counts = result.counts()
     summary = ", ".join(f"{n:,} {k}" for k, n in counts.items())
-    print(f"{MODEL_TITLES[result.model]}, nonlinear tyre, amplitude map {x.text()} × {y.text()} "
+    print(f"{result.model.title}, nonlinear tyre, amplitude map {x.text()} × {y.text()} "
           f"from psi0 = {rule.psi0:g} rad: {summary} ({result.n_points:,} points, "
           f"{result.seconds:.1f} s)")
     rng = result.amplitude_range()

@@ -1,8 +1,9 @@
 """Entry point of the ``lagesh`` command.
 
 ``lagesh`` alone opens the GUI; ``lagesh COMMAND ...`` runs headless. Bad
-input ends with exit status 2 and one line on stderr; there is never a
-traceback for something the user can fix.
+input, or an error LaGeSh reports itself (a :class:`~lagesh.errors.LageshError`,
+e.g. an integration that failed), ends with exit status 2 and one line on
+stderr; there is never a traceback for something the user can fix.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from lagesh import __version__
 from lagesh.cli import control, dynamics, models, stability, uncertainty
 from lagesh.cli.common import Parser, check_outputs, resolve_model
 from lagesh.cli.display import display_problem
-from lagesh.errors import LageshInputError
+from lagesh.errors import LageshError
 
 #: Modules that each add their subcommands with ``register(subparsers)``.
 COMMAND_MODULES = [stability, dynamics, control, uncertainty, models]
@@ -50,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if hasattr(args, "model"):
             resolve_model(args)
         return int(args.func(args))
-    except LageshInputError as exc:
+    except LageshError as exc:  # bad input, or an integration that failed
         sys.stderr.write(f"lagesh {args.command}: error: {exc}\n")
         return 2
     except MemoryError:

@@ -48,9 +48,8 @@ def map_command(args: argparse.Namespace) -> int:
         from lagesh.cli.control import envelope_map_command
 
         return envelope_map_command(args)
-    from lagesh.analysis.axes import GridAxis
-    from lagesh.analysis.stability.boundary import map_boundary
-    from lagesh.analysis.stability.maps import iter_stability_map
+    from lagesh.analysis.sweep import GridAxis
+    from lagesh.app.maps import bistable_region, map_with_boundary
     from lagesh.export import write_map_csv
 
     params = parameters_from(args)
@@ -58,24 +57,21 @@ def map_command(args: argparse.Namespace) -> int:
     if not args.bistable and (args.bistable_lines is not None or args.workers is not None):
         raise LageshInputError("--bistable-lines and --workers apply to --bistable only: "
                                "add --bistable, or drop them")
-    result = drive(iter_stability_map(args.model, params, x, y, args.method),
+    # The exact boundary (independent of the grid) is cheap: drawn and summarised — where
+    # the characteristic polynomial it comes from is trustworthy.
+    mapped = drive(map_with_boundary(args.model, params, x, y, args.method,
+                                     boundary=bool(args.png or args.json)),
                    f"map of {x.n * y.n:,} points")
+    result, boundary, boundary_note = mapped.map, mapped.drawable_boundary, mapped.boundary_problem
     method_note = str(result.extras.get("method_note", ""))
     region = None
     if args.bistable:
-        from lagesh.analysis.dynamics.bistable import BISTABLE_LINES, iter_bistable_region
+        from lagesh.analysis.dynamics.bistable import BISTABLE_LINES
 
         lines = BISTABLE_LINES if args.bistable_lines is None else args.bistable_lines
-        region = drive(iter_bistable_region(args.model, params, result, lines,
-                                            workers=2 if args.workers is None else args.workers),
+        region = drive(bistable_region(result, lines,
+                                       workers=2 if args.workers is None else args.workers),
                        f"bistable region ({lines} continuations and the fold curves)")
-    # The exact boundary (independent of the grid) is cheap: draw it and summarise it —
-    # where the characteristic polynomial it comes from is trustworthy.
-    boundary, boundary_note = None, ""
-    if args.png or args.json:
-        boundary = map_boundary(result)
-        if boundary.problem:
-            boundary, boundary_note = None, boundary.problem
     if args.csv:
         write_map_csv(args.csv, result, None if region is None else region.mask)
     if args.png:
@@ -90,7 +86,7 @@ def map_command(args: argparse.Namespace) -> int:
         save_figure(fig, args.png)
     if args.json:
         emit_json({
-            "model": result.model, "method": result.method,
+            "model": result.model.name, "method": result.method,
             "x": {"name": result.x.name, "min": result.x.lo, "max": result.x.hi, "n": result.x.n},
             "y": {"name": result.y.name, "min": result.y.lo, "max": result.y.hi, "n": result.y.n},
             "n_points": result.n_points, "stable_percent": result.stable_percent,
@@ -100,7 +96,7 @@ def map_command(args: argparse.Namespace) -> int:
           | ({"boundary_note": boundary_note} if boundary_note else {})
           | ({} if region is None else {"bistable": region.summary()}))
     else:
-        print(f"{result.model} {result.method} map {result.x.text()} × {result.y.text()}: "
+        print(f"{result.model.name} {result.method} map {result.x.text()} × {result.y.text()}: "
               f"{result.stable_percent:.2f} % of {result.n_points} points stable")
         if method_note:
             print(f"  {method_note}")
@@ -130,7 +126,7 @@ def poles_command(args: argparse.Namespace) -> int:
     ps = point_stability(args.model, parameters_from(args))
     if args.json:
         emit_json({
-            "model": ps.model, "verdict": ps.verdict, "stable": ps.stable,
+            "model": ps.model.name, "verdict": ps.verdict, "stable": ps.stable,
             "decided_by": "eigenvalues", "routh_stable": ps.routh_stable,
             "routh_reason": ps.routh_note,
             "max_real": ps.max_real, "poles": complex_pairs(ps.poles),
@@ -142,7 +138,7 @@ def poles_command(args: argparse.Namespace) -> int:
             "states": list(ps.equilibrium), "equilibrium": ps.equilibrium,
         })
     else:
-        print(f"{ps.model}: {ps.describe_verdict()} (largest real part {ps.max_real:+.6g} 1/s); "
+        print(f"{ps.model.name}: {ps.describe_verdict()} (largest real part {ps.max_real:+.6g} 1/s); "
               f"{ps.describe_modes()}")
         if ps.routh_note:
             print(f"Routh–Hurwitz not used here: {ps.routh_note}")
@@ -160,9 +156,8 @@ def _value(x: float) -> str:
 
 
 def critical_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import parse_range
     from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
-    from lagesh.models import MODEL_TITLES
+    from lagesh.analysis.sweep import parse_range
 
     name, lo, hi = parse_range(args.sweep, args.model)
     result = critical_values(args.model, parameters_from(args), name, lo, hi)
@@ -170,7 +165,7 @@ def critical_command(args: argparse.Namespace) -> int:
         emit_json(result.as_dict() | {"summary": describe_unstable_intervals(result)})
         return 0
     unit = result.unit
-    print(f"{MODEL_TITLES[result.model]}, {name} from {lo:g} to {hi:g} {unit}: "
+    print(f"{result.model.title}, {name} from {lo:g} to {hi:g} {unit}: "
           + describe_unstable_intervals(result))
     for c in result.crossings + result.mode_crossings:
         freq = f"{c.frequency_hz:7.3f} Hz" if c.kind == "hopf" else "   (real root)"
@@ -189,11 +184,10 @@ def _sampled_note(result) -> str:
 
 
 def modes_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.critical import describe_unstable_intervals
     from lagesh.analysis.stability.mode_tracks import describe_structure, mode_tracks
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.export import write_modes_csv
-    from lagesh.models import MODEL_TITLES
 
     sweep = GridAxis.parse(args.sweep)
     result = mode_tracks(args.model, parameters_from(args), sweep.name, sweep.values)
@@ -211,7 +205,7 @@ def modes_command(args: argparse.Namespace) -> int:
         emit_json(result.as_dict() | {"summary": summary})
         return 0
     name, unit = result.name, result.unit
-    print(f"{MODEL_TITLES[result.model]}, {name} from {sweep.lo:g} to {sweep.hi:g} {unit} "
+    print(f"{result.model.title}, {name} from {sweep.lo:g} to {sweep.hi:g} {unit} "
           f"({sweep.n} values): {describe_structure(result)}")
     rows = []
     for t in result.tracks:
@@ -248,8 +242,8 @@ def modes_command(args: argparse.Namespace) -> int:
 
 
 def study_command(args: argparse.Namespace) -> int:
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.study import StudyAxis, iter_parameter_study, study_table
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.export import write_table
 
     x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
@@ -271,7 +265,7 @@ def study_command(args: argparse.Namespace) -> int:
         emit_json(result.as_dict())
         return 0
     share, change = result.stable_percent, result.row_change_percent
-    print(f"{result.model} {result.method} study over {x.text()} × {y.text()}: stable share (%), "
+    print(f"{result.model.name} {result.method} study over {x.text()} × {y.text()}: stable share (%), "
           "change from the row above in brackets")
     if result.method_note:
         print(f"  {result.method_note}")

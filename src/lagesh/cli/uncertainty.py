@@ -76,16 +76,14 @@ def _share(p: float) -> str:
 def robust_command(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.critical import describe_unstable_intervals
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.uncertainty.robust import (
         CONFIDENCE_METHOD,
         describe_probability,
         iter_robust_sweep,
     )
-    from lagesh.models import MODEL_TITLES, get_model
-
-    m = get_model(args.model)
+    m = args.model
     if args.sweep is None and not m.uses("V"):
         raise LageshInputError(f"the {m.name} model has no V: give --sweep NAME=MIN:MAX:N")
     sweep = GridAxis.parse(args.sweep or DEFAULT_ROBUST_SWEEP)
@@ -114,7 +112,7 @@ def robust_command(args: argparse.Namespace) -> int:
                                                   "deterministic": deterministic}})
         return 0
     name, unit = result.name, result.unit
-    print(f"{MODEL_TITLES[result.model]}, robust stability against {name} from {sweep.lo:g} to "
+    print(f"{result.model.title}, robust stability against {name} from {sweep.lo:g} to "
           f"{sweep.hi:g} {unit} ({sweep.n} values)")
     print("  uncertain: " + "; ".join(d.describe() for d in result.varied))
     print(f"  N = {result.samples:,} Sobol' points (seed {result.seed}): probability from "
@@ -178,7 +176,7 @@ def _write_robust_csv(path: str, result: RobustSweep) -> None:
 
 def probability_map_command(args: argparse.Namespace) -> int:
     """``lagesh map … --vary …``: the probability of shimmy over the plane."""
-    from lagesh.analysis.axes import GridAxis
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.uncertainty.probability_map import iter_probability_map
 
     if args.controller:
@@ -232,7 +230,7 @@ def probability_map_command(args: argparse.Namespace) -> int:
         emit_json(result.as_dict() | {"boundary": boundary.summary()})
         return 0
     zero, between, one = result.shares()
-    print(f"{result.model} probability map {x.text()} × {y.text()}, "
+    print(f"{result.model.name} probability map {x.text()} × {y.text()}, "
           + ", ".join(f"{d.name} = {d.text}" for d in varied)
           + f", N = {samples} Sobol' points per point (seed {seed}): P(shimmy) = 0 at "
           f"{zero:.2f} %, 0 < P < 1 at {between:.2f} %, P = 1 at {one:.2f} % of "

@@ -21,7 +21,6 @@ from lagesh.analysis.control.designs import (
     check_poles,
     check_weights,
     default_poles,
-    design_controller,
     parse_poles,
     pid_feedback,
 )
@@ -42,7 +41,7 @@ from lagesh.gui.fields import (
     TextField,
     check_number_setting,
 )
-from lagesh.models import STATE_NAMES, GearParameters
+from lagesh.models import STATE_NAMES, GearParameters, get_model
 
 #: On-screen symbol, meaning and unit of each plant and controller state.
 STATE_INFO: dict[str, tuple[str, str, str]] = {
@@ -190,7 +189,7 @@ class LqrEditor(ControllerEditor):
         self.rows.addRow(head)
         r_spec = NumberSpec("R", "LQR weight on the actuator moment M", "1/(Nm)²",
                             "a finite number > 0",
-                            check=lambda v: check_weights(self.model, None, v))
+                            check=lambda v: check_weights(get_model(self.model), None, v))
         self._add("R", r_spec, DEFAULT_R, "R")
         self._build_q(model)
 
@@ -206,7 +205,7 @@ class LqrEditor(ControllerEditor):
                 f"Q[{state}]", f"LQR weight on the {meaning} {symbol} (diagonal of Q)",
                 f"1/({unit})²" if unit else f"1/(unit of {state})²", "a finite number ≥ 0",
                 check=lambda v, i=i, d=defaults: check_weights(
-                    model, [v if j == i else x for j, x in enumerate(d)], None),
+                    get_model(model), [v if j == i else x for j, x in enumerate(d)], None),
             )
             out.append((f"Q_{state}", spec, defaults[i], f"Q {symbol}"))
         return out
@@ -241,7 +240,7 @@ class LqrEditor(ControllerEditor):
         out: dict[str, Any] = {}
         specs = [(key, spec) for key, spec, _, _ in self.q_specs(model)]
         specs.append(("R", NumberSpec("R", "", "1/(Nm)²", "a finite number > 0",
-                                      check=lambda v: check_weights(model, None, v))))
+                                      check=lambda v: check_weights(get_model(model), None, v))))
         for key, spec in specs:  # (weights of states the model lacks are ignored)
             if key in d:
                 out[key] = check_number_setting(spec, d[key], f"{where}.{key}")
@@ -326,7 +325,7 @@ class PlaceEditor(ControllerEditor):
         """Replace the field's text by the default poles at the tab's operating point."""
         if self.point is None:
             return
-        poles = default_poles(self.model, self.point())
+        poles = default_poles(get_model(self.model), self.point())
         self.poles_field.set_value(poles_text(poles))
         self.form.changed.emit()
 
@@ -334,7 +333,7 @@ class PlaceEditor(ControllerEditor):
 def _pid_check(model: Callable[[], str], name: str) -> Callable[[float], object]:
     """The core's rule for one PID input (the others at their defaults)."""
     def check(v: float) -> object:
-        return pid_feedback(model(), **{**DEFAULT_PID, name: v})
+        return pid_feedback(get_model(model()), **{**DEFAULT_PID, name: v})
     return check
 
 
@@ -428,19 +427,3 @@ CONTROLLER_TYPES: tuple[ControllerType, ...] = (
     ),
 )
 CONTROLLER_BY_KEY = {c.key: c for c in CONTROLLER_TYPES}
-
-
-class DesignRefused(LageshInputError):
-    """The core refused to design a controller type from its inputs (its message kept)."""
-
-    def __init__(self, message: str, kind: str) -> None:
-        super().__init__(message)
-        self.kind = kind
-
-
-def design(model: str, params: GearParameters, settings: ControllerSettings) -> ControllerDesign:
-    """:func:`design_controller`, a refusal raised as :class:`DesignRefused` (worker side)."""
-    try:
-        return design_controller(model, params, settings)
-    except LageshInputError as exc:
-        raise DesignRefused(str(exc), settings.kind) from None
