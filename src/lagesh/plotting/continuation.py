@@ -1,8 +1,7 @@
 """Continued limit cycles: the bifurcation diagram by continuation.
 
-Every draw function draws a core result onto Axes (or into a Figure) it is
-given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
-of what it drew.
+Draws a :class:`~lagesh.analysis.dynamics.continuation.Continuation` (alone, or
+over a simulation sweep) and one continued cycle with its Floquet multipliers.
 """
 
 from __future__ import annotations

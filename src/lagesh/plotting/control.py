@@ -1,8 +1,9 @@
 """Control: a controller's response, poles and moment, actuator limits, comparison, envelope.
 
-Every draw function draws a core result onto Axes (or into a Figure) it is
-given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
-of what it drew.
+Each panel draws on one Axes; :func:`draw_controller_figure` and
+:func:`draw_comparison_figure` stack them into the ``--png`` figures of ``lagesh
+lqr`` (``place``, ``pid``) and ``lagesh compare``. The envelope map updates in
+place while a parameter moves (:func:`show_envelope_preview`).
 """
 
 from __future__ import annotations

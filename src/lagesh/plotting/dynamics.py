@@ -1,8 +1,7 @@
 """Motion over time: time histories, limit cycles and bifurcation diagrams.
 
-Every draw function draws a core result onto Axes (or into a Figure) it is
-given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
-of what it drew.
+A time history updates in place while a parameter moves
+(:func:`update_time_history`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """Maps: stable regions, their exact boundaries, and the parameter study's grid of small maps.
 
-Every draw function draws a core result onto Axes (or into a Figure) it is
-given, never touches pyplot, and returns the :class:`~lagesh.plotting.plot.Plot`
-of what it drew.
+A map is one image of codes (:data:`MAP_COLORS`), which a preview redraws in
+place while a parameter moves (:func:`show_preview`).
 """
 
 from __future__ import annotations
