@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.designs import design_controller, design_lqr
 from lagesh.analysis.control.envelope import (
     REGION_LABELS,
+    closed_loop_method,
     closed_loop_polynomials,
     envelope_map,
     iter_controller_envelope,
@@ -15,6 +15,8 @@ from lagesh.analysis.control.envelope import (
 )
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.stability.trust import ROUTH_MAX_STATES
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, get_model, state_matrices
 from lagesh.models.charpoly import balance, characteristic_polynomials, faddeev_leverrier
@@ -215,3 +217,11 @@ def test_bad_envelope_requests():
     with pytest.raises(LageshInputError, match="conjugate"):
         envelope_map(get_model("1dof"), BASE, FZ, V, ControllerSettings(kind="place",
                                                                poles=(-1 + 1j, -2, -3)))
+
+
+def test_the_closed_loop_is_judged_by_routh_only_where_the_trust_rule_allows():
+    one = get_model("1dof")
+    assert closed_loop_method(one, BASE, FZ, V, "routh", 5) == "routh"
+    assert closed_loop_method(one, BASE, FZ, V, "routh", ROUTH_MAX_STATES + 1) == "eigen"
+    assert closed_loop_method(one, BASE, FZ, V, "eigen", 5) == "eigen"
+    assert closed_loop_method(one, BASE, FZ, V, "routh", 5, preview=True) == "routh"
