@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.stability.verdict import point_stability
+from lagesh.analysis.sweep import GridAxis
 from lagesh.cli.main import main
 from lagesh.errors import LageshInputError
 from lagesh.models import (
@@ -102,9 +102,9 @@ def test_a_hand_written_file_gives_the_closed_form_map(tmp_path, model, x, y, fi
     mine = load_model_file(path)
     assert mine.closed is None  # the generic path, not the hand-written fast path
     params = GearParameters(**fixed)
-    a = stability_map(model, params, x, y)
-    b = stability_map(mine.name, params, x, y)
-    assert b.model == mine.name and a.fixed == b.fixed
+    a = stability_map(get_model(model), params, x, y)
+    b = stability_map(mine, params, x, y)
+    assert b.model.name == mine.name and a.fixed == b.fixed
     _maps_agree_off_the_boundary(a, b, params, model)
 
 
@@ -113,9 +113,9 @@ def test_design_md_example_completed_by_hand_gives_the_1dof_map():
     assert mine.name == "somieski-1dof" and mine.coordinates == {"psi": "dpsi"}
     x, y = GridAxis("e", -0.1, 0.4, 251), GridAxis("V", 1.0, 200.0, 200)
     params = GearParameters(Fz=10000.0)
-    reference = stability_map("1dof", params, x, y)
-    _maps_agree_off_the_boundary(reference, stability_map(mine.name, params, x, y), params, "1dof")
-    assert reference.stable_percent == pytest.approx(stability_map(mine.name, params, x, y).stable_percent, abs=0.02)
+    reference = stability_map(get_model("1dof"), params, x, y)
+    _maps_agree_off_the_boundary(reference, stability_map(mine, params, x, y), params, "1dof")
+    assert reference.stable_percent == pytest.approx(stability_map(mine, params, x, y).stable_percent, abs=0.02)
 
 
 @pytest.mark.parametrize(("plain", "friction"), [("1dof", "1dof-friction"),
@@ -143,7 +143,7 @@ def test_freeplay_removes_the_torsional_stiffness_at_the_centre():
 def test_dst7_sags_in_fore_aft_bending_and_has_a_nearly_undamped_mode():
     m = get_model("dst7")
     p = m.defaults()
-    ps = point_stability("dst7", p)
+    ps = point_stability(m, p)
     beta = ps.equilibrium["beta"]
     assert 0.01 < beta < 0.02
     assert m.spec("k_beta").default * beta == pytest.approx(
@@ -157,8 +157,8 @@ def test_dst7_map_by_routh_and_by_eigenvalues_agree_off_the_boundary():
     m = get_model("dst7")
     x, y = GridAxis("V", 1.0, 100.0, 81), GridAxis("Fz", 20000.0, 200000.0, 61)
     params = m.defaults()
-    routh = stability_map("dst7", params, x, y, "routh")
-    eigen = stability_map("dst7", params, x, y, "eigen")
+    routh = stability_map(m, params, x, y, "routh")
+    eigen = stability_map(m, params, x, y, "eigen")
     assert routh.n_unanalysable == 0
     clear = np.abs(eigen.max_real) > 1e-6
     np.testing.assert_array_equal(routh.stable[clear], eigen.stable[clear])
@@ -170,8 +170,8 @@ def test_a_model_without_an_equilibrium_says_so(tmp_path):
     path = write_model(tmp_path, "no-rest", equations='psi = "dpsi"\ndpsi = "k + psi**2 + c*dpsi + M"')
     model = load_model_file(path)
     with pytest.raises(LageshInputError, match="no equilibrium at this operating point"):
-        point_stability(model.name, model.defaults())
-    m = stability_map(model.name, model.defaults(), GridAxis("k", 1, 5, 4), GridAxis("c", 0.1, 1, 3))
+        point_stability(model, model.defaults())
+    m = stability_map(model, model.defaults(), GridAxis("k", 1, 5, 4), GridAxis("c", 0.1, 1, 3))
     assert m.n_unanalysable == 12 and m.stable_percent == 0.0
 
 

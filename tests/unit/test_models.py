@@ -236,3 +236,142 @@ def test_scalar_rhs_linearises_to_A(model):
     J, dM = central_jacobian(scalar_rhs(model, p), np.zeros(len(STATE_NAMES[model])))
     np.testing.assert_allclose(J, A, rtol=0, atol=1e-6 * np.abs(A).max())
     np.testing.assert_allclose(dM, B[:, 0], rtol=1e-9)
+
+
+# --- the closed form is the file's: the fast path proved equal to the symbolic path ------
+
+def _file_only(name: str):
+    """The bundled model's file without its closed form: the generic (symbolic) path."""
+    from lagesh.models.model import GearModel
+    from lagesh.models.modelfile import bundled_source
+
+    return GearModel(bundled_source(name))
+
+
+def _random_grid(model, rng: np.random.Generator, shape: tuple[int, ...]) -> GearParameters:
+    """Every parameter of ``model`` an array of ``shape``: its default times 0.2…5, some
+    signs flipped where the parameter has no lower bound (e, K, C_m_alpha may be either)."""
+    values = {}
+    for s in model.parameters:
+        v = s.default * rng.uniform(0.2, 5.0, shape)
+        if s.minimum is None:
+            v = v * rng.choice([-1.0, 1.0], shape)
+        values[s.name] = v
+    return model.defaults(**values)
+
+
+def _coefficient_scale(A: np.ndarray) -> np.ndarray:
+    """The natural size of each coefficient of det(sI − A): e_k(|λ|), (…, n+1)."""
+    lam = np.abs(np.linalg.eigvals(A))
+    n = lam.shape[-1]
+    out = np.zeros(lam.shape[:-1] + (n + 1,))
+    out[..., 0] = 1.0
+    for k in range(n):  # e_k by the recurrence of multiplying out ∏(s + |λ_k|)
+        out[..., 1:] = out[..., 1:] + lam[..., k, None] * out[..., :-1]
+    return out
+
+
+@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_closed_form_equals_the_files_symbolic_path(name, seed):
+    from lagesh.models import get_model
+    from lagesh.models.closed_form import CLOSED_FORMS
+
+    fast, file_only = get_model(name), _file_only(name)
+    assert fast.fast_path is CLOSED_FORMS[name] and file_only.fast_path is None
+    assert fast.parameters == file_only.parameters and fast.states == file_only.states
+    p = _random_grid(fast, np.random.default_rng(seed), (7, 9))
+    # The equilibrium: the origin, found everywhere, by both.
+    e_fast, e_file = fast.equilibrium(p), file_only.equilibrium(p)
+    assert e_fast.x.shape == e_file.x.shape == (7, 9, fast.n_states)
+    np.testing.assert_array_equal(e_fast.x, 0.0)
+    np.testing.assert_array_equal(e_file.x, 0.0)
+    assert e_fast.found.all() and e_file.found.all()
+    # A and B.
+    A, B = fast.state_matrices(p)
+    A_file, B_file = file_only.state_matrices(p)
+    scale = np.abs(A_file).max(axis=(-2, -1), keepdims=True)
+    np.testing.assert_allclose(A, A_file, rtol=1e-10, atol=1e-14 * scale.max())
+    assert np.all(np.abs(A - A_file) <= 1e-10 * np.abs(A_file) + 1e-14 * scale)
+    np.testing.assert_allclose(B, B_file, rtol=1e-12, atol=0)
+    # det(sI − A), coefficient by coefficient, each to its natural size.
+    c_fast = characteristic_coefficients(fast, p)
+    c_file = characteristic_coefficients(file_only, p)
+    size = _coefficient_scale(A_file)
+    assert c_fast.shape == c_file.shape == (7, 9, fast.n_states + 1)
+    assert np.all(np.abs(c_fast - c_file) <= 1e-10 * size), np.abs(c_fast - c_file).max()
+    # The linearisation (what continuation and verdicts ask for) agrees entry by entry.
+    lin_fast, lin_file = fast.linearise(p), file_only.linearise(p)
+    np.testing.assert_allclose(lin_fast.matrix(), lin_file.matrix(), rtol=1e-10,
+                               atol=1e-14 * scale.max())
+    assert fast.coordinates == file_only.coordinates
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_closed_form_equals_the_symbolic_path_at_single_points(name):
+    from lagesh.models import get_model
+
+    fast, file_only = get_model(name), _file_only(name)
+    rng = np.random.default_rng(42)
+    for _ in range(25):
+        p = _random_grid(fast, rng, ())
+        p = fast.defaults(**{k: float(v) for k, v in p.as_dict().items()})
+        A, B = fast.state_matrices(p)
+        A_file, B_file = file_only.state_matrices(p)
+        np.testing.assert_allclose(A, A_file, rtol=1e-10, atol=1e-14 * np.abs(A_file).max())
+        np.testing.assert_allclose(B, B_file, rtol=1e-12)
+        cols = [np.asarray(c, dtype=float) for c in fast.characteristic_columns(p)]
+        cols_file = [np.asarray(c, dtype=float) for c in file_only.characteristic_columns(p)]
+        size = _coefficient_scale(A_file)
+        assert np.all(np.abs(np.array(cols) - np.array(cols_file)) <= 1e-10 * size)
+
+
+def test_a_closed_form_is_attached_only_to_the_model_it_is_of():
+    from lagesh.models.closed_form import ONE_DOF, TWO_DOF
+    from lagesh.models.model import GearModel
+    from lagesh.models.modelfile import bundled_source
+
+    for name, closed in (("2dof", ONE_DOF), ("1dof", TWO_DOF), ("dst7", ONE_DOF)):
+        with pytest.raises(ValueError, match="is not of"):
+            GearModel(bundled_source(name), closed)
+
+
+# --- a model is a value: pickled by its source, rebuilt once per process ---------------
+
+def _in_worker(model):
+    """Runs in a spawned process: what arrived, and whether it is that process's one copy."""
+    import os
+
+    from lagesh.models import get_model
+
+    compiled_on_arrival = model._compiled is not None
+    A, _ = model.state_matrices(model.defaults())
+    return {"pid": os.getpid(), "id": id(model), "name": model.name, "closed": model.closed,
+            "compiled_on_arrival": compiled_on_arrival, "A": A,
+            "registry": get_model(model.name) is model}
+
+
+@pytest.mark.parametrize("which", ["1dof", "design_1dof.toml"])
+def test_a_model_pickles_into_a_fresh_process(which):
+    import multiprocessing
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+    from pathlib import Path
+
+    from lagesh.models import get_model, load_model_file
+
+    model = (get_model(which) if which == "1dof"
+             else load_model_file(Path(__file__).parent / "model_files" / which))
+    assert pickle.loads(pickle.dumps(model)) is model  # in this process: the same object
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        first = pool.submit(_in_worker, model).result(timeout=300)
+        second = pool.submit(_in_worker, model).result(timeout=300)
+    A, _ = model.state_matrices(model.defaults())
+    for got in (first, second):
+        assert got["name"] == model.name and got["closed"] == model.closed
+        assert got["registry"]  # known there by its name, as the same object
+        np.testing.assert_array_equal(got["A"], A)
+    # One worker, one copy: built (and, for a file, compiled) once.
+    assert first["pid"] == second["pid"] and first["id"] == second["id"]
+    assert second["compiled_on_arrival"] or model.closed is not None
+    assert model.closed == ("1dof" if which == "1dof" else None)

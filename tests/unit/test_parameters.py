@@ -178,11 +178,68 @@ def test_two_dof_parameters_refused_for_the_one_dof_model(name):
 
 
 def test_core_refuses_a_map_over_a_parameter_the_model_ignores():
-    from lagesh.analysis.axes import GridAxis
     from lagesh.analysis.stability.critical import critical_values
     from lagesh.analysis.stability.maps import stability_map
+    from lagesh.analysis.sweep import GridAxis
+    from lagesh.models import get_model
 
     with pytest.raises(ParameterError, match="lg"):
-        stability_map("1dof", GearParameters(), GridAxis("lg", 1, 3, 5), GridAxis("V", 1, 200, 5))
+        stability_map(get_model("1dof"), GearParameters(), GridAxis("lg", 1, 3, 5),
+                      GridAxis("V", 1, 200, 5))
     with pytest.raises(ParameterError, match="Ix"):
-        critical_values("1dof", GearParameters(), "Ix", 100, 900)
+        critical_values(get_model("1dof"), GearParameters(), "Ix", 100, 900)
+
+
+# --- the thesis's specs come from the bundled files -------------------------------------
+
+#: THESIS_SPECS as they were written by hand in lagesh.models.parameters before the
+#: bundled 1dof and 2dof files became their one definition (an independent reference).
+HAND_WRITTEN_THESIS_SPECS = (
+    ("k_psi", "torsional (yaw) spring rate", "Nm/rad", 100000.0, None),
+    ("c_psi", "torsional damping constant", "Nm s/rad", 50.0, None),
+    ("Iz", "yaw moment of inertia of the lower gear", "kg m²", 1.0, 0.0),
+    ("K", "tread-width moment constant", "Nm²/rad", -270.0, None),
+    ("Fz", "vertical (normal) tyre force", "N", 9000.0, None),
+    ("C_m_alpha", "tyre self-aligning moment derivative (per Fz)", "m/rad", -2.0, None),
+    ("C_f_alpha", "tyre side-force derivative (per Fz)", "1/rad", 20.0, None),
+    ("a", "half contact length of the tyre", "m", 0.1, None),
+    ("e", "caster length (trail)", "m", 0.05, None),
+    ("V", "aircraft (rolling) speed", "m/s", 100.0, 0.0),
+    ("sigma", "tyre relaxation length", "m", 0.3, 0.0),
+    ("k_delta", "lateral (bending) spring rate", "Nm/rad", 6100000.0, None),
+    ("c_delta", "lateral damping constant", "Nm s/rad", 300.0, None),
+    ("Ix", "lateral moment of inertia", "kg m²", 600.0, 0.0),
+    ("lg", "landing gear height", "m", 2.5, None),
+)
+
+
+def test_the_specs_read_from_the_files_are_the_hand_written_ones():
+    from lagesh.models.parameters import THESIS_SPEC_MAP, THESIS_SPECS, ParameterSpec
+
+    expected = tuple(ParameterSpec(name, description, unit, default, minimum, None)
+                     for name, description, unit, default, minimum in HAND_WRITTEN_THESIS_SPECS)
+    assert THESIS_SPECS == expected
+    assert PARAMETER_SPECS == expected
+    assert SPECS == THESIS_SPEC_MAP == {s.name: s for s in expected}
+    assert all(type(s.default) is float for s in THESIS_SPECS)
+    assert GearParameters().specs == {s.name: s for s in expected}  # the default set
+    # Each is exactly the bundled file's: 1dof's eleven, 2dof's fifteen.
+    assert model_parameters("2dof") == expected
+    assert model_parameters("1dof") == expected[:11]
+
+
+def test_binding_checks_a_value_again_only_where_the_specs_differ():
+    from lagesh.models import get_model
+
+    p = GearParameters(V=np.linspace(1.0, 200.0, 5), e=0.2)
+    bound = get_model("1dof").bind(p)
+    assert list(bound) == [s.name for s in model_parameters("1dof")]
+    assert bound.V is p.V and bound.e == 0.2  # same spec: the value as it was
+    # A spec that differs (a user file's bounds) checks the value again.
+    from lagesh.models.spec import ParameterSpec
+
+    strict = (ParameterSpec("V", "speed", "m/s", 150.0, 120.0),)
+    with pytest.raises(ParameterError, match="V = 1 is out of range"):
+        p.restricted(strict)
+    assert p.replace(V=130.0).restricted(strict).as_dict() == {"V": 130.0}
+    assert GearParameters(specs=()).restricted(strict).as_dict() == {"V": 150.0}

@@ -26,7 +26,6 @@ from lagesh.errors import ParameterError
 from lagesh.models.modelfile import ModelFileError, bundled_source
 from lagesh.models.spec import ParameterSpec, Value
 
-
 #: The thesis's models: their bundled files state the thesis's parameters (README:
 #: Parameters); 2dof's are 1dof's and the lateral ones.
 THESIS_MODELS = ("1dof", "2dof")

@@ -11,7 +11,8 @@ Small models go through :func:`sympy.lambdify` (``cse=True``: shared
 subexpressions once); large ones (more than :data:`LAMBDIFY_MAX_STATES`
 states or :data:`LAMBDIFY_MAX_TREE` nodes) through LaGeSh's own printer of
 the expression DAG (a shared node is computed once), which costs time in
-proportion to the DAG, not to the tree sympy's printer walks.
+proportion to the DAG, not to the tree sympy's printer walks — both in
+:mod:`lagesh.models.codegen`.
 
 The generated code is LaGeSh's own: it is printed from expression trees
 that only the whitelist could build, so no text of the file reaches it, and
@@ -20,7 +21,8 @@ name of the file can shadow a function of the generated code.
 
 Compiling is bounded before each expensive step: every
 definition and equation at most :data:`MAX_TREE` nodes as a tree (with the
-definitions substituted; counted on the DAG, so counting is cheap), all of
+definitions substituted; counted on the DAG, so counting is cheap:
+:mod:`lagesh.models.expression_dag`, which also derives the Jacobian), all of
 them and the Jacobian at most :data:`MAX_TOTAL_TREE`, and a time budget
 (:data:`COMPILE_SECONDS`) checked between steps. An expression that is
 infinite, undefined or complex wherever sympy can tell (``1/0``,
@@ -42,27 +44,28 @@ numeric path computes it from the evaluated J.
 
 from __future__ import annotations
 
-import io
+import ast
 import math
-import re
 import threading
 import time
-import tokenize
-from collections.abc import Callable, Generator, Iterable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
-from functools import reduce
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 import sympy as sp
 from numpy.typing import NDArray
-from sympy.core.function import ArgumentIndexError
-from sympy.functions.elementary.piecewise import ExprCondPair
-from sympy.printing.numpy import NumPyPrinter
-from sympy.printing.pycode import PythonCodePrinter
 
+from lagesh.models.codegen import LAMBDIFY_MAX_TREE, check_generated, generate, postorder
+from lagesh.models.expression_dag import MAX_TREE, ExpressionDag
 from lagesh.models.expressions import ExpressionError, parse_expression
 from lagesh.models.modelfile import ModelFileError, ModelSource
+
+__all__ = [
+    "CHARPOLY_MAX_STATES", "CHARPOLY_MAX_TERMS", "COMPILE_SECONDS", "LAMBDIFY_MAX_STATES",
+    "LAMBDIFY_MAX_TREE", "MAX_CHARPOLY_OPS", "MAX_TOTAL_TREE", "MAX_TREE", "CompiledModel",
+    "check_generated", "compile_model", "generate", "iter_compile_model", "postorder",
+]
 
 Array = NDArray[np.float64]
 #: Largest symbolic characteristic polynomial kept (operations after CSE); beyond it the
@@ -73,17 +76,14 @@ CHARPOLY_MAX_STATES = 7
 #: ... and this many terms of det(sI − J) expanded over J's structure (the permanent of
 #: its non-zero pattern with the diagonal; dst7 has 50): decided before Berkowitz runs.
 CHARPOLY_MAX_TERMS = 120
-#: Largest tree (nodes, with the definitions substituted) of one definition or equation.
-MAX_TREE = 100_000
 #: Largest tree of all the equations and the Jacobian's entries together.
 MAX_TOTAL_TREE = 400_000
 #: Time budget of one compile (seconds of CPU time of the compiling thread), checked
 #: between its steps.
 COMPILE_SECONDS = 8.0
 #: Models up to this size are printed by sympy.lambdify (with CSE); larger ones by the
-#: DAG printer of this module.
+#: DAG printer (:mod:`lagesh.models.codegen`).
 LAMBDIFY_MAX_STATES = 8
-LAMBDIFY_MAX_TREE = 20_000
 
 
 @dataclass
@@ -120,8 +120,9 @@ class CompiledModel:
         return list(F.jacobian([sp.Symbol(s, real=True) for s in self.states]))
 
     def _columns(self, names: Sequence[str]) -> list[list[sp.Expr]]:
-        """∂f/∂(each parameter of ``names``), once per node of the DAG (see :class:`_Dag`)."""
-        dag = _Dag([sp.Symbol(nm, real=True) for nm in names])
+        """∂f/∂(each parameter of ``names``), once per node of the DAG
+        (:class:`~lagesh.models.expression_dag.ExpressionDag`)."""
+        dag = ExpressionDag([sp.Symbol(nm, real=True) for nm in names])
         return [[dag.derivative(self.expressions[s], k) for s in self.states]
                 for k in range(len(names))]
 
@@ -222,7 +223,7 @@ def _compile_steps(source: ModelSource, clock: _Clock,
     names: dict[str, sp.Expr] = {s.name: s for s in (*x, *p)}
     if source.input:
         names[source.input] = u
-    dag = _Dag(x)
+    dag = ExpressionDag(x)
     keys = len(source.definitions) + len(source.equations)
     done = 0
     used_definitions: dict[str, sp.Expr] = {}
@@ -263,7 +264,7 @@ def _compile_steps(source: ModelSource, clock: _Clock,
         J.extend(row)
         yield 0.3 + 0.3 * (i + 1) / n
     where[0] = "[model] input"
-    by_input = _Dag([u])
+    by_input = ExpressionDag([u])
     b = [by_input.gradient(fi)[0] for fi in f] if source.input else [sp.S.Zero] * n
     args = [*x, *p, u]
     small = n <= LAMBDIFY_MAX_STATES and total <= LAMBDIFY_MAX_TREE
@@ -302,167 +303,6 @@ def _parse(source: ModelSource, key: str, text: str, names: dict[str, sp.Expr],
         raise ModelFileError(f"{source.where(key)}: {exc}") from None
 
 
-class _Dag:
-    """Facts about sympy expressions, computed once per node of their DAG (a definition
-    used k times is visited once): the size of the tree, the states it contains, and
-    whether it holds an infinite, undefined or complex number."""
-
-    def __init__(self, states: Sequence[sp.Symbol]) -> None:
-        self.index = {s: k for k, s in enumerate(states)}
-        self.states = list(states)
-        self._size: dict[int, int] = {}
-        self._states: dict[int, frozenset[int]] = {}
-        self._bad: dict[int, str] = {}
-        self._derivatives: dict[tuple[int, int], sp.Expr] = {}
-        self._keep: list[sp.Basic] = []  # keeps every visited node alive: ids stay unique
-
-    def _visit(self, root: sp.Basic) -> None:
-        size, states, bad = self._size, self._states, self._bad
-        stack: list[tuple[sp.Basic, bool]] = [(root, False)]
-        while stack:
-            node, expanded = stack.pop()
-            key = id(node)
-            if key in size:
-                continue
-            args = node.args
-            if not expanded and args:
-                stack.append((node, True))
-                stack.extend((a, False) for a in args if id(a) not in size)
-                continue
-            self._keep.append(node)
-            size[key] = 1 + sum(size[id(a)] for a in args)
-            own = self.index.get(node) if node.is_Symbol else None
-            st = frozenset((own,)) if own is not None else frozenset()
-            for a in args:
-                st |= states[id(a)]
-            states[key] = st
-            why = _bad_atom(node)
-            if why is None:
-                why = next((bad[id(a)] for a in args if id(a) in bad), None)
-            if why is not None:
-                bad[key] = why
-
-    def size(self, expr: sp.Basic) -> int:
-        self._visit(expr)
-        return self._size[id(expr)]
-
-    def states_of(self, expr: sp.Basic) -> frozenset[int]:
-        self._visit(expr)
-        return self._states[id(expr)]
-
-    def check(self, source: ModelSource, key: str, expr: sp.Basic) -> None:
-        """Refuses ``expr`` (of ``key``) if its tree is too large or it is not finite/real."""
-        size = self.size(expr)
-        if size > MAX_TREE:
-            shown = f"{size:,}" if size < 10**15 else f"about 1e{int(math.log10(size))}"
-            raise ModelFileError(f"{source.where(key)}: {shown} nodes with the definitions "
-                                 f"substituted; allowed: at most {MAX_TREE:,} (definitions "
-                                 "nested too deeply, or too large)")
-        why = self._bad.get(id(expr))
-        if why is not None:
-            raise ModelFileError(f"{source.where(key)}: {why}; allowed: finite, real values only")
-
-    def gradient(self, f: sp.Expr, clock: _Clock | None = None, what: str = "") -> list[sp.Expr]:
-        """∂f/∂x_j for every state (see :meth:`derivative`)."""
-        return [self.derivative(f, j, clock, what) for j in range(len(self.states))]
-
-    def derivative(self, f: sp.Expr, j: int, clock: _Clock | None = None,
-                   what: str = "") -> sp.Expr:
-        """∂f/∂x_j by sympy's rules for each kind of node, but computed once per node of
-        the DAG (sympy's ``diff`` walks the tree: exponential in nested definitions): a
-        term that does not contain x_j is skipped unseen, so a 40-state linear model's
-        1600 entries are cheap. Gives the same expressions as sympy's ``diff``."""
-        memo = self._derivatives
-        xj = self.states[j]
-        stack = [f]
-        count = 0
-        while stack:
-            node = stack[-1]
-            key = (id(node), j)
-            if key in memo:
-                stack.pop()
-                continue
-            if j not in self.states_of(node):
-                memo[key] = sp.S.Zero
-                stack.pop()
-                continue
-            if node == xj:
-                memo[key] = sp.S.One
-                stack.pop()
-                continue
-            kids = self._differentiated_args(node)
-            missing = [a for a in kids if (id(a), j) not in memo]
-            if missing:
-                stack.extend(missing)
-                continue
-            stack.pop()
-            memo[key] = self._rule(node, j, xj)
-            self._keep.append(node)
-            count += 1
-            if clock is not None and count % 500 == 0:
-                clock.check(what)
-        return memo[(id(f), j)]
-
-    @staticmethod
-    def _differentiated_args(node: sp.Basic) -> tuple[sp.Basic, ...]:
-        if node.is_Piecewise:
-            return tuple(e for e, _ in node.args)
-        if node.is_Add or node.is_Mul or node.is_Pow or isinstance(node, sp.Abs) or (
-                isinstance(node, sp.Function) and not isinstance(node, sp.sign)):
-            return node.args
-        return ()
-
-    def _rule(self, node: sp.Basic, j: int, xj: sp.Symbol) -> sp.Expr:
-        d = {id(a): self._derivatives[(id(a), j)] for a in self._differentiated_args(node)}
-        if node.is_Add:
-            return node.func(*[d[id(a)] for a in node.args])
-        if node.is_Mul:
-            args = list(node.args)
-            terms = []
-            for i, a in enumerate(args):
-                da = d[id(a)]
-                if da:
-                    terms.append(reduce(lambda x, y: x * y, args[:i] + [da] + args[i + 1:],
-                                        sp.S.One))
-            return sp.Add.fromiter(terms)
-        if node.is_Pow:
-            base, exponent = node.args
-            return node * (d[id(exponent)] * sp.log(base) + d[id(base)] * exponent / base)
-        if node.is_Piecewise:
-            return node.func(*[(d[id(e)], c) for e, c in node.args])
-        if isinstance(node, sp.Abs):
-            arg = node.args[0]
-            if arg.is_extended_real:
-                return d[id(arg)] * sp.sign(sp.conjugate(arg))
-            return node.diff(xj)
-        if isinstance(node, sp.Function) and not isinstance(node, sp.sign):
-            terms = []
-            for i, a in enumerate(node.args, start=1):
-                da = d[id(a)]
-                if da.is_zero:
-                    continue
-                try:
-                    df = node.fdiff(i)
-                except ArgumentIndexError:
-                    df = sp.Function.fdiff(node, i)
-                terms.append(df * da)
-            return sp.Add(*terms)
-        return node.diff(xj)  # anything else: sympy's own rule
-
-
-def _bad_atom(node: sp.Basic) -> str | None:
-    if node is sp.zoo or node is sp.oo or node is sp.S.NegativeInfinity:
-        return "infinite (a division by zero, log(0) or the like)"
-    if node is sp.nan:
-        return "not a number (e.g. 0*log(0), 0/0)"
-    if node is sp.I:
-        return "complex (e.g. sqrt(-1), log(-1))"
-    if node.is_Pow and node.args[0].is_Number and node.args[0] < 0 and node.args[1].is_Number \
-            and not node.args[1].is_Integer:
-        return "complex (a negative number to a fractional power)"
-    return None
-
-
 def _check_used(source: ModelSource, f: Sequence[sp.Expr], x: Sequence[sp.Symbol],
                 p: Sequence[sp.Symbol], u: sp.Symbol, definitions: dict[str, sp.Expr]) -> None:
     # The free symbols of each node once (a definition used many times is seen once).
@@ -493,8 +333,6 @@ def _check_used(source: ModelSource, f: Sequence[sp.Expr], x: Sequence[sp.Symbol
 
 
 def _names_in(text: str) -> set[str]:
-    import ast
-
     return {n.id for n in ast.walk(ast.parse(text.strip(), mode="eval")) if isinstance(n, ast.Name)}
 
 
@@ -532,258 +370,6 @@ def _check_at_defaults(source: ModelSource, rhs: Callable[..., Any], jac: Callab
         if isinstance(v, complex) or not math.isfinite(v):
             raise ModelFileError(f"{source.where(f'[equations] {states[k]}')}: not finite and "
                                  f"real {at}; allowed: finite, real values")
-
-
-# --- generated code ---------------------------------------------------------------------
-
-
-def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str = "numpy",
-             small: bool | None = None, *, where: bool = False) -> Callable[..., Any]:
-    """A function of ``args`` returning the list of ``exprs``, on numpy arrays (broadcasting)
-    or floats (``modules="math"``). Every argument is printed as ``_a<k>``. Small
-    expression sets go through :func:`sympy.lambdify` with CSE; large ones (``small``
-    False, or by their size) through :class:`_DagPrinter`. ``where`` (numpy only): every
-    Piecewise printed as nested ``numpy.where`` instead of ``select`` — the same values,
-    several times cheaper on short arrays (the DAG printer always prints ``where``)."""
-    exprs = list(exprs)
-    names = {a: f"_a{k}" for k, a in enumerate(args)}
-    if small is None:
-        dag = _Dag([])
-        small = sum(dag.size(e) for e in exprs) <= LAMBDIFY_MAX_TREE
-    if not small:
-        try:
-            return _DagPrinter(names, modules).function(exprs)
-        except _Unsupported:
-            pass
-    printer = ((_NamedWherePrinter if where else _NamedNumPyPrinter) if modules == "numpy"
-               else _NamedPythonPrinter)(
-        {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True,
-         "user_functions": {}})
-    printer.arg_names = names
-    fn = sp.lambdify([sp.Symbol(nm) for nm in names.values()],
-                     exprs if modules == "numpy" else tuple(exprs), modules=modules,
-                     printer=printer, cse=small)
-    return fn  # type: ignore[no-any-return]
-
-
-class _NamedNumPyPrinter(NumPyPrinter):
-    arg_names: ClassVar[dict[sp.Basic, str]] = {}  # set on each instance
-
-    def _print_Symbol(self, expr: sp.Symbol) -> str:
-        name = self.arg_names.get(expr)
-        return name if name is not None else super()._print_Symbol(expr)
-
-
-class _NamedWherePrinter(_NamedNumPyPrinter):
-    """:class:`_NamedNumPyPrinter` with every Piecewise as nested ``where`` (a condition
-    that is true everywhere ends the chain; without one, nan where no condition holds)."""
-
-    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
-        pieces = list(expr.args)
-        out = (self._print(pieces.pop().expr) if pieces[-1].cond == sp.true
-               else self._module_format("numpy.nan"))
-        fn = self._module_format("numpy.where")
-        for piece in reversed(pieces):
-            out = f"{fn}({self._print(piece.cond)}, {self._print(piece.expr)}, {out})"
-        return out
-
-
-class _NamedPythonPrinter(PythonCodePrinter):
-    arg_names: ClassVar[dict[sp.Basic, str]] = {}  # set on each instance
-
-    def _print_Symbol(self, expr: sp.Symbol) -> str:
-        name = self.arg_names.get(expr)
-        return name if name is not None else super()._print_Symbol(expr)
-
-
-class _Unsupported(Exception):
-    """A node the DAG printer does not print (sympy's printer is used instead)."""
-
-
-def _sign_float(x: float) -> float:
-    return math.copysign(1.0, x) if x else 0.0 * x
-
-
-_NUMPY_FUNCTIONS = {
-    sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.asin: np.arcsin, sp.acos: np.arccos,
-    sp.atan: np.arctan, sp.atan2: np.arctan2, sp.sinh: np.sinh, sp.cosh: np.cosh,
-    sp.tanh: np.tanh, sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs, sp.sign: np.sign,
-}
-_MATH_FUNCTIONS = {
-    sp.sin: math.sin, sp.cos: math.cos, sp.tan: math.tan, sp.asin: math.asin,
-    sp.acos: math.acos, sp.atan: math.atan, sp.atan2: math.atan2, sp.sinh: math.sinh,
-    sp.cosh: math.cosh, sp.tanh: math.tanh, sp.exp: math.exp, sp.log: math.log, sp.Abs: abs,
-    sp.sign: _sign_float,
-}
-_RELATIONS = {sp.Lt: "<", sp.Le: "<=", sp.Gt: ">", sp.Ge: ">=", sp.Eq: "==", sp.Ne: "!="}
-#: Deepest nesting of one printed line: deeper subexpressions get a name of their own
-#: (Python's compiler refuses very deep nesting).
-_MAX_INLINE_DEPTH = 40
-
-
-def postorder(roots: Iterable[Any], leaf: Callable[[Any], bool] = lambda node: False
-              ) -> list[Any]:
-    """Every node of the expressions ``roots`` once (a DAG: a shared node is one node),
-    its arguments before it; the arguments of a ``leaf`` node are not visited."""
-    order: list[Any] = []
-    seen: set[int] = set()
-    for root in roots:
-        stack: list[tuple[Any, bool]] = [(root, False)]
-        while stack:
-            node, expanded = stack.pop()
-            if expanded:
-                order.append(node)
-                continue
-            if id(node) in seen:
-                continue
-            seen.add(id(node))
-            stack.append((node, True))
-            if not leaf(node):
-                stack.extend((a, False) for a in node.args if id(a) not in seen)
-    return order
-
-
-#: The names generated code may contain: its own keywords, the arguments (``_a<k>``), the
-#: shared subexpressions (``_t<k>``) and the functions of its namespace (``_f_<name>``).
-_GENERATED_KEYWORDS = {"def", "return", "_generated", "True", "False", "and", "or", "not",
-                       "if", "else"}
-_GENERATED_NAME = re.compile(r"_a\d+|_t\d+|_f_[A-Za-z0-9]+")
-
-
-def check_generated(source: str) -> None:
-    """Refuse generated source that holds anything but the printer's own vocabulary.
-
-    The printer builds its code from sympy trees that only the expression whitelist
-    could build, printing numbers as ``repr`` of int or float and names as ``_a<k>``:
-    no text of a model file can reach it. This check makes that a property of what is
-    compiled, not of the printer's correctness: every name token must be one of the
-    generated names or keywords, and no string, attribute access (``.`` outside a
-    number) or other token may appear. Raises :class:`ModelFileError` otherwise."""
-    allowed_ops = set("()[],:=+-*/<>!") | {"**", "<=", ">=", "==", "!="}
-    try:
-        tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
-    except (tokenize.TokenError, SyntaxError) as exc:  # pragma: no cover — printer bug
-        raise ModelFileError(f"generated code does not tokenize ({exc})") from None
-    for tok in tokens:
-        kind, text = tok.type, tok.string
-        if kind in (tokenize.NEWLINE, tokenize.NL, tokenize.INDENT, tokenize.DEDENT,
-                    tokenize.ENDMARKER, tokenize.NUMBER):
-            continue
-        if kind == tokenize.NAME and (text in _GENERATED_KEYWORDS
-                                      or _GENERATED_NAME.fullmatch(text)):
-            continue
-        if kind == tokenize.OP and text in allowed_ops:
-            continue
-        raise ModelFileError(f"generated code holds {text[:20]!r}, which the printer never "
-                             "writes; refused (a LaGeSh bug, please report it)")
-
-
-class _DagPrinter:
-    """Python source for a list of expressions, printed from their DAG: every node that is
-    used more than once (or nested deeply) is computed once, into a variable ``_t<k>``.
-    Time and code grow with the DAG, not the tree."""
-
-    def __init__(self, names: dict[sp.Basic, str], modules: str) -> None:
-        self.names = names
-        self.numpy = modules == "numpy"
-        table = _NUMPY_FUNCTIONS if self.numpy else _MATH_FUNCTIONS
-        self.functions = {f: f"_f_{f.__name__}" for f in table}
-        self.namespace: dict[str, Any] = {f"_f_{f.__name__}": fn for f, fn in table.items()}
-        self.namespace.update(_f_where=np.where, _f_and=np.logical_and, _f_or=np.logical_or,
-                              _f_not=np.logical_not, _f_sqrt=np.sqrt if self.numpy else math.sqrt,
-                              _f_nan=math.nan)
-
-    def function(self, exprs: Sequence[sp.Expr]) -> Callable[..., Any]:
-        order = postorder(exprs, self._leaf)
-        refs: dict[int, int] = {}
-        for node in (*exprs, *(a for n in order if not self._leaf(n) for a in n.args)):
-            refs[id(node)] = refs.get(id(node), 0) + 1
-        text: dict[int, tuple[str, int]] = {}  # node → (its code, its nesting depth)
-        lines: list[str] = []
-        for node in order:
-            code, depth = self._code(node, text)
-            if not self._leaf(node) and not isinstance(node, ExprCondPair) and (refs.get(id(node), 0) > 1 or depth > _MAX_INLINE_DEPTH):
-                name = f"_t{len(lines)}"
-                lines.append(f"    {name} = {code}")
-                code, depth = name, 0
-            text[id(node)] = (code, depth)
-        body = ", ".join(text[id(e)][0] for e in exprs)
-        source = (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
-                  + ("\n" if lines else "") + f"    return [{body}]\n")
-        check_generated(source)
-        namespace = dict(self.namespace)
-        exec(compile(source, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
-        fn = namespace["_generated"]
-        fn.source = source
-        return fn  # type: ignore[no-any-return]
-
-    def _leaf(self, node: sp.Basic) -> bool:
-        return node.is_Atom or node in self.names
-
-    def _code(self, node: sp.Basic, text: dict[int, tuple[str, int]]) -> tuple[str, int]:
-        if node in self.names:
-            return self.names[node], 0
-        if node.is_Atom:
-            return self._atom(node), 0
-        if isinstance(node, ExprCondPair):  # printed by its Piecewise
-            return "", 1 + max(text[id(a)][1] for a in node.args)
-        args = [text[id(a)] for a in node.args] if not node.is_Piecewise else []
-        depth = 1 + max((d for _, d in args), default=0)
-        code = [c for c, _ in args]
-        if node.is_Add:
-            return "(" + " + ".join(code) + ")", depth
-        if node.is_Mul:
-            return "(" + "*".join(code) + ")", depth
-        if node.is_Pow:
-            exponent = node.args[1]
-            if exponent == sp.S.Half:
-                return f"_f_sqrt({code[0]})", depth
-            if exponent == -sp.S.Half:
-                return f"(1/_f_sqrt({code[0]}))", depth
-            if exponent == -1:
-                return f"(1/{code[0]})", depth
-            if exponent.is_Integer:
-                return f"({code[0]}**{int(exponent)})", depth
-            return f"({code[0]}**{code[1]})", depth
-        if node.func in self.functions:
-            return f"{self.functions[node.func]}({', '.join(code)})", depth
-        if node.is_Relational and node.func in _RELATIONS:
-            return f"({code[0]} {_RELATIONS[node.func]} {code[1]})", depth
-        if isinstance(node, (sp.And, sp.Or)):
-            if self.numpy:
-                fn = "_f_and" if isinstance(node, sp.And) else "_f_or"
-                out = code[0]
-                for c in code[1:]:
-                    out = f"{fn}({out}, {c})"
-                return out, depth + len(code)
-            joiner = " and " if isinstance(node, sp.And) else " or "
-            return "(" + joiner.join(code) + ")", depth
-        if isinstance(node, sp.Not):
-            return (f"_f_not({code[0]})" if self.numpy else f"(not {code[0]})"), depth
-        if node.is_Piecewise:
-            pieces = [(text[id(e)], text[id(c)]) for e, c in node.args]
-            depth = 1 + max(max(d1, d2) for (_, d1), (_, d2) in pieces) + len(pieces)
-            out = "_f_nan"
-            for (e, _), (c, _) in reversed(pieces):
-                if c == "True":
-                    out = e
-                elif self.numpy:
-                    out = f"_f_where({c}, {e}, {out})"
-                else:
-                    out = f"({e} if {c} else {out})"
-            return out, depth
-        raise _Unsupported(type(node).__name__)
-
-    def _atom(self, node: sp.Basic) -> str:
-        if node is sp.true:
-            return "True"
-        if node is sp.false:
-            return "False"
-        if node.is_Integer and abs(int(node)) < 2**53:
-            return repr(int(node))
-        if node.is_number and node.is_real:
-            return repr(float(node))
-        raise _Unsupported(type(node).__name__)
 
 
 def _permanent(pattern: NDArray[np.bool_]) -> int:

@@ -1,0 +1,287 @@
+"""Python code generated from a model's sympy expressions, and the check of what is compiled.
+
+:func:`generate` turns a list of expressions into one function of the
+arguments ``_a0, _a1, …`` that returns them all, on numpy arrays
+(broadcasting) or on floats (``math``). Small expression sets go through
+:func:`sympy.lambdify` with CSE; large ones (more than
+:data:`LAMBDIFY_MAX_TREE` nodes) through LaGeSh's own printer of the
+expression DAG (a shared node is computed once; time in proportion to the
+DAG, not to the tree sympy's printer walks). :func:`check_generated`
+refuses any source of that printer holding more than its own vocabulary,
+before it is compiled; :func:`postorder` is the DAG walk it (and the batched
+integrator's hoisting) uses.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+import tokenize
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import sympy as sp
+from sympy.functions.elementary.piecewise import ExprCondPair
+from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.pycode import PythonCodePrinter
+
+from lagesh.models.expression_dag import ExpressionDag
+from lagesh.models.modelfile import ModelFileError
+
+#: Expression sets up to this many nodes (as trees) are printed by sympy.lambdify (with
+#: CSE); larger ones by the DAG printer of this module.
+LAMBDIFY_MAX_TREE = 20_000
+
+
+
+def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str = "numpy",
+             small: bool | None = None, *, where: bool = False) -> Callable[..., Any]:
+    """A function of ``args`` returning the list of ``exprs``, on numpy arrays (broadcasting)
+    or floats (``modules="math"``). Every argument is printed as ``_a<k>``. Small
+    expression sets go through :func:`sympy.lambdify` with CSE; large ones (``small``
+    False, or by their size) through :class:`_DagPrinter`. ``where`` (numpy only): every
+    Piecewise printed as nested ``numpy.where`` instead of ``select`` — the same values,
+    several times cheaper on short arrays (the DAG printer always prints ``where``)."""
+    exprs = list(exprs)
+    names = {a: f"_a{k}" for k, a in enumerate(args)}
+    if small is None:
+        dag = ExpressionDag([])
+        small = sum(dag.size(e) for e in exprs) <= LAMBDIFY_MAX_TREE
+    if not small:
+        try:
+            return _DagPrinter(names, modules).function(exprs)
+        except _Unsupported:
+            pass
+    printer = ((_NamedWherePrinter if where else _NamedNumPyPrinter) if modules == "numpy"
+               else _NamedPythonPrinter)(
+        {"fully_qualified_modules": False, "inline": True, "allow_unknown_functions": True,
+         "user_functions": {}})
+    printer.arg_names = names
+    fn = sp.lambdify([sp.Symbol(nm) for nm in names.values()],
+                     exprs if modules == "numpy" else tuple(exprs), modules=modules,
+                     printer=printer, cse=small)
+    return fn  # type: ignore[no-any-return]
+
+
+class _NamedSymbols:
+    """A printer mixin: every argument symbol printed under its generated name (``_a<k>``)."""
+
+    arg_names: ClassVar[dict[sp.Basic, str]] = {}  # set on each instance
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        name = self.arg_names.get(expr)
+        return name if name is not None else super()._print_Symbol(expr)  # type: ignore[misc]
+
+
+class _NamedNumPyPrinter(_NamedSymbols, NumPyPrinter):
+    pass
+
+
+class _NamedWherePrinter(_NamedNumPyPrinter):
+    """:class:`_NamedNumPyPrinter` with every Piecewise as nested ``where`` (a condition
+    that is true everywhere ends the chain; without one, nan where no condition holds)."""
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        pieces = list(expr.args)
+        out = (self._print(pieces.pop().expr) if pieces[-1].cond == sp.true
+               else self._module_format("numpy.nan"))
+        fn = self._module_format("numpy.where")
+        for piece in reversed(pieces):
+            out = f"{fn}({self._print(piece.cond)}, {self._print(piece.expr)}, {out})"
+        return out
+
+
+class _NamedPythonPrinter(_NamedSymbols, PythonCodePrinter):
+    pass
+
+
+class _Unsupported(Exception):
+    """A node the DAG printer does not print (sympy's printer is used instead)."""
+
+
+def _sign_float(x: float) -> float:
+    return math.copysign(1.0, x) if x else 0.0 * x
+
+
+_NUMPY_FUNCTIONS = {
+    sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan, sp.asin: np.arcsin, sp.acos: np.arccos,
+    sp.atan: np.arctan, sp.atan2: np.arctan2, sp.sinh: np.sinh, sp.cosh: np.cosh,
+    sp.tanh: np.tanh, sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs, sp.sign: np.sign,
+}
+_MATH_FUNCTIONS = {
+    sp.sin: math.sin, sp.cos: math.cos, sp.tan: math.tan, sp.asin: math.asin,
+    sp.acos: math.acos, sp.atan: math.atan, sp.atan2: math.atan2, sp.sinh: math.sinh,
+    sp.cosh: math.cosh, sp.tanh: math.tanh, sp.exp: math.exp, sp.log: math.log, sp.Abs: abs,
+    sp.sign: _sign_float,
+}
+_RELATIONS = {sp.Lt: "<", sp.Le: "<=", sp.Gt: ">", sp.Ge: ">=", sp.Eq: "==", sp.Ne: "!="}
+#: Deepest nesting of one printed line: deeper subexpressions get a name of their own
+#: (Python's compiler refuses very deep nesting).
+_MAX_INLINE_DEPTH = 40
+
+
+def postorder(roots: Iterable[Any], leaf: Callable[[Any], bool] = lambda node: False
+              ) -> list[Any]:
+    """Every node of the expressions ``roots`` once (a DAG: a shared node is one node),
+    its arguments before it; the arguments of a ``leaf`` node are not visited."""
+    order: list[Any] = []
+    seen: set[int] = set()
+    for root in roots:
+        stack: list[tuple[Any, bool]] = [(root, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if expanded:
+                order.append(node)
+                continue
+            if id(node) in seen:
+                continue
+            seen.add(id(node))
+            stack.append((node, True))
+            if not leaf(node):
+                stack.extend((a, False) for a in node.args if id(a) not in seen)
+    return order
+
+
+#: The names generated code may contain: its own keywords, the arguments (``_a<k>``), the
+#: shared subexpressions (``_t<k>``) and the functions of its namespace (``_f_<name>``).
+_GENERATED_KEYWORDS = {"def", "return", "_generated", "True", "False", "and", "or", "not",
+                       "if", "else"}
+_GENERATED_NAME = re.compile(r"_a\d+|_t\d+|_f_[A-Za-z0-9]+")
+
+
+def check_generated(source: str) -> None:
+    """Refuse generated source that holds anything but the printer's own vocabulary.
+
+    The printer builds its code from sympy trees that only the expression whitelist
+    could build, printing numbers as ``repr`` of int or float and names as ``_a<k>``:
+    no text of a model file can reach it. This check makes that a property of what is
+    compiled, not of the printer's correctness: every name token must be one of the
+    generated names or keywords, and no string, attribute access (``.`` outside a
+    number) or other token may appear. Raises :class:`ModelFileError` otherwise."""
+    allowed_ops = set("()[],:=+-*/<>!") | {"**", "<=", ">=", "==", "!="}
+    try:
+        tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
+    except (tokenize.TokenError, SyntaxError) as exc:  # pragma: no cover — printer bug
+        raise ModelFileError(f"generated code does not tokenize ({exc})") from None
+    for tok in tokens:
+        kind, text = tok.type, tok.string
+        if kind in (tokenize.NEWLINE, tokenize.NL, tokenize.INDENT, tokenize.DEDENT,
+                    tokenize.ENDMARKER, tokenize.NUMBER):
+            continue
+        if kind == tokenize.NAME and (text in _GENERATED_KEYWORDS
+                                      or _GENERATED_NAME.fullmatch(text)):
+            continue
+        if kind == tokenize.OP and text in allowed_ops:
+            continue
+        raise ModelFileError(f"generated code holds {text[:20]!r}, which the printer never "
+                             "writes; refused (a LaGeSh bug, please report it)")
+
+
+class _DagPrinter:
+    """Python source for a list of expressions, printed from their DAG: every node that is
+    used more than once (or nested deeply) is computed once, into a variable ``_t<k>``.
+    Time and code grow with the DAG, not the tree."""
+
+    def __init__(self, names: dict[sp.Basic, str], modules: str) -> None:
+        self.names = names
+        self.numpy = modules == "numpy"
+        table = _NUMPY_FUNCTIONS if self.numpy else _MATH_FUNCTIONS
+        self.functions = {f: f"_f_{f.__name__}" for f in table}
+        self.namespace: dict[str, Any] = {f"_f_{f.__name__}": fn for f, fn in table.items()}
+        self.namespace.update(_f_where=np.where, _f_and=np.logical_and, _f_or=np.logical_or,
+                              _f_not=np.logical_not, _f_sqrt=np.sqrt if self.numpy else math.sqrt,
+                              _f_nan=math.nan)
+
+    def function(self, exprs: Sequence[sp.Expr]) -> Callable[..., Any]:
+        order = postorder(exprs, self._leaf)
+        refs: dict[int, int] = {}
+        for node in (*exprs, *(a for n in order if not self._leaf(n) for a in n.args)):
+            refs[id(node)] = refs.get(id(node), 0) + 1
+        text: dict[int, tuple[str, int]] = {}  # node → (its code, its nesting depth)
+        lines: list[str] = []
+        for node in order:
+            code, depth = self._code(node, text)
+            if not self._leaf(node) and not isinstance(node, ExprCondPair) and (refs.get(id(node), 0) > 1 or depth > _MAX_INLINE_DEPTH):
+                name = f"_t{len(lines)}"
+                lines.append(f"    {name} = {code}")
+                code, depth = name, 0
+            text[id(node)] = (code, depth)
+        body = ", ".join(text[id(e)][0] for e in exprs)
+        source = (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
+                  + ("\n" if lines else "") + f"    return [{body}]\n")
+        check_generated(source)
+        namespace = dict(self.namespace)
+        exec(compile(source, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
+        fn = namespace["_generated"]
+        fn.source = source
+        return fn  # type: ignore[no-any-return]
+
+    def _leaf(self, node: sp.Basic) -> bool:
+        return node.is_Atom or node in self.names
+
+    def _code(self, node: sp.Basic, text: dict[int, tuple[str, int]]) -> tuple[str, int]:
+        if node in self.names:
+            return self.names[node], 0
+        if node.is_Atom:
+            return self._atom(node), 0
+        if isinstance(node, ExprCondPair):  # printed by its Piecewise
+            return "", 1 + max(text[id(a)][1] for a in node.args)
+        args = [text[id(a)] for a in node.args] if not node.is_Piecewise else []
+        depth = 1 + max((d for _, d in args), default=0)
+        code = [c for c, _ in args]
+        if node.is_Add:
+            return "(" + " + ".join(code) + ")", depth
+        if node.is_Mul:
+            return "(" + "*".join(code) + ")", depth
+        if node.is_Pow:
+            exponent = node.args[1]
+            if exponent == sp.S.Half:
+                return f"_f_sqrt({code[0]})", depth
+            if exponent == -sp.S.Half:
+                return f"(1/_f_sqrt({code[0]}))", depth
+            if exponent == -1:
+                return f"(1/{code[0]})", depth
+            if exponent.is_Integer:
+                return f"({code[0]}**{int(exponent)})", depth
+            return f"({code[0]}**{code[1]})", depth
+        if node.func in self.functions:
+            return f"{self.functions[node.func]}({', '.join(code)})", depth
+        if node.is_Relational and node.func in _RELATIONS:
+            return f"({code[0]} {_RELATIONS[node.func]} {code[1]})", depth
+        if isinstance(node, (sp.And, sp.Or)):
+            if self.numpy:
+                fn = "_f_and" if isinstance(node, sp.And) else "_f_or"
+                out = code[0]
+                for c in code[1:]:
+                    out = f"{fn}({out}, {c})"
+                return out, depth + len(code)
+            joiner = " and " if isinstance(node, sp.And) else " or "
+            return "(" + joiner.join(code) + ")", depth
+        if isinstance(node, sp.Not):
+            return (f"_f_not({code[0]})" if self.numpy else f"(not {code[0]})"), depth
+        if node.is_Piecewise:
+            pieces = [(text[id(e)], text[id(c)]) for e, c in node.args]
+            depth = 1 + max(max(d1, d2) for (_, d1), (_, d2) in pieces) + len(pieces)
+            out = "_f_nan"
+            for (e, _), (c, _) in reversed(pieces):
+                if c == "True":
+                    out = e
+                elif self.numpy:
+                    out = f"_f_where({c}, {e}, {out})"
+                else:
+                    out = f"({e} if {c} else {out})"
+            return out, depth
+        raise _Unsupported(type(node).__name__)
+
+    def _atom(self, node: sp.Basic) -> str:
+        if node is sp.true:
+            return "True"
+        if node is sp.false:
+            return "False"
+        if node.is_Integer and abs(int(node)) < 2**53:
+            return repr(int(node))
+        if node.is_number and node.is_real:
+            return repr(float(node))
+        raise _Unsupported(type(node).__name__)
