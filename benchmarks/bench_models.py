@@ -26,9 +26,9 @@ import time
 from importlib import resources
 from pathlib import Path
 
-from lagesh.analysis.axes import GridAxis
 from lagesh.analysis.stability.maps import stability_map
-from lagesh.models import GearParameters, get_model, load_model_file
+from lagesh.analysis.sweep import GridAxis
+from lagesh.models import GearModel, GearParameters, get_model, load_model_file
 
 N = 1000
 
@@ -42,19 +42,19 @@ def best_of(n: int, fn):  # type: ignore[no-untyped-def]
     return min(times), result
 
 
-def file_copy(model: str, folder: Path) -> str:
+def file_copy(model: str, folder: Path) -> GearModel:
     """The bundled model's file under another name: the generic path, not the closed form."""
     text = resources.files("lagesh.models").joinpath("files", f"{model}.toml").read_text()
     path = folder / f"{model}-file.toml"
     path.write_text(text.replace(f'name = "{model}"', f'name = "{model}-file"'))
-    return load_model_file(path).name
+    return load_model_file(path)
 
 
 def peak_memory_mib() -> float:
-    code = ("import resource; from lagesh.analysis.axes import GridAxis; "
+    code = ("import resource; from lagesh.analysis.sweep import GridAxis; "
             "from lagesh.analysis.stability.maps import stability_map; "
             "from lagesh.models import get_model; m = get_model('dst7'); "
-            f"stability_map('dst7', m.defaults(), GridAxis('V', 1, 100, {N}), "
+            f"stability_map(m, m.defaults(), GridAxis('V', 1, 100, {N}), "
             f"GridAxis('Fz', 20000, 200000, {N})); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -68,29 +68,30 @@ def main() -> int:
     dst7 = get_model("dst7")
     _ = dst7.compiled
     x, y = GridAxis("V", 1.0, 100.0, N), GridAxis("Fz", 20000.0, 200000.0, N)
-    t_r, m_r = best_of(3, lambda: stability_map("dst7", dst7.defaults(), x, y, "routh"))
-    t_e, m_e = best_of(1, lambda: stability_map("dst7", dst7.defaults(), x, y, "eigen"))
+    t_r, m_r = best_of(3, lambda: stability_map(dst7, dst7.defaults(), x, y, "routh"))
+    t_e, m_e = best_of(1, lambda: stability_map(dst7, dst7.defaults(), x, y, "eigen"))
     met = t_r < 3.0 and t_e / t_r >= 3.0
     ok &= met
     rows.append(("dst7 V × Fz, Routh–Hurwitz (equilibrium + Jacobian + classification)",
                  f"{t_r:.2f} s", f"eigenvalues {t_e:.2f} s → {t_e / t_r:.1f}× faster",
                  "< 3 s, ≥ 3×", met))
     with tempfile.TemporaryDirectory() as tmp:
-        for model, fixed in (("1dof", {"Fz": 10000.0}), ("2dof", {"Fz": 10000.0})):
+        for name, fixed in (("1dof", {"Fz": 10000.0}), ("2dof", {"Fz": 10000.0})):
+            model = get_model(name)
             xe, yv = GridAxis("e", -0.1, 0.4, N), GridAxis("V", 1.0, 200.0, N)
             params = GearParameters(**fixed)
             t_e, _ = best_of(1, lambda model=model, params=params, xe=xe, yv=yv:
                              stability_map(model, params, xe, yv, "eigen"))
             t_c, _ = best_of(3, lambda model=model, params=params, xe=xe, yv=yv:
                              stability_map(model, params, xe, yv, "routh"))
-            copy = file_copy(model, Path(tmp))
-            _ = get_model(copy).compiled
+            copy = file_copy(name, Path(tmp))
+            _ = copy.compiled
             t_f, _ = best_of(3, lambda copy=copy, params=params, xe=xe, yv=yv:
                              stability_map(copy, params, xe, yv, "routh"))
             for how, t in (("closed form", t_c), ("model file (generic path)", t_f)):
                 met = t < 1.0 and t_e / t >= 10.0
                 ok &= met
-                rows.append((f"{model} e × V, Routh–Hurwitz through the {how}", f"{t:.2f} s",
+                rows.append((f"{name} e × V, Routh–Hurwitz through the {how}", f"{t:.2f} s",
                              f"eigenvalues {t_e:.2f} s → {t_e / t:.1f}× faster",
                              "< 1 s, ≥ 10×", met))
     mem = peak_memory_mib()
