@@ -22,16 +22,17 @@ from lagesh.models.parameters import (
     THESIS_SPEC_MAP,
     THESIS_SPECS,
     GearParameters,
-    ParameterSpec,
     derived_K,
     parse_assignment,
 )
 from lagesh.models.registry import BUNDLED, get_model, known_models, load_model_file
+from lagesh.models.spec import ParameterSpec
 
 ModelLike = str | GearModel
 #: The bundled models' names (``--model`` also takes the path of a model file).
 MODELS: tuple[str, ...] = BUNDLED
-#: The thesis's parameters (the default :class:`GearParameters`).
+#: The thesis's parameters (the default :class:`GearParameters`), as the bundled 1dof and
+#: 2dof files state them.
 PARAMETER_SPECS: tuple[ParameterSpec, ...] = THESIS_SPECS
 SPECS: dict[str, ParameterSpec] = THESIS_SPEC_MAP
 PARAMETER_NAMES: tuple[str, ...] = tuple(THESIS_SPEC_MAP)

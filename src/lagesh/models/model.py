@@ -232,13 +232,15 @@ def shared_model(source: ModelSource, fast_path: ClosedForm | None = None) -> Ge
 def share(model: GearModel) -> GearModel:
     """Make ``model`` the one :func:`shared_model` returns for its source (a model opened
     and compiled in this process is not built again when a copy of it is unpickled)."""
+    key = _key(model.source, model.fast_path)
     with _shared_lock:
-        _shared[_key(model.source, model.fast_path)] = model
+        _shared.pop(key, None)  # (to the end: the latest of its name)
+        _shared[key] = model
     return model
 
 
 def shared_named(name: str) -> GearModel | None:
-    """The model called ``name`` that :func:`shared_model` built last, if any (a model
-    unpickled in a worker process, known there by its name)."""
+    """The model called ``name`` that :func:`shared_model` built (or :func:`share` was
+    given) last, if any: a model unpickled in a worker process, known there by its name."""
     with _shared_lock:
         return next((m for m in reversed(_shared.values()) if m.name == name), None)
