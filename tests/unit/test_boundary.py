@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
-from lagesh.analysis.stability.critical import crossing_criteria
+from lagesh.analysis.stability.criteria import crossing_criteria
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 E_AXIS = GridAxis("e", -0.1, 0.4, 2)
 V_AXIS = GridAxis("V", 1.0, 200.0, 2)
@@ -58,21 +58,21 @@ def check_against_eigen(model, params, xa, ya, boundary, rel=1e-9, min_points=10
 @pytest.mark.parametrize(("xa", "fixed"), [(E_AXIS, {"Fz": 10000.0}), (FZ_AXIS, {})])
 def test_boundary_points_match_eigenvalue_bisection(model, xa, fixed):
     params = GearParameters(**fixed)
-    b = stability_boundary(model, params, xa, V_AXIS)
+    b = stability_boundary(get_model(model), params, xa, V_AXIS)
     check_against_eigen(model, params, xa, V_AXIS, b)
 
 
 def test_precision_does_not_depend_on_resolution():
     params = GearParameters(Fz=10000.0)
     for res in (24, 400):
-        b = stability_boundary("1dof", params, E_AXIS, V_AXIS, resolution=res)
+        b = stability_boundary(get_model("1dof"), params, E_AXIS, V_AXIS, resolution=res)
         assert b.resolution == res
         check_against_eigen("1dof", params, E_AXIS, V_AXIS, b, min_points=20)
 
 
 def test_hopf_frequency_is_the_crossing_pair():
     params = GearParameters(Fz=10000.0)
-    b = stability_boundary("2dof", params, E_AXIS, V_AXIS, resolution=60)
+    b = stability_boundary(get_model("2dof"), params, E_AXIS, V_AXIS, resolution=60)
     (curve,) = b.select("hopf", True)
     A, _ = state_matrices("2dof", params.replace(e=curve.x, V=curve.y))
     ev = np.linalg.eigvals(A)
@@ -85,7 +85,7 @@ def test_divergence_curve_matches_closed_form():
     # 1-DOF: c3 ∝ k_psi − Fz·(C_m_alpha − e·C_f_alpha), so c3 = 0 on e = (C_m − k_psi/Fz)/C_f.
     params = GearParameters()
     xa = GridAxis("e", -1.0, 0.4, 2)
-    b = stability_boundary("1dof", params, xa, FZ_AXIS)
+    b = stability_boundary(get_model("1dof"), params, xa, FZ_AXIS)
     div = b.points("divergence", True)
     assert len(div) > 50
     e_exact = (params.C_m_alpha - params.k_psi / div[:, 1]) / params.C_f_alpha
@@ -96,12 +96,12 @@ def test_divergence_curve_matches_closed_form():
 
 def test_boundary_separates_the_map():
     params = GearParameters(Fz=10000.0)
-    m = stability_map("1dof", params, GridAxis("e", -0.1, 0.4, 201), GridAxis("V", 1, 200, 160))
+    m = stability_map(get_model("1dof"), params, GridAxis("e", -0.1, 0.4, 201), GridAxis("V", 1, 200, 160))
     b = map_boundary(m)
     assert b.x_name == "e" and b.y_name == "V" and b.fixed == m.fixed
     # Along every map row, the stable/unstable switches sit next to boundary points.
     pts = b.points("hopf", True)
-    crit = crossing_criteria("1dof", params.replace(e=pts[:, 0], V=pts[:, 1]))
+    crit = crossing_criteria(get_model("1dof"), params.replace(e=pts[:, 0], V=pts[:, 1]))
     assert np.all(np.abs(crit.hopf) < 1e-9)
     assert np.all(crit.omega2 > 0)
     dx = m.x_values[1] - m.x_values[0]
@@ -114,23 +114,23 @@ def test_boundary_separates_the_map():
 
 
 def test_summary_and_bad_input():
-    b = stability_boundary("1dof", GearParameters(Fz=10000.0), E_AXIS, V_AXIS, resolution=50)
+    b = stability_boundary(get_model("1dof"), GearParameters(Fz=10000.0), E_AXIS, V_AXIS, resolution=50)
     s = b.summary()
     assert s["points"]["hopf"] > 0 and s["points"]["divergence"] == 0
     assert 50 < s["hopf_frequency_hz"][0] < s["hopf_frequency_hz"][1] < 65
     with pytest.raises(LageshInputError, match="resolution"):
-        stability_boundary("1dof", GearParameters(), E_AXIS, V_AXIS, resolution=3)
+        stability_boundary(get_model("1dof"), GearParameters(), E_AXIS, V_AXIS, resolution=3)
     with pytest.raises(LageshInputError, match="different"):
-        stability_boundary("1dof", GearParameters(), E_AXIS, E_AXIS)
+        stability_boundary(get_model("1dof"), GearParameters(), E_AXIS, E_AXIS)
 
 
 def test_a_wide_plane_says_what_its_sampling_cannot_draw():
     """The shimmy island (5 cm of e) in a plane 20 km wide: found exactly along the sampling
     lines, reported as unresolved rather than silently left out."""
-    b = stability_boundary("1dof", GearParameters(Fz=10000.0), GridAxis("e", -1e4, 1e4, 10),
+    b = stability_boundary(get_model("1dof"), GearParameters(Fz=10000.0), GridAxis("e", -1e4, 1e4, 10),
                            GridAxis("V", 1.0, 200.0, 10))
     assert b.unresolved > 0 and b.summary()["unresolved_crossings"] == b.unresolved
-    normal = stability_boundary("1dof", GearParameters(Fz=10000.0), GridAxis("e", -0.1, 0.4, 10),
+    normal = stability_boundary(get_model("1dof"), GearParameters(Fz=10000.0), GridAxis("e", -0.1, 0.4, 10),
                                 GridAxis("V", 1.0, 200.0, 10))
     assert normal.unresolved == 0 and normal.counts()["hopf"] > 100
 
@@ -140,8 +140,8 @@ def test_exact_line_check_counts_what_a_coarse_grid_misses():
 
     params = GearParameters(Fz=10000.0)
     x, y = GridAxis("e", -5.0, 5.0, 10), GridAxis("V", 1.0, 200.0, 10)
-    xa, ya, crit = bnd._sample("1dof", params, x, y, 20)  # cells of 0.5 m: the island is missed
-    missed, needed = bnd.missed_crossings("1dof", params, xa, ya, crit)
+    xa, ya, crit = bnd._sample(get_model("1dof"), params, x, y, 20)  # cells of 0.5 m: the island is missed
+    missed, needed = bnd.missed_crossings(get_model("1dof"), params, xa, ya, crit)
     assert missed > 0 and needed > 20
-    xa, ya, crit = bnd._sample("1dof", params, x, y, 800)
-    assert bnd.missed_crossings("1dof", params, xa, ya, crit)[0] < missed
+    xa, ya, crit = bnd._sample(get_model("1dof"), params, x, y, 800)
+    assert bnd.missed_crossings(get_model("1dof"), params, xa, ya, crit)[0] < missed

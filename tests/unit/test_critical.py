@@ -5,17 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import parse_range
-from lagesh.analysis.stability import critical, pencil
-from lagesh.analysis.stability.critical import (
-    axis_roots,
-    critical_values,
-    crossing_criteria,
-    describe_unstable_intervals,
-)
+from lagesh.analysis.stability import crossing_search, pencil
+from lagesh.analysis.stability.criteria import crossing_criteria
+from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
+from lagesh.analysis.stability.crossing_search import axis_roots
 from lagesh.analysis.stability.routh import hurwitz_determinants, normalise
+from lagesh.analysis.sweep import parse_range
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, characteristic_coefficients, state_matrices
+from lagesh.models import GearParameters, characteristic_coefficients, get_model, state_matrices
 
 
 def max_real(model, params, name, values):
@@ -53,7 +50,7 @@ CASES = [
 @pytest.mark.parametrize(("model", "fixed", "name", "lo", "hi"), CASES)
 def test_crossings_match_dense_eigenvalue_sweep(model, fixed, name, lo, hi):
     params = GearParameters(**fixed)
-    r = critical_values(model, params, name, lo, hi)
+    r = critical_values(get_model(model), params, name, lo, hi)
     expected = eigen_crossings(model, params, name, lo, hi)
     got = np.array([c.value for c in r.crossings])
     assert got.size == expected.size > 0
@@ -75,7 +72,7 @@ def test_crossings_match_dense_eigenvalue_sweep(model, fixed, name, lo, hi):
 
 def test_published_point_pair_brackets_a_destabilising_crossing():
     # DESIGN.md §3: e = 0.1325 m is stable at 85 m/s and unstable at 120 m/s.
-    r = critical_values("1dof", GearParameters(k_psi=100000.0, e=0.1325), "V", 1, 200)
+    r = critical_values(get_model("1dof"), GearParameters(k_psi=100000.0, e=0.1325), "V", 1, 200)
     inside = [c for c in r.crossings if 85 < c.value < 120]
     assert [c.direction for c in inside] == ["destabilising"]
     assert inside[0].kind == "hopf"
@@ -86,12 +83,12 @@ def test_published_point_pair_brackets_a_destabilising_crossing():
 
 
 def test_intervals_reaching_the_range_ends_end_there():
-    r = critical_values("1dof", GearParameters(e=0.1325), "V", 100, 110)
+    r = critical_values(get_model("1dof"), GearParameters(e=0.1325), "V", 100, 110)
     assert r.crossings == () and r.unstable_intervals == ((100.0, 110.0),)
-    r = critical_values("1dof", GearParameters(), "Fz", 0, 50000)
+    r = critical_values(get_model("1dof"), GearParameters(), "Fz", 0, 50000)
     (c,) = r.crossings
     assert r.unstable_intervals == ((c.value, 50000.0),)
-    r = critical_values("1dof", GearParameters(Fz=50000.0), "e", -1, 0.4)
+    r = critical_values(get_model("1dof"), GearParameters(Fz=50000.0), "e", -1, 0.4)
     div = [c for c in r.crossings if c.kind == "divergence"]
     assert len(div) == 1 and div[0].value == pytest.approx(-0.2, abs=1e-12)  # (C_m − k/Fz)/C_f
     assert r.unstable_intervals[0] == (-1.0, div[0].value)
@@ -103,7 +100,7 @@ def test_criteria_are_the_hurwitz_determinants():
                             Fz=rng.uniform(0, 50000, 500))
     for model in ("1dof", "2dof"):
         c = characteristic_coefficients(model, params)
-        crit = crossing_criteria(model, params)
+        crit = crossing_criteria(get_model(model), params)
         H = hurwitz_determinants(c)
         n = c.shape[-1] - 1
         np.testing.assert_allclose(crit.hopf, H[..., n - 2], rtol=1e-9, atol=1e-12)
@@ -122,27 +119,27 @@ def test_grazing_the_bottom_of_the_shimmy_island():
     # Just above the island's lowest speed the e-sweep crosses twice, very close together.
     params = GearParameters(Fz=10000.0)
     t = np.linspace(60, 66, 6001)
-    lows = [critical_values("1dof", params.replace(V=v), "e", -0.1, 0.4).unstable_intervals
+    lows = [critical_values(get_model("1dof"), params.replace(V=v), "e", -0.1, 0.4).unstable_intervals
             for v in t[::500]]
     v_first = t[::500][[bool(iv) for iv in lows].index(True)]
-    r = critical_values("1dof", params.replace(V=v_first), "e", -0.1, 0.4)
+    r = critical_values(get_model("1dof"), params.replace(V=v_first), "e", -0.1, 0.4)
     expected = eigen_crossings("1dof", params.replace(V=v_first), "e", -0.1, 0.4, n=200001)
     assert len(r.crossings) == len(expected) == 2
     np.testing.assert_allclose([c.value for c in r.crossings], expected, rtol=0, atol=1e-9)
-    r = critical_values("1dof", params.replace(V=55.0), "e", -0.1, 0.4)
+    r = critical_values(get_model("1dof"), params.replace(V=55.0), "e", -0.1, 0.4)
     assert r.crossings == () and r.always_stable
 
 
 def test_sentences():
-    r = critical_values("1dof", GearParameters(e=0.1325), "V", 1, 200)
+    r = critical_values(get_model("1dof"), GearParameters(e=0.1325), "V", 1, 200)
     s = describe_unstable_intervals(r)
     assert s.startswith("Shimmies between V = 87.67 and 120.7 m/s (55.1–56.4 Hz)")
     assert s.endswith("stable elsewhere in 1–200 m/s.")
-    assert describe_unstable_intervals(critical_values("1dof", GearParameters(), "V", 1, 200)) \
+    assert describe_unstable_intervals(critical_values(get_model("1dof"), GearParameters(), "V", 1, 200)) \
         == "Stable for all V from 1 to 200 m/s."
-    s = describe_unstable_intervals(critical_values("1dof", GearParameters(), "Fz", 0, 50000))
+    s = describe_unstable_intervals(critical_values(get_model("1dof"), GearParameters(), "Fz", 0, 50000))
     assert s.startswith("Shimmies from Fz = 10102 N upwards")
-    s = describe_unstable_intervals(critical_values("1dof", GearParameters(Fz=50000.0), "e", -1, 0.4))
+    s = describe_unstable_intervals(critical_values(get_model("1dof"), GearParameters(Fz=50000.0), "e", -1, 0.4))
     assert s.startswith("Diverges up to e = -0.2000 m and shimmies between e = -0.07860 and")
 
 
@@ -153,18 +150,18 @@ def test_sentences():
 ])
 def test_bad_ranges(text, match):
     with pytest.raises(LageshInputError, match=match):
-        parse_range(text, "1dof")
+        parse_range(text, get_model("1dof"))
 
 
 # --- the exact search: every crossing, however wide the range ----------------------
 
 
 def test_a_narrow_shimmy_band_in_a_huge_range_is_found():
-    result = critical_values("1dof", GearParameters(), "e", -1e4, 1e4)
+    result = critical_values(get_model("1dof"), GearParameters(), "e", -1e4, 1e4)
     assert result.method == "exact"
     hopf = [c.value for c in result.crossings if c.kind == "hopf"]
     assert len(hopf) == 2 and 0.10 < hopf[0] < 0.11 and 0.15 < hopf[1] < 0.16
-    narrow = critical_values("1dof", GearParameters(), "e", 0.0, 0.3)
+    narrow = critical_values(get_model("1dof"), GearParameters(), "e", 0.0, 0.3)
     np.testing.assert_allclose(hopf, [c.value for c in narrow.crossings if c.kind == "hopf"],
                                rtol=1e-9)
 
@@ -175,10 +172,10 @@ def test_a_narrow_shimmy_band_in_a_huge_range_is_found():
 ])
 def test_exact_and_sampled_searches_agree(monkeypatch, model, name, lo, hi):
     params = GearParameters(e=0.1325, Fz=10000.0)
-    exact = critical_values(model, params, name, lo, hi)
+    exact = critical_values(get_model(model), params, name, lo, hi)
     assert exact.method == "exact"
-    monkeypatch.setattr(critical, "fit_laurent", lambda *_a: None)
-    sampled = critical_values(model, params, name, lo, hi)
+    monkeypatch.setattr(crossing_search, "fit_laurent", lambda *_a: None)
+    sampled = critical_values(get_model(model), params, name, lo, hi)
     assert sampled.method == "sampled" and sampled.resolution > 0
     assert [c.kind for c in exact.crossings] == [c.kind for c in sampled.crossings]
     np.testing.assert_allclose([c.value for c in exact.crossings],
@@ -186,9 +183,9 @@ def test_exact_and_sampled_searches_agree(monkeypatch, model, name, lo, hi):
 
 
 def test_a_sampled_search_refuses_a_range_it_cannot_resolve(monkeypatch):
-    monkeypatch.setattr(critical, "fit_laurent", lambda *_a: None)
+    monkeypatch.setattr(crossing_search, "fit_laurent", lambda *_a: None)
     with pytest.raises(LageshInputError, match="too wide to search.*split the range"):
-        critical_values("1dof", GearParameters(), "e", -1e4, 1e4)
+        critical_values(get_model("1dof"), GearParameters(), "e", -1e4, 1e4)
 
 
 def test_bialternate_product_has_the_pair_sums_as_eigenvalues():

@@ -14,7 +14,7 @@ from itertools import pairwise
 import numpy as np
 import pytest
 
-from lagesh.analysis.stability import critical
+from lagesh.analysis.stability import critical, crossing_search
 from lagesh.cli.main import main
 from lagesh.models import GearParameters, state_matrices
 from tests.support.constructed import E_REF, V_REF, constructed_model
@@ -116,12 +116,13 @@ def test_a_point_on_the_axis_is_marginal_never_unstable(capsys):
 
 def test_an_order_above_eight_is_decided_by_eigenvalues_only(capsys):
     A = np.diag(np.full(9, -1.0)) + np.diag(np.ones(8), 1)  # a 9-fold root: κ huge
-    from lagesh.analysis.stability.verdict import eigen_bounds, eigen_verdicts, routh_trust
+    from lagesh.analysis.stability.spectra import eigen_bounds, eigen_verdicts
+    from lagesh.analysis.stability.trust import point_trust_note
 
     w, err = eigen_bounds(A)
     unstable, _ = eigen_verdicts(w, err)
     assert unstable == 0  # the perturbation theory of a Jordan block: not "unstable"
-    note = routh_trust(np.poly(np.full(9, -1.0)), w, err)
+    note = point_trust_note(np.poly(np.full(9, -1.0)), w, err)
     assert note is not None and "9 states" in note
 
 
@@ -272,7 +273,7 @@ def test_a_20_state_gear_point_is_judged_by_its_eigenvalues(capsys, model20):
 def test_a_search_too_large_to_solve_exactly_is_sampled_and_says_so(capsys, model20,
                                                                       monkeypatch):
     cm, path = model20
-    monkeypatch.setattr(critical, "EXACT_BUDGET", 1e3)  # as for 40 states: too costly
+    monkeypatch.setattr(crossing_search, "EXACT_BUDGET", 1e3)  # as for 40 states: too costly
     doc = run_json(capsys, "critical", "--model", str(path), "--set", "e=0.1",
                    "--sweep", "V=0:200")
     assert doc["search"]["method"] == "sampled"

@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.certified import CERTIFIED_MIN_STATES, iter_certified_grid
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map
 from lagesh.analysis.stability.study import StudyAxis, parameter_study
 from lagesh.analysis.stability.trust import RouthUntrusted, routh_trust_for
 from lagesh.analysis.stability.verdict import grid_stability
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.uncertainty.distributions import parse_vary
 from lagesh.analysis.uncertainty.probability_map import probability_map
 from lagesh.analysis.uncertainty.robust import robust_sweep, sample_matrices
@@ -80,21 +80,21 @@ def test_every_map_method_is_right_or_refused(folder, n, seed):
     want, decidable = truth(cm, x, y)
     assert decidable.mean() > 0.9 and 0.05 < want.mean() < 0.95  # a map worth testing
     for method in ("eigen", None):
-        got = stability_map(m.name, m.defaults(), x, y, method)
+        got = stability_map(m, m.defaults(), x, y, method)
         assert got.method == "eigen"
         wrong = np.count_nonzero((got.stable != want) & decidable)
         assert wrong == 0, f"{method}: {wrong} points wrong"
         assert np.all(got.unstable_roots >= 0)
-    note = stability_map(m.name, m.defaults(), x, y).extras["method_note"]
+    note = stability_map(m, m.defaults(), x, y).extras["method_note"]
     assert note == f"method: eigen (Routh–Hurwitz not trustworthy for {n} states)"
     with pytest.raises(RouthUntrusted, match=f"not trustworthy for this {n}-state model"):
-        stability_map(m.name, m.defaults(), x, y, "routh")
+        stability_map(m, m.defaults(), x, y, "routh")
 
 
 def test_certified_counts_of_unstable_roots_are_the_known_ones(folder):
     cm, m, _ = model(folder, 20, 1)
     x, y = axes(200)
-    got = stability_map(m.name, m.defaults(), x, y, "eigen")
+    got = stability_map(m, m.defaults(), x, y, "eigen")
     E, V = np.meshgrid(x.values, y.values)
     s = cm.real_parts(V, E) / cm.omega
     clear = np.all(np.abs(s) > 1e-3, axis=-1)  # no mode near the axis: the count is known
@@ -115,7 +115,7 @@ def test_small_models_keep_routh_where_it_is_trustworthy(folder, n, seed):
     assert routh_trust_for(m, m.defaults(), x, y).trusted
     want, decidable = truth(cm, x, y)
     for method in ("routh", None, "eigen"):
-        got = stability_map(m.name, m.defaults(), x, y, method)
+        got = stability_map(m, m.defaults(), x, y, method)
         assert got.method == (method or "routh")
         assert np.count_nonzero((got.stable != want) & decidable) == 0
         assert "method_note" not in got.extras
@@ -133,7 +133,7 @@ def test_untrusted_by_conditioning_is_refused_with_the_reason(folder, monkeypatc
     verdict = routh_trust_for(m, m.defaults(), x, y)
     assert not verdict.trusted and verdict.samples > 0
     assert "too badly conditioned" in verdict.reason and "use --method eigen" in verdict.reason
-    got = stability_map(m.name, m.defaults(), x, y)
+    got = stability_map(m, m.defaults(), x, y)
     assert got.method == "eigen" and "badly conditioned" in got.extras["method_note"]
 
 
@@ -179,14 +179,14 @@ def test_cli_study_methods(folder, capsys):
 def test_quick_map_of_a_large_model_uses_eigenvalues(folder):
     cm, m, _ = model(folder, 20, 0)
     x, y = axes(80)
-    preview = quick_stability_map(m.name, m.defaults(), x, y)
+    preview = quick_stability_map(m, m.defaults(), x, y)
     assert preview.extras["preview"] is True and preview.method == "eigen"
     assert "not trustworthy" in preview.extras["method_note"]
     want, decidable = truth(cm, x, y)
     assert np.count_nonzero((preview.stable != want) & decidable) == 0
     # a coarse frame (fewer points than the blocks pay off for): batched eigenvalues
     x, y = axes(24)
-    coarse = quick_stability_map(m.name, m.defaults(), x, y)
+    coarse = quick_stability_map(m, m.defaults(), x, y)
     want, decidable = truth(cm, x, y)
     assert coarse.method == "eigen" and coarse.extras["preview"] is True
     assert np.count_nonzero((coarse.stable != want) & decidable) == 0
@@ -195,13 +195,13 @@ def test_quick_map_of_a_large_model_uses_eigenvalues(folder):
 def test_study_of_a_large_model(folder):
     cm, m, _ = shifted_model(folder, 20, 1)
     x, y = axes(60)
-    study = parameter_study(m.name, m.defaults(), x, y, StudyAxis("k", (0.0, 40.0)))
+    study = parameter_study(m, m.defaults(), x, y, StudyAxis("k", (0.0, 40.0)))
     assert study.method == "eigen" and "20 states" in study.method_note
     for (k,), row in zip([(0.0,), (40.0,)], study.maps):
         want, decidable = truth(cm, x, y, shift=k)
         assert np.count_nonzero((row[0].stable != want) & decidable) == 0
     with pytest.raises(RouthUntrusted):
-        parameter_study(m.name, m.defaults(), x, y, StudyAxis("k", (0.0,)), method="routh")
+        parameter_study(m, m.defaults(), x, y, StudyAxis("k", (0.0,)), method="routh")
 
 
 def test_robust_sweep_and_probability_map_of_a_large_model(folder):
@@ -277,7 +277,7 @@ def test_certified_map_equals_batched_eigenvalues_where_it_matters(folder):
     cert = run(iter_certified_grid(m, m.defaults(), x, y))
     grid = m.defaults().replace(e=x.values[None, :], V=y.values[:, None])
     with np.errstate(all="ignore"):
-        ref = grid_stability(m.name, grid, "eigen")
+        ref = grid_stability(m, grid, "eigen")
         A = m.state_matrices(grid)[0]
         ok = np.all(np.isfinite(A), axis=(-2, -1))
         ev = np.linalg.eigvals(np.where(ok[..., None, None], A, 0.0))
@@ -300,7 +300,7 @@ def test_boundary_of_a_large_model_is_refused_and_the_map_keeps(folder):
     _, m, _ = model(folder, 20, 0)
     x, y = axes(40)
     with pytest.raises(RouthUntrusted, match="no exact boundary curves"):
-        stability_boundary(m.name, m.defaults(), x, y)
-    b = map_boundary(stability_map(m.name, m.defaults(), x, y))
+        stability_boundary(m, m.defaults(), x, y)
+    b = map_boundary(stability_map(m, m.defaults(), x, y))
     assert b.curves == () and "not trustworthy for this 20-state model" in b.problem
     assert b.summary()["problem"] == b.problem

@@ -11,12 +11,12 @@ left out of the comparison; the number of such points must be tiny.
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability import maps
 from lagesh.analysis.stability.maps import iter_stability_map, stability_map
 from lagesh.analysis.stability.verdict import grid_stability, point_stability
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, state_matrices
+from lagesh.models import GearParameters, get_model, state_matrices
 
 BAND = 1e-7
 E = GridAxis("e", -0.1, 0.4, 161)
@@ -43,8 +43,8 @@ def test_eigen_and_routh_maps_agree_off_the_boundary(model, k_psi, plane):
         x, params = E, GearParameters(k_psi=k_psi, Fz=10000.0)
     else:
         x, params = FZ, GearParameters(k_psi=k_psi, e=0.1325)
-    routh = stability_map(model, params, x, V, "routh")
-    eigen = stability_map(model, params, x, V, "eigen")
+    routh = stability_map(get_model(model), params, x, V, "routh")
+    eigen = stability_map(get_model(model), params, x, V, "eigen")
     rhp, near, max_real = true_roots(model, params, x, V)
     off = ~near
     assert np.count_nonzero(near) <= 0.001 * near.size
@@ -63,8 +63,8 @@ def test_eigen_and_routh_maps_agree_off_the_boundary(model, k_psi, plane):
 
 def test_map_records_its_inputs():
     params = GearParameters(k_psi=75000.0, Fz=10000.0)
-    r = stability_map("2dof", params, E, V, "routh")
-    assert r.model == "2dof" and r.method == "routh"
+    r = stability_map(get_model("2dof"), params, E, V, "routh")
+    assert r.model.name == "2dof" and r.method == "routh"
     assert r.x == E and r.y == V
     assert r.stable.shape == (V.n, E.n) and r.unstable_roots.shape == (V.n, E.n)
     np.testing.assert_array_equal(r.x_values, np.linspace(-0.1, 0.4, 161))
@@ -74,19 +74,19 @@ def test_map_records_its_inputs():
     assert r.fixed == {k: v for k, v in params.scalar_dict().items() if k not in ("e", "V")}
     # rows follow y (V), columns follow x (e): spot-check against single points
     for i, j in [(0, 0), (60, 80), (120, 160), (100, 130)]:
-        ps = point_stability("2dof", params.replace(e=float(E.values[j]), V=float(V.values[i])))
+        ps = point_stability(get_model("2dof"), params.replace(e=float(E.values[j]), V=float(V.values[i])))
         assert ps.stable == bool(r.stable[i, j])
 
 
 def test_chunking_does_not_change_the_map(monkeypatch):
     params = GearParameters(k_psi=50000.0, Fz=10000.0)
-    whole = stability_map("1dof", params, E, V, "routh")
+    whole = stability_map(get_model("1dof"), params, E, V, "routh")
     monkeypatch.setitem(maps.CHUNK_POINTS, "routh", 1000)  # a few rows per chunk
     monkeypatch.setitem(maps.CHUNK_POINTS, "eigen", 1)  # one row per chunk
-    chunked = stability_map("1dof", params, E, V, "routh")
+    chunked = stability_map(get_model("1dof"), params, E, V, "routh")
     np.testing.assert_array_equal(whole.stable, chunked.stable)
     np.testing.assert_array_equal(whole.unstable_roots, chunked.unstable_roots)
-    gen = iter_stability_map("1dof", params, E, GridAxis("V", 1.0, 200.0, 7), "eigen")
+    gen = iter_stability_map(get_model("1dof"), params, E, GridAxis("V", 1.0, 200.0, 7), "eigen")
     fractions = []
     while True:
         try:
@@ -102,7 +102,7 @@ def test_any_two_parameters_make_a_plane():
     x = GridAxis("c_psi", 0.0, 200.0, 21)
     y = GridAxis("sigma", 0.1, 0.6, 11)
     params = GearParameters(e=0.1325, V=120.0)
-    r = stability_map("1dof", params, x, y, "routh")
+    r = stability_map(get_model("1dof"), params, x, y, "routh")
     rhp, near, _ = true_roots("1dof", params, x, y)
     np.testing.assert_array_equal(r.stable[~near], (rhp == 0)[~near])
     # more damping helps: at a fixed sigma, stability is monotone in c_psi
@@ -114,12 +114,12 @@ def test_grid_stability_broadcasts_over_any_shape():
     p = GearParameters(e=np.linspace(-0.1, 0.4, 5)[:, None, None], V=np.array([10.0, 120.0])[None, :, None],
                        k_psi=np.array([25000.0, 100000.0, 150000.0]))
     for method in ("routh", "eigen"):
-        g = grid_stability("2dof", p, method)
+        g = grid_stability(get_model("2dof"), p, method)
         assert g.stable.shape == (5, 2, 3)
         for idx in np.ndindex(5, 2, 3):
             point = GearParameters(e=float(p.e[idx[0], 0, 0]), V=float(p.V[0, idx[1], 0]),
                                    k_psi=float(p.k_psi[idx[2]]))
-            assert point_stability("2dof", point).stable == bool(g.stable[idx])
+            assert point_stability(get_model("2dof"), point).stable == bool(g.stable[idx])
 
 
 @pytest.mark.parametrize(
@@ -140,7 +140,7 @@ def test_bad_axes_are_refused(text):
 ])
 def test_axes_the_model_cannot_take_are_refused_before_any_work(text, says):
     with pytest.raises(LageshInputError) as info:
-        stability_map("1dof", GearParameters(), GridAxis.parse(text), GridAxis("e", 0, 1, 3))
+        stability_map(get_model("1dof"), GearParameters(), GridAxis.parse(text), GridAxis("e", 0, 1, 3))
     assert says in str(info.value)
 
 
@@ -153,12 +153,12 @@ def test_axis_parses():
 def test_too_large_or_degenerate_requests_are_refused_up_front():
     big = GridAxis("e", -0.1, 0.4, 10_000)
     with pytest.raises(LageshInputError, match=f"{maps.MAX_MAP_POINTS:,}"):
-        next(iter_stability_map("1dof", GearParameters(), big, GridAxis("V", 1.0, 200.0, 10_000)))
+        next(iter_stability_map(get_model("1dof"), GearParameters(), big, GridAxis("V", 1.0, 200.0, 10_000)))
     with pytest.raises(LageshInputError, match="different"):
-        stability_map("1dof", GearParameters(), E, GridAxis("e", 0.0, 1.0, 3))
+        stability_map(get_model("1dof"), GearParameters(), E, GridAxis("e", 0.0, 1.0, 3))
     with pytest.raises(LageshInputError, match="method"):
-        stability_map("1dof", GearParameters(), E, V, "bogus")
+        stability_map(get_model("1dof"), GearParameters(), E, V, "bogus")
     with pytest.raises(LageshInputError, match="model"):
         stability_map("3dof", GearParameters(), E, V)
     with pytest.raises(LageshInputError, match="scalar"):
-        stability_map("1dof", GearParameters(k_psi=np.array([1.0, 2.0])), E, V)
+        stability_map(get_model("1dof"), GearParameters(k_psi=np.array([1.0, 2.0])), E, V)

@@ -234,7 +234,7 @@ def test_a_pair_that_splits_into_real_poles_keeps_every_eigenvalue():
 def test_yaw_damping_changes_sign_exactly_where_critical_values_cross(model, changes):
     r = sweep(model, **changes)
     m = get_model(model)
-    crit = critical_values(m.name, m.defaults(**changes), "V", 1.0, 200.0)
+    crit = critical_values(m, m.defaults(**changes), "V", 1.0, 200.0)
     zeta = r.track("yaw").damping_ratio
     flips = np.flatnonzero(np.sign(zeta[:-1]) != np.sign(zeta[1:]))
     holding = np.searchsorted(SPEEDS, [c.value for c in crit.crossings]) - 1
@@ -312,7 +312,7 @@ def test_batched_naming_agrees_with_identify_modes_at_every_value():
     m = get_model("dst7")
     params = m.defaults()
     values = np.linspace(5.0, 95.0, 31)
-    result = mode_tracks("dst7", params, "V", values)
+    result = mode_tracks(get_model("dst7"), params, "V", values)
     A, _ = state_matrices("dst7", params.replace(V=values))
     for k in range(0, values.size, 5):
         modes = identify_modes(A[k], m.coordinates, m.states)

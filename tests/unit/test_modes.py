@@ -9,7 +9,7 @@ from lagesh.analysis.control.designs import controlled_response, design_lqr, des
 from lagesh.analysis.control.merit import closed_loop_modes, compare_controllers, figures_of_merit
 from lagesh.analysis.stability.modes import identify_modes, least_damped_oscillatory, mode_of
 from lagesh.analysis.stability.verdict import point_stability
-from lagesh.models import COORDINATES, STATE_NAMES, GearParameters, state_matrices
+from lagesh.models import COORDINATES, STATE_NAMES, GearParameters, get_model, state_matrices
 
 POINT = GearParameters(e=0.1325, V=120.0)
 
@@ -44,7 +44,7 @@ def test_participation_does_not_depend_on_the_units_of_a_state():
 
 
 def test_thesis_models_have_a_yaw_shimmy_mode_and_a_tyre_pole():
-    ps = point_stability("2dof", POINT)
+    ps = point_stability(get_model("2dof"), POINT)
     names = [m.name for m in ps.modes]
     assert sorted(names) == ["lateral", "tyre", "yaw"]
     assert 50 < ps.shimmy.frequency_hz < 60 and ps.shimmy.coordinate == "psi"
@@ -52,7 +52,7 @@ def test_thesis_models_have_a_yaw_shimmy_mode_and_a_tyre_pole():
 
 
 def test_2dof_lqr_compares_the_yaw_mode_and_names_the_lateral_one():
-    cmp = compare_controllers("2dof", POINT, t_end=0.3)
+    cmp = compare_controllers(get_model("2dof"), POINT, t_end=0.3)
     for m in cmp.merits:
         assert 50 < m.shimmy_frequency < 62, (m.label, m.shimmy_frequency)
     lqr = cmp.merits[0]
@@ -61,7 +61,7 @@ def test_2dof_lqr_compares_the_yaw_mode_and_names_the_lateral_one():
 
 
 def test_pid_controller_states_form_their_own_group():
-    d = design_pid("1dof", POINT)
+    d = design_pid(get_model("1dof"), POINT)
     modes = closed_loop_modes(d)
     assert {m.name for m in modes} >= {"yaw", "controller"}
     A, _ = state_matrices("1dof", POINT)
@@ -70,7 +70,7 @@ def test_pid_controller_states_form_their_own_group():
 
 
 def test_figures_of_merit_take_the_yaw_mode():
-    resp = controlled_response(design_lqr("2dof", POINT), t_end=0.2)
+    resp = controlled_response(design_lqr(get_model("2dof"), POINT), t_end=0.2)
     m = figures_of_merit(resp)
     yaw = mode_of(closed_loop_modes(resp.design))
     assert m.damping_ratio == yaw.damping_ratio and m.shimmy_frequency == yaw.frequency_hz

@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagesh.analysis.sweep import GridAxis, every_nth
 from lagesh.analysis.control.envelope import envelope_map, iter_envelope_map
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map
 from lagesh.analysis.stability.routh import first_column_sign_changes, routh_hurwitz
+from lagesh.analysis.sweep import GridAxis, every_nth
 from lagesh.models import get_model
 
 coefficient = st.floats(-10.0, 10.0, allow_nan=False).filter(lambda c: abs(c) > 1e-3)
@@ -36,7 +36,7 @@ def test_a_zero_pivot_is_undecided_and_not_stable():
     # s³ + s² + s + 1 = (s + 1)(s² + 1): roots on the imaginary axis, a zero pivot.
     _, decided = first_column_sign_changes([np.array(1.0)] * 4)
     assert not decided
-    m = quick_stability_map("1dof", get_model("1dof").defaults(),
+    m = quick_stability_map(get_model("1dof"), get_model("1dof").defaults(),
                             GridAxis("e", -0.1, 0.4, 11), GridAxis("V", 1, 200, 9))
     assert m.extras["preview"] is True
 
@@ -50,8 +50,8 @@ def test_a_zero_pivot_is_undecided_and_not_stable():
 ])
 def test_quick_map_equals_the_full_test_off_the_boundary(model, x, y, fixed):
     params = get_model(model).defaults(**fixed)
-    quick = quick_stability_map(model, params, x, y)
-    full = stability_map(model, params, x, y, "routh")
+    quick = quick_stability_map(get_model(model), params, x, y)
+    full = stability_map(get_model(model), params, x, y, "routh")
     assert 0 < full.stable_percent < 100  # both regions present: the test can fail
     np.testing.assert_array_equal(quick.stable, full.stable)
     np.testing.assert_array_equal(quick.unstable_roots, full.unstable_roots)
@@ -70,8 +70,8 @@ def test_every_nth_keeps_the_grid_points():
 def test_envelope_preview_equals_the_full_envelope():
     params = get_model("1dof").defaults(e=0.1325, V=120.0, Fz=20000.0)
     x, y = GridAxis("e", -0.1, 0.4, 81), GridAxis("V", 1, 200, 61)
-    full = envelope_map("1dof", params, x, y)
-    preview = run(iter_envelope_map("1dof", params, x, y, None, "routh", preview=True))
+    full = envelope_map(get_model("1dof"), params, x, y)
+    preview = run(iter_envelope_map(get_model("1dof"), params, x, y, None, "routh", preview=True))
     assert preview.extras["preview"] and not full.extras.get("preview")
     assert 0 < full.open_loop_stable_percent < 100
     np.testing.assert_array_equal(preview.regions, full.regions)

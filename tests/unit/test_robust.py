@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.uncertainty.distributions import (
     NORMAL_MARGIN,
     check_samples,
@@ -24,14 +24,9 @@ from lagesh.analysis.uncertainty.distributions import (
     sobol_points,
 )
 from lagesh.analysis.uncertainty.probability_map import iter_probability_map, probability_map
-from lagesh.analysis.uncertainty.robust import (
-    iter_robust_sweep,
-    max_real_parts,
-    robust_sweep,
-    sample_matrices,
-    taylor_shift,
-    wilson_interval,
-)
+from lagesh.analysis.uncertainty.robust import iter_robust_sweep, robust_sweep, sample_matrices
+from lagesh.analysis.uncertainty.verdicts import wilson_interval
+from lagesh.analysis.uncertainty.worst_case import max_real_parts, taylor_shift
 from lagesh.errors import LageshInputError
 from lagesh.models import get_model, state_matrices
 
@@ -56,7 +51,7 @@ def box_critical_intervals(k_range, c_range, n=7):
     out = []
     for k in np.linspace(*k_range, n):
         for c in np.linspace(*c_range, n):
-            cv = critical_values("1dof", P1.replace(k_psi=k, C_f_alpha=c), "V", 1.0, 200.0)
+            cv = critical_values(get_model("1dof"), P1.replace(k_psi=k, C_f_alpha=c), "V", 1.0, 200.0)
             out.append(cv.unstable_intervals)
     return out
 
@@ -191,7 +186,7 @@ def test_done_when_in_between_near_the_critical_speeds(done_when):
 
 def test_done_when_never_certain_because_one_corner_never_shimmies(done_when):
     # k_psi + 20 %, C_f_alpha − 10 % is stable at every V: P = 1 is correctly reached nowhere.
-    corner = critical_values("1dof", P1.replace(k_psi=120000.0, C_f_alpha=18.0), "V", 1, 200)
+    corner = critical_values(get_model("1dof"), P1.replace(k_psi=120000.0, C_f_alpha=18.0), "V", 1, 200)
     assert corner.always_stable
     assert 0.98 < done_when.probability.max() < 1.0
 
@@ -328,10 +323,10 @@ def test_same_seed_same_result_other_seed_other_samples():
 
 
 def test_progress_is_monotone_and_chunks_are_bounded(monkeypatch):
-    from lagesh.analysis.uncertainty import robust
+    from lagesh.analysis.uncertainty import robust, verdicts
 
-    monkeypatch.setattr(robust, "CHUNK_EVALUATIONS", 1 << 10)
-    monkeypatch.setattr(robust, "ROW_BLOCK", 1 << 7)
+    monkeypatch.setattr(verdicts, "CHUNK_EVALUATIONS", 1 << 10)
+    monkeypatch.setattr(verdicts, "ROW_BLOCK", 1 << 7)
     seen = []
     orig = robust.not_stable
 
@@ -381,7 +376,7 @@ def test_probability_map_is_zero_or_one_far_from_the_boundary():
     vs = varied("k_psi=pm:10%")
     pm = probability_map(M1, P1, x, y, vs, 64, 0)
     # The deterministic map at 21 values of k_psi across the box, and each point's neighbours.
-    maps = np.array([stability_map("1dof", P1.replace(k_psi=k), x, y).stable
+    maps = np.array([stability_map(get_model("1dof"), P1.replace(k_psi=k), x, y).stable
                      for k in np.linspace(90000.0, 110000.0, 21)])
     pad = np.pad(maps, ((0, 0), (1, 1), (1, 1)), mode="edge")
     hood = np.stack([pad[:, 1 + di:pad.shape[1] - 1 + di, 1 + dj:pad.shape[2] - 1 + dj]

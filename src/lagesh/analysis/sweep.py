@@ -14,9 +14,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
-from lagesh.models import ModelLike, check_used_by, get_model
+from lagesh.models import GearModel, GearParameters, check_used_by
 
-__all__ = ["GridAxis", "check_axis", "check_sweep_range", "every_nth", "parse_range"]
+__all__ = [
+    "GridAxis", "check_axis", "check_sweep_range", "every_nth", "parse_range", "plane",
+    "row_chunks",
+]
 
 
 @dataclass(frozen=True)
@@ -60,15 +63,15 @@ class GridAxis:
         return f"{self.name}={self.lo:g}:{self.hi:g}:{self.n}"
 
 
-def check_axis(model: ModelLike, axis: GridAxis) -> None:
+def check_axis(model: GearModel, axis: GridAxis) -> None:
     """Refuse an axis ``model`` does not have, or one whose values it may not take."""
     check_sweep_range(axis.name, axis.lo, axis.hi, model)
 
 
-def check_sweep_range(name: str, lo: float, hi: float, model: ModelLike = "2dof") -> None:
+def check_sweep_range(name: str, lo: float, hi: float, model: GearModel) -> None:
     """Refuse an unknown parameter, a non-finite or empty range, or values it may not take."""
     check_used_by(model, name)
-    s = get_model(model).spec(name)
+    s = model.spec(name)
     if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
         raise LageshInputError(f"range of {name} must have finite MIN < MAX, got {lo:g}:{hi:g}")
     for end, v in (("starts", lo), ("ends", hi)):
@@ -76,7 +79,7 @@ def check_sweep_range(name: str, lo: float, hi: float, model: ModelLike = "2dof"
             raise LageshInputError(f"{name} range {end} at {v:g}; allowed: {s.allowed} ({s.unit})")
 
 
-def parse_range(text: str, model: ModelLike = "2dof") -> tuple[str, float, float]:
+def parse_range(text: str, model: GearModel) -> tuple[str, float, float]:
     """Parse ``NAME=MIN:MAX`` into a ``(name, lo, hi)`` checked against ``model``."""
     name, sep, rng = text.partition("=")
     parts = rng.split(":")
@@ -99,3 +102,17 @@ def every_nth(axis: GridAxis, stride: int) -> GridAxis:
     n = max(2, (axis.n - 1) // stride + 1)
     step = (axis.hi - axis.lo) / (axis.n - 1)
     return GridAxis(axis.name, axis.lo, axis.lo + (n - 1) * stride * step, n)
+
+
+def plane(params: GearParameters, x: GridAxis, y: GridAxis,
+          rows: slice = slice(None)) -> GearParameters:
+    """``params`` with ``x``'s values along the last axis and ``y``'s (those of ``rows``)
+    along the one before: the (ny, nx) grid of a map plane (rows follow y)."""
+    return params.replace(**{x.name: x.values[None, :], y.name: y.values[rows, None]})
+
+
+def row_chunks(x: GridAxis, y: GridAxis, points: int) -> list[slice]:
+    """The rows of the ``x`` × ``y`` plane in chunks of at most ``points`` points (at least
+    one row each), in order."""
+    step = max(1, points // x.n)
+    return [slice(start, min(y.n, start + step)) for start in range(0, y.n, step)]

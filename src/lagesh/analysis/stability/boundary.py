@@ -2,7 +2,7 @@
 
 A pixel map shows the stable region only to its grid's resolution. Here the
 boundary itself is computed from the characteristic polynomial's exact
-criteria (see :mod:`lagesh.analysis.stability.critical`): **Hopf** curves, where a
+criteria (:mod:`lagesh.analysis.stability.criteria`): **Hopf** curves, where a
 complex pair crosses the imaginary axis (Δ_{n−1} = 0 with ω² > 0), and
 **divergence** curves, where a real root crosses zero (c_n = 0).
 
@@ -34,19 +34,19 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.sweep import GridAxis, check_axis
-from lagesh.analysis.stability.critical import (
+from lagesh.analysis.stability.criteria import (
     KINDS,
     Criteria,
     crossing_criteria,
     probe_either_side,
     refine_brackets,
 )
-from lagesh.analysis.stability.maps import StabilityMap, check_map_request
+from lagesh.analysis.stability.maps import StabilityMap, map_parameters
 from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.analysis.stability.trust import RouthUntrusted, routh_trust_for
+from lagesh.analysis.sweep import GridAxis, plane
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, fixed_values, get_model, state_matrices
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 Array = NDArray[np.float64]
 
@@ -86,7 +86,7 @@ class BoundaryCurve:
 class StabilityBoundary:
     """All boundary curves of one model over one plane."""
 
-    model: str
+    model: GearModel
     x_name: str
     y_name: str
     x_range: tuple[float, float]
@@ -180,7 +180,7 @@ def _chain(u: NDArray[np.intp], v: NDArray[np.intp], n_nodes: int) -> list[tuple
 
 
 def _kind_curves(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     kind: str,
     xa: GridAxis,
@@ -281,38 +281,19 @@ def _kind_curves(
     return curves
 
 
-def stability_boundary(
-    model: str,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    resolution: int = DEFAULT_RESOLUTION,
-) -> StabilityBoundary:
+def stability_boundary(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                       resolution: int = DEFAULT_RESOLUTION) -> StabilityBoundary:
     """Exact Hopf and divergence boundary curves of ``model`` over the x–y plane.
 
-    Parameters
-    ----------
-    model
-        "1dof" or "2dof".
-    params
-        The fixed parameters (scalars); x's and y's values are ignored.
-    x, y
-        The plane's axes (only their names and ranges are used; their N is not).
-    resolution
-        Sampling lines per direction used to find the curves. The points
-        themselves are exact (1e-12 of the axis span along their line)
-        whatever the resolution; it only bounds the smallest feature found.
+    ``params`` are the fixed parameters (scalars; x's and y's values are ignored);
+    of ``x`` and ``y`` only the names and ranges are used (their N is not).
+    ``resolution`` is the sampling lines per direction used to find the curves: the
+    points themselves are exact (1e-12 of the axis span along their line) whatever
+    the resolution; it only bounds the smallest feature found.
     """
-    m = get_model(model)
-    model = m.name
-    check_map_request(x, y)
-    check_axis(m, x)
-    check_axis(m, y)
+    params = map_parameters(model, params, x, y, "a boundary")
     res = _check_resolution(resolution)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a boundary must be scalars")
-    trust = routh_trust_for(m, params, x, y)
+    trust = routh_trust_for(model, params, x, y)
     if not trust.trusted:
         # The curves come from the characteristic polynomial's criteria (Hurwitz
         # determinants): where it is not trustworthy there are no exact curves to draw.
@@ -331,21 +312,20 @@ def stability_boundary(
     curves: list[BoundaryCurve] = []
     for kind in KINDS:
         curves.extend(_kind_curves(model, params, kind, xa, ya, crit.of(kind)))
-    fixed = fixed_values(m, params, (x.name, y.name))
+    fixed = fixed_values(model, params, (x.name, y.name))
     return StabilityBoundary(model, x.name, y.name, (x.lo, x.hi), (y.lo, y.hi), fixed, res,
                              tuple(curves), missed)
 
 
-def _sample(model: str, params: GearParameters, x: GridAxis, y: GridAxis,
+def _sample(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
             res: int) -> tuple[GridAxis, GridAxis, Criteria]:
     """The sampling grid of ``res`` lines per direction and the criteria on it."""
     xa, ya = GridAxis(x.name, x.lo, x.hi, res), GridAxis(y.name, y.lo, y.hi, res)
-    grid = params.replace(**{xa.name: xa.values[None, :], ya.name: ya.values[:, None]})
     with np.errstate(all="ignore"):
-        return xa, ya, crossing_criteria(model, grid)
+        return xa, ya, crossing_criteria(model, plane(params, xa, ya))
 
 
-def missed_crossings(model: str, params: GearParameters, xa: GridAxis, ya: GridAxis,
+def missed_crossings(model: GearModel, params: GearParameters, xa: GridAxis, ya: GridAxis,
                      crit: Criteria) -> tuple[int, int]:
     """(exact crossings the grid's sign changes miss, sampling lines that would resolve them).
 
@@ -366,7 +346,7 @@ def missed_crossings(model: str, params: GearParameters, xa: GridAxis, ya: GridA
         def matrices(p: Array, along: str = along, other: str = other,
                      others: Array = others) -> Array:
             grid = params.replace(**{along: p[None, :], other: others[:, None]})
-            return state_matrices(model, grid)[0]
+            return model.state_matrices(grid)[0]
 
         with np.errstate(all="ignore"):
             laurent = fit_laurent(matrices, axis.lo, axis.hi)
@@ -409,7 +389,7 @@ def _off_samples(roots: Array, samples: Array) -> int:
 def map_boundary(result: StabilityMap, resolution: int = DEFAULT_RESOLUTION) -> StabilityBoundary:
     """The exact boundary of the plane a :class:`StabilityMap` covers — with no curves and
     its ``problem`` saying why where they cannot be trusted (the map itself stands)."""
-    params = get_model(result.model).defaults(**result.fixed)
+    params = result.model.defaults(**result.fixed)
     try:
         return stability_boundary(result.model, params, result.x, result.y, resolution)
     except RouthUntrusted as exc:

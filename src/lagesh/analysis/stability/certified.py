@@ -63,9 +63,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.stability.spectra import classify_spectra, marginal_band
 from lagesh.analysis.sweep import GridAxis
-from lagesh.analysis.stability.verdict import MARGINAL_RTOL, classify_spectra
-from lagesh.models import GearModel, GearParameters, get_model, state_matrices
+from lagesh.models import GearModel, GearParameters
 from lagesh.models.charpoly import _balance
 
 #: Eigenvalue maps of models with at least this many states use the certified method
@@ -102,10 +102,10 @@ class CertifiedGrid:
         return int(np.count_nonzero(self.exact))
 
 
-def uses_certified(model: GearModel | str, points: int | None = None) -> bool:
+def uses_certified(model: GearModel, points: int | None = None) -> bool:
     """Whether an eigenvalue map of ``model`` (of ``points`` points) uses the certified method
     (below :data:`CERTIFIED_MIN_POINTS` one batched decomposition per point is cheaper)."""
-    return get_model(model).n_states >= CERTIFIED_MIN_STATES and (
+    return model.n_states >= CERTIFIED_MIN_STATES and (
         points is None or points >= CERTIFIED_MIN_POINTS)
 
 
@@ -124,7 +124,7 @@ def balancing_weights(m: GearModel, params: GearParameters, x: GridAxis,
     centre = params.replace(**{x.name: float(x.values[x.n // 2]),
                                y.name: float(y.values[y.n // 2])})
     with np.errstate(all="ignore"):
-        A = np.asarray(state_matrices(m, centre)[0], dtype=float).reshape(n, n)
+        A = np.asarray(m.state_matrices(centre)[0], dtype=float).reshape(n, n)
     if not np.all(np.isfinite(A)):
         return np.ones((n, n))
     _, d = _balance(A[None])
@@ -340,7 +340,7 @@ def _level(t: _Tile, b: int, out: dict[str, NDArray], stats: CertifiedGrid,
     stats.centres += nb
     with np.errstate(all="ignore"):
         re = lam.real
-        band = MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(lam), axis=1))
+        band = marginal_band(lam)
         # the centres themselves: their eigenvalues decide them (as the eigenvalue map)
         cvalid = np.all(np.isfinite(Ac), axis=(1, 2))
         out["stable"][cidx], out["roots"][cidx], out["max_real"][cidx] = classify_spectra(
@@ -413,13 +413,12 @@ def _tile_result(m: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
     return {k: t.to_rows(v) for k, v in out.items()}
 
 
-def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridAxis,
+def iter_certified_grid(model: GearModel, params: GearParameters, x: GridAxis,
                         y: GridAxis) -> Generator[float, None, CertifiedGrid]:
     """The eigenvalue verdict at every point of ``x`` × ``y`` (see the module doc), tile by
     tile, yielding the fraction done."""
-    m = get_model(model)
-    n = m.n_states
-    weights = balancing_weights(m, params, x, y)
+    n = model.n_states
+    weights = balancing_weights(model, params, x, y)
     res = CertifiedGrid(np.zeros((y.n, x.n), dtype=bool),
                         np.full((y.n, x.n), -1, dtype=np.int16),
                         np.full((y.n, x.n), np.nan), np.zeros((y.n, x.n), dtype=bool))
@@ -433,7 +432,7 @@ def iter_certified_grid(model: GearModel | str, params: GearParameters, x: GridA
         # points, dropped afterwards).
         rows = np.minimum(np.arange(r0, r0 + TOP), y.n - 1)
         cols = np.minimum(np.arange(c0, c0 + width), x.n - 1)
-        out = _tile_result(m, params, x, y, rows, cols, weights, res, buffers)
+        out = _tile_result(model, params, x, y, rows, cols, weights, res, buffers)
         hr, wc = min(TOP, y.n - r0), min(width, x.n - c0)
         sl = (slice(r0, r0 + hr), slice(c0, c0 + wc))
         for key, target in (("stable", res.stable), ("roots", res.unstable_roots),

@@ -27,21 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.certified import iter_certified_grid, uses_certified
 from lagesh.analysis.stability.routh import first_column_sign_changes
 from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, choose_method, routh_trust_for
 from lagesh.analysis.stability.verdict import grid_stability
+from lagesh.analysis.sweep import GridAxis, check_axis, plane, row_chunks
 from lagesh.errors import LageshInputError
-from lagesh.models import (
-    GearModel,
-    GearParameters,
-    ModelLike,
-    characteristic_columns,
-    fixed_values,
-    get_model,
-)
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000
@@ -56,7 +49,7 @@ CHUNK_POINTS = {"routh": 1 << 15, "eigen": 1 << 17}
 class StabilityMap:
     """Stability over a grid: rows follow ``y``, columns follow ``x``."""
 
-    model: str
+    model: GearModel
     method: str
     x: GridAxis
     y: GridAxis
@@ -102,22 +95,21 @@ def check_map_request(x: GridAxis, y: GridAxis) -> None:
         )
 
 
-def _checked(model: ModelLike, params: GearParameters, x: GridAxis,
-             y: GridAxis) -> tuple[GearModel, GearParameters]:
-    """The model and its bound scalar parameters for a map over ``x`` × ``y`` (raises
+def map_parameters(model: GearModel, params: GearParameters, x: GridAxis,
+                   y: GridAxis, what: str = "a map") -> GearParameters:
+    """``model``'s scalar parameters for a map over ``x`` × ``y`` (raises
     :class:`LageshInputError` for a request no map can answer)."""
-    m = get_model(model)
     check_map_request(x, y)
-    check_axis(m, x)
-    check_axis(m, y)
-    params = m.bind(params)
+    check_axis(model, x)
+    check_axis(model, y)
+    params = model.bind(params)
     if params.shape != ():
-        raise LageshInputError("the fixed parameters of a map must be scalars")
-    return m, params
+        raise LageshInputError(f"the fixed parameters of {what} must be scalars")
+    return params
 
 
 def iter_stability_map(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,
@@ -128,32 +120,27 @@ def iter_stability_map(
     ``method``: "routh" (refused where not trustworthy), "eigen", or None — routh where
     trustworthy, eigen otherwise (see the module doc).
     """
-    m, params = _checked(model, params, x, y)
-    method, note = choose_method(m, params, x, y, method)
-    model = m.name
-    fixed = fixed_values(m, params, (x.name, y.name))
+    params = map_parameters(model, params, x, y)
+    method, note = choose_method(model, params, x, y, method)
+    fixed = fixed_values(model, params, (x.name, y.name))
     extras: dict[str, object] = {"method_note": note} if note else {}
-    if method == "eigen" and uses_certified(m, x.n * y.n):
-        res = yield from iter_certified_grid(m, params, x, y)
+    if method == "eigen" and uses_certified(model, x.n * y.n):
+        res = yield from iter_certified_grid(model, params, x, y)
         extras |= {"max_real_exact": res.exact,
                    "certified": {"eigen_points": res.eigen_points, "direct": res.direct,
                                  "centres": res.centres, "by_block": dict(res.certified)}}
         return StabilityMap(model, method, x, y, fixed, res.stable, res.unstable_roots,
                             res.max_real, extras)
-    xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
     max_real = np.empty((y.n, x.n)) if method == "eigen" else None
-    rows = max(1, CHUNK_POINTS[method] // x.n)
-    for start in range(0, y.n, rows):
-        stop = min(y.n, start + rows)
-        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
-        g = grid_stability(model, grid, method, trusted=True)
-        stable[start:stop] = g.stable
-        roots[start:stop] = g.unstable_roots
+    for rows in row_chunks(x, y, CHUNK_POINTS[method]):
+        g = grid_stability(model, plane(params, x, y, rows), method, trusted=True)
+        stable[rows] = g.stable
+        roots[rows] = g.unstable_roots
         if max_real is not None and g.max_real is not None:
-            max_real[start:stop] = g.max_real
-        yield stop / y.n
+            max_real[rows] = g.max_real
+        yield rows.stop / y.n
     return StabilityMap(model, method, x, y, fixed, stable, roots, max_real, extras)
 
 
@@ -162,23 +149,23 @@ def iter_stability_map(
 QUICK_CHUNK_POINTS = 1 << 16
 
 
-def quick_grid_stability(model: ModelLike, grid: GearParameters, *, trusted: bool = False,
+def quick_grid_stability(model: GearModel, grid: GearParameters, *, trusted: bool = False,
                          ) -> tuple[NDArray[np.bool_], NDArray[np.int16]]:
     """(stable, right-half-plane roots; −1 where not analysable) of every point held in
     ``grid`` by the plain Routh recurrence (see :func:`quick_stability_map`) — by the
     eigenvalues where Routh–Hurwitz is not trustworthy (:mod:`.trust`; ``trusted``: the
     caller checked)."""
     if not trusted and not routh_trust_for(model, grid).trusted:
-        g = grid_stability(get_model(model).name, grid, "eigen")
+        g = grid_stability(model, grid, "eigen")
         return g.stable, g.unstable_roots
-    cols = [np.broadcast_to(c, grid.shape) for c in characteristic_columns(model, grid)]
+    cols = [np.broadcast_to(c, grid.shape) for c in model.characteristic_columns(grid)]
     changes, decided = first_column_sign_changes(cols)
     valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
     count = np.where(decided, changes, np.maximum(changes, 1))
     return decided & (changes == 0), np.where(valid, count, -1).astype(np.int16)
 
 
-def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
+def quick_stability_map(model: GearModel, params: GearParameters, x: GridAxis,
                         y: GridAxis) -> StabilityMap:
     """A Routh–Hurwitz map by the plain recurrence, for a live preview while a parameter moves.
 
@@ -194,33 +181,29 @@ def quick_stability_map(model: str, params: GearParameters, x: GridAxis,
     large models), costlier per point: the caller's frame budget coarsens it.
     ``extras["method_note"]`` says so.
     """
-    m, params = _checked(model, params, x, y)
-    fixed = fixed_values(m, params, (x.name, y.name))
-    trust = routh_trust_for(m, params, x, y, PREVIEW_SAMPLES)
+    params = map_parameters(model, params, x, y)
+    fixed = fixed_values(model, params, (x.name, y.name))
+    trust = routh_trust_for(model, params, x, y, PREVIEW_SAMPLES)
     if not trust.trusted:
-        _, note = choose_method(m, params, x, y, None)
-        if uses_certified(m, x.n * y.n):
-            res = run(iter_certified_grid(m, params, x, y))
+        _, note = choose_method(model, params, x, y, None)
+        if uses_certified(model, x.n * y.n):
+            res = run(iter_certified_grid(model, params, x, y))
             stable, roots = res.stable, res.unstable_roots
         else:
-            g = grid_stability(m.name, params.replace(**{x.name: x.values[None, :],
-                                                         y.name: y.values[:, None]}), "eigen")
+            g = grid_stability(model, plane(params, x, y), "eigen")
             stable, roots = g.stable, g.unstable_roots
-        return StabilityMap(m.name, "eigen", x, y, fixed, stable, roots, None,
+        return StabilityMap(model, "eigen", x, y, fixed, stable, roots, None,
                             {"preview": True, "method_note": note})
-    xs, ys = x.values, y.values
     stable = np.empty((y.n, x.n), dtype=bool)
     roots = np.empty((y.n, x.n), dtype=np.int16)
-    rows = max(1, QUICK_CHUNK_POINTS // x.n)
-    for start in range(0, y.n, rows):
-        stop = min(y.n, start + rows)
-        grid = params.replace(**{x.name: xs[None, :], y.name: ys[start:stop, None]})
-        stable[start:stop], roots[start:stop] = quick_grid_stability(m, grid, trusted=True)
-    return StabilityMap(m.name, "routh", x, y, fixed, stable, roots, None, {"preview": True})
+    for rows in row_chunks(x, y, QUICK_CHUNK_POINTS):
+        stable[rows], roots[rows] = quick_grid_stability(model, plane(params, x, y, rows),
+                                                         trusted=True)
+    return StabilityMap(model, "routh", x, y, fixed, stable, roots, None, {"preview": True})
 
 
 def stability_map(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,

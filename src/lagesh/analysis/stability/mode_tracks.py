@@ -67,7 +67,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linear_sum_assignment
 
-from lagesh.analysis.sweep import check_sweep_range
 from lagesh.analysis.stability.critical import CriticalValues, Crossing, critical_values
 from lagesh.analysis.stability.modes import (
     COORDINATE_NAMES,
@@ -76,8 +75,9 @@ from lagesh.analysis.stability.modes import (
     _damping_key,
     _groups,
 )
+from lagesh.analysis.sweep import check_sweep_range
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, ModelLike, fixed_values, get_model, spec
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 Array = NDArray[np.float64]
 Complex = NDArray[np.complex128]
@@ -163,27 +163,15 @@ class ModeTrack:
 
 
 @dataclass(frozen=True)
-class StabilityChange:
+class StabilityChange(Crossing):
     """A crossing of :func:`~.critical.critical_values`, with the mode that crosses."""
 
-    crossing: Crossing
-    mode: str | None  #: the track's name; None if no track's real part changes sign there
+    mode: str | None = None  #: the track's name; None if no track's real part changes sign
 
-    @property
-    def value(self) -> float:
-        return self.crossing.value
-
-    @property
-    def kind(self) -> str:
-        return self.crossing.kind
-
-    @property
-    def frequency_hz(self) -> float:
-        return self.crossing.frequency_hz
-
-    @property
-    def direction(self) -> str:
-        return self.crossing.direction
+    @classmethod
+    def of(cls, crossing: Crossing, mode: str | None) -> StabilityChange:
+        return cls(crossing.value, crossing.kind, crossing.frequency_hz,
+                   crossing.unstable_before, crossing.unstable_after, mode)
 
     def as_dict(self) -> dict[str, object]:
         f = self.frequency_hz
@@ -195,7 +183,7 @@ class StabilityChange:
 class ModeSweep:
     """Every mode of ``model`` at each value of parameter ``name``, least damped first."""
 
-    model: str
+    model: GearModel
     name: str
     values: Array  #: (N,) ascending, the parameter's unit
     fixed: dict[str, float]  #: every other parameter's value
@@ -209,7 +197,7 @@ class ModeSweep:
 
     @property
     def unit(self) -> str:
-        return spec(self.name, self.model).unit
+        return self.model.spec(self.name).unit
 
     def track(self, name: str) -> ModeTrack:
         for t in self.tracks:
@@ -230,7 +218,7 @@ class ModeSweep:
         return out
 
     def as_dict(self) -> dict[str, object]:
-        return {"model": self.model, "parameter": self.name, "unit": self.unit,
+        return {"model": self.model.name, "parameter": self.name, "unit": self.unit,
                 "values": self.values.tolist(), "n_eigenvalues": self.n_states,
                 "modes": [t.as_dict() for t in self.tracks],
                 "stability_changes": [c.as_dict() for c in self.changes],
@@ -261,14 +249,14 @@ def _listed(a: Array) -> list[float | None]:
     return [None if math.isnan(x) else float(x) for x in a.tolist()]
 
 
-def mode_tracks(model: ModelLike, params: GearParameters, name: str,
+def mode_tracks(model: GearModel, params: GearParameters, name: str,
                 values: ArrayLike) -> ModeSweep:
     """Follow every mode of ``model`` as parameter ``name`` runs through ``values``.
 
     Parameters
     ----------
     model
-        A model name, a model file's path, or a :class:`~lagesh.models.GearModel`.
+        The model.
     params
         The other parameters (scalars); ``name``'s own value is ignored.
     name, values
@@ -281,7 +269,6 @@ def mode_tracks(model: ModelLike, params: GearParameters, name: str,
         changes with the mode that crosses, and any value where tracking stayed
         ambiguous (see the module doc).
     """
-    m = get_model(model)
     v = np.asarray(values, dtype=float)
     if v.ndim != 1 or v.size < 2:
         raise LageshInputError(f"{name} needs at least 2 values, got {v.size}")
@@ -289,18 +276,18 @@ def mode_tracks(model: ModelLike, params: GearParameters, name: str,
         raise LageshInputError(f"{v.size} values of {name}; allowed: at most {MAX_VALUES}")
     if not np.all(np.isfinite(v)) or np.any(np.diff(v) <= 0):
         raise LageshInputError(f"the values of {name} must be finite and strictly increasing")
-    check_sweep_range(name, float(v[0]), float(v[-1]), m)
-    params = m.bind(params)
+    check_sweep_range(name, float(v[0]), float(v[-1]), model)
+    params = model.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a sweep must be scalars")
-    crit = critical_values(m.name, params, name, float(v[0]), float(v[-1]))
+    crit = critical_values(model, params, name, float(v[0]), float(v[-1]))
     crossings = sorted(crit.crossings + crit.mode_crossings, key=lambda c: c.value)
     probes = _probes(np.array([c.value for c in crossings]), float(v[0]), float(v[-1]))
     grid = np.union1d(v, np.concatenate([[c.value for c in crossings], probes.ravel()]))
 
     def eigen(x: Array) -> tuple[Array, Complex]:
-        A = np.broadcast_to(m.state_matrices(params.replace(**{name: x}))[0],
-                            (x.size, m.n_states, m.n_states))
+        A = np.broadcast_to(model.state_matrices(params.replace(**{name: x}))[0],
+                            (x.size, model.n_states, model.n_states))
         ok = np.all(np.isfinite(A), axis=(1, 2))
         ev = np.linalg.eigvals(np.where(ok[:, None, None], A, 0.0))
         return A, np.where(ok[:, None], ev, np.nan)
@@ -321,13 +308,13 @@ def mode_tracks(model: ModelLike, params: GearParameters, name: str,
     ambiguous = tuple(float(0.5 * (grid[k] + grid[k + 1])) for k in doubtful)
     at = np.searchsorted(grid, v)
     kept = [i for i in range(poles.shape[0]) if np.any(~np.isnan(poles[i, at]))]
-    tracks = _named_tracks(poles[kept][:, at], A[at], m)
+    tracks = _named_tracks(poles[kept][:, at], A[at], model)
     name_of = {kept[i]: t.name for i, t in enumerate(tracks)}
     tracks = sorted(tracks, key=lambda t: _damping_key(_mode_at(t, t.least_damped())))
     changes = tuple(
-        StabilityChange(c, name_of.get(_crossing_track(c, grid, poles, pb, pa)))
+        StabilityChange.of(c, name_of.get(_crossing_track(c, grid, poles, pb, pa)))
         for c, (pb, pa) in zip(crossings, probes))
-    return ModeSweep(m.name, name, v, fixed_values(m, params, (name,)), m.n_states,
+    return ModeSweep(model, name, v, fixed_values(model, params, (name,)), model.n_states,
                      tuple(tracks),
                      changes, crit, ambiguous, np.isnan(ev[at]).any(axis=1), grid.size)
 

@@ -31,7 +31,7 @@ singular point), so that an entry of 1 beside one of 10¹⁰ (a caster length of
 10 km) does not make every Möbius centre look singular; a line without a
 regular centre is solved by QZ on the companion linearisation. Over ranges
 spanning decades the callers solve one piece per decade
-(:func:`.critical.search_pieces`): within a piece every term has its own size.
+(:func:`.crossing_search.search_pieces`): within a piece every term has its own size.
 
 Whether A(p) has that form is established numerically: the coefficients are
 fitted at a few values of p and the fit is verified at others to 1e-9 of

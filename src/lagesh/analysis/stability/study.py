@@ -15,32 +15,25 @@ cancel point for the GUI's worker) and returning the
 from __future__ import annotations
 
 import math
-from collections.abc import Generator, Sequence
+from collections.abc import Generator
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.parallel import check_scheduler, run_pieces
-from lagesh.analysis.progress import run
+from lagesh.analysis.progress import forward, run
 from lagesh.analysis.stability.maps import (
     MAX_MAP_POINTS,
     StabilityMap,
     check_map_request,
     iter_stability_map,
+    map_parameters,
 )
-from lagesh.analysis.stability.trust import choose_method
-from lagesh.analysis.stability.verdict import check_method
+from lagesh.analysis.stability.trust import check_method, choose_method
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
-from lagesh.models import (
-    GearParameters,
-    ModelLike,
-    check_used_by,
-    fixed_values,
-    get_model,
-    spec,
-)
+from lagesh.models import GearModel, GearParameters, check_used_by, fixed_values, spec
 
 #: Most maps (rows × columns) one study may hold.
 MAX_STUDY_MAPS = 400
@@ -63,12 +56,14 @@ class StudyAxis:
 
     @property
     def unit(self) -> str:
+        """The unit of a parameter of this name in the thesis's models (else the first
+        bundled model's that has it); a study's own is :attr:`ParameterStudy.row_unit`."""
         return spec(self.name).unit
 
-    def check(self, model: str) -> None:
+    def check(self, model: GearModel) -> None:
         """Refuse a parameter ``model`` does not have, or values it may not take."""
         check_used_by(model, self.name)
-        get_model(model).spec(self.name).check(np.asarray(self.values, dtype=float))
+        model.spec(self.name).check(np.asarray(self.values, dtype=float))
 
     @classmethod
     def parse(cls, text: str) -> StudyAxis:
@@ -95,7 +90,7 @@ class StudyAxis:
 class ParameterStudy:
     """Stable share of one plane for each (row value, column value)."""
 
-    model: str
+    model: GearModel
     method: str
     x: GridAxis
     y: GridAxis
@@ -130,21 +125,31 @@ class ParameterStudy:
             return np.where(s[:-1] > 0, 100.0 * (s[1:] - s[:-1]) / s[:-1], np.nan)
 
     @property
+    def row_unit(self) -> str:
+        """The unit of the rows' parameter."""
+        return self.model.spec(self.rows.name).unit
+
+    @property
+    def col_unit(self) -> str:
+        """The unit of the columns' parameter ("" for a single column)."""
+        return "" if self.cols is None else self.model.spec(self.cols.name).unit
+
+    @property
     def col_labels(self) -> list[str]:
         if self.cols is None:
             return ["fixed"]
-        return [f"{self.cols.name} = {v:g} {self.cols.unit}" for v in self.cols.values]
+        return [f"{self.cols.name} = {v:g} {self.col_unit}" for v in self.cols.values]
 
     @property
     def row_labels(self) -> list[str]:
-        return [f"{self.rows.name} = {v:g} {self.rows.unit}" for v in self.rows.values]
+        return [f"{self.rows.name} = {v:g} {self.row_unit}" for v in self.rows.values]
 
     def as_dict(self) -> dict[str, object]:
         def nan_none(a: NDArray[np.float64]) -> list[list[float | None]]:
             return [[None if math.isnan(v) else float(v) for v in row] for row in a]
 
         return {
-            "model": self.model,
+            "model": self.model.name,
             "method": self.method,
             "x": {"name": self.x.name, "min": self.x.lo, "max": self.x.hi, "n": self.x.n},
             "y": {"name": self.y.name, "min": self.y.lo, "max": self.y.hi, "n": self.y.n},
@@ -178,8 +183,14 @@ def check_study_request(x: GridAxis, y: GridAxis, rows: StudyAxis, cols: StudyAx
         )
 
 
+def _map_changes(rows: StudyAxis, cols: StudyAxis | None) -> list[dict[str, float]]:
+    """What each map of a study sets, row by row (each row's columns in order)."""
+    return [{rows.name: rv} | ({cols.name: cv} if cols else {})
+            for rv in rows.values for cv in (cols.values if cols else (None,))]
+
+
 def iter_parameter_study(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,
@@ -195,35 +206,24 @@ def iter_parameter_study(
     With ``scheduler`` (``tcp://HOST:PORT``) every map is a task of that Dask cluster
     (:func:`lagesh.analysis.parallel.run_pieces`), the same computation as here.
     """
-    m = get_model(model)
-    model = m.name
     if method is not None:
         check_method(method)
     check_study_request(x, y, rows, cols)
-    check_axis(m, x)
-    check_axis(m, y)
+    params = map_parameters(model, params, x, y, "a study")
     for axis in (rows, *([cols] if cols else [])):
         axis.check(model)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a study must be scalars")
-    col_values: Sequence[float | None] = cols.values if cols else [None]
+    changes = _map_changes(rows, cols)
     # One method for every map: routh only if it is trustworthy for each of them.
     note = ""
-    for rv in rows.values:
-        for cv in col_values:
-            changes = {rows.name: rv} | ({cols.name: cv} if cols else {})
-            chosen, why = choose_method(m, params.replace(**changes), x, y, method)
-            if chosen == "eigen" and method is None:
-                method, note = "eigen", why
+    for c in changes:
+        chosen, why = choose_method(model, params.replace(**c), x, y, method)
+        if chosen == "eigen" and method is None:
+            method, note = "eigen", why
     method = method or "routh"
-    total = len(rows.values) * len(col_values)
-    maps: list[tuple[StabilityMap, ...]] = []
-    done = 0
+    total = len(changes)
+    flat: list[StabilityMap] = []
     if scheduler is not None:
-        changes_list = [{rows.name: rv} | ({cols.name: cv} if cols else {})
-                        for rv in rows.values for cv in col_values]
-        pieces = [(m, params.replace(**c), x, y, method) for c in changes_list]
+        pieces = [(model, params.replace(**c), x, y, method) for c in changes]
         found: list[StabilityMap | None] = [None] * total
         gen = run_pieces(_study_map, pieces, scheduler=check_scheduler(scheduler))
         try:
@@ -233,42 +233,26 @@ def iter_parameter_study(
         finally:
             gen.close()  # a cancel: the cluster's tasks are cancelled
         flat = [f for f in found if f is not None]
-        nc = len(col_values)
-        maps = [tuple(flat[i * nc:(i + 1) * nc]) for i in range(len(rows.values))]
-    for rv in rows.values if scheduler is None else ():
-        row: list[StabilityMap] = []
-        for cv in col_values:
-            changes = {rows.name: rv} | ({cols.name: cv} if cols else {})
-            gen = iter_stability_map(model, params.replace(**changes), x, y, method)
-            while True:
-                try:
-                    frac = next(gen)
-                except StopIteration as stop:
-                    row.append(stop.value)
-                    break
-                yield (done + frac) / total
-            done += 1
-        maps.append(tuple(row))
+    else:
+        for done, c in enumerate(changes):
+            flat.append((yield from forward(
+                iter_stability_map(model, params.replace(**c), x, y, method),
+                done / total, (done + 1) / total)))
+    nc = len(cols.values) if cols else 1
+    maps = tuple(tuple(flat[i * nc:(i + 1) * nc]) for i in range(len(rows.values)))
     used = {x.name, y.name, rows.name} | ({cols.name} if cols else set())
-    fixed = fixed_values(m, params, used)
-    return ParameterStudy(model, method, x, y, rows, cols, fixed, tuple(maps), note)
+    fixed = fixed_values(model, params, used)
+    return ParameterStudy(model, method, x, y, rows, cols, fixed, maps, note)
 
 
-def parameter_study(
-    model: str,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    rows: StudyAxis,
-    cols: StudyAxis | None = None,
-    method: str | None = None,
-    scheduler: str | None = None,
-) -> ParameterStudy:
+def parameter_study(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                    rows: StudyAxis, cols: StudyAxis | None = None, method: str | None = None,
+                    scheduler: str | None = None) -> ParameterStudy:
     """Stable share of the x–y plane for every (row, column) value; see the module doc."""
     return run(iter_parameter_study(model, params, x, y, rows, cols, method, scheduler))
 
 
-def _study_map(model: ModelLike, params: GearParameters, x: GridAxis, y: GridAxis,
+def _study_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                method: str) -> StabilityMap:
     """One map of a study (a task on a cluster: a module-level, pure function)."""
     return run(iter_stability_map(model, params, x, y, method))

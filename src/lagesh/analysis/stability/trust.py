@@ -9,10 +9,21 @@ decades, and at 10 or more states a relative error of 1e-16 in them moves
 the low-frequency roots by more than their damping. A map drawn from such
 coefficients is quietly wrong.
 
-The rule (:func:`routh_trust_for`):
+The rule, one for every request (:func:`routh_trust_for`: a map, a study, a
+boundary, a sweep's samples) and for one operating point
+(:func:`point_trust_note`):
+
+* models of more than :data:`ROUTH_MAX_STATES` states are not trusted;
+* each root r's sensitivity to its coefficients' rounding,
+  Σ_k |c_k|·|r|^(n−k) / |p'(r)| (:func:`coefficient_sensitivity`), must
+  stay clear of its distance from the imaginary axis.
+
+For one operating point (its eigenvalues and their error bounds at hand,
+:mod:`.spectra`) that sensitivity times :data:`ROUTH_SAFETY`·eps must stay
+below |Re r|, and no root may lie within its error bound of the axis. For a
+request:
 
 * the thesis's closed forms (``model.closed``) are trusted;
-* models of more than :data:`ROUTH_MAX_STATES` states are not;
 * otherwise the request is sampled (at most :data:`TRUST_SAMPLES` ×
   :data:`TRUST_SAMPLES` points of its grid, corners included). At every
   sample the eigenvalues λ_i of A are compared with the coefficients c_k
@@ -36,24 +47,25 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.stability.routh import routh_hurwitz_columns
+from lagesh.analysis.stability.spectra import EPS, marginal_band
 from lagesh.analysis.sweep import GridAxis
-from lagesh.analysis.stability.verdict import MARGINAL_RTOL, ROUTH_MAX_ORDER, check_method
 from lagesh.errors import LageshInputError
-from lagesh.models import (
-    GearModel,
-    GearParameters,
-    ModelLike,
-    characteristic_columns,
-    get_model,
-    state_matrices,
-)
+from lagesh.models import GearModel, GearParameters
 
-#: Largest model (states) a coefficient test is used on (the point verdict's limit too).
-ROUTH_MAX_STATES = ROUTH_MAX_ORDER
+Method = Literal["eigen", "routh"]
+METHODS: tuple[Method, ...] = ("eigen", "routh")
+#: Routh–Hurwitz is trusted only up to this many states (beyond it the characteristic
+#: polynomial of a gear whose modes span decades cannot be judged in double precision).
+ROUTH_MAX_STATES = 8
+#: At one operating point, each root's real part must exceed this many times the rounding
+#: error its coefficients allow (:func:`point_trust_note`).
+ROUTH_SAFETY = 1e3
 #: Sample points per axis of the conditioning check of a map (corners included) ...
 TRUST_SAMPLES = 16
 #: ... of a live preview's (a frame's budget is 50 ms) ...
@@ -68,6 +80,13 @@ COEFFICIENT_EPS = 4 * np.finfo(float).eps
 #: Trust verdicts remembered (per model, grid and fixed values).
 _CACHE_SIZE = 64
 _cache: OrderedDict[tuple[object, ...], RouthTrust] = OrderedDict()
+
+
+def check_method(method: str) -> Method:
+    """Return ``method`` if known, else raise with the allowed list."""
+    if method not in METHODS:
+        raise LageshInputError(f"unknown method {method!r}; allowed: {', '.join(METHODS)}")
+    return method  # type: ignore[return-value]
 
 
 class RouthUntrusted(LageshInputError):
@@ -90,6 +109,58 @@ class RouthTrust:
             raise RouthUntrusted(self.reason)
 
 
+def coefficient_sensitivity(coeffs: NDArray[np.float64],
+                            roots: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """Σ_k |c_k|·|r|^(n−k) / |p'(r)| for each root r (…, n) of p(s) = Σ c_k s^(n−k)
+    (coefficients (…, n+1), highest power first), p'(r) = c_0·Π_{j≠i}(r_i − r_j): how far
+    a relative rounding of every coefficient moves the root, per unit of that rounding
+    (inf where p'(r) = 0: a multiple root)."""
+    c = np.asarray(coeffs, dtype=float)
+    n = roots.shape[-1]
+    with np.errstate(all="ignore"):
+        size = np.zeros(roots.shape)
+        for k in range(n + 1):  # Horner on |c| at |r|
+            size = size * np.abs(roots) + np.abs(c[..., k:k + 1])
+        diff = roots[..., :, None] - roots[..., None, :]
+        diff[..., np.arange(n), np.arange(n)] = 1.0
+        dp = np.abs(np.prod(diff, axis=-1)) * np.abs(c[..., :1])
+        return np.where(dp > 0, size / dp, np.inf)
+
+
+def point_trust_note(coeffs: NDArray[np.float64], poles: NDArray[np.complex128],
+                     err: NDArray[np.float64]) -> str | None:
+    """Why Routh–Hurwitz on ``coeffs`` cannot be trusted at one operating point (None: it can).
+
+    ``poles`` and ``err`` are its eigenvalues and their error bounds
+    (:func:`~.spectra.eigen_bounds`). A root r moves by up to
+    eps·:func:`coefficient_sensitivity` when each coefficient is rounded; where
+    that (times :data:`ROUTH_SAFETY`) reaches |Re r| for some root r, no
+    coefficient test can tell the root's side; above :data:`ROUTH_MAX_STATES`
+    states the eigenvalues are used whatever the check says.
+    """
+    n = poles.size
+    if n > ROUTH_MAX_STATES:
+        return (f"{n} states: above {ROUTH_MAX_STATES} a characteristic polynomial is too "
+                "badly conditioned for a coefficient test; the eigenvalues decide")
+    c = np.asarray(coeffs, dtype=float)
+    if not np.all(np.isfinite(c)):
+        return "the characteristic polynomial's coefficients overflow; the eigenvalues decide"
+    if np.any(np.abs(poles.real) <= err):
+        return "a root is within its rounding error of the axis: no test can decide"
+    with np.errstate(all="ignore"):
+        moved = ROUTH_SAFETY * EPS * coefficient_sensitivity(c, poles)
+    bad = ~(moved < np.abs(poles.real))
+    if np.any(bad):
+        k = int(np.argmax(np.where(bad, np.abs(poles), -1.0)))
+        return (f"the characteristic polynomial cannot resolve the root {_root(poles[k])} "
+                "(its coefficients' rounding moves it across the axis); the eigenvalues decide")
+    return None
+
+
+def _root(z: complex) -> str:
+    return f"{z.real:+.4g}" + (f"{z.imag:+.4g}j" if z.imag else "") + " 1/s"
+
+
 def _mode_range(eigenvalues: NDArray[np.complex128]) -> str:
     f = np.abs(eigenvalues.imag[eigenvalues.imag > 0]) / (2 * math.pi)
     f = f[np.isfinite(f)]
@@ -109,12 +180,17 @@ def untrusted_message(n: int, eigenvalues: NDArray[np.complex128] | None = None,
             f"test{why}; use --method eigen")
 
 
+def spread_indices(n: int, count: int) -> NDArray[np.intp]:
+    """At most ``count`` of the indices 0…n−1, evenly spread (first and last included)."""
+    return np.unique(np.linspace(0, n - 1, min(n, count)).round().astype(np.intp))
+
+
 def _flat_sample(params: GearParameters, count: int) -> GearParameters:
     """At most ``count`` points of the (broadcast) grid held in ``params``, evenly spread
     over its flat index (first and last included), as a 1-D grid."""
     shape = params.shape
     size = int(np.prod(shape)) if shape else 1
-    idx = np.unique(np.linspace(0, size - 1, min(size, count)).round().astype(np.intp))
+    idx = spread_indices(size, count)
     values = {}
     for name, v in params.as_dict().items():
         a = np.asarray(v, dtype=float)
@@ -124,12 +200,7 @@ def _flat_sample(params: GearParameters, count: int) -> GearParameters:
 
 def _grid_sample(params: GearParameters, x: GridAxis, y: GridAxis,
                  samples: int = TRUST_SAMPLES) -> GearParameters:
-    def pick(axis: GridAxis) -> NDArray[np.float64]:
-        k = np.unique(np.linspace(0, axis.n - 1, min(axis.n, samples)).round()
-                      .astype(np.intp))
-        return axis.values[k]
-
-    xs, ys = pick(x), pick(y)
+    xs, ys = x.values[spread_indices(x.n, samples)], y.values[spread_indices(y.n, samples)]
     return params.replace(**{x.name: np.tile(xs, ys.size), y.name: np.repeat(ys, xs.size)})
 
 
@@ -148,13 +219,11 @@ def _nearest_root_distance(coeffs: NDArray[np.float64],
 
 def assess(m: GearModel, sample: GearParameters) -> RouthTrust:
     """The conditioning check on the points of ``sample`` (see the module doc)."""
-    from lagesh.analysis.stability.routh import routh_hurwitz_columns
-
     n = m.n_states
     with np.errstate(all="ignore"):
-        A = np.asarray(state_matrices(m, sample)[0], dtype=float).reshape(-1, n, n)
+        A = np.asarray(m.state_matrices(sample)[0], dtype=float).reshape(-1, n, n)
         cols = [np.broadcast_to(np.asarray(c, dtype=float), sample.shape).reshape(-1)
-                for c in characteristic_columns(m, sample)]
+                for c in m.characteristic_columns(sample)]
     coeffs = np.stack(cols, axis=-1)
     valid = np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(coeffs), axis=1)
     if not np.any(valid):
@@ -163,14 +232,7 @@ def assess(m: GearModel, sample: GearParameters) -> RouthTrust:
     with np.errstate(all="ignore"):
         lam = np.linalg.eigvals(A)
         absl = np.abs(lam)
-        # Σ_k |c_k|·|λ|^(n−k) (Horner on |c|) and p'(λ) = Π_{j≠i}(λ_i − λ_j).
-        size = np.zeros(lam.shape)
-        for k in range(n + 1):
-            size = size * absl + np.abs(coeffs[:, k:k + 1])
-        diff = lam[:, :, None] - lam[:, None, :]
-        diff[:, np.arange(n), np.arange(n)] = 1.0
-        dp = np.abs(np.prod(diff, axis=-1)) * np.abs(coeffs[:, :1])
-        est = np.where(dp > 0, COEFFICIENT_EPS * size / dp, np.inf)
+        est = COEFFICIENT_EPS * coefficient_sensitivity(coeffs, lam)
         measured = _nearest_root_distance(coeffs, lam)
         err = np.maximum(est, measured)
         rho = np.max(absl, axis=1, keepdims=True)
@@ -183,8 +245,7 @@ def assess(m: GearModel, sample: GearParameters) -> RouthTrust:
         detail = f"a root can move by {worst:.1g} of its size"
         return RouthTrust(False, untrusted_message(n, lam[k], detail), worst, int(A.shape[0]))
     # The verdicts themselves, where every root is clear of the axis.
-    band = MARGINAL_RTOL * np.maximum(1.0, rho[:, 0])
-    clear = np.all(np.abs(lam.real) > err + band[:, None], axis=1)
+    clear = np.all(np.abs(lam.real) > err + marginal_band(lam)[:, None], axis=1)
     eig_stable = np.all(lam.real < 0, axis=1)
     with np.errstate(all="ignore"):
         r = routh_hurwitz_columns([coeffs[:, k] for k in range(n + 1)])
@@ -204,7 +265,7 @@ def _too_large(m: GearModel, sample: GearParameters) -> RouthTrust:
     try:
         one = _flat_sample(sample, 1)
         with np.errstate(all="ignore"):
-            A = np.asarray(state_matrices(m, one)[0], dtype=float).reshape(-1, n, n)
+            A = np.asarray(m.state_matrices(one)[0], dtype=float).reshape(-1, n, n)
         if np.all(np.isfinite(A)):
             lam = np.linalg.eigvals(A[0])
     except (LageshInputError, np.linalg.LinAlgError):  # pragma: no cover — only the text
@@ -225,7 +286,7 @@ def _key(m: GearModel, params: GearParameters, x: GridAxis | None,
     return (m.name, m.source.sha256, x, y, fixed, samples)
 
 
-def routh_trust_for(model: ModelLike, params: GearParameters, x: GridAxis | None = None,
+def routh_trust_for(model: GearModel, params: GearParameters, x: GridAxis | None = None,
                     y: GridAxis | None = None, samples: int | None = None) -> RouthTrust:
     """Whether Routh–Hurwitz is trustworthy for ``model`` on a request.
 
@@ -234,7 +295,7 @@ def routh_trust_for(model: ModelLike, params: GearParameters, x: GridAxis | None
     without, ``params`` holds the request's points (a grid: ``samples`` of
     them, :data:`GRID_SAMPLES` by default).
     """
-    m = get_model(model)
+    m = model
     if m.closed is not None:
         return RouthTrust(True)
     params = m.bind(params)
@@ -254,14 +315,14 @@ def routh_trust_for(model: ModelLike, params: GearParameters, x: GridAxis | None
     return verdict
 
 
-def require_routh(model: ModelLike, params: GearParameters, x: GridAxis | None = None,
+def require_routh(model: GearModel, params: GearParameters, x: GridAxis | None = None,
                   y: GridAxis | None = None) -> None:
     """Raise :class:`RouthUntrusted` unless Routh–Hurwitz is trustworthy for the request."""
     routh_trust_for(model, params, x, y).require()
 
 
-def choose_method(model: ModelLike, params: GearParameters, x: GridAxis | None,
-                  y: GridAxis | None, method: str | None) -> tuple[str, str]:
+def choose_method(model: GearModel, params: GearParameters, x: GridAxis | None,
+                  y: GridAxis | None, method: str | None) -> tuple[Method, str]:
     """(method, note): ``method`` checked — ``routh`` only where trustworthy (else
     :class:`RouthUntrusted`) — or, when None, ``routh`` where trustworthy and ``eigen``
     otherwise, with a note saying so ("" when routh was chosen)."""
@@ -273,7 +334,6 @@ def choose_method(model: ModelLike, params: GearParameters, x: GridAxis | None,
     t = routh_trust_for(model, params, x, y)
     if t.trusted:
         return "routh", ""
-    m = get_model(model)
     why = ("its characteristic polynomial is too badly conditioned"
-           if m.n_states <= ROUTH_MAX_STATES else f"{m.n_states} states")
+           if model.n_states <= ROUTH_MAX_STATES else f"{model.n_states} states")
     return "eigen", f"method: eigen (Routh–Hurwitz not trustworthy for {why})"

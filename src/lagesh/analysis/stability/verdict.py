@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,156 +15,34 @@ from lagesh.analysis.stability.modes import (
     mode_of,
 )
 from lagesh.analysis.stability.routh import routh_hurwitz, routh_hurwitz_columns
-from lagesh.errors import LageshInputError
-from lagesh.models import (
-    GearModel,
-    GearParameters,
-    characteristic_coefficients,
-    characteristic_columns,
-    fixed_values,
-    get_model,
-    spec,
-    state_matrices,
+from lagesh.analysis.stability.spectra import (
+    MARGINAL_RTOL,
+    MAX_ENTRY,
+    Verdict,
+    classify_spectra,
+    eigen_bounds,
+    eigen_verdicts,
+    marginal_band,
+    verdict_of,
 )
+from lagesh.analysis.stability.trust import (
+    METHODS,
+    Method,
+    check_method,
+    point_trust_note,
+    require_routh,
+)
+from lagesh.errors import LageshInputError
+from lagesh.models import GearModel, GearParameters, characteristic_coefficients, fixed_values
 
-Method = Literal["eigen", "routh"]
-METHODS: tuple[Method, ...] = ("eigen", "routh")
-
-#: The broad band of whole-grid classifications: |Re λ| ≤ MARGINAL_RTOL·max(1, |λ|max).
-#: A grid point with a root inside it, and every single operating point, is judged by
-#: :func:`eigen_bounds` (each eigenvalue against its own rounding error).
-MARGINAL_RTOL = 1e-9
-#: The rounding error of a state matrix's entries, in units of eps·n·|A| (each entry is
-#: computed from the parameters in a few operations; the residual adds its own).
-ROUNDING_FACTOR = 8.0
-EPS = float(np.finfo(float).eps)
-#: Routh–Hurwitz is trusted only up to this order (beyond it the characteristic
-#: polynomial of a gear whose modes span decades cannot be judged in double precision) ...
-ROUTH_MAX_ORDER = 8
-#: ... and only where each root's real part exceeds this many times the rounding
-#: error its coefficients allow (see :func:`routh_trust`).
-ROUTH_SAFETY = 1e3
-Verdict = Literal["stable", "unstable", "marginal"]
-#: Largest |entry| of a state matrix analysed (its characteristic polynomial's
-#: coefficients are products of up to n entries and must stay finite).
-MAX_ENTRY = 1e150
-
-
-def check_method(method: str) -> Method:
-    """Return ``method`` if known, else raise with the allowed list."""
-    if method not in METHODS:
-        raise LageshInputError(f"unknown method {method!r}; allowed: {', '.join(METHODS)}")
-    return method  # type: ignore[return-value]
-
-
-def marginal_band(eigenvalues: NDArray[np.complex128]) -> NDArray[np.float64]:
-    """Half-width of the band around Re = 0 inside which a root counts as marginal."""
-    return MARGINAL_RTOL * np.maximum(1.0, np.max(np.abs(eigenvalues), axis=-1))
-
-
-def eigen_bounds(A: NDArray[np.float64]) -> tuple[NDArray[np.complex128], NDArray[np.float64]]:
-    """Eigenvalues of state matrices (…, n, n) and a bound on each one's error.
-
-    The bound is first-order and a posteriori: with right eigenvectors x_i, left ones
-    y_i (rows of X⁻¹, so y_iᴴx_i = 1), residual r_i = A·x_i − λ_i·x_i and entries of A
-    known to δ = ROUNDING_FACTOR·n·eps·|A|,
-
-        |Δλ_i| ≤ |y_i|ᵀ·(|r_i| + δ·|x_i|).
-
-    It measures each eigenvalue against what its own eigenvectors touch, so it does
-    not change under a diagonal similarity (units of the states): a root of
-    −4·10⁻⁶ 1/s beside one of −3·10⁸ 1/s (V → 0) is resolved, where a band
-    relative to the largest |λ| would swallow it. Where the error discs of m
-    eigenvalues overlap (a multiple root: eigenvectors nearly dependent) the Hölder
-    bound ‖A‖·(δ/‖A‖)^(1/m) is used if larger. Non-finite matrices get nan eigenvalues and
-    infinite bounds.
-    """
-    A = np.asarray(A, dtype=float)
-    n = A.shape[-1]
-    valid = np.all(np.isfinite(A), axis=(-2, -1))
-    A = np.where(valid[..., None, None], A, 0.0)
-    with np.errstate(all="ignore"):
-        w, X = np.linalg.eig(A)
-        try:
-            Y = np.linalg.inv(X)
-        except np.linalg.LinAlgError:
-            Y = np.linalg.pinv(X)
-        R = A @ X - X * w[..., None, :]
-        absA = np.abs(A)
-        delta = ROUNDING_FACTOR * n * EPS * (absA @ np.abs(X))
-        first = np.einsum("...ij,...ji->...i", np.abs(Y), np.abs(R) + delta)
-        norm = np.sqrt(np.sum(absA**2, axis=(-2, -1)))[..., None] if n else 0.0
-        # First-order theory holds while an eigenvalue's error disc holds no other
-        # eigenvalue. Where m of them overlap (a multiple root, nearly dependent
-        # eigenvectors) they can move by up to ‖A‖·(δ/‖A‖)^(1/m) (Hölder): the larger
-        # of the two is used.
-        first = np.where(np.isfinite(first), first, np.inf)
-        tol = ROUNDING_FACTOR * n * EPS
-        reach = np.maximum(first[..., :, None], first[..., None, :])
-        cluster = np.sum(np.abs(w[..., :, None] - w[..., None, :]) <= reach, axis=-1)
-        holder = norm * tol ** (1.0 / np.maximum(cluster, 1))
-        err = np.where(cluster > 1, np.maximum(first, holder), first)
-    w = np.where(valid[..., None], w, np.nan)
-    err = np.where(valid[..., None] & np.isfinite(err), err, np.inf)
-    return w, err
-
-
-def eigen_verdicts(w: NDArray[np.complex128], err: NDArray[np.float64]
-                   ) -> tuple[NDArray[np.int16], NDArray[np.int16]]:
-    """(surely unstable roots, marginal roots) of each spectrum from :func:`eigen_bounds`.
-
-    A root is unstable when Re λ > its error bound, marginal when |Re λ| is within it:
-    the sign of its real part cannot be told in double precision.
-    """
-    with np.errstate(invalid="ignore"):
-        re = w.real
-        unstable = np.sum(re > err, axis=-1).astype(np.int16)
-        marginal = np.sum(~(re > err) & ~(re < -err), axis=-1).astype(np.int16)
-    return unstable, marginal
-
-
-def verdict_of(unstable: int, marginal: int) -> Verdict:
-    """The one verdict: unstable if a root is surely in the right half-plane, else
-    marginal if one is within its rounding error of the axis, else stable."""
-    return "unstable" if unstable else "marginal" if marginal else "stable"
-
-
-def routh_trust(coeffs: NDArray[np.float64], poles: NDArray[np.complex128],
-                err: NDArray[np.float64]) -> str | None:
-    """Why Routh–Hurwitz on ``coeffs`` cannot be trusted at this point (None: it can).
-
-    The characteristic polynomial p(s) = Σ c_k s^(n−k) is a worse representation
-    than the matrix: a root r moves by up to eps·Σ|c_k||r|^(n−k)/|p′(r)| when
-    each coefficient is rounded. Where that (times :data:`ROUTH_SAFETY`) reaches
-    |Re r| for some root r, no coefficient test can tell the root's side; above
-    :data:`ROUTH_MAX_ORDER` states the eigenvalues are used whatever the check says.
-    """
-    n = poles.size
-    if n > ROUTH_MAX_ORDER:
-        return (f"{n} states: above {ROUTH_MAX_ORDER} a characteristic polynomial is too "
-                "badly conditioned for a coefficient test; the eigenvalues decide")
-    c = np.asarray(coeffs, dtype=float)
-    if not np.all(np.isfinite(c)):
-        return "the characteristic polynomial's coefficients overflow; the eigenvalues decide"
-    if np.any(np.abs(poles.real) <= err):
-        return "a root is within its rounding error of the axis: no test can decide"
-    with np.errstate(all="ignore"):
-        r = np.abs(poles)
-        size = np.sum(np.abs(c)[None, :] * r[:, None] ** np.arange(n, -1, -1)[None, :], axis=1)
-        diff = poles[:, None] - poles[None, :]
-        np.fill_diagonal(diff, 1.0)
-        dp = np.abs(np.prod(diff, axis=1)) * abs(c[0])
-        moved = ROUTH_SAFETY * EPS * size / dp
-    bad = ~(moved < np.abs(poles.real))
-    if np.any(bad):
-        k = int(np.argmax(np.where(bad, np.abs(poles), -1.0)))
-        return (f"the characteristic polynomial cannot resolve the root {_root(poles[k])} "
-                "(its coefficients' rounding moves it across the axis); the eigenvalues decide")
-    return None
-
-
-def _root(z: complex) -> str:
-    return f"{z.real:+.4g}" + (f"{z.imag:+.4g}j" if z.imag else "") + " 1/s"
+#: Names other modules import from here (the eigenvalues' verdict is :mod:`.spectra`'s,
+#: the choice of method :mod:`.trust`'s).
+__all__ = [
+    "MARGINAL_RTOL", "MAX_ENTRY", "METHODS", "GridStability", "Method", "PointStability",
+    "Verdict", "check_finite_point", "check_method", "classify_spectra", "eigen_bounds",
+    "eigen_verdicts", "grid_stability", "marginal_band", "no_equilibrium_message",
+    "point_stability", "verdict_of",
+]
 
 
 @dataclass(frozen=True)
@@ -177,7 +54,7 @@ class GridStability:
     max_real: NDArray[np.float64] | None  #: largest real part, 1/s (eigen method only)
 
 
-def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
+def grid_stability(model: GearModel, params: GearParameters, method: str = "routh", *,
                    trusted: bool = False) -> GridStability:
     """Classify every operating point held (as arrays) in ``params``.
 
@@ -189,12 +66,10 @@ def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
     """
     if check_method(method) == "routh":
         if not trusted:
-            from lagesh.analysis.stability.trust import require_routh
-
             require_routh(model, params)
         # One array per coefficient: never stacked into a (…, n+1) array,
         # whose short last axis numpy handles slowly.
-        cols = [np.broadcast_to(c, params.shape) for c in characteristic_columns(model, params)]
+        cols = [np.broadcast_to(c, params.shape) for c in model.characteristic_columns(params)]
         with np.errstate(all="ignore"):
             r = routh_hurwitz_columns(cols)
         unstable = (r.rhp_roots + (r.zero_row | r.zero_pivot)).astype(np.int16)
@@ -205,7 +80,7 @@ def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
         # There the eigenvalues decide, as for a single point.
         undecided = valid & (r.zero_row | r.zero_pivot)
         if np.any(undecided):
-            A, _ = state_matrices(model, params)
+            A, _ = model.state_matrices(params)
             A = np.broadcast_to(A, params.shape + A.shape[-2:])[undecided]
             s_, u_, _ = classify_spectra(A)
             stable = stable.copy()
@@ -214,44 +89,15 @@ def grid_stability(model: str, params: GearParameters, method: str = "routh", *,
         if not np.all(valid):
             unstable = np.where(valid, unstable, -1).astype(np.int16)
         return GridStability(stable, unstable, None)
-    A, _ = state_matrices(model, params)
+    A, _ = model.state_matrices(params)
     return GridStability(*classify_spectra(A))
-
-
-def classify_spectra(A: NDArray[np.float64], ev: NDArray[np.complex128] | None = None
-                     ) -> tuple[NDArray[np.bool_], NDArray[np.int16], NDArray[np.float64]]:
-    """(stable, roots not surely stable, largest real part) of state matrices (…, n, n):
-    the eigenvalue map's classification, the same as :func:`point_stability`'s verdict.
-
-    Every point is first judged against the broad band of :func:`marginal_band`
-    (relative to its largest |λ|); a point with a root inside that band — near
-    the axis, or beside a much larger root (V → 0) — is judged again by each
-    root's own error bound (:func:`eigen_bounds`): stable when every real part is
-    surely negative. ``ev`` are the eigenvalues if computed already. Non-finite
-    matrices: not stable, −1 roots (not analysable), nan.
-    """
-    A = np.asarray(A, dtype=float)
-    valid = np.all(np.isfinite(A), axis=(-2, -1))
-    if ev is None:
-        with np.errstate(all="ignore"):
-            ev = np.linalg.eigvals(np.where(valid[..., None, None], A, 0.0))
-    re = ev.real
-    band = marginal_band(ev)[..., None]
-    unstable = np.sum(re >= -band, axis=-1).astype(np.int16)
-    near = valid & np.any(np.abs(re) <= band, axis=-1)
-    if np.any(near):
-        w, err = eigen_bounds(A[near])
-        surely, marginal = eigen_verdicts(w, err)
-        unstable[near] = surely + marginal
-    unstable = np.where(valid, unstable, -1).astype(np.int16)
-    return (unstable == 0) & valid, unstable, np.where(valid, re.max(axis=-1), np.nan)
 
 
 @dataclass(frozen=True)
 class PointStability:
     """Eigen-analysis of one operating point, its modes named by what moves in them."""
 
-    model: str
+    model: GearModel
     poles: NDArray[np.complex128]  #: sorted by real part, largest first
     stable: bool  #: every eigenvalue's real part surely negative
     max_real: float  #: 1/s
@@ -309,7 +155,8 @@ class PointStability:
         return text
 
 
-def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: str) -> None:
+def check_finite_point(A: NDArray[np.float64], params: GearParameters,
+                       model: GearModel) -> None:
     """Refuse an operating point whose state matrix double precision cannot analyse."""
     with np.errstate(all="ignore"):
         size = float(np.max(np.abs(A))) if A.size else 0.0
@@ -317,7 +164,7 @@ def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: st
         return
     extreme = [(n, v) for n, v in fixed_values(model, params).items()
                if v != 0 and not 1e-100 <= abs(v) <= 1e100]
-    where = ("; extreme: " + ", ".join(f"{n} = {v:g} {spec(n, model).unit}" for n, v in extreme)
+    where = ("; extreme: " + ", ".join(f"{n} = {v:g} {model.spec(n).unit}" for n, v in extreme)
              if extreme else "")
     raise LageshInputError(
         f"at this operating point the state matrix has entries of size {size:.3g} — beyond "
@@ -325,9 +172,9 @@ def check_finite_point(A: NDArray[np.float64], params: GearParameters, model: st
         "bring the parameters to physical magnitudes")
 
 
-def point_stability(model: str, params: GearParameters) -> PointStability:
+def point_stability(model: GearModel, params: GearParameters) -> PointStability:
     """Equilibrium, poles, verdict and named modes of one operating point (scalar params)."""
-    m = get_model(model)
+    m = model
     params = m.bind(params)
     if params.shape != ():
         raise LageshInputError("point_stability needs scalar parameters")
@@ -336,7 +183,7 @@ def point_stability(model: str, params: GearParameters) -> PointStability:
     if not bool(lin.found):
         raise LageshInputError(no_equilibrium_message(m))
     A = lin.matrix()
-    check_finite_point(A, params, m.name)
+    check_finite_point(A, params, m)
     modes = identify_modes(A, m.coordinates, m.states)
     poles, err = eigen_bounds(A)
     order = np.lexsort((-poles.imag, -poles.real))
@@ -345,7 +192,7 @@ def point_stability(model: str, params: GearParameters) -> PointStability:
     verdict = verdict_of(int(unstable), int(marginal))
     with np.errstate(all="ignore"):
         coeffs = np.asarray(characteristic_coefficients(m, params), dtype=float)
-    note = routh_trust(coeffs, poles, err)
+    note = point_trust_note(coeffs, poles, err)
     routh_stable: bool | None = None
     if note is None:
         with np.errstate(all="ignore"):
@@ -359,7 +206,7 @@ def point_stability(model: str, params: GearParameters) -> PointStability:
                     "the eigenvalues decide")
             routh_stable = None
     return PointStability(
-        model=m.name,
+        model=m,
         poles=poles,
         stable=verdict == "stable",
         max_real=float(poles.real.max()),

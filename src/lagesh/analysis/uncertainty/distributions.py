@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, ModelLike, check_used_by, get_model
+from lagesh.models import GearModel, GearParameters, check_used_by
 
 Array = NDArray[np.float64]
 Kind = Literal["uniform", "normal"]
@@ -125,7 +125,17 @@ def _number(text: str, what: str, given: str) -> float:
     return value
 
 
-def parse_distribution(name: str, dist: str, model: ModelLike,
+def _two_numbers(parts: list[str], what: tuple[str, str], example: str,
+                 given: str) -> tuple[float, float]:
+    """The two numbers of ``KIND:A:B`` (``what`` names them, ``example`` shows the form)."""
+    kind = example.partition("=")[2].partition(":")[0]
+    if len(parts) != 2:
+        raise LageshInputError(f"{given}: write {kind}:{what[0]}:{what[1]}, e.g. {example}; "
+                               f"allowed: {DIST_SYNTAX}")
+    return _number(parts[0], what[0], given), _number(parts[1], what[1], given)
+
+
+def parse_distribution(name: str, dist: str, model: GearModel,
                        params: GearParameters) -> ParameterDistribution:
     """``dist`` (``uniform:LO:HI``, ``normal:MEAN:SD``, ``pm:P%``) of parameter ``name``.
 
@@ -145,9 +155,8 @@ def parse_distribution(name: str, dist: str, model: ModelLike,
     LageshInputError
         Bad syntax, a negative width, or values the parameter does not allow.
     """
-    m = get_model(model)
-    check_used_by(m, name)
-    s = m.spec(name)
+    check_used_by(model, name)
+    s = model.spec(name)
     given = f"{name}={dist}"
     kind, _, rest = dist.strip().partition(":")
     kind = kind.strip().lower()
@@ -159,7 +168,7 @@ def parse_distribution(name: str, dist: str, model: ModelLike,
         p = _number(parts[0].strip()[:-1], "the percentage", given)
         if p < 0:
             raise LageshInputError(f"{given}: the percentage must be ≥ 0, got {p:g} %")
-        value = float(m.bind(params).scalar_dict([name])[name])
+        value = float(model.bind(params).scalar_dict([name])[name])
         if value == 0 and p > 0:
             raise LageshInputError(
                 f"{given}: ± {p:g} % of {name} = 0 is no range; give uniform:LO:HI instead")
@@ -167,20 +176,12 @@ def parse_distribution(name: str, dist: str, model: ModelLike,
         lo, hi = value - half, value + half
         out = ParameterDistribution(name, "uniform", dist.strip(), lo, hi, unit=s.unit)
     elif kind == "uniform":
-        if len(parts) != 2:
-            raise LageshInputError(f"{given}: write uniform:LO:HI, e.g. {name}=uniform:1:2; "
-                                   f"allowed: {DIST_SYNTAX}")
-        lo = _number(parts[0], "LO", given)
-        hi = _number(parts[1], "HI", given)
+        lo, hi = _two_numbers(parts, ("LO", "HI"), f"{name}=uniform:1:2", given)
         if lo > hi:
             raise LageshInputError(f"{given}: LO must be ≤ HI, got {lo:g} > {hi:g}")
         out = ParameterDistribution(name, "uniform", dist.strip(), lo, hi, unit=s.unit)
     elif kind == "normal":
-        if len(parts) != 2:
-            raise LageshInputError(f"{given}: write normal:MEAN:SD, e.g. {name}=normal:1:0.1; "
-                                   f"allowed: {DIST_SYNTAX}")
-        mean = _number(parts[0], "MEAN", given)
-        sd = _number(parts[1], "SD", given)
+        mean, sd = _two_numbers(parts, ("MEAN", "SD"), f"{name}=normal:1:0.1", given)
         if sd < 0:
             raise LageshInputError(f"{given}: SD must be ≥ 0, got {sd:g}")
         lo = -math.inf if s.minimum is None else float(s.minimum)
@@ -217,7 +218,7 @@ def _check_allowed(d: ParameterDistribution, allows: object, allowed: str, given
                 f"off); give a smaller SD, or a uniform range")
 
 
-def parse_vary(text: str, model: ModelLike, params: GearParameters) -> ParameterDistribution:
+def parse_vary(text: str, model: GearModel, params: GearParameters) -> ParameterDistribution:
     """Parse ``NAME=DIST`` (see :func:`parse_distribution`)."""
     name, sep, dist = text.partition("=")
     if not sep or not name.strip() or not dist.strip():

@@ -4,9 +4,9 @@ At every grid point of the x–y plane the same N scrambled Sobol' samples of
 the uncertain parameters (common random numbers: the map is smooth, and
 two points differ only by where they are) are classified by the plain Routh
 recurrence, vectorised over grid points × samples in chunks of at most
-:data:`~lagesh.analysis.uncertainty.robust.CHUNK_EVALUATIONS` evaluations.
+:data:`~lagesh.analysis.uncertainty.verdicts.CHUNK_EVALUATIONS` evaluations.
 The probability of linear instability at a point is the unstable share of
-its N samples, with a 95 % Wilson interval (see :mod:`.robust`). The
+its N samples, with a 95 % Wilson interval (:func:`~.verdicts.wilson_interval`). The
 deterministic map (the current values, exact Routh–Hurwitz) comes with it,
 for reference. Where Routh–Hurwitz is not trustworthy for the model (a
 sample of the plane × samples is checked,
@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import forward, run
-from lagesh.analysis.stability.maps import StabilityMap, check_map_request, iter_stability_map
+from lagesh.analysis.stability.maps import StabilityMap, iter_stability_map, map_parameters
+from lagesh.analysis.stability.trust import spread_indices
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.uncertainty.distributions import (
     ParameterDistribution,
     check_samples,
@@ -33,18 +34,15 @@ from lagesh.analysis.uncertainty.distributions import (
     check_variations,
     sobol_points,
 )
-from lagesh.analysis.uncertainty.robust import (
-    CHUNK_EVALUATIONS,
-    EIGEN_CHUNK_EVALUATIONS,
-    ROW_BLOCK,
+from lagesh.analysis.uncertainty.verdicts import (
     check_evaluations,
+    chunking,
     eigen_not_stable,
     not_stable,
     routh_trusted,
     wilson_interval,
 )
-from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, ModelLike, fixed_values, get_model
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 #: Default Sobol' points per grid point (a 500 × 400 map: 5·10⁷ evaluations).
 DEFAULT_MAP_SAMPLES = 256
@@ -54,7 +52,7 @@ DEFAULT_MAP_SAMPLES = 256
 class ProbabilityMap:
     """Probability of linear instability over a grid: rows follow ``y``, columns ``x``."""
 
-    model: str
+    model: GearModel
     x: GridAxis
     y: GridAxis
     varied: tuple[ParameterDistribution, ...]
@@ -90,7 +88,7 @@ class ProbabilityMap:
     def as_dict(self) -> dict[str, object]:
         zero, between, one = self.shares()
         return {
-            "model": self.model,
+            "model": self.model.name,
             "x": {"name": self.x.name, "min": self.x.lo, "max": self.x.hi, "n": self.x.n},
             "y": {"name": self.y.name, "min": self.y.lo, "max": self.y.hi, "n": self.y.n},
             "n_points": self.n_points, "samples": self.samples, "seed": self.seed,
@@ -105,7 +103,7 @@ class ProbabilityMap:
 
 
 def iter_probability_map(
-    model: ModelLike,
+    model: GearModel,
     params: GearParameters,
     x: GridAxis,
     y: GridAxis,
@@ -128,16 +126,10 @@ def iter_probability_map(
     seed
         Seed of the scrambling.
     """
-    m = get_model(model)
-    check_map_request(x, y)
-    check_axis(m, x)
-    check_axis(m, y)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a map must be scalars")
+    params = map_parameters(model, params, x, y)
     varied = tuple(varied)
     check_variations(varied, (x.name, y.name), "an axis of the map")
-    m.check_uses(*(d.name for d in varied))
+    model.check_uses(*(d.name for d in varied))
     N, seed = check_samples(samples), check_seed(seed)
     names = [d.name for d in varied]
     n_points = x.n * y.n
@@ -147,18 +139,15 @@ def iter_probability_map(
     yield 0.0
 
     xs, ys = x.values, y.values
-    pick_x = np.unique(np.linspace(0, x.n - 1, min(x.n, 8)).round().astype(np.intp))
-    pick_y = np.unique(np.linspace(0, y.n - 1, min(y.n, 8)).round().astype(np.intp))
-    pick_r = np.unique(np.linspace(0, N - 1, min(N, 4)).round().astype(np.intp))
+    pick_x, pick_y, pick_r = spread_indices(x.n, 8), spread_indices(y.n, 8), spread_indices(N, 4)
     corners = params.replace(**{x.name: np.tile(xs[pick_x], pick_y.size)[:, None],
                                 y.name: np.repeat(ys[pick_y], pick_x.size)[:, None]},
                              **{n: X[pick_r, j][None, :] for j, n in enumerate(names)})
-    routh = routh_trusted(m, corners)
+    routh = routh_trusted(model, corners)
     unstable = np.zeros(n_points, dtype=np.int64)
     unanalysable = 0
-    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
-    R = min(N, ROW_BLOCK, chunk)
-    G = max(1, chunk // R)
+    classify = not_stable if routh else eigen_not_stable
+    R, G = chunking(routh, N)
     chunks = math.ceil(n_points / G) * math.ceil(N / R)
     done = 0
     for g0 in range(0, n_points, G):
@@ -167,22 +156,22 @@ def iter_probability_map(
                                  y.name: ys[flat // x.n][:, None]})
         for r0 in range(0, N, R):
             grid = base.replace(**{n: X[r0:r0 + R, j][None, :] for j, n in enumerate(names)})
-            _, unst, valid = (not_stable if routh else eigen_not_stable)(m, grid)
+            _, unst, valid = classify(model, grid)
             unstable[flat] += unst.sum(axis=1)
             unanalysable += int(np.count_nonzero(~valid))
             done += 1
             yield 0.9 * done / chunks
     deterministic = yield from forward(
-        iter_stability_map(m.name, params, x, y, "routh" if routh else "eigen"), 0.9, 1.0)
+        iter_stability_map(model, params, x, y, "routh" if routh else "eigen"), 0.9, 1.0)
     return ProbabilityMap(
-        model=m.name, x=x, y=y, varied=varied, samples=N, seed=seed,
-        fixed=fixed_values(m, params, (x.name, y.name, *names)),
+        model=model, x=x, y=y, varied=varied, samples=N, seed=seed,
+        fixed=fixed_values(model, params, (x.name, y.name, *names)),
         nominal=params.scalar_dict(names), unstable=unstable.reshape(y.n, x.n),
         unanalysable=unanalysable, deterministic=deterministic,
     )
 
 
-def probability_map(model: ModelLike, params: GearParameters, x: GridAxis, y: GridAxis,
+def probability_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                     varied: Sequence[ParameterDistribution], samples: int = DEFAULT_MAP_SAMPLES,
                     seed: int = 0) -> ProbabilityMap:
     """:func:`iter_probability_map` run to its result."""

@@ -3,7 +3,7 @@
 For each value of the swept parameter (V, say) the uncertain parameters
 (:mod:`.distributions`) are sampled by a scrambled, seeded Sobol' sequence,
 and every sample is classified at once — all samples × all swept values,
-one vectorised call per chunk of at most :data:`CHUNK_EVALUATIONS`
+one vectorised call per chunk of at most :data:`~.verdicts.CHUNK_EVALUATIONS`
 operating points — by the plain Routh recurrence on the characteristic
 polynomial (closed form for the thesis models: :func:`~lagesh.analysis.
 stability.routh.first_column_sign_changes`, as the live maps use). A
@@ -14,8 +14,8 @@ right half-plane, or (never for the thesis models) no equilibrium.
 (:mod:`lagesh.analysis.stability.trust`: above 8 states, or a badly
 conditioned characteristic polynomial on a sample of the sweep × samples)
 every sample is classified by its eigenvalues instead (the eigenvalue map's
-verdict, in chunks of :data:`EIGEN_CHUNK_EVALUATIONS`), and the worst case
-is the largest real part over all of them — no screen is needed.
+verdict, in chunks of :data:`~.verdicts.EIGEN_CHUNK_EVALUATIONS`), and the
+worst case is the largest real part over all of them — no screen is needed.
 
 **Design.** Saltelli's: two N × k matrices A and B (the first and last k
 coordinates of a 2k-dimensional Sobol' sequence, N = ``samples``, a power
@@ -32,14 +32,9 @@ agrees, the share is 0 or 1 and the interval still has its width
 (e.g. [0, 0.0019] for 2N = 2048): *no sample shimmied* is not *cannot shimmy*.
 
 **Worst case**: the largest real part of the eigenvalues (1/s) over the 2N
-samples of A and B, and the sample's parameter values. Eigenvalues cost
-about 40 times a Routh verdict, so not every sample gets them: each sample's
-characteristic polynomial, shifted to the worst real part found so far
-(p(s + α*), a Taylor shift), is tested by the same Routh recurrence, and
-only the samples that may exceed α* — a few per swept value — are given
-eigenvalues (batched :func:`numpy.linalg.eigvals` of their state matrices).
-The result is the exact maximum over the samples, up to a relative
-:data:`WORST_RTOL`.
+samples of A and B, and the sample's parameter values — exact, up to a
+relative :data:`~.worst_case.WORST_RTOL`, though only a few samples per swept
+value are given eigenvalues (:mod:`.worst_case`).
 
 **Sensitivity**: Sobol' indices of the instability indicator (1 unstable,
 0 stable) — the first-order index S_i (Saltelli et al. 2010:
@@ -65,11 +60,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
-from lagesh.analysis.stability.routh import first_column_sign_changes
+from lagesh.analysis.stability.trust import spread_indices
 from lagesh.analysis.stability.verdict import grid_stability
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.uncertainty.distributions import (
     ParameterDistribution,
     check_samples,
@@ -77,53 +72,26 @@ from lagesh.analysis.uncertainty.distributions import (
     check_variations,
     sobol_points,
 )
-from lagesh.errors import LageshInputError
-from lagesh.models import (
-    GearModel,
-    GearParameters,
-    ModelLike,
-    characteristic_columns,
-    fixed_values,
-    get_model,
-    spec,
-    state_matrices,
+from lagesh.analysis.uncertainty.verdicts import (
+    Z95,
+    check_evaluations,
+    chunking,
+    eigen_not_stable,
+    not_stable,
+    routh_trusted,
+    wilson_interval,
 )
+from lagesh.analysis.uncertainty.worst_case import WorstCase
+from lagesh.errors import LageshInputError
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 Array = NDArray[np.float64]
 
-#: Operating points per vectorised call (as the maps': the Routh recurrence's arrays stay
-#: in the CPU cache).
-CHUNK_EVALUATIONS = 1 << 15
-#: Sample rows per chunk (a chunk is a block of rows × a block of swept values).
-ROW_BLOCK = 1 << 12
-#: Operating points per call where the eigenvalues classify (each holds its state matrix).
-EIGEN_CHUNK_EVALUATIONS = 1 << 12
-#: Largest analysis accepted (model evaluations: samples · (k + 2) · swept values).
-MAX_EVALUATIONS = 1_000_000_000
-#: Samples per swept value given eigenvalues before the shifted Routh screen starts.
-WORST_SEED_SAMPLES = 16
-#: The worst case is exact up to this relative margin (the screen's shift above α*).
-WORST_RTOL = 1e-9
-#: z of a two-sided 95 % interval.
-Z95 = 1.959963984540054
 DEFAULT_SAMPLES = 1024
 DEFAULT_SEED = 0
 CONFIDENCE_METHOD = "Wilson score interval, 95 %"
 SENSITIVITY_METHOD = ("Sobol' first-order index of the instability indicator (Saltelli 2010 "
                       "estimator; total index: Jansen), variance-weighted over the swept values")
-
-
-def wilson_interval(count: NDArray | int, n: int, z: float = Z95) -> NDArray[np.float64]:
-    """Wilson score interval of a binomial share ``count / n``: (…, 2) [lo, hi]."""
-    k = np.asarray(count, dtype=float)
-    p = k / n
-    z2 = z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z / (1 + z2 / n) * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    # exactly 0 and 1 at the ends (rounding would leave ~1e-18 there)
-    lo = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))
-    hi = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
-    return np.stack([lo, hi], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -148,7 +116,7 @@ def _json(x: float) -> float | None:
 class RobustSweep:
     """Probability of linear instability, worst case and sensitivities along a sweep."""
 
-    model: str
+    model: GearModel
     name: str  #: the swept parameter
     values: Array  #: (n,) swept values
     varied: tuple[ParameterDistribution, ...]
@@ -170,7 +138,7 @@ class RobustSweep:
 
     @property
     def unit(self) -> str:
-        return spec(self.name, self.model).unit
+        return self.model.spec(self.name).unit
 
     @property
     def n_probability(self) -> int:
@@ -200,7 +168,7 @@ class RobustSweep:
         conf = self.confidence
         names = [d.name for d in self.varied]
         return {
-            "model": self.model,
+            "model": self.model.name,
             "sweep": {"name": self.name, "min": float(self.values[0]),
                       "max": float(self.values[-1]), "n": int(self.values.size),
                       "unit": self.unit},
@@ -236,129 +204,6 @@ class RobustSweep:
         }
 
 
-# --- the vectorised verdicts ----------------------------------------------------------
-
-
-def routh_trusted(model: GearModel, grid: GearParameters) -> bool:
-    """Whether the Routh recurrence may classify the points of ``grid`` (a sample of them
-    is checked: :mod:`lagesh.analysis.stability.trust`)."""
-    from lagesh.analysis.stability.trust import TRUST_SAMPLES, routh_trust_for
-
-    return routh_trust_for(model, grid, samples=TRUST_SAMPLES * TRUST_SAMPLES).trusted
-
-
-def eigen_not_stable(model: GearModel, grid: GearParameters,
-                     ) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
-    """(largest real part, not stable, analysable) at every point held in ``grid``, by the
-    eigenvalues (the eigenvalue map's verdict)."""
-    g = grid_stability(model.name, grid, "eigen")
-    return (np.asarray(g.max_real), ~np.asarray(g.stable),
-            np.asarray(g.unstable_roots) >= 0)
-
-
-def not_stable(model: GearModel, grid: GearParameters,
-               ) -> tuple[list[Array], NDArray[np.bool_], NDArray[np.bool_]]:
-    """(characteristic columns, not stable, analysable) at every point held in ``grid``, by
-    the Routh recurrence (where it is trusted; else :func:`eigen_not_stable`)."""
-    with np.errstate(all="ignore"):
-        cols = [np.broadcast_to(np.asarray(c, dtype=float), grid.shape)
-                for c in characteristic_columns(model, grid)]
-    changes, decided = first_column_sign_changes(cols)
-    valid = np.logical_and.reduce([np.isfinite(c) for c in cols])
-    return cols, ~(decided & (changes == 0)), valid
-
-
-def taylor_shift(cols: Sequence[Array], alpha: Array) -> list[Array]:
-    """Coefficients of p(s + α) from those of p(s) (highest power first), α broadcasting."""
-    c = [np.asarray(x, dtype=float) for x in cols]
-    n = len(c) - 1
-    with np.errstate(all="ignore"):
-        for i in range(n):
-            for j in range(1, n + 1 - i):
-                c[j] = c[j] + alpha * c[j - 1]
-    return c
-
-
-def max_real_parts(model: GearModel, grid: GearParameters) -> Array:
-    """Largest real part of the eigenvalues at every point of a 1-D ``grid`` (NaN where the
-    state matrix is not finite)."""
-    with np.errstate(all="ignore"):
-        A, _ = state_matrices(model, grid)
-    A = A.reshape((-1,) + A.shape[-2:])
-    valid = np.all(np.isfinite(A), axis=(-2, -1))
-    out = np.full(A.shape[0], np.nan)
-    if np.any(valid):
-        out[valid] = np.linalg.eigvals(A[valid]).real.max(axis=-1)
-    return out
-
-
-class _Worst:
-    """The running worst case (largest real part) of each swept value."""
-
-    def __init__(self, n: int) -> None:
-        self.real = np.full(n, -np.inf)
-        self.sample = np.full(n, -1, dtype=np.int64)  #: index into the 2N rows of [A; B]
-        self.eigen_evaluations = 0
-
-    def offer(self, model: GearModel, params: GearParameters, name: str, values: Array,
-              X: Array, names: Sequence[str], iv: NDArray[np.intp], ir: NDArray[np.intp],
-              v0: int, r_offset: int) -> None:
-        """Give eigenvalues to the candidates (value ``v0 + iv``, row ``ir`` of ``X``)."""
-        if iv.size == 0:
-            return
-        grid = params.replace(**{name: values[v0 + iv]},
-                              **{n: X[ir, j] for j, n in enumerate(names)})
-        alpha = np.nan_to_num(max_real_parts(model, grid), nan=-np.inf)
-        self.eigen_evaluations += int(iv.size)
-        gv = v0 + iv
-        best = self.real.copy()
-        np.maximum.at(best, gv, alpha)
-        better = (alpha == best[gv]) & (alpha > self.real[gv])
-        if np.any(better):
-            first_v, first = np.unique(gv[better], return_index=True)
-            self.real[first_v] = best[first_v]
-            self.sample[first_v] = r_offset + ir[better][first]
-
-    def take(self, alpha: Array, v0: int, rows: NDArray[np.intp], r_offset: int) -> None:
-        """Update the worst case with the largest real parts ``alpha`` (values ``v0…`` ×
-        ``rows``) of a chunk classified by eigenvalues."""
-        a = np.where(np.isfinite(alpha), alpha, -np.inf)
-        self.eigen_evaluations += int(a.size)
-        best = np.argmax(a, axis=1)
-        top = a[np.arange(a.shape[0]), best]
-        vs = slice(v0, v0 + a.shape[0])
-        better = top > self.real[vs]
-        self.real[vs] = np.where(better, top, self.real[vs])
-        self.sample[vs] = np.where(better, r_offset + rows[best], self.sample[vs])
-
-    def screen(self, model: GearModel, params: GearParameters, name: str, values: Array,
-               X: Array, names: Sequence[str], cols: list[Array], valid: NDArray[np.bool_],
-               v0: int, rows: NDArray[np.intp], r_offset: int) -> None:
-        """Update the worst case with one chunk (values ``v0…``, rows ``rows`` of ``X``)."""
-        nv = cols[0].shape[0]
-        vs = slice(v0, v0 + nv)
-        unseeded = ~np.isfinite(self.real[vs])
-        if np.any(unseeded):  # eigenvalues of a few samples give the screen its first α*
-            m0 = min(rows.size, WORST_SEED_SAMPLES)
-            iv, jr = np.nonzero(unseeded[:, None] & valid[:, :m0])
-            self.offer(model, params, name, values, X, names, iv, rows[jr], v0, r_offset)
-            unseeded = ~np.isfinite(self.real[vs])
-        thr = self.real[vs]
-        shift = np.where(unseeded, 0.0, thr + WORST_RTOL * (1.0 + np.abs(thr)))[:, None]
-        changes, decided = first_column_sign_changes(taylor_shift(cols, shift))
-        maybe = (~(decided & (changes == 0)) | unseeded[:, None]) & valid
-        iv, jr = np.nonzero(maybe)
-        self.offer(model, params, name, values, X, names, iv, rows[jr], v0, r_offset)
-
-
-# --- the sweep ----------------------------------------------------------------------
-
-
-def check_evaluations(evaluations: int, what: str) -> None:
-    if evaluations > MAX_EVALUATIONS:
-        raise LageshInputError(f"{what} needs {evaluations:,} model evaluations; allowed: at "
-                               f"most {MAX_EVALUATIONS:,} (fewer samples or values)")
-
 
 def sample_matrices(varied: Sequence[ParameterDistribution], samples: int,
                     seed: int) -> tuple[Array, Array]:
@@ -381,7 +226,7 @@ def _rows_at(base: GearParameters, names: Sequence[str], X: Array, rows: NDArray
 
 
 def iter_robust_sweep(
-    model: ModelLike,
+    model: GearModel,
     params: GearParameters,
     sweep: GridAxis,
     varied: Sequence[ParameterDistribution],
@@ -396,7 +241,7 @@ def iter_robust_sweep(
     Parameters
     ----------
     model
-        A model name (or the model).
+        The model.
     params
         The other parameters (scalars); the varied ones' values are the
         centres of their ``pm`` ranges and are reported as ``nominal``.
@@ -409,14 +254,13 @@ def iter_robust_sweep(
     seed
         Seed of the scrambling (the same seed gives the same result).
     """
-    m = get_model(model)
-    check_axis(m, sweep)
-    params = m.bind(params)
+    check_axis(model, sweep)
+    params = model.bind(params)
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a robust sweep must be scalars")
     varied = tuple(varied)
     check_variations(varied, (sweep.name,), "the swept parameter (--sweep)")
-    m.check_uses(*(d.name for d in varied))
+    model.check_uses(*(d.name for d in varied))
     N, seed = check_samples(samples), check_seed(seed)
     k = len(varied)
     names = [d.name for d in varied]
@@ -425,9 +269,8 @@ def iter_robust_sweep(
     check_evaluations(N * (k + 2) * nv, f"a robust sweep of {nv} values × {N} samples × "
                                         f"({k} + 2) matrices")
     XA, XB = sample_matrices(varied, N, seed)
-    pick_v = np.unique(np.linspace(0, nv - 1, min(nv, 16)).round().astype(np.intp))
-    pick_r = np.unique(np.linspace(0, N - 1, min(N, 16)).round().astype(np.intp))
-    routh = routh_trusted(m, _rows_at(params.replace(**{sweep.name: values[pick_v, None]}),
+    pick_v, pick_r = spread_indices(nv, 16), spread_indices(N, 16)
+    routh = routh_trusted(model, _rows_at(params.replace(**{sweep.name: values[pick_v, None]}),
                                       names, XA, pick_r))
     yield 0.0
 
@@ -438,10 +281,9 @@ def iter_robust_sweep(
     st = np.zeros((nv, k))  # Σ (f(A) − f(AB_i))²
     g1 = np.zeros(k)  # row-wise terms of the variance-weighted first-order numerators …
     g2 = np.zeros(k)  # … and their squares (for its confidence half-width)
-    worst = _Worst(nv)
-    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
-    R = min(N, ROW_BLOCK, chunk)
-    vb = max(1, chunk // R)
+    worst = WorstCase(nv)
+    classify = not_stable if routh else eigen_not_stable
+    R, vb = chunking(routh, N)
     total_chunks = math.ceil(N / R) * math.ceil(nv / vb)
     done = 0
     for r0 in range(0, N, R):
@@ -451,24 +293,21 @@ def iter_robust_sweep(
             v = values[v0:v0 + vb, None]
             base = params.replace(**{sweep.name: v})
 
-            cols_a, fa, valid_a = (not_stable if routh else eigen_not_stable)(
-                m, _rows_at(base, names, XA, rows))
-            cols_b, fb, valid_b = (not_stable if routh else eigen_not_stable)(
-                m, _rows_at(base, names, XB, rows))
+            cols_a, fa, valid_a = classify(model, _rows_at(base, names, XA, rows))
+            cols_b, fb, valid_b = classify(model, _rows_at(base, names, XB, rows))
             count_a[v0:v0 + vb] += fa.sum(axis=1)
             count_b[v0:v0 + vb] += fb.sum(axis=1)
             unanalysable[v0:v0 + vb] += (~valid_a).sum(axis=1) + (~valid_b).sum(axis=1)
             for i in range(k):
-                fab = (not_stable if routh else eigen_not_stable)(
-                    m, _rows_at(base, names, XA, rows, XB, i))[1]
+                fab = classify(model, _rows_at(base, names, XA, rows, XB, i))[1]
                 term = fb.astype(np.int8) * (fab.astype(np.int8) - fa.astype(np.int8))
                 s1[v0:v0 + vb, i] += term.sum(axis=1)
                 st[v0:v0 + vb, i] += (fa != fab).sum(axis=1)
                 g_rows[i] += term.sum(axis=0)
             if routh:
-                worst.screen(m, params, sweep.name, values, XA, names, cols_a, valid_a, v0,
+                worst.screen(model, params, sweep.name, values, XA, names, cols_a, valid_a, v0,
                              rows, 0)
-                worst.screen(m, params, sweep.name, values, XB, names, cols_b, valid_b, v0,
+                worst.screen(model, params, sweep.name, values, XB, names, cols_b, valid_b, v0,
                              rows, N)
             else:  # the eigenvalues are there already: the largest real part of each sample
                 worst.take(np.asarray(cols_a), v0, rows, 0)
@@ -505,19 +344,19 @@ def iter_robust_sweep(
     worst_real = np.where(np.isfinite(worst.real), worst.real, np.nan)
 
     nominal_grid = params.replace(**{sweep.name: values})
-    nominal_eigen = grid_stability(m.name, nominal_grid, "eigen")
-    nominal = grid_stability(m.name, nominal_grid, "routh", trusted=True) if \
-        routh and routh_trusted(m, nominal_grid) else nominal_eigen
+    nominal_eigen = grid_stability(model, nominal_grid, "eigen")
+    nominal = grid_stability(model, nominal_grid, "routh", trusted=True) if \
+        routh and routh_trusted(model, nominal_grid) else nominal_eigen
     nominal_real = nominal_eigen.max_real
     try:
-        crit: CriticalValues | None = critical_values(m.name, params, sweep.name, sweep.lo,
+        crit: CriticalValues | None = critical_values(model, params, sweep.name, sweep.lo,
                                                       sweep.hi)
         problem = ""
     except LageshInputError as exc:
         crit, problem = None, str(exc)
     return RobustSweep(
-        model=m.name, name=sweep.name, values=values, varied=varied, samples=N, seed=seed,
-        fixed=fixed_values(m, params, (sweep.name, *names)),
+        model=model, name=sweep.name, values=values, varied=varied, samples=N, seed=seed,
+        fixed=fixed_values(model, params, (sweep.name, *names)),
         nominal=params.scalar_dict(names),
         unstable=count_a + count_b, unanalysable=unanalysable,
         worst_real=worst_real, worst_parameters=worst_params,
@@ -527,7 +366,7 @@ def iter_robust_sweep(
     )
 
 
-def robust_sweep(model: ModelLike, params: GearParameters, sweep: GridAxis,
+def robust_sweep(model: GearModel, params: GearParameters, sweep: GridAxis,
                  varied: Sequence[ParameterDistribution], samples: int = DEFAULT_SAMPLES,
                  seed: int = DEFAULT_SEED) -> RobustSweep:
     """:func:`iter_robust_sweep` run to its result."""
