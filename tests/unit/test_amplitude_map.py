@@ -11,30 +11,32 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics import batched_parallel
 from lagesh.analysis.dynamics.amplitude_map import (
     MAX_AMPLITUDE_MAP_POINTS,
     amplitude_map,
     iter_amplitude_map,
 )
-from lagesh.analysis.dynamics.batched import (
-    BATCH_STATUSES,
+from lagesh.analysis.integration.amplitude import peak_amplitude, peak_amplitudes
+from lagesh.analysis.integration.batched import (
+    PointSet,
+    batched_limit_cycles,
+    iter_advance,
+    start_points,
+)
+from lagesh.analysis.integration.dopri import BatchIntegrator
+from lagesh.analysis.integration.settings import BATCHED
+from lagesh.analysis.integration.verdict import (
     DIVERGED,
     LIMIT_CYCLE,
     NOT_SETTLED,
-    IntegratorSettings,
-    PointSet,
-    _Integrator,
-    batched_limit_cycles,
-    iter_advance,
+    VERDICTS,
     judge_rows,
-    peak_amplitudes,
-    start_points,
 )
 from lagesh.analysis.dynamics.batched_parallel import parallel_limit_cycles
 from lagesh.analysis.dynamics.limit_cycle import limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule, judge, peak_amplitude
+from lagesh.analysis.integration.verdict import SettleRule, judge
 from lagesh.cli import dynamics as cli_dynamics
 from lagesh.cli.main import main
 from lagesh.errors import LageshInputError
@@ -65,7 +67,7 @@ def test_batched_trajectories_match_solve_ivp(model, values):
     rule = SettleRule()
     pts = start_points(m, params, rule)
     start = pts.y.copy()
-    integ = _Integrator(m, rule, IntegratorSettings())
+    integ = BatchIntegrator(m, rule, BATCHED)
     windows = [integ.window(pts, np.arange(pts.size), k * rule.window)[0] for k in range(4)]
     samples = np.concatenate([windows[0]] + [w[:, 1:] for w in windows[1:]], axis=1)
     t = np.linspace(0.0, 4 * rule.window, samples.shape[1])
@@ -296,7 +298,7 @@ def test_bad_map_requests(kwargs, match):
     args = {"x": GridAxis("e", 0, 0.3, 3), "y": GridAxis("V", 1, 200, 3), "workers": 1} | kwargs
     chunks = args.pop("chunks", None)
     with pytest.raises(LageshInputError, match=match):
-        amplitude_map("1dof", get_model("1dof").defaults(), args["x"], args["y"], SHORT,
+        amplitude_map(get_model("1dof"), get_model("1dof").defaults(), args["x"], args["y"], SHORT,
                       workers=args["workers"], chunks=chunks)
 
 
@@ -333,7 +335,7 @@ def test_cli_outputs(tmp_path, capsys):
     assert np.shape(doc["amplitude"]) == np.shape(doc["status"]) == (2, 3)
     assert np.shape(doc["frequency_hz"]) == (2, 3)
     for amp, status in zip(np.ravel(doc["amplitude"]), np.ravel(doc["status"])):
-        assert status in BATCH_STATUSES
+        assert status in VERDICTS
         assert (amp is None) == (status not in ("limit cycle", "decayed"))
         assert status != "decayed" or amp == 0.0
     assert "not settled" in np.ravel(doc["status"])  # e = 0.05 m, V = 120 m/s, in 2 s
@@ -354,7 +356,7 @@ def test_cli_outputs(tmp_path, capsys):
 
 def test_help_does_not_load_the_integrators():
     code = ("import sys; from lagesh.cli.main import build_parser; build_parser(); "
-            "print(any(m.startswith(('lagesh.analysis.dynamics.batched', 'scipy.integrate', "
+            "print(any(m.startswith(('lagesh.analysis.integration.batched', 'scipy.integrate', "
             "'sympy')) for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
@@ -363,7 +365,7 @@ def test_help_does_not_load_the_integrators():
 
 def test_the_picture_marks_every_verdict_and_never_colours_a_point_without_a_cycle(tmp_path):
     from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap
-    from lagesh.analysis.dynamics.batched import BatchedCycles
+    from lagesh.analysis.integration.batched import BatchedCycles
     from lagesh.plotting.amplitude import draw_amplitude_map
     from lagesh.plotting.figures import new_figure, save_figure
 
@@ -372,13 +374,13 @@ def test_the_picture_marks_every_verdict_and_never_colours_a_point_without_a_cyc
     amp[0, 1] = 0.02
     nan = np.full(code.shape, np.nan)
     stable = np.array([[False, True, True], [True, False, True]])
-    cycles = BatchedCycles("1dof", SHORT, code, amp, np.where(code == 0, 55.0, np.nan), nan,
+    cycles = BatchedCycles(get_model("1dof"), SHORT, code, amp, np.where(code == 0, 55.0, np.nan), nan,
                            np.full(code.shape, 2.0), stable, nan, np.zeros(code.shape, int))
-    result = AmplitudeMap("1dof", GridAxis("e", 0.0, 0.2, 3), GridAxis("V", 50.0, 150.0, 2),
+    result = AmplitudeMap(get_model("1dof"), GridAxis("e", 0.0, 0.2, 3), GridAxis("V", 50.0, 150.0, 2),
                           {"Fz": 9000.0}, SHORT, cycles, 1.0)
     fig = new_figure(9, 6.5)
     ax = fig.add_subplot()
-    image = draw_amplitude_map(ax, result)
+    image = draw_amplitude_map(ax, result).images[0]
     degrees = image.get_array()
     assert np.ma.getmaskarray(degrees).tolist() == (code != 0).tolist()
     assert degrees[0, 0] == pytest.approx(math.degrees(0.05))

@@ -12,15 +12,13 @@ import pytest
 import scipy.linalg
 
 import lagesh.models
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map
-from lagesh.analysis.dynamics.batched import (
-    IntegratorSettings,
-    _Integrator,
-    batch_rhs,
-    start_points,
-)
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.batch_rhs import batch_rhs
+from lagesh.analysis.integration.batched import start_points
+from lagesh.analysis.integration.dopri import BatchIntegrator
+from lagesh.analysis.integration.settings import BATCHED
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.models import BUNDLED, get_model, load_model_file
 from tests.support.constructed import constructed_model
 
@@ -146,7 +144,7 @@ def test_a_large_model_computes_what_is_free_of_the_states_once_a_window(constru
     f (computed once a window, not at every stage): the same f, number for number, and a
     stage that does not compute them again."""
     _, m = constructed40
-    integ = _Integrator(m, SettleRule(), IntegratorSettings())
+    integ = BatchIntegrator(m, SettleRule(), BATCHED)
     assert integ.hoist is not None
     rng = np.random.default_rng(1)
     N = 2
@@ -176,7 +174,7 @@ def test_a_large_nonlinear_model_keeps_its_numbers_when_parts_are_taken_out(tmp_
     path.write_text(text)
     m = load_model_file(path)
     assert not m.compiled.small
-    integ = _Integrator(m, SettleRule(), IntegratorSettings())
+    integ = BatchIntegrator(m, SettleRule(), BATCHED)
     assert integ.hoist is not None
     rng = np.random.default_rng(2)
     N = 3000
@@ -197,11 +195,11 @@ def test_a_40_state_model_is_integrated_as_its_exact_solution(constructed40):
     cm, m = constructed40
     V, e = np.array([40.0, 150.0]), np.array([0.1, -0.2])
     rule = SettleRule(window=0.02, t_min=0.0, t_max=0.06)
-    settings = IntegratorSettings()
+    settings = BATCHED
     pts = start_points(m, m.defaults(select=V, numpy=e), rule, settings)
     start = pts.y.copy()
     assert np.all(start[0] == 0.1) and np.all(start[1:] == 0.0)
-    integ = _Integrator(m, rule, settings)
+    integ = BatchIntegrator(m, rule, settings)
     samples, failure = integ.window(pts, np.arange(2), 0.0)
     assert np.all(failure == 0)
     for i in range(2):

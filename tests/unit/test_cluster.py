@@ -17,10 +17,10 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from lagesh.analysis import parallel  # (after the skip: Dask is an extra)
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map, iter_amplitude_map
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.study import StudyAxis, parameter_study
 from lagesh.errors import LageshInputError
 from lagesh.models import get_model
@@ -49,8 +49,8 @@ def same_bifurcation(a, b) -> None:
 
 
 def test_a_bifurcation_sweep_on_the_cluster_equals_the_local_one(cluster):
-    local = bifurcation("1dof", shimmy_params(), SWEEP, RULE, workers=1)
-    remote = bifurcation("1dof", shimmy_params(), SWEEP, RULE,
+    local = bifurcation(get_model("1dof"), shimmy_params(), SWEEP, RULE, workers=1)
+    remote = bifurcation(get_model("1dof"), shimmy_params(), SWEEP, RULE,
                          scheduler=cluster.scheduler_address)
     assert {"limit cycle", "decayed"} <= {p.status for p in local.points}
     same_bifurcation(local, remote)
@@ -177,7 +177,7 @@ def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
         sweep = GridAxis("V", 60.0, 180.0, 10)
         pieces_done = []
         from lagesh.analysis.dynamics.limit_cycle import iter_bifurcation
-        gen = iter_bifurcation("1dof", shimmy_params(), sweep, RULE, scheduler=address)
+        gen = iter_bifurcation(get_model("1dof"), shimmy_params(), sweep, RULE, scheduler=address)
         try:
             while True:
                 frac = next(gen)
@@ -188,7 +188,7 @@ def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
             remote = stop.value
         assert procs[1].wait(timeout=10) == -signal.SIGKILL
         assert pieces_done[-1] == 1.0 and len(remote.points) == sweep.n
-        local = bifurcation("1dof", shimmy_params(), sweep, RULE, workers=2)
+        local = bifurcation(get_model("1dof"), shimmy_params(), sweep, RULE, workers=2)
         same_bifurcation(local, remote)
     finally:
         for p in procs:

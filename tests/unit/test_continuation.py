@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.bistable import iter_bistable_region
 from lagesh.analysis.dynamics.continuation import (
     FLOQUET_BAND,
@@ -17,7 +17,7 @@ from lagesh.analysis.dynamics.continuation import (
     continuation,
 )
 from lagesh.analysis.dynamics.limit_cycle import limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshInputError
@@ -32,7 +32,7 @@ POINT = {"e": 0.1325, "Fz": 10000.0}  # the issue's operating point, V over 1…
 @pytest.fixture(scope="module")
 def one_dof():
     m = get_model("1dof")
-    return continuation("1dof", m.defaults().replace(**POINT), "V", 1.0, 200.0)
+    return continuation(get_model("1dof"), m.defaults().replace(**POINT), "V", 1.0, 200.0)
 
 
 @pytest.fixture(scope="module")
@@ -242,11 +242,11 @@ def test_bad_settings_are_refused(kwargs, words):
 def test_bad_sweeps_are_refused():
     p = get_model("1dof").defaults()
     with pytest.raises(LageshInputError):
-        continuation("1dof", p, "V", 200.0, 1.0)
+        continuation(get_model("1dof"), p, "V", 200.0, 1.0)
     with pytest.raises(LageshInputError):
-        continuation("1dof", p, "no_such", 1.0, 2.0)
+        continuation(get_model("1dof"), p, "no_such", 1.0, 2.0)
     with pytest.raises(LageshInputError, match="scalars"):
-        continuation("1dof", p.replace(e=np.array([0.1, 0.2])), "V", 1.0, 200.0)
+        continuation(get_model("1dof"), p.replace(e=np.array([0.1, 0.2])), "V", 1.0, 200.0)
 
 
 def test_cycles_at_a_value_are_exact_and_every_crossing_is_found(friction):

@@ -7,13 +7,13 @@ import pickle
 import numpy as np
 import pytest
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.limit_cycle import bifurcation, iter_bifurcation, limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule, judge
+from lagesh.analysis.integration.verdict import SettleRule, judge
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, nonlinear_rhs, scalar_rhs
+from lagesh.models import GearParameters, get_model, nonlinear_rhs, scalar_rhs
 
 UNSTABLE = GearParameters(e=0.1325, V=100.0)
 
@@ -35,31 +35,31 @@ def test_scalar_rhs_is_the_vectorised_rhs(model):
 
 
 def test_unstable_point_settles_on_a_bounded_cycle():
-    lin = point_stability("1dof", UNSTABLE)
+    lin = point_stability(get_model("1dof"), UNSTABLE)
     assert not lin.stable
-    big = limit_cycle("1dof", UNSTABLE)
+    big = limit_cycle(get_model("1dof"), UNSTABLE)
     assert big.status == "limit cycle" and big.settled
     assert 0.01 < big.amplitude < 0.1  # bounded by the saturating tyre
     assert big.frequency_hz == pytest.approx(lin.shimmy_frequency, rel=0.02)
     # Approached from below, the same cycle (within the settle tolerances).
-    small = limit_cycle("1dof", UNSTABLE, SettleRule(psi0=0.01))
+    small = limit_cycle(get_model("1dof"), UNSTABLE, SettleRule(psi0=0.01))
     assert small.status == "limit cycle"
     assert small.amplitude == pytest.approx(big.amplitude, rel=3 * big.rule.tolerance)
     assert small.window_amplitudes[0] < small.amplitude < big.window_amplitudes[0]
 
 
 def test_stable_point_decays():
-    r = limit_cycle("1dof", GearParameters(e=0.1325, V=80.0))
+    r = limit_cycle(get_model("1dof"), GearParameters(e=0.1325, V=80.0))
     assert r.status == "decayed" and r.amplitude == 0.0 and math.isnan(r.frequency_hz)
     assert r.linear_stable
-    r = limit_cycle("2dof", GearParameters(e=0.05, V=100.0))
+    r = limit_cycle(get_model("2dof"), GearParameters(e=0.05, V=100.0))
     assert r.status == "decayed"
 
 
 def test_amplitude_is_small_near_the_hopf_point():
-    v_hopf = critical_values("1dof", UNSTABLE, "V", 1, 200).crossings[0].value
-    near = limit_cycle("1dof", UNSTABLE.replace(V=v_hopf + 1.5), SettleRule(psi0=0.02, t_max=60))
-    far = limit_cycle("1dof", UNSTABLE, SettleRule(psi0=0.05))
+    v_hopf = critical_values(get_model("1dof"), UNSTABLE, "V", 1, 200).crossings[0].value
+    near = limit_cycle(get_model("1dof"), UNSTABLE.replace(V=v_hopf + 1.5), SettleRule(psi0=0.02, t_max=60))
+    far = limit_cycle(get_model("1dof"), UNSTABLE, SettleRule(psi0=0.05))
     assert near.status == far.status == "limit cycle"
     assert near.amplitude < 0.6 * far.amplitude
     # Supercritical Hopf: amplitude² grows like the linear growth rate.
@@ -68,7 +68,7 @@ def test_amplitude_is_small_near_the_hopf_point():
 
 
 def test_a_transient_is_not_a_cycle():
-    r = limit_cycle("1dof", UNSTABLE.replace(V=88.5), SettleRule(t_max=2.0))
+    r = limit_cycle(get_model("1dof"), UNSTABLE.replace(V=88.5), SettleRule(t_max=2.0))
     assert r.status == "not settled" and not r.settled and math.isnan(r.amplitude)
     assert r.last_amplitude > 0
 
@@ -93,8 +93,8 @@ def test_judge_rules():
 def test_sweep_in_workers_matches_in_process_and_marks_the_linear_changes():
     sweep = GridAxis("V", 70.0, 130.0, 3)
     rule = SettleRule(psi0=0.05)
-    par = bifurcation("1dof", GearParameters(e=0.1325), sweep, rule, workers=2)
-    seq = bifurcation("1dof", GearParameters(e=0.1325), sweep, rule, workers=1)
+    par = bifurcation(get_model("1dof"), GearParameters(e=0.1325), sweep, rule, workers=2)
+    seq = bifurcation(get_model("1dof"), GearParameters(e=0.1325), sweep, rule, workers=1)
     assert list(par.status) == list(seq.status) == ["decayed", "limit cycle", "decayed"]
     np.testing.assert_array_equal(par.amplitude, seq.amplitude)
     assert [c.direction for c in par.critical.crossings] == ["destabilising", "stabilising"]
@@ -105,7 +105,7 @@ def test_sweep_in_workers_matches_in_process_and_marks_the_linear_changes():
 
 
 def test_sweep_can_be_cancelled_between_points():
-    gen = iter_bifurcation("1dof", GearParameters(e=0.1325), GridAxis("V", 60, 130, 8),
+    gen = iter_bifurcation(get_model("1dof"), GearParameters(e=0.1325), GridAxis("V", 60, 130, 8),
                            SettleRule(psi0=0.05), workers=2)
     first = next(gen)
     assert 0 < first <= 1
@@ -123,6 +123,6 @@ def test_bad_rules(kwargs, match):
 
 def test_bad_sweeps():
     with pytest.raises(LageshInputError, match="workers"):
-        bifurcation("1dof", GearParameters(), GridAxis("V", 1, 2, 2), workers=0)
+        bifurcation(get_model("1dof"), GearParameters(), GridAxis("V", 1, 2, 2), workers=0)
     with pytest.raises(LageshInputError, match="at most"):
-        bifurcation("1dof", GearParameters(), GridAxis("V", 1, 2, 5000))
+        bifurcation(get_model("1dof"), GearParameters(), GridAxis("V", 1, 2, 5000))

@@ -6,7 +6,7 @@ import scipy.integrate
 
 from lagesh.analysis.dynamics.simulation import MAX_T_END, simulate
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearParameters, state_matrices
+from lagesh.models import STATE_NAMES, GearParameters, get_model, state_matrices
 
 MODELS = ["1dof", "2dof"]
 STABLE = GearParameters()  # DESIGN.md defaults: max Re ≈ −2.5 1/s
@@ -26,7 +26,7 @@ def reference(model, params, x0, t):
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("params", [STABLE, THESIS_UNSTABLE, GROWING], ids=["stable", "thesis", "growing"])
 def test_linear_run_matches_solve_ivp(model, params):
-    sim = simulate(model, params, psi0=0.1, t_end=0.5)
+    sim = simulate(get_model(model), params, psi0=0.1, t_end=0.5)
     assert not sim.diverged and not sim.nonlinear
     assert sim.state_names == STATE_NAMES[model]
     assert sim.t[0] == 0.0 and sim.t[-1] == pytest.approx(0.5)
@@ -45,7 +45,7 @@ def test_linear_run_matches_solve_ivp(model, params):
 def test_arbitrary_initial_state(model):
     n = len(STATE_NAMES[model])
     x0 = np.linspace(0.01, 0.02, n)
-    sim = simulate(model, STABLE, x0=x0, t_end=0.1)
+    sim = simulate(get_model(model), STABLE, x0=x0, t_end=0.1)
     ref = reference(model, STABLE, x0, sim.t)
     np.testing.assert_allclose(sim.states, ref, rtol=0, atol=1e-7 * np.abs(ref).max())
 
@@ -56,7 +56,7 @@ def test_unstable_linear_run_grows_like_the_leading_eigenvalue(model):
     lam = np.linalg.eigvals(A)
     lead = lam[np.argmax(lam.real)]
     assert lead.real > 1.0
-    sim = simulate(model, GROWING, psi0=0.01, t_end=1.0)
+    sim = simulate(get_model(model), GROWING, psi0=0.01, t_end=1.0)
     assert not sim.diverged
     psi = np.abs(sim.state("psi"))
     period = 2 * np.pi / abs(lead.imag)
@@ -74,7 +74,7 @@ def test_unstable_linear_run_grows_like_the_leading_eigenvalue(model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_stable_linear_run_decays(model):
-    sim = simulate(model, STABLE, psi0=0.1, t_end=1.0)
+    sim = simulate(get_model(model), STABLE, psi0=0.1, t_end=1.0)
     psi = np.abs(sim.state("psi"))
     assert psi[sim.t > 0.9].max() < 0.2 * 0.1
 
@@ -84,8 +84,8 @@ def test_stable_linear_run_decays(model):
 def test_small_amplitude_nonlinear_run_tracks_the_linear_one(model, params):
     psi0 = 1e-4  # slip angles ~1e-4 rad, far inside δ_lim = 5°
     t_end = 0.1
-    lin = simulate(model, params, psi0=psi0, t_end=t_end)
-    nl = simulate(model, params, psi0=psi0, t_end=t_end, nonlinear=True)
+    lin = simulate(get_model(model), params, psi0=psi0, t_end=t_end)
+    nl = simulate(get_model(model), params, psi0=psi0, t_end=t_end, nonlinear=True)
     assert nl.nonlinear and not nl.diverged
     np.testing.assert_array_equal(lin.t, nl.t)
     scale = np.abs(lin.states).max(axis=0)
@@ -95,9 +95,9 @@ def test_small_amplitude_nonlinear_run_tracks_the_linear_one(model, params):
 
 def test_unstable_nonlinear_run_settles_on_a_limit_cycle():
     # DESIGN.md §4: linear grows without bound, nonlinear saturates
-    lin = simulate("1dof", VIOLENT, psi0=0.1, t_end=0.4)
+    lin = simulate(get_model("1dof"), VIOLENT, psi0=0.1, t_end=0.4)
     assert lin.diverged and lin.t[-1] < 0.4
-    nl = simulate("1dof", VIOLENT, psi0=0.1, t_end=0.4, nonlinear=True)
+    nl = simulate(get_model("1dof"), VIOLENT, psi0=0.1, t_end=0.4, nonlinear=True)
     assert not nl.diverged and nl.t[-1] == pytest.approx(0.4)
     psi = np.abs(nl.state("psi"))
     early = psi[(nl.t > 0.2) & (nl.t < 0.3)].max()
@@ -114,9 +114,9 @@ def test_unstable_nonlinear_run_settles_on_a_limit_cycle():
 )
 def test_bad_runs_are_refused(kwargs, match):
     with pytest.raises(LageshInputError, match=match):
-        simulate("1dof", STABLE, **kwargs)
+        simulate(get_model("1dof"), STABLE, **kwargs)
 
 
 def test_simulation_needs_a_single_point():
     with pytest.raises(LageshInputError, match="scalar"):
-        simulate("1dof", GearParameters(V=np.array([10.0, 20.0])))
+        simulate(get_model("1dof"), GearParameters(V=np.array([10.0, 20.0])))

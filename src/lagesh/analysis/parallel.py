@@ -2,7 +2,9 @@
 
 :func:`run_pieces` runs ``func(*args)`` for every argument tuple on a pool
 of worker processes (or in this process for one worker) and yields
-``(index, result)`` as each piece completes. Closing the generator early —
+``(index, result)`` as each piece completes; :func:`iter_pieces` is the same
+as a progress generator (the fraction of pieces done) returning the results
+in order, and :func:`deal` / :func:`piece_count` split items into pieces. Closing the generator early —
 a cancel — terminates the workers at once; finishing it closes and joins
 them, so no worker, pipe or management thread outlives the call (the
 ``concurrent.futures`` pool it replaces left its management thread to an
@@ -38,6 +40,9 @@ import time
 import uuid
 from collections.abc import Callable, Generator, Sequence
 from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
 
@@ -80,6 +85,42 @@ def check_scheduler(address: object) -> str:
         raise LageshInputError(f"scheduler {address!r}; allowed: a Dask scheduler address "
                                "tcp://HOST:PORT")
     return address.strip()
+
+
+#: Pieces per worker process a computation is split into by default (more: finer progress,
+#: a little more overhead).
+CHUNKS_PER_WORKER = 2
+
+
+def check_chunks(chunks: object) -> None:
+    """Refuse a number of pieces that is not an integer ≥ 1 (None: the default)."""
+    if chunks is not None and (isinstance(chunks, bool) or not isinstance(chunks, int)
+                               or chunks < 1):
+        raise LageshInputError(f"chunks = {chunks!r}; allowed: an integer ≥ 1")
+
+
+def deal(count: int, pieces: int) -> list[NDArray[np.intp]]:
+    """Items 0…count−1 dealt into ``pieces`` index arrays (item i to piece i mod pieces), so
+    that every piece gets its share of a slow stretch."""
+    return [np.arange(k, count, pieces) for k in range(pieces)]
+
+
+def piece_count(count: int, workers: int, chunks: int | None = None) -> int:
+    """How many pieces ``count`` items are split into: ``chunks``, else
+    :data:`CHUNKS_PER_WORKER` per worker; at least 1 and at most ``count``."""
+    return max(1, min(count, CHUNKS_PER_WORKER * workers if chunks is None else chunks))
+
+
+def iter_pieces(func: Callable[..., R], pieces: Sequence[tuple[Any, ...]], workers: int = 2,
+                scheduler: str | None = None) -> Generator[float, None, list[R]]:
+    """:func:`run_pieces` as work: yields the fraction of the pieces done, returns their
+    results in the order of ``pieces``; closing it early (a cancel) stops the workers."""
+    results: list[Any] = [None] * len(pieces)
+    with contextlib.closing(run_pieces(func, pieces, workers, scheduler)) as gen:
+        for done, (k, result) in enumerate(gen, start=1):
+            results[k] = result
+            yield done / len(pieces)
+    return results
 
 
 def _call(job: tuple[Callable[..., Any], int, tuple[Any, ...]]) -> tuple[int, Any]:

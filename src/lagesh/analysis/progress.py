@@ -2,11 +2,15 @@
 
 A long computation is a generator that yields the fraction done (0…1) after
 each piece of work and returns its result. Each ``yield`` is where the GUI's
-worker honours a cancel request; the CLI just drives it with :func:`run`.
+worker honours a cancel request; the CLI drives it with :func:`run` and a
+progress display. :func:`forward` runs one inside another (its progress
+mapped onto a part of the whole), :func:`one_step` makes a plain function
+one. Nothing else re-writes these loops.
 """
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Generator
 from typing import Any, TypeVar
 
@@ -16,13 +20,23 @@ T = TypeVar("T")
 Work = Generator[float, None, T]
 
 
-def run(gen: Generator[float, None, T]) -> T:
-    """Drive a progress generator to completion and return its result."""
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
+def run(gen: Generator[float, None, T], report: Callable[[float], None] | None = None) -> T:
+    """Drive a progress generator to completion and return its result.
+
+    ``report(fraction)`` is called after each step (a shell's progress display);
+    if it raises (or the run is interrupted), the generator is closed at once,
+    so its clean-up (worker processes) runs before the exception goes on.
+    """
+    result: list[T] = []
+
+    def kept() -> Generator[float, None, None]:
+        result.append((yield from forward(gen)))
+
+    with contextlib.closing(kept()) as steps:
+        for frac in steps:
+            if report is not None:
+                report(frac)
+    return result[0]
 
 
 def forward(gen: Generator[float, None, T], lo: float = 0.0, hi: float = 1.0,

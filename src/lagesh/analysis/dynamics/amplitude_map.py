@@ -7,7 +7,7 @@ At every point of an x × y grid the nonlinear model runs from ψ = ψ* +
 amplitude and frequency), **decayed**, **not settled** by ``t_max`` or
 **diverged** — a point that does not settle is never given an amplitude.
 The whole grid is integrated at once by the batched integrator of
-:mod:`lagesh.analysis.dynamics.batched`.
+:mod:`lagesh.analysis.integration.batched`.
 
 The grid's rows are dealt into ``chunks`` independent pieces (row i to
 chunk i mod chunks, so that every chunk gets its share of the slow rows
@@ -26,46 +26,40 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
-from lagesh.analysis.dynamics.batched import (
-    BATCH_STATUSES,
-    LIMIT_CYCLE,
-    BatchedCycles,
-    IntegratorSettings,
-    PointSet,
-    iter_advance,
-    start_points,
-)
-from lagesh.analysis.dynamics.batched_parallel import (
-    CHUNKS_PER_WORKER,
-    check_chunks,
-    first_phase_windows,
-    iter_phases,
-)
-from lagesh.analysis.dynamics.settling import SettleRule
-from lagesh.analysis.parallel import check_workers
-from lagesh.analysis.progress import run
+from lagesh.analysis.dynamics.batched_parallel import first_phase_windows, iter_phases
+from lagesh.analysis.dynamics.point import scalar_point
+from lagesh.analysis.integration.batched import BatchedCycles, PointSet, iter_advance, start_points
+from lagesh.analysis.integration.settings import BATCHED, IntegrationSettings
+from lagesh.analysis.integration.verdict import LIMIT_CYCLE, SettleRule
+from lagesh.analysis.parallel import check_chunks, check_workers, deal, piece_count
+from lagesh.analysis.progress import Work, run
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values, get_model
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 Array = NDArray[np.float64]
 
 #: Most points an amplitude map may have (500 × 500: some ten minutes on two cores).
 MAX_AMPLITUDE_MAP_POINTS = 250_000
+#: What an amplitude map answers from its :class:`BatchedCycles`.
+_OF_CYCLES = frozenset({"code", "status", "amplitude", "frequency_hz", "counts"})
 
 
 @dataclass(frozen=True)
 class AmplitudeMap:
-    """Settled ψ amplitude over a grid: rows follow ``y``, columns follow ``x``."""
+    """Settled ψ amplitude over a grid: rows follow ``y``, columns follow ``x``.
 
-    model: str
+    The verdicts, amplitudes and frequencies are those of :attr:`cycles` (arrays
+    ``(ny, nx)``: :attr:`code`, :attr:`status`, :attr:`amplitude`, :attr:`frequency_hz`).
+    """
+
+    model: GearModel
     x: GridAxis
     y: GridAxis
     fixed: dict[str, float]  #: every other parameter's value
@@ -73,31 +67,16 @@ class AmplitudeMap:
     cycles: BatchedCycles  #: arrays (ny, nx): verdict, amplitude, frequency, run time
     seconds: float  #: wall time of the computation (s)
 
-    @property
-    def code(self) -> NDArray[np.int8]:
-        """Index into :data:`~lagesh.analysis.dynamics.batched.BATCH_STATUSES` (ny, nx)."""
-        return self.cycles.code
-
-    @property
-    def status(self) -> NDArray[np.str_]:
-        return self.cycles.status
-
-    @property
-    def amplitude(self) -> Array:
-        """rad: the cycle's amplitude (half peak-to-peak of ψ), 0 where the motion decayed,
-        nan where it did not settle (not settled, diverged, no equilibrium)."""
-        return self.cycles.amplitude
-
-    @property
-    def frequency_hz(self) -> Array:
-        return self.cycles.frequency_hz
+    def __getattr__(self, name: str) -> Any:
+        # code, status, amplitude (rad; 0 decayed, nan unsettled), frequency_hz, counts:
+        # the batch's own.
+        if name in _OF_CYCLES:
+            return getattr(self.cycles, name)
+        raise AttributeError(name)
 
     @property
     def n_points(self) -> int:
         return int(self.code.size)
-
-    def counts(self) -> dict[str, int]:
-        return self.cycles.counts()
 
     def amplitude_range(self) -> tuple[float, float] | None:
         """(smallest, largest) limit-cycle amplitude in rad, or None if no point has a cycle."""
@@ -112,7 +91,7 @@ class AmplitudeMap:
 
         rng = self.amplitude_range()
         return {
-            "model": self.model,
+            "model": self.model.name,
             "x": {"name": self.x.name, "values": self.x.values.tolist()},
             "y": {"name": self.y.name, "values": self.y.values.tolist()},
             "fixed": self.fixed,
@@ -137,7 +116,7 @@ def check_amplitude_map_request(x: GridAxis, y: GridAxis) -> None:
 
 
 def _grid_piece(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
-                rows: NDArray[np.intp], rule: SettleRule, settings: IntegratorSettings,
+                rows: NDArray[np.intp], rule: SettleRule, settings: IntegrationSettings,
                 until: int) -> PointSet:
     """Rows ``rows`` of the grid from the start up to ``until`` windows (module level: worker
     processes unpickle it by name)."""
@@ -148,69 +127,44 @@ def _grid_piece(model: GearModel, params: GearParameters, x: GridAxis, y: GridAx
     return run(iter_advance(model, pts, rule, settings, until))
 
 
-def iter_amplitude_map(
-    model: str | GearModel,
-    params: GearParameters,
-    x: GridAxis,
-    y: GridAxis,
-    rule: SettleRule | None = None,
-    workers: int = 2,
-    scheduler: str | None = None,
-    *,
-    chunks: int | None = None,
-    settings: IntegratorSettings | None = None,
-) -> Generator[float, None, AmplitudeMap]:
-    """Settled limit-cycle amplitude of ψ over the x × y grid, yielding the fraction done.
+def iter_amplitude_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+                       rule: SettleRule | None = None, workers: int = 2,
+                       scheduler: str | None = None, *, chunks: int | None = None,
+                       settings: IntegrationSettings = BATCHED) -> Work[AmplitudeMap]:
+    """Settled limit-cycle amplitude of ψ over the x × y grid (columns, rows), yielding the
+    fraction done; the other parameters in ``params`` are scalars.
 
-    Parameters
-    ----------
-    model
-        A model name, model file or :class:`~lagesh.models.GearModel`.
-    params
-        The other parameters (scalars).
-    x, y
-        The grid's axes (columns, rows).
-    rule
-        Start ψ0 (rad), windows and limits (s), tolerance: :class:`SettleRule`.
-    workers
-        Local worker processes (1: in this process).
-    scheduler
-        A Dask scheduler address (``tcp://HOST:PORT``) to run the pieces on instead.
-    chunks
-        Pieces of rows of the first phase (default :data:`CHUNKS_PER_WORKER` per
-        worker); the result does not depend on it.
-    settings
-        The integrator's tolerances (:class:`IntegratorSettings`).
+    ``rule`` (start ψ0, windows, limits, tolerance) and ``settings`` (the integrator's
+    tolerances) are those of every point. The grid's rows are dealt into ``chunks``
+    pieces (default :data:`~lagesh.analysis.parallel.CHUNKS_PER_WORKER` per worker; the
+    result does not depend on it) for ``workers`` local processes (1: in this process) or
+    the Dask cluster at ``scheduler`` (``tcp://HOST:PORT``).
     """
     started = time.perf_counter()
     rule = rule or SettleRule()
-    settings = settings or IntegratorSettings()
-    m = get_model(model)
+    m = model
     check_amplitude_map_request(x, y)
     check_axis(m, x)
     check_axis(m, y)
     check_workers(workers)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of an amplitude map must be scalars")
+    params = scalar_point(m, params, "the fixed parameters of an amplitude map must be scalars")
     check_chunks(chunks)
-    n_chunks = min(y.n, CHUNKS_PER_WORKER * workers if chunks is None else chunks)
-    rows = [np.arange(k, y.n, n_chunks) for k in range(n_chunks)]
+    rows = deal(y.n, piece_count(y.n, workers, chunks))
     pieces = [(m, params, x, y, r, rule, settings, first_phase_windows(rule)) for r in rows]
     pts = yield from iter_phases(m, _grid_piece, pieces, x.n * y.n, rule, settings, workers,
                                  scheduler)
-    cycles = BatchedCycles.from_points(m.name, rule, pts, (y.n, x.n), settings)
+    cycles = BatchedCycles.from_points(m, rule, pts, (y.n, x.n), settings)
     yield 1.0
-    return AmplitudeMap(m.name, x, y, fixed_values(m, params, (x.name, y.name)), rule, cycles,
+    return AmplitudeMap(m, x, y, fixed_values(m, params, (x.name, y.name)), rule, cycles,
                         time.perf_counter() - started)
 
 
-def amplitude_map(model: str | GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
+def amplitude_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                   rule: SettleRule | None = None, workers: int = 2,
                   scheduler: str | None = None, **options: Any) -> AmplitudeMap:
     """Run :func:`iter_amplitude_map` to completion (same arguments)."""
     return run(iter_amplitude_map(model, params, x, y, rule, workers, scheduler, **options))
 
 
-__all__ = ["BATCH_STATUSES", "MAX_AMPLITUDE_MAP_POINTS", "AmplitudeMap", "amplitude_map",
+__all__ = ["MAX_AMPLITUDE_MAP_POINTS", "AmplitudeMap", "amplitude_map",
            "check_amplitude_map_request", "iter_amplitude_map"]

@@ -1,6 +1,6 @@
 """Batched limit cycles on worker processes or a Dask cluster, in phases.
 
-:func:`iter_parallel_limit_cycles` is :func:`~lagesh.analysis.dynamics.batched.
+:func:`iter_parallel_limit_cycles` is :func:`~lagesh.analysis.integration.batched.
 iter_batched_limit_cycles` for a batch too large for one process: the
 points are split into independent pieces for
 :func:`lagesh.analysis.parallel.run_pieces` (local worker processes, or a
@@ -17,7 +17,7 @@ Why phases: a batch of few points costs nearly as much per step as a batch
 of thousands (numpy's per-call overhead), so the few slow points of every
 piece are worth running together rather than once per piece. A point's
 result does not depend on which batch it is in (see
-:mod:`~lagesh.analysis.dynamics.batched`), so the result is identical
+:mod:`~lagesh.analysis.integration.batched`), so the result is identical
 however the points are chunked or phased. The nonlinear amplitude map
 (:mod:`~lagesh.analysis.dynamics.amplitude_map`) deals its grid's rows the
 same way.
@@ -29,29 +29,21 @@ processes stop at once.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable, Generator, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.dynamics.batched import (
-    BatchedCycles,
-    IntegratorSettings,
-    PointSet,
-    iter_advance,
-    start_points,
-)
-from lagesh.analysis.dynamics.settling import SettleRule
-from lagesh.analysis.parallel import check_workers, run_pieces
-from lagesh.analysis.progress import run
-from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, get_model
+from lagesh.analysis.integration.batched import BatchedCycles, PointSet, iter_advance, start_points
+from lagesh.analysis.integration.settings import BATCHED, IntegrationSettings
+from lagesh.analysis.integration.verdict import SettleRule
+from lagesh.analysis.parallel import check_chunks, check_workers, deal, piece_count, run_pieces
+from lagesh.analysis.progress import Work, run
+from lagesh.models import GearModel, GearParameters
 
-#: Pieces per worker process in the first phase (more: finer progress, a little more
-#: overhead).
-CHUNKS_PER_WORKER = 2
 #: Windows simulated in the first phase beyond the shortest run that can reach a verdict
 #: (``SettleRule.shortest_run``): most points decide within them.
 FIRST_PHASE_WINDOWS = 4
@@ -65,19 +57,13 @@ POINTS_PER_PIECE = 400
 OVERHEAD_POINTS = 300
 
 
-def check_chunks(chunks: object) -> None:
-    if chunks is not None and (isinstance(chunks, bool) or not isinstance(chunks, int)
-                               or chunks < 1):
-        raise LageshInputError(f"chunks = {chunks!r}; allowed: an integer ≥ 1")
-
-
 def first_phase_windows(rule: SettleRule) -> int:
     """Windows of the first phase (see :data:`FIRST_PHASE_WINDOWS`)."""
     return math.ceil(rule.shortest_run / rule.window - 1e-9) + FIRST_PHASE_WINDOWS
 
 
 def _batch_piece(model: GearModel, params: GearParameters, index: NDArray[np.intp],
-                 rule: SettleRule, settings: IntegratorSettings, until: int) -> PointSet:
+                 rule: SettleRule, settings: IntegrationSettings, until: int) -> PointSet:
     """The points ``index`` of a batch (``params`` holds theirs, flat) up to ``until``
     windows (module level: worker processes unpickle it by name)."""
     pts = start_points(model, params, rule, settings)
@@ -86,21 +72,15 @@ def _batch_piece(model: GearModel, params: GearParameters, index: NDArray[np.int
 
 
 def _resume_piece(model: GearModel, pts: PointSet, rule: SettleRule,
-                  settings: IntegratorSettings, until: int | None) -> PointSet:
+                  settings: IntegrationSettings, until: int | None) -> PointSet:
     """Running points carried on up to ``until`` windows (None: to their verdicts)."""
     return run(iter_advance(model, pts, rule, settings, until))
 
 
-def _pieces(func: Callable[..., PointSet], pieces: Sequence[tuple[Any, ...]], workers: int,
-            scheduler: str | None) -> Generator[tuple[int, PointSet], None, None]:
-    """:func:`run_pieces` on local processes, or on the Dask cluster of ``scheduler``."""
-    return run_pieces(func, pieces, workers, scheduler=scheduler)
-
-
 def _deal(pts: PointSet, n: int) -> Iterator[PointSet]:
     """``pts`` dealt into ``n`` sets (point i to set i mod n)."""
-    for k in range(n):
-        yield pts.take(np.arange(k, pts.size, n))
+    for index in deal(pts.size, n):
+        yield pts.take(index)
 
 
 class _Meter:
@@ -130,8 +110,8 @@ class _Meter:
 
 
 def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tuple[Any, ...]],
-                size: int, rule: SettleRule, settings: IntegratorSettings, workers: int,
-                scheduler: str | None) -> Generator[float, None, PointSet]:
+                size: int, rule: SettleRule, settings: IntegrationSettings, workers: int,
+                scheduler: str | None) -> Work[PointSet]:
     """Run the first phase's ``pieces`` (``func(*piece)`` returns the piece's points after
     :func:`first_phase_windows`; together they hold ``size`` points, indexed 0…size−1),
     then the later phases; return every point with its verdict."""
@@ -139,15 +119,13 @@ def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tu
     meter = _Meter(rule, size)
     finished: list[PointSet] = []  # points with their verdicts
     running: list[PointSet] = []  # points to carry on, all at the same window
-    gen = _pieces(func, pieces, workers, scheduler)
-    try:
+    # (closing: a cancel stops the worker processes at once)
+    with contextlib.closing(run_pieces(func, pieces, workers, scheduler)) as gen:
         for done, (_, pts) in enumerate(gen, start=1):
             finished.append(pts.take(~pts.running))
             running.append(pts.take(pts.running))
             meter.pending -= pts.size
             yield meter(finished + running, first * done / len(pieces))
-    finally:
-        gen.close()  # a cancel: the worker processes stop at once
     until = first
     while sum(p.size for p in running):
         pts = PointSet.concat(running)
@@ -156,79 +134,56 @@ def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tu
                        workers if scheduler is None else len(pieces)))
         running = []
         if n == 1:  # here, window by window (a cancel point after each)
-            inner = iter_advance(m, pts, rule, settings, None)
-            try:
+            with contextlib.closing(iter_advance(m, pts, rule, settings, None)) as inner:
                 for _ in inner:  # (pts is carried on in place)
                     yield meter(finished + [pts], pts.windows)
-            finally:
-                inner.close()
             finished.append(pts)
             break
         parts = list(_deal(pts, n))
-        gen = _pieces(_resume_piece, [(m, p, rule, settings, until) for p in parts], workers,
-                      scheduler)
-        try:
+        resumed = run_pieces(_resume_piece, [(m, p, rule, settings, until) for p in parts],
+                             workers, scheduler)
+        with contextlib.closing(resumed) as gen:
             for done, (k, part) in enumerate(gen, start=1):
                 finished.append(part.take(~part.running))
                 running.append(part.take(part.running))
                 parts[k] = part.take(np.zeros(0, dtype=np.intp))
                 yield meter(finished + running + parts,
                             start + (until - start) * done / len(parts))
-        finally:
-            gen.close()
     return PointSet.concat(finished)
 
 
-def iter_parallel_limit_cycles(
-    model: str | GearModel,
-    params: GearParameters,
-    rule: SettleRule | None = None,
-    workers: int = 2,
-    scheduler: str | None = None,
-    *,
-    chunks: int | None = None,
-    settings: IntegratorSettings | None = None,
-) -> Generator[float, None, BatchedCycles]:
-    """:func:`~lagesh.analysis.dynamics.batched.iter_batched_limit_cycles` on ``workers``
-    processes (or the Dask cluster at ``scheduler``): the same result, whatever ``chunks``
-    (pieces of the first phase; default :data:`CHUNKS_PER_WORKER` per worker).
-
-    Parameters
-    ----------
-    model
-        A model name, model file or :class:`~lagesh.models.GearModel`.
-    params
-        Parameters whose values (scalars or arrays) broadcast to the batch's shape.
-    rule, settings
-        The settle rule and the integrator's tolerances.
-    workers, scheduler
-        Local worker processes (1: in this process), or a Dask scheduler address.
+def iter_parallel_limit_cycles(model: GearModel, params: GearParameters,
+                               rule: SettleRule | None = None, workers: int = 2,
+                               scheduler: str | None = None, *, chunks: int | None = None,
+                               settings: IntegrationSettings = BATCHED) -> Work[BatchedCycles]:
+    """:func:`~lagesh.analysis.integration.batched.iter_batched_limit_cycles` (the same
+    ``model``, ``params``, ``rule`` and ``settings``) on ``workers`` processes (1: in this
+    process) or the Dask cluster at ``scheduler``: the same result, whatever ``chunks``
+    (pieces of the first phase; default
+    :data:`~lagesh.analysis.parallel.CHUNKS_PER_WORKER` per worker).
 
     Yields the fraction of the work done; returns arrays of the batch's shape.
     """
     rule = rule or SettleRule()
-    settings = settings or IntegratorSettings()
-    m = get_model(model)
+    m = model
     check_workers(workers)
     check_chunks(chunks)
     params = m.bind(params)
     shape = params.shape
     size = int(np.prod(shape))
-    n = max(1, min(size, CHUNKS_PER_WORKER * workers if chunks is None else chunks))
     flat = {k: (v if np.ndim(v) == 0 else np.broadcast_to(v, shape).reshape(-1))
             for k, v in params.as_dict().items()}
     pieces = []
-    for k in range(n):
-        index = np.arange(k, size, n)
+    for index in deal(size, piece_count(size, workers, chunks)):
         sub = m.defaults(**{name: (v if np.ndim(v) == 0 else v[index])
                             for name, v in flat.items()})
         pieces.append((m, sub, index, rule, settings, first_phase_windows(rule)))
     pts = yield from iter_phases(m, _batch_piece, pieces, size, rule, settings, workers,
                                  scheduler)
-    return BatchedCycles.from_points(m.name, rule, pts, shape, settings)
+    return BatchedCycles.from_points(m, rule, pts, shape, settings)
 
 
-def parallel_limit_cycles(model: str | GearModel, params: GearParameters,
+def parallel_limit_cycles(model: GearModel, params: GearParameters,
                           rule: SettleRule | None = None, workers: int = 2,
                           scheduler: str | None = None, **options: Any) -> BatchedCycles:
     """Run :func:`iter_parallel_limit_cycles` to completion (same arguments)."""

@@ -43,6 +43,8 @@ import numpy as np
 import scipy.ndimage
 from numpy.typing import NDArray
 
+from lagesh.analysis.dynamics import shooting
+
 # BISTABLE_LINES (the default number of lines, continuations along y), the fewest and the
 # most: stated once, in a module light enough for the CLI's help to read.
 from lagesh.analysis.dynamics.bistable_settings import (
@@ -50,17 +52,14 @@ from lagesh.analysis.dynamics.bistable_settings import (
     MAX_BISTABLE_LINES,
     MIN_BISTABLE_LINES,
 )
-from lagesh.analysis.dynamics.continuation import (
-    ContinuationSettings,
-    _Flow,
-    _NoConvergence,
-    _peak,
-    continuation,
-)
-from lagesh.analysis.parallel import check_workers, run_pieces
+from lagesh.analysis.dynamics.continuation import ContinuationSettings, continuation
+from lagesh.analysis.dynamics.point import scalar_point
+from lagesh.analysis.integration.amplitude import peak_amplitude
+from lagesh.analysis.parallel import check_workers, iter_pieces
+from lagesh.analysis.progress import Work, forward
 from lagesh.analysis.stability.maps import StabilityMap
-from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, get_model
+from lagesh.errors import LageshError, LageshInputError
+from lagesh.models import GearModel, GearParameters
 
 Array = NDArray[np.float64]
 
@@ -73,9 +72,6 @@ CURVE_STEP, CURVE_STEP_MIN, CURVE_STEP_MAX = 0.02, 1e-4, 0.05
 SEED_COVERED = 0.03
 #: Relative step of the forward differences of the fold condition.
 FD_STEP = 1e-6
-NEWTON_TOL = 1e-7
-MAX_NEWTON = 8
-AMPLITUDE_SAMPLES = 129
 
 
 @dataclass(frozen=True)
@@ -107,7 +103,7 @@ class FoldCurve:
 class BistableRegion:
     """Where a stable cycle coexists with the stable equilibrium over a map plane."""
 
-    model: str
+    model: GearModel
     x_name: str
     y_name: str
     lines: tuple[BistableLine, ...]
@@ -149,7 +145,7 @@ def _line(model: GearModel, params: GearParameters, x_name: str, x: float, y_nam
     """One line (module level, so worker processes can run it)."""
     try:
         r = continuation(model, params.replace(**{x_name: x}), y_name, lo, hi, settings)
-    except LageshInputError as exc:
+    except LageshError as exc:  # a refusal or a failed integration: this line has no answer
         return BistableLine(x, (), (), (), (), str(exc))
     folds = [sp for b in r.branches if b.repeats is None for sp in b.special
              if sp.kind == "fold" and sp.located]
@@ -166,7 +162,7 @@ class _FoldTracer:
 
     def __init__(self, model: GearModel, params: GearParameters, x_name: str, y_name: str,
                  x_range: tuple[float, float], y_range: tuple[float, float]) -> None:
-        self.flow = _Flow(model, params, y_name, x_name)
+        self.flow = shooting.Flow(model, params, y_name, x_name)
         self.model, self.params = model, params
         self.x_name, self.y_name = x_name, y_name
         self.xr, self.yr = x_range, y_range
@@ -185,7 +181,7 @@ class _FoldTracer:
         """(φ(T), the (n+1)² matrix of (x₀, T), parameter sensitivities (n, 2), f(φ(T)))."""
         x0, T, pq = self._split(Y)
         if not T > 0:
-            raise _NoConvergence("the period left the admissible region")
+            raise shooting.NoConvergence("the period left the admissible region")
         xT, M, S, _ = self.flow.shoot(x0, T, pq, True)
         assert M is not None and S is not None
         f = self.flow.rhs(xT, pq)
@@ -208,7 +204,7 @@ class _FoldTracer:
         try:
             return float(np.linalg.solve(B, rhs)[-1])
         except np.linalg.LinAlgError:
-            raise _NoConvergence("singular bordered matrix") from None
+            raise shooting.NoConvergence("singular bordered matrix") from None
 
     def _border(self, A: Array) -> None:
         U, _s, Vt = np.linalg.svd(A)
@@ -219,7 +215,7 @@ class _FoldTracer:
         """(Y, the Jacobian of the n+2 defining equations (without arclength), A there)."""
         n, w = self.n, self.w
         previous = math.inf
-        for k in range(MAX_NEWTON):
+        for k in range(shooting.MAX_NEWTON):
             xT, A, S, _ = self._core(Y, normal)
             g = self._g(A)
             x0 = Y[:n]
@@ -234,19 +230,13 @@ class _FoldTracer:
                 Yj[j] += h
                 Jd[n + 1, j] = (self._g(self._core(Yj, normal)[1]) - g) / h
             Jm = np.vstack([Jd, w * w * tangent])
-            try:
-                dY = np.linalg.solve(Jm, -F)
-            except np.linalg.LinAlgError:
-                raise _NoConvergence("singular Newton matrix") from None
-            size = float(np.max(np.abs(w * dY)))
-            if k >= 1 and size > 0.5 * previous:
-                raise _NoConvergence("Newton is not converging")
+            dY, size = shooting.newton_update(Jm, F, w, k, previous)
             Y = Y + dY
-            if size < NEWTON_TOL:
+            if size < shooting.NEWTON_TOL:
                 self.iterations = k + 1
                 return Y, Jd, A
             previous = size
-        raise _NoConvergence("Newton did not converge")
+        raise shooting.NoConvergence("Newton did not converge")
 
     def tangent_of(self, Jd: Array, previous: Array) -> Array:
         rhs = np.zeros(self.n + 3)
@@ -256,12 +246,12 @@ class _FoldTracer:
 
     def amplitude(self, Y: Array) -> float:
         x0, T, pq = self._split(Y)
-        psi = self.flow.shoot(x0, T, pq, False, samples=AMPLITUDE_SAMPLES)[3]
+        psi = self.flow.shoot(x0, T, pq, False, samples=shooting.AMPLITUDE_SAMPLES)[3]
         assert psi is not None
         lin = self.model.linearise(self.params.replace(
             **{self.y_name: pq[0], self.x_name: pq[1]}))
-        eq = float(lin.x[self.yaw]) if bool(lin.found) else math.nan
-        return _peak(psi) - eq
+        # Without an equilibrium to circle, the amplitude is nan (as on a branch).
+        return peak_amplitude(psi) if bool(lin.found) else math.nan
 
     def inside(self, Y: Array) -> bool:
         y, x = float(Y[-2]), float(Y[-1])
@@ -285,7 +275,7 @@ class _FoldTracer:
             Y0, Jd, A = self.newton(Y0, normal0, x0, t_guess, Y0, 0.0)
             _u, _s, Vt = np.linalg.svd(Jd)
             t0 = Vt[-1] / np.linalg.norm(self.w * Vt[-1])
-        except _NoConvergence:
+        except shooting.NoConvergence:
             return None
         halves: list[list[tuple[Array, float]]] = []
         ends: list[str] = []
@@ -304,8 +294,8 @@ class _FoldTracer:
                     Yn, Jd, An = self.newton(Y + ds * t, normal, Y[:n], t, Y, ds)
                     tn = self.tangent_of(Jd, t)
                     if tn @ (self.w * self.w * t) < 0:
-                        raise _NoConvergence("the step turned back")
-                except _NoConvergence:
+                        raise shooting.NoConvergence("the step turned back")
+                except shooting.NoConvergence:
                     ds *= 0.5
                     if ds < CURVE_STEP_MIN:
                         end = "the continuation could not take a further step"
@@ -373,51 +363,34 @@ def _line_column(line: BistableLine, ys: Array) -> NDArray[np.bool_]:
     return out
 
 
-def iter_bistable_region(model: str | GearModel, params: GearParameters, stability: StabilityMap,
+def iter_bistable_region(model: GearModel, params: GearParameters, stability: StabilityMap,
                          lines: int = BISTABLE_LINES, workers: int = 2,
                          settings: ContinuationSettings | None = None,
-                         ) -> Generator[float, None, BistableRegion]:
+                         ) -> Work[BistableRegion]:
     """The bistable region over the plane of ``stability`` (see the module doc), yielding
     the fraction done (closing the generator cancels the work not yet done)."""
-    m = get_model(model)
-    if m.name != stability.model:
-        raise LageshInputError(f"the map is of {stability.model}, not {m.name}")
+    m = model
+    if m.name != stability.model.name:
+        raise LageshInputError(f"the map is of {stability.model.name}, not {m.name}")
     check_workers(workers)
     if isinstance(lines, bool) or not isinstance(lines, int) or \
             not MIN_BISTABLE_LINES <= lines <= MAX_BISTABLE_LINES:
         raise LageshInputError(f"{lines!r} lines; allowed: an integer from "
                                f"{MIN_BISTABLE_LINES} to {MAX_BISTABLE_LINES}")
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a bistable region must be scalars")
+    params = scalar_point(m, params, "the fixed parameters of a bistable region must be scalars")
     s = settings or ContinuationSettings()
     X, Yax = stability.x, stability.y
     xs, ys = stability.x_values, stability.y_values
     stable = np.asarray(stability.stable, dtype=bool)
     cols = sorted({round(v) for v in np.linspace(0, xs.size - 1, min(lines, xs.size))})
 
-    def run_lines(columns: Sequence[int]) -> Generator[None, None, dict[int, BistableLine]]:
+    def run_lines(columns: Sequence[int]) -> Work[dict[int, BistableLine]]:
         pieces = [(m, params, X.name, float(xs[j]), Yax.name, Yax.lo, Yax.hi, s) for j in columns]
-        gen = run_pieces(_line, pieces, workers)
-        got: dict[int, BistableLine] = {}
-        try:
-            for k, line in gen:
-                got[columns[k]] = line
-                yield None
-        finally:
-            gen.close()
-        return got
+        got = yield from iter_pieces(_line, pieces, workers)
+        return dict(zip(columns, got))
 
     # Step 1: lines.
-    done: dict[int, BistableLine] = {}
-    gen = run_lines(cols)
-    while True:
-        try:
-            next(gen)
-            yield 0.6 * len(done) / len(cols)
-        except StopIteration as stop:
-            done.update(stop.value)
-            break
+    done: dict[int, BistableLine] = dict((yield from forward(run_lines(cols), 0.0, 0.6)))
     # Step 2: fold curves from the lines' folds.
     tracer = _FoldTracer(m, params, X.name, Yax.name, (X.lo, X.hi), (Yax.lo, Yax.hi))
     xr, yr = X.hi - X.lo, Yax.hi - Yax.lo
@@ -463,13 +436,8 @@ def iter_bistable_region(model: str | GearModel, params: GearParameters, stabili
         j = int(np.argmax((labels == p).sum(axis=0)))
         if j in done:
             break  # the line there had no answer
-        gen = run_lines([j])
-        while True:
-            try:
-                next(gen)
-            except StopIteration as stop:
-                done.update(stop.value)
-                break
+        done.update((yield from forward(run_lines([j]), 0.9 + 0.1 * extra / EXTRA_LINES,
+                                        0.9 + 0.1 * (extra + 1) / EXTRA_LINES)))
         extra += 1
         yield 0.9 + 0.1 * extra / EXTRA_LINES
     mask = verdict[labels] == 1
@@ -478,4 +446,4 @@ def iter_bistable_region(model: str | GearModel, params: GearParameters, stabili
     grown = scipy.ndimage.binary_dilation(mask)
     mask = mask | (walls & stable & grown)
     ordered = tuple(done[j] for j in sorted(done))
-    return BistableRegion(m.name, X.name, Yax.name, ordered, tuple(curves), mask, undetermined)
+    return BistableRegion(m, X.name, Yax.name, ordered, tuple(curves), mask, undetermined)

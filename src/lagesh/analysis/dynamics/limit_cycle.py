@@ -25,8 +25,11 @@ large stable cycle that coexists with a stable equilibrium (a subcritical
 branch) is found rather than missed. Start small (e.g. 0.005 rad) to see
 only the branch reached from near rest.
 
-The integration is solve_ivp's DOP853 with the tolerances of
-:mod:`lagesh.analysis.dynamics.simulation` (RTOL, ATOL, MAX_STEP). The right-hand
+The integration is :func:`lagesh.analysis.integration.integrate` (DOP853)
+under the :data:`~lagesh.analysis.integration.settings.TIME_HISTORY`
+settings, the amplitude :func:`~lagesh.analysis.integration.amplitude.
+peak_amplitude` and the verdict :func:`~lagesh.analysis.integration.verdict.
+judge`. The right-hand
 side is :meth:`lagesh.models.model.GearModel.scalar_rhs`, the model's
 equations lambdified on floats (checked against the numpy path
 :meth:`~lagesh.models.model.GearModel.rhs` by the tests), several times
@@ -41,43 +44,46 @@ yet started).
 from __future__ import annotations
 
 import math
-from collections.abc import Generator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-import scipy.integrate
 from numpy.typing import NDArray
 
-from lagesh.analysis.axes import GridAxis, check_axis
-from lagesh.analysis.dynamics.settling import (
-    STATUSES,
-    SettleRule,
-    cycle_frequency,
-    judge,
-    peak_amplitude,
-)
-from lagesh.analysis.dynamics.simulation import ATOL, MAX_STEP, RTOL, SAMPLE_DT, yaw_index
-from lagesh.analysis.parallel import check_scheduler, check_workers, run_pieces
-from lagesh.analysis.progress import run
+from lagesh.analysis.dynamics.point import scalar_point
+from lagesh.analysis.integration import TIME_HISTORY, integrate
+from lagesh.analysis.integration.amplitude import cycle_frequency, peak_amplitude, yaw_index
+from lagesh.analysis.integration.verdict import SETTLED, STATUSES, SettleRule, judge
+from lagesh.analysis.parallel import check_scheduler, check_workers, iter_pieces
+from lagesh.analysis.progress import Work, run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.verdict import point_stability
+from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearParameters, fixed_values, get_model
+from lagesh.models import GearModel, GearParameters, fixed_values
 
 Array = NDArray[np.float64]
 #: Most points one bifurcation sweep may have.
 MAX_SWEEP_POINTS = 2000
 
-
+#: What a point's motion settles to, in words: a template for each verdict, filled from
+#: :meth:`LimitCycle.figures` (the CLI's status line; the GUI has wordings of its own).
+PLAIN_WORDING = {
+    "limit cycle": "settles on a limit cycle: ψ amplitude {amplitude} rad ({degrees}°) at "
+                   "{frequency} Hz after {t_run} s",
+    "decayed": "decays to rest (checked over {t_run} s)",
+    "diverged": "diverges: |ψ| passed π/2 at about {t_run} s",
+    "not settled": "not settled after {t_run} s (ψ amplitude still changing, last {last} rad)",
+}
 
 
 @dataclass(frozen=True)
 class LimitCycle:
     """What the nonlinear motion at one operating point settles to."""
 
-    model: str
+    model: GearModel
     params: GearParameters
-    status: str  #: one of :data:`STATUSES`
+    status: str  #: one of :data:`~lagesh.analysis.integration.verdict.STATUSES`
     amplitude: float  #: rad, ψ amplitude (half peak-to-peak) of the cycle; 0 if decayed, else nan
     frequency_hz: float  #: Hz, of the cycle (nan unless a limit cycle)
     last_amplitude: float  #: rad, ψ amplitude in the last window whatever the status
@@ -91,20 +97,23 @@ class LimitCycle:
 
     @property
     def settled(self) -> bool:
-        return self.status in ("limit cycle", "decayed")
+        return self.status in SETTLED
 
-    def describe(self) -> str:
-        """One sentence for a status line."""
-        if self.status == "limit cycle":
-            return (f"settles on a limit cycle: ψ amplitude {self.amplitude:.4g} rad "
-                    f"({math.degrees(self.amplitude):.2f}°) at {self.frequency_hz:.2f} Hz "
-                    f"after {self.t_run:g} s")
-        if self.status == "decayed":
-            return f"decays to rest (checked over {self.t_run:g} s)"
-        if self.status == "diverged":
-            return f"diverges: |ψ| passed π/2 at about {self.t_run:g} s"
-        return (f"not settled after {self.t_run:g} s (ψ amplitude still changing, "
-                f"last {self.last_amplitude:.4g} rad)")
+    def figures(self) -> dict[str, str]:
+        """The numbers a description quotes, formatted: ``amplitude`` (rad), ``degrees``,
+        ``frequency`` (Hz), ``t_run`` (s), ``last`` and ``last_degrees`` (the last window's
+        amplitude)."""
+        return {"amplitude": f"{self.amplitude:.4g}",
+                "degrees": f"{math.degrees(self.amplitude):.2f}",
+                "frequency": f"{self.frequency_hz:.2f}", "t_run": f"{self.t_run:g}",
+                "last": f"{self.last_amplitude:.4g}",
+                "last_degrees": f"{math.degrees(self.last_amplitude):.2f}"}
+
+    def describe(self, wording: dict[str, str] = PLAIN_WORDING) -> str:
+        """One sentence for a status line: ``wording``'s template for the verdict (one for
+        each of :data:`~lagesh.analysis.integration.verdict.STATUSES`), filled from
+        :meth:`figures`."""
+        return wording[self.status].format(**self.figures())
 
     def as_dict(self) -> dict[str, object]:
         def num(x: float) -> float | None:
@@ -116,19 +125,14 @@ class LimitCycle:
                 "linear_max_real": self.linear_max_real}
 
 
-
-
-
-
-
-
-def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = None) -> LimitCycle:
+def limit_cycle(model: GearModel, params: GearParameters,
+                rule: SettleRule | None = None) -> LimitCycle:
     """Simulate the nonlinear model until its motion settles (see the module doc).
 
     Parameters
     ----------
     model
-        "1dof" or "2dof".
+        The gear model.
     params
         One operating point (scalar parameters).
     rule
@@ -137,33 +141,26 @@ def limit_cycle(model: str, params: GearParameters, rule: SettleRule | None = No
     return run(iter_limit_cycle(model, params, rule))
 
 
-def iter_limit_cycle(
-    model: str, params: GearParameters, rule: SettleRule | None = None
-) -> Generator[float, None, LimitCycle]:
+def iter_limit_cycle(model: GearModel, params: GearParameters,
+                     rule: SettleRule | None = None) -> Work[LimitCycle]:
     """:func:`limit_cycle` as a generator: yields the fraction of ``t_max`` simulated
     after each window (a cancel point), returns the :class:`LimitCycle`."""
     rule = rule or SettleRule()
-    m = get_model(model)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("a limit-cycle run needs scalar parameters")
+    m = model
+    params = scalar_point(m, params, "a limit-cycle run needs scalar parameters")
     lin = point_stability(m, params)
     f = m.scalar_rhs(params)
-    yaw = yaw_index(m.name)
+    yaw = yaw_index(m)
     x = np.array([lin.equilibrium[s] for s in m.states])
     psi_eq = float(x[yaw])
     x[yaw] += rule.psi0
-    n_win = max(8, round(rule.window / SAMPLE_DT))
     t0, amps = 0.0, []
     status: str | None = None
-    tw = np.linspace(0.0, rule.window, n_win + 1)
+    tw = np.linspace(0.0, rule.window, rule.window_samples + 1)
     psi = np.zeros(1)
     while status is None:
         t_eval = t0 + tw
-        sol = scipy.integrate.solve_ivp(f, (t0, t_eval[-1]), x, method="DOP853", t_eval=t_eval,
-                                        rtol=RTOL, atol=ATOL, max_step=MAX_STEP)
-        if sol.status == -1:
-            raise LageshInputError(f"integration failed: {sol.message}")
+        sol = integrate(f, (t0, t_eval[-1]), x, TIME_HISTORY, t_eval=t_eval)
         x, psi, tl = sol.y[:, -1], sol.y[yaw] - psi_eq, sol.t
         t0 = float(sol.t[-1])
         if not np.all(np.isfinite(psi)) or np.max(np.abs(psi)) > math.pi / 2:
@@ -173,8 +170,7 @@ def iter_limit_cycle(
             break
         amps.append(peak_amplitude(psi))
         if t0 >= rule.t_min - 1e-9:
-            k0 = math.ceil(rule.t_min / rule.window - 1e-9)
-            status = judge(np.array(amps[max(0, k0 - 1):]), rule, lin.max_real, lin.stable)
+            status = judge(np.array(amps[rule.first_judged:]), rule, lin.max_real, lin.stable)
         if status is None and t0 >= rule.t_max - 1e-9:
             status = "not settled"
         if status is None:
@@ -187,7 +183,7 @@ def iter_limit_cycle(
         amplitude, freq = 0.0, math.nan
     else:
         amplitude, freq = math.nan, math.nan
-    return LimitCycle(m.name, params, status, amplitude, freq, last, t0, amp_arr, rule,
+    return LimitCycle(m, params, status, amplitude, freq, last, t0, amp_arr, rule,
                       lin.stable, lin.max_real, tl, psi + psi_eq)
 
 
@@ -198,7 +194,7 @@ def iter_limit_cycle(
 class Bifurcation:
     """Limit-cycle amplitude of ψ along a swept parameter, with the linear stability changes."""
 
-    model: str
+    model: GearModel
     sweep: GridAxis
     fixed: dict[str, float]  #: every other parameter's value
     rule: SettleRule
@@ -236,7 +232,7 @@ class Bifurcation:
 
     def as_dict(self) -> dict[str, object]:
         return {
-            "model": self.model,
+            "model": self.model.name,
             "sweep": {"name": self.sweep.name, "min": self.sweep.lo, "max": self.sweep.hi,
                       "n": self.sweep.n},
             "psi0": self.rule.psi0,
@@ -251,33 +247,25 @@ class Bifurcation:
         }
 
 
-def _run_point(model: str, params: GearParameters, rule: SettleRule) -> LimitCycle:
+def _run_point(model: GearModel, params: GearParameters, rule: SettleRule) -> LimitCycle:
     """One sweep point (module level, so worker processes can unpickle it)."""
     return limit_cycle(model, params, rule)
 
 
-def iter_bifurcation(
-    model: str,
-    params: GearParameters,
-    sweep: GridAxis,
-    rule: SettleRule | None = None,
-    workers: int = 2,
-    scheduler: str | None = None,
-) -> Generator[float, None, Bifurcation]:
+def iter_bifurcation(model: GearModel, params: GearParameters, sweep: GridAxis,
+                     rule: SettleRule | None = None, workers: int = 2,
+                     scheduler: str | None = None) -> Work[Bifurcation]:
     """Limit cycle at each sweep value, yielding the fraction of points done.
 
     ``workers`` processes run points in parallel (1: in this process), or with
     ``scheduler`` (``tcp://HOST:PORT``) the points are tasks of that Dask cluster
-    (:func:`lagesh.analysis.parallel.run_pieces`); each point is the same pure
+    (:func:`lagesh.analysis.parallel.iter_pieces`); each point is the same pure
     computation either way. Closing the generator early cancels the points not yet started.
     """
     rule = rule or SettleRule()
-    m = get_model(model)
-    model = m.name
+    m = model
     check_axis(m, sweep)
-    params = m.bind(params)
-    if params.shape != ():
-        raise LageshInputError("the fixed parameters of a sweep must be scalars")
+    params = scalar_point(m, params, "the fixed parameters of a sweep must be scalars")
     if sweep.n > MAX_SWEEP_POINTS:
         raise LageshInputError(
             f"{sweep.n} sweep points; allowed: at most {MAX_SWEEP_POINTS}")
@@ -285,30 +273,15 @@ def iter_bifurcation(
         check_workers(workers)
     else:
         scheduler = check_scheduler(scheduler)
-    values = sweep.values
-    critical = critical_values(model, params, sweep.name, sweep.lo, sweep.hi)
+    critical = critical_values(m, params, sweep.name, sweep.lo, sweep.hi)
     # The model itself goes to the workers (a user's file is not known there by name).
-    pieces = [(m, params.replace(**{sweep.name: float(v)}), rule) for v in values]
-    results: list[LimitCycle | None] = [None] * len(values)
-    gen = run_pieces(_run_point, pieces, workers, scheduler)
-    try:
-        for done, (k, cycle) in enumerate(gen, start=1):
-            results[k] = cycle
-            yield done / len(values)
-    finally:
-        gen.close()  # a cancel: the worker processes stop at once
+    pieces = [(m, params.replace(**{sweep.name: float(v)}), rule) for v in sweep.values]
+    points = yield from iter_pieces(_run_point, pieces, workers, scheduler)
     fixed = fixed_values(m, params, (sweep.name,))
-    points = tuple(r for r in results if r is not None)
-    return Bifurcation(model, sweep, fixed, rule, points, critical)
+    return Bifurcation(m, sweep, fixed, rule, tuple(points), critical)
 
 
-def bifurcation(
-    model: str,
-    params: GearParameters,
-    sweep: GridAxis,
-    rule: SettleRule | None = None,
-    workers: int = 2,
-    scheduler: str | None = None,
-) -> Bifurcation:
-    """Run :func:`iter_bifurcation` to completion."""
-    return run(iter_bifurcation(model, params, sweep, rule, workers, scheduler))
+def bifurcation(model: GearModel, params: GearParameters, sweep: GridAxis,
+                rule: SettleRule | None = None, **options: Any) -> Bifurcation:
+    """Run :func:`iter_bifurcation` to completion (``workers``, ``scheduler`` as there)."""
+    return run(iter_bifurcation(model, params, sweep, rule, **options))

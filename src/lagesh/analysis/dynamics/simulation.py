@@ -12,37 +12,34 @@ An optional :class:`Actuator` limits what reaches the gear:
   constant τ whose slew rate is clipped. It starts at rest (m(0) = 0).
 
 Linear runs without actuator limits are propagated exactly with the matrix
-exponential (x_{k+1} = e^{AΔt}·x_k). Nonlinear or limited runs use
-solve_ivp (DOP853) with tolerances fit for lightly damped ~50 Hz modes.
+exponential (x_{k+1} = e^{AΔt}·x_k). Nonlinear or limited runs are
+integrated by :func:`lagesh.analysis.integration.integrate` under the
+:data:`~lagesh.analysis.integration.settings.TIME_HISTORY` settings (fit for
+lightly damped ~50 Hz modes).
 """
 
 from __future__ import annotations
 
-from collections.abc import Generator
 from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
 import numpy as np
-import scipy.integrate
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from lagesh.analysis.progress import run
+from lagesh.analysis.dynamics.point import scalar_point
+from lagesh.analysis.integration import TIME_HISTORY, integrate
+from lagesh.analysis.integration.amplitude import yaw_index
+from lagesh.analysis.integration.settings import SAMPLE_DT
+from lagesh.analysis.progress import Work, run
 from lagesh.analysis.stability.verdict import no_equilibrium_message
 from lagesh.errors import LageshInputError
-from lagesh.models import STATE_NAMES, GearModel, GearParameters, check_model, get_model
+from lagesh.models import GearModel, GearParameters
 
-#: solve_ivp settings: the shimmy mode is ~50 Hz and lightly damped, so the
-#: step is capped at 1/20 of its period and the tolerances are tight.
-RTOL = 1e-8
-ATOL = 1e-10
-MAX_STEP = 1e-3  # s
 #: An integrated run is done in this many stretches, each a progress step (and a cancel
 #: point); each continues from the last state with the same tolerances.
 SEGMENTS = 20
-#: Output sample spacing: ≥ 40 samples per 50 Hz period.
-SAMPLE_DT = 5e-4  # s
 MAX_T_END = 600.0  # s
 MAX_SAMPLES = 200_001
 #: A state this large means the linear run has diverged beyond meaning.
@@ -137,7 +134,7 @@ class Actuator:
 class Simulation:
     """A time history: ``states[k, i]`` is state ``state_names[i]`` at ``t[k]``."""
 
-    model: str
+    model: GearModel
     nonlinear: bool
     t: NDArray[np.float64]  #: s
     states: NDArray[np.float64]  #: (nt, n) plant states
@@ -178,17 +175,11 @@ def check_run(psi0: float, t_end: float) -> None:
         raise LageshInputError(f"t_end = {t_end:g} s; allowed: 0 < t_end ≤ {MAX_T_END:g} s")
 
 
-def yaw_index(model: str) -> int:
-    """Where ψ is in the state (the state called psi, else the first)."""
-    states = STATE_NAMES[model]
-    return states.index("psi") if "psi" in states else 0
-
-
-def initial_state(model: str, psi0: float = 0.1, x0: ArrayLike | None = None,
+def initial_state(model: GearModel, psi0: float = 0.1, x0: ArrayLike | None = None,
                   equilibrium: ArrayLike | None = None) -> NDArray[np.float64]:
     """The start as a deviation from the equilibrium: ψ deviated by psi0 and all else at
     equilibrium, or the full (absolute) state ``x0`` checked for length."""
-    states = STATE_NAMES[check_model(model)]
+    states = model.states
     n = len(states)
     eq = np.zeros(n) if equilibrium is None else np.asarray(equilibrium, dtype=float)
     if x0 is None:
@@ -243,13 +234,13 @@ def actuator_rate(commanded: NDArray[np.float64] | float, delivered: NDArray[np.
     return free if r is None else np.clip(free, -r, r)
 
 
-def simulate(model: str, params: GearParameters, **options: Any) -> Simulation:
+def simulate(model: GearModel, params: GearParameters, **options: Any) -> Simulation:
     """Run :func:`iter_simulate` to completion (same arguments)."""
     return run(iter_simulate(model, params, **options))
 
 
 def iter_simulate(
-    model: str,
+    model: GearModel,
     params: GearParameters,
     *,
     psi0: float = 0.1,
@@ -260,7 +251,7 @@ def iter_simulate(
     moment_limit: float | None = None,
     feedback: LinearFeedback | None = None,
     actuator: Actuator | None = None,
-) -> Generator[float, None, Simulation]:
+) -> Work[Simulation]:
     """Simulate ``model`` from ψ0 (or ``x0``) for ``t_end`` seconds, yielding the fraction done.
 
     Integrated runs yield after each of :data:`SEGMENTS` stretches of the run
@@ -269,7 +260,7 @@ def iter_simulate(
     Parameters
     ----------
     model, params
-        The plant ("1dof"/"2dof") at one operating point (scalar parameters).
+        The plant at one operating point (scalar parameters).
     psi0, x0
         Initial yaw angle (rad) with all else 0, or the full initial plant state.
     t_end
@@ -290,12 +281,9 @@ def iter_simulate(
         Plant states; for a controlled run also the controller states, the
         commanded and the delivered moment (Nm).
     """
-    gm = get_model(model)
-    model = gm.name
+    gm = model
     check_run(psi0, t_end)
-    params = gm.bind(params)
-    if params.shape != ():
-        raise LageshInputError("a simulation needs scalar parameters")
+    params = scalar_point(gm, params, "a simulation needs scalar parameters")
     if gain is not None and feedback is not None:
         raise LageshInputError("give either gain or feedback, not both")
     if moment_limit is not None and actuator is not None:
@@ -314,7 +302,7 @@ def iter_simulate(
         feedback = LinearFeedback.state_feedback(gain)
     if feedback is not None and feedback.n_plant != n:
         raise LageshInputError(
-            f"gain needs {n} plant entries for the {model} model, got {feedback.n_plant}"
+            f"gain needs {n} plant entries for the {gm.name} model, got {feedback.n_plant}"
         )
     t = time_grid(t_end)
     A, B = lin.matrix(), lin.input_matrix()
@@ -350,7 +338,7 @@ def iter_simulate(
     commanded = -(w[:, : n + m] @ k)
     delivered = w[:, n + m] if actuator.has_state else saturate(commanded, actuator.moment_limit)
     return Simulation(
-        model, nonlinear, t, x_eq + w[:, :n], gm.states, delivered, diverged,
+        gm, nonlinear, t, x_eq + w[:, :n], gm.states, delivered, diverged,
         commanded_moment=commanded,
         controller_states=w[:, n : n + m],
         controller_state_names=feedback.state_names,
@@ -359,8 +347,8 @@ def iter_simulate(
 
 
 def _iter_integrate(rhs: object, w0: NDArray[np.float64],
-                    t: NDArray[np.float64]) -> Generator[float, None, NDArray[np.float64]]:
-    """DOP853 over the sample grid ``t`` in :data:`SEGMENTS` stretches, yielding after each.
+                    t: NDArray[np.float64]) -> Work[NDArray[np.float64]]:
+    """The run over the sample grid ``t`` in :data:`SEGMENTS` stretches, yielding after each.
 
     Each stretch continues from the last state; the run stops where the state
     exceeds :data:`DIVERGED` (the remaining samples stay NaN).
@@ -374,12 +362,8 @@ def _iter_integrate(rhs: object, w0: NDArray[np.float64],
     bounds = np.unique(np.linspace(0, t.size - 1, SEGMENTS + 1).round().astype(int))
     state = w0
     for a, b in pairwise(bounds):
-        sol = scipy.integrate.solve_ivp(
-            rhs, (float(t[a]), float(t[b])), state, method="DOP853",  # type: ignore[arg-type]
-            t_eval=t[a : b + 1], rtol=RTOL, atol=ATOL, max_step=MAX_STEP, events=blow_up,
-        )
-        if sol.status == -1:
-            raise LageshInputError(f"integration failed: {sol.message}")
+        sol = integrate(rhs, (t[a], t[b]), state, TIME_HISTORY,  # type: ignore[arg-type]
+                        t_eval=t[a : b + 1], events=blow_up)
         w[a : a + sol.y.shape[1]] = sol.y.T
         if sol.status == 1 or sol.y.shape[1] < b - a + 1:
             break  # diverged: the rest stays NaN
@@ -390,11 +374,11 @@ def _iter_integrate(rhs: object, w0: NDArray[np.float64],
 
 def _iter_open_loop(gm: GearModel, params: GearParameters, A: NDArray[np.float64],
                     t: NDArray[np.float64], x_init: NDArray[np.float64], x_eq: NDArray[np.float64],
-                    nonlinear: bool) -> Generator[float, None, Simulation]:
+                    nonlinear: bool) -> Work[Simulation]:
     if nonlinear:
         f_open = gm.scalar_rhs(params)
         x = yield from _iter_integrate(lambda tt, xx: f_open(tt, x_eq + xx, 0.0), x_init, t)
     else:
         x = propagate_linear(A, x_init, t)
     t, x, diverged = _cut_divergence(t, x)
-    return Simulation(gm.name, nonlinear, t, x_eq + x, gm.states, None, diverged)
+    return Simulation(gm, nonlinear, t, x_eq + x, gm.states, None, diverged)

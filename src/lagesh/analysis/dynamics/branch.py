@@ -1,0 +1,434 @@
+"""Following one branch of periodic orbits from a Hopf point, by pseudo-arclength.
+
+Unknowns (x₀, T, p) with the equations φ(T; x₀, p) − x₀ = 0 (periodicity),
+a phase condition (x₀ on the plane through the previous cycle's x₀ normal to
+the flow there) and the pseudo-arclength condition. Newton's method uses the
+monodromy matrix and the sensitivity to p from the variational equations
+(:class:`~lagesh.analysis.dynamics.shooting.Flow`). The step length adapts
+to Newton's convergence. Stability comes from the Floquet multipliers (the
+eigenvalues of M), and special points — fold, period doubling, torus, branch
+point — where the number of multipliers outside the unit circle changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lagesh.analysis.dynamics.hopf import HopfPoint
+from lagesh.analysis.dynamics.shooting import (
+    AMPLITUDE_SAMPLES,
+    MAX_NEWTON,
+    NEWTON_TOL,
+    Flow,
+    NoConvergence,
+    newton_update,
+)
+from lagesh.analysis.integration.amplitude import peak_amplitude
+from lagesh.errors import LageshInputError
+from lagesh.models import GearModel, GearParameters
+
+Array = NDArray[np.float64]
+CArray = NDArray[np.complex128]
+
+#: A non-trivial multiplier counts as outside the unit circle when |μ| > 1 + this.
+FLOQUET_BAND = 1e-6
+#: A fold: p turns back (a real multiplier through +1); period doubling: one through −1;
+#: torus (Neimark–Sacker): a complex pair; branch point: a real one through +1 while p
+#: goes on (a symmetry-breaking pitchfork of cycles).
+KINDS = ("fold", "period-doubling", "torus", "branch-point")
+#: Locating a special point: at most this many corrections, to this relative step.
+LOCATE_ITERATIONS = 30
+LOCATE_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class ContinuationSettings:
+    """How a branch is followed (step lengths in scaled units: p over its range,
+    T over the Hopf period, states in their own units)."""
+
+    max_points: int = 400  #: per branch
+    step: float = 0.01  #: first step
+    step_min: float = 1e-6
+    step_max: float = 0.1
+    start_amplitude: float = 1e-3  #: ψ amplitude of the first cycle off the Hopf point (rad)
+    max_amplitude: float = math.pi / 2  #: a branch ends beyond this ψ amplitude (rad)
+    max_period_factor: float = 20.0  #: … or when T exceeds this × the Hopf period
+
+    def __post_init__(self) -> None:
+        checks = [(isinstance(self.max_points, int) and 2 <= self.max_points <= 5000,
+                   f"max_points = {self.max_points!r}; allowed: an integer from 2 to 5000"),
+                  (0 < self.step_min <= self.step <= self.step_max <= 1,
+                   "steps must satisfy 0 < step_min ≤ step ≤ step_max ≤ 1"),
+                  (0 < self.start_amplitude < self.max_amplitude <= math.pi,
+                   "amplitudes must satisfy 0 < start_amplitude < max_amplitude ≤ π")]
+        for ok, message in checks:
+            if not ok:
+                raise LageshInputError(message)
+
+
+
+@dataclass(frozen=True)
+class CyclePoint:
+    """One periodic orbit on a branch."""
+
+    value: float  #: of the swept parameter
+    period: float  #: s
+    amplitude: float  #: max ψ over the cycle − ψ at the equilibrium (rad)
+    stable: bool
+    multipliers: CArray = field(repr=False)  #: Floquet multipliers, the trivial one first
+    x0: Array = field(repr=False)  #: the state where the cycle crosses its phase plane
+    trivial_error: float = 0.0  #: |trivial multiplier − 1| (a check of the computation)
+
+    @property
+    def unstable_multipliers(self) -> int:
+        return int(np.count_nonzero(np.abs(self.multipliers[1:]) > 1 + FLOQUET_BAND))
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"value": self.value, "amplitude": self.amplitude, "period": self.period,
+                "stable": self.stable}
+
+
+@dataclass(frozen=True)
+class SpecialPoint:
+    """A bifurcation of cycles on a branch."""
+
+    kind: str  #: "fold", "period-doubling", "torus" or "branch-point" (see :data:`KINDS`)
+    value: float
+    amplitude: float
+    period: float
+    multipliers: CArray = field(repr=False)  #: at the located point, the trivial one first
+    located: bool = True  #: False: the location search stopped short (the nearest cycle)
+    after: int = 0  #: index on the branch of the cycle just before it
+    x0: Array = field(default_factory=lambda: np.zeros(0), repr=False)  #: a state on it
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "value": self.value, "amplitude": self.amplitude,
+                "period": self.period, "located": self.located}
+
+
+@dataclass(frozen=True)
+class Branch:
+    """The cycles born at one Hopf point, in the order they were followed."""
+
+    hopf: HopfPoint
+    points: tuple[CyclePoint, ...]
+    special: tuple[SpecialPoint, ...]
+    end: str  #: why it ended (left the range, amplitude too large, …)
+    repeats: float | None = None  #: the Hopf value of the branch this one is (reversed)
+    ends_at: float | None = None  #: the Hopf value it shrank to at its end, if it did
+    seconds: float = 0.0  #: wall time it took to follow
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"from_hopf": self.hopf.value, "points": [p.as_dict() for p in self.points],
+                "special": [s.as_dict() for s in self.special], "end": self.end}
+
+
+
+@dataclass
+class _State:
+    """A converged cycle in the unknowns X = (x₀, T, p) and its derived quantities."""
+
+    X: Array
+    tangent: Array  #: unit tangent of the branch (weighted norm), along the continuation
+    multipliers: CArray  #: the trivial one first
+    amplitude: float
+    offset: Array  #: x₀ minus the equilibrium at p: flips where the branch passes a Hopf point
+
+    @property
+    def x0(self) -> Array:
+        return self.X[:-2]
+
+    @property
+    def T(self) -> float:
+        return float(self.X[-2])
+
+    @property
+    def p(self) -> float:
+        return float(self.X[-1])
+
+    @property
+    def p_slope(self) -> float:
+        """dp/ds: changes sign at a fold."""
+        return float(self.tangent[-1])
+
+
+def _multipliers(M: Array) -> tuple[CArray, float]:
+    """Floquet multipliers with the trivial one (closest to 1) first, and its distance to 1."""
+    mu = np.linalg.eigvals(M)
+    k = int(np.argmin(np.abs(mu - 1.0)))
+    ordered = np.concatenate([mu[k:k + 1], np.delete(mu, k)])
+    return ordered, float(abs(mu[k] - 1.0))
+
+
+class BranchFollower:
+    """Follows the branch of cycles from each Hopf point of a sweep (:meth:`follow`)."""
+
+    def __init__(self, model: GearModel, params: GearParameters, name: str, lo: float,
+                 hi: float, settings: ContinuationSettings) -> None:
+        self.model, self.params, self.name = model, params, name
+        self.lo, self.hi, self.s = lo, hi, settings
+        self.flow = Flow(model, params, name)
+        self.n = model.n_states
+        self.yaw = self.flow.yaw
+        self.hopf: tuple[HopfPoint, ...] = ()
+        self.iterations = 0  #: Newton iterations of the last correction
+        self.w = np.ones(self.n + 2)  #: arclength weights of the branch being followed
+
+    def equilibrium(self, p: float) -> Array:
+        lin = self.model.linearise(self.params.replace(**{self.name: p}))
+        if not bool(lin.found):
+            return np.full(self.n, math.nan)
+        return np.asarray(lin.x, dtype=float)
+
+    def scales(self, T_hopf: float) -> Array:
+        """Weights of (x₀, T, p) in the arclength: states 1, T over the Hopf period,
+        p over its range."""
+        return np.concatenate([np.ones(self.n), [1.0 / T_hopf, 1.0 / (self.hi - self.lo)]])
+
+    def residual(self, X: Array, normal: Array, anchor: Array, tangent: Array | None,
+                 X_prev: Array | None, ds: float, w: Array,
+                 amplitude_condition: tuple[Array, float] | None,
+                 variational: bool, samples: bool = True,
+                 ) -> tuple[Array, Array | None, Array, Array | None]:
+        """(G, Newton matrix or None, φ(T), ψ samples if asked for): the equations at X."""
+        n = self.n
+        x0, T, p = X[:n], X[n], X[n + 1]
+        if not (T > 0 and math.isfinite(p)):
+            raise NoConvergence("left the admissible region")
+        xT, M, sp_, psi = self.flow.shoot(x0, T, p, variational,
+                                          samples=AMPLITUDE_SAMPLES if samples else 0)
+        G = np.concatenate([xT - x0, [normal @ (x0 - anchor)], [0.0]])
+        if amplitude_condition is not None:
+            direction, eps = amplitude_condition
+            G[n + 1] = direction @ (x0 - anchor) - eps
+        else:
+            assert tangent is not None and X_prev is not None
+            G[n + 1] = (w * tangent) @ (w * (X - X_prev)) - ds
+        if not variational:
+            return G, None, xT, psi
+        assert M is not None and sp_ is not None
+        Jm = np.zeros((n + 2, n + 2))
+        Jm[:n, :n] = M - np.eye(n)
+        Jm[:n, n] = self.flow.rhs(xT, p)
+        Jm[:n, n + 1] = sp_
+        Jm[n, :n] = normal
+        if amplitude_condition is not None:
+            Jm[n + 1, :n] = amplitude_condition[0]
+        else:
+            assert tangent is not None
+            Jm[n + 1] = w * w * tangent
+        return G, Jm, xT, psi
+
+    def correct(self, X: Array, normal: Array, anchor: Array, tangent: Array | None,
+                X_prev: Array | None, ds: float, w: Array,
+                amplitude_condition: tuple[Array, float] | None = None,
+                ) -> tuple[Array, Array, Array]:
+        """Newton on (x₀, T, p): (solution, Newton matrix there, ψ samples over the cycle).
+
+        Each iteration integrates the variational equations with the flow; the
+        last step is below :data:`NEWTON_TOL`, so the monodromy matrix of the
+        iteration before it is that of the solution to the same accuracy — no
+        further integration is needed for the Floquet multipliers.
+        """
+        args = (normal, anchor, tangent, X_prev, ds, w, amplitude_condition)
+        previous = math.inf
+        for k in range(MAX_NEWTON):
+            # ψ over the cycle (for the amplitude) only when this is likely the last iteration.
+            G, Jm, _, psi = self.residual(X, *args, variational=True, samples=previous < 1e-3)
+            assert Jm is not None
+            dX, size = newton_update(Jm, G, w, k, previous)
+            X = X + dX
+            if size < NEWTON_TOL:
+                self.iterations = k + 1
+                if psi is None:
+                    psi = self.flow.shoot(X[:self.n], X[self.n], X[self.n + 1], False,
+                                          samples=AMPLITUDE_SAMPLES)[3]
+                assert psi is not None
+                return X, Jm, psi
+            previous = size
+        raise NoConvergence("Newton did not converge")
+
+    def state(self, X: Array, Jm: Array, psi: Array) -> _State:
+        """The cycle at a converged X; ``Jm`` is its Newton matrix, whose last row fixes
+        the orientation of the tangent (the previous tangent, or the start direction)."""
+        n = self.n
+        mu, _ = _multipliers(Jm[:n, :n] + np.eye(n))
+        rhs = np.zeros(n + 2)
+        rhs[-1] = 1.0
+        try:
+            z = np.linalg.solve(Jm, rhs)
+        except np.linalg.LinAlgError:
+            raise NoConvergence("singular Newton matrix") from None
+        tangent = z / np.linalg.norm(self.w * z)
+        x_eq = self.equilibrium(float(X[n + 1]))
+        # Without an equilibrium to circle, the amplitude is nan (and the branch ends).
+        amplitude = peak_amplitude(psi) if np.all(np.isfinite(x_eq)) else math.nan
+        return _State(X.copy(), tangent, mu, amplitude, X[:n] - x_eq)
+
+    def step(self, last: _State, ds: float) -> _State:
+        """The cycle a pseudo-arclength step ``ds`` along the branch from ``last``."""
+        f_last = self.flow.rhs(last.x0, last.p)
+        normal = f_last / np.linalg.norm(f_last)
+        X, Jm, psi = self.correct(last.X + ds * last.tangent, normal, last.x0, last.tangent,
+                                  last.X, ds, self.w)
+        return self.state(X, Jm, psi)
+
+    def follow(self, hopf: HopfPoint) -> Generator[float, None, Branch]:
+        s = self.s
+        omega = 2 * math.pi * hopf.frequency_hz
+        T_h = 2 * math.pi / omega
+        w = self.w = self.scales(T_h)
+        # q turned so that ψ's component is real: x_eq + ε·Re q is where ψ is largest, and
+        # the flow there runs along −Im q (A·Re q = −ω·Im q): the first phase plane's normal.
+        q = hopf.eigenvector * np.exp(-1j * np.angle(hopf.eigenvector[self.yaw]))
+        a, b = np.real(q), np.imag(q)
+        direction = a / np.linalg.norm(a)
+        normal = b / np.linalg.norm(b)
+        x_eq = hopf.equilibrium
+        # Start: a small cycle around the equilibrium (Newton finds the side it is on).
+        scale = abs(a[self.yaw]) / np.linalg.norm(a)
+        eps = s.start_amplitude / max(scale, 1e-12)
+        points: list[_State] = []
+        ends = "reached the maximum number of points"
+        try:
+            X0 = np.concatenate([x_eq + eps * direction, [T_h, hopf.value]])
+            X, Jm, psi = self.correct(X0, normal, x_eq, None, None, 0.0, w, (direction, eps))
+            points.append(self.state(X, Jm, psi))
+        except NoConvergence as exc:
+            return Branch(hopf, (), (), f"no cycle found next to the Hopf point ({exc})")
+        ds = s.step
+        special: list[SpecialPoint] = []
+        ends_at: float | None = None
+        while len(points) < s.max_points:
+            yield len(points) / s.max_points
+            last = points[-1]
+            try:
+                st = self.step(last, ds)
+                if st.tangent @ (w * w * last.tangent) < 0:
+                    raise NoConvergence("the step turned back")  # too long: jumped a turn
+            except NoConvergence:
+                ds *= 0.5
+                if ds < s.step_min:
+                    ends = "the continuation could not take a further step"
+                    break
+                continue
+            if st.offset @ last.offset < 0:
+                # The cycle shrank through the equilibrium: the branch passed a Hopf point
+                # (beyond it are the same cycles again, half a period on).
+                near = min(self.hopf, key=lambda h: abs(h.value - st.p))
+                ends = f"shrank to the Hopf point at {self.name} = {near.value:.6g}"
+                ends_at = near.value
+                break
+            points.append(st)
+            for kind, mu in _crossings(last, st):
+                special.append(self.locate(kind, mu, last, st, len(points) - 2))
+            # Aim at three Newton iterations a step: longer when it converged quicker.
+            ds = min(s.step_max, ds * {1: 2.0, 2: 1.5, 3: 1.1}.get(self.iterations, 0.7))
+            if not self.lo <= st.p <= self.hi:
+                ends = f"left the range searched at {self.name} = {st.p:.6g}"
+                break
+            if st.amplitude > s.max_amplitude or not math.isfinite(st.amplitude):
+                ends = f"ψ amplitude above {s.max_amplitude:.3g} rad"
+                break
+            if st.T > s.max_period_factor * T_h:
+                ends = f"period above {s.max_period_factor:g}× the Hopf period"
+                break
+            other = self._hopf_reached(st, hopf)
+            if other is not None:
+                ends = f"shrank to the Hopf point at {self.name} = {other.value:.6g}"
+                ends_at = other.value
+                break
+        cycles = tuple(self._cycle(st) for st in points)
+        return Branch(hopf, cycles, tuple(special), ends, ends_at=ends_at)
+
+    def locate(self, kind: str, mu: complex, a: _State, b: _State, after: int) -> SpecialPoint:
+        """A bifurcation between the neighbouring cycles a and b, located by the Illinois
+        method on the step from a: at a fold dp/ds = 0, elsewhere the crossing
+        multiplier's modulus is 1."""
+        def g(st: _State) -> float:
+            if kind == "fold":
+                return st.p_slope
+            others = st.multipliers[1:]
+            return float(abs(others[int(np.argmin(np.abs(others - mu)))]) - 1.0)
+
+        full = float((self.w * a.tangent) @ (self.w * (b.X - a.X)))
+        (t0, g0), (t1, g1) = (0.0, g(a)), (full, g(b))
+        best, located = (a if abs(g0) < abs(g1) else b), False
+        for _ in range(LOCATE_ITERATIONS):
+            if g0 * g1 > 0 or g0 == g1:
+                break  # no sign change to close in on
+            t = t1 - g1 * (t1 - t0) / (g1 - g0)
+            try:
+                st = self.step(a, t)
+            except NoConvergence:
+                break
+            gt = g(st)
+            if gt * g1 < 0:
+                t0, g0 = t1, g1
+            else:
+                g0 /= 2  # Illinois: the retained end's value halved
+            t1, g1, best = t, gt, st
+            if abs(t1 - t0) < LOCATE_TOL * abs(full) or gt == 0:
+                located = True
+                break
+        return SpecialPoint(kind, best.p, best.amplitude, best.T, best.multipliers, located,
+                            after, best.x0.copy())
+
+    def _hopf_reached(self, st: _State, start: HopfPoint) -> HopfPoint | None:
+        """Another Hopf point the branch has just shrunk to (where it ends)."""
+        if st.amplitude > 3 * self.s.start_amplitude:
+            return None
+        near = [h for h in self.hopf if h is not start
+                and abs(st.p - h.value) < 0.01 * (self.hi - self.lo)]
+        return min(near, key=lambda h: abs(st.p - h.value)) if near else None
+
+    def _cycle(self, st: _State) -> CyclePoint:
+        mu = st.multipliers
+        stable = not any(_outside(m) for m in mu[1:])
+        return CyclePoint(st.p, st.T, st.amplitude, stable, mu, st.x0, float(abs(mu[0] - 1.0)))
+
+
+
+
+def _pair(mu_a: CArray, mu_b: CArray) -> list[tuple[complex, complex]]:
+    """The non-trivial multipliers of two neighbouring cycles, paired by nearness."""
+    used: set[int] = set()
+    pairs = []
+    for m in mu_a:
+        j = min((k for k in range(mu_b.size) if k not in used),
+                key=lambda k: abs(mu_b[k] - m), default=None)
+        if j is not None:
+            used.add(j)
+            pairs.append((complex(m), complex(mu_b[j])))
+    return pairs
+
+
+def _outside(mu: complex) -> bool:
+    return abs(mu) > 1 + FLOQUET_BAND
+
+
+def _crossings(a: _State, b: _State) -> list[tuple[str, complex]]:
+    """The bifurcations between two neighbouring cycles: (kind, multiplier at a)."""
+    out: list[tuple[str, complex]] = []
+    turned = a.p_slope * b.p_slope < 0
+    for ma, mb in _pair(a.multipliers[1:], b.multipliers[1:]):
+        if _outside(ma) == _outside(mb) or ma.imag < -1e-9:
+            continue  # no crossing, or the lower member of a pair (its partner reports it)
+        if abs(ma.imag) > 1e-3 and abs(mb.imag) > 1e-3:
+            out.append(("torus", ma))
+        elif ma.real < 0:
+            out.append(("period-doubling", ma))
+        else:
+            # Through +1: a fold where p turns back, else a branch point of cycles.
+            out.append(("fold" if turned else "branch-point", ma))
+    if turned and not any(kind == "fold" for kind, _ in out):
+        out.append(("fold", complex(1.0)))  # p turned back with no multiplier seen crossing
+    return out
+
+
