@@ -16,12 +16,12 @@ from __future__ import annotations
 import os
 import time
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.maps import stability_map
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 
 SHIMMY = GearParameters(e=0.1325)  # a gear that shimmies between about 88 and 121 m/s
 
@@ -55,7 +55,7 @@ def main() -> None:
                      f"{t_crit * 1000:.1f} ms (V = {vals} m/s)", "< 0.5 s", t_crit < 0.5))
     for model in ("1dof", "2dof"):
         t0 = time.perf_counter()
-        bif = bifurcation(model, SHIMMY, GridAxis("V", 1.0, 200.0, 50), workers=2)
+        bif = bifurcation(get_model(model), SHIMMY, GridAxis("V", 1.0, 200.0, 50), workers=2)
         t_bif = time.perf_counter() - t0
         counts = ", ".join(f"{n} {k}" for k, n in bif.counts().items() if n)
         rows.append((f"{model} 50-point bifurcation, 2 workers",

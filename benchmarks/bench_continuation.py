@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from lagesh.analysis.axes import GridAxis
+from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.continuation import ContinuationSettings, continuation
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.models import get_model
