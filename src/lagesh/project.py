@@ -104,10 +104,22 @@ def _model_of(doc: dict[str, Any], version: int, source: str) -> tuple[GearModel
     return model, notes
 
 
+def json_kind(doc: object) -> str:
+    """What a decoded JSON value is, in words: "null", "true", "a number", "an array", …"""
+    if doc is None or isinstance(doc, bool):
+        return json.dumps(doc)
+    if isinstance(doc, (int, float)):
+        return "a number"
+    if isinstance(doc, str):
+        return "a string"
+    return "an array" if isinstance(doc, list) else "an object"
+
+
 def project_from_json(doc: object, source: str = "project") -> Project:
     """Validate a decoded JSON document and build a :class:`Project`."""
     if not isinstance(doc, dict):
-        raise ProjectFileError(f"{source}: not a LaGeSh project (the top level must be an object)")
+        raise ProjectFileError(f"{source}: not a LaGeSh project (the top level must be an "
+                               f"object; the file holds {json_kind(doc)})")
     if doc.get("format") != FORMAT:
         raise ProjectFileError(f"{source}: not a LaGeSh project (\"format\" must be {FORMAT!r})")
     version = doc.get("version")

@@ -212,3 +212,15 @@ def test_deep_nesting_is_refused(tmp_path):
     nested.write_text('{"format": "lagesh-project", "version": 1, "settings": ' + settings + "}")
     with pytest.raises(ProjectFileError, match="nested deeper"):
         load_project(nested)
+
+
+@pytest.mark.parametrize("text, kind", [("null", "null"), ("[1, 2]", "an array"), ("3", "a number"),
+                                        ('"x"', "a string"), ("false", "false")])
+def test_a_file_holding_no_object_is_reported_as_what_it_holds(tmp_path, text, kind):
+    f = tmp_path / "p.json"
+    f.write_text(text)
+    with pytest.raises(ProjectFileError) as info:
+        load_project(f)
+    msg = str(info.value)
+    assert f"the file holds {kind})" in msg and "not a LaGeSh project" in msg
+    assert "nested" not in msg
