@@ -136,12 +136,12 @@ def test_roots_data_export(qtbot, ctrl, tmp_path, ui):
 
 def test_a_design_the_core_refuses_is_a_readable_problem(qtbot, ctrl, window, monkeypatch):
     from lagesh.errors import LageshInputError
-    from lagesh.gui.tabs import controller_types
+    from lagesh.gui.tabs import controller as controller_tab
 
     def refuse(*_args):  # type: ignore[no-untyped-def]
         raise LageshInputError("LQR design failed at this point: (A, B) not stabilisable")
 
-    monkeypatch.setattr(controller_types, "design_controller", refuse)
+    monkeypatch.setattr(controller_tab, "design_controller", refuse)
     with qtbot.waitSignal(ctrl.runner.failed, timeout=30_000):
         ctrl.view_buttons["start"].click()
     assert "not stabilisable" in ctrl.message.text()
