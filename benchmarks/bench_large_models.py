@@ -56,9 +56,9 @@ def lagesh_poles(path: Path) -> float:
 def measure(n: int, points: int, rows: int, folder: Path) -> dict[str, object]:
     from tests.support.constructed import constructed_model
 
-    from lagesh.analysis.sweep import GridAxis
     from lagesh.analysis.stability.maps import stability_map
     from lagesh.analysis.stability.verdict import grid_stability, point_stability
+    from lagesh.analysis.sweep import GridAxis
     from lagesh.models import load_model_file
 
     cm = constructed_model(n, SEEDS[n], name=f"bench{n}")
@@ -68,19 +68,19 @@ def measure(n: int, points: int, rows: int, folder: Path) -> dict[str, object]:
     compile_s = time.perf_counter() - t
     poles_cli = lagesh_poles(path)
     t = time.perf_counter()
-    point_stability(m.name, m.defaults())
+    point_stability(m, m.defaults())
     poles_s = time.perf_counter() - t
 
     x, y = GridAxis("e", -0.3, 0.3, points), GridAxis("V", 0.0, 200.0, points)
     t = time.perf_counter()
-    result = stability_map(m.name, m.defaults(), x, y, "eigen")
+    result = stability_map(m, m.defaults(), x, y, "eigen")
     map_s = time.perf_counter() - t
     stats = result.extras["certified"]
 
     picked = np.unique(np.linspace(0, y.n - 1, rows).round().astype(int))
     grid = m.defaults().replace(e=x.values[None, :], V=y.values[picked, None])
     t = time.perf_counter()
-    ref = grid_stability(m.name, grid, "eigen")
+    ref = grid_stability(m, grid, "eigen")
     eig_s = (time.perf_counter() - t) * y.n / picked.size
     same_rows = int(np.count_nonzero(ref.stable == result.stable[picked]))
     same_roots = int(np.count_nonzero(ref.unstable_roots == result.unstable_roots[picked]))

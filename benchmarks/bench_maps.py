@@ -45,10 +45,10 @@ def grid_axes():
 
 def routh_map():
     from lagesh.analysis.stability.maps import stability_map
-    from lagesh.models import GearParameters
+    from lagesh.models import GearParameters, get_model
 
     x, y = grid_axes()
-    return stability_map("2dof", GearParameters(), x, y, "routh")
+    return stability_map(get_model("2dof"), GearParameters(), x, y, "routh")
 
 
 def peak_rss() -> int:
@@ -95,7 +95,7 @@ def python_control_loop(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Stable? per point, the way a script over python-control would do it."""
     import control as ct
 
-    from lagesh.analysis.stability.verdict import marginal_band
+    from lagesh.analysis.stability.spectra import marginal_band
 
     n = A.shape[-1]
     C, D = np.eye(n), np.zeros((n, 1))
@@ -125,7 +125,7 @@ def main() -> int:
     import control as ct
 
     from lagesh.analysis.stability.maps import stability_map
-    from lagesh.models import GearParameters, state_matrices
+    from lagesh.models import GearParameters, get_model, state_matrices
 
     x, y = grid_axes()
     params = GearParameters()
@@ -142,10 +142,11 @@ def main() -> int:
     mem = json.loads(child.stdout)
 
     # (c): warm up once, then best of 5
-    stability_map("2dof", params, x, y, "routh")
-    c_times, c_map = timed(lambda: stability_map("2dof", params, x, y, "routh"), 5)
+    model = get_model("2dof")
+    stability_map(model, params, x, y, "routh")
+    c_times, c_map = timed(lambda: stability_map(model, params, x, y, "routh"), 5)
     # (b) best of 2 (it takes seconds)
-    b_times, b_map = timed(lambda: stability_map("2dof", params, x, y, "eigen"), 2)
+    b_times, b_map = timed(lambda: stability_map(model, params, x, y, "eigen"), 2)
 
     # (a) on a random subsample of grid points
     rng = np.random.default_rng(SEED)

@@ -49,7 +49,7 @@ def best_of(fn, repeats: int = 3) -> tuple[float, object]:
 def measure(name: str, N: int, sweep) -> tuple:
     """(name, evaluations, t_a, t_b, t_c, rate of (c), eigenvalue share, agree, met, result)."""
     from lagesh.analysis.sweep import GridAxis
-    from lagesh.analysis.uncertainty import robust
+    from lagesh.analysis.uncertainty import robust, verdicts, worst_case
     from lagesh.analysis.uncertainty.distributions import parse_vary
     from lagesh.models import get_model, state_matrices
 
@@ -61,17 +61,17 @@ def measure(name: str, N: int, sweep) -> tuple:
 
     # (c) lagesh, counting the samples its worst-case screen gives eigenvalues
     counted = {"eig": 0}
-    offer = robust._Worst.offer
+    offer = worst_case.WorstCase.offer
 
     def counting(self, *a, **k):
         counted["eig"] += a[7].size
         return offer(self, *a, **k)
 
-    robust._Worst.offer = counting
+    worst_case.WorstCase.offer = counting
     try:
         t_c, result = best_of(lambda: robust.robust_sweep(m, p, sweep, vs, N, 0))
     finally:
-        robust._Worst.offer = offer
+        worst_case.WorstCase.offer = offer
     eig_share = counted["eig"] / 3 / (2 * N * sweep.n)
 
     # (b) batched eigenvalues of every evaluation (timed on every 10th value)
@@ -102,7 +102,7 @@ def measure(name: str, N: int, sweep) -> tuple:
         loop_verdicts[j] = np.linalg.eigvals(Am).real.max() >= 0
     t_a = (time.perf_counter() - t0) / SUBSAMPLE * evals
     g = p.replace(V=sweep.values[iv], k_psi=XAB[ir, 0], C_f_alpha=XAB[ir, 1])
-    agree = bool(np.array_equal(loop_verdicts, robust.not_stable(m, g)[1]))
+    agree = bool(np.array_equal(loop_verdicts, verdicts.not_stable(m, g)[1]))
     rate = evals / t_c
     return name, evals, t_a, t_b, t_c, rate, eig_share, agree, rate >= TARGET, result
 

@@ -323,18 +323,18 @@ def test_same_seed_same_result_other_seed_other_samples():
 
 
 def test_progress_is_monotone_and_chunks_are_bounded(monkeypatch):
-    from lagesh.analysis.uncertainty import robust, verdicts
+    from lagesh.analysis.uncertainty import verdicts
 
     monkeypatch.setattr(verdicts, "CHUNK_EVALUATIONS", 1 << 10)
     monkeypatch.setattr(verdicts, "ROW_BLOCK", 1 << 7)
     seen = []
-    orig = robust.not_stable
+    orig = verdicts.not_stable
 
     def spy(model, grid):
         seen.append(int(np.prod(grid.shape)))
         return orig(model, grid)
 
-    monkeypatch.setattr(robust, "not_stable", spy)
+    monkeypatch.setattr(verdicts, "not_stable", spy)
     gen = iter_robust_sweep(M1, P1, GridAxis("V", 50, 150, 40), varied("k_psi=pm:20%"), 512, 0)
     fracs = []
     try:

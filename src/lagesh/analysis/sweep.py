@@ -17,8 +17,8 @@ from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters, check_used_by
 
 __all__ = [
-    "GridAxis", "check_axis", "check_sweep_range", "every_nth", "parse_range", "plane",
-    "row_chunks",
+    "GridAxis", "check_axis", "check_plane", "check_sweep_range", "every_nth", "parse_range",
+    "plane", "row_chunks",
 ]
 
 
@@ -102,6 +102,17 @@ def every_nth(axis: GridAxis, stride: int) -> GridAxis:
     n = max(2, (axis.n - 1) // stride + 1)
     step = (axis.hi - axis.lo) / (axis.n - 1)
     return GridAxis(axis.name, axis.lo, axis.lo + (n - 1) * stride * step, n)
+
+
+def check_plane(x: GridAxis, y: GridAxis, max_points: int, what: str = "",
+                example: str = "") -> None:
+    """Refuse a plane with the same parameter on both axes, or of more than ``max_points``
+    points (``what``: " for an amplitude map", say; ``example``: a size that fits)."""
+    if x.name == y.name:
+        raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
+    if x.n * y.n > max_points:
+        raise LageshInputError(f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large{what}; "
+                               f"allowed: at most {max_points:,} points{example}")
 
 
 def plane(params: GearParameters, x: GridAxis, y: GridAxis,

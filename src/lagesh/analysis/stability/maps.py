@@ -32,7 +32,7 @@ from lagesh.analysis.stability.certified import iter_certified_grid, uses_certif
 from lagesh.analysis.stability.routh import first_column_sign_changes
 from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, choose_method, routh_trust_for
 from lagesh.analysis.stability.verdict import grid_stability
-from lagesh.analysis.sweep import GridAxis, check_axis, plane, row_chunks
+from lagesh.analysis.sweep import GridAxis, check_axis, check_plane, plane, row_chunks
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters, fixed_values
 
@@ -86,13 +86,7 @@ class StabilityMap:
 
 def check_map_request(x: GridAxis, y: GridAxis) -> None:
     """Refuse a map with the same axis twice or too many points."""
-    if x.name == y.name:
-        raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
-    if x.n * y.n > MAX_MAP_POINTS:
-        raise LageshInputError(
-            f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large; "
-            f"allowed: at most {MAX_MAP_POINTS:,} points"
-        )
+    check_plane(x, y, MAX_MAP_POINTS)
 
 
 def map_parameters(model: GearModel, params: GearParameters, x: GridAxis,

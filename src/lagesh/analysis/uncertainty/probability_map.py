@@ -34,14 +34,7 @@ from lagesh.analysis.uncertainty.distributions import (
     check_variations,
     sobol_points,
 )
-from lagesh.analysis.uncertainty.verdicts import (
-    check_evaluations,
-    chunking,
-    eigen_not_stable,
-    not_stable,
-    routh_trusted,
-    wilson_interval,
-)
+from lagesh.analysis.uncertainty.verdicts import check_evaluations, sample_verdicts, wilson_interval
 from lagesh.models import GearModel, GearParameters, fixed_values
 
 #: Default Sobol' points per grid point (a 500 × 400 map: 5·10⁷ evaluations).
@@ -143,11 +136,10 @@ def iter_probability_map(
     corners = params.replace(**{x.name: np.tile(xs[pick_x], pick_y.size)[:, None],
                                 y.name: np.repeat(ys[pick_y], pick_x.size)[:, None]},
                              **{n: X[pick_r, j][None, :] for j, n in enumerate(names)})
-    routh = routh_trusted(model, corners)
+    plan = sample_verdicts(model, corners, N)
+    routh, classify, R, G = plan.routh, plan.classify, plan.rows, plan.columns
     unstable = np.zeros(n_points, dtype=np.int64)
     unanalysable = 0
-    classify = not_stable if routh else eigen_not_stable
-    R, G = chunking(routh, N)
     chunks = math.ceil(n_points / G) * math.ceil(N / R)
     done = 0
     for g0 in range(0, n_points, G):

@@ -75,10 +75,8 @@ from lagesh.analysis.uncertainty.distributions import (
 from lagesh.analysis.uncertainty.verdicts import (
     Z95,
     check_evaluations,
-    chunking,
-    eigen_not_stable,
-    not_stable,
     routh_trusted,
+    sample_verdicts,
     wilson_interval,
 )
 from lagesh.analysis.uncertainty.worst_case import WorstCase
@@ -270,8 +268,9 @@ def iter_robust_sweep(
                                         f"({k} + 2) matrices")
     XA, XB = sample_matrices(varied, N, seed)
     pick_v, pick_r = spread_indices(nv, 16), spread_indices(N, 16)
-    routh = routh_trusted(model, _rows_at(params.replace(**{sweep.name: values[pick_v, None]}),
-                                      names, XA, pick_r))
+    plan = sample_verdicts(model, _rows_at(params.replace(**{sweep.name: values[pick_v, None]}),
+                                           names, XA, pick_r), N)
+    routh, classify, R, vb = plan.routh, plan.classify, plan.rows, plan.columns
     yield 0.0
 
     count_a = np.zeros(nv, dtype=np.int64)
@@ -282,8 +281,6 @@ def iter_robust_sweep(
     g1 = np.zeros(k)  # row-wise terms of the variance-weighted first-order numerators …
     g2 = np.zeros(k)  # … and their squares (for its confidence half-width)
     worst = WorstCase(nv)
-    classify = not_stable if routh else eigen_not_stable
-    R, vb = chunking(routh, N)
     total_chunks = math.ceil(N / R) * math.ceil(nv / vb)
     done = 0
     for r0 in range(0, N, R):

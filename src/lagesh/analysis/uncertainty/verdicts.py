@@ -4,12 +4,15 @@ Both uncertainty analyses (:mod:`.robust`, :mod:`.probability_map`) classify
 arrays of operating points × samples in chunks: by the plain Routh recurrence
 (:func:`not_stable`) where Routh–Hurwitz is trustworthy for the model
 (:func:`routh_trusted`), by the eigenvalues otherwise (:func:`eigen_not_stable`);
-:func:`chunking` sizes their chunks, :func:`check_evaluations` refuses work
+:func:`sample_verdicts` chooses between them and sizes their chunks, :func:`check_evaluations` refuses work
 beyond :data:`MAX_EVALUATIONS`, and :func:`wilson_interval` is the confidence
 interval of every probability they report.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,15 +59,6 @@ def check_evaluations(evaluations: int, what: str) -> None:
 
 
 
-def chunking(routh: bool, samples: int) -> tuple[int, int]:
-    """(sample rows, swept values or grid points) per chunk of work of ``samples`` samples:
-    at most :data:`CHUNK_EVALUATIONS` points by the Routh recurrence, at most
-    :data:`EIGEN_CHUNK_EVALUATIONS` by the eigenvalues."""
-    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
-    rows = min(samples, ROW_BLOCK, chunk)
-    return rows, max(1, chunk // rows)
-
-
 def routh_trusted(model: GearModel, grid: GearParameters) -> bool:
     """Whether the Routh recurrence may classify the points of ``grid`` (a sample of them
     is checked: :mod:`lagesh.analysis.stability.trust`)."""
@@ -92,3 +86,26 @@ def not_stable(model: GearModel, grid: GearParameters,
     return cols, ~(decided & (changes == 0)), valid
 
 
+@dataclass(frozen=True)
+class SampleVerdicts:
+    """How one analysis classifies its samples: the method, and its chunks of work."""
+
+    routh: bool  #: by the Routh recurrence (else by the eigenvalues)
+    rows: int  #: sample rows per chunk
+    columns: int  #: swept values or grid points per chunk
+
+    def classify(self, model: GearModel, grid: GearParameters
+                 ) -> tuple[Any, NDArray[np.bool_], NDArray[np.bool_]]:
+        """:func:`not_stable` or :func:`eigen_not_stable` of the points of ``grid``."""
+        return (not_stable if self.routh else eigen_not_stable)(model, grid)
+
+
+def sample_verdicts(model: GearModel, sample: GearParameters, samples: int) -> SampleVerdicts:
+    """The classification of an analysis of ``samples`` samples per point: by the Routh
+    recurrence if it is trustworthy on ``sample`` (a spread of the analysis's points ×
+    samples), with chunks of at most :data:`CHUNK_EVALUATIONS` points; else by the
+    eigenvalues, in chunks of at most :data:`EIGEN_CHUNK_EVALUATIONS`."""
+    routh = routh_trusted(model, sample)
+    chunk = CHUNK_EVALUATIONS if routh else EIGEN_CHUNK_EVALUATIONS
+    rows = min(samples, ROW_BLOCK, chunk)
+    return SampleVerdicts(routh, rows, max(1, chunk // rows))
