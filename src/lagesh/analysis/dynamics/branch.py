@@ -20,15 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from lagesh.analysis.dynamics import shooting
 from lagesh.analysis.dynamics.hopf import HopfPoint
-from lagesh.analysis.dynamics.shooting import (
-    AMPLITUDE_SAMPLES,
-    MAX_NEWTON,
-    NEWTON_TOL,
-    Flow,
-    NoConvergence,
-    newton_update,
-)
 from lagesh.analysis.integration.amplitude import peak_amplitude
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters
@@ -173,7 +166,7 @@ class BranchFollower:
                  hi: float, settings: ContinuationSettings) -> None:
         self.model, self.params, self.name = model, params, name
         self.lo, self.hi, self.s = lo, hi, settings
-        self.flow = Flow(model, params, name)
+        self.flow = shooting.Flow(model, params, name)
         self.n = model.n_states
         self.yaw = self.flow.yaw
         self.hopf: tuple[HopfPoint, ...] = ()
@@ -200,9 +193,9 @@ class BranchFollower:
         n = self.n
         x0, T, p = X[:n], X[n], X[n + 1]
         if not (T > 0 and math.isfinite(p)):
-            raise NoConvergence("left the admissible region")
+            raise shooting.NoConvergence("left the admissible region")
         xT, M, sp_, psi = self.flow.shoot(x0, T, p, variational,
-                                          samples=AMPLITUDE_SAMPLES if samples else 0)
+                                          samples=shooting.AMPLITUDE_SAMPLES if samples else 0)
         G = np.concatenate([xT - x0, [normal @ (x0 - anchor)], [0.0]])
         if amplitude_condition is not None:
             direction, eps = amplitude_condition
@@ -238,21 +231,21 @@ class BranchFollower:
         """
         args = (normal, anchor, tangent, X_prev, ds, w, amplitude_condition)
         previous = math.inf
-        for k in range(MAX_NEWTON):
+        for k in range(shooting.MAX_NEWTON):
             # ψ over the cycle (for the amplitude) only when this is likely the last iteration.
             G, Jm, _, psi = self.residual(X, *args, variational=True, samples=previous < 1e-3)
             assert Jm is not None
-            dX, size = newton_update(Jm, G, w, k, previous)
+            dX, size = shooting.newton_update(Jm, G, w, k, previous)
             X = X + dX
-            if size < NEWTON_TOL:
+            if size < shooting.NEWTON_TOL:
                 self.iterations = k + 1
                 if psi is None:
                     psi = self.flow.shoot(X[:self.n], X[self.n], X[self.n + 1], False,
-                                          samples=AMPLITUDE_SAMPLES)[3]
+                                          samples=shooting.AMPLITUDE_SAMPLES)[3]
                 assert psi is not None
                 return X, Jm, psi
             previous = size
-        raise NoConvergence("Newton did not converge")
+        raise shooting.NoConvergence("Newton did not converge")
 
     def state(self, X: Array, Jm: Array, psi: Array) -> _State:
         """The cycle at a converged X; ``Jm`` is its Newton matrix, whose last row fixes
@@ -264,7 +257,7 @@ class BranchFollower:
         try:
             z = np.linalg.solve(Jm, rhs)
         except np.linalg.LinAlgError:
-            raise NoConvergence("singular Newton matrix") from None
+            raise shooting.NoConvergence("singular Newton matrix") from None
         tangent = z / np.linalg.norm(self.w * z)
         x_eq = self.equilibrium(float(X[n + 1]))
         # Without an equilibrium to circle, the amplitude is nan (and the branch ends).
@@ -300,7 +293,7 @@ class BranchFollower:
             X0 = np.concatenate([x_eq + eps * direction, [T_h, hopf.value]])
             X, Jm, psi = self.correct(X0, normal, x_eq, None, None, 0.0, w, (direction, eps))
             points.append(self.state(X, Jm, psi))
-        except NoConvergence as exc:
+        except shooting.NoConvergence as exc:
             return Branch(hopf, (), (), f"no cycle found next to the Hopf point ({exc})")
         ds = s.step
         special: list[SpecialPoint] = []
@@ -311,8 +304,8 @@ class BranchFollower:
             try:
                 st = self.step(last, ds)
                 if st.tangent @ (w * w * last.tangent) < 0:
-                    raise NoConvergence("the step turned back")  # too long: jumped a turn
-            except NoConvergence:
+                    raise shooting.NoConvergence("the step turned back")  # too long: jumped a turn
+            except shooting.NoConvergence:
                 ds *= 0.5
                 if ds < s.step_min:
                     ends = "the continuation could not take a further step"
@@ -366,7 +359,7 @@ class BranchFollower:
             t = t1 - g1 * (t1 - t0) / (g1 - g0)
             try:
                 st = self.step(a, t)
-            except NoConvergence:
+            except shooting.NoConvergence:
                 break
             gt = g(st)
             if gt * g1 < 0:
