@@ -5,8 +5,8 @@ For each value of the swept parameter (V, say) the uncertain parameters
 and every sample is classified at once — all samples × all swept values,
 one vectorised call per chunk of at most :data:`~.verdicts.CHUNK_EVALUATIONS`
 operating points — by the plain Routh recurrence on the characteristic
-polynomial (closed form for the thesis models: :func:`~lagesh.analysis.
-stability.routh.first_column_sign_changes`, as the live maps use). A
+polynomial (closed form for the thesis models:
+:func:`~lagesh.analysis.stability.routh.first_column_sign_changes`, as the live maps use). A
 sample counts as *unstable* when it is not stable: a root in the closed
 right half-plane, or (never for the thesis models) no equilibrium.
 

@@ -4,9 +4,10 @@ Both uncertainty analyses (:mod:`.robust`, :mod:`.probability_map`) classify
 arrays of operating points × samples in chunks: by the plain Routh recurrence
 (:func:`not_stable`) where Routh–Hurwitz is trustworthy for the model
 (:func:`routh_trusted`), by the eigenvalues otherwise (:func:`eigen_not_stable`);
-:func:`sample_verdicts` chooses between them and sizes their chunks, :func:`check_evaluations` refuses work
-beyond :data:`MAX_EVALUATIONS`, and :func:`wilson_interval` is the confidence
-interval of every probability they report.
+:func:`sample_verdicts` chooses between them and sizes their chunks,
+:func:`check_evaluations` refuses work beyond :data:`MAX_EVALUATIONS`, and
+:func:`wilson_interval` is the confidence interval of every probability they
+report.
 """
 
 from __future__ import annotations
