@@ -26,6 +26,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -111,14 +112,16 @@ _KEEP: list[Any] = []
 
 
 def pcolormesh_map(ax: Any, result: Any, bistable: Any = None, *, edges: bool = False) -> Any:
-    """The map drawn as before: a QuadMesh of every cell (for the before/after comparison)."""
-    image = map_plots.draw_stability_map(ax, result, bistable, edges=edges)
+    """The map drawn as before: a QuadMesh of every cell (for the before/after comparison);
+    the Plot of :func:`~lagesh.plotting.maps.draw_stability_map` without its image."""
+    plot = map_plots.draw_stability_map(ax, result, bistable, edges=edges)
+    image = plot.image
     codes = image.get_array()
     image.remove()
     ax.pcolormesh(result.x_values, result.y_values, codes,
                   cmap=ListedColormap(map_plots.MAP_COLORS), vmin=-0.5,
                   vmax=len(map_plots.MAP_COLORS) - 0.5, shading="nearest", rasterized=True)
-    return None
+    return replace(plot, images=())
 
 
 def pct(values: list[float], q: float) -> float:

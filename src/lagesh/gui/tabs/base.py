@@ -24,6 +24,7 @@ from PySide6.QtWidgets import (
     QGroupBox,
     QHBoxLayout,
     QLabel,
+    QPushButton,
     QScrollArea,
     QSizePolicy,
     QVBoxLayout,
@@ -46,13 +47,6 @@ from lagesh.gui.tabs.labels import (
 from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
 from lagesh.gui.worker import ProgressPanel, TaskRunner
 from lagesh.models import GearModel
-
-#: Named here for the tabs that import them from this module (they live in
-#: :mod:`lagesh.gui.tabs.labels` and :mod:`lagesh.gui.tabs.operating_point`).
-__all__ = [
-    "MODEL_TOOLTIP", "SHIMMY_POINT", "AnalysisTab", "OperatingPoint", "Tab", "TabContext",
-    "field_label", "model_label", "model_options", "set_field_label", "unit_text",
-]
 
 PROBLEM_STYLE = "color: #b71c1c;"
 STALE_STYLE = ("background-color: #fff3cd; color: #5c4400; border: 1px solid #e0b400; "
@@ -220,6 +214,8 @@ class AnalysisTab(Tab):
 
     placeholder: ClassVar[str] = "Press a button on the left to draw a plot."
     INPUT_WIDTH: ClassVar[int] = 340
+    #: The tab's model selector, if it has one (:meth:`model_group`).
+    model_field: ChoiceField
 
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
@@ -317,6 +313,26 @@ class AnalysisTab(Tab):
         self.inputs.addWidget(box)
         return layout
 
+    def model_group(self, title: str = "Model") -> QFormLayout:
+        """The first group of the inputs, holding the tab's model selector
+        (:attr:`model_field`, following the Parameters tab's model); returns its layout."""
+        layout = self.group(title)
+        self.model_field = self.add_model_field(layout)
+        return layout
+
+    @staticmethod
+    def action_button(layout: QFormLayout, text: str, tooltip: str, slot: Callable[[], Any],
+                      shortcut: str = "") -> QPushButton:
+        """A button in a row of its own in ``layout`` (e.g. a :meth:`pinned_group`) that
+        calls ``slot``."""
+        button = QPushButton(text)
+        button.setToolTip(tooltip)
+        if shortcut:
+            button.setShortcut(shortcut)
+        button.clicked.connect(lambda _checked=False: slot())
+        layout.addRow(button)
+        return button
+
     def collect(self, collector: Callable[[], Any]) -> Any | None:
         """Run ``collector`` (which reads and checks inputs); on a problem show it, return None."""
         try:
@@ -408,3 +424,10 @@ class AnalysisTab(Tab):
     def shutdown(self, msecs: int = 10000) -> bool:
         done = [self.runner.shutdown(msecs), self.plot.shutdown(msecs)]  # both, even if one waits
         return all(done)
+
+
+#: Named here too for the tabs that import them from this module (they live in
+#: :mod:`lagesh.gui.tabs.labels` and :mod:`lagesh.gui.tabs.operating_point`).
+__all__ = ["MODEL_TOOLTIP", "SHIMMY_POINT", "AnalysisTab", "OperatingPoint", "Tab",
+           "TabContext", "field_label", "model_label", "model_options", "set_field_label",
+           "unit_text"]

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.backend_bases import MouseEvent
-from PySide6.QtWidgets import QLabel, QPushButton, QWidget
+from PySide6.QtWidgets import QWidget
 
 from lagesh.analysis.dynamics.amplitude_map import (
     MAX_AMPLITUDE_MAP_POINTS,
@@ -48,6 +48,7 @@ from lagesh.gui.tabs.bifurcation_results import (
     continuation_summary,
     same_gear,
 )
+from lagesh.gui.tabs.labels import add_row
 from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
 from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
 from lagesh.plotting.amplitude import draw_amplitude_map
@@ -129,8 +130,7 @@ class BifurcationTab(AnalysisTab):
         self.result: Bifurcation | None = None
         self.continued: Continuation | None = None
         self.cycle_dialog: CycleDialog | None = None
-        setup = self.group("Model")
-        self.model_field = self.add_model_field(setup)
+        self.model_group()
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP
                            + " The swept parameter's own value is not used.")
@@ -149,9 +149,7 @@ class BifurcationTab(AnalysisTab):
             n_spec=NumberSpec("sweep points", "number of simulated operating points", "",
                               f"a whole number from 2 to {MAX_SWEEP_POINTS}",
                               check=_check_points, integer=True))
-        label = QLabel("Parameter")
-        label.setToolTip(self.sweep.choice.toolTip())
-        sweep.addRow(label, self.sweep.choice)
+        add_row(sweep, "Parameter", self.sweep.choice)
         self.ranges = RangeGrid("Sweep range", "The swept parameter runs from min to max over "
                                 "the given number of evenly spaced points.", [self.sweep])
         self.inputs.addWidget(self.ranges)
@@ -170,9 +168,7 @@ class BifurcationTab(AnalysisTab):
                                 model=model, start=DEFAULT_AMPLITUDE_Y,
                                 n_spec=AMPLITUDE_POINTS_SPEC, taken=lambda: [self.amp_x.name])
         for axis in (self.amp_x, self.amp_y):
-            label = QLabel(f"{axis.which} axis")
-            label.setToolTip(axis.choice.toolTip())
-            plane.addRow(label, axis.choice)
+            add_row(plane, f"{axis.which} axis", axis.choice)
         self.amp_ranges = RangeGrid("Amplitude map ranges", "Each axis runs from min to max over "
                                     "the given number of evenly spaced points.",
                                     [self.amp_x, self.amp_y])
@@ -181,36 +177,31 @@ class BifurcationTab(AnalysisTab):
         settle = self.group("Settling", "When a run counts as settled, and how it starts. A run "
                             "that has not settled by t_max is reported as such, never as a cycle.")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, DEFAULTS.psi0)
-        settle.addRow(self._label("ψ0 (rad)", PSI0_SPEC), self.psi0_field)
+        add_row(settle, "ψ0 (rad)", self.psi0_field, PSI0_SPEC.tooltip)
         self.t_max_field = self.form.number("t_max", T_MAX_SPEC, DEFAULTS.t_max)
-        settle.addRow(self._label("t_max (s)", T_MAX_SPEC), self.t_max_field)
+        add_row(settle, "t_max (s)", self.t_max_field, T_MAX_SPEC.tooltip)
         self.tolerance_field = self.form.number("tolerance", TOLERANCE_SPEC, DEFAULTS.tolerance)
-        settle.addRow(self._label("tolerance", TOLERANCE_SPEC), self.tolerance_field)
+        add_row(settle, "tolerance", self.tolerance_field, TOLERANCE_SPEC.tooltip)
         self.workers_field = self.form.number("workers", WORKERS_SPEC, 2)
-        settle.addRow(self._label("processes", WORKERS_SPEC), self.workers_field)
+        add_row(settle, "processes", self.workers_field, WORKERS_SPEC.tooltip)
 
         run = self.pinned_group("Run")
-        self.run_button = QPushButton("Run sweep")
-        self.run_button.setToolTip("Simulate the nonlinear model at every sweep value until it "
-                                   "settles, and plot the limit-cycle amplitude of ψ")
-        self.run_button.clicked.connect(self.run)
-        run.addRow(self.run_button)
-        self.continue_button = QPushButton("Continue branches")
-        self.continue_button.setToolTip(
+        self.run_button = self.action_button(
+            run, "Run sweep", "Simulate the nonlinear model at every sweep value until it "
+            "settles, and plot the limit-cycle amplitude of ψ", self.run)
+        self.continue_button = self.action_button(
+            run, "Continue branches",
             "Follow every limit cycle born at a Hopf point over the sweep range, stable or "
             "not (shooting and pseudo-arclength continuation; the number of points and the "
             "settling options do not apply): criticality, folds, period doublings, tori, and "
-            "where a large disturbance starts a shimmy that the linear model calls stable")
-        self.continue_button.clicked.connect(self.run_continuation)
-        run.addRow(self.continue_button)
-        self.amplitude_button = QPushButton("Amplitude map")
-        self.amplitude_button.setToolTip(
+            "where a large disturbance starts a shimmy that the linear model calls stable",
+            self.run_continuation)
+        self.amplitude_button = self.action_button(
+            run, "Amplitude map",
             "Run the nonlinear model at every point of the plane above until it settles — all "
             "points at once, on the processes (or the cluster, File ▸ Cluster…) — and map the "
             "limit-cycle amplitude of ψ; points that decay, do not settle or diverge are marked, "
-            "never given an amplitude")
-        self.amplitude_button.clicked.connect(self.run_amplitude_map)
-        run.addRow(self.amplitude_button)
+            "never given an amplitude", self.run_amplitude_map)
         #: What the plot shows: "sweep" (Run sweep / Continue branches) or "amplitude".
         self.view = "sweep"
         self.amplitude: AmplitudeMap | None = None
@@ -227,12 +218,6 @@ class BifurcationTab(AnalysisTab):
                 axis.set_model(m)
             self.amp_ranges.refresh()
         self._mark_swept()
-
-    @staticmethod
-    def _label(text: str, spec: NumberSpec) -> QLabel:
-        label = QLabel(text)
-        label.setToolTip(spec.tooltip)
-        return label
 
     def _mark_swept(self) -> None:
         """The swept parameter's operating-point field has no say: grey it out."""
@@ -288,12 +273,9 @@ class BifurcationTab(AnalysisTab):
         if args is None:
             return
         x, y, workers = args[2], args[3], args[5]
-        scheduler = self.session.scheduler
-        where = (f"the Dask cluster {scheduler}" if scheduler else
-                 f"{workers} process{'es' if workers > 1 else ''}")
         self.view = "amplitude"
-        self.start(iter_amplitude_map, *args, scheduler,
-                   label=f"amplitude map, {x.n} × {y.n} points on {where}",
+        self.start(iter_amplitude_map, *args, self.session.scheduler,
+                   label=f"amplitude map, {x.n} × {y.n} points on {self._where(workers)}",
                    on_done=self.show_amplitude_map)
 
     def show_amplitude_map(self, result: AmplitudeMap) -> None:
@@ -318,17 +300,21 @@ class BifurcationTab(AnalysisTab):
         self.feedback.note(f"amplitude map done: {counts}")
         self.resultShown.emit(result)
 
+    def _where(self, workers: int) -> str:
+        """Where the points of a run go, for its label: the Dask cluster of File ▸ Cluster…,
+        else ``workers`` local processes."""
+        scheduler = self.session.scheduler
+        return (f"the Dask cluster {scheduler}" if scheduler else
+                f"{workers} process{'es' if workers > 1 else ''}")
+
     def run(self) -> None:
         args = self.collect(self.request)
         if args is None:
             return
         self.view = "sweep"
         sweep, workers = args[2], args[4]
-        scheduler = self.session.scheduler  # File ▸ Cluster…: the sweep's points go there
-        where = (f"the Dask cluster {scheduler}" if scheduler else
-                 f"{workers} process{'es' if workers > 1 else ''}")
-        self.start(iter_bifurcation, *args, scheduler,
-                   label=f"bifurcation sweep, {sweep.n} points on {where}",
+        self.start(iter_bifurcation, *args, self.session.scheduler,
+                   label=f"bifurcation sweep, {sweep.n} points on {self._where(workers)}",
                    on_done=self.show_bifurcation)
 
     def show_bifurcation(self, result: Bifurcation) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from PySide6.QtWidgets import QLabel
+from PySide6.QtWidgets import QFormLayout, QLabel, QWidget
 
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, ModelLike, spec
@@ -59,3 +59,9 @@ def tip_label(text: str, tooltip: str) -> QLabel:
     label = QLabel(text)
     label.setToolTip(tooltip)
     return label
+
+
+def add_row(layout: QFormLayout, text: str, widget: QWidget, tooltip: str | None = None) -> None:
+    """A row ``text`` | ``widget`` in ``layout``, the label with ``tooltip`` (default: the
+    widget's own)."""
+    layout.addRow(tip_label(text, widget.toolTip() if tooltip is None else tooltip), widget)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
-from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QWidget
+from PySide6.QtWidgets import QHBoxLayout, QPushButton, QWidget
 
 from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
 from lagesh.analysis.dynamics.settling import SettleRule
@@ -38,6 +38,7 @@ from lagesh.export import write_modes_csv, write_simulation_csv
 from lagesh.gui.fields import FieldError, NumberField, NumberSpec
 from lagesh.gui.live import LiveLoop, LiveParameter, PointBinding
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.labels import add_row
 from lagesh.gui.tabs.operating_point import OperatingPoint
 from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
 from lagesh.models import SPECS, GearModel, GearParameters
@@ -170,23 +171,22 @@ class StabilityTab(AnalysisTab):
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
         self.last_run: StabilityRun | None = None
-        setup = self.group("Model")
-        self.model_field = self.add_model_field(setup)
+        self.model_group()
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
         self.point = OperatingPoint(self.form, self.session, point, self.current_model)
 
         run = self.group("Simulation")
         self.psi0_field = self.form.number("psi0", PSI0_SPEC, 0.1)
-        run.addRow(self._label("ψ0 (rad)", PSI0_SPEC), self.psi0_field)
+        add_row(run, "ψ0 (rad)", self.psi0_field, PSI0_SPEC.tooltip)
         self.t_end_field = self.form.number("t_end", T_END_SPEC, 1.0)
-        run.addRow(self._label("run time (s)", T_END_SPEC), self.t_end_field)
+        add_row(run, "run time (s)", self.t_end_field, T_END_SPEC.tooltip)
         self.kind_field = self.form.choice(
             "simulation", SIMULATION_KINDS, default="linear",
             tooltip="Linear: the state matrices of DESIGN.md §2 (grows without bound when "
                     "unstable). Nonlinear: sin/cos kept and a saturating tyre (settles on a "
                     "limit cycle). No unit.")
-        run.addRow(self._label("Equations", None, self.kind_field.toolTip()), self.kind_field)
+        add_row(run, "Equations", self.kind_field)
         self.run_button = QPushButton("Run")
         self.run_button.setToolTip("Compute the poles and simulate ψ(t) from ψ0 (Ctrl+R)")
         self.run_button.setShortcut("Ctrl+R")
@@ -206,9 +206,9 @@ class StabilityTab(AnalysisTab):
                           "Run also finds every speed in this range where the gear at this point "
                           "starts or stops shimmying (exact, from the characteristic polynomial).")
         self.v_lo_field = self.form.number("critical_V_min", _speed_spec("min"), CRITICAL_SPEEDS[0])
-        crit.addRow(self._label("V from (m/s)", self.v_lo_field.spec), self.v_lo_field)
+        add_row(crit, "V from (m/s)", self.v_lo_field, self.v_lo_field.spec.tooltip)
         self.v_hi_field = self.form.number("critical_V_max", _speed_spec("max"), CRITICAL_SPEEDS[1])
-        crit.addRow(self._label("V to (m/s)", self.v_hi_field.spec), self.v_hi_field)
+        add_row(crit, "V to (m/s)", self.v_hi_field, self.v_hi_field.spec.tooltip)
         self._critical_box = crit.parentWidget()
 
         modes = self.group("Modes against a parameter",
@@ -219,9 +219,7 @@ class StabilityTab(AnalysisTab):
         self.modes_axis = ChosenAxis(
             self.form, "modes", "swept", "V", "of the Modes view", model=self.current_model,
             start=MODES_SWEEP, n_spec=MODES_POINTS_SPEC)
-        label = QLabel("Parameter")
-        label.setToolTip(self.modes_axis.choice.toolTip())
-        modes.addRow(label, self.modes_axis.choice)
+        add_row(modes, "Parameter", self.modes_axis.choice)
         self.modes_ranges = RangeGrid("Modes range", "The swept parameter runs from min to max "
                                       "over the given number of evenly spaced values.",
                                       [self.modes_axis])
@@ -392,12 +390,6 @@ class StabilityTab(AnalysisTab):
         else:
             self.feedback.note(f"modes drawn: {len(result.tracks)} modes")
         self.resultShown.emit(result)
-
-    @staticmethod
-    def _label(text: str, spec: NumberSpec | None, tooltip: str = "") -> QLabel:
-        label = QLabel(text)
-        label.setToolTip(spec.tooltip if spec else tooltip)
-        return label
 
     def set_point(self, model: str, values: Mapping[str, float]) -> None:
         """Take an operating point of the model named ``model`` from elsewhere (e.g. a click

@@ -18,8 +18,6 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QAbstractItemView,
     QHeaderView,
-    QLabel,
-    QPushButton,
     QSplitter,
     QTableWidget,
     QTableWidgetItem,
@@ -38,6 +36,7 @@ from lagesh.errors import LageshInputError
 from lagesh.export import iter_write_table
 from lagesh.gui.fields import ChoiceField, FieldError, NumberListField, NumberSpec
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.labels import add_row
 from lagesh.gui.tabs.stable_region import METHOD_LABELS
 from lagesh.gui.tabs.sweep_fields import (
     ChosenAxis,
@@ -187,15 +186,12 @@ class StudyTab(AnalysisTab):
         super().__init__(ctx, parent)
         self.result: ParameterStudy | None = None
 
-        setup = self.group("Model and method")
-        self.model_field = self.add_model_field(setup)
+        setup = self.model_group("Model and method")
         self.method_field = self.form.choice(
             "method", [(m, METHOD_LABELS[m]) for m in METHODS], default="routh",
             tooltip="How each map is classified: eigenvalues of A, or the Routh–Hurwitz "
                     "criterion on det(sI − A) (faster; the two agree off the boundary). No unit.")
-        label = QLabel("Method")
-        label.setToolTip(self.method_field.toolTip())
-        setup.addRow(label, self.method_field)
+        add_row(setup, "Method", self.method_field)
 
         plane = self.group("Plane of every map",
                            "Each small map covers this x–y plane; every parameter not on an axis, "
@@ -206,9 +202,7 @@ class StudyTab(AnalysisTab):
         self.y_axis = ChosenAxis(self.form, "y", "y", "V", "of every map", model=model,
                                  taken=lambda: [self.x_axis.name])
         for axis in (self.x_axis, self.y_axis):
-            label = QLabel(f"{axis.which} axis")
-            label.setToolTip(axis.choice.toolTip())
-            plane.addRow(label, axis.choice)
+            add_row(plane, f"{axis.which} axis", axis.choice)
         self.ranges = RangeGrid("Ranges and resolution of every map",
                                 "Each axis runs from min to max over the given number of evenly "
                                 "spaced points.", [self.x_axis, self.y_axis])
@@ -221,19 +215,13 @@ class StudyTab(AnalysisTab):
         self.cols = ValuesChoice(self, "cols", "columns", NO_COLUMNS, DEFAULT_VALUES["Fz"],
                                  optional=True)
         for vc in (self.rows, self.cols):
-            label = QLabel(vc.which.capitalize())
-            label.setToolTip(vc.choice.toolTip())
-            table.addRow(label, vc.choice)
-            values_label = QLabel("  values")
-            values_label.setToolTip(vc.values.toolTip())
-            table.addRow(values_label, vc.values)
+            add_row(table, vc.which.capitalize(), vc.choice)
+            add_row(table, "  values", vc.values)
 
         run = self.pinned_group("Run")
-        self.run_button = QPushButton("Run study")
-        self.run_button.setToolTip("Compute one stability map per row (and column) value and show "
-                                   "the table of stable shares and the small maps")
-        self.run_button.clicked.connect(self.run)
-        run.addRow(self.run_button)
+        self.run_button = self.action_button(
+            run, "Run study", "Compute one stability map per row (and column) value and show "
+            "the table of stable shares and the small maps", self.run)
         self.finish_inputs()
 
         self.table = QTableWidget(0, 0)

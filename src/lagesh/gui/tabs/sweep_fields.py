@@ -1,8 +1,9 @@
 """Swept-parameter fields: any model parameter as a grid axis — a parameter choice with its
 range and resolution (a :class:`~lagesh.analysis.sweep.GridAxis` once checked).
 
-Shared by the tabs that sweep parameters (Stable Region's custom plane,
-Parameter Study, Bifurcation). A choice lists the parameters of the tab's
+Shared by the tabs that sweep parameters (Stable Region's custom plane and the
+controller's envelope map, Stability's Modes view, Parameter Study, Bifurcation,
+Uncertainty). A choice lists the parameters of the tab's
 model and is rebuilt when that model changes: the chosen parameter stays if
 the new model has it, else a sensible one is chosen (the tab's default, or
 V). Picking a parameter resets its range to a sensible default for it; the

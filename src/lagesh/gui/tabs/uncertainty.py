@@ -15,7 +15,7 @@ import re
 from html import escape
 from typing import Any
 
-from PySide6.QtWidgets import QLabel, QPushButton, QWidget
+from PySide6.QtWidgets import QWidget
 
 from lagesh.analysis.uncertainty.distributions import (
     ParameterDistribution,
@@ -34,6 +34,7 @@ from lagesh.errors import LageshInputError
 from lagesh.export import write_robust_csv
 from lagesh.gui.fields import FieldError, NumberSpec, TextField
 from lagesh.gui.tabs.base import AnalysisTab, TabContext
+from lagesh.gui.tabs.labels import add_row
 from lagesh.gui.tabs.sweep_fields import ChosenAxis, RangeGrid
 from lagesh.models import GearModel, GearParameters
 from lagesh.plotting.uncertainty import draw_robust_sweep
@@ -98,17 +99,14 @@ class UncertaintyTab(AnalysisTab):
     def __init__(self, ctx: TabContext, parent: QWidget | None = None) -> None:
         super().__init__(ctx, parent)
         self.result: RobustSweep | None = None
-        setup = self.group("Model")
-        self.model_field = self.add_model_field(setup)
+        self.model_group()
 
         sweep = self.group("Sweep", "The probability is computed at each value of this "
                            "parameter; every parameter neither swept nor uncertain comes from "
                            "the Parameters tab.")
         self.sweep = ChosenAxis(self.form, "sweep", "swept", "V", "of the uncertainty sweep",
                                 model=self.current_model, start=DEFAULT_SWEEP)
-        label = QLabel("Parameter")
-        label.setToolTip(self.sweep.choice.toolTip())
-        sweep.addRow(label, self.sweep.choice)
+        add_row(sweep, "Parameter", self.sweep.choice)
         self.ranges = RangeGrid("Sweep range", "The swept parameter runs from min to max over "
                                 "the given number of evenly spaced values.", [self.sweep])
         self.inputs.addWidget(self.ranges)
@@ -118,24 +116,16 @@ class UncertaintyTab(AnalysisTab):
                          "about the parameter's value in the Parameters tab.")
         self.vary_field = TextField(VARY_SPEC, DEFAULT_VARY)
         self.form.add("vary", self.vary_field, DEFAULT_VARY)
-        label = QLabel("Vary")
-        label.setToolTip(self.vary_field.toolTip())
-        unc.addRow(label, self.vary_field)
+        add_row(unc, "Vary", self.vary_field)
         self.samples_field = self.form.number("samples", SAMPLES_SPEC, DEFAULT_SAMPLES)
-        label = QLabel("Samples N")
-        label.setToolTip(SAMPLES_SPEC.tooltip)
-        unc.addRow(label, self.samples_field)
+        add_row(unc, "Samples N", self.samples_field, SAMPLES_SPEC.tooltip)
         self.seed_field = self.form.number("seed", SEED_SPEC, 0)
-        label = QLabel("Seed")
-        label.setToolTip(SEED_SPEC.tooltip)
-        unc.addRow(label, self.seed_field)
+        add_row(unc, "Seed", self.seed_field, SEED_SPEC.tooltip)
 
         run = self.pinned_group("Run")
-        self.run_button = QPushButton("Run")
-        self.run_button.setToolTip("Probability of linear instability, worst case and Sobol' "
-                                   "indices at every swept value")
-        self.run_button.clicked.connect(self.run)
-        run.addRow(self.run_button)
+        self.run_button = self.action_button(
+            run, "Run", "Probability of linear instability, worst case and Sobol' indices at "
+            "every swept value", self.run)
         self.finish_inputs()
         self.model_changed(self.model_field.value())
 
