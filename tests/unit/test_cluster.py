@@ -57,7 +57,7 @@ def test_a_bifurcation_sweep_on_the_cluster_equals_the_local_one(cluster):
 
 
 def test_an_amplitude_map_on_the_cluster_equals_the_local_one(cluster):
-    args = ("1dof", shimmy_params(), GridAxis("e", 0.05, 0.25, 8), GridAxis("V", 60, 180, 8),
+    args = (get_model("1dof"), shimmy_params(), GridAxis("e", 0.05, 0.25, 8), GridAxis("V", 60, 180, 8),
             RULE)
     local = amplitude_map(*args, workers=1)
     remote = amplitude_map(*args, scheduler=cluster.scheduler_address, chunks=4)
@@ -67,7 +67,7 @@ def test_an_amplitude_map_on_the_cluster_equals_the_local_one(cluster):
 
 
 def test_a_study_on_the_cluster_equals_the_local_one(cluster):
-    args = ("2dof", get_model("2dof").defaults(), GridAxis("e", -0.1, 0.4, 61),
+    args = (get_model("2dof"), get_model("2dof").defaults(), GridAxis("e", -0.1, 0.4, 61),
             GridAxis("V", 1, 200, 50), StudyAxis("k_psi", (100000.0, 50000.0)),
             StudyAxis("Fz", (5000.0, 20000.0)))
     local = parameter_study(*args)
@@ -148,7 +148,7 @@ def test_separate_scheduler_and_workers_survive_a_killed_worker(tmp_path):
         client = parallel.connect(address)
         client.wait_for_workers(2, timeout=60)
         client.close()
-        grid = ("1dof", shimmy_params(), GridAxis("e", 0.05, 0.25, 8),
+        grid = (get_model("1dof"), shimmy_params(), GridAxis("e", 0.05, 0.25, 8),
                 GridAxis("V", 60, 180, 8), RULE)
         remote_map = amplitude_map(*grid, scheduler=address, chunks=4)
         local_map = amplitude_map(*grid, workers=2)
