@@ -57,9 +57,9 @@ def test_maps_run_without_gui_or_pyplot():
         import lagesh.analysis
         from lagesh.analysis.stability.maps import GridAxis, stability_map
         from lagesh.analysis.dynamics.simulation import simulate
-        from lagesh.models import GearParameters
+        from lagesh.models import GearParameters, get_model
         x, y = GridAxis("e", -0.1, 0.4, 26), GridAxis("V", 1.0, 200.0, 20)
-        for model in ("1dof", "2dof"):
+        for model in map(get_model, ("1dof", "2dof")):
             a = stability_map(model, GearParameters(Fz=10000.0), x, y, "routh")
             b = stability_map(model, GearParameters(Fz=10000.0), x, y, "eigen")
             assert (a.stable == b.stable).all()
@@ -94,8 +94,8 @@ def test_every_core_module_imports_without_gui_or_pyplot():
         # python-control's own pyplot import is not lagesh's: let it load for the design.
         sys.meta_path.pop(0)
         from lagesh.analysis.control.designs import design_lqr
-        from lagesh.models import GearParameters
-        assert design_lqr("1dof", GearParameters(e=0.1325, V=120.0)).closed_loop_stable
+        from lagesh.models import GearParameters, get_model
+        assert design_lqr(get_model("1dof"), GearParameters(e=0.1325, V=120.0)).closed_loop_stable
         print("ok", len(names))
     """)
     assert proc.returncode == 0, proc.stderr
