@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map
 from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.sweep import GridAxis
+from lagesh.models import get_model
 
 
 def test_amplitude_map_equals_the_core_and_marks_every_verdict(qtbot, window, ui):
@@ -21,7 +22,7 @@ def test_amplitude_map_equals_the_core_and_marks_every_verdict(qtbot, window, ui
     result = ui.press(bif, bif.amplitude_button, timeout=300_000)
     assert bif.view == "amplitude"
     params = window.session.parameters("1dof").replace(Fz=10000.0)
-    expected = amplitude_map("1dof", params, GridAxis("e", 0.05, 0.25, 12),
+    expected = amplitude_map(get_model("1dof"), params, GridAxis("e", 0.05, 0.25, 12),
                              GridAxis("V", 60.0, 180.0, 10), SettleRule(t_max=10.0), workers=1)
     np.testing.assert_array_equal(result.code, expected.code)
     np.testing.assert_array_equal(result.amplitude, expected.amplitude)

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics import limit_cycle as core
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.tabs import bifurcation as tab_module
 from lagesh.gui.worker import active_workers
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 from tests.gui.helpers import choose
 
 POINT = GearParameters(e=0.1325, Fz=10000.0)
@@ -47,7 +47,7 @@ def test_small_sweep_draws_the_diagram_and_matches_the_core(qtbot, bif, ui, tmp_
     small_sweep(ui, bif)
     result = ui.press(bif, bif.run_button)
     rule = SettleRule(psi0=0.1, t_max=3.0)
-    expected = bifurcation("1dof", POINT, GridAxis("V", 60, 180, 4), rule, workers=1)
+    expected = bifurcation(get_model("1dof"), POINT, GridAxis("V", 60, 180, 4), rule, workers=1)
     assert list(result.status) == list(expected.status)
     np.testing.assert_allclose(result.amplitude, expected.amplitude, rtol=1e-12)
     assert result.counts()["limit cycle"] >= 1
@@ -167,7 +167,7 @@ def test_continuation_draws_the_branches_and_a_click_shows_a_cycle(qtbot, bif, u
 
     small_sweep(ui, bif)
     result = ui.press(bif, bif.continue_button)
-    expected = continuation("1dof", POINT, "V", 60.0, 180.0)
+    expected = continuation(get_model("1dof"), POINT, "V", 60.0, 180.0)
     assert [h.value for h in result.hopf] == pytest.approx([h.value for h in expected.hopf])
     assert [h.criticality for h in result.hopf] == ["supercritical", "supercritical"]
     (ax,) = [a for a in bif.plot.figure.axes if a.get_xlabel()]

@@ -7,9 +7,9 @@ import time
 import pytest
 from PySide6.QtCore import QTimer
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import stability_map
-from lagesh.models import GearParameters
+from lagesh.analysis.sweep import GridAxis
+from lagesh.models import GearParameters, get_model
 
 BIG = (GridAxis("e", -0.1, 0.4, 2000), GridAxis("V", 1.0, 200.0, 1500))  # 3 million points
 
@@ -18,7 +18,7 @@ BIG = (GridAxis("e", -0.1, 0.4, 2000), GridAxis("V", 1.0, 200.0, 1500))  # 3 mil
 def region(qtbot, window):
     tab = window.tab("stable_region")
     window.tab_widget.setCurrentWidget(tab)
-    tab.show_map(stability_map("1dof", GearParameters(Fz=10000.0), *BIG))
+    tab.show_map(stability_map(get_model("1dof"), GearParameters(Fz=10000.0), *BIG))
     qtbot.wait(300)  # the window's first layout and the map's own drawing happen now,
     tab.plot.canvas.draw()  # not during the measured export
     return tab

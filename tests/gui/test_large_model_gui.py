@@ -8,8 +8,8 @@ import itertools
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import quick_stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.tabs.stable_region import preview_method_text
 from lagesh.models import get_model
 from tests.gui.test_models import open_model
@@ -50,11 +50,11 @@ def test_a_20_state_model_maps_by_eigenvalues_and_refuses_routh(qtbot, window, d
 def test_the_preview_of_a_large_model_says_it_is_by_eigenvalues(gear20):
     _, path = gear20
     m = get_model(path)
-    preview = quick_stability_map(m.name, m.defaults(), GridAxis("e", -0.3, 0.3, 40),
+    preview = quick_stability_map(m, m.defaults(), GridAxis("e", -0.3, 0.3, 40),
                                   GridAxis("V", 0.0, 200.0, 40))
     text = preview_method_text(preview)
     assert preview.method == "eigen" and text.startswith("eigenvalues")
     assert "Routh" in text  # the note says why Routh–Hurwitz was not used
-    one = quick_stability_map("1dof", get_model("1dof").defaults(), GridAxis("e", -0.1, 0.4, 20),
+    one = quick_stability_map(get_model("1dof"), get_model("1dof").defaults(), GridAxis("e", -0.1, 0.4, 20),
                               GridAxis("V", 1.0, 200.0, 20))
     assert preview_method_text(one) == "Routh–Hurwitz recurrence"

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.envelope import envelope_map
 from lagesh.analysis.dynamics.simulation import simulate
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.live import LOG_FACTOR, slider_range
 from lagesh.models import get_model
 from lagesh.plotting.figures import fixed_caption
@@ -63,7 +63,7 @@ def test_dragging_k_psi_redraws_the_map_in_place(qtbot, region, ui):
     assert k == pytest.approx(100000 * LOG_FACTOR ** (2 * 0.2 - 1), rel=1e-9)
     preview = region.result
     assert preview.extras.get("preview") and preview.fixed["k_psi"] == k
-    expected = stability_map("1dof", get_model("1dof").defaults(k_psi=k),
+    expected = stability_map(get_model("1dof"), get_model("1dof").defaults(k_psi=k),
                              GridAxis("e", -0.1, 0.4, 101), GridAxis("V", 1, 200, 80))
     np.testing.assert_array_equal(preview.stable, expected.stable)
     assert 0 < preview.stable_percent < 100
@@ -122,7 +122,7 @@ def test_the_critical_speed_sentence_follows_the_slider(qtbot, region, ui):
     after = region.critical_label.text()
     assert after != before
     e = region.picked.values["e"]
-    expected = critical_values("1dof", get_model("1dof").defaults(k_psi=k, e=e, V=1.0),
+    expected = critical_values(get_model("1dof"), get_model("1dof").defaults(k_psi=k, e=e, V=1.0),
                                "V", 1.0, 200.0)
     lo = expected.unstable_intervals[0][0]
     assert f"{lo:.4g}"[:4] in after  # the new onset speed is in the sentence
@@ -178,7 +178,7 @@ def test_envelope_follows_a_moved_load_and_rests_exactly(qtbot, window, ui):
     assert preview.extras.get("preview") and preview.fixed["Fz"] == fz
     assert ctrl._env_image is image  # redrawn in place
     params = get_model("1dof").defaults(e=0.1325, V=120.0, Fz=fz)
-    exact = envelope_map("1dof", params, preview.x, preview.y)
+    exact = envelope_map(get_model("1dof"), params, preview.x, preview.y)
     np.testing.assert_array_equal(preview.regions, exact.regions)
     assert f"Fz = {fz:.6g} N" in ctrl.plot.figure._suptitle.get_text()
     with qtbot.waitSignal(ctrl.resultShown, timeout=60_000):
@@ -201,7 +201,7 @@ def test_a_linear_run_follows_the_slider(qtbot, window, ui):
     point = stab.point.values()  # e, V, Fz of this tab
     base = window.session.parameters("1dof").replace(**point)
     assert base.k_psi == 100000.0  # the Parameters tab keeps its own value
-    expected = simulate("1dof", base.replace(k_psi=k), psi0=0.1, t_end=1.0)
+    expected = simulate(get_model("1dof"), base.replace(k_psi=k), psi0=0.1, t_end=1.0)
     np.testing.assert_allclose(run.simulation.state("psi"), expected.state("psi"), atol=1e-12)
     line = axes[0].lines[0]
     np.testing.assert_array_equal(line.get_ydata(), run.simulation.state("psi"))
@@ -213,7 +213,7 @@ def test_a_linear_run_follows_the_slider(qtbot, window, ui):
     qtbot.waitUntil(lambda: not stab.loop.pending)
     assert stab.form.value("V") == pytest.approx(stab.live.value(), rel=1e-5)
     v = stab.form.value("V")
-    expected = simulate("1dof", base.replace(k_psi=k, V=v), psi0=0.1, t_end=1.0)
+    expected = simulate(get_model("1dof"), base.replace(k_psi=k, V=v), psi0=0.1, t_end=1.0)
     np.testing.assert_allclose(stab.last_run.simulation.state("psi"), expected.state("psi"),
                                atol=1e-12)
 
@@ -236,7 +236,7 @@ def test_a_nonlinear_run_waits_for_the_slider_to_rest(qtbot, window, ui):
     k = stab.live.value()
     assert stab.result_inputs()["parameter k_psi"][1] == f"{k:.10g} Nm/rad"
     params = window.session.parameters("1dof").replace(**stab.point.values(), k_psi=k)
-    expected = simulate("1dof", params, psi0=0.1, t_end=0.2, nonlinear=True)
+    expected = simulate(get_model("1dof"), params, psi0=0.1, t_end=0.2, nonlinear=True)
     np.testing.assert_allclose(done.simulation.state("psi")[-1], expected.state("psi")[-1],
                                atol=1e-9)
 
@@ -250,7 +250,7 @@ def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
     assert stab.view == "modes" and result.name == "V" and result.values.size == 400
     assert [t.name for t in result.tracks] == ["yaw", "lateral", "tyre"]
     params = window.session.parameters("2dof").replace(e=0.1325, Fz=10000.0)
-    cv = critical_values("2dof", params, "V", 1.0, 200.0)
+    cv = critical_values(get_model("2dof"), params, "V", 1.0, 200.0)
     assert [c.value for c in result.changes] == pytest.approx([c.value for c in cv.crossings])
     damping, frequency, locus = stab._mode_panels
     assert "damping ratio" in damping.get_ylabel() and "Hz" in frequency.get_ylabel()
@@ -266,7 +266,7 @@ def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
     moved = stab.modes
     assert moved is not result and moved.fixed["k_psi"] == pytest.approx(k)
     assert stab._mode_panels == [damping, frequency, locus]
-    cv = critical_values("2dof", params.replace(k_psi=k), "V", 1.0, 200.0)
+    cv = critical_values(get_model("2dof"), params.replace(k_psi=k), "V", 1.0, 200.0)
     assert [c.value for c in moved.changes] == pytest.approx([c.value for c in cv.crossings])
     assert not stab.check_stale()
     # A time-history input does not make the modes out of date; a modes input does.

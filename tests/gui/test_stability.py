@@ -8,7 +8,7 @@ from PySide6.QtCore import Qt
 
 from lagesh.analysis.dynamics.simulation import simulate
 from lagesh.analysis.stability.verdict import point_stability
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 
 
 @pytest.fixture
@@ -27,7 +27,7 @@ def test_defaults(stab):
 
 def test_run_on_the_defaults_1dof(qtbot, stab, ui):
     run = ui.press(stab, stab.run_button)
-    expected = point_stability("1dof", GearParameters())
+    expected = point_stability(get_model("1dof"), GearParameters())
     assert run.stability.stable and expected.stable
     assert run.stability.max_real == pytest.approx(expected.max_real)
     axes = stab.plot.figure.axes
@@ -67,7 +67,7 @@ def test_unstable_point_grows_linear_and_settles_nonlinear(qtbot, stab, ui):
     nonlinear = ui.press(stab, stab.run_button)
     assert nonlinear.simulation.nonlinear
     assert "nonlinear model" in stab.plot.figure.axes[0].get_title()
-    expected = simulate("1dof", GearParameters(e=0.1325, V=120.0, Fz=10000.0), psi0=0.1,
+    expected = simulate(get_model("1dof"), GearParameters(e=0.1325, V=120.0, Fz=10000.0), psi0=0.1,
                         t_end=1.0, nonlinear=True)
     np.testing.assert_allclose(nonlinear.simulation.states, expected.states)
 

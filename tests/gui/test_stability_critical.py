@@ -12,7 +12,7 @@ from lagesh.analysis.dynamics.limit_cycle import limit_cycle
 from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.gui.tabs.stability import limit_cycle_text
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 
 
 @pytest.fixture
@@ -25,7 +25,7 @@ def stab(window):
 def test_critical_speeds_of_the_operating_point(qtbot, stab, ui):
     ui.type_into(stab.form["e"], "0.1325")
     run = ui.press(stab, stab.run_button)
-    expected = critical_values("1dof", GearParameters(e=0.1325), "V", 1.0, 200.0)
+    expected = critical_values(get_model("1dof"), GearParameters(e=0.1325), "V", 1.0, 200.0)
     np.testing.assert_allclose(run.critical.unstable_intervals, expected.unstable_intervals,
                                rtol=1e-12)
     (lo, hi), = run.critical.unstable_intervals
@@ -62,7 +62,7 @@ def test_nonlinear_run_reports_the_limit_cycle(qtbot, stab, ui):
         ui.type_into(stab.form[key], text)
     stab.kind_field.set_value("nonlinear")
     run = ui.press(stab, stab.run_button)
-    expected = limit_cycle("1dof", GearParameters(e=0.1325, V=120.0, Fz=10000.0),
+    expected = limit_cycle(get_model("1dof"), GearParameters(e=0.1325, V=120.0, Fz=10000.0),
                            SettleRule(psi0=0.1))
     cycle = run.limit_cycle
     assert cycle.status == expected.status == "limit cycle"
@@ -93,7 +93,7 @@ def test_no_limit_cycle_check_from_a_start_beyond_its_range(qtbot, stab, ui):
 
 def test_an_unsettled_motion_is_not_called_a_cycle():
     # Growing from a small start, it cannot settle in the shortest run that can be judged.
-    short = limit_cycle("1dof", GearParameters(e=0.1325, V=120.0, Fz=10000.0),
+    short = limit_cycle(get_model("1dof"), GearParameters(e=0.1325, V=120.0, Fz=10000.0),
                         SettleRule(psi0=0.005, t_max=SettleRule().shortest_run))
     assert short.status == "not settled"
     text = limit_cycle_text(short)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.study import StudyAxis, parameter_study, study_table
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.worker import active_workers
-from lagesh.models import GearParameters
+from lagesh.models import GearParameters, get_model
 from tests.gui.helpers import choose
 
 #: DESIGN.md §3: 1-DOF, e–V plane, Fz = 10000 N, k_psi = 100000, 75000, 50000, 25000.
@@ -61,7 +61,7 @@ def test_table_equals_the_core_study(qtbot, study, ui):
     assert study.cols.values.isEnabled()
     ui.type_into(study.form["cols_values"], "5000, 10000")
     result = ui.press(study, study.run_button)
-    expected = parameter_study("1dof", GearParameters(), GridAxis("e", -0.1, 0.4, 51),
+    expected = parameter_study(get_model("1dof"), GearParameters(), GridAxis("e", -0.1, 0.4, 51),
                                GridAxis("V", 1, 200, 40), StudyAxis("k_psi", (1e5, 5e4, 2.5e4)),
                                StudyAxis("Fz", (5000.0, 10000.0)), "routh")
     np.testing.assert_array_equal(result.stable_percent, expected.stable_percent)

@@ -24,8 +24,8 @@ def test_run_equals_the_core_and_draws_the_three_panels(qtbot, window, ui, tab):
     tab.samples_field.set_value(256)
     result = ui.press(tab, tab.run_button)
     params = get_model("1dof").defaults(Fz=10000.0, e=0.1325)
-    varied = [parse_vary(v, "1dof", params) for v in ("k_psi=pm:20%", "C_f_alpha=pm:10%")]
-    expected = robust_sweep("1dof", params, GridAxis("V", 1.0, 200.0, 200), varied, 256, 0)
+    varied = [parse_vary(v, get_model("1dof"), params) for v in ("k_psi=pm:20%", "C_f_alpha=pm:10%")]
+    expected = robust_sweep(get_model("1dof"), params, GridAxis("V", 1.0, 200.0, 200), varied, 256, 0)
     np.testing.assert_array_equal(result.probability, expected.probability)
     assert result.probability[0] == 0.0 and 0.9 < result.probability.max() < 1.0
     titles = " ".join(ax.get_title() for ax in tab.plot.figure.axes)

@@ -399,7 +399,7 @@ class AnalysisTab(Tab):
         for k in keys:
             old, new = self._shown_inputs.get(k), now.get(k)
             if old != new:
-                label = (new or old)[0]  # type: ignore[index]
+                label = new[0] if new else old[0] if old else k
                 out.append((label, old[1] if old else "—", new[1] if new else "—"))
         return out
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from PySide6.QtCore import QEvent, QObject, QTimer
 from PySide6.QtWidgets import QHeaderView, QTableWidget, QWidget
 
@@ -60,7 +62,7 @@ def keep_columns_fitted(table: QTableWidget) -> None:
 
 
 class _Watch(QObject):
-    def __init__(self, widget: QWidget, callback) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, widget: QWidget, callback: Callable[[], object]) -> None:
         super().__init__(widget)
         self._callback = callback
         widget.installEventFilter(self)
@@ -71,6 +73,6 @@ class _Watch(QObject):
         return False
 
 
-def on_resize(widget: QWidget, callback) -> None:  # type: ignore[no-untyped-def]
+def on_resize(widget: QWidget, callback: Callable[[], object]) -> None:
     """Call ``callback()`` (after the event) whenever ``widget`` is resized."""
     _Watch(widget, callback)
