@@ -56,8 +56,9 @@ class StudyAxis:
 
     @property
     def unit(self) -> str:
-        """The unit of a parameter of this name in the thesis's models (else the first
-        bundled model's that has it); a study's own is :attr:`ParameterStudy.row_unit`."""
+        """The unit of a parameter of this name in the thesis's models (else in the first
+        known model that has it); a study's own model's is :attr:`ParameterStudy.row_unit`
+        (or ``col_unit``)."""
         return spec(self.name).unit
 
     def check(self, model: GearModel) -> None:
