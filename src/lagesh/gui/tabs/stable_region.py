@@ -64,6 +64,7 @@ from lagesh.gui.tabs.sweep_fields import (
 )
 from lagesh.models import GearModel, GearParameters
 from lagesh.plotting.maps import draw_boundaries, draw_stability_map, show_preview
+from lagesh.plotting.plot import Plot
 
 #: Named here too for the tabs and tests that import them from this module.
 __all__ = ["BISTABLE_ALONG", "CUSTOM", "CUSTOM_LABEL", "DEFAULT_RANGES", "MAP_SHARE",
@@ -175,7 +176,7 @@ class StableRegionTab(MapPointReport):
         self.inputs.addWidget(self.live)
         self.loop = LiveLoop(self._live_frame, self._live_rest, self)
         self.budget = FrameBudget()
-        self._image: Any = None
+        self._map_plot: Plot | None = None  #: the map drawn (a preview updates it in place)
         self._method = "routh"  #: the method of the last exact map (the one a rest recomputes)
         #: Seconds each live frame took to compute and draw (newest last; for the benchmark).
         self.frame_times: list[float] = []
@@ -208,6 +209,11 @@ class StableRegionTab(MapPointReport):
 
         self.add_point_report()
         self.model_changed(self.model_field.value())
+
+    @property
+    def _image(self) -> Any:
+        """The map's image (its pixels change, the artist stays, while a parameter moves)."""
+        return None if self._map_plot is None else self._map_plot.image
 
     # -- inputs ---------------------------------------------------------------
     @property
@@ -352,8 +358,8 @@ class StableRegionTab(MapPointReport):
         self.frame_times.append(time.perf_counter() - t0)
 
     def _show_preview(self, preview: StabilityMap, stride: int) -> None:
-        image, shown = self._image, self.result
-        same = (image is not None and shown is not None and image.ax in self.plot.figure.axes
+        drawn, shown = self._map_plot, self.result
+        same = (drawn is not None and shown is not None and drawn.ax in self.plot.figure.axes
                 and (shown.x.name, shown.y.name) == (preview.x.name, preview.y.name)
                 and shown.model.name == preview.model.name)
         first = not same or not (shown is not None and shown.extras.get("preview"))
@@ -361,14 +367,14 @@ class StableRegionTab(MapPointReport):
         writer = (lambda path: iter_write_map_csv(path, preview, None))
         if not same:
             self._marker = None
-            self._image = self.plot.draw(
+            self._map_plot = self.plot.draw(
                 lambda fig: draw_stability_map(fig.add_subplot(), preview, edges=True))
             if self.picked is not None and self.picked.model.name == preview.model.name and \
                     set(self.picked.values) == {preview.x.name, preview.y.name}:
                 self._mark(self.picked.values[preview.x.name], self.picked.values[preview.y.name])
         # Over the exact map the first frame drops its curves; after that only the pixels
         # and the headline change (no new artist).
-        artists = show_preview(self._image, preview, self.live.name, first=first)
+        artists = show_preview(self._map_plot, preview, self.live.name, first=first)
         if self._marker is not None:
             artists.append(self._marker)
         self.plot.redraw_live(artists, writer, relayout=first)
@@ -432,7 +438,7 @@ class StableRegionTab(MapPointReport):
 
         def paint(fig: Any) -> None:
             ax = fig.add_subplot()
-            self._image = draw_stability_map(ax, result, region)
+            self._map_plot = draw_stability_map(ax, result, region)
             if boundary is not None:
                 draw_boundaries(ax, boundary)
 
