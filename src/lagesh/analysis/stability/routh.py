@@ -394,9 +394,11 @@ def first_column_sign_changes(columns: Sequence[ArrayLike]) -> tuple[NDArray[np.
     (:func:`lagesh.analysis.stability.maps.quick_stability_map`), about six
     times faster than :func:`routh_hurwitz_columns`. Off the stability
     boundary it counts the same right-half-plane roots; a polynomial whose
-    first column has an exact zero (only on the boundary, or a non-finite
-    coefficient) is reported as undecided (second array False) — it is then
-    not stable, as in the full test.
+    first column has a zero — exact, or an entry that cancelled to rounding
+    noise (at most :data:`NOISE_RTOL` × what it was computed from): on the
+    boundary, or where the array itself meets a zero — or a non-finite
+    coefficient is reported as undecided (second array False); it is then not
+    stable, as in the full test.
     """
     cols = [np.asarray(c, dtype=float) for c in columns]
     n = len(cols) - 1
@@ -407,16 +409,19 @@ def first_column_sign_changes(columns: Sequence[ArrayLike]) -> tuple[NDArray[np.
     prev = np.broadcast_to(upper[0], shape)
     decided = np.isfinite(prev) & (prev != 0)
     changes = np.zeros(shape, dtype=np.int16)
+    size = np.abs(lower[0])  # what the lower row's first entry was computed from
     with np.errstate(all="ignore"):
         for row in range(1, n + 1):
             l0 = lower[0]
-            decided &= np.isfinite(l0) & (l0 != 0)
+            decided &= np.isfinite(l0) & (np.abs(l0) > NOISE_RTOL * size)
             changes += (prev * l0 < 0)
             if row == n:
                 break
             ratio = upper[0] / l0
             nxt = [upper[j + 1] - ratio * lower[j + 1] if j + 1 < len(lower) else upper[j + 1]
                    for j in range(len(upper) - 1)]
+            size = (np.abs(upper[1]) + np.abs(ratio * lower[1]) if len(lower) > 1
+                    else np.abs(upper[1]))
             prev = l0
             upper, lower = lower, nxt
     return changes, decided

@@ -217,7 +217,7 @@ def _nearest_root_distance(coeffs: NDArray[np.float64],
     return np.min(np.abs(eigenvalues[:, :, None] - roots[:, None, :]), axis=-1)
 
 
-def assess(m: GearModel, sample: GearParameters) -> RouthTrust:
+def conditioning_check(m: GearModel, sample: GearParameters) -> RouthTrust:
     """The conditioning check on the points of ``sample`` (see the module doc)."""
     n = m.n_states
     with np.errstate(all="ignore"):
@@ -307,7 +307,8 @@ def routh_trust_for(model: GearModel, params: GearParameters, x: GridAxis | None
         return _cache[key]
     sample = (_grid_sample(params, x, y, count) if x is not None and y is not None
               else _flat_sample(params, count))
-    verdict = _too_large(m, sample) if m.n_states > ROUTH_MAX_STATES else assess(m, sample)
+    verdict = (_too_large(m, sample) if m.n_states > ROUTH_MAX_STATES
+               else conditioning_check(m, sample))
     if key is not None:
         _cache[key] = verdict
         while len(_cache) > _CACHE_SIZE:
