@@ -252,7 +252,7 @@ def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
     params = window.session.parameters("2dof").replace(e=0.1325, Fz=10000.0)
     cv = critical_values(get_model("2dof"), params, "V", 1.0, 200.0)
     assert [c.value for c in result.changes] == pytest.approx([c.value for c in cv.crossings])
-    damping, frequency, locus = stab._mode_panels
+    damping, frequency, locus = stab._mode_panels.axes
     assert "damping ratio" in damping.get_ylabel() and "Hz" in frequency.get_ylabel()
     assert "Re λ" in locus.get_xlabel()
     assert "Shimmies between V = 61.19 and 156.9 m/s" in stab.summary.text()
@@ -265,7 +265,7 @@ def test_modes_view_tracks_the_modes_and_follows_the_slider(qtbot, window, ui):
     k = stab.live.value()
     moved = stab.modes
     assert moved is not result and moved.fixed["k_psi"] == pytest.approx(k)
-    assert stab._mode_panels == [damping, frequency, locus]
+    assert list(stab._mode_panels.axes) == [damping, frequency, locus]
     cv = critical_values(get_model("2dof"), params.replace(k_psi=k), "V", 1.0, 200.0)
     assert [c.value for c in moved.changes] == pytest.approx([c.value for c in cv.crossings])
     assert not stab.check_stale()

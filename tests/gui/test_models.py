@@ -410,7 +410,7 @@ def test_a_dst7_map_point_goes_to_a_controller_tab_switched_to_dst7(qtbot, windo
     ui.type_into(region.form["V_n"], "21")
     ui.press(region, region.routh_button)
     ui.click_data_point(region, 0.1, 50.0)
-    assert region.picked.model == "dst7" and region.to_controller_button.isEnabled()
+    assert region.picked.model.name == "dst7" and region.to_controller_button.isEnabled()
     ui.click(region.to_controller_button)
     ctrl = window.tab("controller_1dof")  # no controller tab was on dst7: the first one is
     assert window.tab_widget.currentWidget() is ctrl
