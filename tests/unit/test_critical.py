@@ -99,7 +99,7 @@ def test_criteria_are_the_hurwitz_determinants():
     params = GearParameters(e=rng.uniform(-0.1, 0.4, 500), V=rng.uniform(1, 200, 500),
                             Fz=rng.uniform(0, 50000, 500))
     for model in ("1dof", "2dof"):
-        c = characteristic_coefficients(model, params)
+        c = characteristic_coefficients(get_model(model), params)
         crit = crossing_criteria(get_model(model), params)
         H = hurwitz_determinants(c)
         n = c.shape[-1] - 1

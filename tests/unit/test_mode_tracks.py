@@ -290,7 +290,7 @@ def test_bad_sweeps_are_refused(name, values, says):
 def test_the_figure_draws_every_mode_and_marks_the_changes():
     r = sweep("2dof", **SHIMMY)
     fig = new_figure(*MODE_SWEEP_SIZE)
-    damping, frequency, locus = draw_mode_sweep(fig, r)
+    damping, frequency, locus = draw_mode_sweep(fig, r).axes
     # One legend for the three panels, under them (inside a panel it would hide crossings).
     assert damping.get_legend() is None and locus.get_legend() is None
     (legend,) = fig.legends

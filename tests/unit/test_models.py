@@ -14,6 +14,7 @@ from lagesh.models import (
     STATE_NAMES,
     GearParameters,
     characteristic_coefficients,
+    get_model,
     input_matrix,
     nonlinear_rhs,
     scalar_rhs,
@@ -100,7 +101,7 @@ def test_matrices_are_design_md(model, p):
 @given(p=gear_points)
 def test_characteristic_polynomial_is_np_poly(model, p):
     A, _ = state_matrices(model, p)
-    c = characteristic_coefficients(model, p)
+    c = characteristic_coefficients(get_model(model), p)
     assert c.shape == (len(STATE_NAMES[model]) + 1,)
     assert_poly_close(c, A)
 
@@ -114,7 +115,7 @@ def test_characteristic_polynomial_on_a_broadcast_grid(model):
     Fz = rng.uniform(0.0, 50000.0, size=(3, 1, 1))
     p = GearParameters(e=e[None, None, :], V=V[None, :, None], k_psi=k_psi[:, None, None], Fz=Fz)
     n = len(STATE_NAMES[model])
-    c = characteristic_coefficients(model, p)
+    c = characteristic_coefficients(get_model(model), p)
     A, B = state_matrices(model, p)
     assert p.shape == (3, 5, 7)
     assert c.shape == (3, 5, 7, n + 1)
@@ -125,7 +126,7 @@ def test_characteristic_polynomial_on_a_broadcast_grid(model):
         A1, B1 = state_matrices(model, point)
         np.testing.assert_array_equal(A[idx], A1)
         np.testing.assert_array_equal(B[idx], B1)
-        np.testing.assert_array_equal(c[idx], characteristic_coefficients(model, point))
+        np.testing.assert_array_equal(c[idx], characteristic_coefficients(get_model(model), point))
         assert_poly_close(c[idx], A1)
 
 

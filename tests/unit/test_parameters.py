@@ -160,21 +160,21 @@ def test_scalar_dict_refuses_arrays():
     assert p.shape == (2,)
     with pytest.raises(ParameterError, match="V"):
         p.scalar_dict()
-    from lagesh.models import fixed_values
+    from lagesh.models import fixed_values, get_model
 
-    assert fixed_values("1dof", GearParameters()) == {
+    assert fixed_values(get_model("1dof"), GearParameters()) == {
         n: float(v[1]) for n, v in TABLE.items() if not v[2]
     }
 
 
 @pytest.mark.parametrize("name", ["k_delta", "c_delta", "Ix", "lg"])
 def test_two_dof_parameters_refused_for_the_one_dof_model(name):
-    from lagesh.models import check_used_by
+    from lagesh.models import check_used_by, get_model
 
-    check_used_by("2dof", name)  # used there: no error
+    check_used_by(get_model("2dof"), name)  # used there: no error
     with pytest.raises(ParameterError,
                        match=rf"^{name} is not a parameter of the 1dof model \(it is one of 2dof"):
-        check_used_by("1dof", name)
+        check_used_by(get_model("1dof"), name)
 
 
 def test_core_refuses_a_map_over_a_parameter_the_model_ignores():

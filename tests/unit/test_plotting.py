@@ -3,7 +3,7 @@
 import numpy as np
 
 from lagesh.analysis.dynamics.limit_cycle import bifurcation, limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.stability.study import StudyAxis, parameter_study

@@ -14,7 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, check_used_by
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import check_used_by
 
 __all__ = [
     "GridAxis", "check_axis", "check_plane", "check_sweep_range", "every_nth", "parse_range",

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.cli.common import (
     add_json,
     add_model,

@@ -269,7 +269,7 @@ def study_command(args: argparse.Namespace) -> int:
           "change from the row above in brackets")
     if result.method_note:
         print(f"  {result.method_note}")
-    head = f"{rows.name} ({rows.unit})"
+    head = f"{rows.name} ({result.row_unit})"
     labels = [f"{cols.name} = {v:g}" for v in cols.values] if cols else ["stable %"]
     width = max(18, *(len(s) + 2 for s in labels))
     print(f"  {head:<22}" + "".join(f"{s:>{width}}" for s in labels))

@@ -41,12 +41,6 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from lagesh.analysis.progress import one_step
-
-#: ``one_step`` lives in :mod:`lagesh.analysis.progress`; named here only for the Controller
-#: tab, which imports it from this module until it switches (issue 19).
-__all__ = ["ProgressPanel", "TaskRunner", "active_workers", "one_step", "wait_for_workers"]
-
 #: Every task whose thread has not been joined yet, across all runners.
 _LIVE: set[_Task] = set()
 #: Ended tasks, kept until the event loop has left their last slot: a QObject must not be

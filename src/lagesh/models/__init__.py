@@ -9,7 +9,7 @@ name (or the model) and a :class:`GearParameters` and work on whole grids.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ from lagesh.models.parameters import (
 )
 from lagesh.models.registry import BUNDLED, get_model, known_models, load_model_file
 from lagesh.models.spec import ParameterSpec
+from lagesh.models.values import characteristic_coefficients, check_used_by, fixed_values
 
 ModelLike = str | GearModel
 #: The bundled models' names (``--model`` also takes the path of a model file).
@@ -73,18 +74,6 @@ def model_parameters(model: ModelLike) -> tuple[ParameterSpec, ...]:
     return get_model(model).parameters
 
 
-def check_used_by(model: ModelLike, *names: str) -> None:
-    """Refuse a parameter that ``model`` does not use (sweeping or setting it would do nothing)."""
-    m = get_model(model)
-    for name in names:
-        if m.uses(name):
-            continue
-        owners = [b for b in MODELS if b != m.name and get_model(b).uses(name)]
-        where = f" (it is one of {', '.join(owners)}'s)" if owners else ""
-        raise ParameterError(f"{name} is not a parameter of the {m.name} model{where}; "
-                             f"its parameters: {', '.join(m.parameter_names)}")
-
-
 def spec(name: str, model: ModelLike | None = None) -> ParameterSpec:
     """The spec of parameter ``name`` — of ``model`` if given, else the thesis's, else that
     of the first known model that has it (for labels and units)."""
@@ -96,13 +85,6 @@ def spec(name: str, model: ModelLike | None = None) -> ParameterSpec:
         if m.uses(name):
             return m.spec(name)
     raise ParameterError(f"unknown parameter {name!r}; allowed: {', '.join(THESIS_SPEC_MAP)}")
-
-
-def fixed_values(model: ModelLike, params: GearParameters,
-                 exclude: Iterable[str] = ()) -> dict[str, float]:
-    """``model``'s parameters as floats (for captions and files), without ``exclude``."""
-    skip = set(exclude)
-    return {k: v for k, v in get_model(model).bind(params).scalar_dict().items() if k not in skip}
 
 
 def state_matrices(model: ModelLike,
@@ -129,13 +111,6 @@ def scalar_rhs(model: ModelLike, params: GearParameters) -> Any:
 def characteristic_columns(model: ModelLike, params: GearParameters) -> list[Any]:
     """The coefficients of det(sI − A), highest power first, one array per power."""
     return get_model(model).characteristic_columns(params)
-
-
-def characteristic_coefficients(model: ModelLike, params: GearParameters) -> NDArray[np.float64]:
-    """Coefficients of det(sI − A), highest power first, shape (…, n+1)."""
-    cols = characteristic_columns(model, params)
-    shape = np.broadcast_shapes(*(np.shape(c) for c in cols))
-    return np.stack([np.broadcast_to(np.asarray(c, dtype=float), shape) for c in cols], axis=-1)
 
 
 __all__ = [

@@ -266,6 +266,10 @@ def model_source(path: str | Path) -> ModelSource:
     return parse_model_text(read_model_text(p), str(p))
 
 
+#: The bundled models, in the order they are offered (``files/<name>.toml``).
+BUNDLED_NAMES: tuple[str, ...] = ("1dof", "2dof", "dst5", "dst7", "1dof-friction", "2dof-friction")
+
+
 @functools.cache
 def bundled_source(name: str) -> ModelSource:
     """The bundled model file ``files/<name>.toml``, read and checked once per process

@@ -19,10 +19,16 @@ from pathlib import Path
 from lagesh.errors import ParameterError
 from lagesh.models.closed_form import CLOSED_FORMS
 from lagesh.models.model import GearModel, share, shared_model, shared_named
-from lagesh.models.modelfile import ModelFileError, ModelSource, bundled_source, model_source
+from lagesh.models.modelfile import (
+    BUNDLED_NAMES,
+    ModelFileError,
+    ModelSource,
+    bundled_source,
+    model_source,
+)
 
 #: The bundled models, in the order they are offered.
-BUNDLED: tuple[str, ...] = ("1dof", "2dof", "dst5", "dst7", "1dof-friction", "2dof-friction")
+BUNDLED: tuple[str, ...] = BUNDLED_NAMES
 
 _models: dict[str, GearModel] = {}
 _paths: dict[str, str] = {}  # resolved path of a user file → its model's name

@@ -14,7 +14,7 @@ from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap
-from lagesh.analysis.dynamics.batched import (
+from lagesh.analysis.integration.verdict import (
     DECAYED,
     DIVERGED,
     LIMIT_CYCLE,

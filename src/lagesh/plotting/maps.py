@@ -321,10 +321,10 @@ def draw_study(fig: Figure, result: ParameterStudy) -> Plot:
         ax.set_xlabel(f"{result.x.name} ({result.model.spec(result.x.name).unit})", fontsize=8)
     for ax in grid[:, 0]:
         ax.set_ylabel(f"{result.y.name} ({result.model.spec(result.y.name).unit})", fontsize=8)
-    cols = "" if result.cols is None else f" × columns {result.cols.name} ({result.cols.unit})"
+    cols = "" if result.cols is None else f" × columns {result.cols.name} ({result.col_unit})"
     fig.suptitle(
         f"{result.model.title} — {METHOD_TITLES[result.method]} parameter study\n"
-        f"rows {result.rows.name} ({result.rows.unit}){cols}; {result.x.name}–{result.y.name} "
+        f"rows {result.rows.name} ({result.row_unit}){cols}; {result.x.name}–{result.y.name} "
         f"plane, {result.x.n} × {result.y.n} points per map\n"
         + fixed_caption(result.fixed, result.model, 4 if gc < 3 else 6),
         fontsize=9,

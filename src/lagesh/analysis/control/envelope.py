@@ -55,8 +55,9 @@ from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, ROUTH_MAX_STATES, r
 from lagesh.analysis.stability.verdict import check_method, grid_stability, marginal_band
 from lagesh.analysis.sweep import GridAxis, plane, row_chunks
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
 from lagesh.models.charpoly import characteristic_polynomials, faddeev_leverrier
+from lagesh.models.values import fixed_values
 
 #: Points per vectorised chunk of closed-loop matrices (≤ 7 × 7 each).
 CHUNK_POINTS = {"routh": 1 << 16, "eigen": 1 << 14}

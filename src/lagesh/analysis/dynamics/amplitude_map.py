@@ -39,9 +39,9 @@ from lagesh.analysis.integration.settings import BATCHED, IntegrationSettings
 from lagesh.analysis.integration.verdict import LIMIT_CYCLE, SettleRule
 from lagesh.analysis.parallel import check_chunks, check_workers, deal, piece_count
 from lagesh.analysis.progress import Work, run
-from lagesh.analysis.sweep import GridAxis, check_axis
-from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.analysis.sweep import GridAxis, check_axis, check_plane
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 
@@ -107,12 +107,7 @@ class AmplitudeMap:
 
 def check_amplitude_map_request(x: GridAxis, y: GridAxis) -> None:
     """Refuse the same axis twice or a grid beyond :data:`MAX_AMPLITUDE_MAP_POINTS`."""
-    if x.name == y.name:
-        raise LageshInputError(f"x and y must be different parameters, both are {x.name}")
-    if x.n * y.n > MAX_AMPLITUDE_MAP_POINTS:
-        raise LageshInputError(
-            f"grid of {x.n} × {y.n} = {x.n * y.n:,} points is too large for an amplitude map; "
-            f"allowed: at most {MAX_AMPLITUDE_MAP_POINTS:,} points (e.g. 500 × 500)")
+    check_plane(x, y, MAX_AMPLITUDE_MAP_POINTS, " for an amplitude map", " (e.g. 500 × 500)")
 
 
 def _grid_piece(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,

@@ -72,7 +72,8 @@ from lagesh.analysis.progress import Work, forward, run
 from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.sweep import check_sweep_range
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 

@@ -60,7 +60,8 @@ from lagesh.analysis.stability.critical import CriticalValues, critical_values
 from lagesh.analysis.stability.verdict import point_stability
 from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 #: Most points one bifurcation sweep may have.

@@ -46,7 +46,8 @@ from lagesh.analysis.stability.pencil import crossing_candidates, fit_laurent
 from lagesh.analysis.stability.trust import RouthUntrusted, routh_trust_for
 from lagesh.analysis.sweep import GridAxis, plane
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 

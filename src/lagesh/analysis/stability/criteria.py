@@ -23,7 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.stability.routh import routh_hurwitz
-from lagesh.models import GearModel, GearParameters, characteristic_coefficients
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import characteristic_coefficients
 
 Array = NDArray[np.float64]
 KINDS = ("hopf", "divergence")

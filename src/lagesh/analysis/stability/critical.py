@@ -39,7 +39,8 @@ from lagesh.analysis.stability.crossing_search import (
 )
 from lagesh.analysis.sweep import check_sweep_range
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 #: Where, relative to the range, stability is probed on either side of a crossing.
 PROBE = 1e-7

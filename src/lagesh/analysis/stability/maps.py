@@ -34,7 +34,8 @@ from lagesh.analysis.stability.trust import PREVIEW_SAMPLES, choose_method, rout
 from lagesh.analysis.stability.verdict import grid_stability
 from lagesh.analysis.sweep import GridAxis, check_axis, check_plane, plane, row_chunks
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 #: Largest grid accepted (points). The result arrays then take ≈ 250 MB.
 MAX_MAP_POINTS = 25_000_000

@@ -77,7 +77,8 @@ from lagesh.analysis.stability.modes import (
 )
 from lagesh.analysis.sweep import check_sweep_range
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 Complex = NDArray[np.complex128]

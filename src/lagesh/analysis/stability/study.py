@@ -33,7 +33,8 @@ from lagesh.analysis.stability.maps import (
 from lagesh.analysis.stability.trust import check_method, choose_method
 from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, check_used_by, fixed_values, spec
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import check_used_by, fixed_values
 
 #: Most maps (rows × columns) one study may hold.
 MAX_STUDY_MAPS = 400
@@ -53,13 +54,6 @@ class StudyAxis:
             raise LageshInputError(f"{self.name} values must be finite")
         if len(set(self.values)) != len(self.values):
             raise LageshInputError(f"{self.name} values repeat; allowed: distinct values")
-
-    @property
-    def unit(self) -> str:
-        """The unit of a parameter of this name in the thesis's models (else in the first
-        known model that has it); a study's own model's is :attr:`ParameterStudy.row_unit`
-        (or ``col_unit``)."""
-        return spec(self.name).unit
 
     def check(self, model: GearModel) -> None:
         """Refuse a parameter ``model`` does not have, or values it may not take."""

@@ -33,7 +33,8 @@ from lagesh.analysis.stability.trust import (
     require_routh,
 )
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, characteristic_coefficients, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import characteristic_coefficients, fixed_values
 
 #: Names other modules import from here (the eigenvalues' verdict is :mod:`.spectra`'s,
 #: the choice of method :mod:`.trust`'s).

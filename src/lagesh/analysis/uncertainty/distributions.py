@@ -35,7 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, check_used_by
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import check_used_by
 
 Array = NDArray[np.float64]
 Kind = Literal["uniform", "normal"]

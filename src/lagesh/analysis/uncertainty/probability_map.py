@@ -35,7 +35,8 @@ from lagesh.analysis.uncertainty.distributions import (
     sobol_points,
 )
 from lagesh.analysis.uncertainty.verdicts import check_evaluations, sample_verdicts, wilson_interval
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 #: Default Sobol' points per grid point (a 500 × 400 map: 5·10⁷ evaluations).
 DEFAULT_MAP_SAMPLES = 256

@@ -81,7 +81,8 @@ from lagesh.analysis.uncertainty.verdicts import (
 )
 from lagesh.analysis.uncertainty.worst_case import WorstCase
 from lagesh.errors import LageshInputError
-from lagesh.models import GearModel, GearParameters, fixed_values
+from lagesh.models import GearModel, GearParameters
+from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 

@@ -38,13 +38,8 @@ from lagesh.gui.fields import ChoiceField, FieldError, Form
 from lagesh.gui.session import Session, SessionProblem
 from lagesh.gui.tabs.labels import (
     MODEL_TOOLTIP,
-    field_label,
-    model_label,
     model_options,
-    set_field_label,
-    unit_text,
 )
-from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
 from lagesh.gui.worker import ProgressPanel, TaskRunner
 from lagesh.models import GearModel
 
@@ -425,9 +420,3 @@ class AnalysisTab(Tab):
         done = [self.runner.shutdown(msecs), self.plot.shutdown(msecs)]  # both, even if one waits
         return all(done)
 
-
-#: Named here too for the tabs that import them from this module (they live in
-#: :mod:`lagesh.gui.tabs.labels` and :mod:`lagesh.gui.tabs.operating_point`).
-__all__ = ["MODEL_TOOLTIP", "SHIMMY_POINT", "AnalysisTab", "OperatingPoint", "Tab",
-           "TabContext", "field_label", "model_label", "model_options", "set_field_label",
-           "unit_text"]

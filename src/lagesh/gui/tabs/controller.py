@@ -43,7 +43,7 @@ from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_table
 from lagesh.gui.fields import CheckField, FieldError, NumberField, NumberSpec
 from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter, PointBinding
-from lagesh.gui.tabs.base import SHIMMY_POINT, OperatingPoint, TabContext
+from lagesh.gui.tabs.base import TabContext
 from lagesh.gui.tabs.controller_envelope import EnvelopeInputs, EnvelopeView
 from lagesh.gui.tabs.controller_types import (
     CONTROLLER_BY_KEY,
@@ -64,6 +64,7 @@ from lagesh.gui.tabs.controller_views import (
     fill_merit_table,
 )
 from lagesh.gui.tabs.labels import add_row
+from lagesh.gui.tabs.operating_point import SHIMMY_POINT, OperatingPoint
 from lagesh.gui.tabs.stability import PSI0_SPEC, SIMULATION_KINDS, T_END_SPEC
 from lagesh.gui.tabs.stable_region import gui_advice
 from lagesh.gui.tabs.tables import keep_columns_fitted

@@ -18,7 +18,8 @@ from lagesh.analysis.stability.maps import StabilityMap
 from lagesh.app.maps import CriticalLine, critical_axes
 from lagesh.app.points import PointReport, clicked_point, point_report
 from lagesh.errors import LageshInputError
-from lagesh.gui.tabs.base import AnalysisTab, OperatingPoint
+from lagesh.gui.tabs.base import AnalysisTab
+from lagesh.gui.tabs.operating_point import OperatingPoint
 from lagesh.plotting.maps import KEEP_PREFIX
 
 

@@ -52,8 +52,8 @@ from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
 from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter, coarse_text
 from lagesh.gui.session import ModelRef
-from lagesh.gui.tabs.base import TabContext, unit_text
-from lagesh.gui.tabs.labels import add_row
+from lagesh.gui.tabs.base import TabContext
+from lagesh.gui.tabs.labels import add_row, unit_text
 from lagesh.gui.tabs.map_point import MapPointReport
 from lagesh.gui.tabs.map_ranges import add_range_rows, set_range_model
 from lagesh.gui.tabs.sweep_fields import (
