@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.sweep import GridAxis
 from lagesh.models import get_model
 

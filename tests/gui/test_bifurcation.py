@@ -7,7 +7,7 @@ import pytest
 
 from lagesh.analysis.dynamics import limit_cycle as core
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.tabs import bifurcation as tab_module
 from lagesh.gui.worker import active_workers

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lagesh.analysis.dynamics.limit_cycle import limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.gui.tabs.stability import limit_cycle_text
 from lagesh.models import GearParameters, get_model

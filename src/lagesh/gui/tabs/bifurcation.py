@@ -35,7 +35,7 @@ from lagesh.analysis.dynamics.amplitude_map import (
 )
 from lagesh.analysis.dynamics.continuation import Continuation, CyclePoint, iter_continuation
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
-from lagesh.analysis.dynamics.settling import SettleRule
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.errors import LageshError, LageshInputError

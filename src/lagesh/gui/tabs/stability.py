@@ -21,8 +21,8 @@ from matplotlib.axes import Axes
 from PySide6.QtWidgets import QHBoxLayout, QPushButton, QWidget
 
 from lagesh.analysis.dynamics.limit_cycle import LimitCycle, iter_limit_cycle
-from lagesh.analysis.dynamics.settling import SettleRule
 from lagesh.analysis.dynamics.simulation import Simulation, check_run, simulate
+from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.progress import Work, forward, one_step
 from lagesh.analysis.progress import run as run_to_end
 from lagesh.analysis.stability.critical import (
