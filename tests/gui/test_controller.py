@@ -53,7 +53,7 @@ def test_start_plots_without_and_with_the_controller(qtbot, ctrl, ui):
     assert [ln.get_label() for ln in ax.lines] == ["without controller", "with controller"]
     assert ax.get_xlabel() == "time t (s)" and ax.get_ylabel() == "yaw angle ψ (rad)"
     assert "LQR controller" in ax.get_title()
-    expected = design_lqr(get_model(ctrl.model), ctrl.point.parameters(ctrl.model))
+    expected = design_lqr(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant))
     np.testing.assert_allclose(resp.design.gain, expected.gain)
     for k in expected.gain:
         assert f"{k:.5g}" in ctrl.gain_label.text()

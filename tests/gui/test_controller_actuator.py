@@ -20,7 +20,7 @@ def ctrl(request, window):
 
 def core_response(ctrl, **run):  # type: ignore[no-untyped-def]
     """The same design and run computed by the core directly."""
-    d = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
+    d = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant),
                           ctrl.editor.controller_settings())
     return controlled_response(d, psi0=ctrl.form.value("psi0"), t_end=ctrl.form.value("t_end"), **run)
 

@@ -29,7 +29,7 @@ def test_compare_tabulates_the_core_s_comparison(qtbot, ctrl, ui):
     ui.type_into(ctrl.moment_limit_field, "2000")
     cmp = ui.press(ctrl, ctrl.compare_button)
     settings = [ctrl.editors[k].controller_settings() for k in ("lqr", "place", "pid")]
-    expected = compare_controllers(get_model(ctrl.model), ctrl.point.parameters(ctrl.model), settings,
+    expected = compare_controllers(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant), settings,
                                    psi0=0.1, t_end=1.0, moment_limit=2000.0)
     assert [m.kind for m in cmp.merits] == ["lqr", "place", "pid"]
     assert cmp.merits == expected.merits

@@ -46,7 +46,7 @@ def test_fixed_gain_envelope_equals_the_core_s(qtbot, ctrl, kind, plane, ui):
     set_grid(ui, ctrl, plane, 21, 17)
     result = ui.press(ctrl, ctrl.envelope_button)
 
-    params = ctrl.point.parameters(ctrl.model)
+    params = ctrl.point.parameters(ctrl.plant)
     x_name = stable_region.PLANE_BY_KEY[plane].x
     lo, hi, _ = stable_region.DEFAULT_RANGES[x_name]
     x, y = GridAxis(x_name, lo, hi, 21), GridAxis("V", 1.0, 200.0, 17)
@@ -84,7 +84,7 @@ def test_gain_scheduled_lqr_envelope_equals_the_core_s(qtbot, ctrl, ui):
     set_grid(ui, ctrl, "V-Fz", 6, 5)
     assert f"at most {MAX_SCHEDULED_POINTS:,}" in ctrl.envelope_inputs.points_label.text()
     result = ui.press(ctrl, ctrl.envelope_button)
-    expected = scheduled_map(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
+    expected = scheduled_map(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant),
                              GridAxis("Fz", 0.0, 50000.0, 6), GridAxis("V", 1.0, 200.0, 5),
                              q=ctrl.editors["lqr"].controller_settings().q, r=0.05)
     assert result.kind == "scheduled-lqr" and result.design is None
@@ -158,5 +158,5 @@ def test_a_design_the_core_refuses_stops_the_envelope(qtbot, ctrl, ui):
     assert not ctrl.plot.has_plot
     # A fixed design inside the map is one ControllerSettings: the core's own check agrees.
     with pytest.raises(Exception, match="cannot be placed"):
-        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
+        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant),
                           ControllerSettings("place", poles=ctrl.editors["place"].requested_poles()))

@@ -37,7 +37,7 @@ def test_each_type_designs_on_the_defaults_and_every_view_draws(qtbot, ctrl, kin
     ctrl.type_field.set_value(kind)
     resp = ui.press(ctrl, ctrl.view_buttons["start"])
     settings = ctrl.editors[kind].controller_settings()
-    expected = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model), settings)
+    expected = design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant), settings)
     assert resp.design.kind == kind
     np.testing.assert_allclose(resp.design.gain, expected.gain, rtol=1e-12)
     assert resp.design.state_names == expected.state_names
@@ -95,7 +95,7 @@ def test_pole_placement_puts_the_poles_where_asked(qtbot, ctrl, ui):
     resp = ui.press(ctrl, ctrl.view_buttons["roots"])
     (ax,) = ctrl.plot.figure.axes
     _, cl = poles_drawn(ax)
-    requested = sort_poles(parse_pole_text(ctrl.model, REQUESTED[ctrl.model]))
+    requested = sort_poles(parse_pole_text(ctrl.plant, REQUESTED[ctrl.model]))
     np.testing.assert_allclose(cl, requested, rtol=1e-6)
     np.testing.assert_allclose(resp.design.closed_loop_poles, requested, rtol=1e-6)
     assert ctrl.form.sub("place")["poles"].property("invalid") is False
@@ -106,8 +106,8 @@ def test_default_poles_can_be_filled_in_and_edited(qtbot, ctrl, ui):
     ui.type_into(ctrl.form["V"], "120")
     ui.click(ctrl.editors["place"].fill_button)
     field = ctrl.form.sub("place")["poles"]
-    filled = parse_pole_text(ctrl.model, field.value())
-    expected = default_poles(get_model(ctrl.model), ctrl.point.parameters(ctrl.model))
+    filled = parse_pole_text(ctrl.plant, field.value())
+    expected = default_poles(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant))
     np.testing.assert_allclose(sort_poles(filled), sort_poles(expected), rtol=1e-5)
     resp = ui.press(ctrl, ctrl.view_buttons["roots"])
     np.testing.assert_allclose(resp.design.closed_loop_poles, sort_poles(filled), rtol=1e-6)
@@ -138,8 +138,8 @@ def test_an_impossible_pole_set_gets_the_core_s_message_at_the_field(qtbot, ctrl
     ui.type_into(field, IMPOSSIBLE[ctrl.model])
     assert field.property("invalid") is False  # well-formed: only the design can tell
     with pytest.raises(Exception, match="cannot be placed accurately"):
-        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.model),
-                          ControllerSettings("place", poles=parse_pole_text(ctrl.model, field.text())))
+        design_controller(get_model(ctrl.model), ctrl.point.parameters(ctrl.plant),
+                          ControllerSettings("place", poles=parse_pole_text(ctrl.plant, field.text())))
     with qtbot.waitSignal(ctrl.runner.failed, timeout=30_000):
         ctrl.view_buttons["start"].click()
     assert field.property("invalid") is True

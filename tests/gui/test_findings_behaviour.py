@@ -82,7 +82,7 @@ def test_the_stability_tabs_moved_value_stays_with_its_model_too(qtbot, window, 
     assert moved != 100000.0
     stab.model_field.set_value("dst7")
     assert stab.live.name == "k_psi" and stab.live.value() == 300000.0
-    assert stab.parameters("dst7").k_psi == 300000.0
+    assert stab.parameters(get_model("dst7")).k_psi == 300000.0
 
 
 # -- (b) the Modes view after a drag -------------------------------------------------------

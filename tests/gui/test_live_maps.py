@@ -74,7 +74,7 @@ def test_dragging_k_psi_redraws_the_map_in_place(qtbot, region, ui):
     assert headline.startswith(f"k_psi = {k:.6g} Nm/rad: stable {preview.stable_percent:.2f} %")
     assert "preview while k_psi moves" in ax.get_title() and "k_psi" not in \
         ax.get_title().split("\n", 1)[1]  # the caption: what stays fixed
-    assert fixed_caption({"Fz": 9000.0}, model="1dof") in ax.get_title()
+    assert fixed_caption({"Fz": 9000.0}, get_model("1dof")) in ax.get_title()
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "stability boundary (preview, from the grid)" in legend
     assert "Preview while k_psi" in region.summary.text()

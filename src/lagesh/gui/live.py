@@ -32,7 +32,7 @@ from superqt import QDoubleSlider
 
 from lagesh.gui.choices import ChoiceField, wheel_needs_focus
 from lagesh.gui.number_text import round_significant
-from lagesh.gui.session import ModelRef, Session, as_model
+from lagesh.gui.session import Session
 from lagesh.models import GearModel, ParameterSpec
 
 if TYPE_CHECKING:  # (the tabs import this module)
@@ -219,7 +219,7 @@ class PointBinding:
     """
 
     def __init__(self, point: OperatingPoint, session: Session,
-                 model: Callable[[], ModelRef]) -> None:
+                 model: Callable[[], GearModel]) -> None:
         self.point, self.session, self.model = point, session, model
         self.live: LiveParameter | None = None
         self.loop: LiveLoop | None = None
@@ -287,7 +287,7 @@ class LiveParameter(QGroupBox):
 
     moved = Signal(str, float, str)
 
-    def __init__(self, title: str, model: Callable[[], ModelRef],
+    def __init__(self, title: str, model: Callable[[], GearModel],
                  candidates: Callable[[], Sequence[str]], base: Callable[[str], float],
                  parent: QWidget | None = None) -> None:
         super().__init__(title, parent)
@@ -297,7 +297,7 @@ class LiveParameter(QGroupBox):
                         "own; it starts from the Parameters tab and follows its changes.")
         layout = QFormLayout(self)
         names = list(candidates())
-        m = as_model(model())
+        m = model()
         self.choice = ChoiceField(self._options(m, names), names[0] if names else "", "The parameter the slider moves (any parameter that "
                                   "is not an axis of the result). No unit.", self)
         layout.addRow(QLabel("Parameter"), self.choice)
@@ -333,7 +333,7 @@ class LiveParameter(QGroupBox):
 
     def model(self) -> GearModel:
         """The tab's model."""
-        return as_model(self._model())
+        return self._model()
 
     # -- what moves --------------------------------------------------------------
     @property

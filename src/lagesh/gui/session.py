@@ -50,10 +50,10 @@ from lagesh.models import (
     get_model,
     load_model_file,
 )
+from lagesh.models.modelfile import model_source, read_model_text
 
 #: A model, its name, or (for a model file) its path.
 ModelRef = str | Path | GearModel
-from lagesh.models.modelfile import model_source, read_model_text
 
 #: The model a new session (and a new project) starts on.
 DEFAULT_MODEL = "1dof"
@@ -95,9 +95,9 @@ def iter_load_model_file(path: str | Path) -> Generator[float, None, GearModel]:
 
 def as_model(model: ModelRef) -> GearModel:
     """``model`` itself; a name or a model file's path looked up in the registry (a bundled
-    model, or the file read) — the GUI's one look-up there. :meth:`Session.model_named`
-    asks it for a model not on offer; a widget asks it for a name a tab hands it instead
-    of the model (transitional, until every tab hands models: issue 19)."""
+    model, or the file read) — the GUI's one look-up there, which
+    :meth:`Session.model_named` asks for a model not on offer. Tabs and widgets hand
+    each other the model itself."""
     return model if isinstance(model, GearModel) else get_model(model)
 
 

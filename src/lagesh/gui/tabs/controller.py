@@ -156,7 +156,7 @@ class ControllerTab(EnvelopeView):
         self.editors: dict[str, ControllerEditor] = {}
         self.editor_stack = QStackedWidget()
         for c in CONTROLLER_TYPES:
-            editor = c.editor(self.form.subform(c.key), self.default_model)
+            editor = c.editor(self.form.subform(c.key), self.session.model_named(self.default_model))
             editor.bind(self.parameters, self.collect)
             self.editors[c.key] = editor
             self.editor_stack.addWidget(editor)
@@ -166,7 +166,7 @@ class ControllerTab(EnvelopeView):
 
         point = self.group("Operating point", OperatingPoint.TOOLTIP)
         # Opens where the thesis's controller has work to do: a gear that shimmies.
-        self.point = OperatingPoint(self.form, self.session, point, self.model_field.value,
+        self.point = OperatingPoint(self.form, self.session, point, self.current_model,
                                     defaults=SHIMMY_POINT)
 
         run = self.group("Initial state and run time")
@@ -231,8 +231,8 @@ class ControllerTab(EnvelopeView):
         views.addRow(second)
         # A parameter moved continuously re-maps the envelope while it moves (a preview: the
         # gain re-designed at the moved point, held over the plane), exactly when it rests.
-        self.binding = PointBinding(self.point, self.session, self.model_field.value)
-        self.live = LiveParameter("Move a parameter (Envelope)", self.model_field.value,
+        self.binding = PointBinding(self.point, self.session, self.current_model)
+        self.live = LiveParameter("Move a parameter (Envelope)", self.current_model,
                                   self._live_candidates, self.binding.base)
         self.live.setToolTip(self.live.toolTip() + " Moving it shows the Envelope view: the "
                              "gain is designed again at the moved operating point and held "
@@ -273,17 +273,18 @@ class ControllerTab(EnvelopeView):
     @property
     def plant(self) -> GearModel:
         """The model the tab designs for, as a value."""
-        return self.session.model_named(self.model)
+        return self.current_model()
 
     def controllable_models(self) -> list[str]:
         """The session's models with an actuator input."""
         return [m for m in self.session.models() if self.session.model_named(m).input is not None]
 
     def model_changed(self, model: str) -> None:
+        m = self.session.model_named(model)
         for editor in self.editors.values():
-            editor.set_model(model)
-        self.point.set_model(model)
-        self.envelope_inputs.set_model(self.session.model_named(model))
+            editor.set_model(m)
+        self.point.set_model(m)
+        self.envelope_inputs.set_model(m)
         if hasattr(self, "live"):
             self.live.refresh()
         self._cached = None
@@ -331,7 +332,7 @@ class ControllerTab(EnvelopeView):
             raise
 
     def request(self) -> ControllerRequest:
-        require_yaw(self.model)
+        require_yaw(self.plant)
         controller = self._settings_of(self.type_field.value())
         params = self.parameters()
         return ControllerRequest(controller, self.plant, params, self.run_settings())
@@ -369,7 +370,7 @@ class ControllerTab(EnvelopeView):
 
     # -- Compare ---------------------------------------------------------------------
     def compare_request(self) -> CompareRequest:
-        require_yaw(self.model)  # (which PID needs too)
+        require_yaw(self.plant)  # (which PID needs too)
         controllers = tuple(self._settings_of(c.key) for c in CONTROLLER_TYPES)
         return CompareRequest(self.plant, self.parameters(), controllers,
                               self.run_settings())
@@ -401,7 +402,7 @@ class ControllerTab(EnvelopeView):
         """The plant at this tab's operating point: the Parameters tab's values, this tab's
         fields, and a value moved on the slider."""
         moved = self.binding.others() if hasattr(self, "live") else {}
-        return self.point.parameters(self.model).replace(**moved)
+        return self.point.parameters().replace(**moved)
 
     def result_inputs(self) -> dict[str, tuple[str, str]]:
         """As every tab's, with a value moved here instead of the Parameters tab's."""
@@ -428,12 +429,12 @@ class ControllerTab(EnvelopeView):
         editors = {c.key for c in CONTROLLER_TYPES}
         checked = self.form.check_settings(
             {k: v for k, v in doc.items() if k not in editors | {"envelope"}}, where)
-        m = self.settings_model(checked, model)
+        m = self.session.model_named(self.settings_model(checked, model))
         for key in editors & set(doc):
             checked[key] = self.editors[key].check_settings(doc[key], f"{where}.{key}", m)
         if "envelope" in doc:
             checked["envelope"] = self.envelope_inputs.check_settings(
-                doc["envelope"], f"{where}.envelope", self.session.model_named(m))
+                doc["envelope"], f"{where}.envelope", m)
         return checked
 
     def apply_settings(self, settings: Mapping[str, Any]) -> None:

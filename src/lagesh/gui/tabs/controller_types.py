@@ -41,7 +41,7 @@ from lagesh.gui.fields import (
     TextField,
     check_number_setting,
 )
-from lagesh.models import STATE_NAMES, GearParameters, get_model
+from lagesh.models import GearModel, GearParameters
 
 #: On-screen symbol, meaning and unit of each plant and controller state.
 STATE_INFO: dict[str, tuple[str, str, str]] = {
@@ -108,7 +108,7 @@ def poles_text(poles: Sequence[complex]) -> str:
     return ", ".join(pole_text(complex(p)) for p in poles)
 
 
-def parse_pole_text(model: str, text: str) -> tuple[complex, ...] | None:
+def parse_pole_text(model: GearModel, text: str) -> tuple[complex, ...] | None:
     """The poles a pole field asks for (``None``: the default set), checked for ``model``.
 
     Raises :class:`LageshInputError` with the core's message for text that is
@@ -119,7 +119,7 @@ def parse_pole_text(model: str, text: str) -> tuple[complex, ...] | None:
     if t.lower() == DEFAULT_POLES_TEXT:
         return None
     poles = parse_poles(t)
-    check_poles(len(STATE_NAMES[model]), poles)
+    check_poles(len(model.states), poles)
     return poles
 
 
@@ -131,7 +131,7 @@ class ControllerEditor(QWidget):
     and tells it when its model changes (:meth:`set_model`).
     """
 
-    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+    def __init__(self, form: Form, model: GearModel, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.form = form
         self.model = model
@@ -146,11 +146,11 @@ class ControllerEditor(QWidget):
         self.point = point
         self.collect = collect
 
-    def set_model(self, model: str) -> None:
+    def set_model(self, model: GearModel) -> None:
         """Design for ``model`` from now on (rebuild what depends on its states)."""
         self.model = model
 
-    def check_settings(self, doc: object, where: str, model: str) -> dict[str, Any]:
+    def check_settings(self, doc: object, where: str, model: GearModel) -> dict[str, Any]:
         """Validate this editor's settings from a file, for ``model``."""
         return self.form.check_settings(doc, where)
 
@@ -179,7 +179,7 @@ def _mapping(doc: object, where: str) -> Mapping[str, Any]:
 class LqrEditor(ControllerEditor):
     """Q diagonal (one weight per state of the model) and R, with the thesis's defaults."""
 
-    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+    def __init__(self, form: Form, model: GearModel, parent: QWidget | None = None) -> None:
         super().__init__(form, model, parent)
         self.q_keys: list[str] = []
         head = QLabel("Weights of J = ∫ xᵀQx + R·M² dt")
@@ -189,14 +189,14 @@ class LqrEditor(ControllerEditor):
         self.rows.addRow(head)
         r_spec = NumberSpec("R", "LQR weight on the actuator moment M", "1/(Nm)²",
                             "a finite number > 0",
-                            check=lambda v: check_weights(get_model(self.model), None, v))
+                            check=lambda v: check_weights(self.model, None, v))
         self._add("R", r_spec, DEFAULT_R, "R")
         self._build_q(model)
 
     @staticmethod
-    def q_specs(model: str) -> list[tuple[str, NumberSpec, float, str]]:
+    def q_specs(model: GearModel) -> list[tuple[str, NumberSpec, float, str]]:
         """(key, spec, default, label) of each Q weight of ``model``, in state order."""
-        names = STATE_NAMES[model]
+        names = model.states
         defaults = default_q(names)
         out = []
         for i, state in enumerate(names):
@@ -205,12 +205,12 @@ class LqrEditor(ControllerEditor):
                 f"Q[{state}]", f"LQR weight on the {meaning} {symbol} (diagonal of Q)",
                 f"1/({unit})²" if unit else f"1/(unit of {state})²", "a finite number ≥ 0",
                 check=lambda v, i=i, d=defaults: check_weights(
-                    get_model(model), [v if j == i else x for j, x in enumerate(d)], None),
+                    model, [v if j == i else x for j, x in enumerate(d)], None),
             )
             out.append((f"Q_{state}", spec, defaults[i], f"Q {symbol}"))
         return out
 
-    def _build_q(self, model: str) -> None:
+    def _build_q(self, model: GearModel) -> None:
         """One Q row per state of ``model``; a state the previous model had keeps its weight."""
         kept: dict[str, str] = {}
         for key in self.q_keys:
@@ -229,18 +229,20 @@ class LqrEditor(ControllerEditor):
             self.rows.insertRow(row, label, field)
             self.q_keys.append(key)
 
-    def set_model(self, model: str) -> None:
-        # (the same name may be a model file read again, with other states)
-        if model != self.model or self.q_keys != [k for k, *_ in self.q_specs(model)]:
-            super().set_model(model)
+    def set_model(self, model: GearModel) -> None:
+        # (the same name may be a model file read again, with other states: compare them)
+        rebuild = model.name != self.model.name or \
+            self.q_keys != [k for k, *_ in self.q_specs(model)]
+        super().set_model(model)
+        if rebuild:
             self._build_q(model)
 
-    def check_settings(self, doc: object, where: str, model: str) -> dict[str, Any]:
+    def check_settings(self, doc: object, where: str, model: GearModel) -> dict[str, Any]:
         d = _mapping(doc, where)
         out: dict[str, Any] = {}
         specs = [(key, spec) for key, spec, _, _ in self.q_specs(model)]
         specs.append(("R", NumberSpec("R", "", "1/(Nm)²", "a finite number > 0",
-                                      check=lambda v: check_weights(get_model(model), None, v))))
+                                      check=lambda v: check_weights(model, None, v))))
         for key, spec in specs:  # (weights of states the model lacks are ignored)
             if key in d:
                 out[key] = check_number_setting(spec, d[key], f"{where}.{key}")
@@ -254,14 +256,14 @@ class LqrEditor(ControllerEditor):
 class PlaceEditor(ControllerEditor):
     """The closed-loop poles as text ``a+bj, ...`` or "default"."""
 
-    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+    def __init__(self, form: Form, model: GearModel, parent: QWidget | None = None) -> None:
         super().__init__(form, model, parent)
         self.spec = self.poles_spec(model)
         self.head = QLabel("State feedback M = −K·x with eig(A − BK) = the poles")
         self.head.setWordWrap(True)
         self.head.setToolTip(self.spec.tooltip)
         self.rows.addRow(self.head)
-        self.poles_field = TextField(self.spec, DEFAULT_POLES_TEXT)  # type: ignore[arg-type]
+        self.poles_field = TextField(self.spec, DEFAULT_POLES_TEXT)
         self.form.add("poles", self.poles_field, DEFAULT_POLES_TEXT)
         self.poles_label = QLabel("poles (1/s)")
         self.poles_label.setToolTip(self.spec.tooltip)
@@ -273,11 +275,11 @@ class PlaceEditor(ControllerEditor):
         self.rows.addRow(self.fill_button)
 
     @staticmethod
-    def poles_spec(model: str) -> NumberSpec:
-        n = len(STATE_NAMES[model])
+    def poles_spec(model: GearModel) -> NumberSpec:
+        n = len(model.states)
         return NumberSpec(
             "poles",
-            f"the {n} closed-loop poles of the {model} model, comma-separated, complex ones as "
+            f"the {n} closed-loop poles of the {model.name} model, comma-separated, complex ones as "
             f"conjugate pairs a+bj; “{DEFAULT_POLES_TEXT}” moves every open-loop mode damped less "
             f"than ζ = {DEFAULT_PLACE_DAMPING:g} to ζ = {DEFAULT_PLACE_DAMPING:g} at its own "
             "natural frequency and keeps the others",
@@ -286,14 +288,14 @@ class PlaceEditor(ControllerEditor):
             check=lambda text: parse_pole_text(model, text),  # type: ignore[arg-type, return-value]
         )
 
-    def set_model(self, model: str) -> None:
+    def set_model(self, model: GearModel) -> None:
         super().set_model(model)
         self.spec = self.poles_spec(model)
         self.poles_field.set_spec(self.spec)
         for w in (self.head, self.poles_label):
             w.setToolTip(self.spec.tooltip)
 
-    def check_settings(self, doc: object, where: str, model: str) -> dict[str, Any]:
+    def check_settings(self, doc: object, where: str, model: GearModel) -> dict[str, Any]:
         d = _mapping(doc, where)
         out: dict[str, Any] = {}
         if "poles" in d:
@@ -325,33 +327,33 @@ class PlaceEditor(ControllerEditor):
         """Replace the field's text by the default poles at the tab's operating point."""
         if self.point is None:
             return
-        poles = default_poles(get_model(self.model), self.point())
+        poles = default_poles(self.model, self.point())
         self.poles_field.set_value(poles_text(poles))
         self.form.changed.emit()
 
 
-def _pid_check(model: Callable[[], str], name: str) -> Callable[[float], object]:
+def _pid_check(model: Callable[[], GearModel], name: str) -> Callable[[float], object]:
     """The core's rule for one PID input (the others at their defaults)."""
     def check(v: float) -> object:
-        return pid_feedback(get_model(model()), **{**DEFAULT_PID, name: v})
+        return pid_feedback(model(), **{**DEFAULT_PID, name: v})
     return check
 
 
-def pid_refusal(model: str) -> str | None:
+def pid_refusal(model: GearModel) -> str | None:
     """Why PID cannot act on ``model`` (it needs a yaw angle psi), or None if it can."""
-    states = STATE_NAMES[model]
+    states = model.states
     if YAW_STATE in states:
         return None
-    return (f"PID acts on the yaw angle ψ, the state {YAW_STATE}; the {model} model has no such "
+    return (f"PID acts on the yaw angle ψ, the state {YAW_STATE}; the {model.name} model has no such "
             f"state (its states: {', '.join(states)}) — choose LQR or pole placement")
 
 
-def require_yaw(model: str) -> None:
+def require_yaw(model: GearModel) -> None:
     """Refuse a model without a yaw angle psi: the controller views show ψ(t)."""
-    states = STATE_NAMES[model]
+    states = model.states
     if YAW_STATE not in states:
         raise LageshInputError(
-            f"the controller views show the yaw angle ψ, the state {YAW_STATE}; the {model} "
+            f"the controller views show the yaw angle ψ, the state {YAW_STATE}; the {model.name} "
             f"model has no such state (its states: {', '.join(states)}); its Envelope works")
 
 
@@ -367,7 +369,7 @@ class PidEditor(ControllerEditor):
          "0 < tf ≤ 1 s"),
     )
 
-    def __init__(self, form: Form, model: str, parent: QWidget | None = None) -> None:
+    def __init__(self, form: Form, model: GearModel, parent: QWidget | None = None) -> None:
         super().__init__(form, model, parent)
         head = QLabel("M = −(kp·ψ + ki·∫ψ dt + kd·ψ̇_f)")
         head.setToolTip("PID on the yaw angle with a filtered derivative; its two states ∫ψ and "
@@ -384,7 +386,7 @@ class PidEditor(ControllerEditor):
             self.fields.append(self._add(key, spec, DEFAULT_PID[key], f"{key} ({unit})"))
         self.set_model(model)
 
-    def set_model(self, model: str) -> None:
+    def set_model(self, model: GearModel) -> None:
         super().set_model(model)
         why = pid_refusal(model)
         self.refusal.setText(f"⚠ {why}." if why else "")
@@ -405,7 +407,7 @@ class ControllerType:
     key: str  #: the core's ``ControllerSettings.kind``
     label: str
     description: str
-    editor: Callable[[Form, str], ControllerEditor]
+    editor: Callable[[Form, GearModel], ControllerEditor]
 
 
 CONTROLLER_TYPES: tuple[ControllerType, ...] = (

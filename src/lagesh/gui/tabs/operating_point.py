@@ -8,7 +8,7 @@ from typing import ClassVar
 from PySide6.QtWidgets import QFormLayout, QLabel
 
 from lagesh.gui.fields import Form, NumberField, NumberSpec, parameter_spec, round_significant
-from lagesh.gui.session import ModelRef, Session, carries
+from lagesh.gui.session import Session, carries
 from lagesh.gui.tabs.labels import field_label, set_field_label
 from lagesh.models import SPECS, GearModel, GearParameters
 
@@ -32,9 +32,9 @@ class OperatingPoint:
                "taken from the Parameters tab.")
 
     def __init__(self, form: Form, session: Session, layout: QFormLayout,
-                 model: Callable[[], ModelRef], names: Iterable[str] = NAMES,
+                 model: Callable[[], GearModel], names: Iterable[str] = NAMES,
                  defaults: Mapping[str, float] | None = None) -> None:
-        """``model()``: the tab's model (or its selector's key). ``defaults``: where this tab
+        """``model()``: the tab's model. ``defaults``: where this tab
         starts instead of the Parameters tab's value (e.g. an operating point that
         shimmies) — for models whose parameter means what the thesis's does; it still
         follows later changes there."""
@@ -58,15 +58,15 @@ class OperatingPoint:
 
     def model(self) -> GearModel:
         """The tab's model."""
-        return self.session.model_named(self._model())
+        return self._model()
 
     @staticmethod
     def _spec(name: str, model: GearModel) -> NumberSpec:
         return parameter_spec(name, model if model.uses(name) else None)
 
-    def active_names(self, model: ModelRef | None = None) -> tuple[str, ...]:
+    def active_names(self, model: GearModel | None = None) -> tuple[str, ...]:
         """The names the tab's model (or ``model``) has, of those this point offers."""
-        m = self.model() if model is None else self.session.model_named(model)
+        m = self.model() if model is None else model
         return tuple(n for n in self.names if m.uses(n))
 
     def start_value(self, name: str) -> float:
@@ -80,10 +80,10 @@ class OperatingPoint:
             return start
         return self.session.values_for(m)[name]
 
-    def set_model(self, model: ModelRef) -> None:
+    def set_model(self, model: GearModel) -> None:
         """The tab's model is now ``model``: show its fields; a value it shares with the
         previous model (same name, unit and default) stays, the others start afresh."""
-        old, new = self._shown_model, self.session.model_named(model)
+        old, new = self._shown_model, model
         self._shown_model = new
         self._show(new)
         for name in self.active_names(new):
@@ -115,8 +115,8 @@ class OperatingPoint:
             if name in active:
                 self.fields[name].set_value(v if digits is None else round_significant(v, digits))
 
-    def parameters(self, model: ModelRef | None = None) -> GearParameters:
+    def parameters(self, model: GearModel | None = None) -> GearParameters:
         """Session parameters for ``model`` (default: the tab's) with this tab's local values."""
-        m = self.model() if model is None else self.session.model_named(model)
+        m = self.model() if model is None else model
         local = self.form.values(self.active_names(m))
         return self.session.parameters(m, exclude=local).replace(**local)

@@ -51,7 +51,6 @@ from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.export import iter_write_map_csv
 from lagesh.gui.fields import FieldError, NumberField
 from lagesh.gui.live import FrameBudget, LiveLoop, LiveParameter, coarse_text
-from lagesh.gui.session import ModelRef
 from lagesh.gui.tabs.base import TabContext
 from lagesh.gui.tabs.labels import add_row, unit_text
 from lagesh.gui.tabs.map_point import MapPointReport
@@ -122,8 +121,8 @@ class StableRegionTab(MapPointReport):
         setup = self.group("Model and plane")
         self.model_field = self.add_model_field(setup)
         self.plane_field = self.form.choice(
-            "plane", self._plane_options(self.model_field.value()),
-            default=lambda: self.default_plane(self.model_field.value()),
+            "plane", self._plane_options(self.current_model()),
+            default=lambda: self.default_plane(self.current_model()),
             tooltip="Map plane: speed V on the vertical axis against caster length e or "
                     "tyre load Fz on the horizontal axis (where the model has them), or any "
                     "two parameters of the model (custom). No unit.")
@@ -133,7 +132,7 @@ class StableRegionTab(MapPointReport):
         self.custom: dict[str, ChosenAxis] = {}
         for which, default, other in zip(("x", "y"), CUSTOM_DEFAULTS, ("y", "x")):
             axis = ChosenAxis(self.form, which, which, default, "of the custom map plane",
-                              model=self.model_field.value,
+                              model=self.current_model,
                               taken=lambda o=other: ([self.custom[o].name] if o in self.custom
                                                      else [CUSTOM_DEFAULTS[1]]))
             add_row(setup, f"{which} axis", axis.choice)
@@ -168,7 +167,7 @@ class StableRegionTab(MapPointReport):
 
         # A parameter moved continuously: the map follows while it moves (a preview), and is
         # recomputed exactly — the chosen method, the exact boundary — when it comes to rest.
-        self.live = LiveParameter("Move a parameter", self.model_field.value,
+        self.live = LiveParameter("Move a parameter", self.current_model,
                                   self._live_candidates, self._live_base)
         self.live.moved.connect(self._on_live_move)
         self.session.parameterChanged.connect(lambda name, _v: self.live.follow(name))
@@ -237,25 +236,28 @@ class StableRegionTab(MapPointReport):
     @property
     def model(self) -> GearModel:
         """The model the tab maps (its selector's)."""
-        return self.session.model_named(self.model_field.value())
+        return self.current_model()
 
-    def _plane_options(self, model: ModelRef) -> list[tuple[str, str]]:
-        presets = planes_of(self.session.model_named(model))
+    @staticmethod
+    def _plane_options(model: GearModel) -> list[tuple[str, str]]:
+        presets = planes_of(model)
         return [(p.key, p.label) for p in presets] + [(CUSTOM, CUSTOM_LABEL)]
 
-    def default_plane(self, model: ModelRef) -> str:
+    @staticmethod
+    def default_plane(model: GearModel) -> str:
         """V–e where the model has e and V, else the first preset it has, else custom."""
-        presets = planes_of(self.session.model_named(model))
+        presets = planes_of(model)
         return presets[0].key if presets else CUSTOM
 
     def model_changed(self, model: str) -> None:
         """Offer the planes and parameters ``model`` has; its bounds hold the ranges."""
-        self.plane_field.set_options(self._plane_options(model), fallback=CUSTOM)
+        m = self.session.model_named(model)
+        self.plane_field.set_options(self._plane_options(m), fallback=CUSTOM)
         for axis in self.custom.values():
-            axis.set_model(model)
+            axis.set_model(m)
         if hasattr(self, "live"):
             self.live.refresh()
-        set_range_model(self._range_rows, self.session.model_named(model))
+        set_range_model(self._range_rows, m)
         self._show_plane_rows()
 
     def _show_plane_rows(self) -> None:
@@ -332,7 +334,7 @@ class StableRegionTab(MapPointReport):
         return [s.name for s in m.parameters if s.name not in axes]
 
     def _live_base(self, name: str) -> float:
-        return self.session.values_for(self.model_field.value())[name]
+        return self.session.values_for(self.model)[name]
 
     def _on_live_move(self, name: str, value: float, phase: str) -> None:
         if self.runner.busy:
@@ -467,11 +469,11 @@ class StableRegionTab(MapPointReport):
     def check_settings(self, doc: object, where: str, model: str | None = None) -> dict[str, Any]:
         """As every tab's, and the plane and the custom axes must be the model's."""
         checked = super().check_settings(doc, where, model)
-        m = self.settings_model(checked, model)
+        m = self.session.model_named(self.settings_model(checked, model))
         plane = checked.get("plane")
         if plane is not None and plane not in dict(self._plane_options(m)):
             raise ProjectFileError(
-                f"{where}.plane: {plane!r}; allowed for the {m} model: "
+                f"{where}.plane: {plane!r}; allowed for the {m.name} model: "
                 + ", ".join(repr(k) for k, _ in self._plane_options(m)))
         for axis in self.custom.values():
             axis.check_settings(checked, m, where)

@@ -23,8 +23,7 @@ from PySide6.QtWidgets import QGridLayout, QGroupBox, QLabel, QWidget
 from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.errors import LageshInputError, ProjectFileError
 from lagesh.gui.fields import ChoiceField, FieldError, Form, NumberField, NumberSpec
-from lagesh.gui.session import as_model
-from lagesh.models import GearModel, ModelLike, ParameterSpec, check_used_by, spec
+from lagesh.models import GearModel, ParameterSpec, check_used_by, spec
 
 #: The thesis's standard ranges; resolutions match the CLI reference map (501 × 400).
 THESIS_RANGES: dict[str, tuple[float, float, int]] = {
@@ -48,6 +47,12 @@ def parameter_options(model: GearModel, none: str | None = None) -> list[tuple[s
     return ([("", none)] if none is not None else []) + options
 
 
+def _spec(name: str, model: GearModel | None) -> ParameterSpec:
+    """``model``'s spec of ``name``; without a model, the thesis's (else that of the first
+    known model that has it)."""
+    return spec(name) if model is None else model.spec(name)
+
+
 def _inside(s: ParameterSpec, lo: float, hi: float) -> tuple[float, float]:
     """(lo, hi) moved inside the parameter's exclusive bounds, towards its default."""
     d = s.default
@@ -58,10 +63,10 @@ def _inside(s: ParameterSpec, lo: float, hi: float) -> tuple[float, float]:
     return lo, hi
 
 
-def default_range(name: str, model: ModelLike | None = None) -> tuple[float, float, int]:
+def default_range(name: str, model: GearModel | None = None) -> tuple[float, float, int]:
     """A sensible (min, max, points) for sweeping ``name`` of ``model``: the thesis's for
     e, V and Fz (where the model allows it), else around the model's default."""
-    s = spec(name, model)
+    s = _spec(name, model)
     if name in THESIS_RANGES:
         lo, hi, n = THESIS_RANGES[name]
         if s.allows(lo) and s.allows(hi):
@@ -92,10 +97,10 @@ def points_spec(label: str, what: str = "grid values") -> NumberSpec:
 
 
 def range_spec(name: str, end: str, context: str = "of the map",
-               model: ModelLike | None = None) -> NumberSpec:
+               model: GearModel | None = None) -> NumberSpec:
     """Spec of the min or max field of parameter ``name``'s range (of ``model``, default the
     thesis's): the min end respects the parameter's lower bound, the max end its upper one."""
-    s = spec(name, model)
+    s = _spec(name, model)
     word = "smallest" if end == "min" else "largest"
     bound = s.minimum if end == "min" else s.maximum
     op = ">" if end == "min" else "<"
@@ -118,9 +123,9 @@ def chosen_range_spec(which: str, end: str, context: str) -> NumberSpec:
                       "a finite number the chosen parameter may take (checked when a run starts)")
 
 
-def choice_label(name: str, model: ModelLike | None = None) -> str:
+def choice_label(name: str, model: GearModel | None = None) -> str:
     """``"k_psi (Nm/rad)"``."""
-    return f"{name}{_unit(spec(name, model).unit)}"
+    return f"{name}{_unit(_spec(name, model).unit)}"
 
 
 def pick_parameter(model: GearModel, preferred: Iterable[str], taken: Iterable[str] = ()) -> str:
@@ -169,7 +174,7 @@ class ParameterChoice(ChoiceField):
 
 
 def grid_axis(name: str, fields: tuple[NumberField, NumberField, NumberField],
-              model: ModelLike) -> GridAxis:
+              model: GearModel) -> GridAxis:
     """The checked ``GridAxis(name, min, max, n)`` of ``model`` from three fields; on a
     problem both ends are marked."""
     lo_f, hi_f, n_f = fields
@@ -178,7 +183,7 @@ def grid_axis(name: str, fields: tuple[NumberField, NumberField, NumberField],
         raise FieldError("; ".join(str(f.error()) for f in bad), bad)
     try:
         axis = GridAxis(name, float(lo_f.value()), float(hi_f.value()), int(n_f.value()))
-        check_axis(as_model(model), axis)
+        check_axis(model, axis)
     except LageshInputError as exc:
         for f in (lo_f, hi_f):
             f.set_error(str(exc))
@@ -196,7 +201,7 @@ class ChosenAxis:
     """
 
     def __init__(self, form: Form, prefix: str, which: str, default: str, context: str,
-                 model: Callable[[], ModelLike], tooltip: str = "",
+                 model: Callable[[], GearModel], tooltip: str = "",
                  points_what: str = "grid values",
                  start: tuple[float, float, int] | None = None,
                  n_spec: NumberSpec | None = None,
@@ -229,7 +234,7 @@ class ChosenAxis:
 
     def current(self) -> GearModel:
         """The tab's model."""
-        return as_model(self.model())
+        return self.model()
 
     def fallback(self, model: GearModel) -> str:
         """The parameter chosen on ``model`` when no other is: the default, else V, else
@@ -251,22 +256,21 @@ class ChosenAxis:
         for callback in self.picked:
             callback(self.name)
 
-    def set_model(self, model: ModelLike) -> None:
+    def set_model(self, model: GearModel) -> None:
         """List ``model``'s parameters; the choice stays if it has it, else falls back
         (with that parameter's own range)."""
-        m = as_model(model)
         before = self.name
-        self.choice.set_options(parameter_options(m), fallback=self.fallback(m))
+        self.choice.set_options(parameter_options(model), fallback=self.fallback(model))
         if self.name != before:
             self._on_pick()
 
-    def axis(self, model: ModelLike) -> GridAxis:
+    def axis(self, model: GearModel) -> GridAxis:
         """The checked axis for ``model``; raises :class:`FieldError` marking the culprits."""
-        m = as_model(model)
-        return grid_axis(check_model_parameter(self.choice, m), (self.min, self.max, self.n), m)
+        return grid_axis(check_model_parameter(self.choice, model), (self.min, self.max, self.n),
+                         model)
 
-    def check_settings(self, checked: Mapping[str, Any], model: ModelLike, where: str) -> None:
-        check_parameter_setting(checked, f"{self.prefix}_param", as_model(model), where)
+    def check_settings(self, checked: Mapping[str, Any], model: GearModel, where: str) -> None:
+        check_parameter_setting(checked, f"{self.prefix}_param", model, where)
 
 
 class RangeGrid(QGroupBox):
@@ -297,7 +301,7 @@ class RangeGrid(QGroupBox):
             model = axis.current()
             if not model.uses(axis.name):
                 continue  # mid-way through a change of model: its own refresh follows
-            s = spec(axis.name, model)
+            s = model.spec(axis.name)
             label.setText(choice_label(axis.name, model))
             label.setToolTip(f"{axis.which}: {axis.name}, {s.description}"
                              f"{_unit(s.unit) or ' (no unit)'}")
