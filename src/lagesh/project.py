@@ -119,7 +119,7 @@ def project_from_json(doc: object, source: str = "project") -> Project:
     """Validate a decoded JSON document and build a :class:`Project`."""
     if not isinstance(doc, dict):
         raise ProjectFileError(f"{source}: not a LaGeSh project (the top level must be an "
-                               f"object; the file holds {json_kind(doc)})")
+                               f"object): the file holds {json_kind(doc)}")
     if doc.get("format") != FORMAT:
         raise ProjectFileError(f"{source}: not a LaGeSh project (\"format\" must be {FORMAT!r})")
     version = doc.get("version")

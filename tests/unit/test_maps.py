@@ -159,6 +159,6 @@ def test_too_large_or_degenerate_requests_are_refused_up_front():
     with pytest.raises(LageshInputError, match="method"):
         stability_map(get_model("1dof"), GearParameters(), E, V, "bogus")
     with pytest.raises(LageshInputError, match="model"):
-        stability_map("3dof", GearParameters(), E, V)
+        stability_map(get_model("3dof"), GearParameters(), E, V)
     with pytest.raises(LageshInputError, match="scalar"):
         stability_map(get_model("1dof"), GearParameters(k_psi=np.array([1.0, 2.0])), E, V)

@@ -222,5 +222,5 @@ def test_a_file_holding_no_object_is_reported_as_what_it_holds(tmp_path, text, k
     with pytest.raises(ProjectFileError) as info:
         load_project(f)
     msg = str(info.value)
-    assert f"the file holds {kind})" in msg and "not a LaGeSh project" in msg
+    assert msg.endswith(f"the file holds {kind}") and "not a LaGeSh project" in msg
     assert "nested" not in msg
