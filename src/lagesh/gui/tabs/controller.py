@@ -157,7 +157,7 @@ class ControllerTab(EnvelopeView):
         self.editor_stack = QStackedWidget()
         for c in CONTROLLER_TYPES:
             editor = c.editor(self.form.subform(c.key), self.session.model_named(self.default_model))
-            editor.bind(self.parameters, self.collect)
+            editor.attach(self.parameters, self.collect)
             self.editors[c.key] = editor
             self.editor_stack.addWidget(editor)
         box.addRow(self.editor_stack)

@@ -140,7 +140,7 @@ class ControllerEditor(QWidget):
         self.rows = QFormLayout(self)
         self.rows.setContentsMargins(0, 0, 0, 0)
 
-    def bind(self, point: Callable[[], GearParameters],
+    def attach(self, point: Callable[[], GearParameters],
              collect: Callable[[Callable[[], Any]], Any]) -> None:
         """``point()``: the tab's parameters; ``collect(step)``: run ``step``, report problems."""
         self.point = point
