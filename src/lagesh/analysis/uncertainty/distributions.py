@@ -276,3 +276,156 @@ def check_seed(seed: int) -> int:
     if not 0 <= int(seed) < 2 ** 63:
         raise LageshInputError(f"seed = {seed}; allowed: an integer from 0 to 2**63 - 1")
     return int(seed)
+
+
+@dataclass(frozen=True)
+class CorrelatedNormal:
+    """Jointly normal parameters — a fit's estimates with their covariance — each truncated
+    at its parameter's bounds.
+
+    ``cov`` = S·R·S (S the standard errors, R the correlation). Sampled from unit-cube
+    coordinates by the sequential (GHK) construction: with the Cholesky factor L of
+    ``cov``, x_j = mean_j + Σ_{k<j} L_jk·z_k + L_jj·z_j, each z_j drawn by the inverse
+    CDF from the standard normal truncated so that x_j stays inside its bounds given the
+    z_k before it. Without bounds in reach that is exactly the correlated normal; as for
+    :class:`ParameterDistribution`'s normals, every mean must lie at least
+    :data:`NORMAL_MARGIN` standard deviations inside its bounds, so that the part cut off
+    (and the difference of the sequential truncation from the truncated joint normal)
+    is negligible.
+    """
+
+    names: tuple[str, ...]
+    mean: Array  #: (p,)
+    cov: Array  #: (p, p)
+    low: Array  #: (p,) truncation bounds (−inf if none)
+    high: Array  #: (p,) (+inf if none)
+    units: tuple[str, ...] = ()
+    source: str = ""  #: where it came from (a fit's JSON file)
+
+    @property
+    def sd(self) -> Array:
+        return np.sqrt(np.diag(self.cov))
+
+    @property
+    def correlation(self) -> Array:
+        s = self.sd
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.outer(s, s) > 0, self.cov / np.outer(s, s), np.eye(s.size))
+
+    def _factor(self) -> Array:
+        p = self.mean.size
+        scale = np.where(self.sd > 0, self.sd, 1.0)
+        corr = self.cov / np.outer(scale, scale)
+        # A correlation of exactly ±1 (a fit that pins a combination) is only semi-definite.
+        for jitter in (0.0, 1e-12, 1e-9):
+            try:
+                return np.linalg.cholesky(corr + jitter * np.eye(p)) * scale[:, None]
+            except np.linalg.LinAlgError:
+                continue
+        raise LageshInputError(f"{self.source or 'the covariance'}: the correlation matrix is "
+                               "not positive semi-definite; allowed: a fit's correlation matrix")
+
+    def values(self, u: Array) -> Array:
+        """(N, p) parameter values at unit-cube coordinates ``u`` (N, p) in [0, 1)."""
+        from scipy.special import ndtr, ndtri
+
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        n, p = u.shape
+        if p != self.mean.size:
+            raise LageshInputError(f"{p} coordinates for {self.mean.size} parameters")
+        L = self._factor()
+        z = np.zeros((n, p))
+        x = np.zeros((n, p))
+        for j in range(p):
+            centre = self.mean[j] + z[:, :j] @ L[j, :j]
+            d = L[j, j]
+            if d <= 0:
+                x[:, j] = centre
+                continue
+            lo = ndtr((self.low[j] - centre) / d) if math.isfinite(self.low[j]) else 0.0
+            hi = ndtr((self.high[j] - centre) / d) if math.isfinite(self.high[j]) else 1.0
+            q = np.clip(lo + (hi - lo) * u[:, j], 2.0 ** -60, 1.0 - 2.0 ** -53)
+            z[:, j] = ndtri(q)
+            x[:, j] = np.clip(centre + d * z[:, j], np.nextafter(self.low[j], np.inf),
+                              np.nextafter(self.high[j], -np.inf))
+        return x
+
+    def describe(self) -> str:
+        """``"k_psi, c_psi from fit.json (correlated normal, SD 312, 1.2 Nm/rad, …)"``."""
+        sds = ", ".join(f"{n} {m:g} ± {s:.3g}" for n, m, s in zip(self.names, self.mean, self.sd))
+        return f"{sds} ({'from ' + self.source + ', ' if self.source else ''}correlated normal)"
+
+    def as_dict(self) -> dict[str, object]:
+        return {"names": list(self.names), "kind": "correlated normal", "source": self.source,
+                "mean": self.mean.tolist(), "sd": self.sd.tolist(),
+                "correlation": self.correlation.tolist(),
+                "truncated_at": [[b if math.isfinite(b) else None for b in pair]
+                                 for pair in zip(self.low.tolist(), self.high.tolist())]}
+
+
+def correlated_normal_from_fit(doc: object, model: GearModel, source: str = "the fit"
+                               ) -> CorrelatedNormal:
+    """The fitted parameters' estimated distribution from a ``lagesh fit --json`` document:
+    mean the values, covariance from ``std_error`` and ``correlation`` (rows in the order of
+    ``free``), truncated at each parameter's bounds.
+
+    Raises
+    ------
+    LageshInputError
+        Not a fit document, another model's, a parameter without a standard error (not
+        identifiable), a mean closer than :data:`NORMAL_MARGIN` SD to a bound.
+    """
+    if not isinstance(doc, dict) or not isinstance(doc.get("parameters"), dict) \
+            or "correlation" not in doc:
+        raise LageshInputError(f"{source}: not a lagesh fit document (it needs \"parameters\" "
+                               "and \"correlation\", as lagesh fit --json writes)")
+    fitted_model = doc.get("model")
+    if fitted_model is not None and fitted_model != model.name:
+        raise LageshInputError(f"{source}: a fit of the {fitted_model} model, not {model.name}; "
+                               f"give --model {fitted_model}")
+    estimates: dict[str, object] = doc["parameters"]
+    names = list(doc.get("free") or estimates)
+    if sorted(names) != sorted(estimates):
+        raise LageshInputError(f"{source}: \"free\" and \"parameters\" name different "
+                               "parameters")
+    check_used_by(model, *names)
+    mean, sd = [], []
+    for name in names:
+        e = estimates[name]
+        value = e.get("value") if isinstance(e, dict) else None
+        se = e.get("std_error") if isinstance(e, dict) else None
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise LageshInputError(f"{source}: {name} has no finite value")
+        if not isinstance(se, (int, float)) or not math.isfinite(se) or se < 0:
+            raise LageshInputError(f"{source}: {name} has no standard error (the fit found it "
+                                   "not identifiable); refit with data that determine it, or "
+                                   "--vary it with a distribution of your own")
+        mean.append(float(value))
+        sd.append(float(se))
+    try:
+        corr = np.array(doc["correlation"], dtype=float)
+    except (TypeError, ValueError):
+        raise LageshInputError(f"{source}: \"correlation\" is not a matrix of numbers") from None
+    p = len(names)
+    if corr.shape != (p, p) or not np.all(np.isfinite(corr)):
+        raise LageshInputError(f"{source}: \"correlation\" must be a finite {p} × {p} matrix "
+                               "(one row per free parameter)")
+    corr = 0.5 * (corr + corr.T)
+    s = np.array(sd)
+    specs = [model.spec(n) for n in names]
+    low = np.array([-math.inf if sp.minimum is None else float(sp.minimum) for sp in specs])
+    high = np.array([math.inf if sp.maximum is None else float(sp.maximum) for sp in specs])
+    out = CorrelatedNormal(tuple(names), np.array(mean), np.outer(s, s) * corr, low, high,
+                           tuple(sp.unit for sp in specs), source)
+    out._factor()  # refuses a correlation that is no correlation
+    for j, sp in enumerate(specs):
+        if not sp.allows(mean[j]):
+            raise LageshInputError(f"{source}: {names[j]} = {mean[j]:g} is not allowed; "
+                                   f"allowed: {sp.allowed}")
+        for bound in (low[j], high[j]):
+            if math.isfinite(bound) and abs(mean[j] - bound) < NORMAL_MARGIN * sd[j]:
+                raise LageshInputError(
+                    f"{source}: {names[j]} = {mean[j]:g} ± {sd[j]:.3g} reaches its bound "
+                    f"{bound:g}; allowed: a mean at least {NORMAL_MARGIN:g} SD inside "
+                    f"{sp.allowed} (the tail beyond is cut off)")
+    return out
