@@ -31,7 +31,7 @@ from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.models import GearModel
 
 if TYPE_CHECKING:
-    from lagesh.analysis.integration.batched import PointSet
+    from lagesh.analysis.integration.points import PointSet
 
 Array = NDArray[np.float64]
 
