@@ -15,8 +15,9 @@ J_rel = U S Vᵀ. A singular value sₖ is *weak* when
 * t₀.₉₇₅ / sₖ > :data:`MAX_RELATIVE_CI` (practically: the 95 % interval along
   that direction is wider than ±100 % of the values).
 
-The parameters with a weight above :data:`INVOLVED` in a weak direction's
-singular vector are not identifiable; of them, the data determine only the
+A parameter that a weak direction leaves uncertain by more than ±100 %
+(|vₐ|·t/sₖ > :data:`MAX_RELATIVE_CI`, or any weight above :data:`INVOLVED`
+in a structurally weak one) is not identifiable; of them, the data determine only the
 combinations orthogonal to the weak directions, written in the original
 units in reduced row-echelon form (first coefficient 1): on the 1-DOF
 model, records at one caster length e give "C_m_alpha − 0.05·C_f_alpha".
@@ -39,8 +40,8 @@ Array = NDArray[np.float64]
 REL_THRESHOLD = 1e-6
 #: The 95 % interval along a direction wider than this (relative): not identifiable.
 MAX_RELATIVE_CI = 1.0
-#: A parameter whose weight in a weak direction's unit singular vector exceeds this is in it.
-INVOLVED = 0.2
+#: Weights in a weak direction's unit singular vector at most this are numerical zeros.
+INVOLVED = 1e-3
 
 
 class Identifiability:
@@ -117,21 +118,27 @@ def analyse(Jw: Array, p: int, theta: Array, width: Array, lo: Array, hi: Array,
     reasons = ["determined by these data"] * p
     combinations: list[str] = []
     if weak:
-        Vw = Vt[weak]  # (k, p) weak directions in relative units
-        involved = sorted({a for row in Vw for a in range(p) if abs(row[a]) > INVOLVED})
-        # group the involved parameters by shared weak directions (connected components)
+        # a parameter is in a weak direction when that direction alone leaves it uncertain
+        # by more than ±100 % (95 %): |v_a|·t/s_k > MAX_RELATIVE_CI
+        sets = []
+        for k in weak:
+            spread = np.abs(Vt[k]) * (t_quantile / s[k] if s[k] > 0 else np.inf)
+            sets.append({a for a in range(p)
+                         if abs(Vt[k, a]) > INVOLVED and
+                         (spread[a] > MAX_RELATIVE_CI or s[k] < REL_THRESHOLD * smax)})
+        Vw = Vt[weak]
         groups: list[set[int]] = []
-        for row in Vw:
-            g = {a for a in range(p) if abs(row[a]) > INVOLVED}
+        for g in sets:
+            g = set(g)
             merged = [h for h in groups if h & g]
             for h in merged:
                 groups.remove(h)
                 g |= h
-            groups.append(g)
+            if g:
+                groups.append(g)
         for g in groups:
             idx = sorted(g)
-            sub = Vw[:, idx]
-            sub = sub[np.linalg.norm(sub, axis=1) > INVOLVED]
+            sub = np.array([Vw[j][idx] for j, g2 in enumerate(sets) if g2 & g])
             # the complement of the weak directions within the group (relative units)
             _, ss, vt = np.linalg.svd(sub, full_matrices=True)
             rank = int(np.sum(ss > 1e-8))
@@ -154,7 +161,6 @@ def analyse(Jw: Array, p: int, theta: Array, width: Array, lo: Array, hi: Array,
                 ok[a] = False
                 reasons[a] = (f"only {joined} {'is' if len(texts) == 1 else 'are'} determined "
                               f"by these data ({', '.join(group_names)} cannot be separated)")
-        del involved
     # covariance in z (u and the nuisance), pseudo-inverse past the structural threshold
     A = Jw.T @ Jw
     try:

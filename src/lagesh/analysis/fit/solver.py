@@ -52,9 +52,10 @@ class Model:
         self.data = [np.vstack([rec.columns[s] for s in rec.columns]) for rec in req.records]
         self.sigma = [np.array([max(float(np.std(d)), 1e-300) for d in data])
                       for data in self.data]
+        # (first weights: 1 % of the frequencies, 0.01 of damping; then from the residuals)
         self.modal_sigma = np.array([
-            max(float(np.std([m.frequency_hz for m in req.modal])), 0.01),
-            max(float(np.std([m.damping_ratio for m in req.modal])), 0.001)])
+            max(0.01 * float(np.mean([m.frequency_hz for m in req.modal] or [1.0])), 1e-3),
+            0.01])
         self.base = {k: float(v) for k, v in req.model.bind(req.params).as_dict().items()}
         self._cache: tuple[bytes, Array, Array, list[Array], tuple[Array, Array]] | None = None
         self.evaluations = 0
