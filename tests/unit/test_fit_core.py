@@ -153,3 +153,22 @@ def test_requests_that_cannot_be_fitted_are_refused(one):
         fit(FitRequest(one, one.defaults(), ("k_psi",), {}))
     with pytest.raises(LageshInputError, match="free and also fixed"):
         fit(FitRequest(one, one.defaults(), ("V",), {}, recs))
+
+
+def test_noise_free_modal_points_recover_the_truth(one):
+    import math
+
+    from lagesh.analysis.fit import ModalPoint
+
+    truth = one.defaults(k_psi=80000.0, c_psi=40.0)
+    pts = []
+    for V in (20.0, 40.0, 60.0, 80.0, 100.0):
+        A, _ = one.state_matrices(one.bind({**truth.as_dict(), "V": V}))
+        ev = np.linalg.eigvals(np.asarray(A, dtype=float).reshape(3, 3))
+        lam = ev[np.argmax(ev.imag)]
+        pts.append(ModalPoint(V, lam.imag / (2 * math.pi), -lam.real / abs(lam),
+                              "yaw" if V > 50 else None))
+    res = fit(FitRequest(one, one.defaults(), ("k_psi", "c_psi"), {}, modal=tuple(pts)))
+    assert res.converged, res.message
+    assert res.parameters["k_psi"].value == pytest.approx(80000.0, rel=1e-9)
+    assert res.parameters["c_psi"].value == pytest.approx(40.0, rel=1e-9)

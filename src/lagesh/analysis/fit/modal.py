@@ -55,7 +55,7 @@ def modal_residuals(model: GearModel, parts: SensitivityParts, base: dict[str, f
         values.update({nm: float(v) for nm, v in zip(parts.free, theta)})
         values["V"] = pt.V
         x = _equilibrium(model, values)
-        args = [values[nm] for nm in parts.names] + [0.0]
+        args = [values[nm] for nm in parts.names]
         _, J, F = parts.first(x, args)
         dJdx, _, dJdth = parts.second(x, args)
         A = np.asarray(J, dtype=float)
