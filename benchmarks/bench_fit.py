@@ -47,7 +47,8 @@ def make_records(folder: Path) -> list[Path]:
     rng = np.random.default_rng(SEED)
     paths = []
     for V in SPEEDS:
-        sim = simulate(m, m.defaults(**TRUE, V=V), psi0=0.05, t_end=(SAMPLES - 1) * SAMPLE_DT)
+        sim = simulate(m, m.defaults(**TRUE, V=V), psi0=0.05, t_end=(SAMPLES - 1) * SAMPLE_DT,
+                       nonlinear=True)
         assert sim.t.size == SAMPLES, sim.t.size
         psi = sim.state("psi") + rng.normal(0.0, NOISE, sim.t.size)
         path = folder / f"run_V{V:g}.csv"

@@ -1,6 +1,6 @@
 """``lagesh fit``: end to end on small synthetic records, the files it writes, bad input.
 
-The records are made by LaGeSh's own linear simulation (exact matrix exponential) of the
+The records are made by LaGeSh's own nonlinear simulation (the model the fit fits) of the
 1-DOF gear at known parameters, with Gaussian noise of a known σ (fixed seed); the fit
 must find intervals that contain the true values. The core's statistics (coverage,
 identifiability) are tested with the core; here the shell: options, the JSON document,
@@ -28,7 +28,7 @@ STEP = 2  # every other sample of the simulation's 0.5 ms grid: 301 samples, 1 m
 
 def write_record(path, V, seed, psi0=0.05, t_end=T_END, noise=NOISE):
     m = get_model("1dof")
-    sim = simulate(m, m.defaults(**TRUE, V=V), psi0=psi0, t_end=t_end)
+    sim = simulate(m, m.defaults(**TRUE, V=V), psi0=psi0, t_end=t_end, nonlinear=True)
     rng = np.random.default_rng(seed)
     t = sim.t[::STEP]
     psi = sim.state("psi")[::STEP] + rng.normal(0.0, noise, t.size)
