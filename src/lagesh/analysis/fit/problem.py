@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.fit.data import Record, record_params
-from lagesh.analysis.fit.estimate import LOSSES, FitRequest
+from lagesh.analysis.fit.request import LOSSES, FitRequest
 from lagesh.analysis.fit.sensitivity import Run
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel

@@ -1,17 +1,23 @@
 """The fit itself (:func:`~lagesh.analysis.fit.estimate.iter_fit`): starts, least squares,
 noise levels, intervals.
 
-1. Starts: the given values and ``starts`` scrambled-Sobol points (seeded) in the bounds;
-   all of them (with each record's initial state read off its data) are integrated in one
-   batch and the least-squares fit starts from the best.
+1. Starts: least squares from the given values first (the initial states read off the
+   records). Only when that fit is doubtful — not converged, or a record's residuals well
+   above its noise estimated from the data alone (:func:`_suspect_start`) — the ``starts``
+   scrambled-Sobol points (seeded) in the bounds are integrated in one batch and the fit is
+   repeated from the best of them, the better solution kept. Without records (modal points
+   only: no integrations) the fit starts from the best of all starts.
 2. ``scipy.optimize.least_squares`` (trf, bounds) with the exact Jacobian; one integration
-   gives residuals and Jacobian, cached for the point.
+   gives the model and its sensitivities, cached for the point (re-weighting reuses it).
+   With the linear loss it stops when the Gauss–Newton step is below :data:`STEP_TOL` of
+   the standard errors.
 3. Noise: σ of each record's signal (and of the modal frequencies and damping ratios) from
    the residuals, σ² = SSR/(m·(N − P)/N); re-weight and refit from the solution until the
    σ change by less than :data:`NOISE_RTOL` (at most NOISE_ITERATIONS rounds).
 4. Intervals (:mod:`~lagesh.analysis.fit.identifiability`): linearised (Student's t, N − P
-   degrees of freedom), checked at ±2 standard errors along the linearised profile: where
-   Δχ² there differs from the quadratic prediction (4) by more than
+   degrees of freedom). Where that interval is suspect (wider than ±:data:`SUSPECT_REL` of
+   the value, or reaching a bound) it is checked at ±2 standard errors along the linearised
+   profile: where Δχ² there differs from the quadratic prediction (4) by more than
    :data:`NONLINEAR_RTOL`, the profile-likelihood interval is computed and used.
 """
 
@@ -25,7 +31,7 @@ import scipy.optimize
 import scipy.stats
 from numpy.typing import NDArray
 
-from lagesh.analysis.fit.estimate import NOISE_ITERATIONS, Estimate, FitRequest, FitResult
+from lagesh.analysis.fit.request import NOISE_ITERATIONS, Estimate, FitRequest, FitResult
 from lagesh.analysis.fit.identifiability import analyse
 from lagesh.analysis.fit.modal import modal_residuals
 from lagesh.analysis.fit.problem import Problem
@@ -37,6 +43,13 @@ Array = NDArray[np.float64]
 
 NOISE_RTOL = 0.02
 NONLINEAR_RTOL = 0.25
+#: Least squares stops when its Gauss–Newton step is below this fraction of the standard
+#: errors (linear loss).
+STEP_TOL = 0.01
+#: The linearised interval is checked along the profile only when its half-width exceeds
+#: this fraction of the value, or it reaches a bound (else the model is linear enough
+#: over it: a smooth response over a few per cent of a parameter).
+SUSPECT_REL = 0.05
 #: σ never below this fraction of a signal's rms (noise-free data: the integration error).
 NOISE_FLOOR = 1e-7
 
@@ -57,23 +70,51 @@ class Model:
             max(0.01 * float(np.mean([m.frequency_hz for m in req.modal] or [1.0])), 1e-3),
             0.01])
         self.base = {k: float(v) for k, v in req.model.bind(req.params).as_dict().items()}
-        self._cache: tuple[bytes, Array, Array, list[Array], tuple[Array, Array]] | None = None
+        self._cache: tuple[bytes, Any, bool] | None = None
         self.evaluations = 0
+
+    def raw(self, z: Array, sensitivities: bool = True) -> tuple[Any, ...]:
+        """The unweighted model at z: per record the signals (k, m) and sensitivities
+        (k, m, n + p) or None, and the modal residuals with their derivatives; cached for
+        the last point (re-weighting needs no integration)."""
+        key = np.asarray(z, dtype=float).tobytes()
+        c = self._cache
+        if c is not None and c[0] == key and (c[2] or not sensitivities):
+            return c[1]
+        prob = self.prob
+        theta = prob.theta(z[:prob.p])
+        out = self.sens.evaluate(theta, prob.x0_of(z), sensitivities) if prob.runs else []
+        if prob.runs:
+            self.evaluations += 1
+        modal = None
+        if prob.req.modal:
+            modal = modal_residuals(prob.req.model, self.parts, self.base, theta,
+                                    prob.req.modal)
+        value = (out, modal)
+        self._cache = (key, value, sensitivities)
+        return value
+
+    def cost(self, z: Array) -> float:
+        """Σ (residual/σ)² at z (an integration without sensitivities unless cached)."""
+        try:
+            out, modal = self.raw(z, sensitivities=False)
+        except IntegrationError:
+            return math.inf
+        c = sum(float(np.sum(((y - self.data[r]) / self.sigma[r][:, None]) ** 2))
+                for r, (y, _) in enumerate(out))
+        if modal is not None:
+            c += float(np.sum((modal[0] / self.modal_sigma[0]) ** 2)
+                       + np.sum((modal[1] / self.modal_sigma[1]) ** 2))
+        return c if math.isfinite(c) else math.inf
 
     def evaluate(self, z: Array) -> tuple[Array, Array, list[Array], tuple[Array, Array]]:
         """Weighted residuals (N,), Jacobian (N, P), the raw model signals per record and
         the raw modal residuals."""
-        key = np.asarray(z, dtype=float).tobytes()
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1:]  # type: ignore[return-value]
         prob = self.prob
         p, n = prob.p, prob.req.model.n_states
-        theta = prob.theta(z[:p])
-        x0 = prob.x0_of(z)
+        out, modal = self.raw(z)
         res, jac, ys = [], [], []
         P = prob.n_unknowns
-        out = self.sens.evaluate(theta, x0) if prob.runs else []
-        self.evaluations += 1
         k = p
         for r, (y, S) in enumerate(out):
             w = 1.0 / self.sigma[r][:, None]
@@ -86,18 +127,15 @@ class Model:
             jac.append(Jr)
             ys.append(y)
         raw = (np.zeros(0), np.zeros(0))
-        if prob.req.modal:
-            rf, rz, df, dz = modal_residuals(prob.req.model, self.parts, self.base, theta,
-                                             prob.req.modal)
+        if modal is not None:
+            rf, rz, df, dz = modal
             raw = (rf, rz)
             for rr, dd, sg in ((rf, df, self.modal_sigma[0]), (rz, dz, self.modal_sigma[1])):
                 res.append(rr / sg)
                 Jm = np.zeros((rr.size, P))
                 Jm[:, :p] = dd * prob.width / sg
                 jac.append(Jm)
-        r_all, J_all = np.concatenate(res), np.vstack(jac)
-        self._cache = (key, r_all, J_all, ys, raw)
-        return r_all, J_all, ys, raw
+        return np.concatenate(res), np.vstack(jac), ys, raw
 
     def fun(self, z: Array) -> Array:
         try:
@@ -133,7 +171,6 @@ class Model:
                             max(math.sqrt(np.mean(rz ** 2) / dof), 1e-12)])
             change = max(change, float(np.max(np.abs(new / self.modal_sigma - 1))))
             self.modal_sigma = new
-        self._cache = None
         return change
 
 
@@ -148,11 +185,13 @@ def _starts(prob: Problem) -> Array:
     return np.array(points)
 
 
-def _screen(model: Model, starts: Array) -> Array:
+def _screen(model: Model, starts: Array) -> tuple[Array, float]:
     """The start with the least cost (records integrated in one batch for all starts)."""
     prob = model.prob
-    if len(starts) == 1 or not prob.runs:
-        return starts[0]
+    if len(starts) == 1:
+        return starts[0], math.nan
+    if not prob.runs:
+        return starts[0], math.nan
     runs = [r for _ in starts for r in prob.runs]
     sens = Sensitivities(model.parts, runs)
     R = len(prob.runs)
@@ -161,7 +200,7 @@ def _screen(model: Model, starts: Array) -> Array:
     try:
         out = sens.evaluate(theta, x0, sensitivities=False)
     except IntegrationError:
-        return starts[0]
+        return starts[0], math.nan
     model.evaluations += 1
     costs = []
     for s in range(len(starts)):
@@ -170,19 +209,92 @@ def _screen(model: Model, starts: Array) -> Array:
             y = out[s * R + r][0]
             c += float(np.sum(((y - model.data[r]) / model.sigma[r][:, None]) ** 2))
         costs.append(c if math.isfinite(c) else math.inf)
-    return starts[int(np.argmin(costs))]
+    return starts[int(np.argmin(costs))], float(min(costs))
+
+
+class _Converged(Exception):
+    """Raised from the Jacobian callback when the Gauss–Newton step is ≪ the standard
+    errors: least squares stops there (see :func:`_least_squares`)."""
+
+    def __init__(self, z: Array) -> None:
+        super().__init__()
+        self.z = z
+
+
+class _Solution:
+    def __init__(self, x: Array, status: int, message: str) -> None:
+        self.x, self.status, self.message = x, status, message
+
+
+def _small_step(model: Model, z: Array, r: Array, J: Array) -> bool:
+    """The Gauss–Newton step at z (projected on the bounds) moves the unknowns by less than
+    :data:`STEP_TOL` of their standard errors: the χ² it predicts to gain is below
+    STEP_TOL² · s², s² = χ²/(N − P) (the residual variance in the current weights)."""
+    prob = model.prob
+    N, P = J.shape
+    if N <= P or not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+        return False
+    chi2 = float(r @ r)
+    try:
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+    except np.linalg.LinAlgError:
+        return False
+    zt = z + step
+    zt[:prob.p] = np.clip(zt[:prob.p], 0.0, 1.0)
+    d = zt - z
+    Jd = J @ d
+    gain = -(2 * float(r @ Jd) + float(Jd @ Jd))
+    return gain <= STEP_TOL ** 2 * chi2 / (N - P)
 
 
 def _least_squares(model: Model, z0: Array, loss: str) -> Any:
+    """scipy's least squares (trf, bounds, exact Jacobian) from z0. With the linear loss it
+    stops as soon as the Gauss–Newton step is ≪ the standard errors (:func:`_small_step`,
+    checked at every Jacobian, the first included): further iterations would only chase
+    digits far below the uncertainty."""
     prob = model.prob
     P = prob.n_unknowns
     lower = np.full(P, -np.inf)
     upper = np.full(P, np.inf)
     lower[:prob.p], upper[:prob.p] = 0.0, 1.0
-    return scipy.optimize.least_squares(
-        model.fun, np.clip(z0, lower, upper), jac=model.jac, bounds=(lower, upper),
-        method="trf", loss=loss, x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10,
-        max_nfev=60)
+
+    def jac(z: Array) -> Array:
+        J = model.jac(z)
+        if loss == "linear" and _small_step(model, z, model.fun(z), J):
+            raise _Converged(np.array(z, dtype=float))
+        return J
+
+    try:
+        return scipy.optimize.least_squares(
+            model.fun, np.clip(z0, lower, upper), jac=jac, bounds=(lower, upper),
+            method="trf", loss=loss, x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10,
+            max_nfev=60)
+    except _Converged as done:
+        return _Solution(done.z, 1, "the Gauss–Newton step is below 1 % of the standard "
+                                    "errors")
+
+
+def _suspect_start(model: Model, z: Array) -> bool:
+    """The fit from the given values is doubtful: some record's residual rms exceeds twice
+    its noise estimated from the data alone (6th differences, free of any smooth signal at
+    these sample rates) plus 0.1 % of its rms — a wrong local minimum leaves the signal's
+    shape in the residuals."""
+    try:
+        out, _ = model.raw(z, sensitivities=False)
+    except IntegrationError:
+        return True
+    for r, (y, _) in enumerate(out):
+        d = model.data[r]
+        for c in range(d.shape[0]):
+            if d.shape[1] < 20:
+                return True
+            diff = np.diff(d[c], 6)
+            noise = math.sqrt(float(np.mean(diff ** 2)) / 924.0)  # C(12, 6) = 924
+            scale = math.sqrt(float(np.mean(d[c] ** 2)))
+            rms = math.sqrt(float(np.mean((y[c] - d[c]) ** 2)))
+            if not rms <= 2.0 * noise + 1e-3 * scale:
+                return True
+    return False
 
 
 def solve(req: FitRequest) -> Work[FitResult]:
@@ -190,11 +302,22 @@ def solve(req: FitRequest) -> Work[FitResult]:
     yield 0.02
     model = Model(prob)
     yield 0.1
-    u0 = _screen(model, _starts(prob))
-    z = np.concatenate([u0] + [prob.x0_start[r] for r, f in enumerate(prob.x0_free) if f])
-    yield 0.2
+    starts = _starts(prob)
+    x0_part = [prob.x0_start[r] for r, f in enumerate(prob.x0_free) if f]
+    # From the given values first; the other starts only if that fit is doubtful (or there
+    # are no records: modal points cost no integration).
+    first = starts[0] if prob.runs else _screen(model, starts)[0]
+    z = np.concatenate([first] + x0_part)
     sol = _least_squares(model, z, req.loss)
     z = sol.x
+    yield 0.35
+    if prob.runs and len(starts) > 1 and (sol.status <= 0 or _suspect_start(model, z)):
+        current = model.cost(z)
+        u0, best = _screen(model, starts[1:])
+        if best < current:
+            sol2 = _least_squares(model, np.concatenate([u0] + x0_part), req.loss)
+            if model.cost(sol2.x) < current:
+                sol, z = sol2, sol2.x
     yield 0.5
     noise_settled = False
     for _ in range(NOISE_ITERATIONS):
@@ -250,14 +373,6 @@ def solve(req: FitRequest) -> Work[FitResult]:
                      x0=x0s, cost=0.5 * float(r @ r), evaluations=model.evaluations)
 
 
-def _cost(model: Model, z: Array) -> float:
-    try:
-        r = model.evaluate(z)[0]
-    except IntegrationError:
-        return math.inf
-    return float(r @ r) if np.all(np.isfinite(r)) else math.inf
-
-
 def _intervals(model: Model, z: Array, r: Array, ident: Any, tq: float,
                theta: Array) -> dict[str, Estimate]:
     prob = model.prob
@@ -274,10 +389,12 @@ def _intervals(model: Model, z: Array, r: Array, ident: Any, tq: float,
         d = ident.cov_z[:, a] / var_u if var_u > 0 else np.zeros_like(z)
         su = math.sqrt(max(var_u, 0.0))
         nonlinear = False
-        for sign in (-1.0, 1.0):
+        suspect = (tq * se > SUSPECT_REL * abs(float(theta[a]))
+                   or lin[0] <= lo or lin[1] >= hi)
+        for sign in ((-1.0, 1.0) if suspect else ()):
             zt = z + sign * 2 * su * d
             zt[:prob.p] = np.clip(zt[:prob.p], 0.0, 1.0)
-            dchi = _cost(model, zt) - chi0
+            dchi = model.cost(zt) - chi0
             if not abs(dchi / 4.0 - 1.0) <= NONLINEAR_RTOL:
                 nonlinear = True
         if nonlinear:
@@ -286,7 +403,6 @@ def _intervals(model: Model, z: Array, r: Array, ident: Any, tq: float,
                 out[name] = Estimate(float(theta[a]), se, prof, "profile")
                 continue
         out[name] = Estimate(float(theta[a]), se, lin, "linearised")
-    model._cache = None
     return out
 
 
