@@ -24,8 +24,7 @@ combination the data do determine, and its interval is its bound range.
 
 from __future__ import annotations
 
-from lagesh.analysis.fit.request import (LOSSES, NOISE_ITERATIONS, Estimate, FitRequest,
-                                         FitResult)
+from lagesh.analysis.fit.request import LOSSES, NOISE_ITERATIONS, Estimate, FitRequest, FitResult
 from lagesh.analysis.fit.solver import solve
 from lagesh.analysis.progress import Work, run
 

@@ -31,10 +31,10 @@ import scipy.optimize
 import scipy.stats
 from numpy.typing import NDArray
 
-from lagesh.analysis.fit.request import NOISE_ITERATIONS, Estimate, FitRequest, FitResult
 from lagesh.analysis.fit.identifiability import analyse
 from lagesh.analysis.fit.modal import modal_residuals
 from lagesh.analysis.fit.problem import Problem
+from lagesh.analysis.fit.request import NOISE_ITERATIONS, Estimate, FitRequest, FitResult
 from lagesh.analysis.fit.sensitivity import Sensitivities, SensitivityParts
 from lagesh.analysis.progress import Work
 from lagesh.errors import IntegrationError
