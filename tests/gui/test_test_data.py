@@ -229,3 +229,13 @@ def test_every_control_has_a_tooltip_and_the_tab_fits_1024_by_640(qtbot, window,
         top_left = b.mapTo(tab, b.rect().topLeft())
         bottom = top_left.y() + b.height()
         assert 0 <= top_left.y() and bottom <= tab.height() and top_left.x() + b.width() <= tab.width()
+
+
+def test_bounds_follow_the_parameters_tab_until_the_parameter_is_free(qtbot, window, ui, tab):
+    params = window.tab("parameters")
+    ui.type_into(params.fields["c_psi"], "60")
+    assert (tab.free.lows["c_psi"].value(), tab.free.highs["c_psi"].value()) == (6.0, 600.0)
+    choose_free(ui, tab, ["c_psi"])
+    ui.type_into(tab.free.highs["c_psi"], "400")
+    ui.type_into(params.fields["c_psi"], "70")
+    assert (tab.free.lows["c_psi"].value(), tab.free.highs["c_psi"].value()) == (6.0, 400.0)

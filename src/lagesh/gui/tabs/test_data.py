@@ -111,6 +111,7 @@ class TestDataTab(AnalysisTab):
         self.free = FreeTable(self.form, lambda n: self.session.values_for(
             self.current_model())[n])
         free.addRow(self.free.table)
+        self.session.parameterChanged.connect(lambda name, _v: self.free.follow(name))
 
         options = self.group("Options")
         self.starts_field = self.form.number("starts", STARTS_SPEC, DEFAULT_STARTS)
@@ -336,7 +337,9 @@ class TestDataTab(AnalysisTab):
     def snapshot(self) -> dict[str, Any]:
         """As typed: the static fields, the free parameters and bounds, each record's path
         and operating point, the modal file."""
-        out = {k: v for k, v in super().snapshot().items() if not k.startswith("record")}
+        free = set(self.free.free())
+        out = {k: v for k, v in super().snapshot().items() if not k.startswith("record")
+               and not (k[:3] in ("lo.", "hi.") and k[3:] not in free)}
         out["records"] = [(str(r.path), {n: f.text() for n, f in r.fields.items()} or r.at)
                           for r in self.records.rows]
         out["modal"] = str(self.modal.path) if self.modal.path is not None else ""

@@ -329,8 +329,9 @@ class FreeTable(QObject):
 
     TOOLTIP = ("Check the parameters to estimate from the data; each stays within its "
                "bounds (defaults: a factor of 10 either side of its value in the Parameters "
-               "tab, within what the parameter allows). Unchecked ones are fixed at their "
-               "values in the Parameters tab.")
+               "tab, within what the parameter allows; they follow that value until the "
+               "parameter is checked). Unchecked ones are fixed at their values in the "
+               "Parameters tab.")
 
     def __init__(self, form: Form, value: Callable[[str], float]) -> None:
         super().__init__(form)
@@ -354,6 +355,7 @@ class FreeTable(QObject):
             for key in (f"free.{name}", f"lo.{name}", f"hi.{name}"):
                 self.form.remove(key)
         self.checks, self.lows, self.highs = {}, {}, {}
+        self._shown = model
         self.table.setRowCount(0)
         self.table.setRowCount(len(model.parameters))
         for k, s in enumerate(model.parameters):
@@ -378,6 +380,15 @@ class FreeTable(QObject):
             self.table.setCellWidget(k, 1, fields[0])
             self.table.setCellWidget(k, 2, fields[1])
         _fit_height(self.table)
+
+    def follow(self, name: str) -> None:
+        """The value of ``name`` changed in the Parameters tab: if it is not free, its
+        bounds are the defaults about the new value (a free one's stay as set)."""
+        check = self.checks.get(name)
+        if check is not None and not check.value():
+            lo, hi = default_bounds(self._shown.spec(name), self._value(name))
+            self.lows[name].set_value(lo)
+            self.highs[name].set_value(hi)
 
     def free(self) -> tuple[str, ...]:
         """The checked parameters, in the model's order."""
