@@ -14,7 +14,7 @@ from lagesh.gui.fields import NumberField
 from lagesh.gui.tabs import AnalysisTab, stability
 
 TAB_TITLES = ["Parameters", "Stable Region", "Stability", "1-DOF Controller", "2-DOF Controller",
-              "Parameter Study", "Bifurcation", "Uncertainty"]
+              "Parameter Study", "Bifurcation", "Uncertainty", "Test data"]
 
 
 def run_python(code: str, tmp_path) -> subprocess.CompletedProcess[str]:  # type: ignore[no-untyped-def]

@@ -38,7 +38,6 @@ from lagesh.gui.recent import MAX_RECENT, RecentList
 from lagesh.gui.session import Session, iter_load_model_file
 from lagesh.gui.tabs import DEFAULT_TABS, AnalysisTab, StableRegionTab, Tab, TabContext
 from lagesh.gui.tabs.controller import ControllerTab
-from lagesh.gui.tabs.test_data import TestDataTab
 from lagesh.gui.worker import ProgressPanel, TaskRunner
 from lagesh.models import GearModel
 from lagesh.project import SUFFIX, Project, save_project
@@ -55,8 +54,6 @@ __all__ = ["MAX_RECENT", "MODEL_FILES_KEY", "MainWindow", "fitted_size"]
 DEFAULT_SIZE = (1280, 860)
 #: The smallest window the tabs are laid out for (a smaller screen gets this and scrolls).
 MINIMUM_SIZE = (1024, 640)
-#: The window's tabs: the analyses', then the Test data tab (issue 22).
-WINDOW_TABS: tuple[Callable[[TabContext], Tab], ...] = (*DEFAULT_TABS, TestDataTab)
 
 
 def fitted_size(size: tuple[int, int], available: tuple[int, int]) -> tuple[int, int]:
@@ -79,7 +76,7 @@ class MainWindow(QMainWindow):
     #: A model file could not be opened: the message shown (naming the file and the key).
     modelOpenFailed = Signal(str)
 
-    def __init__(self, tabs: Sequence[Callable[[TabContext], Tab]] = WINDOW_TABS,
+    def __init__(self, tabs: Sequence[Callable[[TabContext], Tab]] = DEFAULT_TABS,
                  parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.session = Session(self)

@@ -11,6 +11,7 @@ from lagesh.gui.tabs.parameters import ParametersTab
 from lagesh.gui.tabs.stability import StabilityTab
 from lagesh.gui.tabs.stable_region import StableRegionTab
 from lagesh.gui.tabs.study import StudyTab
+from lagesh.gui.tabs.test_data import TestDataTab
 from lagesh.gui.tabs.uncertainty import UncertaintyTab
 
 #: What the main window builds: each entry makes one tab from the shared context.
@@ -24,10 +25,11 @@ DEFAULT_TABS: tuple[Callable[[TabContext], Tab], ...] = (
     StudyTab,
     BifurcationTab,
     UncertaintyTab,  # (issue 13)
+    TestDataTab,  # parameters refined from tests (issue 22)
 )
 
 __all__ = [
     "DEFAULT_TABS", "AnalysisTab", "BifurcationTab", "OneDofControllerTab", "ParametersTab",
-    "StabilityTab", "StableRegionTab", "StudyTab", "Tab", "TabContext", "TwoDofControllerTab",
-    "UncertaintyTab",
+    "StabilityTab", "StableRegionTab", "StudyTab", "Tab", "TabContext", "TestDataTab",
+    "TwoDofControllerTab", "UncertaintyTab",
 ]
