@@ -407,3 +407,79 @@ def test_probability_map_checks_and_progress():
     assert pm.probability.shape == (10, 11)
     again = run(iter_probability_map(M1, P1, x, y, varied("k_psi=pm:10%"), 64, 0))
     np.testing.assert_array_equal(pm.unstable, again.unstable)
+
+
+# --- parameters from a fit: a correlated group ------------------------------------------
+
+FIT_MEAN = {"k_psi": 1.0e5, "c_psi": 50.0, "sigma": 0.3}
+FIT_SE = (3000.0, 2.0, 0.01)
+FIT_CORR = [[1.0, 0.8, 0.0], [0.8, 1.0, -0.3], [0.0, -0.3, 1.0]]
+
+
+def fit_group(corr=FIT_CORR):
+    from lagesh.analysis.uncertainty.distributions import correlated_normal_from_fit
+
+    doc = {"model": "1dof", "free": list(FIT_MEAN), "correlation": corr,
+           "parameters": {n: {"value": v, "std_error": s} for (n, v), s in
+                          zip(FIT_MEAN.items(), FIT_SE)}}
+    return correlated_normal_from_fit(doc, M1, "fit.json")
+
+
+def test_fitted_group_samples_reproduce_the_fit_in_the_robust_matrices():
+    """Saltelli's A and B themselves (what the sweep evaluates): the fitted columns have the
+    fit's means, SDs and correlation; the independent parameter is uncorrelated with them, and
+    A with B."""
+    inputs = [*varied("e=pm:10%"), fit_group()]
+    N = 1 << 14
+    A, B = sample_matrices(inputs, N, 3)
+    assert A.shape == B.shape == (N, 4)
+    for X in (A, B):
+        fitted = X[:, 1:]
+        np.testing.assert_allclose(fitted.mean(axis=0), list(FIT_MEAN.values()), rtol=2e-4)
+        np.testing.assert_allclose(fitted.std(axis=0), FIT_SE, rtol=0.01)
+        np.testing.assert_allclose(np.corrcoef(fitted.T), FIT_CORR, atol=0.01)
+        r = np.corrcoef(X.T)[0, 1:]
+        assert np.all(abs(r) < 0.02)
+        assert X[:, 0].min() >= 0.1325 * 0.9 and X[:, 0].max() <= 0.1325 * 1.1
+    cross = np.corrcoef(A.T, B.T)[:4, 4:]
+    assert np.all(abs(cross) < 0.02)
+
+
+def test_fitted_group_is_one_input_of_the_sensitivity():
+    """The group's columns are swapped together (AB_g): with the group the only input, f(AB_g)
+    = f(B), so its first-order and total indices estimate 1; with --vary
+    beside it there are two inputs, the group named NAME+NAME+NAME; the worst sample names
+    every parameter."""
+    sweep = GridAxis("V", 40.0, 160.0, 7)
+    P = M1.defaults(**FIT_MEAN)
+    alone = robust_sweep(M1, P, sweep, [fit_group()], 4096, 0)
+    assert alone.evaluations == 4096 * 3 * 7
+    assert [s.name for s in alone.sensitivity] == ["k_psi+c_psi+sigma"]
+    assert alone.probability.max() > 0
+    s = alone.sensitivity[0]
+    assert abs(s.first_order - 1.0) < s.first_order_ci  # an estimate of 1, to its own noise
+    assert s.total == pytest.approx(1.0, abs=0.05)
+    both = robust_sweep(M1, P, sweep, [*varied("e=pm:10%", params=P), fit_group()], 256, 0)
+    assert sorted(s.name for s in both.sensitivity) == ["e", "k_psi+c_psi+sigma"]
+    assert both.first_order.shape == (7, 2) and both.worst_parameters.shape == (7, 4)
+    assert both.parameter_names == ("e", "k_psi", "c_psi", "sigma")
+    i = int(both.probability.argmax())
+    assert set(both.worst_sample(i)) == {"e", "k_psi", "c_psi", "sigma"}
+    d = both.as_dict()
+    assert d["vary"][1]["kind"] == "correlated normal"
+    assert set(d["worst_case"]["parameters"][i]) == {"e", "k_psi", "c_psi", "sigma"}
+    assert "one input" in d["sensitivity_method"]
+
+
+def test_fitted_group_overlapping_vary_or_sweep_is_refused():
+    with pytest.raises(LageshInputError, match="k_psi is varied twice"):
+        robust_sweep(M1, P1, SWEEP, [*varied("k_psi=pm:5%"), fit_group()], 4, 0)
+    with pytest.raises(LageshInputError, match="sigma is the swept parameter"):
+        robust_sweep(M1, P1, GridAxis("sigma", 0.2, 0.4, 3), [fit_group()], 4, 0)
+
+
+def test_correlation_not_positive_definite_or_not_a_correlation_is_refused():
+    with pytest.raises(LageshInputError, match="not positive semi-definite"):
+        fit_group([[1.0, 0.9, 0.9], [0.9, 1.0, -0.9], [0.9, -0.9, 1.0]])
+    with pytest.raises(LageshInputError, match="no correlation matrix"):
+        fit_group([[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])

@@ -248,3 +248,83 @@ def test_map_vary_bad_input(capsys, argv, message):
     code, out, err = run(capsys, *MAP, *argv)
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
+# --- --vary-from-fit ------------------------------------------------------------------
+
+def write_fit(path, **change):
+    """A small ``lagesh fit --json`` document, by hand: known values, SDs and correlation."""
+    doc = {"model": "1dof", "free": ["k_psi", "c_psi", "sigma"], "converged": True,
+           "parameters": {
+               "k_psi": {"value": 1.0e5, "std_error": 3000.0, "ci95": [94120.0, 105880.0],
+                         "interval": "linearised"},
+               "c_psi": {"value": 50.0, "std_error": 2.0, "ci95": [46.1, 53.9],
+                         "interval": "linearised"},
+               "sigma": {"value": 0.3, "std_error": 0.01, "ci95": [0.28, 0.32],
+                         "interval": "linearised"}},
+           "correlation": [[1.0, 0.8, 0.0], [0.8, 1.0, -0.3], [0.0, -0.3, 1.0]],
+           "identifiable": {n: {"ok": True, "reason": ""} for n in ("k_psi", "c_psi", "sigma")}}
+    doc.update(change)
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    return str(path)
+
+
+FIT_RUN = ["robust", "--model", "1dof", "--sweep", "V=20:160:8"]
+
+
+def test_vary_from_fit_gives_a_probability_curve(capsys, tmp_path):
+    fit = write_fit(tmp_path / "fit.json")
+    d = run_json(capsys, *FIT_RUN, "--vary-from-fit", fit)
+    p = np.array(d["probability_unstable"])
+    conf = np.array(d["confidence"])
+    assert d["values"] == pytest.approx(np.linspace(20, 160, 8))
+    assert p.shape == (8,) and np.all((conf[:, 0] <= p) & (p <= conf[:, 1]))
+    assert p[0] == 0 and 0 < p.max() < 0.1  # the fitted gear is stable, with a small risk
+    assert d["deterministic"]["stable"] == [True] * 8  # at the fit's values
+    assert d["nominal"] == {"k_psi": 1.0e5, "c_psi": 50.0, "sigma": 0.3}
+    assert d["vary"][0]["kind"] == "correlated normal"
+    assert [s["name"] for s in d["sensitivity"]] == ["k_psi+c_psi+sigma"]
+    assert d["evaluations"] == 1024 * 3 * 8
+
+
+def test_vary_from_fit_with_vary_text_and_csv(capsys, tmp_path):
+    fit = write_fit(tmp_path / "fit.json")
+    csv_path = tmp_path / "r.csv"
+    code, out, err = run(capsys, *FIT_RUN, "--vary-from-fit", fit, "--vary", "e=pm:10%",
+                         "--samples", "64", "--csv", str(csv_path))
+    assert code == 0, err
+    assert "correlated normal" in out and "k_psi+c_psi+sigma" in out and "one input" in out
+    header, rows = read_csv(csv_path)
+    assert rows.shape == (8, len(header))
+    for name in ("worst_e", "worst_k_psi", "worst_c_psi", "worst_sigma",
+                 "first_order_k_psi+c_psi+sigma", "total_e"):
+        assert name in header
+
+
+@pytest.mark.parametrize("change, extra, message", [
+    ({"model": "2dof"}, [], "a fit of the 2dof model, not 1dof"),
+    ({"parameters": {"k_psi": {"value": 1e5, "std_error": None},
+                     "c_psi": {"value": 50.0, "std_error": 2.0},
+                     "sigma": {"value": 0.3, "std_error": 0.01}}}, [],
+     "k_psi has no standard error"),
+    ({"correlation": [[1.0, 0.9, 0.9], [0.9, 1.0, -0.9], [0.9, -0.9, 1.0]]}, [],
+     "not positive semi-definite"),
+    ({"correlation": [[1.0, 0.5], [0.5, 1.0]]}, [], "finite 3 × 3 matrix"),
+    ({}, ["--vary", "c_psi=pm:5%"], "c_psi is varied twice"),
+    ({}, ["--set", "sigma=0.4"], "sigma is fitted in"),
+])
+def test_bad_fit_files_exit_2_with_one_line(capsys, tmp_path, change, extra, message):
+    fit = write_fit(tmp_path / "fit.json", **change)
+    code, out, err = run(capsys, *FIT_RUN, "--vary-from-fit", fit, *extra, "--samples", "4")
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_unreadable_fit_file_and_no_uncertain_parameter(capsys, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json", encoding="utf-8")
+    for argv, message in ((["--vary-from-fit", str(bad)], "not JSON"),
+                          (["--vary-from-fit", str(tmp_path / "none.json")], "cannot be read"),
+                          ([], "--vary NAME=DIST")):
+        code, _, err = run(capsys, *FIT_RUN, *argv, "--samples", "4")
+        assert code == 2 and len(err.strip().splitlines()) == 1 and message in err, err

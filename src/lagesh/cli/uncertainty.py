@@ -21,7 +21,7 @@ from lagesh.cli.common import (
 from lagesh.errors import LageshInputError
 
 if TYPE_CHECKING:  # annotations only: the core is imported when a command runs
-    from lagesh.analysis.uncertainty.distributions import ParameterDistribution
+    from lagesh.analysis.uncertainty.distributions import CorrelatedNormal, ParameterDistribution
     from lagesh.analysis.uncertainty.robust import RobustSweep
     from lagesh.models import GearParameters
 
@@ -39,8 +39,7 @@ DIST_HELP = ("uniform:LO:HI, normal:MEAN:SD (truncated at the parameter's bounds
 
 def add_vary_options(p: argparse.ArgumentParser, *, for_map: bool) -> None:
     """--vary, --samples, --seed (of ``robust``, or of ``map``, where they are optional)."""
-    p.add_argument("--vary", action="append", default=[], required=not for_map,
-                   metavar="NAME=DIST",
+    p.add_argument("--vary", action="append", default=[], metavar="NAME=DIST",
                    help="an uncertain parameter (repeatable)"
                    + ("; the map then shows the probability of shimmy at each point" if for_map
                       else "")
@@ -91,7 +90,23 @@ def robust_command(args: argparse.Namespace) -> int:
     if sweep.name in [t.partition("=")[0].strip() for t in args.vary]:
         raise LageshInputError(f"{sweep.name} is the swept parameter (--sweep), so it cannot "
                                "also be varied; vary another parameter")
-    varied = _variations(args, params)
+    varied: list[ParameterDistribution | CorrelatedNormal] = []
+    if args.vary_from_fit:
+        from lagesh.analysis.uncertainty.distributions import read_fit
+
+        fit = read_fit(args.vary_from_fit, m)
+        given = {a.partition("=")[0].strip() for a in args.assignments}
+        for name in fit.names:
+            if name in given:
+                raise LageshInputError(f"{name} is fitted in {args.vary_from_fit}, so it cannot "
+                                       f"also be --set; drop --set {name}")
+        # The deterministic verdict, and the nominal values, are the fit's.
+        params = params.replace(**dict(zip(fit.names, fit.mean.tolist())))
+        varied.append(fit)
+    elif not args.vary:
+        raise LageshInputError("the uncertain parameters are required: --vary NAME=DIST "
+                               "(repeatable) and/or --vary-from-fit FIT.json")
+    varied[:0] = _variations(args, params)
     k = len(varied)
     evaluations = args.samples * (k + 2) * sweep.n
     result = drive(iter_robust_sweep(args.model, params, sweep, varied, args.samples, args.seed),
@@ -131,7 +146,9 @@ def robust_command(args: argparse.Namespace) -> int:
         print(f"  no equilibrium (counted unstable) in {int(result.unanalysable.sum()):,} samples")
     print(f"  what drives it — Sobol' first-order index of the instability indicator "
           f"(Saltelli), variance-weighted over {name}, with its 95 % interval; total index "
-          f"(Jansen) beside it:")
+          f"(Jansen) beside it"
+          + (" (the fit's correlated parameters as one input, joined by +)"
+             if result.correlated else "") + ":")
     width = max(len(s.name) for s in result.sensitivity) + 2
     for s in result.sensitivity:
         if not math.isfinite(s.first_order):
@@ -169,9 +186,20 @@ def _print_table(result: RobustSweep) -> None:
 
 
 def _write_robust_csv(path: str, result: RobustSweep) -> None:
-    from lagesh.export import write_robust_csv
+    from lagesh.export import robust_columns, write_robust_csv, write_table
 
-    write_robust_csv(path, result)
+    if not result.correlated:
+        write_robust_csv(path, result)
+        return
+    # The worst sample one parameter a column (a fit's group has several); the indices one
+    # input a column.
+    header, columns = robust_columns(result)
+    at = header.index("worst_max_real") + 1
+    g = len(result.varied)
+    names = result.parameter_names
+    header[at:at + g] = [f"worst_{n}" for n in names]
+    columns[at:at + g] = [result.worst_parameters[:, j] for j in range(len(names))]
+    write_table(path, header, columns)
 
 
 def probability_map_command(args: argparse.Namespace) -> int:
@@ -248,9 +276,24 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "instability over the uncertain parameters (scrambled Sobol' samples, "
                     "with a 95 % Wilson interval), the worst case over the samples (the "
                     "largest real part of the eigenvalues), and the parameters ranked by "
-                    "their Sobol' first-order index of the instability indicator.")
+                    "their Sobol' first-order index of the instability indicator. "
+                    "The uncertain parameters: --vary (each independent), and/or the "
+                    "parameters a lagesh fit estimated, --vary-from-fit.")
     add_model(p)
     add_vary_options(p, for_map=False)
+    p.add_argument("--vary-from-fit", metavar="FIT.json",
+                   help="vary the parameters a 'lagesh fit --json' document estimated, jointly "
+                        "normal with the fit's values, standard errors and correlation: the "
+                        "Sobol' points of the group are mapped through the inverse normal CDF "
+                        "and the Cholesky factor of the covariance, each parameter truncated "
+                        "(not clipped) at its bounds, which every value must keep 4 SD away; "
+                        "their deterministic and nominal values are the fit's (do not --set "
+                        "them). Correlated parameters have no Sobol' indices of their own (each "
+                        "would carry its partners' share): the group is one input, its first-"
+                        "order and total indices the group's, named NAME+NAME. Combines with "
+                        "--vary for other parameters. Refused: a fit of another model, a "
+                        "parameter without a standard error (not identifiable), a correlation "
+                        "matrix that is not positive semi-definite (beyond round-off)")
     p.add_argument("--sweep", default=None, metavar="NAME=MIN:MAX:N",
                    help=f"swept parameter, range and values (default {DEFAULT_ROBUST_SWEEP})")
     add_parameters(p)

@@ -307,6 +307,20 @@ class CorrelatedNormal:
         return np.sqrt(np.diag(self.cov))
 
     @property
+    def name(self) -> str:
+        """The group as one uncertain input: ``"k_psi+c_psi+sigma"``."""
+        return "+".join(self.names)
+
+    @property
+    def text(self) -> str:
+        """Where it came from, as a DIST is shown: ``"fit:fit.json"``."""
+        return f"fit:{self.source}" if self.source else "fit"
+
+    @property
+    def kind(self) -> str:
+        return "correlated normal"
+
+    @property
     def correlation(self) -> Array:
         s = self.sd
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -410,6 +424,10 @@ def correlated_normal_from_fit(doc: object, model: GearModel, source: str = "the
     if corr.shape != (p, p) or not np.all(np.isfinite(corr)):
         raise LageshInputError(f"{source}: \"correlation\" must be a finite {p} × {p} matrix "
                                "(one row per free parameter)")
+    if not np.allclose(np.diag(corr), 1.0, atol=1e-6) or np.any(abs(corr) > 1.0 + 1e-9) \
+            or not np.allclose(corr, corr.T, atol=1e-6):
+        raise LageshInputError(f"{source}: \"correlation\" is no correlation matrix (it needs "
+                               "ones on the diagonal, symmetric entries within [-1, 1])")
     corr = 0.5 * (corr + corr.T)
     s = np.array(sd)
     specs = [model.spec(n) for n in names]
@@ -429,3 +447,25 @@ def correlated_normal_from_fit(doc: object, model: GearModel, source: str = "the
                     f"{bound:g}; allowed: a mean at least {NORMAL_MARGIN:g} SD inside "
                     f"{sp.allowed} (the tail beyond is cut off)")
     return out
+
+
+def read_fit(path: str, model: GearModel) -> CorrelatedNormal:
+    """:func:`correlated_normal_from_fit` of the ``lagesh fit --json`` file ``path``.
+
+    Raises
+    ------
+    LageshInputError
+        The file cannot be read, is not JSON, or is no fit of ``model`` (see
+        :func:`correlated_normal_from_fit`).
+    """
+    import json
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except OSError as exc:
+        raise LageshInputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LageshInputError(f"{path}: not JSON ({exc}); allowed: the document "
+                               "lagesh fit --json writes") from None
+    return correlated_normal_from_fit(doc, model, str(path))

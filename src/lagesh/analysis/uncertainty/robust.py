@@ -49,6 +49,22 @@ value weighing by how uncertain its verdict is (values where every sample
 agrees add nothing); undefined if the verdict varies nowhere. The ranking
 is by the first-order index, with a 95 % half-width from the N row-wise
 terms of its estimator (the variance's own noise neglected).
+
+**Fitted parameters** (``lagesh robust --vary-from-fit FIT.json``): a
+:class:`~.distributions.CorrelatedNormal` among the inputs — the fit's
+estimates, jointly normal with its standard errors and correlation. Its p
+parameters take p Sobol' columns of A (and p of B); those unit-cube
+coordinates become values together (:meth:`~.distributions.CorrelatedNormal.values`:
+inverse normal CDF, the Cholesky factor of the covariance, each parameter
+*truncated* — never clipped — at its bounds, which the fit's means must keep
+4 SD away), so the correlation is in the samples, not added after. The
+independent-inputs Sobol' indices of correlated parameters would be
+meaningless (each would carry its partners' share), so the group is **one
+input**: AB_g takes all p of its columns from B at once, and its first-order
+and total indices are the group's (exact Sobol' group indices, the group
+being independent of the other inputs); nothing is said about the
+parameters inside it one by one. N·(G + 2) evaluations per swept value, G
+the number of inputs (each ``--vary`` one, the fit one).
 """
 
 from __future__ import annotations
@@ -66,6 +82,7 @@ from lagesh.analysis.stability.trust import spread_indices
 from lagesh.analysis.stability.verdict import grid_stability
 from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.analysis.uncertainty.distributions import (
+    CorrelatedNormal,
     ParameterDistribution,
     check_samples,
     check_seed,
@@ -85,17 +102,22 @@ from lagesh.models import GearModel, GearParameters
 from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
+#: One uncertain input: a parameter of its own, or a fit's correlated group.
+Input = ParameterDistribution | CorrelatedNormal
 
 DEFAULT_SAMPLES = 1024
 DEFAULT_SEED = 0
 CONFIDENCE_METHOD = "Wilson score interval, 95 %"
 SENSITIVITY_METHOD = ("Sobol' first-order index of the instability indicator (Saltelli 2010 "
                       "estimator; total index: Jansen), variance-weighted over the swept values")
+GROUP_METHOD = ("; a fit's correlated parameters are one input (their group's indices, "
+                "not each parameter's)")
 
 
 @dataclass(frozen=True)
 class SensitivityIndex:
-    """One parameter's Sobol' indices of the instability indicator over the whole sweep."""
+    """One input's Sobol' indices of the instability indicator over the whole sweep (an
+    input: a parameter, or a fit's correlated group, named ``"k_psi+c_psi"``)."""
 
     name: str
     first_order: float  #: NaN: undefined (the verdict varies nowhere)
@@ -118,7 +140,7 @@ class RobustSweep:
     model: GearModel
     name: str  #: the swept parameter
     values: Array  #: (n,) swept values
-    varied: tuple[ParameterDistribution, ...]
+    varied: tuple[Input, ...]  #: the uncertain inputs (a fit's group is one)
     samples: int  #: N, Sobol' points in each of A and B
     seed: int
     fixed: dict[str, float]  #: every parameter neither swept nor varied
@@ -126,9 +148,10 @@ class RobustSweep:
     unstable: NDArray[np.int64]  #: (n,) unstable samples among the 2N of A and B
     unanalysable: NDArray[np.int64]  #: (n,) of those, samples with no equilibrium
     worst_real: Array  #: (n,) largest real part over the 2N samples, 1/s
-    worst_parameters: Array  #: (n, k) the varied parameters at that sample (NaN if none)
-    first_order: Array  #: (n, k) Sobol' first-order index per value, NaN = undefined
-    total: Array  #: (n, k) total index per value, NaN = undefined
+    worst_parameters: Array  #: (n, m) the varied parameters (:attr:`parameter_names`) at
+    #: that sample (NaN if none)
+    first_order: Array  #: (n, G) Sobol' first-order index per value and input, NaN = undefined
+    total: Array  #: (n, G) total index per value and input, NaN = undefined
     sensitivity: tuple[SensitivityIndex, ...]  #: over the sweep, ranked (largest first)
     nominal_stable: NDArray[np.bool_]  #: (n,) the deterministic verdict
     nominal_max_real: Array  #: (n,) its largest real part, 1/s
@@ -138,6 +161,16 @@ class RobustSweep:
     @property
     def unit(self) -> str:
         return self.model.spec(self.name).unit
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """The varied parameters, a fit's group's one by one (columns of the samples)."""
+        return parameter_names(self.varied)
+
+    @property
+    def correlated(self) -> bool:
+        """Whether a fit's correlated group is among the inputs."""
+        return any(isinstance(d, CorrelatedNormal) for d in self.varied)
 
     @property
     def n_probability(self) -> int:
@@ -161,11 +194,12 @@ class RobustSweep:
 
     def worst_sample(self, i: int) -> dict[str, float]:
         """The varied parameters of the worst sample at the ``i``-th value."""
-        return {d.name: float(v) for d, v in zip(self.varied, self.worst_parameters[i])}
+        return {n: float(v) for n, v in zip(self.parameter_names, self.worst_parameters[i])}
 
     def as_dict(self) -> dict[str, object]:
         conf = self.confidence
         names = [d.name for d in self.varied]
+        params = self.parameter_names
         return {
             "model": self.model.name,
             "sweep": {"name": self.name, "min": float(self.values[0]),
@@ -180,11 +214,12 @@ class RobustSweep:
             "vary": [d.as_dict() for d in self.varied],
             "worst_case": {
                 "max_real": [_json(x) for x in self.worst_real],
-                "parameters": [{n: _json(v) for n, v in zip(names, row)}
+                "parameters": [{n: _json(v) for n, v in zip(params, row)}
                                for row in self.worst_parameters],
             },
             "sensitivity": [s.as_dict() for s in self.sensitivity],
-            "sensitivity_method": SENSITIVITY_METHOD,
+            "sensitivity_method": SENSITIVITY_METHOD + (GROUP_METHOD if self.correlated
+                                                        else ""),
             "sensitivity_per_value": {
                 n: {"index": [_json(x) for x in self.first_order[:, j]],
                     "total": [_json(x) for x in self.total[:, j]]}
@@ -204,31 +239,75 @@ class RobustSweep:
 
 
 
-def sample_matrices(varied: Sequence[ParameterDistribution], samples: int,
-                    seed: int) -> tuple[Array, Array]:
-    """Saltelli's A and B (N × k parameter values) from one 2k-dimensional Sobol' set."""
-    k = len(varied)
-    U = sobol_points(2 * k, samples, seed)
-    A = np.column_stack([d.values(U[:, j]) for j, d in enumerate(varied)])
-    B = np.column_stack([d.values(U[:, k + j]) for j, d in enumerate(varied)])
-    return A, B
+def parameter_names(varied: Sequence[Input]) -> tuple[str, ...]:
+    """The parameters of the inputs, one by one, in the order of the samples' columns."""
+    return tuple(n for d in varied
+                 for n in (d.names if isinstance(d, CorrelatedNormal) else (d.name,)))
+
+
+def input_columns(varied: Sequence[Input]) -> list[NDArray[np.intp]]:
+    """For each input, its columns among :func:`parameter_names`."""
+    out, j = [], 0
+    for d in varied:
+        p = len(d.names) if isinstance(d, CorrelatedNormal) else 1
+        out.append(np.arange(j, j + p))
+        j += p
+    return out
+
+
+def _values(varied: Sequence[Input], U: Array) -> Array:
+    """(N, m) parameter values at unit-cube coordinates ``U`` (N, m): each parameter of its
+    own through its inverse CDF, a correlated group's columns together."""
+    cols = [d.values(U[:, c]) if isinstance(d, CorrelatedNormal) else d.values(U[:, c[0]])[:, None]
+            for d, c in zip(varied, input_columns(varied))]
+    return np.hstack(cols)
+
+
+def sample_matrices(varied: Sequence[Input], samples: int, seed: int) -> tuple[Array, Array]:
+    """Saltelli's A and B (N × m parameter values) from one 2m-dimensional Sobol' set
+    (m parameters; a correlated group's are sampled jointly, from its own m columns)."""
+    m = len(parameter_names(varied))
+    U = sobol_points(2 * m, samples, seed)
+    return _values(varied, U[:, :m]), _values(varied, U[:, m:])
 
 
 def _rows_at(base: GearParameters, names: Sequence[str], X: Array, rows: NDArray[np.intp],
-             B: Array | None = None, i: int = -1) -> GearParameters:
+             B: Array | None = None, cols: Sequence[int] = ()) -> GearParameters:
     """``base`` (swept values along axis 0) with the varied parameters of ``rows`` of ``X``
-    along axis 1 — column ``i`` taken from ``B`` (Saltelli's AB_i) if given."""
-    cols = {n: X[rows, j][None, :] for j, n in enumerate(names)}
+    along axis 1 — columns ``cols`` (one input's) taken from ``B`` (Saltelli's AB_i) if
+    given."""
+    values = {n: X[rows, j][None, :] for j, n in enumerate(names)}
     if B is not None:
-        cols[names[i]] = B[rows, i][None, :]
-    return base.replace(**cols)
+        for j in cols:
+            values[names[j]] = B[rows, j][None, :]
+    return base.replace(**values)
+
+
+def check_inputs(varied: Sequence[Input], swept: str) -> None:
+    """Refuse no input, a parameter varied twice (also: by --vary and by the fit), or the
+    swept parameter varied."""
+    independent = [d for d in varied if isinstance(d, ParameterDistribution)]
+    if independent or not varied:
+        check_variations(independent, (swept,), "the swept parameter (--sweep)")
+    seen: set[str] = set()
+    for d in varied:
+        names = d.names if isinstance(d, CorrelatedNormal) else (d.name,)
+        for n in names:
+            if n == swept:
+                raise LageshInputError(f"{n} is the swept parameter (--sweep), so it cannot also "
+                                       f"be varied (it is fitted in {d.source or 'the fit'}); "
+                                       "sweep another parameter")
+            if n in seen:
+                raise LageshInputError(f"{n} is varied twice (by --vary and by the fit); give "
+                                       "one distribution each")
+            seen.add(n)
 
 
 def iter_robust_sweep(
     model: GearModel,
     params: GearParameters,
     sweep: GridAxis,
-    varied: Sequence[ParameterDistribution],
+    varied: Sequence[Input],
     samples: int = DEFAULT_SAMPLES,
     seed: int = DEFAULT_SEED,
 ) -> Generator[float, None, RobustSweep]:
@@ -247,7 +326,8 @@ def iter_robust_sweep(
     sweep
         The swept parameter and its values.
     varied
-        The uncertain parameters (:func:`~.distributions.parse_vary`).
+        The uncertain inputs: parameters (:func:`~.distributions.parse_vary`) and a fit's
+        correlated group (:func:`~.distributions.read_fit`), which is one input.
     samples
         N, a power of 2: Sobol' points in each of Saltelli's A and B.
     seed
@@ -258,11 +338,12 @@ def iter_robust_sweep(
     if params.shape != ():
         raise LageshInputError("the fixed parameters of a robust sweep must be scalars")
     varied = tuple(varied)
-    check_variations(varied, (sweep.name,), "the swept parameter (--sweep)")
-    model.check_uses(*(d.name for d in varied))
+    check_inputs(varied, sweep.name)
+    names = list(parameter_names(varied))
+    model.check_uses(*names)
     N, seed = check_samples(samples), check_seed(seed)
     k = len(varied)
-    names = [d.name for d in varied]
+    groups = input_columns(varied)
     values = sweep.values
     nv = values.size
     check_evaluations(N * (k + 2) * nv, f"a robust sweep of {nv} values × {N} samples × "
@@ -297,7 +378,7 @@ def iter_robust_sweep(
             count_b[v0:v0 + vb] += fb.sum(axis=1)
             unanalysable[v0:v0 + vb] += (~valid_a).sum(axis=1) + (~valid_b).sum(axis=1)
             for i in range(k):
-                fab = classify(model, _rows_at(base, names, XA, rows, XB, i))[1]
+                fab = classify(model, _rows_at(base, names, XA, rows, XB, groups[i]))[1]
                 term = fb.astype(np.int8) * (fab.astype(np.int8) - fa.astype(np.int8))
                 s1[v0:v0 + vb, i] += term.sum(axis=1)
                 st[v0:v0 + vb, i] += (fa != fab).sum(axis=1)
@@ -324,7 +405,7 @@ def iter_robust_sweep(
         tot = np.where(varies[:, None], st / n2 / var[:, None], np.nan)
     var_sum = float(var.sum())
     ranking = []
-    for j, n in enumerate(names):
+    for j, n in enumerate(d.name for d in varied):
         if var_sum > 0:
             mean_g = g1[j] / N
             sd_g = math.sqrt(max(g2[j] / N - mean_g ** 2, 0.0))
@@ -336,7 +417,7 @@ def iter_robust_sweep(
     ranking.sort(key=lambda s: -s.first_order if math.isfinite(s.first_order) else math.inf)
 
     XAB = np.vstack([XA, XB])
-    worst_params = np.full((nv, k), np.nan)
+    worst_params = np.full((nv, len(names)), np.nan)
     found = worst.sample >= 0
     worst_params[found] = XAB[worst.sample[found]]
     worst_real = np.where(np.isfinite(worst.real), worst.real, np.nan)
@@ -365,7 +446,7 @@ def iter_robust_sweep(
 
 
 def robust_sweep(model: GearModel, params: GearParameters, sweep: GridAxis,
-                 varied: Sequence[ParameterDistribution], samples: int = DEFAULT_SAMPLES,
+                 varied: Sequence[Input], samples: int = DEFAULT_SAMPLES,
                  seed: int = DEFAULT_SEED) -> RobustSweep:
     """:func:`iter_robust_sweep` run to its result."""
     return run(iter_robust_sweep(model, params, sweep, varied, samples, seed))
