@@ -31,7 +31,9 @@ from pathlib import Path
 import numpy as np
 
 TARGET = 10.0  # s
-TRUE = {"k_psi": 1.0e5, "c_psi": 50.0, "sigma": 0.3}
+#: The gear the records come from; the fit starts from the model's defaults (1e5, 50, 0.3), 10 %
+#: or more away from it.
+TRUE = {"k_psi": 1.1e5, "c_psi": 45.0, "sigma": 0.33}
 SPEEDS = (20.0, 40.0, 60.0, 80.0, 100.0)
 SAMPLES = 2000
 NOISE = 2e-4

@@ -228,8 +228,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "c_psi=1:500; default: a range around its value within what it allows")
     add_parameters(p)
     p.add_argument("--starts", type=int, default=DEFAULT_STARTS, metavar="N",
-                   help=f"extra starting points inside the bounds besides the given values "
-                        f"(default {DEFAULT_STARTS})")
+                   help=f"extra starting points inside the bounds (a Sobol' set, --seed), tried "
+                        f"when the fit from the given values is doubtful: not converged, or "
+                        f"residuals above the records' own noise (default {DEFAULT_STARTS})")
     p.add_argument("--loss", choices=LOSSES, default="linear",
                    help="least-squares loss: linear (default), or soft_l1, huber, cauchy, which "
                         "weigh outliers less")
