@@ -141,7 +141,7 @@ def rhs_dst7(p: Mapping[str, float], x, moment: float = 0.0):
 def beta_rest(params: Mapping[str, float]) -> float:
     """β* with k_beta·β = Fz·lg·sin(φ + β) (the fore-aft sag; ψ = δ = y1 = 0 there)."""
     p = _p(DEFAULTS_DST7, params)
-    g = lambda b: p["k_beta"] * b - p["Fz"] * p["lg"] * np.sin(p["phi"] + b)  # noqa: E731
+    g = lambda b: p["k_beta"] * b - p["Fz"] * p["lg"] * np.sin(p["phi"] + b)
     return float(brentq(g, 0.0, 0.5, xtol=1e-16, rtol=1e-15))
 
 
@@ -191,13 +191,11 @@ def write_record(path, t: np.ndarray, columns: Mapping[str, np.ndarray]) -> None
     data = np.column_stack([t] + [np.asarray(columns[n]) for n in names])
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(",".join(["t", *names]) + "\n")
-        for row in data:
-            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+        fh.writelines(",".join(repr(float(v)) for v in row) + "\n" for row in data)
 
 
 def write_modal(path, rows: Sequence[tuple[float, float, float]]) -> None:
     """A modal CSV: ``V,frequency_hz,damping_ratio``."""
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("V,frequency_hz,damping_ratio\n")
-        for V, f, z in rows:
-            fh.write(f"{float(V)!r},{float(f)!r},{float(z)!r}\n")
+        fh.writelines(f"{float(V)!r},{float(f)!r},{float(z)!r}\n" for V, f, z in rows)
