@@ -41,6 +41,7 @@ from lagesh.gui.tabs.stable_region import METHOD_LABELS
 from lagesh.gui.tabs.sweep_fields import (
     ChosenAxis,
     ParameterChoice,
+    ParameterPick,
     RangeGrid,
     check_model_parameter,
     check_parameter_setting,
@@ -81,7 +82,7 @@ def values_spec(which: str) -> NumberSpec:
                       "parameter)")
 
 
-class ValuesChoice:
+class ValuesChoice(ParameterPick):
     """A parameter choice and its list of values (a study's rows or columns)."""
 
     NONE_LABEL = "none — one column at the fixed values"
@@ -89,13 +90,9 @@ class ValuesChoice:
     def __init__(self, tab: AnalysisTab, key: str, which: str, default: str,
                  values: tuple[float, ...], optional: bool = False,
                  taken: Callable[[], Iterable[str]] = lambda: ()) -> None:
-        self.which = which
+        super().__init__(which, default, tab.current_model, taken, values)
         self.key = key
-        self.default = default
         self.optional = optional
-        self.taken = taken
-        self.model = tab.current_model
-        self._start = values
         model = self.model()
         self.choice: ChoiceField = ParameterChoice(
             self._options(model), self.fallback(model),

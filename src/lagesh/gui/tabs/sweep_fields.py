@@ -191,7 +191,24 @@ def grid_axis(name: str, fields: tuple[NumberField, NumberField, NumberField],
     return axis
 
 
-class ChosenAxis:
+class ParameterPick:
+    """A choice among the tab's model's parameters (``which``: its role, e.g. "x"), starting
+    on ``default`` with the values ``start``, avoiding those ``taken()`` by other choices."""
+
+    def __init__(self, which: str, default: str, model: Callable[[], GearModel],
+                 taken: Callable[[], Iterable[str]], start: Any) -> None:
+        self.which = which
+        self.default = default
+        self.model = model
+        self.taken = taken
+        self._start = start
+
+    def current(self) -> GearModel:
+        """The tab's model."""
+        return self.model()
+
+
+class ChosenAxis(ParameterPick):
     """A parameter choice plus min, max and points fields, all in one :class:`Form`.
 
     Keys: ``{prefix}_param``, ``{prefix}_min``, ``{prefix}_max``, ``{prefix}_n``.
@@ -206,13 +223,9 @@ class ChosenAxis:
                  start: tuple[float, float, int] | None = None,
                  n_spec: NumberSpec | None = None,
                  taken: Callable[[], Iterable[str]] = lambda: ()) -> None:
+        super().__init__(which, default, model, taken, start)
         self.form = form
         self.prefix = prefix
-        self.which = which
-        self.default = default
-        self.model = model
-        self.taken = taken
-        self._start = start
         m = self.current()
         self.choice = ParameterChoice(
             parameter_options(m), self.fallback(m),
@@ -231,10 +244,6 @@ class ChosenAxis:
     @property
     def name(self) -> str:
         return self.choice.value()
-
-    def current(self) -> GearModel:
-        """The tab's model."""
-        return self.model()
 
     def fallback(self, model: GearModel) -> str:
         """The parameter chosen on ``model`` when no other is: the default, else V, else
