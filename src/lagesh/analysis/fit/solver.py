@@ -11,6 +11,14 @@ noise levels, intervals.
    gives the model and its sensitivities, cached for the point (re-weighting reuses it).
    With the linear loss it stops when the Gauss–Newton step is below :data:`STEP_TOL` of
    the standard errors.
+   Tolerance continuation: while far from the optimum the integration error need only be
+   ≪ the data's noise, so least squares and the re-weighting (3.) run first under
+   :func:`loose_settings` (``rtol`` :data:`LOOSE_RTOL`, ``atol`` :data:`LOOSE_ATOL_NOISE`
+   of the smallest noise estimated from the data alone, never below TIME_HISTORY's; no step
+   cap: the quintic Hermite sampling needs none), and then again from that solution under
+   :data:`~lagesh.analysis.integration.settings.TIME_HISTORY`: the final iterations, the
+   noise levels, the covariance and the intervals are all at TIME_HISTORY's tolerances
+   (usually one or two integrations there).
 3. Noise: σ of each record's signal (and of the modal frequencies and damping ratios) from
    the residuals, σ² = SSR/(m·(N − P)/N); re-weight and refit from the solution until the
    σ change by less than :data:`NOISE_RTOL` (at most NOISE_ITERATIONS rounds).
@@ -36,6 +44,7 @@ from lagesh.analysis.fit.modal import modal_residuals
 from lagesh.analysis.fit.problem import Problem
 from lagesh.analysis.fit.request import NOISE_ITERATIONS, Estimate, FitRequest, FitResult
 from lagesh.analysis.fit.sensitivity import Sensitivities, SensitivityParts
+from lagesh.analysis.integration import TIME_HISTORY, IntegrationSettings
 from lagesh.analysis.progress import Work
 from lagesh.errors import IntegrationError
 
@@ -52,6 +61,28 @@ STEP_TOL = 0.01
 SUSPECT_REL = 0.05
 #: σ never below this fraction of a signal's rms (noise-free data: the integration error).
 NOISE_FLOOR = 1e-7
+#: The first (loose) phase of the tolerance continuation: DOP853's relative tolerance and
+#: the absolute one as a fraction of the smallest noise estimated from the data.
+LOOSE_RTOL = 1e-7
+LOOSE_ATOL_NOISE = 1e-3
+
+
+def _data_noise(d: Array) -> float:
+    """The noise of one signal estimated from its samples alone: the rms of its 6th
+    differences / √C(12, 6) (free of any smooth signal at these sample rates)."""
+    if d.size < 20:
+        return 0.0
+    diff = np.diff(d, 6)
+    return math.sqrt(float(np.mean(diff ** 2)) / 924.0)  # C(12, 6) = 924
+
+
+def loose_settings(data: list[Array]) -> IntegrationSettings:
+    """The loose phase's tolerances (see the module doc) for the records' signals ``data``
+    (each (k, m))."""
+    noise = [_data_noise(row) for d in data for row in d]
+    smallest = min((v for v in noise if v > 0), default=0.0)
+    atol = max(LOOSE_ATOL_NOISE * smallest, TIME_HISTORY.atol)
+    return IntegrationSettings(rtol=LOOSE_RTOL, atol=atol, max_step=math.inf)
 
 
 class Model:
@@ -72,6 +103,12 @@ class Model:
         self.base = {k: float(v) for k, v in req.model.bind(req.params).as_dict().items()}
         self._cache: tuple[bytes, Any, bool] | None = None
         self.evaluations = 0
+
+    def use(self, settings: IntegrationSettings) -> None:
+        """Integrate under ``settings`` from now on (the cached point forgotten)."""
+        if settings != self.sens.settings:
+            self.sens = Sensitivities(self.parts, self.prob.runs, settings)
+            self._cache = None
 
     def raw(self, z: Array, sensitivities: bool = True) -> tuple[Any, ...]:
         """The unweighted model at z: per record the signals (k, m) and sensitivities
@@ -226,7 +263,7 @@ class _Solution:
         self.x, self.status, self.message = x, status, message
 
 
-def _small_step(model: Model, z: Array, r: Array, J: Array) -> bool:
+def _small_step(model: Model, z: Array, r: Array, J: Array, tol: float = STEP_TOL) -> bool:
     """The Gauss–Newton step at z (projected on the bounds) moves the unknowns by less than
     :data:`STEP_TOL` of their standard errors: the χ² it predicts to gain is below
     STEP_TOL² · s², s² = χ²/(N − P) (the residual variance in the current weights)."""
@@ -244,10 +281,10 @@ def _small_step(model: Model, z: Array, r: Array, J: Array) -> bool:
     d = zt - z
     Jd = J @ d
     gain = -(2 * float(r @ Jd) + float(Jd @ Jd))
-    return gain <= STEP_TOL ** 2 * chi2 / (N - P)
+    return gain <= tol ** 2 * chi2 / (N - P)
 
 
-def _least_squares(model: Model, z0: Array, loss: str) -> Any:
+def _least_squares(model: Model, z0: Array, loss: str, step_tol: float = STEP_TOL) -> Any:
     """scipy's least squares (trf, bounds, exact Jacobian) from z0. With the linear loss it
     stops as soon as the Gauss–Newton step is ≪ the standard errors (:func:`_small_step`,
     checked at every Jacobian, the first included): further iterations would only chase
@@ -260,7 +297,7 @@ def _least_squares(model: Model, z0: Array, loss: str) -> Any:
 
     def jac(z: Array) -> Array:
         J = model.jac(z)
-        if loss == "linear" and _small_step(model, z, model.fun(z), J):
+        if loss == "linear" and _small_step(model, z, model.fun(z), J, step_tol):
             raise _Converged(np.array(z, dtype=float))
         return J
 
@@ -270,8 +307,8 @@ def _least_squares(model: Model, z0: Array, loss: str) -> Any:
             method="trf", loss=loss, x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10,
             max_nfev=60)
     except _Converged as done:
-        return _Solution(done.z, 1, "the Gauss–Newton step is below 1 % of the standard "
-                                    "errors")
+        return _Solution(done.z, 1, f"the Gauss–Newton step is below {100 * step_tol:g} % of the "
+                                    "standard errors")
 
 
 def _suspect_start(model: Model, z: Array) -> bool:
@@ -288,8 +325,7 @@ def _suspect_start(model: Model, z: Array) -> bool:
         for c in range(d.shape[0]):
             if d.shape[1] < 20:
                 return True
-            diff = np.diff(d[c], 6)
-            noise = math.sqrt(float(np.mean(diff ** 2)) / 924.0)  # C(12, 6) = 924
+            noise = _data_noise(d[c])
             scale = math.sqrt(float(np.mean(d[c] ** 2)))
             rms = math.sqrt(float(np.mean((y[c] - d[c]) ** 2)))
             if not rms <= 2.0 * noise + 1e-3 * scale:
@@ -308,6 +344,22 @@ def solve(req: FitRequest) -> Work[FitResult]:
     # are no records: modal points cost no integration).
     first = starts[0] if prob.runs else _screen(model, starts)[0]
     z = np.concatenate([first] + x0_part)
+    if prob.runs:
+        # Tolerance continuation (module doc): the fit and the re-weighting under loose
+        # tolerances first, then from there under TIME_HISTORY's.
+        model.use(loose_settings(model.data))
+        loose = _least_squares(model, z, req.loss)
+        if loose.status > 0 and math.isfinite(model.cost(loose.x)):
+            z = loose.x
+            for _ in range(NOISE_ITERATIONS):
+                if model.update_noise(z) < NOISE_RTOL:
+                    break
+                loose = _least_squares(model, z, req.loss)
+                if not (loose.status > 0 and math.isfinite(model.cost(loose.x))):
+                    break
+                z = loose.x
+        model.use(TIME_HISTORY)
+        yield 0.2
     sol = _least_squares(model, z, req.loss)
     z = sol.x
     yield 0.35
