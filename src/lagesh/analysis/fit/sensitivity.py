@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -151,19 +152,24 @@ class Sensitivities:
         fn = parts.math_first if sensitivities else parts.math_rhs
         nn = n + n * n
 
+        # (f, J, ∂f/∂θ scaled by the span before the matmul, which writes straight into
+        # the result: a few numpy calls per evaluation, no temporaries of the W size.)
+        span_col = span[:, None].copy()
+        size = B * (nn + p * n) if sensitivities else B * n
+
         def rhs(_tau: float, y: Array) -> Array:
             Y = y.reshape(B, width)
-            X = Y[:, :n].tolist()
-            out = np.array([fn(*x, *v) for x, v in zip(X, vals)])
+            out = np.fromiter(chain.from_iterable([fn(*x, *v) for x, v in
+                                                   zip(Y[:, :n].tolist(), vals)]),
+                              float, size).reshape(B, -1)
+            out *= span_col
+            if not sensitivities:
+                return out.ravel()
             dY = np.empty((B, width))
             dY[:, :n] = out[:, :n]
-            if sensitivities:
-                J = out[:, n:nn].reshape(B, n, n)
-                W = Y[:, n:].reshape(B, n, q)
-                dW = np.matmul(J, W)
-                dW[:, :, n:] += out[:, nn:].reshape(B, p, n).transpose(0, 2, 1)
-                dY[:, n:] = dW.reshape(B, n * q)
-            dY *= span[:, None]
+            dW = dY[:, n:].reshape(B, n, q)  # a view (the last axis split)
+            np.matmul(out[:, n:nn].reshape(B, n, n), Y[:, n:].reshape(B, n, q), out=dW)
+            dW[:, :, n:] += out[:, nn:].reshape(B, p, n).transpose(0, 2, 1)
             return dY.ravel()
 
         Y0 = np.zeros((B, width))
