@@ -55,6 +55,10 @@ NONLINEAR_RTOL = 0.25
 #: Least squares stops when its Gauss–Newton step is below this fraction of the standard
 #: errors (linear loss).
 STEP_TOL = 0.01
+#: Directions of the (column-normalised) Jacobian with a singular value below this fraction
+#: of the largest are left out of the stopping test's Gauss–Newton step (the data do not
+#: determine them; the identifiability test names them).
+STEP_RCOND = 1e-6
 #: The linearised interval is checked along the profile only when its half-width exceeds
 #: this fraction of the value, or it reaches a bound (else the model is linear enough
 #: over it: a smooth response over a few per cent of a parameter).
@@ -272,8 +276,14 @@ def _small_step(model: Model, z: Array, r: Array, J: Array, tol: float = STEP_TO
     if N <= P or not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
         return False
     chi2 = float(r @ r)
+    # The step in the directions the data determine: columns normalised, singular values
+    # below STEP_RCOND of the largest left out (a near-null direction — confounded
+    # parameters — would otherwise get a huge component that the bounds then clip away,
+    # and the clipped step would promise no gain although the rest is far from fitted).
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
     try:
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        step = np.linalg.lstsq(J / norms, -r, rcond=STEP_RCOND)[0] / norms
     except np.linalg.LinAlgError:
         return False
     zt = z + step
@@ -381,11 +391,18 @@ def solve(req: FitRequest) -> Work[FitResult]:
         z = sol.x
         yield 0.5 + 0.3 * (_ + 1) / NOISE_ITERATIONS
     r, J, ys, raw = model.evaluate(z)
-    converged = bool(sol.status > 0) and noise_settled and bool(np.all(np.isfinite(r)))
+    finite = bool(np.all(np.isfinite(r)))
+    # A fit whose residuals stay well above the records' own noise (estimated from the data
+    # alone) has not found the data's optimum — a wrong minimum, or a stop before the
+    # initial states were fitted — however small its last step: it says so.
+    above_noise = finite and bool(prob.runs) and _suspect_start(model, z)
+    converged = bool(sol.status > 0) and noise_settled and finite and not above_noise
     message = sol.message if converged else (
         f"not converged: {sol.message}" if sol.status <= 0 else
         "not converged: the noise levels did not settle" if not noise_settled else
-        "not converged: the model cannot be evaluated at the solution")
+        "not converged: the model cannot be evaluated at the solution" if not finite else
+        "not converged: the residuals of a record stay well above its own noise (a wrong "
+        "minimum, or a model that does not fit these data)")
     N = r.size
     dof = max(N - prob.n_unknowns, 1)
     tq = float(scipy.stats.t.ppf(0.975, dof))
