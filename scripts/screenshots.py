@@ -15,7 +15,8 @@ critical speeds of the clicked point; study.png and bifurcation.png the two
 analysis tabs beyond the thesis, bifurcation_continuation.png the continued
 branches over the sweep and cycle.png one cycle opened by a click;
 parameters_dst7.png a bundled model beyond the thesis and
-stable_region_bistable.png the bistable region of 1dof-friction.
+stable_region_bistable.png the bistable region of 1dof-friction; test_data.png the
+Test data tab after a fit of the README's example records.
 
 ``--size WxH`` sets the window size (default 1280x860); the small-screen set in
 docs/screenshots/1024x640 is made with ``--size 1024x640 --out docs/screenshots/1024x640``.
@@ -220,6 +221,24 @@ def shoot_many_runs(window: MainWindow, out: Path) -> None:
         window.tab(key).reset()  # (their e followed the session's there and back)
 
 
+def shoot_test_data(window: MainWindow, out: Path) -> None:
+    """The Test data tab: the three drum-run records of scripts/fit_example.py (1dof),
+    k_psi, c_psi and sigma free, after Fit."""
+    import subprocess
+
+    tab = window.tab("test_data")
+    window.tab_widget.setCurrentWidget(tab)
+    with tempfile.TemporaryDirectory() as folder:
+        subprocess.run([sys.executable, str(Path(__file__).with_name("fit_example.py")), folder],
+                       check=True, capture_output=True)
+        for V in (20, 40, 80):
+            tab.add_records([Path(folder) / f"run_V{V}.csv"], {"V": float(V)})
+        for name in ("k_psi", "c_psi", "sigma"):
+            tab.free.checks[name].click()
+        press_and_wait(tab, tab.fit_button)
+        shoot(window, out / "test_data.png")
+
+
 def window_size(text: str) -> tuple[int, int]:
     """``"1024x640"`` → (1024, 640)."""
     try:
@@ -272,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         shoot_models(window, args.out)
         shoot_live(window, args.out)
         shoot_many_runs(window, args.out)
+        shoot_test_data(window, args.out)
 
         window.shutdown()
         window.close()

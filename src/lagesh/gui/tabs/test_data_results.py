@@ -37,8 +37,18 @@ NOT_IDENTIFIABLE = QColor("#b71c1c")
 VISIBLE_ROWS = 3
 
 
-def _number(x: float) -> str:
-    return f"{x:.4g}" if math.isfinite(x) else "—"
+def _number(x: float, spread: float = math.nan) -> str:
+    """``x`` to 4 significant digits, or — with ``spread`` (its standard error) — to as
+    many as show the standard error's first two (so an interval's ends differ)."""
+    if not math.isfinite(x):
+        return "—"
+    digits = 4
+    if math.isfinite(spread) and spread > 0 and x != 0:
+        digits = max(digits, min(15, math.floor(math.log10(abs(x) / spread)) + 2))
+    exp = math.floor(math.log10(abs(x))) if x != 0 else 0
+    if -4 <= exp < 15:  # fixed point: 1.1e+05 would hide the digits that matter
+        return f"{x:.{max(0, digits - 1 - exp)}f}"
+    return f"{x:.{digits}g}"
 
 
 class ParameterTable(QTableWidget):
@@ -69,8 +79,9 @@ class ParameterTable(QTableWidget):
             ok, why = result.identifiable.get(name, (True, ""))
             unit = model.spec(name).unit
             lo, hi = e.ci95
-            interval = f"[{_number(lo)}, {_number(hi)}] ({e.interval})"
-            cells = (f"{name} ({unit})" if unit else name, _number(e.value),
+            interval = (f"[{_number(lo, e.std_error)}, {_number(hi, e.std_error)}] "
+                        f"({e.interval})")
+            cells = (f"{name} ({unit})" if unit else name, _number(e.value, e.std_error),
                      _number(e.std_error), interval, "yes" if ok else f"no — {why}")
             tip = (f"{name} = {e.value:.6g} {unit}, std error {_number(e.std_error)}, 95 % "
                    f"interval {interval}.\n" + ("Identifiable" if ok else "Not identifiable")
