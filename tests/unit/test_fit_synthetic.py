@@ -259,7 +259,7 @@ def tyre_fit(model, records):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known defect (issue 22 open): the confounded tyre derivatives "
+@pytest.mark.xfail(strict=True, reason="known limitation (README, Parameters from tests): the confounded tyre derivatives "
                    "are named, but the fit stops with residuals 9–20× the noise (initial states not "
                    "fitted); the fit now says 'not converged' instead of claiming a fit")
 def test_confounded_tyre_derivatives_at_one_caster_length(tmp_path):
