@@ -440,14 +440,23 @@ def test_a_model_compiled_off_the_registry_is_registered_without_compiling_again
 
 
 def test_generated_code_is_checked_to_hold_only_the_printers_vocabulary():
-    """What the DAG printer compiles is refused unless every token is its own: generated
-    names, numbers and operators — never a string, an attribute or another name."""
+    """What the printers compile is refused unless its syntax tree is theirs: one function
+    of _a<k>, generated names, numbers, arithmetic and calls of printed names — never a
+    string, an attribute, an import, a lambda, a subscript or another name."""
     from lagesh.models.symbolic import check_generated
 
     ok = "def _generated(_a0, _a1):\n    _t0 = (_a0*_a1)\n    return [_f_sin(_t0) + -1.5e-3]\n"
     check_generated(ok)
     for bad in ("def _generated(_a0):\n    return [__import__('os')]\n",
                 "def _generated(_a0):\n    return [_a0.__class__]\n",
-                "def _generated(_a0):\n    return [open]\n"):
+                "def _generated(_a0):\n    return [open]\n",
+                "def _generated(_a0):\n    import os\n    return [_a0]\n",
+                "def _generated(_a0):\n    return [(lambda: _a0)()]\n",
+                "def _generated(_a0):\n    return [_a0[0]]\n",
+                "def _generated(_a0, _a1=print):\n    return [_a0]\n",
+                "def _lambdifygenerated(_a0):\n    _f_sin = _a0\n    return [_f_sin]\n",
+                "def _generated(_a0):\n    return [logical_or.__class__]\n",
+                "def _generated(_a0):\n    return [_f_sin(_a0, key=1)]\n",
+                "_a0 = 1\n"):
         with pytest.raises(ModelFileError, match="never writes"):
             check_generated(bad)

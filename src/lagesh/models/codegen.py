@@ -7,17 +7,18 @@ arguments ``_a0, _a1, …`` that returns them all, on numpy arrays
 :data:`LAMBDIFY_MAX_TREE` nodes) through LaGeSh's own printer of the
 expression DAG (a shared node is computed once; time in proportion to the
 DAG, not to the tree sympy's printer walks). :func:`check_generated`
-refuses any source of that printer holding more than its own vocabulary,
-before it is compiled; :func:`postorder` is the DAG walk it (and the batched
+whitelists the syntax tree of what either printer wrote (the DAG printer's
+before it is compiled — the checked tree is what is compiled —, sympy's
+before the function it defined is first called); :func:`postorder` is the DAG walk it (and the batched
 integrator's hoisting) uses.
 """
 
 from __future__ import annotations
 
-import io
+import ast
+import inspect
 import math
 import re
-import tokenize
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
 
@@ -62,6 +63,9 @@ def generate(args: Sequence[sp.Symbol], exprs: Iterable[sp.Expr], modules: str =
     fn = sp.lambdify([sp.Symbol(nm) for nm in names.values()],
                      exprs if modules == "numpy" else tuple(exprs), modules=modules,
                      printer=printer, cse=small)
+    # sympy compiled the text it printed into this function; its body has not run yet: it
+    # is checked before anyone calls it.
+    check_generated(inspect.getsource(fn))
     return fn  # type: ignore[no-any-return]
 
 
@@ -144,39 +148,84 @@ def postorder(roots: Iterable[Any], leaf: Callable[[Any], bool] = lambda node: F
     return order
 
 
-#: The names generated code may contain: its own keywords, the arguments (``_a<k>``), the
-#: shared subexpressions (``_t<k>``) and the functions of its namespace (``_f_<name>``).
-_GENERATED_KEYWORDS = {"def", "return", "_generated", "True", "False", "and", "or", "not",
-                       "if", "else"}
-_GENERATED_NAME = re.compile(r"_a\d+|_t\d+|_f_[A-Za-z0-9]+")
+#: Names generated code may hold: the arguments (``_a<k>``), shared subexpressions
+#: (``_t<k>``, sympy's CSE ``x<k>``) and the DAG printer's functions (``_f_<name>``) ...
+_GENERATED_NAME = re.compile(r"_a\d+|_t\d+|x\d+|_f_[A-Za-z0-9]+")
+#: ... and the names sympy's printers write for the whitelisted functions and constants.
+_PRINTED_NAMES = frozenset({
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "arcsin", "arccos", "arctan",
+    "arctan2", "sinh", "cosh", "tanh", "exp", "log", "abs", "sign", "copysign", "sqrt",
+    "select", "where", "less", "less_equal", "greater", "greater_equal", "equal",
+    "not_equal", "logical_and", "logical_or", "logical_not", "pi", "e", "nan", "inf"})
+_FUNCTION_NAMES = ("_generated", "_lambdifygenerated")
+#: The syntax generated code may use: one function of plain arguments, assignments to
+#: names, a returned list or tuple of arithmetic, comparisons, boolean logic, conditional
+#: expressions and calls of named functions (``default=`` the only keyword: ``select``).
+_ALLOWED_NODES = (
+    ast.Module, ast.FunctionDef, ast.arguments, ast.arg, ast.Assign, ast.Return, ast.List,
+    ast.Tuple, ast.Name, ast.Load, ast.Store, ast.Constant, ast.BinOp, ast.UnaryOp,
+    ast.BoolOp, ast.Compare, ast.Call, ast.keyword, ast.IfExp, ast.Add, ast.Sub, ast.Mult,
+    ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.Not, ast.And, ast.Or, ast.Lt, ast.LtE, ast.Gt,
+    ast.GtE, ast.Eq, ast.NotEq, ast.Attribute)
+#: The one attribute printed: numpy's printer writes ``logical_or.reduce((…))``.
+_PRINTED_ATTRIBUTES = {("logical_or", "reduce"), ("logical_and", "reduce")}
 
 
-def check_generated(source: str) -> None:
-    """Refuse generated source that holds anything but the printer's own vocabulary.
+def check_generated(source: str) -> ast.Module:
+    """Refuse generated source unless its syntax tree is made only of what the printers
+    write (a whitelist of node types and names, not of text).
 
-    The printer builds its code from sympy trees that only the expression whitelist
-    could build, printing numbers as ``repr`` of int or float and names as ``_a<k>``:
-    no text of a model file can reach it. This check makes that a property of what is
-    compiled, not of the printer's correctness: every name token must be one of the
-    generated names or keywords, and no string, attribute access (``.`` outside a
-    number) or other token may appear. Raises :class:`ModelFileError` otherwise."""
-    allowed_ops = set("()[],:=+-*/<>!") | {"**", "<=", ">=", "==", "!="}
+    The printers build their code from sympy trees that only the expression whitelist
+    could build, naming every argument ``_a<k>``: no text of a model file can reach it.
+    This check makes that a property of what is compiled, not of the printers'
+    correctness: one function (``_generated`` or ``_lambdifygenerated``) of ``_a<k>``
+    arguments; statements only assignments to generated names and one ``return``; no
+    attribute (but numpy's ``logical_or.reduce``), subscript, string, lambda, import or
+    any other node; every name a
+    generated one or a printed function or constant; calls only of such names, with
+    ``default`` the only keyword. Returns the checked tree (what is compiled); raises
+    :class:`ModelFileError` otherwise."""
+    def refuse(what: str) -> ModelFileError:
+        return ModelFileError(f"generated code holds {what[:40]}, which LaGeSh's printer never "
+                              "writes; refused (a LaGeSh bug, please report it)")
+
     try:
-        tokens = list(tokenize.generate_tokens(io.StringIO(source).readline))
-    except (tokenize.TokenError, SyntaxError) as exc:  # pragma: no cover — printer bug
-        raise ModelFileError(f"generated code does not tokenize ({exc})") from None
-    for tok in tokens:
-        kind, text = tok.type, tok.string
-        if kind in (tokenize.NEWLINE, tokenize.NL, tokenize.INDENT, tokenize.DEDENT,
-                    tokenize.ENDMARKER, tokenize.NUMBER):
-            continue
-        if kind == tokenize.NAME and (text in _GENERATED_KEYWORDS
-                                      or _GENERATED_NAME.fullmatch(text)):
-            continue
-        if kind == tokenize.OP and text in allowed_ops:
-            continue
-        raise ModelFileError(f"generated code holds {text[:20]!r}, which the printer never "
-                             "writes; refused (a LaGeSh bug, please report it)")
+        tree = ast.parse(source, mode="exec")
+    except SyntaxError as exc:  # pragma: no cover — a printer bug
+        raise ModelFileError(f"generated code does not parse ({exc.msg})") from None
+    if len(tree.body) != 1 or not isinstance(tree.body[0], ast.FunctionDef) \
+            or tree.body[0].name not in _FUNCTION_NAMES or tree.body[0].decorator_list \
+            or tree.body[0].returns is not None:
+        raise refuse("something besides one generated function")
+    fn = tree.body[0]
+    args = fn.args
+    if args.posonlyargs or args.vararg or args.kwonlyargs or args.kwarg or args.defaults \
+            or any(not re.fullmatch(r"_a\d+", a.arg) or a.annotation for a in args.args):
+        raise refuse("arguments other than _a<k>")
+    if not fn.body or not isinstance(fn.body[-1], ast.Return) \
+            or not all(isinstance(st, ast.Assign) for st in fn.body[:-1]):
+        raise refuse("statements other than assignments and one return")
+    for node in ast.walk(tree):
+        if not isinstance(node, _ALLOWED_NODES):
+            raise refuse(f"a {type(node).__name__} node")
+        if isinstance(node, ast.Name) and not (_GENERATED_NAME.fullmatch(node.id)
+                                               or node.id in _PRINTED_NAMES):
+            raise refuse(f"the name {node.id!r}")
+        if isinstance(node, ast.Constant) and type(node.value) not in (int, float, bool):
+            raise refuse(f"the constant {node.value!r}")
+        if isinstance(node, ast.Attribute) and not (
+                isinstance(node.value, ast.Name) and isinstance(node.ctx, ast.Load)
+                and (node.value.id, node.attr) in _PRINTED_ATTRIBUTES):
+            raise refuse(f"the attribute {node.attr!r}")
+        if isinstance(node, ast.Call) and not isinstance(node.func, (ast.Name, ast.Attribute)):
+            raise refuse("a call of something other than a name")
+        if isinstance(node, ast.keyword) and node.arg != "default":
+            raise refuse(f"the keyword {node.arg!r}")
+        if isinstance(node, ast.Assign) and not all(
+                isinstance(t, ast.Name) and _GENERATED_NAME.fullmatch(t.id)
+                and not t.id.startswith("_f_") for t in node.targets):
+            raise refuse("an assignment to something other than a generated name")
+    return tree
 
 
 class _DagPrinter:
@@ -211,9 +260,10 @@ class _DagPrinter:
         body = ", ".join(text[id(e)][0] for e in exprs)
         source = (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
                   + ("\n" if lines else "") + f"    return [{body}]\n")
-        check_generated(source)
+        tree = check_generated(source)
         namespace = dict(self.namespace)
-        exec(compile(source, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
+        # The checked tree itself is compiled (not the text again): only whitelisted syntax.
+        exec(compile(tree, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
         fn = namespace["_generated"]
         fn.source = source
         return fn  # type: ignore[no-any-return]
