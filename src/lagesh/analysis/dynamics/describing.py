@@ -93,15 +93,18 @@ def model_arguments(model: GearModel, params: GearParameters, extra_dims: int) -
 def first_harmonic(model: GearModel, args: list[Any], x_eq: Array, X: CArray,
                    samples: int = 256) -> CArray:
     """F1 = (1/π)∫ f(x_eq + Re(X e^{iθ})) e^{-iθ} dθ for X (…, n) complex, x_eq (…, n);
-    ``args``: the model's parameters, each broadcasting with (…, 1)."""
+    ``args``: the model's parameters, each broadcasting with (…, 1). (Real arithmetic
+    throughout: x = x_eq + Re X cos θ − Im X sin θ, and each right-hand side's samples
+    times the (N, 2) matrix of cos θ, −sin θ.)"""
     theta = 2 * np.pi * np.arange(samples) / samples
-    e = np.exp(1j * theta)
-    x = x_eq[..., None] + (X[..., None] * e).real  # (…, n, N)
+    c, s = np.cos(theta), np.sin(theta)
+    x = x_eq[..., None] + X.real[..., None] * c - X.imag[..., None] * s  # (…, n, N)
     with np.errstate(all="ignore"):
         out = model.compiled.rhs(*np.moveaxis(x, -2, 0), *args, 0.0)
-    f = np.stack(np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in out]), axis=-2)
-    f = np.broadcast_to(f, x.shape)
-    return (2.0 / samples) * (f @ e.conj())
+    W = (2.0 / samples) * np.stack([c, -s], axis=-1)  # (N, 2)
+    shape = x.shape[:-2] + (samples,)
+    F = np.stack([np.broadcast_to(np.asarray(v, dtype=float), shape) @ W for v in out], -2)
+    return F[..., 0] + 1j * F[..., 1]
 
 
 def describing_matrix(A0: Array, X: CArray, F1: CArray) -> CArray:
@@ -139,6 +142,27 @@ def _unpack(u: Array, n: int, k: int) -> tuple[CArray, CArray]:
     return v, u[..., 2 * m] + 1j * u[..., 2 * m + 1]
 
 
+def _jacobian(model: GearModel, args_j: list[Any], x_eq: Array, a: Array, u: Array, g: Array,
+              v: CArray, n: int, k: int, samples: int) -> Array:
+    """∂g/∂u (…, 2n, 2n) of the packed residual g at u: the 2(n − 1) columns of v's free
+    entries by forward differences (all perturbations in one evaluation), the two of λ
+    exactly (∂G/∂λ = −v: G is linear in λ)."""
+    m = 2 * (n - 1)
+    h = 1e-7 * np.maximum(abs(u[..., :m]), 1.0)  # (…, m)
+    up = np.broadcast_to(u, (m,) + u.shape).copy()  # (m, …, 2n)
+    up[..., :m] += np.einsum("ij,...j->i...j", np.eye(m), h)
+    vp, lp = _unpack(up, n, k)
+    Gp = _residual(model, [x[:m] if np.ndim(x) else x for x in args_j],
+                   np.broadcast_to(x_eq, (m,) + x_eq.shape),
+                   np.broadcast_to(a, (m,) + a.shape), vp, lp, samples)
+    gp = np.concatenate([Gp.real, Gp.imag], -1)  # (m, …, 2n)
+    J = np.empty(u.shape + (2 * n,))
+    J[..., :m] = np.moveaxis((gp - g[None]) / np.moveaxis(h, -1, 0)[..., None], 0, -1)
+    J[..., m] = np.concatenate([-v.real, -v.imag], -1)
+    J[..., m + 1] = np.concatenate([v.imag, -v.real], -1)
+    return J
+
+
 CHORD_STEPS = 3  #: Newton steps per Jacobian (the chord method between)
 
 
@@ -147,13 +171,23 @@ def solve_at(model: GearModel, args: list[Any], x_eq: Array, a: Array, v: CArray
     """Newton's method (forward-difference Jacobian, all perturbations in one evaluation,
     renewed every ``CHORD_STEPS`` steps) for F1(a v)/a = λ v at every point; returns v, λ
     and the converged mask."""
+    v, lam, ok, _ = solve_chord(model, args, x_eq, a, v, lam, settings, k)
+    return v, lam, ok
+
+
+def solve_chord(model: GearModel, args: list[Any], x_eq: Array, a: Array, v: CArray,
+                lam: CArray, settings: DescribingSettings, k: int, jacobian: Array | None = None
+                ) -> tuple[CArray, CArray, NDArray[np.bool_], Array | None]:
+    """:func:`solve_at`, starting from ``jacobian`` (that of the amplitude before, say) if
+    given — the first fresh one is then made at step ``CHORD_STEPS`` — and returning the
+    last Jacobian used with v, λ and the converged mask."""
     n = v.shape[-1]
     u = _pack(v, lam, k)
     P = u.shape[:-1]
     args_p = [np.broadcast_to(x, P + (1,)) if np.ndim(x) else x for x in args]
     args_j = [np.broadcast_to(x, (2 * n,) + P + (1,)) if np.ndim(x) else x for x in args_p]
     converged = np.zeros(P, dtype=bool)
-    Jm = None
+    Jm = jacobian
     for it in range(settings.max_iterations):
         vv, ll = _unpack(u, n, k)
         G = _residual(model, args_p, x_eq, a, vv, ll, settings.samples)
@@ -163,14 +197,9 @@ def solve_at(model: GearModel, args: list[Any], x_eq: Array, a: Array, v: CArray
         converged = err <= settings.residual_tolerance
         if converged.all() or not np.isfinite(err).any():
             break
-        if it % CHORD_STEPS == 0:  # a fresh Jacobian; the steps between reuse it (chord)
-            h = 1e-7 * np.maximum(abs(u), 1.0)  # (…, 2n)
-            up = u[None] + np.einsum("ij,...j->i...j", np.eye(2 * n), h)  # (2n, …, 2n)
-            vp, lp = _unpack(up, n, k)
-            Gp = _residual(model, args_j, np.broadcast_to(x_eq, (2 * n,) + x_eq.shape),
-                           np.broadcast_to(a, (2 * n,) + a.shape), vp, lp, settings.samples)
-            gp = np.concatenate([Gp.real, Gp.imag], -1)  # (2n, …, 2n)
-            Jm = np.moveaxis((gp - g[None]) / np.moveaxis(h, -1, 0)[..., None], 0, -1)
+        if Jm is None or (it % CHORD_STEPS == 0 and (it or jacobian is None)):
+            # a fresh Jacobian; the steps between reuse it (chord)
+            Jm = _jacobian(model, args_j, x_eq, a, u, g, vv, n, k, settings.samples)
         with np.errstate(all="ignore"):
             try:
                 du = np.linalg.solve(Jm, -g[..., None])[..., 0]
@@ -182,7 +211,7 @@ def solve_at(model: GearModel, args: list[Any], x_eq: Array, a: Array, v: CArray
         u = u + du
     v, lam = _unpack(u, n, k)
     ok = converged & np.isfinite(lam)
-    return v, lam, ok
+    return v, lam, ok, Jm
 
 
 def quasi_linear_eigen(model: GearModel, params: GearParameters, amplitudes: Array,
@@ -204,13 +233,14 @@ def quasi_linear_eigen(model: GearModel, params: GearParameters, amplitudes: Arr
     ok_out = np.zeros(shape + (amplitudes.size,), dtype=bool)
     v, lam = v0, lam0
     prev: tuple[CArray, CArray, float] | None = None  # the solution before, for a predictor
+    jac: Array | None = None  # the Jacobian of the amplitude before (chord across amplitudes)
     for j, a in enumerate(amplitudes):
         aa = np.full(shape, float(a))
         vg, lg = v, lam
         if prev is not None:  # linear extrapolation in log a from the two amplitudes before
             t = math.log(a / amplitudes[j - 1]) / math.log(amplitudes[j - 1] / prev[2])
             vg, lg = v + t * (v - prev[0]), lam + t * (lam - prev[1])
-        v1, lam1, ok = solve_at(model, args, x_eq, aa, vg, lg, settings, k)
+        v1, lam1, ok, jac = solve_chord(model, args, x_eq, aa, vg, lg, settings, k, jac)
         prev = (v, lam, float(amplitudes[j - 1])) if j else None
         lam_out[..., j] = np.where(ok, lam1, np.nan)
         v_out[..., j, :] = np.where(ok[..., None], v1, np.nan)
