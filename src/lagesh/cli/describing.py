@@ -1,9 +1,12 @@
-"""``lagesh describing``: limit cycles predicted by describing functions along a sweep."""
+"""``lagesh describing``: limit cycles predicted by describing functions along a sweep;
+``lagesh describing-map``: the same over a plane of two parameters."""
 
 from __future__ import annotations
 
 import argparse
 import csv
+
+import numpy as np
 
 from lagesh.cli.common import (
     add_json,
@@ -17,6 +20,8 @@ from lagesh.errors import LageshInputError
 
 DEFAULT_SWEEP = "V=1:200:80"
 DEFAULT_AMPLITUDES = "0.0001:0.3:80"
+#: describing_map.MAX_DESCRIBING_MAP_POINTS (for the help text; the core enforces it).
+MAX_DESCRIBING_MAP_POINTS = 250_000
 
 
 def parse_amplitudes(text: str) -> tuple[float, float, int]:
@@ -105,6 +110,94 @@ def describing_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def describing_map_command(args: argparse.Namespace) -> int:
+    from lagesh.analysis.dynamics.describing_map import (
+        check_describing_map_request,
+        iter_describing_map,
+    )
+    from lagesh.analysis.dynamics.describing_sweep import DescribingSettings
+    from lagesh.analysis.sweep import GridAxis, check_axis
+
+    model = args.model
+    x, y = GridAxis.parse(args.x), GridAxis.parse(args.y)
+    check_describing_map_request(x, y)
+    check_axis(model, x)
+    check_axis(model, y)
+    lo, hi, n = parse_amplitudes(args.amplitudes)
+    settings = DescribingSettings(amplitude_lo=lo, amplitude_hi=hi, amplitudes=n,
+                                  samples=args.samples)
+    params = parameters_from(args)
+    result = drive(iter_describing_map(model, params, x, y, settings),
+                   f"describing-function map, {x.n * y.n:,} points × {n} amplitudes")
+    if args.csv:
+        _write_map_csv(args.csv, result)
+    if args.png:
+        from lagesh.analysis.stability.boundary import map_boundary
+        from lagesh.analysis.stability.maps import stability_map
+        from lagesh.plotting.describing import draw_describing_map
+        from lagesh.plotting.figures import new_figure, save_figure
+
+        boundary = map_boundary(stability_map(model, params, x, y))
+        fig = new_figure(9, 6.5)
+        draw_describing_map(fig.add_subplot(), result, boundary)
+        save_figure(fig, args.png)
+    if args.json:
+        emit_json(result.as_dict())
+        return 0
+    s = settings
+    counts = ", ".join(f"{k:,} {name}" for name, k in result.counts().items() if k)
+    print(f"{model.title}, {x.text()} × {y.text()}: limit cycles by describing function "
+          f"(one harmonic, {s.samples} samples/period, ψ amplitudes {s.amplitude_lo:g}–"
+          f"{s.amplitude_hi:g} rad at {s.amplitudes} points; {result.n_points:,} points, "
+          f"{result.seconds:.1f} s)")
+    print(f"  {counts}")
+    rng = result.amplitude_range()
+    if rng is None:
+        print("  no stable cycle predicted on the plane")
+    else:
+        f = result.frequency_hz[np.isfinite(result.amplitude)]
+        print(f"  largest stable predicted amplitude of ψ: {rng[0]:.4g} to {rng[1]:.4g} rad, "
+              f"{f.min():.2f} to {f.max():.2f} Hz")
+    lin = result.linear_stable
+    print(f"  linear model ({result.linear_method}) unstable at "
+          f"{100 * np.count_nonzero(~lin) / lin.size:.2f} % of the points")
+    b = result.bistable
+    if b.any():
+        ux, uy = model.spec(x.name).unit, model.spec(y.name).unit
+        rows, cols = np.nonzero(b)
+        print(f"  bistable (equilibrium stable, a stable cycle predicted: a large disturbance "
+              f"shimmies): {int(b.sum()):,} points, {x.name} {x.values[cols].min():.6g}–"
+              f"{x.values[cols].max():.6g} {ux}, {y.name} {y.values[rows].min():.6g}–"
+              f"{y.values[rows].max():.6g} {uy}")
+    else:
+        print("  bistable: nowhere on the plane (no stable predicted cycle beside a stable "
+              "equilibrium)")
+    if result.unconverged:
+        print(f"  not converged at {result.unconverged:,} grid × amplitude points (left out; "
+              f"{result.partial:,} grid points affected)")
+    return 0
+
+
+def _write_map_csv(path: str, result) -> None:  # type: ignore[no-untyped-def]
+    from lagesh.analysis.dynamics.describing_map import STATUS
+    from lagesh.project import atomic_text_file
+
+    with atomic_text_file(path) as fh:
+        w = csv.writer(fh)
+        w.writerow([result.x.name, result.y.name, "status", "amplitude_rad", "frequency_hz",
+                    "unstable_amplitude_rad", "n_stable", "n_unstable", "linear_real",
+                    "linear_stable", "bistable"])
+        for r, yv in enumerate(result.y.values):
+            for c, xv in enumerate(result.x.values):
+                w.writerow([xv, yv, STATUS[int(result.code[r, c])]] + [
+                    "" if not np.isfinite(v) else v for v in (
+                        result.amplitude[r, c], result.frequency_hz[r, c],
+                        result.unstable_amplitude[r, c])] + [
+                    int(result.n_stable[r, c]), int(result.n_unstable[r, c]),
+                    result.linear_real[r, c], int(result.linear_stable[r, c]),
+                    int(result.bistable[r, c])])
+
+
 def _short(c, name: str, unit: str) -> str:  # type: ignore[no-untyped-def]
     if not c.matched:
         return "no predicted cycle matched with continuation"
@@ -144,5 +237,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_json(p)
     p.set_defaults(func=describing_command)
 
+    p = sub.add_parser(
+        "describing-map",
+        help="limit cycles predicted by describing functions over two parameters",
+        description="The describing-function prediction of `lagesh describing` at every point "
+                    "of an x × y grid, the whole grid at once (no simulation): where a cycle "
+                    "is predicted, the largest stable predicted ψ amplitude (first harmonic) "
+                    "and its frequency, and the bistable points — the equilibrium stable "
+                    "(the linear stability map's verdict) and a stable cycle predicted. At "
+                    f"most {MAX_DESCRIBING_MAP_POINTS:,} points.")
+    add_model(p)
+    p.add_argument("--x", required=True, metavar="NAME=MIN:MAX:N",
+                   help="x axis, e.g. e=0:0.3:100")
+    p.add_argument("--y", required=True, metavar="NAME=MIN:MAX:N",
+                   help="y axis, e.g. V=1:200:100")
+    p.add_argument("--amplitudes", default=DEFAULT_AMPLITUDES, metavar="LO:HI:N",
+                   help=f"ψ amplitudes searched in rad, geometrically spaced (default "
+                        f"{DEFAULT_AMPLITUDES}); a cycle outside is not predicted (said so)")
+    p.add_argument("--samples", type=int, default=256, metavar="N",
+                   help="samples per period for the first harmonic (default 256; fewer is "
+                        "faster and coarser)")
+    add_parameters(p)
+    p.add_argument("--csv", metavar="FILE", help="write one line per grid point to CSV")
+    p.add_argument("--png", metavar="FILE",
+                   help="save the map (predicted amplitude, the linear stability boundary, "
+                        "the predicted bistable region outlined)")
+    add_json(p)
+    p.set_defaults(func=describing_map_command)
 
-__all__ = ["describing_command", "register"]
+
+__all__ = ["describing_command", "describing_map_command", "register"]

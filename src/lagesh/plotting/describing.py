@@ -70,3 +70,93 @@ def draw_describing(ax: Axes, result: DescribingResult, continuation: Any = None
         ax.get_legend().remove()
     legend_below(ax, handles, labels)
     return drawn([ax], before)
+
+
+# -- over a plane ------------------------------------------------------------------------------
+#: The points without a stable predicted cycle (none of these is in the amplitude's colours).
+DECAYS_COLOR = "#DCDCDC"
+UNSTABLE_ONLY_COLOR = "#FFBB78"
+GROWS_COLOR = "#E377C2"
+NOT_CONVERGED_COLOR = "#8C8C8C"
+#: The outline of the predicted bistable region.
+BISTABLE_EDGE_COLOR = "#D62728"
+
+
+def describing_map_title(result: Any) -> str:
+    from lagesh.plotting.figures import PACKED, PACKED_WIDTH, fixed_caption
+
+    s = result.settings
+    return (f"{result.model.title}: limit cycles predicted by describing function (one "
+            f"harmonic, ψ amplitudes {s.amplitude_lo:g}–{s.amplitude_hi:g} rad; "
+            f"{result.n_points:,} points, {int(result.bistable.sum()):,} bistable)\n"
+            + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH))
+
+
+def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
+    """The largest stable predicted ψ amplitude (first harmonic, °) over the plane of a
+    :class:`~lagesh.analysis.dynamics.describing_map.DescribingMap`, with a colour bar;
+    points without a stable predicted cycle in neutral or marked colours (each in the
+    legend, with its count); the predicted bistable region (equilibrium stable, a stable
+    cycle predicted) outlined in red; with ``boundary`` (the linear model's exact stability
+    boundary on the same plane) its curves. The Plot's ``image`` is the amplitude's."""
+    from matplotlib.colors import ListedColormap, Normalize
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    from lagesh.analysis.dynamics.describing_map import (
+        DECAYS,
+        GROWS,
+        NOT_CONVERGED,
+        UNSTABLE_ONLY,
+    )
+    from lagesh.plotting.maps import draw_boundaries, image_extent, map_legend
+
+    before = existing(ax)
+    extent = image_extent(result.x, result.y)
+    colors = {DECAYS: DECAYS_COLOR, UNSTABLE_ONLY: UNSTABLE_ONLY_COLOR, GROWS: GROWS_COLOR,
+              NOT_CONVERGED: NOT_CONVERGED_COLOR}
+    kinds = sorted(colors)
+    index = np.full(result.code.shape, np.nan)
+    for i, k in enumerate(kinds):
+        index[result.code == k] = i
+    ax.imshow(np.ma.masked_invalid(index), cmap=ListedColormap([colors[k] for k in kinds]),
+              vmin=-0.5, vmax=len(kinds) - 0.5, origin="lower", aspect="auto",
+              interpolation="nearest", extent=extent)
+    degrees = np.degrees(result.amplitude)
+    top = float(np.nanmax(degrees)) if np.isfinite(degrees).any() else 1.0
+    image = ax.imshow(np.ma.masked_invalid(degrees), cmap="viridis", norm=Normalize(0.0, top),
+                      origin="lower", aspect="auto", interpolation="nearest", extent=extent)
+    fig = ax.get_figure()
+    assert fig is not None
+    bar = fig.colorbar(image, ax=ax, fraction=0.05, pad=0.02)
+    bar.set_label("largest stable predicted amplitude of ψ, first harmonic (°)")
+    ax.set_xlabel(axis_label(result.x.name, result.model))
+    ax.set_ylabel(axis_label(result.y.name, result.model))
+    ax.set_xlim(result.x.lo, result.x.hi)
+    ax.set_ylim(result.y.lo, result.y.hi)
+    counts = result.counts()
+    s = result.settings
+    handles: list[Any] = [
+        Patch(color=DECAYS_COLOR, label=f"no cycle: every oscillation of {s.amplitude_lo:g}–"
+                                         f"{s.amplitude_hi:g} rad decays ({counts['decays']:,})")]
+    if counts["unstable cycle only"]:
+        handles.append(Patch(color=UNSTABLE_ONLY_COLOR, label="only an unstable cycle predicted "
+                             f"({counts['unstable cycle only']:,})"))
+    if counts["grows"]:
+        handles.append(Patch(color=GROWS_COLOR, label=f"grows at every amplitude up to "
+                             f"{s.amplitude_hi:g} rad ({counts['grows']:,})"))
+    if counts["not converged"]:
+        handles.append(Patch(color=NOT_CONVERGED_COLOR,
+                             label=f"not converged ({counts['not converged']:,})"))
+    bistable = result.bistable
+    if bistable.any():
+        ax.contour(result.x.values, result.y.values, bistable.astype(float), levels=[0.5],
+                   colors=BISTABLE_EDGE_COLOR, linewidths=1.8, linestyles="--")
+        handles.append(Line2D([], [], color=BISTABLE_EDGE_COLOR, lw=1.8, ls="--",
+                              label=f"predicted bistable: equilibrium stable, a stable cycle "
+                                    f"predicted ({int(bistable.sum()):,})"))
+    map_legend(ax, handles, [str(h.get_label()) for h in handles])
+    if boundary is not None:
+        draw_boundaries(ax, boundary)
+    set_title(ax, describing_map_title(result), fontsize=9)
+    return drawn([ax], before, image=image, colorbar=bar)
