@@ -145,7 +145,7 @@ def describing_map_command(args: argparse.Namespace) -> int:
         emit_json(result.as_dict())
         return 0
     s = settings
-    counts = ", ".join(f"{k:,} {name}" for name, k in result.counts().items() if k)
+    counts = result.counts_text()
     print(f"{model.title}, {x.text()} × {y.text()}: limit cycles by describing function "
           f"(one harmonic, {s.samples} samples/period, ψ amplitudes {s.amplitude_lo:g}–"
           f"{s.amplitude_hi:g} rad at {s.amplitudes} points; {result.n_points:,} points, "
@@ -166,7 +166,7 @@ def describing_map_command(args: argparse.Namespace) -> int:
         ux, uy = model.spec(x.name).unit, model.spec(y.name).unit
         rows, cols = np.nonzero(b)
         print(f"  bistable (equilibrium stable, a stable cycle predicted: a large disturbance "
-              f"shimmies): {int(b.sum()):,} points, {x.name} {x.values[cols].min():.6g}–"
+              f"shimmies): {int(b.sum()):,} points within {x.name} {x.values[cols].min():.6g}–"
               f"{x.values[cols].max():.6g} {ux}, {y.name} {y.values[rows].min():.6g}–"
               f"{y.values[rows].max():.6g} {uy}")
     else:
@@ -179,23 +179,10 @@ def describing_map_command(args: argparse.Namespace) -> int:
 
 
 def _write_map_csv(path: str, result) -> None:  # type: ignore[no-untyped-def]
-    from lagesh.analysis.dynamics.describing_map import STATUS
     from lagesh.project import atomic_text_file
 
     with atomic_text_file(path) as fh:
-        w = csv.writer(fh)
-        w.writerow([result.x.name, result.y.name, "status", "amplitude_rad", "frequency_hz",
-                    "unstable_amplitude_rad", "n_stable", "n_unstable", "linear_real",
-                    "linear_stable", "bistable"])
-        for r, yv in enumerate(result.y.values):
-            for c, xv in enumerate(result.x.values):
-                w.writerow([xv, yv, STATUS[int(result.code[r, c])]] + [
-                    "" if not np.isfinite(v) else v for v in (
-                        result.amplitude[r, c], result.frequency_hz[r, c],
-                        result.unstable_amplitude[r, c])] + [
-                    int(result.n_stable[r, c]), int(result.n_unstable[r, c]),
-                    result.linear_real[r, c], int(result.linear_stable[r, c]),
-                    int(result.bistable[r, c])])
+        csv.writer(fh).writerows(result.table())
 
 
 def _short(c, name: str, unit: str) -> str:  # type: ignore[no-untyped-def]

@@ -111,9 +111,39 @@ class DescribingMap:
     def counts(self) -> dict[str, int]:
         return {name: int(np.count_nonzero(self.code == c)) for c, name in STATUS.items()}
 
+    def counts_text(self) -> str:
+        """The counts in words ("12 points with a stable cycle, 30 where every oscillation
+        decays"), the empty ones left out."""
+        words = {"stable cycle": "with a stable cycle", "unstable cycle only":
+                 "with only an unstable cycle", "decays": "where every oscillation decays",
+                 "grows": "where oscillations grow at every amplitude",
+                 "not converged": "not converged"}
+        parts = [f"{n:,} {words[k]}" for k, n in self.counts().items() if n]
+        return (f"{parts[0].split(' ', 1)[0]} points {parts[0].split(' ', 1)[1]}"
+                + "".join(", " + p for p in parts[1:]))
+
     def amplitude_range(self) -> tuple[float, float] | None:
         a = self.amplitude[np.isfinite(self.amplitude)]
         return (float(a.min()), float(a.max())) if a.size else None
+
+    def table(self) -> list[list[object]]:
+        """A header and one row per grid point (x, y, status, the arrays; "" where none):
+        what ``--csv`` writes."""
+        rows: list[list[object]] = [[
+            self.x.name, self.y.name, "status", "amplitude_rad", "frequency_hz",
+            "unstable_amplitude_rad", "n_stable", "n_unstable", "linear_real",
+            "linear_stable", "bistable"]]
+        b = self.bistable
+        for i, yv in enumerate(self.y.values.tolist()):
+            for j, xv in enumerate(self.x.values.tolist()):
+                rows.append([xv, yv, STATUS[int(self.code[i, j])]] + [
+                    "" if not math.isfinite(v) else v for v in (
+                        float(self.amplitude[i, j]), float(self.frequency_hz[i, j]),
+                        float(self.unstable_amplitude[i, j]))]
+                    + [int(self.n_stable[i, j]), int(self.n_unstable[i, j]),
+                       float(self.linear_real[i, j]), int(self.linear_stable[i, j]),
+                       int(b[i, j])])
+        return rows
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready: every array as rows × columns (null where none)."""

@@ -7,6 +7,12 @@ continuation of the same gear and range, the describing function is also evaluat
 continued cycle's own parameter value and the measured difference (amplitude, frequency,
 Hopf points, folds) is stated in the summary
 (:func:`lagesh.analysis.dynamics.describing_compare.compare_cycles`).
+
+"Describing map" makes the same prediction at every point of the amplitude map's plane
+(:mod:`lagesh.analysis.dynamics.describing_map`): the largest stable predicted amplitude,
+the linear stability boundary and the predicted bistable region outlined — as
+``lagesh describing-map``. It shares the amplitude map's view (its plane's inputs are the
+ones that count; the settling options do not apply).
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from lagesh.analysis.dynamics.describing_compare import (
     compare_cycles,
     continuation_cycles,
 )
+from lagesh.analysis.dynamics.describing_map import DescribingMap, iter_describing_map
 from lagesh.analysis.dynamics.describing_sweep import DescribingResult, iter_describing
 from lagesh.analysis.sweep import GridAxis
 from lagesh.models import GearModel, GearParameters
@@ -34,6 +41,11 @@ TOOLTIP = ("Predict the limit cycles along the sweep by describing functions (th
            "quasi-linear eigenvalue's real part against amplitude; a cycle where it crosses "
            "zero, stable where it falls). Seconds, no simulation. With a continuation of the "
            "same gear and range shown, the difference is measured and stated")
+MAP_TOOLTIP = ("Predict the limit cycles by describing functions at every point of the amplitude "
+               "map's plane, the whole grid at once (no simulation; the settling options do "
+               "not apply): the largest stable predicted amplitude of ψ, the linear model's "
+               "stability boundary, and the predicted bistable region (the equilibrium stable "
+               "and a stable cycle predicted) outlined")
 
 
 @dataclass(frozen=True)
@@ -105,6 +117,8 @@ class DescribingOverlay:
         self.tab = tab
         self.described: Described | None = None
         self.button = tab.action_button(layout, "Describing function", TOOLTIP, self.run)
+        self.map: DescribingMap | None = None
+        self.map_button = tab.action_button(layout, "Describing map", MAP_TOOLTIP, self.run_map)
 
     def run(self) -> None:
         args = self.tab.collect(self.tab.request)
@@ -148,3 +162,62 @@ class DescribingOverlay:
     def summary(self) -> str:
         return described_summary(self.described) if self.shown() and self.described else ""
 
+
+    # -- over the amplitude map's plane ------------------------------------------------------
+    def run_map(self) -> None:
+        args = self.tab.collect(self.tab.amplitude_request)
+        if args is None:
+            return
+        model, params, x, y = args[:4]
+        self.tab.view = "amplitude"  # the plane's inputs are the ones that count
+        self.tab.start(iter_describing_map, model, params, x, y,
+                       label=f"describing-function map, {x.n} × {y.n} points",
+                       on_done=self.show_map)
+
+    def show_map(self, result: DescribingMap) -> None:
+        from lagesh.analysis.stability.boundary import map_boundary
+        from lagesh.analysis.stability.maps import stability_map
+        from lagesh.plotting.describing import draw_describing_map
+
+        self.map = result
+        self.tab.view = "amplitude"
+        boundary = map_boundary(stability_map(result.model, result.model.defaults(
+            **result.fixed), result.x, result.y))
+        self.tab.plot.draw(lambda fig: draw_describing_map(fig.add_subplot(), result, boundary),
+                           lambda path: write_describing_map_csv(path, result))
+        self.tab.summary.setText(describing_map_summary(result))
+        self.tab.feedback.note(f"describing map done: {int(result.bistable.sum()):,} bistable "
+                               f"of {result.n_points:,} points")
+        self.tab.resultShown.emit(result)
+
+
+def describing_map_summary(r: DescribingMap) -> str:
+    """The summary (HTML) of a describing-function map."""
+    s = r.settings
+    counts = r.counts_text()
+    rng = r.amplitude_range()
+    amp = ("no stable cycle predicted" if rng is None else
+           f"largest stable predicted amplitude {rng[0]:.4g}–{rng[1]:.4g} rad")
+    b = r.bistable
+    text = (f"<b>Describing function</b> over {html.escape(r.x.text())} × "
+            f"{html.escape(r.y.text())} (one harmonic, ψ amplitudes {s.amplitude_lo:g}–"
+            f"{s.amplitude_hi:g} rad): {counts}; <b>{amp}</b>; "
+            + (f"<b>{int(b.sum()):,} bistable points</b> (the equilibrium stable and a stable "
+               "cycle predicted: a large disturbance shimmies), outlined dashed" if b.any() else
+               "<b>no bistable point</b> (no stable predicted cycle beside a stable "
+               "equilibrium)")
+            + f". Computed in {r.seconds:.1f} s; the black line is the linear model's exact "
+            "stability boundary.")
+    if r.unconverged:
+        text += f" Not converged at {r.unconverged:,} grid × amplitude points (left out)."
+    return text
+
+
+def write_describing_map_csv(path: str, r: DescribingMap) -> None:
+    """One line per grid point, as ``lagesh describing-map --csv``."""
+    import csv
+
+    from lagesh.project import atomic_text_file
+
+    with atomic_text_file(path) as fh:
+        csv.writer(fh).writerows(r.table())
