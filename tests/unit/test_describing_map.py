@@ -14,6 +14,7 @@ import pytest
 from lagesh.analysis.dynamics.describing import DescribingSettings
 from lagesh.analysis.dynamics.describing_map import (
     DECAYS,
+    NO_MODE,
     STABLE_CYCLE,
     UNSTABLE_ONLY,
     describing_map,
@@ -168,3 +169,18 @@ def test_cli_bad_input_is_one_line_exit_2(extra, message, capsys):
     assert main(["describing-map", "--model", "1dof", *extra]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_no_oscillatory_mode_is_no_prediction():
+    """Where the linearisation has real eigenvalues only (1dof, Fz = 19 kN, e = −0.3 m,
+    V ≈ 252–258 m/s) there is no oscillation to follow: said so, never a cycle."""
+    model = get_model("1dof")
+    params = model.defaults(Fz=19000.0)
+    x, y = GridAxis("e", -0.3, -0.2, 2), GridAxis("V", 240, 270, 7)
+    m = describing_map(model, params, x, y, SETTINGS)
+    A, _ = model.state_matrices(params.replace(e=x.values[None, :], V=y.values[:, None]))
+    real_only = ~(np.linalg.eigvals(A).imag > 1e-9).any(-1)
+    assert real_only.any() and (~real_only).any()
+    assert np.array_equal(m.code == NO_MODE, real_only)
+    assert np.isnan(m.amplitude[real_only]).all() and not m.predicted[real_only].any()
+    assert "no oscillatory mode" in m.counts_text()

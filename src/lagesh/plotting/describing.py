@@ -78,6 +78,7 @@ DECAYS_COLOR = "#DCDCDC"
 UNSTABLE_ONLY_COLOR = "#FFBB78"
 GROWS_COLOR = "#E377C2"
 NOT_CONVERGED_COLOR = "#8C8C8C"
+NO_MODE_COLOR = "#8C564B"
 #: The outline of the predicted bistable region.
 BISTABLE_EDGE_COLOR = "#D62728"
 
@@ -106,6 +107,7 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
     from lagesh.analysis.dynamics.describing_map import (
         DECAYS,
         GROWS,
+        NO_MODE,
         NOT_CONVERGED,
         UNSTABLE_ONLY,
     )
@@ -114,7 +116,7 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
     before = existing(ax)
     extent = image_extent(result.x, result.y)
     colors = {DECAYS: DECAYS_COLOR, UNSTABLE_ONLY: UNSTABLE_ONLY_COLOR, GROWS: GROWS_COLOR,
-              NOT_CONVERGED: NOT_CONVERGED_COLOR}
+              NOT_CONVERGED: NOT_CONVERGED_COLOR, NO_MODE: NO_MODE_COLOR}
     kinds = sorted(colors)
     index = np.full(result.code.shape, np.nan)
     for i, k in enumerate(kinds):
@@ -148,6 +150,9 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
     if counts["not converged"]:
         handles.append(Patch(color=NOT_CONVERGED_COLOR,
                              label=f"not converged ({counts['not converged']:,})"))
+    if counts["no oscillatory mode"]:
+        handles.append(Patch(color=NO_MODE_COLOR, label="no oscillatory mode: no prediction "
+                             f"({counts['no oscillatory mode']:,})"))
     bistable = result.bistable
     if bistable.any():
         ax.contour(result.x.values, result.y.values, bistable.astype(float), levels=[0.5],

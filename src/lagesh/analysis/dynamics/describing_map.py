@@ -14,7 +14,8 @@ What is kept per point: whether any cycle is predicted, the **largest stable** p
 amplitude and its frequency, the smallest unstable one (the threshold a disturbance must
 pass when the equilibrium is stable), the numbers of stable and unstable cycles, and why
 there is none ("decays" at every amplitude searched, "grows" at every one — a cycle, if
-any, is larger — or not converged). The equilibrium's linear stability is the stability
+any, is larger — not converged, or no oscillatory mode: a linearisation with real eigenvalues
+only has no oscillation to follow, and no prediction is made there). The equilibrium's linear stability is the stability
 map's (:func:`lagesh.analysis.stability.maps.stability_map`: Routh–Hurwitz or eigenvalues,
 whichever the model trusts) on the same grid; a point is **bistable** where the equilibrium
 is stable and a stable cycle is predicted (a large disturbance starts a shimmy that does not
@@ -53,7 +54,7 @@ from lagesh.models import GearModel, GearParameters
 from lagesh.models.values import fixed_values
 
 __all__ = [
-    "DECAYS", "GROWS", "MAX_DESCRIBING_MAP_POINTS", "NOT_CONVERGED", "STABLE_CYCLE",
+    "DECAYS", "GROWS", "MAX_DESCRIBING_MAP_POINTS", "NOT_CONVERGED", "NO_MODE", "STABLE_CYCLE",
     "UNSTABLE_ONLY", "DescribingMap", "check_describing_map_request", "describing_map",
     "iter_describing_map",
 ]
@@ -66,9 +67,10 @@ MAX_DESCRIBING_MAP_POINTS = 250_000
 CHUNK_ELEMENTS = 1 << 21
 
 #: Status codes of a point (:attr:`DescribingMap.code`).
-STABLE_CYCLE, UNSTABLE_ONLY, DECAYS, GROWS, NOT_CONVERGED = 0, 1, 2, 3, 4
+STABLE_CYCLE, UNSTABLE_ONLY, DECAYS, GROWS, NOT_CONVERGED, NO_MODE = 0, 1, 2, 3, 4, 5
 STATUS = {STABLE_CYCLE: "stable cycle", UNSTABLE_ONLY: "unstable cycle only",
-          DECAYS: "decays", GROWS: "grows", NOT_CONVERGED: "not converged"}
+          DECAYS: "decays", GROWS: "grows", NOT_CONVERGED: "not converged",
+          NO_MODE: "no oscillatory mode"}
 
 
 @dataclass(frozen=True)
@@ -117,7 +119,9 @@ class DescribingMap:
         words = {"stable cycle": "with a stable cycle", "unstable cycle only":
                  "with only an unstable cycle", "decays": "where every oscillation decays",
                  "grows": "where oscillations grow at every amplitude",
-                 "not converged": "not converged"}
+                 "not converged": "not converged",
+                 "no oscillatory mode": "where the linearisation has no oscillatory mode "
+                                        "(no prediction)"}
         parts = [f"{n:,} {words[k]}" for k, n in self.counts().items() if n]
         return (f"{parts[0].split(' ', 1)[0]} points {parts[0].split(' ', 1)[1]}"
                 + "".join(", " + p for p in parts[1:]))
@@ -226,13 +230,16 @@ def _chunk(model: GearModel, params: GearParameters, settings: DescribingSetting
         args = model_arguments(model, params, 1)
         a_c, lam_c = _refine(model, args, x_eq, grid, lam, vs, i, j, settings, k)
     slope = (re[i, j + 1] - re[i, j]) / (grid[j + 1] - grid[j])
-    good = np.isfinite(a_c) & np.isfinite(lam_c)
+    # the linearisation without an oscillatory mode: nothing to follow, no prediction
+    no_mode = ~(lam0.imag > 1e-9)
+    good = np.isfinite(a_c) & np.isfinite(lam_c) & ~no_mode[i]
     i, a_c, lam_c, slope = i[good], a_c[good], lam_c[good], slope[good]
     amp, freq, thr, n_s, n_u = _per_point(P, i, a_c, lam_c.imag / (2 * np.pi), slope < 0)
     finite = np.isfinite(re)
     code = np.where(n_s > 0, STABLE_CYCLE, np.where(n_u > 0, UNSTABLE_ONLY, np.where(
         ~finite.any(-1), NOT_CONVERGED,
-        np.where(np.all(np.where(finite, re < 0, True), -1), DECAYS, GROWS)))).astype(np.int8)
+        np.where(np.all(np.where(finite, re < 0, True), -1), DECAYS, GROWS))))
+    code = np.where(no_mode, NO_MODE, code).astype(np.int8)
     yield 1.0
     return {"code": code, "amplitude": amp, "frequency_hz": freq, "unstable_amplitude": thr,
             "n_stable": n_s, "n_unstable": n_u, "linear_real": lam0.real,
