@@ -244,6 +244,17 @@ class _DagPrinter:
                               _f_nan=math.nan)
 
     def function(self, exprs: Sequence[sp.Expr]) -> Callable[..., Any]:
+        source = self.source(exprs)
+        tree = check_generated(source)
+        namespace = dict(self.namespace)
+        # The checked tree itself is compiled (not the text again): only whitelisted syntax.
+        exec(compile(tree, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
+        fn = namespace["_generated"]
+        fn.source = source
+        return fn  # type: ignore[no-any-return]
+
+    def source(self, exprs: Sequence[sp.Expr]) -> str:
+        """The text of ``_generated(_a0, …)`` returning ``exprs`` (not yet checked)."""
         order = postorder(exprs, self._leaf)
         refs: dict[int, int] = {}
         for node in (*exprs, *(a for n in order if not self._leaf(n) for a in n.args)):
@@ -258,15 +269,8 @@ class _DagPrinter:
                 code, depth = name, 0
             text[id(node)] = (code, depth)
         body = ", ".join(text[id(e)][0] for e in exprs)
-        source = (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
-                  + ("\n" if lines else "") + f"    return [{body}]\n")
-        tree = check_generated(source)
-        namespace = dict(self.namespace)
-        # The checked tree itself is compiled (not the text again): only whitelisted syntax.
-        exec(compile(tree, "<lagesh generated>", "exec"), namespace)  # noqa: S102 — checked
-        fn = namespace["_generated"]
-        fn.source = source
-        return fn  # type: ignore[no-any-return]
+        return (f"def _generated({', '.join(self.names.values())}):\n" + "\n".join(lines)
+                + ("\n" if lines else "") + f"    return [{body}]\n")
 
     def _leaf(self, node: sp.Basic) -> bool:
         return node.is_Atom or node in self.names

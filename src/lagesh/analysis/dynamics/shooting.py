@@ -11,7 +11,9 @@ guesses with :func:`newton_update`.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +48,9 @@ class Flow:
         self.fps = [self.c.parameter_column(nm) for nm in names]
         self.parts = self.c.flow_parts(tuple(names))  #: f, J and the ∂f/∂p in one call
         self.yaw = yaw_index(model)
+        #: f and (f, J, ∂f/∂p) compiled by numba for the compiled DOP853 (None: the math
+        #: path with scipy's DOP853 — the same steps, the same results to rounding)
+        self.kernels = flow_kernels(model, tuple(names))
 
     def args(self, p: float | Sequence[float]) -> list[float]:
         v = list(self.values)
@@ -65,6 +70,8 @@ class Flow:
         (n,) for one parameter, (n, k) for k."""
         n, k = self.n, len(self.fps)
         a = self.args(p)
+        if self.kernels is not None:
+            return self._shoot_compiled(x0, T, a, variational, samples)
         f, parts = self.f, self.parts
         nn = n + n * n
         if variational:
@@ -98,6 +105,49 @@ class Flow:
         W = yT[n:].reshape(n, n + k)
         sens = W[:, n] if k == 1 else W[:, n:]
         return yT[:n], W[:, :n], sens, psi
+
+
+    def _shoot_compiled(self, x0: Array, T: float, a: list[float], variational: bool,
+                        samples: int) -> tuple[Array, Array | None, Array | None, Array | None]:
+        """:meth:`shoot` by the compiled DOP853 (:mod:`lagesh.analysis.integration.compiled`)."""
+        from lagesh.analysis.integration import compiled
+
+        assert self.kernels is not None
+        n, k = self.n, len(self.fps)
+        rhs, parts = self.kernels
+        x0 = np.asarray(x0, dtype=float)
+        if variational:
+            W0 = np.zeros((n, n + k))
+            W0[:, :n] = np.eye(n)
+            y0 = np.concatenate([x0, W0.ravel()])
+        else:
+            y0 = np.array(x0, dtype=float)
+        t_eval = np.linspace(0.0, T, samples) if samples else np.empty(0)
+        psi = np.empty((1, t_eval.size))
+        y, status, _ = compiled.dop853(
+            parts if variational else rhs, 1 if variational else 0, n, k, y0, 0.0, float(T),
+            np.array([*a, 0.0], dtype=float), SHOOTING.rtol, SHOOTING.atol,
+            SHOOTING.max_step, t_eval, np.array([self.yaw], dtype=np.int64), psi)
+        if status != compiled.REACHED or not np.all(np.isfinite(y)):
+            raise NoConvergence(f"integration failed: {compiled.STATUS_WORDS.get(status, status)}")
+        ps = psi[0] if samples else None
+        if not variational:
+            return y, None, None, ps
+        W = y[n:].reshape(n, n + k)
+        sens = W[:, n] if k == 1 else W[:, n:]
+        return y[:n], W[:, :n], sens, ps
+
+
+def flow_kernels(model: GearModel, names: tuple[str, ...]) -> tuple[Any, Any] | None:
+    """The model's f and (f, J, ∂f/∂p for ``names``) as numba kernels, or None where there
+    are none (:mod:`lagesh.models.kernels`; ``LAGESH_NO_KERNELS=1`` turns them off)."""
+    if os.environ.get("LAGESH_NO_KERNELS"):
+        return None
+    from lagesh.models.kernels import flow_kernel, rhs_kernel
+
+    parts = flow_kernel(model.compiled, names)
+    rhs = rhs_kernel(model.compiled) if parts is not None else None
+    return None if rhs is None or parts is None else (rhs, parts)
 
 
 class NoConvergence(Exception):

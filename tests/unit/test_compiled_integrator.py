@@ -1,0 +1,158 @@
+"""The compiled DOP853 and the model kernels: scipy's integrator step for step, the math path's
+values, the cache folder's files checked on load."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+from lagesh.analysis.dynamics.shooting import Flow, NoConvergence
+from lagesh.analysis.integration import compiled
+from lagesh.models import get_model, load_model_file
+from lagesh.models import kernels as K
+
+
+def _args(model, params):
+    return [float(v) for v in params.as_dict(list(model.parameter_names)).values()]
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("LAGESH_CACHE_DIR", str(tmp_path))
+    return tmp_path / "kernels"
+
+
+@pytest.mark.parametrize("name", ["1dof", "dst7", "1dof-friction"])
+def test_kernels_equal_the_math_path(name):
+    m = get_model(name)
+    c = m.compiled
+    a = _args(m, m.defaults())
+    rng = np.random.default_rng(3)
+    f, parts = K.rhs_kernel(c), K.flow_kernel(c, ("V", "Fz"))
+    ref_parts = c.flow_parts(("V", "Fz"))
+    n = m.n_states
+    for _ in range(20):
+        x = rng.normal(scale=0.05, size=n)
+        out = np.empty(n)
+        f(x, np.array([*a, 0.0]), out)
+        np.testing.assert_allclose(out, c.rhs_scalar(*x, *a, 0.0), rtol=1e-13, atol=1e-12)
+        out = np.empty(n + n * n + 2 * n)
+        parts(x, np.array([*a, 0.0]), out)
+        np.testing.assert_allclose(out, ref_parts(*x, *a, 0.0), rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("name,V", [("1dof", 60.0), ("dst7", 40.0), ("1dof-friction", 100.0)])
+def test_dop853_takes_scipys_steps(name, V):
+    """Plain integration over 0.2 s: the same number of right-hand-side calls as scipy's
+    DOP853 (so the same steps, accepted and rejected), the same end state and dense output to
+    rounding."""
+    m = get_model(name)
+    p = m.defaults(V=V)
+    a = _args(m, p)
+    x0 = np.array(m.linearise(p).x, dtype=float)
+    x0[0] += 0.02
+    t_eval = np.linspace(0.0, 0.2, 57)
+    ref = scipy.integrate.solve_ivp(lambda _t, y: np.array(m.compiled.rhs_scalar(*y, *a, 0.0)),
+                                    (0.0, 0.2), x0, method="DOP853", rtol=1e-9, atol=1e-11,
+                                    max_step=2e-3, t_eval=t_eval)
+    rows = np.arange(m.n_states, dtype=np.int64)
+    samples = np.empty((m.n_states, t_eval.size))
+    y, status, nfev = compiled.dop853(K.rhs_kernel(m.compiled), 0, m.n_states, 0, x0, 0.0, 0.2,
+                                      np.array([*a, 0.0]), 1e-9, 1e-11, 2e-3, t_eval, rows,
+                                      samples)
+    assert status == compiled.REACHED
+    assert nfev == ref.nfev
+    scale = np.max(np.abs(ref.y), axis=1, keepdims=True) + 1e-12
+    assert np.max(np.abs(samples - ref.y) / scale) < 1e-9
+    np.testing.assert_allclose(y, ref.y[:, -1], rtol=1e-9, atol=1e-12 * scale.max())
+
+
+@pytest.mark.parametrize("name,V", [("1dof", 60.0), ("dst7", 40.0), ("1dof-friction", 100.0)])
+def test_compiled_shooting_equals_the_scipy_path(name, V):
+    """φ(T), the monodromy matrix, ∂φ/∂p and ψ over the period: compiled vs scipy's DOP853 on
+    the math path."""
+    m = get_model(name)
+    p = m.defaults(V=V)
+    fast = Flow(m, p, "V")
+    slow = Flow(m, p, "V")
+    slow.kernels = None
+    assert fast.kernels is not None
+    x0 = np.array(m.linearise(p).x, dtype=float)
+    x0[fast.yaw] += 0.03
+    T = 0.02
+    for variational in (True, False):
+        got = fast.shoot(x0, T, V, variational, samples=129)
+        ref = slow.shoot(x0, T, V, variational, samples=129)
+        for g, r in zip(got, ref):
+            if r is None:
+                assert g is None
+                continue
+            scale = max(1.0, float(np.max(np.abs(r))))
+            assert np.max(np.abs(np.asarray(g) - r)) < 1e-9 * scale
+
+
+def test_a_motion_that_blows_up_is_not_converged(tmp_path):
+    """y' = y² from 1 blows up at t = 1: the compiled path stops and says so (NoConvergence),
+    never returns a number."""
+    src = tmp_path / "blowup.toml"
+    src.write_text("""
+[model]
+name = "blowup"
+title = "y' = y^2 (a test)"
+states = ["psi"]
+[parameters]
+V = { default = 1, unit = "m/s", description = "a parameter", min = 0 }
+[equations]
+psi = "psi**2 + V - 1"
+""")
+    m = load_model_file(src)
+    flow = Flow(m, m.defaults(), "V")
+    assert flow.kernels is not None
+    with pytest.raises(NoConvergence, match="integration failed"):
+        flow.shoot(np.array([1.0]), 2.0, 1.0, variational=False)
+
+
+def test_a_kernel_file_that_differs_is_rewritten(cache):
+    """The cache folder's kernel must be the text LaGeSh generates: a file changed on disk is
+    written again before it is imported."""
+    m = get_model("1dof")
+    text = K._module_text(*_kernel_tree(m))
+    K._load(text)
+    (path,) = cache.glob("kernel_*.py")
+    assert path.read_text() == text
+    path.write_text(text.replace("_out[0] =", "_out[0] = 1e9 +"))
+    K._load(text)
+    assert path.read_text() == text
+
+
+def test_no_cache_folder_still_compiles(monkeypatch, tmp_path):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("LAGESH_CACHE_DIR", str(blocked))
+    assert K.cache_dir() is None
+    m = get_model("1dof")
+    kernel = K._load(K._module_text(*_kernel_tree(m)))
+    a = _args(m, m.defaults())
+    x = np.array([0.01, -0.02, 0.003])
+    out = np.empty(3)
+    kernel(x, np.array([*a, 0.0]), out)
+    np.testing.assert_allclose(out, m.compiled.rhs_scalar(*x, *a, 0.0), rtol=1e-13)
+
+
+def _kernel_tree(model):
+    from lagesh.models.codegen import _DagPrinter, check_generated
+
+    c = model.compiled
+    printer = _DagPrinter({s: f"_a{k}" for k, s in enumerate(c._args())}, "math")
+    source = printer.source([c.expressions[s] for s in c.states])
+    return K._as_kernel(check_generated(source), len(c.states)), printer.namespace
+
+
+def test_sign_kernel_function():
+    from lagesh.models.kernel_support import sign
+
+    assert [sign(-2.0), sign(0.0), sign(3.0)] == [-1.0, 0.0, 1.0]
+    assert math.isnan(sign(math.nan))
