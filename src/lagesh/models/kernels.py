@@ -72,8 +72,9 @@ def kernel_signature() -> Any:
 
 
 def rhs_kernel(compiled: CompiledModel) -> Kernel | None:
-    """f as a kernel (None where none can be compiled)."""
-    key = ("kernel", "rhs")
+    """f as a kernel (None where none can be compiled, or with ``LAGESH_NO_KERNELS=1`` set:
+    the callers then take the numpy/math path)."""
+    key = ("kernel", "rhs", bool(os.environ.get("LAGESH_NO_KERNELS")))
     cache = compiled._parameter_columns
     if key not in cache:
         cache[key] = _compile(compiled, [compiled.expressions[s] for s in compiled.states])
@@ -83,7 +84,7 @@ def rhs_kernel(compiled: CompiledModel) -> Kernel | None:
 def flow_kernel(compiled: CompiledModel, names: Sequence[str]) -> Kernel | None:
     """f, ∂f/∂x (row by row) and ∂f/∂p for each of ``names`` as one kernel (None where none
     can be compiled)."""
-    key = ("kernel", "flow", *names)
+    key = ("kernel", "flow", bool(os.environ.get("LAGESH_NO_KERNELS")), *names)
     cache = compiled._parameter_columns
     if key not in cache:
         F = [compiled.expressions[s] for s in compiled.states]
@@ -94,7 +95,7 @@ def flow_kernel(compiled: CompiledModel, names: Sequence[str]) -> Kernel | None:
 
 
 def _compile(compiled: CompiledModel, exprs: list[sp.Expr]) -> Kernel | None:
-    if not numba_available():
+    if os.environ.get("LAGESH_NO_KERNELS") or not numba_available():
         return None
     dag = ExpressionDag([])
     if sum(dag.size(e) for e in exprs) > MAX_KERNEL_NODES:

@@ -67,16 +67,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap, checked_map_request
+from lagesh.analysis.dynamics.amplitude_shooting import STEPS_PER_PERIOD, CycleShooter, _subset
 from lagesh.analysis.dynamics.batched_parallel import iter_parallel_limit_cycles
 from lagesh.analysis.integration import verdict
-from lagesh.analysis.integration.amplitude import peak_amplitudes
 from lagesh.analysis.integration.batched import (
     BatchedCycles,
     _flat_arguments,
     _linear,
     start_points,
 )
-from lagesh.analysis.integration.dopri import _STAGES, _WEIGHTS, BatchIntegrator, _combine
+from lagesh.analysis.integration.dopri import BatchIntegrator
 from lagesh.analysis.integration.settings import BATCHED, IntegrationSettings
 from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.progress import Work, run
@@ -86,21 +86,12 @@ from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
 
-#: Fixed DOP853 steps over one period in the shooting (τ = t/T): ≈ 1e-9 of the cycle.
-STEPS_PER_PERIOD = 64
 #: A tracked cycle counts as stable only if every non-trivial Floquet multiplier is below
 #: 1 − this in modulus, and below 1 − twice the trivial multiplier's distance from 1 (the
 #: error of the difference monodromy of the fixed-step map: up to a few % where the tyre
 #: saturates); closer to 1
 #: (a fold, a Hopf point, a slowly attracting cycle) the point is simulated.
 MULTIPLIER_MARGIN = 1e-3
-#: Newton: converged when the scaled step is below this (≈ 1e-7 of the cycle: the difference
-#: Jacobian of the fixed-step map is a few % off where the tyre saturates, so Newton converges
-#: linearly, by ≈ 0.2 an iteration); at most this many iterations.
-TRACK_TOL = 1e-6
-TRACK_ITERATIONS = 10
-#: Relative perturbation of x₀ for the difference monodromy matrix.
-FD_EPS = 1e-7
 #: Windows a seed is simulated from psi0 before its Newton correction (then as many more,
 #: once, if that failed).
 SEED_WINDOWS = 4
@@ -108,120 +99,6 @@ SEED_WINDOWS = 4
 MAX_MISSES = 3
 #: The methods of an amplitude map.
 METHODS = ("simulate", "track")
-
-
-class _Shooter:
-    """Fixed-step DOP853 over one period of many points at once, with the monodromy matrix
-    by forward differences (n perturbed copies of every point in the same batch)."""
-
-    def __init__(self, model: GearModel, rule: SettleRule, settings: IntegrationSettings,
-                 steps: int) -> None:
-        self.integ = BatchIntegrator(model, rule, settings)
-        self.n = model.n_states
-        self.yaw = self.integ.yaw
-        self.steps = steps
-
-    def rhs(self, x: Array, work: list[Any]) -> Array:
-        return self.integ.rhs(x, work)
-
-    def flow(self, x0: Array, T: Array, work: list[Any], psi: bool = False,
-             ) -> tuple[Array, Array | None]:
-        """φ(T) of every column of x0 (n, P) with its own period T (P,) and, with ``psi``,
-        the states at the ``steps`` + 1 nodes (steps + 1, n, P)."""
-        h = T / self.steps
-        y = x0.copy()
-        out = [y.copy()] if psi else None
-        with np.errstate(all="ignore"):
-            for _ in range(self.steps):
-                K = [self.rhs(y, work)]
-                for s in range(1, len(_STAGES)):
-                    K.append(self.rhs(_combine(K, _STAGES[s], h, y), work))
-                y = _combine(K, _WEIGHTS, h, y)
-                if out is not None:
-                    out.append(y.copy())
-        return y, (np.array(out) if out is not None else None)
-
-    def correct(self, x0: Array, T: Array, anchor: Array, args: list[Any],
-                ) -> tuple[Array, Array, NDArray[np.bool_], Array, Array]:
-        """Newton on (x₀, T) of every column: φ(T; x₀) = x₀ and normal·(x₀ − anchor) = 0
-        (normal: the flow at ``anchor``). Returns (x₀ moved to where ψ is largest on the
-        cycle — the next phase plane's anchor, as :meth:`BranchFollower.at_peak
-        <lagesh.analysis.dynamics.branch.BranchFollower.at_peak>` —, T, converged,
-        multipliers (P, n), amplitude)."""
-        n, P = self.n, x0.shape[1]
-        work = self.integ.arguments(args)
-        rep = self.integ.arguments([np.tile(a, n + 1) if np.ndim(a) else a for a in args])
-        with np.errstate(all="ignore"):
-            normal = self.rhs(anchor, work)
-            normal = normal / np.linalg.norm(normal, axis=0)
-        x0, T = x0.copy(), T.copy()
-        done = np.zeros(P, dtype=bool)
-        ok = np.ones(P, dtype=bool)
-        mono = np.full((P, n, n), np.nan)
-        prev = np.full(P, np.inf)
-        eps = FD_EPS * (1.0 + np.abs(x0))  # (n, P)
-        for k in range(TRACK_ITERATIONS):
-            act = np.flatnonzero(ok & ~done)
-            if act.size == 0:
-                break
-            m = act.size
-            xa = x0[:, act]
-            ea = eps[:, act]
-            big = np.tile(xa, n + 1)
-            for j in range(n):
-                big[j, (j + 1) * m:(j + 2) * m] += ea[j]
-            Tb = np.tile(T[act], n + 1)
-            w = [a[np.tile(act, n + 1)] if np.ndim(a) else a for a in rep]
-            yT, _ = self.flow(big, Tb, w)
-            base = yT[:, :m]
-            M = np.empty((m, n, n))
-            for j in range(n):
-                M[:, :, j] = ((yT[:, (j + 1) * m:(j + 2) * m] - base) / ea[j]).T
-            wa = [a[act] if np.ndim(a) else a for a in work]
-            with np.errstate(all="ignore"):
-                fT = self.rhs(base, wa)
-            J = np.zeros((m, n + 1, n + 1))
-            J[:, :n, :n] = M - np.eye(n)
-            J[:, :n, n] = fT.T
-            J[:, n, :n] = normal[:, act].T
-            G = np.concatenate([(base - xa).T, (normal[:, act] * (xa - anchor[:, act])).sum(0)[:, None]],
-                               axis=1)
-            finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(np.isfinite(G), axis=1)
-            dX = np.full((m, n + 1), np.nan)
-            if np.any(finite):
-                try:
-                    dX[finite] = np.linalg.solve(J[finite], -G[finite][:, :, None])[:, :, 0]
-                except np.linalg.LinAlgError:  # one singular matrix: solve one by one
-                    for i in np.flatnonzero(finite):
-                        try:
-                            dX[i] = np.linalg.solve(J[i], -G[i])
-                        except np.linalg.LinAlgError:
-                            pass
-            size = np.max(np.abs(dX[:, :n].T) / (1.0 + np.abs(xa)), axis=0)
-            size = np.maximum(size, np.abs(dX[:, n]) / T[act])
-            bad = ~np.isfinite(size) | ((k >= 2) & (size > 0.9 * prev[act]))
-            x0[:, act] += np.where(bad, 0.0, dX[:, :n].T)
-            T[act] += np.where(bad, 0.0, dX[:, n])
-            bad |= T[act] <= 0
-            ok[act[bad]] = False
-            prev[act] = size
-            conv = ~bad & (size < TRACK_TOL)
-            done[act[conv]] = True
-            mono[act[conv]] = M[conv]
-        ok &= done
-        mult = np.full((P, n), np.nan + 0j)
-        amp = np.full(P, np.nan)
-        good = np.flatnonzero(ok)
-        if good.size:
-            mult[good] = np.linalg.eigvals(mono[good])
-            _, nodes = self.flow(x0[:, good], T[good], _subset(work, good), psi=True)
-            assert nodes is not None
-            psi = nodes[:, self.yaw, :].T  # (P, steps + 1)
-            periodic = np.concatenate([psi[:, :-1], psi[:, :3]], axis=1)  # wrap round one period
-            amp[good] = peak_amplitudes(periodic)
-            top = np.argmax(psi[:, :-1], axis=1)
-            x0[:, good] = nodes[top, :, np.arange(good.size)].T
-        return x0, T, ok, mult, amp
 
 
 def largest_nontrivial(mult: Array) -> tuple[Array, Array]:
@@ -269,10 +146,6 @@ class TrackStats:
         return dict(self.__dict__)
 
 
-def _subset(args: list[Any], idx: NDArray[np.intp]) -> list[Any]:
-    return [a[idx] if np.ndim(a) else a for a in args]
-
-
 def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
                    rule: SettleRule | None = None, workers: int = 2,
                    scheduler: str | None = None, *, chunks: int | None = None,
@@ -294,7 +167,7 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
     _, found, lin_stable, max_real = _linear(m, grid, size)
     args = _flat_arguments(m, grid, size)
     args = [np.broadcast_to(a, (size,)).copy() if np.ndim(a) else a for a in args]
-    shooter = _Shooter(m, rule, settings, steps)
+    shooter = CycleShooter(m, rule, settings, steps)
     n = m.n_states
     yield 0.02
 
@@ -476,7 +349,7 @@ def _scaled(gen: Work[Any], lo: float, hi: float) -> Work[Any]:
 
 
 def _seed(m: GearModel, grid: GearParameters, sidx: NDArray[np.intp], rule: SettleRule,
-          settings: IntegrationSettings, shooter: _Shooter, args: list[Any],
+          settings: IntegrationSettings, shooter: CycleShooter, args: list[Any],
           ) -> list[tuple[Array, float] | None]:
     """For every seed point: the (x₀, T) of the stable cycle its run from psi0 reaches
     (simulated for :data:`SEED_WINDOWS` windows, then corrected by Newton; once more after

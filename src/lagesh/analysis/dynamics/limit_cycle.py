@@ -25,15 +25,15 @@ large stable cycle that coexists with a stable equilibrium (a subcritical
 branch) is found rather than missed. Start small (e.g. 0.005 rad) to see
 only the branch reached from near rest.
 
-The integration is :func:`lagesh.analysis.integration.integrate` (DOP853)
-under the :data:`~lagesh.analysis.integration.settings.TIME_HISTORY`
-settings, the amplitude :func:`~lagesh.analysis.integration.amplitude.
-peak_amplitude` and the verdict :func:`~lagesh.analysis.integration.verdict.
-judge`. The right-hand
-side is :meth:`lagesh.models.model.GearModel.scalar_rhs`, the model's
-equations lambdified on floats (checked against the numpy path
-:meth:`~lagesh.models.model.GearModel.rhs` by the tests), several times
-cheaper per evaluation; that is what makes a 50-point sweep fit in a minute.
+The integration is DOP853 under the
+:data:`~lagesh.analysis.integration.settings.TIME_HISTORY` settings: scipy's
+(:func:`lagesh.analysis.integration.integrate`) on the model's equations
+lambdified on floats, or — where the model has a numba kernel
+(:mod:`lagesh.models.kernels`) — the same algorithm compiled
+(:mod:`lagesh.analysis.integration.compiled`: the same steps, the same
+results to rounding, tens of times faster). The amplitude is
+:func:`~lagesh.analysis.integration.amplitude.peak_amplitude` and the verdict
+:func:`~lagesh.analysis.integration.verdict.judge`.
 
 :func:`iter_bifurcation` sweeps a parameter (speed by default), running
 points in parallel in worker processes and yielding the fraction done after
@@ -61,6 +61,7 @@ from lagesh.analysis.stability.verdict import point_stability
 from lagesh.analysis.sweep import GridAxis, check_axis
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters
+from lagesh.models.kernels import rhs_kernel
 from lagesh.models.values import fixed_values
 
 Array = NDArray[np.float64]
@@ -151,6 +152,8 @@ def iter_limit_cycle(model: GearModel, params: GearParameters,
     params = scalar_point(m, params, "a limit-cycle run needs scalar parameters")
     lin = point_stability(m, params)
     f = m.scalar_rhs(params)
+    kernel = rhs_kernel(m.compiled)  # the compiled DOP853 where there is one (the same steps)
+    p_vec = [float(v) for v in params.as_dict(list(m.parameter_names)).values()] + [0.0]
     yaw = yaw_index(m)
     x = np.array([lin.equilibrium[s] for s in m.states])
     psi_eq = float(x[yaw])
@@ -161,9 +164,16 @@ def iter_limit_cycle(model: GearModel, params: GearParameters,
     psi = np.zeros(1)
     while status is None:
         t_eval = t0 + tw
-        sol = integrate(f, (t0, t_eval[-1]), x, TIME_HISTORY, t_eval=t_eval)
-        x, psi, tl = sol.y[:, -1], sol.y[yaw] - psi_eq, sol.t
-        t0 = float(sol.t[-1])
+        if kernel is not None:
+            from lagesh.analysis.integration.compiled import integrate_kernel
+
+            s = TIME_HISTORY
+            x, rows = integrate_kernel(kernel, x, t_eval, p_vec, s.rtol, s.atol, s.max_step, [yaw])
+            psi, tl = rows[0] - psi_eq, t_eval
+        else:
+            sol = integrate(f, (t0, t_eval[-1]), x, TIME_HISTORY, t_eval=t_eval)
+            x, psi, tl = sol.y[:, -1], sol.y[yaw] - psi_eq, sol.t
+        t0 = float(tl[-1])
         if not np.all(np.isfinite(psi)) or np.max(np.abs(psi)) > math.pi / 2:
             status = "diverged"
             finite = psi[np.isfinite(psi)]

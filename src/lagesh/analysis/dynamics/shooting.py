@@ -11,7 +11,6 @@ guesses with :func:`newton_update`.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -141,8 +140,6 @@ class Flow:
 def flow_kernels(model: GearModel, names: tuple[str, ...]) -> tuple[Any, Any] | None:
     """The model's f and (f, J, ∂f/∂p for ``names``) as numba kernels, or None where there
     are none (:mod:`lagesh.models.kernels`; ``LAGESH_NO_KERNELS=1`` turns them off)."""
-    if os.environ.get("LAGESH_NO_KERNELS"):
-        return None
     from lagesh.models.kernels import flow_kernel, rhs_kernel
 
     parts = flow_kernel(model.compiled, names)

@@ -90,6 +90,43 @@ def _rms(x: Any, scale: Any) -> float:
     return math.sqrt(s / x.size)
 
 
+@numba.njit(cache=True)
+def _stages(f: Any, mode: int, n: int, k: int, y: Any, fy: Any, h: float, p: Any, K: Any,
+            ytmp: Any, y_new: Any, parts: Any, rtol: float, atol: float) -> tuple[float, float]:
+    """One DOP853 step of size h from (y, fy): the stages into K (K[12] = f(y_new)), y_new,
+    and the squared norms of the 5th- and 3rd-order error estimates (scipy's)."""
+    dim = y.size
+    for i in range(dim):
+        K[0, i] = fy[i]
+    for s in range(1, _STAGES):
+        for i in range(dim):
+            acc = 0.0
+            for j in range(s):
+                acc += K[j, i] * _A[s, j]
+            ytmp[i] = y[i] + acc * h
+        _rhs(f, mode, n, k, ytmp, p, K[s], parts)
+    for i in range(dim):
+        acc = 0.0
+        for j in range(_STAGES):
+            acc += K[j, i] * _B[j]
+        y_new[i] = y[i] + h * acc
+    _rhs(f, mode, n, k, y_new, p, K[_STAGES], parts)
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(dim):
+        sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(_STAGES + 1):
+            a5 += K[j, i] * _E5[j]
+            a3 += K[j, i] * _E3[j]
+        a5 /= sc
+        a3 /= sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+    return e5, e3
+
+
 @numba.njit(_SIGNATURE, cache=True)
 def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: Any,
            rtol: float, atol: float, max_step: float, t_eval: Any, rows: Any,
@@ -149,38 +186,12 @@ def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: 
                 t_new = t1
             h = t_new - t
             h_abs = abs(h)
-            for i in range(dim):
-                K[0, i] = fy[i]
-            for s in range(1, _STAGES):
-                for i in range(dim):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += K[j, i] * _A[s, j]
-                    ytmp[i] = y[i] + acc * h
-                _rhs(f, mode, n, k, ytmp, p, K[s], parts)
-            for i in range(dim):
-                acc = 0.0
-                for j in range(_STAGES):
-                    acc += K[j, i] * _B[j]
-                y_new[i] = y[i] + h * acc
-            _rhs(f, mode, n, k, y_new, p, K[_STAGES], parts)
+            e5, e3 = _stages(f, mode, n, k, y, fy, h, p, K, ytmp, y_new, parts, rtol, atol)
             nfev += _STAGES
             finite = True
-            e5 = 0.0
-            e3 = 0.0
             for i in range(dim):
                 if not math.isfinite(y_new[i]) or not math.isfinite(K[_STAGES, i]):
                     finite = False
-                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-                a5 = 0.0
-                a3 = 0.0
-                for j in range(_STAGES + 1):
-                    a5 += K[j, i] * _E5[j]
-                    a3 += K[j, i] * _E3[j]
-                a5 /= sc
-                a3 /= sc
-                e5 += a5 * a5
-                e3 += a3 * a3
             if not finite:
                 return y, NOT_FINITE, nfev
             if e5 == 0.0 and e3 == 0.0:
@@ -235,3 +246,179 @@ def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: 
             fy[i] = K[_STAGES, i]
         t = t_new
     return y, REACHED, nfev
+
+
+_WINDOW_SIGNATURE = types.void(
+    _KERNEL, types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
+    types.float64[:, ::1], types.float64, types.float64, types.float64[::1], types.int64,
+    types.int64, types.float64[::1], types.float64, types.float64, types.float64, types.float64,
+    types.float64[:, ::1], types.int64[::1], types.int64[::1], types.int64[::1])
+
+
+@numba.njit(cache=True)
+def _yaw_rates(f: Any, y: Any, fy: Any, p: Any, yaw: int, rate: int, g: Any,
+               ytmp: Any, parts: Any) -> tuple[float, float]:
+    """ψ' and ψ'' at y (fy = f(y)): from ψ's rate state, else by a directional difference
+    (as :meth:`~lagesh.analysis.integration.dopri.BatchIntegrator.yaw_rates`)."""
+    if rate >= 0:
+        return y[rate], fy[rate]
+    ymax = 0.0
+    fmax = 0.0
+    for i in range(y.size):
+        ymax = max(ymax, abs(y[i]))
+        fmax = max(fmax, abs(fy[i]))
+    eps = 1e-7 * (1.0 + ymax) / max(1.0, fmax)
+    for i in range(y.size):
+        ytmp[i] = y[i] + eps * fy[i]
+    _rhs(f, 0, y.size, 0, ytmp, p, g, parts)
+    return fy[yaw], (g[yaw] - fy[yaw]) / eps
+
+
+@numba.njit(_WINDOW_SIGNATURE, cache=True)
+def window_batch(f: Any, Y: Any, FY: Any, H: Any, P: Any, t0: float, t_end: float,
+                 times: Any, yaw: int, rate: int, psi_eq: Any, rtol: float, atol: float,
+                 max_step: float, min_step: float, samples: Any, stuck: Any, blew: Any,
+                 steps: Any) -> None:
+    """One window of the batched integrator, point by point: exactly the steps of
+    :meth:`lagesh.analysis.integration.dopri.BatchIntegrator.window` (its step control, its
+    quintic Hermite samples of ψ − ψ*, its stop past |ψ − ψ*| > π/2), each point's state,
+    f and next step updated in place in the rows of Y, FY, H."""
+    m, dim = Y.shape
+    K = np.empty((_EXTENDED, dim))
+    ytmp = np.empty(dim)
+    y_new = np.empty(dim)
+    g = np.empty(dim)
+    parts = np.empty(1)
+    n_times = samples.shape[1] - 1
+    for pt in range(m):
+        y = Y[pt]
+        fy = FY[pt]
+        p = P[pt]
+        eq = psi_eq[pt]
+        h = H[pt]
+        t = t0
+        nxt = 1
+        rejected = False
+        count = 0
+        while True:
+            h_want = min(h, max_step)
+            room = t_end - t
+            clipped = h_want >= room
+            h_try = room if clipped else h_want
+            e5, e3 = _stages(f, 0, dim, 0, y, fy, h_try, p, K, ytmp, y_new, parts, rtol, atol)
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = h_try * e5 / math.sqrt((e5 + 0.01 * e3) * dim)
+            ok = err < 1.0  # nan (a blow-up) is not
+            factor = math.inf if err == 0.0 else _SAFETY * err ** _EXPONENT
+            if ok:
+                h_next = h_try * min(factor, 1.0 if rejected else _MAX_FACTOR)
+                if clipped:
+                    h_next = max(h_next, h_want)
+            else:
+                h_next = h_try * (max(_MIN_FACTOR, factor))
+            t_new = t_end if clipped else t + h_try
+            if ok:
+                # samples inside the step: times[nxt …] ≤ t_new
+                last = nxt
+                while last < n_times and times[last] <= t_new:
+                    last += 1
+                if last > nxt:
+                    v0, a0 = _yaw_rates(f, y, fy, p, yaw, rate, g, ytmp, parts)
+                    v1, a1 = _yaw_rates(f, y_new, K[_STAGES], p, yaw, rate, g, ytmp, parts)
+                    p0 = y[yaw]
+                    dp = y_new[yaw] - p0
+                    hv0 = h_try * v0
+                    hv1 = h_try * v1
+                    h2 = h_try * h_try
+                    ha0 = h2 * a0
+                    ha1 = h2 * a1
+                    c2 = 0.5 * ha0
+                    c3 = 10 * dp - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1
+                    c4 = -15 * dp + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1
+                    c5 = 6 * dp - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1
+                    for j in range(nxt, last):
+                        th = (times[j] - t) / h_try
+                        val = th * c5
+                        val += c4
+                        val *= th
+                        val += c3
+                        val *= th
+                        val += c2
+                        val *= th
+                        val += hv0
+                        val *= th
+                        samples[pt, j] = val + (p0 - eq)
+                    nxt = last
+                for i in range(dim):
+                    y[i] = y_new[i]
+                    fy[i] = K[_STAGES, i]
+                t = t_new
+                count += 1
+            rejected = not ok
+            h = h_next
+            if not ok and h_next < min_step:
+                stuck[pt] = 1
+                for i in range(dim):
+                    if not math.isfinite(y_new[i]):
+                        blew[pt] = 1
+                break
+            if ok and abs(y[yaw] - eq) > math.pi / 2:
+                blew[pt] = 1
+                break
+            if t >= t_end:
+                break
+        H[pt] = h
+        steps[pt] += count
+
+
+def integrate_kernel(kernel: Any, x0: Any, t_eval: Any, p: Any, rtol: float, atol: float,
+                     max_step: float, rows: Any) -> tuple[Any, Any]:
+    """y' = f(y) from x0 at t_eval[0] to t_eval[-1]: (the end state, the ``rows`` of the state
+    at ``t_eval``), as ``solve_ivp(method="DOP853", t_eval=…)`` gives them. A failure — the
+    step size below scipy's smallest, or a state no longer finite (where scipy's steps would
+    shrink until they fail) — raises :class:`~lagesh.errors.IntegrationError`."""
+    from lagesh.errors import IntegrationError
+
+    t_eval = np.ascontiguousarray(t_eval, dtype=np.float64)
+    samples = np.full((len(rows), t_eval.size), np.nan)
+    y, status, _ = dop853(kernel, 0, len(x0), 0, np.ascontiguousarray(x0, dtype=np.float64),
+                          float(t_eval[0]), float(t_eval[-1]), np.ascontiguousarray(p, dtype=np.float64),
+                          rtol, atol, max_step, t_eval, np.asarray(rows, dtype=np.int64), samples)
+    if status != REACHED:
+        raise IntegrationError(f"integration failed: {STATUS_WORDS[status]}")
+    return y, samples
+
+
+_BATCH_SIGNATURE = types.void(
+    _KERNEL, types.int64, types.int64, types.int64, types.float64[:, ::1], types.float64[::1],
+    types.float64[:, ::1], types.float64, types.float64, types.float64, types.int64,
+    types.int64[::1], types.float64[:, ::1], types.float64[:, :, ::1], types.int64[::1])
+
+
+@numba.njit(_BATCH_SIGNATURE, cache=True)
+def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rtol: float,
+                 atol: float, max_step: float, n_samples: int, rows: Any, Y: Any,
+                 samples: Any, status: Any) -> None:
+    """:func:`dop853` over [0, T[i]] from every row of Y0 with the parameters P[i]: the end
+    states into Y, the ``rows`` of the state at ``n_samples`` evenly spaced times over
+    [0, T[i]] into samples[i] (none if 0), the status into status[i]."""
+    t_eval = np.empty(n_samples)
+    out = np.empty((rows.size, n_samples))
+    for i in range(Y0.shape[0]):
+        if not (T[i] > 0.0 and math.isfinite(T[i])):  # forward, over a finite time only
+            status[i] = STEP_TOO_SMALL
+            Y[i, :] = np.nan
+            samples[i, :, :] = np.nan
+            continue
+        for j in range(n_samples):
+            t_eval[j] = T[i] * j / (n_samples - 1) if n_samples > 1 else T[i]
+        y, st, _ = dop853(f, mode, n, k, Y0[i], 0.0, T[i], P[i], rtol, atol, max_step, t_eval,
+                          rows, out)
+        status[i] = st
+        for c in range(y.size):
+            Y[i, c] = y[c]
+        for r in range(rows.size):
+            for j in range(n_samples):
+                samples[i, r, j] = out[r, j]

@@ -30,6 +30,14 @@ from lagesh.analysis.integration.settings import IntegrationSettings
 from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.models import GearModel
 
+
+def rhs_kernel_of(m: GearModel) -> Any:
+    """The model's f as a numba kernel (:func:`lagesh.models.kernels.rhs_kernel`), or None."""
+    from lagesh.models.kernels import rhs_kernel
+
+    return rhs_kernel(m.compiled)
+
+
 if TYPE_CHECKING:
     from lagesh.analysis.integration.points import PointSet
 
@@ -92,6 +100,9 @@ class BatchIntegrator:
         self.rate = m.states.index(rate) if rate is not None else None
         self.rule, self.settings = rule, settings
         self.n_win = rule.window_samples
+        #: f as a numba kernel: each window then runs in compiled code, point by point, the
+        #: same steps (None: the numpy path below)
+        self.kernel = rhs_kernel_of(m)
 
     def arguments(self, args: list[Any]) -> list[Any]:
         """The arguments of f after the states, from the model's parameters ``args`` (M = 0,
@@ -173,6 +184,8 @@ class BatchIntegrator:
         m = active.size
         samples = np.full((m, last + 1 + pad), np.nan)
         samples[:, 0] = pts.y[yaw, active] - pts.psi_eq[active]
+        if self.kernel is not None:
+            return self._window_compiled(pts, active, t0, t_end, times, samples, min_step)
         stuck_at = np.zeros(m, dtype=bool)  # could not keep the error within tolerance ...
         blew_up = np.zeros(m, dtype=bool)  # ... because the state stopped being finite
         # The work set: positions into ``active``, shrinking as points reach t_end.
@@ -225,6 +238,35 @@ class BatchIntegrator:
         failure = np.where(stuck_at, 2, 0).astype(np.int8)
         with np.errstate(invalid="ignore"):
             blown = np.any(np.abs(samples) > math.pi / 2, axis=1) | blew_up
+        failure[blown] = 1
+        return samples, failure
+
+    def _window_compiled(self, pts: PointSet, active: NDArray[np.intp], t0: float, t_end: float,
+                         times: Array, samples: Array, min_step: float) -> tuple[Array, Array]:
+        """:meth:`window` by :func:`lagesh.analysis.integration.compiled.window_batch`."""
+        from lagesh.analysis.integration import compiled
+
+        m = active.size
+        Y = np.ascontiguousarray(pts.y[:, active].T)
+        FY = np.ascontiguousarray(pts.f[:, active].T)
+        H = np.ascontiguousarray(pts.h[active], dtype=float)
+        P = np.zeros((m, len(pts.args) + 1))  # the parameters, then the input (0)
+        for k, a in enumerate(pts.args):
+            P[:, k] = a[active] if np.ndim(a) else a
+        stuck = np.zeros(m, dtype=np.int64)
+        blew = np.zeros(m, dtype=np.int64)
+        steps = np.zeros(m, dtype=np.int64)
+        eq = np.ascontiguousarray(pts.psi_eq[active], dtype=float)
+        s = self.settings
+        compiled.window_batch(self.kernel, Y, FY, H, P, float(t0), float(t_end), times,
+                              self.yaw, -1 if self.rate is None else self.rate, eq, s.rtol,
+                              s.atol, s.max_step, min_step, samples, stuck, blew, steps)
+        pts.y[:, active], pts.f[:, active], pts.h[active] = Y.T, FY.T, H
+        pts.steps[active] += steps
+        samples = samples[:, :self.n_win + 1]
+        failure = np.where(stuck > 0, 2, 0).astype(np.int8)
+        with np.errstate(invalid="ignore"):
+            blown = np.any(np.abs(samples) > math.pi / 2, axis=1) | (blew > 0)
         failure[blown] = 1
         return samples, failure
 
