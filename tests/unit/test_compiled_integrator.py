@@ -156,3 +156,86 @@ def test_sign_kernel_function():
 
     assert [sign(-2.0), sign(0.0), sign(3.0)] == [-1.0, 0.0, 1.0]
     assert math.isnan(sign(math.nan))
+
+
+def test_batched_windows_compiled_and_numpy_agree(monkeypatch):
+    """The batched integrator's windows in compiled code and on numpy arrays: the same
+    algorithm, so the same verdicts and amplitudes to well within the settle tolerance."""
+    from lagesh.analysis.integration.batched import batched_limit_cycles
+    from lagesh.analysis.integration.verdict import SettleRule
+
+    m = get_model("1dof")
+    p = m.defaults(Fz=19000.0).replace(e=np.array([[0.05], [0.2]]),
+                                       V=np.array([[30.0, 90.0, 180.0]]))
+    rule = SettleRule(t_max=6.0)
+    fast = batched_limit_cycles(m, p, rule)
+    monkeypatch.setenv("LAGESH_NO_KERNELS", "1")
+    slow = batched_limit_cycles(m, p, rule)
+    assert list(fast.status.ravel()) == list(slow.status.ravel())
+    assert "limit cycle" in set(fast.status.ravel())
+    np.testing.assert_allclose(fast.amplitude, slow.amplitude, rtol=1e-5, atol=1e-9)
+
+
+def test_limit_cycle_compiled_and_scipy_agree(monkeypatch):
+    from lagesh.analysis.dynamics.limit_cycle import limit_cycle
+
+    m = get_model("1dof-friction")
+    p = m.defaults(e=0.1325, Fz=10000.0, M_f=5.0, V=100.0)
+    fast = limit_cycle(m, p)
+    monkeypatch.setenv("LAGESH_NO_KERNELS", "1")
+    slow = limit_cycle(m, p)
+    assert fast.status == slow.status == "limit cycle"
+    assert abs(fast.amplitude - slow.amplitude) < 1e-6 * slow.amplitude
+    assert fast.t_run == slow.t_run
+
+
+def test_tracked_cycles_compiled_against_scipy_shooting(monkeypatch):
+    """The tracking map's Newton by the exact variational equations (compiled): the periods of
+    the continuation's shooting on scipy's DOP853 (an independent path) to 1e-9; the fixed-step
+    difference shooter (models without kernels) within its 64-steps-a-period accuracy."""
+    from lagesh.analysis.dynamics.amplitude_shooting import STEPS_PER_PERIOD, CycleShooter
+    from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
+    from lagesh.analysis.dynamics.limit_cycle import limit_cycle
+    from lagesh.analysis.integration.settings import BATCHED
+    from lagesh.analysis.integration.verdict import SettleRule
+
+    m = get_model("1dof")
+    rule = SettleRule()
+    speeds = np.array([60.0, 120.0])
+    guesses, periods = [], []
+    for V in speeds:  # a settled run's last state and period: the guesses
+        p = m.defaults(Fz=19000.0, e=0.1, V=float(V))
+        run = limit_cycle(m, p, rule)
+        assert run.status == "limit cycle"
+        guesses.append(_state_at_end(m, p, run))
+        periods.append(1.0 / run.frequency_hz)
+    x0, T = np.array(guesses).T, np.array(periods)
+    args = [speeds if nm == "V" else float(v) for nm, v in
+            m.defaults(Fz=19000.0, e=0.1).as_dict(list(m.parameter_names)).items()]
+    fast = CycleShooter(m, rule, BATCHED, STEPS_PER_PERIOD)
+    assert fast.kernels is not None
+    got = fast.correct(x0, T, x0, args)
+    slow = CycleShooter(m, rule, BATCHED, STEPS_PER_PERIOD)
+    slow.kernels = None
+    fixed = slow.correct(x0, T, x0, args)
+    monkeypatch.setenv("LAGESH_NO_KERNELS", "1")
+    ref = []
+    for k, V in enumerate(speeds):
+        p = m.defaults(Fz=19000.0, e=0.1, V=float(V))
+        follower = BranchFollower(m, p, "V", 1.0, 200.0, ContinuationSettings())
+        assert follower.flow.kernels is None
+        ref.append(follower.correct_at(x0[:, k], T[k], float(V)).T)
+    assert got[2].all() and fixed[2].all()
+    np.testing.assert_allclose(got[1], ref, rtol=1e-9)
+    np.testing.assert_allclose(fixed[1], ref, rtol=1e-4)
+
+
+def _state_at_end(model, params, run):
+    """The state at the end of a settled run (its last window integrated again)."""
+    from lagesh.analysis.integration import TIME_HISTORY, integrate
+
+    f = model.scalar_rhs(params)
+    x = np.array(model.linearise(params).x, dtype=float)
+    x[Flow(model, params, "V").yaw] += run.rule.psi0
+    sol = integrate(f, (0.0, run.t_run), x, TIME_HISTORY)
+    return sol.y[:, -1]
