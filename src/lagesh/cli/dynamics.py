@@ -162,6 +162,9 @@ def continuation_command(args: argparse.Namespace) -> int:
             where = "" if sp.located else " (not located to tolerance: nearest cycle)"
             print(f"    {sp.kind} at {name} = {sp.value:.6g} {unit}: amplitude "
                   f"{sp.amplitude:.4g} rad, period {1e3 * sp.period:.4g} ms{where}")
+    for b in result.branches:
+        if b.doubled_from is not None and not b.points:
+            print(f"  {b.label(name)}: not followed — {b.end}")
     if result.coverage is None:
         print("  search by simulation: not done (--no-search): only cycles connected to a Hopf "
               "point are known")

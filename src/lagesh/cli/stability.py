@@ -115,6 +115,13 @@ def map_command(args: argparse.Namespace) -> int:
                   f"{region.bistable_percent:.2f} % of the points; {len(region.lines)} "
                   f"continuations along {y.name}, {len(region.curves)} fold curve(s) "
                   f"({closed} closed)")
+            for kind, what in (("period-doubling", "period-doubling"), ("torus", "torus")):
+                for c in region.curves_of(kind):
+                    print(f"  {what} curve of cycles, continued: {c.x.size} points, "
+                          f"{x.name} {c.x.min():.6g}–{c.x.max():.6g}, {y.name} "
+                          f"{c.y.min():.6g}–{c.y.max():.6g}, period "
+                          f"{1e3 * c.period.min():.4g}–{1e3 * c.period.max():.4g} ms; "
+                          + ("closed" if c.closed else "ends: " + "; ".join(c.ends)))
             if region.undetermined.any():
                 print(f"  not determined (no continuation crossed them): "
                       f"{region.undetermined_percent:.2f} % of the points")

@@ -85,7 +85,8 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
     unstable), Hopf points (circle: supercritical, square: subcritical),
     special points of the branches (fold ◆, period doubling ▼, torus ★,
     branch point ✕), each labelled with its value, and the bistable stretches
-    shaded in the third colour. With ``over_simulation`` the axes already
+    shaded in the third colour; a period-doubled branch (from a period doubling ▼) is
+    marked with its period over the base branch's ("period ×2"). With ``over_simulation`` the axes already
     hold a simulation sweep (:func:`~lagesh.plotting.dynamics.draw_bifurcation`):
     only the continuation's own layers are added (the Plot's artists are those).
     """
@@ -132,6 +133,13 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
                     ("stable cycles (continuation)" if stable else
                      "unstable cycles (continuation)"))
             labelled[stable] = True
+        if branch.doubled_from is not None:  # which branch: its period, in the base's
+            inside = [c for c in branch.points if result.in_range(c.value)]
+            if inside:
+                end = inside[len(inside) // 2]
+                ax.annotate(f"period ×{branch.multiple}", (end.value, end.amplitude),
+                            xytext=(0, -10), textcoords="offset points", fontsize=7,
+                            ha="center", color="0.25")
         for sp in branch.special:
             ax.plot(sp.value, sp.amplitude, SPECIAL_MARKERS.get(sp.kind, "o"), color="k",
                     ms=7, mfc="w" if not sp.located else "k", zorder=5)

@@ -45,6 +45,11 @@ if TYPE_CHECKING:  # a map without --bistable must not load the integrators
 
 #: Points where the model has no equilibrium (Newton did not converge).
 UNANALYSABLE_COLOR = "#9E9E9E"
+#: Curves of period doublings and tori of cycles on a bistable map: (colour, line style, label).
+SPECIAL_CURVE_STYLES = {
+    "period-doubling": ("#08306B", (0, (6, 2)), "period doubling of cycles (continued)"),
+    "torus": ("#1B5E20", (0, (1, 1.2)), "torus (Neimark–Sacker) of cycles (continued)"),
+}
 #: Stable points whose cycles no continuation settled (a bistable region's gaps).
 UNDETERMINED_COLOR = "#D9D9D9"
 FOLD_COLOR = "#5B1A4E"
@@ -120,6 +125,12 @@ def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion 
     if bistable is not None:
         for c in bistable.curves:
             ax.plot(c.x, c.y, color=FOLD_COLOR, lw=1.4, ls="-.")
+        for c in bistable.special_curves:
+            color, ls, _ = SPECIAL_CURVE_STYLES[c.kind]
+            ax.plot(c.x, c.y, color=color, lw=2.0, ls=ls)
+            mid = c.x.size // 2  # which curve: its cycles' period there
+            ax.annotate(f"T = {1e3 * c.period[mid]:.4g} ms", (c.x[mid], c.y[mid]), xytext=(3, 3),
+                        textcoords="offset points", fontsize=7, color=color)
     handles = _map_handles(result, bistable, edges)
     map_legend(ax, handles, [str(h.get_label()) for h in handles])
     set_title(ax, map_title(result), fontsize=9)
@@ -140,6 +151,9 @@ def _map_handles(result: StabilityMap, bistable: BistableRegion | None,
         if bistable.curves:
             handles.append(Line2D([], [], color=FOLD_COLOR, lw=1.4, ls="-.",
                                   label="fold of cycles (continued)"))
+        for kind, (color, ls, label) in SPECIAL_CURVE_STYLES.items():
+            if bistable.curves_of(kind):
+                handles.append(Line2D([], [], color=color, lw=2.0, ls=ls, label=label))
     if result.n_unanalysable:
         handles.append(Patch(color=UNANALYSABLE_COLOR,
                              label=f"no equilibrium found ({result.n_unanalysable:,} points)"))

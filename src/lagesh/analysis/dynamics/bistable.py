@@ -20,12 +20,19 @@ It is found in four steps:
    monodromy and parameter sensitivities, and the fold condition's row by
    forward differences. A curve ends where it leaves the plane, closes on
    itself, or meets the Hopf curve (a Bautin point, where the cycle's
-   amplitude vanishes).
-3. **Components**: the fold curves drawn into the grid (as 8-connected
-   walls) and the map's own stable/unstable field cut the stable points into
-   4-connected pieces; within one, the number and stability of the cycles
-   cannot change (short of a period doubling or torus), so a piece is
-   bistable as a whole or not at all.
+   amplitude vanishes). The lines' **period doublings and tori** are
+   continued the same way into period-doubling curves (M + I singular) and
+   torus curves (M² − 2κM + I singular twice over, |κ| < 1): one
+   :class:`~lagesh.analysis.dynamics.special_curves.CurveTracer`, its
+   defining condition pluggable.
+3. **Components**: the fold, period-doubling and torus curves drawn into the
+   grid (as 8-connected walls) and the map's own stable/unstable field cut the
+   stable points into 4-connected pieces; within one, the number and stability
+   of the cycles cannot change, so a piece is bistable as a whole or not at all.
+   (Past a supercritical torus the attractor is a torus, not a cycle: a line
+   there counts no stable cycle, though a large disturbance may still shimmy,
+   quasi-periodically — its search by simulation reports such runs as not
+   settled.)
 4. **Classification** of each piece by the lines that cross it (majority of
    its points on a line); a piece no line crosses gets a line of its own
    through its widest column (up to :data:`EXTRA_LINES`), and a piece still
@@ -43,8 +50,6 @@ import numpy as np
 import scipy.ndimage
 from numpy.typing import NDArray
 
-from lagesh.analysis.dynamics import shooting
-
 # BISTABLE_LINES (the default number of lines, continuations along y), the fewest and the
 # most: stated once, in a module light enough for the CLI's help to read.
 from lagesh.analysis.dynamics.bistable_settings import (
@@ -52,10 +57,14 @@ from lagesh.analysis.dynamics.bistable_settings import (
     MAX_BISTABLE_LINES,
     MIN_BISTABLE_LINES,
 )
-from lagesh.analysis.dynamics.continuation import ContinuationSettings, continuation
+from lagesh.analysis.dynamics.continuation import (
+    ContinuationSettings,
+    SpecialPoint,
+    continuation,
+)
 from lagesh.analysis.dynamics.point import scalar_point
 from lagesh.analysis.dynamics.seeds import SeedSearch
-from lagesh.analysis.integration.amplitude import peak_amplitude
+from lagesh.analysis.dynamics.special_curves import CurveTracer, FoldCurve, SpecialCurve
 from lagesh.analysis.parallel import check_workers, iter_pieces
 from lagesh.analysis.progress import Work, forward
 from lagesh.analysis.stability.maps import StabilityMap
@@ -66,13 +75,9 @@ Array = NDArray[np.float64]
 
 #: Lines added for pieces of the plane that no line crosses.
 EXTRA_LINES = 8
-#: Fold curves: points per curve, steps (scaled: parameters over their ranges).
-MAX_CURVE_POINTS = 400
-CURVE_STEP, CURVE_STEP_MIN, CURVE_STEP_MAX = 0.02, 1e-4, 0.05
-#: A seed within this scaled distance of a traced curve lies on it.
+#: A seed within this scaled distance of a traced curve (of its kind, and within 10 % of
+#: its period) lies on it.
 SEED_COVERED = 0.03
-#: Relative step of the forward differences of the fold condition.
-FD_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -86,18 +91,10 @@ class BistableLine:
     seeds: tuple[tuple[Array, float, float], ...] = field(default=(), repr=False)
     #: (x₀, T, y) of each fold, to start a fold curve from
     problem: str = ""  #: why this line has no answer ("" if it has one)
-
-
-@dataclass(frozen=True)
-class FoldCurve:
-    """A curve of folds of cycles in the map plane, in the order traced."""
-
-    x: Array
-    y: Array
-    amplitude: Array  #: rad, ψ amplitude of the folding cycle
-    period: Array  #: s
-    closed: bool
-    ends: tuple[str, ...]  #: why each end stopped (empty for a closed curve)
+    #: (kind, x₀, T, y, κ) of each period doubling and torus (κ = cos θ of a torus's pair;
+    #: nan for a period doubling), on any of the line's branches — a period-doubled one's too
+    special_seeds: tuple[tuple[str, Array, float, float, float], ...] = field(default=(),
+                                                                             repr=False)
 
 
 @dataclass(frozen=True)
@@ -111,6 +108,13 @@ class BistableRegion:
     curves: tuple[FoldCurve, ...]
     mask: NDArray[np.bool_] = field(repr=False)  #: (ny, nx): stable and bistable
     undetermined: NDArray[np.bool_] = field(repr=False)  #: (ny, nx): stable, no answer
+    #: period-doubling and torus curves continued from the lines' special points
+    special_curves: tuple[SpecialCurve, ...] = ()
+
+    def curves_of(self, kind: str) -> tuple[SpecialCurve, ...]:
+        """The fold, period-doubling or torus curves."""
+        return self.curves if kind == "fold" else \
+            tuple(c for c in self.special_curves if c.kind == kind)
 
     @property
     def bistable_percent(self) -> float:
@@ -131,10 +135,15 @@ class BistableRegion:
                 "lines": [{"value": ln.x, "bistable": [list(iv) for iv in ln.bistable],
                            "folds": [f[0] for f in ln.folds],
                            "subcritical_hopf": list(ln.subcritical),
+                           "period_doublings": [sd[3] for sd in ln.special_seeds
+                                                if sd[0] == "period-doubling"],
+                           "tori": [sd[3] for sd in ln.special_seeds if sd[0] == "torus"],
                            **({"problem": ln.problem} if ln.problem else {})}
                           for ln in self.lines],
-                "fold_curves": [{"points": int(c.x.size), "closed": c.closed,
-                                 "ends": list(c.ends)} for c in self.curves],
+                "fold_curves": [c.as_dict() for c in self.curves],
+                "period_doubling_curves": [c.as_dict() for c in
+                                           self.curves_of("period-doubling")],
+                "torus_curves": [c.as_dict() for c in self.curves_of("torus")],
                 "along": self.y_name, "at": self.x_name}
 
 
@@ -154,195 +163,53 @@ def _line(model: GearModel, params: GearParameters, x_name: str, x: float, y_nam
     folds = [sp for b in r.branches if b.repeats is None for sp in b.special
              if sp.kind == "fold" and sp.located]
     sub = tuple(h.value for h in r.hopf if h.criticality == "subcritical")
+    others = tuple((sp.kind, sp.x0, sp.period, sp.value, _kappa(sp)) for b in r.branches
+                   if b.repeats is None for sp in b.special
+                   if sp.kind in ("period-doubling", "torus") and sp.located)
     return BistableLine(x, r.bistable, tuple((sp.value, sp.amplitude) for sp in folds), sub,
-                        tuple((sp.x0, sp.period, sp.value) for sp in folds))
+                        tuple((sp.x0, sp.period, sp.value) for sp in folds),
+                        special_seeds=others)
+
+
+def _kappa(sp: SpecialPoint) -> float:
+    """cos θ of a torus's pair e^{±iθ} (the non-real multiplier nearest the unit circle);
+    nan for another kind."""
+    mu = sp.multipliers[1:]
+    pair = mu[np.abs(mu.imag) > 1e-6]
+    if sp.kind != "torus" or not pair.size:
+        return math.nan
+    z = pair[int(np.argmin(np.abs(np.abs(pair) - 1.0)))]
+    return float(math.cos(abs(np.angle(z))))
 
 
 # --- step 2: fold curves ----------------------------------------------------------------
 
 
-class _FoldTracer:
-    """Pseudo-arclength continuation of a fold of cycles in two parameters."""
-
-    def __init__(self, model: GearModel, params: GearParameters, x_name: str, y_name: str,
-                 x_range: tuple[float, float], y_range: tuple[float, float]) -> None:
-        self.flow = shooting.Flow(model, params, y_name, x_name)
-        self.model, self.params = model, params
-        self.x_name, self.y_name = x_name, y_name
-        self.xr, self.yr = x_range, y_range
-        self.n = model.n_states
-        self.yaw = self.flow.yaw
-        self.w = np.ones(self.n + 3)
-        self.b = self.c = np.zeros(self.n + 1)
-        self.iterations = 0
-
-    # Y = (x₀, T, y, x)
-    def _split(self, Y: Array) -> tuple[Array, float, tuple[float, float]]:
-        n = self.n
-        return Y[:n], float(Y[n]), (float(Y[n + 1]), float(Y[n + 2]))
-
-    def _core(self, Y: Array, normal: Array) -> tuple[Array, Array, Array, Array]:
-        """(φ(T), the (n+1)² matrix of (x₀, T), parameter sensitivities (n, 2), f(φ(T)))."""
-        x0, T, pq = self._split(Y)
-        if not T > 0:
-            raise shooting.NoConvergence("the period left the admissible region")
-        xT, M, S, _ = self.flow.shoot(x0, T, pq, True)
-        assert M is not None and S is not None
-        f = self.flow.rhs(xT, pq)
-        n = self.n
-        A = np.zeros((n + 1, n + 1))
-        A[:n, :n] = M - np.eye(n)
-        A[:n, n] = f
-        A[n, :n] = normal
-        return xT, A, S, f
-
-    def _g(self, A: Array) -> float:
-        """The fold condition: zero where A is singular (bordered by b and c)."""
-        n1 = A.shape[0]
-        B = np.zeros((n1 + 1, n1 + 1))
-        B[:n1, :n1] = A
-        B[:n1, n1] = self.b
-        B[n1, :n1] = self.c
-        rhs = np.zeros(n1 + 1)
-        rhs[-1] = 1.0
-        try:
-            return float(np.linalg.solve(B, rhs)[-1])
-        except np.linalg.LinAlgError:
-            raise shooting.NoConvergence("singular bordered matrix") from None
-
-    def _border(self, A: Array) -> None:
-        U, _s, Vt = np.linalg.svd(A)
-        self.b, self.c = U[:, -1], Vt[-1]
-
-    def newton(self, Y: Array, normal: Array, anchor: Array, tangent: Array, Y_prev: Array,
-               ds: float) -> tuple[Array, Array, Array]:
-        """(Y, the Jacobian of the n+2 defining equations (without arclength), A there)."""
-        n, w = self.n, self.w
-        previous = math.inf
-        for k in range(shooting.MAX_NEWTON):
-            xT, A, S, _ = self._core(Y, normal)
-            g = self._g(A)
-            x0 = Y[:n]
-            F = np.concatenate([xT - x0, [normal @ (x0 - anchor), g,
-                                          (w * tangent) @ (w * (Y - Y_prev)) - ds]])
-            Jd = np.zeros((n + 2, n + 3))
-            Jd[:n + 1, :n + 1] = A
-            Jd[:n, n + 1:] = S
-            for j in range(n + 3):
-                h = FD_STEP / w[j]
-                Yj = Y.copy()
-                Yj[j] += h
-                Jd[n + 1, j] = (self._g(self._core(Yj, normal)[1]) - g) / h
-            Jm = np.vstack([Jd, w * w * tangent])
-            dY, size = shooting.newton_update(Jm, F, w, k, previous)
-            Y = Y + dY
-            if size < shooting.NEWTON_TOL:
-                self.iterations = k + 1
-                return Y, Jd, A
-            previous = size
-        raise shooting.NoConvergence("Newton did not converge")
-
-    def tangent_of(self, Jd: Array, previous: Array) -> Array:
-        rhs = np.zeros(self.n + 3)
-        rhs[-1] = 1.0
-        z = np.linalg.solve(np.vstack([Jd, self.w * self.w * previous]), rhs)
-        return z / np.linalg.norm(self.w * z)
-
-    def amplitude(self, Y: Array) -> float:
-        x0, T, pq = self._split(Y)
-        psi = self.flow.shoot(x0, T, pq, False, samples=shooting.AMPLITUDE_SAMPLES)[3]
-        assert psi is not None
-        lin = self.model.linearise(self.params.replace(
-            **{self.y_name: pq[0], self.x_name: pq[1]}))
-        # Without an equilibrium to circle, the amplitude is nan (as on a branch).
-        return peak_amplitude(psi) if bool(lin.found) else math.nan
-
-    def inside(self, Y: Array) -> bool:
-        y, x = float(Y[-2]), float(Y[-1])
-        return self.xr[0] <= x <= self.xr[1] and self.yr[0] <= y <= self.yr[1]
-
-    def trace(self, x0: Array, T: float, y: float, x: float,
-              start_amplitude: float) -> Generator[None, None, FoldCurve | None]:
-        """The fold curve through a located fold; yields after every point (a cancel point)."""
-        n = self.n
-        self.w = np.concatenate([np.ones(n), [1.0 / T, 1.0 / (self.yr[1] - self.yr[0]),
-                                              1.0 / (self.xr[1] - self.xr[0])]])
-        Y0 = np.concatenate([x0, [T, y, x]])
-        f0 = self.flow.rhs(x0, (y, x))
-        normal0 = f0 / np.linalg.norm(f0)
-        try:
-            _, A, _, _ = self._core(Y0, normal0)
-            self._border(A)
-            # The tangent at the seed: the null vector of the defining equations' Jacobian.
-            t_guess = np.zeros(n + 3)
-            t_guess[-1] = 1.0  # along x first; the null vector fixes it
-            Y0, Jd, A = self.newton(Y0, normal0, x0, t_guess, Y0, 0.0)
-            _u, _s, Vt = np.linalg.svd(Jd)
-            t0 = Vt[-1] / np.linalg.norm(self.w * Vt[-1])
-        except shooting.NoConvergence:
-            return None
-        halves: list[list[tuple[Array, float]]] = []
-        ends: list[str] = []
-        closed = False
-        for sign in (1.0, -1.0):
-            pts: list[tuple[Array, float]] = []
-            Y, t, ds = Y0.copy(), sign * t0, CURVE_STEP
-            self._border(A)
-            end = f"reached {MAX_CURVE_POINTS} points"
-            travelled = 0.0
-            while len(pts) < MAX_CURVE_POINTS:
-                yield None
-                f = self.flow.rhs(Y[:n], (float(Y[-2]), float(Y[-1])))
-                normal = f / np.linalg.norm(f)
-                try:
-                    Yn, Jd, An = self.newton(Y + ds * t, normal, Y[:n], t, Y, ds)
-                    tn = self.tangent_of(Jd, t)
-                    if tn @ (self.w * self.w * t) < 0:
-                        raise shooting.NoConvergence("the step turned back")
-                except shooting.NoConvergence:
-                    ds *= 0.5
-                    if ds < CURVE_STEP_MIN:
-                        end = "the continuation could not take a further step"
-                        break
-                    continue
-                amp = self.amplitude(Yn)
-                pts.append((Yn, amp))
-                travelled += ds
-                Y, t = Yn, tn
-                self._border(An)
-                ds = min(CURVE_STEP_MAX, ds * {1: 2.0, 2: 1.5, 3: 1.1}.get(self.iterations, 0.7))
-                if not self.inside(Y):
-                    end = "left the plane"
-                    break
-                if not amp > start_amplitude:
-                    end = "met the Hopf curve (a Bautin point: the folding cycle vanishes)"
-                    break
-                gap = float(np.linalg.norm((self.w * (Y - Y0))[-2:]))
-                if travelled > 4 * CURVE_STEP_MAX and gap < 1.5 * ds:
-                    closed = True
-                    break
-            halves.append(pts)
-            ends.append(end)
-            if closed:
-                break
-        first = [(Y0, self.amplitude(Y0))]
-        order = (first + halves[0] + first[:1]) if closed else \
-            (halves[1][::-1] + first + halves[0])
-        Ys = np.array([p for p, _ in order])
-        return FoldCurve(Ys[:, -1].copy(), Ys[:, -2].copy(),
-                         np.array([a for _, a in order]), Ys[:, n].copy(), closed,
-                         () if closed else tuple(ends))
-
-
-def _near(curve: FoldCurve, x: float, y: float, xr: float, yr: float) -> bool:
+def _near(curve: SpecialCurve, x: float, y: float, xr: float, yr: float,
+          period: float | None = None) -> bool:
     d = np.hypot((curve.x - x) / xr, (curve.y - y) / yr)
+    if period is not None:  # (a period-4 curve may run beside the period-2 one)
+        d = np.where(np.abs(curve.period - period) <= 0.1 * period, d, np.inf)
     return bool(d.size) and float(d.min()) < SEED_COVERED
+
+
+def _traced(work: Generator[None, None, SpecialCurve | None], at: float, width: float,
+            ) -> Generator[float, None, SpecialCurve | None]:
+    """Drive one curve's trace, yielding ``at`` … ``at + width`` as it goes (a cancel point)."""
+    k = 0
+    while True:
+        try:
+            next(work)
+        except StopIteration as stop:
+            return stop.value
+        k += 1
+        yield at + width * (1.0 - 1.0 / (1.0 + 0.02 * k))
 
 
 # --- steps 3 and 4: pieces of the plane and their classification --------------------
 
 
-def _walls(curves: Sequence[FoldCurve], xs: Array, ys: Array) -> NDArray[np.bool_]:
+def _walls(curves: Sequence[SpecialCurve], xs: Array, ys: Array) -> NDArray[np.bool_]:
     """Grid cells the fold curves pass through (8-connected along each curve)."""
     walls = np.zeros((ys.size, xs.size), dtype=bool)
     dx = (xs[-1] - xs[0]) / max(xs.size - 1, 1)
@@ -398,25 +265,42 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
 
     # Step 1: lines.
     done: dict[int, BistableLine] = dict((yield from forward(run_lines(cols), 0.0, 0.6)))
-    # Step 2: fold curves from the lines' folds.
-    tracer = _FoldTracer(m, params, X.name, Yax.name, (X.lo, X.hi), (Yax.lo, Yax.hi))
+    # Step 2: fold curves from the lines' folds; period-doubling and torus curves from their
+    # period doublings and tori.
     xr, yr = X.hi - X.lo, Yax.hi - Yax.lo
+    tracers: dict[str, CurveTracer] = {}
+
+    def tracer(kind: str) -> CurveTracer:
+        if kind not in tracers:
+            tracers[kind] = CurveTracer(m, params, X.name, Yax.name, (X.lo, X.hi),
+                                        (Yax.lo, Yax.hi), kind)
+        return tracers[kind]
+
     curves: list[FoldCurve] = []
     seeds = [(seed, ln.x) for ln in done.values() for seed in ln.seeds]
     for k, ((x0, T, y), xv) in enumerate(seeds):
         if any(_near(c, xv, y, xr, yr) for c in curves):
             continue
-        trace = tracer.trace(x0, T, y, xv, s.start_amplitude)
-        while True:
-            try:
-                next(trace)
-                yield 0.6 + 0.3 * k / max(len(seeds), 1)
-            except StopIteration as stop:
-                if stop.value is not None:
-                    curves.append(stop.value)
-                break
+        at = 0.6 + 0.2 * k / max(len(seeds), 1)
+        curve = yield from _traced(tracer("fold").trace(x0, T, y, xv, s.start_amplitude),
+                                   at, 0.2 / max(len(seeds), 1))
+        if curve is not None:
+            curves.append(curve)
+    special: list[SpecialCurve] = []
+    others = [(seed, ln.x) for ln in done.values() for seed in ln.special_seeds]
+    for k, ((kind, x0, T, y, kappa), xv) in enumerate(others):
+        if any(c.kind == kind and _near(c, xv, y, xr, yr, T) for c in special):
+            continue
+        at = 0.8 + 0.1 * k / max(len(others), 1)
+        curve = yield from _traced(
+            tracer(kind).trace(x0, T, y, xv, s.start_amplitude,
+                               None if math.isnan(kappa) else kappa),
+            at, 0.1 / max(len(others), 1))
+        if curve is not None:
+            special.append(curve)
     # Step 3: pieces of the stable plane between the fold curves.
-    walls = _walls(curves, xs, ys)
+    # (Across a period-doubling or torus curve the cycles' stability changes too: walls.)
+    walls = _walls([*curves, *special], xs, ys)
     labels, n_pieces = scipy.ndimage.label(stable & ~walls)
     # Step 4: classify each piece by the lines crossing it, adding lines where none does.
     verdict = np.full(n_pieces + 1, -1, dtype=int)  # -1 undetermined, 0 no, 1 bistable
@@ -453,4 +337,5 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
     grown = scipy.ndimage.binary_dilation(mask)
     mask = mask | (walls & stable & grown)
     ordered = tuple(done[j] for j in sorted(done))
-    return BistableRegion(m, X.name, Yax.name, ordered, tuple(curves), mask, undetermined)
+    return BistableRegion(m, X.name, Yax.name, ordered, tuple(curves), mask, undetermined,
+                          tuple(special))

@@ -18,13 +18,22 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Generator
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lagesh.analysis.dynamics import shooting
+from lagesh.analysis.dynamics.branch_dense import densify
+from lagesh.analysis.dynamics.branch_state import (
+    _crossings,
+    _multipliers,
+    _outside,
+    _returns,
+    _Run,
+    _State,
+    half_gap,
+)
 from lagesh.analysis.dynamics.branch_types import (
     FLOQUET_BAND,
     KINDS,
@@ -42,69 +51,13 @@ from lagesh.errors import IntegrationError
 from lagesh.models import GearModel, GearParameters
 
 Array = NDArray[np.float64]
-CArray = NDArray[np.complex128]
 
-#: Dense output: a cycle filled in between converged ones is corrected until the chord
-#: step is below this (scaled: states in their units, T over the reference period, p over
-#: the range) — far below a pixel of any diagram, and at the Newton tolerance of converged cycles.
-DENSE_TOL = 1e-8
-DENSE_ITERATIONS = 8
 #: The equilibrium at a cycle's p: Newton from the last one, to this relative step.
 EQ_TOL = 1e-13
 EQ_ITERATIONS = 20
 
 __all__ = ["FLOQUET_BAND", "KINDS", "Branch", "BranchFollower", "ContinuationSettings",
            "CyclePoint", "SpecialPoint"]
-
-
-@dataclass
-class _Run:
-    """One direction of a continuation: its cycles, special points and why it stopped."""
-
-    points: list[_State]
-    special: list[SpecialPoint]
-    ends: str
-    ends_at: float | None = None
-    closed: bool = False
-
-
-
-@dataclass
-class _State:
-    """A converged cycle in the unknowns X = (x₀, T, p) and its derived quantities."""
-
-    X: Array
-    tangent: Array  #: unit tangent of the branch (weighted norm), along the continuation
-    multipliers: CArray  #: the trivial one first
-    amplitude: float
-    offset: Array  #: x₀ minus the equilibrium at p: flips where the branch passes a Hopf point
-    jm: Array | None = None  #: the Newton matrix at the cycle (for the chord corrections)
-    dense: bool = False  #: filled in between converged cycles (:meth:`BranchFollower.densify`)
-
-    @property
-    def x0(self) -> Array:
-        return self.X[:-2]
-
-    @property
-    def T(self) -> float:
-        return float(self.X[-2])
-
-    @property
-    def p(self) -> float:
-        return float(self.X[-1])
-
-    @property
-    def p_slope(self) -> float:
-        """dp/ds: changes sign at a fold."""
-        return float(self.tangent[-1])
-
-
-def _multipliers(M: Array) -> tuple[CArray, float]:
-    """Floquet multipliers with the trivial one (closest to 1) first, and its distance to 1."""
-    mu = np.linalg.eigvals(M)
-    k = int(np.argmin(np.abs(mu - 1.0)))
-    ordered = np.concatenate([mu[k:k + 1], np.delete(mu, k)])
-    return ordered, float(abs(mu[k] - 1.0))
 
 
 class BranchFollower:
@@ -228,7 +181,8 @@ class BranchFollower:
         x_eq = self.equilibrium(float(X[n + 1]))
         # Without an equilibrium to circle, the amplitude is nan (and the branch ends).
         amplitude = peak_amplitude(psi) if np.all(np.isfinite(x_eq)) else math.nan
-        return _State(X.copy(), tangent, mu, amplitude, X[:n] - x_eq, Jm)
+        return _State(X.copy(), tangent, mu, amplitude, X[:n] - x_eq, Jm,
+                      half_gap=half_gap(psi))
 
     def step(self, last: _State, ds: float) -> _State:
         """The cycle a pseudo-arclength step ``ds`` along the branch from ``last``."""
@@ -267,12 +221,18 @@ class BranchFollower:
 
     def _extend(self, points: list[_State], ds: float, T_ref: float, start: HopfPoint | None,
                 closure: _State | None = None, share: tuple[float, float] = (0.0, 1.0),
-                ) -> Generator[float, None, _Run]:
+                collapse: float | None = None) -> Generator[float, None, _Run]:
         """Continue from ``points[-1]`` along its tangent until an end; with ``closure`` (the
-        seed), stop when the branch comes back to it past a fold (an isola)."""
+        seed), stop when the branch comes back to it past a fold (an isola). With
+        ``collapse`` (a period-doubled branch: the :attr:`_State.half_gap` of its first
+        cycle), stop where the cycle has collapsed onto one of half its period (its half
+        gap, once above twice that, falls below a quarter of it): back at a period doubling
+        of the branch it came from; and the first step's special points are not looked for
+        (the doubled branch starts with the multiplier −1, squared, at +1)."""
         s, w = self.s, self.w
         special: list[SpecialPoint] = []
         ends, ends_at, closed = "reached the maximum number of points", None, False
+        widest = points[-1].half_gap if collapse is not None else math.nan
         while len(points) < s.max_points:
             yield share[0] + (share[1] - share[0]) * len(points) / s.max_points
             last = points[-1]
@@ -295,8 +255,15 @@ class BranchFollower:
                 ends_at = near.value if near is not None else None
                 break
             points.append(st)
-            for kind, mu in _crossings(last, st):
-                special.append(self.locate(kind, mu, last, st, len(points) - 2))
+            if collapse is None or len(points) > 2:
+                for kind, mu, mu_b in _crossings(last, st):
+                    special.append(self.locate(kind, mu, last, st, len(points) - 2, mu_b))
+            if collapse is not None:
+                widest = max(widest, st.half_gap)
+                if widest > 2 * collapse and st.half_gap < 0.25 * collapse:
+                    ends = ("shrank back onto the cycle of half its period near "
+                            f"{self.name} = {st.p:.6g} (a period doubling of that branch)")
+                    break
             # Aim at three Newton iterations a step: longer when it converged quicker.
             ds = min(s.step_max, ds * {1: 2.0, 2: 1.5, 3: 1.1}.get(self.iterations, 0.7))
             if closure is not None and any(sp.kind == "fold" for sp in special) \
@@ -367,18 +334,23 @@ class BranchFollower:
         return Branch(None, tuple(self._cycle(st) for st in states), tuple(special), ends,
                       ends_at=fwd.ends_at, origin=origin)
 
-    def locate(self, kind: str, mu: complex, a: _State, b: _State, after: int) -> SpecialPoint:
+    def locate(self, kind: str, mu: complex, a: _State, b: _State, after: int,
+               mu_b: complex | None = None) -> SpecialPoint:
         """A bifurcation between the neighbouring cycles a and b, located by the Illinois
         method on the step from a: at a fold dp/ds = 0, elsewhere the crossing
-        multiplier's modulus is 1."""
-        def g(st: _State) -> float:
+        multiplier's modulus is 1 — the crossing one being, at each trial cycle, the one
+        nearest the straight line from ``mu`` (at a) to ``mu_b`` (at b; ``mu`` if None)."""
+        end = mu if mu_b is None else mu_b
+
+        def g(st: _State, frac: float) -> float:
             if kind == "fold":
                 return st.p_slope
             others = st.multipliers[1:]
-            return float(abs(others[int(np.argmin(np.abs(others - mu)))]) - 1.0)
+            target = mu + min(max(frac, 0.0), 1.0) * (end - mu)
+            return float(abs(others[int(np.argmin(np.abs(others - target)))]) - 1.0)
 
         full = float((self.w * a.tangent) @ (self.w * (b.X - a.X)))
-        (t0, g0), (t1, g1) = (0.0, g(a)), (full, g(b))
+        (t0, g0), (t1, g1) = (0.0, g(a, 0.0)), (full, g(b, 1.0))
         best, located = (a if abs(g0) < abs(g1) else b), False
         for _ in range(LOCATE_ITERATIONS):
             if g0 * g1 > 0 or g0 == g1:
@@ -388,7 +360,7 @@ class BranchFollower:
                 st = self.step(a, t)
             except shooting.NoConvergence:
                 break
-            gt = g(st)
+            gt = g(st, t / full if full else 0.0)
             if gt * g1 < 0:
                 t0, g0 = t1, g1
             else:
@@ -416,154 +388,9 @@ class BranchFollower:
 
     def densify(self, states: list[_State], special: list[SpecialPoint],
                 ) -> tuple[list[_State], list[SpecialPoint]]:
-        """Dense output: fill in cycles between converged neighbours until the branch has
-        :attr:`ContinuationSettings.dense_cycles`, in the steps inside the range with no
-        special point and the same stability at both ends. Each is guessed by the cubic Hermite interpolant
-        of X = (x₀, T, p) in arclength (the ends and their tangents) and corrected to the
-        same equations — periodicity, the step's phase plane, and the plane normal to the
-        interpolant's tangent — by chord iterations (the ends' Newton matrices interpolated,
-        integrating only the flow) to :data:`DENSE_TOL`; by full Newton if they do not
-        converge. So every drawn cycle is a cycle to that tolerance, not an interpolation;
-        the multipliers of those filled in are an end's (the one whose trivial
-        multiplier is nearer 1). ``special``'s ``after``
-        indices are renumbered."""
-        target = self.s.dense_cycles
-        N = len(states)
-        busy = {sp.after for sp in special}
-        ok = [i for i in range(N - 1) if i not in busy and not states[i].dense
-              and _unstable(states[i]) == _unstable(states[i + 1])
-              and all(self.lo <= st.p <= self.hi for st in states[i:i + 2])]
-        if target <= N or not ok:
-            return states, special
-        # Shares by arclength (the longest steps get the most), at least the number asked for.
-        lengths = np.array([float(np.linalg.norm(self.w * (states[i + 1].X - states[i].X)))
-                            for i in ok])
-        need = target - N
-        shares = np.floor(need * lengths / lengths.sum()).astype(int)
-        for j in np.argsort(-(need * lengths / lengths.sum() - shares))[:need - shares.sum()]:
-            shares[j] += 1
-        fill = dict(zip(ok, shares.tolist()))
-        out: list[_State] = []
-        index: dict[int, int] = {}
-        for i, st in enumerate(states):
-            index[i] = len(out)
-            out.append(st)
-            if fill.get(i, 0) > 0:
-                out += self._fill(st, states[i + 1], fill[i])
-        special = [dataclasses.replace(sp, after=index.get(sp.after, sp.after)) for sp in special]
-        return out, special
-
-    def _fill(self, a: _State, b: _State, k: int) -> list[_State]:
-        """``k`` cycles evenly spaced in arclength between the converged a and b."""
-        n, w = self.n, self.w
-        h = float((w * a.tangent) @ (w * (b.X - a.X)))
-        if not h > 0 or a.jm is None or b.jm is None:
-            return []
-        f_a = self.flow.rhs(a.x0, a.p)
-        normal = f_a / np.linalg.norm(f_a)
-        out = []
-        for j in range(1, k + 1):
-            th = j / (k + 1)
-            h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
-            h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
-            guess = h00 * a.X + h10 * h * a.tangent + h01 * b.X + h11 * h * b.tangent
-            d = ((6 * th**2 - 6 * th) * (a.X - b.X) / h + (3 * th**2 - 4 * th + 1) * a.tangent
-                 + (3 * th**2 - 2 * th) * b.tangent)
-            t_th = d / np.linalg.norm(w * d)
-            # Its multipliers: the ends' better computed ones (trivial one nearer 1).
-            near = a if abs(a.multipliers[0] - 1) <= abs(b.multipliers[0] - 1) else b
-            J = (1 - th) * a.jm + th * b.jm  # the ends' Newton matrices, interpolated
-            J[n, :n], J[n, n:] = normal, 0.0
-            J[n + 1] = w * w * t_th
-            try:
-                st = self._chord(guess, J, normal, a.x0, t_th, near)
-            except shooting.NoConvergence:
-                try:
-                    X, Jm, psi = self.correct(guess, normal, a.x0, t_th, guess, 0.0, w)
-                    st = self.state(X, Jm, psi)
-                except shooting.NoConvergence:
-                    continue
-            out.append(st)
-        return out
-
-    def _chord(self, X: Array, J: Array, normal: Array, anchor: Array, t_th: Array,
-               near: _State) -> _State:
-        """Chord iterations from X with the fixed matrix J (only the flow integrated), to
-        :data:`DENSE_TOL`; the state takes ``near``'s multipliers and tangent."""
-        n, w = self.n, self.w
-        guess = X.copy()
-        previous = math.inf
-        for _ in range(DENSE_ITERATIONS):
-            G, _, _, psi = self.residual(X, normal, anchor, t_th, guess, 0.0, w, None,
-                                         variational=False)
-            try:
-                dX = np.linalg.solve(J, -G)
-            except np.linalg.LinAlgError:
-                raise shooting.NoConvergence("singular chord matrix") from None
-            size = float(np.max(np.abs(w * dX)))
-            if size > 0.5 * previous:
-                raise shooting.NoConvergence("chord iterations not converging")
-            X = X + dX
-            if size < DENSE_TOL:
-                assert psi is not None
-                x_eq = self.equilibrium(float(X[n + 1]))
-                amplitude = peak_amplitude(psi) if np.all(np.isfinite(x_eq)) else math.nan
-                return _State(X, near.tangent, near.multipliers, amplitude, X[:n] - x_eq,
-                              None, True)
-            previous = size
-        raise shooting.NoConvergence("chord iterations did not converge")
+        """Dense output (:func:`~lagesh.analysis.dynamics.branch_dense.densify`)."""
+        return densify(self, states, special)
 
 
-
-
-def _pair(mu_a: CArray, mu_b: CArray) -> list[tuple[complex, complex]]:
-    """The non-trivial multipliers of two neighbouring cycles, paired by nearness."""
-    used: set[int] = set()
-    pairs = []
-    for m in mu_a:
-        j = min((k for k in range(mu_b.size) if k not in used),
-                key=lambda k: abs(mu_b[k] - m), default=None)
-        if j is not None:
-            used.add(j)
-            pairs.append((complex(m), complex(mu_b[j])))
-    return pairs
-
-
-def _returns(seed: _State, a: _State, b: _State, rtol: float = 1e-2) -> bool:
-    """The step a → b crosses the seed's p on the seed's cycle (amplitude, period within
-    ``rtol``, interpolated): the branch has come round."""
-    if (a.p - seed.p) * (b.p - seed.p) > 0 or a.p == b.p:
-        return False
-    t = (seed.p - a.p) / (b.p - a.p)
-    amp = a.amplitude + t * (b.amplitude - a.amplitude)
-    T = a.T + t * (b.T - a.T)
-    return abs(amp - seed.amplitude) <= rtol * seed.amplitude and abs(T - seed.T) <= rtol * seed.T
-
-
-def _unstable(st: _State) -> int:
-    return sum(_outside(m) for m in st.multipliers[1:])
-
-
-def _outside(mu: complex) -> bool:
-    return abs(mu) > 1 + FLOQUET_BAND
-
-
-def _crossings(a: _State, b: _State) -> list[tuple[str, complex]]:
-    """The bifurcations between two neighbouring cycles: (kind, multiplier at a)."""
-    out: list[tuple[str, complex]] = []
-    turned = a.p_slope * b.p_slope < 0
-    for ma, mb in _pair(a.multipliers[1:], b.multipliers[1:]):
-        if _outside(ma) == _outside(mb) or ma.imag < -1e-9:
-            continue  # no crossing, or the lower member of a pair (its partner reports it)
-        if abs(ma.imag) > 1e-3 and abs(mb.imag) > 1e-3:
-            out.append(("torus", ma))
-        elif ma.real < 0:
-            out.append(("period-doubling", ma))
-        else:
-            # Through +1: a fold where p turns back, else a branch point of cycles.
-            out.append(("fold" if turned else "branch-point", ma))
-    if turned and not any(kind == "fold" for kind, _ in out):
-        out.append(("fold", complex(1.0)))  # p turned back with no multiplier seen crossing
-    return out
 
 

@@ -45,6 +45,10 @@ class ContinuationSettings:
     #: corrected to the same equations (:meth:`~lagesh.analysis.dynamics.branch.BranchFollower.densify`);
     #: 0: none filled in.
     dense_cycles: int = 100
+    #: Period-doubled branches: at each located period doubling the branch of twice the
+    #: period is followed too, and so on down a cascade up to this many doublings (periods up
+    #: to 2**max_doublings times the first branch's); 0: none.
+    max_doublings: int = 3
 
     def __post_init__(self) -> None:
         checks = [(isinstance(self.max_points, int) and 2 <= self.max_points <= 5000,
@@ -54,7 +58,9 @@ class ContinuationSettings:
                   (0 < self.start_amplitude < self.max_amplitude <= math.pi,
                    "amplitudes must satisfy 0 < start_amplitude < max_amplitude ≤ π"),
                   (isinstance(self.dense_cycles, int) and 0 <= self.dense_cycles <= 5000,
-                   f"dense_cycles = {self.dense_cycles!r}; allowed: an integer from 0 to 5000")]
+                   f"dense_cycles = {self.dense_cycles!r}; allowed: an integer from 0 to 5000"),
+                  (isinstance(self.max_doublings, int) and 0 <= self.max_doublings <= 6,
+                   f"max_doublings = {self.max_doublings!r}; allowed: an integer from 0 to 6")]
         for ok, message in checks:
             if not ok:
                 raise LageshInputError(message)
@@ -107,8 +113,9 @@ class SpecialPoint:
 @dataclass(frozen=True)
 class Branch:
     """The cycles born at one Hopf point — or, with ``hopf`` None, the family through a
-    cycle found by simulation (``origin``, a :class:`~lagesh.analysis.dynamics.seeds.Seed`)
-    — in the order they were followed."""
+    cycle found by simulation (``origin``, a :class:`~lagesh.analysis.dynamics.seeds.Seed`),
+    or the period-doubled family switched on at a period doubling of another branch
+    (``doubled_from``) — in the order they were followed."""
 
     hopf: HopfPoint | None
     points: tuple[CyclePoint, ...]
@@ -119,15 +126,26 @@ class Branch:
     seconds: float = 0.0  #: wall time it took to follow
     origin: Any = None  #: the seed a branch not born at a Hopf point was followed from
     closed: bool = False  #: it came back to its seed: an isola (a closed family of cycles)
+    #: Its period over that of the branch its family was born on: 2, 4, … for a branch
+    #: followed from a period doubling (``doubled_from``), 1 otherwise.
+    multiple: int = 1
+    doubled_from: SpecialPoint | None = None  #: the period doubling it was switched on at
 
     @property
     def start(self) -> float:
-        """Where it was followed from: the Hopf value, or the seed's."""
-        return self.hopf.value if self.hopf is not None else float(self.origin.value)
+        """Where it was followed from: the Hopf value, the period doubling's, or the seed's."""
+        if self.hopf is not None:
+            return self.hopf.value
+        if self.doubled_from is not None:
+            return self.doubled_from.value
+        return float(self.origin.value)
 
     def label(self, name: str) -> str:
         if self.hopf is not None:
             return f"branch from {name} = {self.hopf.value:.6g}"
+        if self.doubled_from is not None:
+            return (f"period-{self.multiple} branch from the period doubling at "
+                    f"{name} = {self.doubled_from.value:.6g}")
         kind = "isola" if self.closed else "family"
         return f"{kind} (no Hopf point) through the simulated cycle at {name} = {self.start:.6g}"
 
@@ -137,4 +155,7 @@ class Branch:
                "special": [s.as_dict() for s in self.special], "end": self.end}
         if self.origin is not None:
             out |= {"seed": self.origin.as_dict(), "isola": self.closed}
+        if self.doubled_from is not None:
+            out |= {"from_period_doubling": self.doubled_from.value,
+                    "period_multiple": self.multiple}
         return out

@@ -38,6 +38,9 @@ the kinks without losing accuracy.
   and each settled cycle that lies on no branch already followed is
   corrected and followed both ways (:mod:`~lagesh.analysis.dynamics.seeded`).
   What was searched is the result's :attr:`Continuation.coverage`.
+* **Period-doubled branches**: at each located period doubling the branch of twice the
+  period is switched onto and followed like any other, down a cascade
+  (:mod:`~lagesh.analysis.dynamics.period_doubling`).
 
 The amplitude of a cycle is half the peak-to-peak of ψ over it (rad), as
 for a simulated cycle (:func:`~lagesh.analysis.integration.amplitude.
@@ -71,6 +74,7 @@ from lagesh.analysis.dynamics.branch import (
     SpecialPoint,
 )
 from lagesh.analysis.dynamics.hopf import HopfPoint, hopf_points
+from lagesh.analysis.dynamics.period_doubling import iter_doubled_branches
 from lagesh.analysis.dynamics.point import scalar_point
 from lagesh.analysis.dynamics.seeded import iter_seeded_branches
 from lagesh.analysis.dynamics.seeds import Coverage, SeedSearch, iter_seeds
@@ -275,7 +279,7 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
     hopf = hopf_points(m, params, wide, follower.flow)
     follower.hopf = hopf
     branches: list[Branch] = []
-    hopf_share = 0.96 if search is None else 0.5
+    hopf_share = 0.95 if search is None else 0.49
     for k, h in enumerate(hopf):
         # A branch that ended at this Hopf point is this point's branch too, from its end.
         same = next((b for b in branches if b.ends_at == h.value and b.repeats is None), None)
@@ -291,12 +295,19 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
         share = hopf_share / len(hopf)
         branch = yield from forward(follower.follow(h), 0.02 + k * share, 0.02 + (k + 1) * share)
         branches.append(dataclasses.replace(branch, seconds=time.perf_counter() - started))
+    # The period-doubled branches of those (and down a cascade), before the search: a
+    # doubled cycle the search finds then lies on a branch already followed.
+    hopf_end = 0.02 + hopf_share
+    branches.extend((yield from forward(iter_doubled_branches(follower, branches, branches),
+                                        hopf_end, hopf_end + 0.01)))
     coverage = None
     if search is not None:
         cov = yield from forward(iter_seeds(m, params, name, lo, hi, search), 0.52, 0.8)
         seeded, coverage = yield from forward(iter_seeded_branches(follower, cov, branches),
-                                              0.8, 0.98)
+                                              0.8, 0.97)
         branches.extend(seeded)
+        branches.extend((yield from forward(iter_doubled_branches(follower, seeded, branches),
+                                            0.97, 0.98)))
     return Continuation(m, name, float(lo), float(hi), fixed_values(m, params, (name,)),
                         critical, hopf, tuple(branches), _bistable(critical, branches), params,
                         (wide_lo, wide_hi), coverage)

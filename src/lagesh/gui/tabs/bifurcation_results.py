@@ -60,6 +60,8 @@ def continuation_summary(result: Continuation) -> str:
     for b in drawn_branches(result):
         n_stable = sum(c.stable for c in b.points)
         origin = (f"branch from {b.hopf.value:.4g}" if b.hopf is not None else
+                  f"period-{b.multiple} branch from the period doubling at {b.start:.4g}"
+                  if b.doubled_from is not None else
                   f"{'isola' if b.closed else 'family'} through {b.start:.4g} (no Hopf point)")
         text = (f"{origin}: {len(b.points)} cycles ({n_stable} stable, "
                 f"{len(b.points) - n_stable} unstable)")

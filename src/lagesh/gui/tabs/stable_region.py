@@ -454,6 +454,13 @@ class StableRegionTab(MapPointReport):
                      f"disturbance shimmies): {region.bistable_percent:.2f} %</b></span> of the "
                      f"points; {len(region.curves)} fold-of-cycles curve(s) from "
                      f"{len(region.lines)} continuations along {region.y_name}.")
+            others = [f"{len(region.curves_of(kind))} {what} curve(s)"
+                      for kind, what in (("period-doubling", "period-doubling"),
+                                         ("torus", "torus (Neimark–Sacker)"))
+                      if region.curves_of(kind)]
+            if others:
+                edge += (f" Continued from the lines' special points: {', '.join(others)} "
+                         "of cycles (dashed, dotted).")
             if region.undetermined.any():
                 edge += (f" {region.undetermined_percent:.2f} % of the points not determined "
                          "(no continuation crossed them).")

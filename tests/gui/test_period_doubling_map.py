@@ -1,0 +1,69 @@
+"""Period-doubling and torus curves continued in two parameters, drawn on the Stable Region
+map with the bistable region (the same drawing as ``lagesh map --bistable``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
+from lagesh.analysis.dynamics.special_curves import CurveTracer
+from lagesh.analysis.progress import run
+from lagesh.gui.tabs.stable_region import CUSTOM
+from tests.gui.helpers import choose, wait_for_model
+
+PD = Path(__file__).parents[1] / "unit" / "model_files" / "pd_normal_form.toml"
+_NAMES = itertools.count()
+
+
+def _pd_curve(model):  # type: ignore[no-untyped-def]
+    params = model.defaults(nu=0.3)
+    fo = BranchFollower(model, params, "mu", -0.2, 0.7,
+                        ContinuationSettings(dense_cycles=0, max_points=40))
+    base = run(fo.follow_from(fo.correct_at(np.array([0.1, 0.0, 0.0]), 0.1, 0.0), None))
+    (sp,) = [s for s in base.special if s.kind == "period-doubling"]
+    work = CurveTracer(model, params, "nu", "mu", (-0.6, 0.6), (-0.2, 0.7),
+                       "period-doubling").trace(sp.x0, sp.period, sp.value, 0.3, 1e-3)
+    while True:
+        try:
+            next(work)
+        except StopIteration as stop:
+            return stop.value
+
+
+def test_period_doubling_curves_are_drawn_on_the_map_with_their_legend(qtbot, window, dialogs,
+                                                                       ui, tmp_path):
+    name = f"pd-{next(_NAMES)}"
+    path = tmp_path / "pd.toml"
+    path.write_text(PD.read_text().replace('"pd-normal-form"', f'"{name}"'))
+    dialogs.model_path = str(path)
+    window.open_model_action.trigger()
+    wait_for_model(window)
+    region_tab = window.tab("stable_region")
+    window.tab_widget.setCurrentWidget(region_tab)
+    choose(region_tab.model_field, name)
+    choose(region_tab.plane_field, CUSTOM)
+    choose(region_tab.custom["x"].choice, "nu")
+    choose(region_tab.custom["y"].choice, "mu")
+    for key, text in (("x_min", "-0.6"), ("x_max", "0.6"), ("x_n", "25"),
+                      ("y_min", "-0.2"), ("y_max", "0.7"), ("y_n", "31")):
+        ui.type_into(region_tab.form[key], text)
+    result = ui.press(region_tab, region_tab.routh_button)
+    ui.press(region_tab, region_tab.bistable_button)  # no Hopf point: the lines find no cycle
+    region = region_tab.region
+    assert region is not None and region.special_curves == ()
+    curve = _pd_curve(result.model)
+    assert curve is not None
+    region_tab.show_map(result, region_tab.boundary, dataclasses.replace(
+        region, special_curves=(curve,)))
+    ax = region_tab.plot.figure.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "period doubling of cycles (continued)" in labels
+    assert "torus (Neimark–Sacker) of cycles (continued)" not in labels
+    drawn = [ln for ln in ax.get_lines() if np.array_equal(ln.get_xdata(), curve.x)]
+    assert len(drawn) == 1 and np.array_equal(drawn[0].get_ydata(), curve.y)
+    assert "1 period-doubling curve(s)" in region_tab.summary.text()
+    region_tab.plot.figure.savefig(tmp_path / "map.png")
