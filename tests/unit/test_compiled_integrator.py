@@ -239,3 +239,13 @@ def _state_at_end(model, params, run):
     x[Flow(model, params, "V").yaw] += run.rule.psi0
     sol = integrate(f, (0.0, run.t_run), x, TIME_HISTORY)
     return sol.y[:, -1]
+
+
+def test_the_cache_folder_is_bounded(cache, monkeypatch):
+    monkeypatch.setattr(K, "MAX_CACHED_KERNELS", 8)
+    cache.mkdir(parents=True)
+    for k in range(8):
+        (cache / f"kernel_{k:032d}.py").write_text("# old\n")
+    m = get_model("1dof")
+    K._load(K._module_text(*_kernel_tree(m)))
+    assert len(list(cache.glob("kernel_*.py"))) == 8 - 2 + 1

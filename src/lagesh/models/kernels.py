@@ -161,6 +161,23 @@ def cache_dir() -> Path | None:
     return folder if os.access(folder, os.W_OK) else None
 
 
+#: Most kernel files kept in the cache folder: beyond it the least recently used quarter is
+#: removed (with numba's machine code for them) before a new one is written.
+MAX_CACHED_KERNELS = 400
+
+
+def _prune(folder: Path) -> None:
+    files = sorted(folder.glob("kernel_*.py"), key=lambda f: f.stat().st_atime)
+    if len(files) < MAX_CACHED_KERNELS:
+        return
+    for old in files[:len(files) // 4]:
+        for f in (old, *(folder / "__pycache__").glob(f"{old.stem}.*")):
+            try:
+                f.unlink()
+            except OSError:
+                pass  # another process's; it goes next time
+
+
 def _load(text: str) -> Kernel | None:
     """The kernel of module ``text``, from the cache folder (its machine code cached by
     numba beside it) or, where there is none, compiled in memory."""
@@ -176,6 +193,8 @@ def _load(text: str) -> Kernel | None:
     try:
         current = path.read_text(encoding="utf-8") if path.exists() else None
         if current != text:  # new, or not what LaGeSh writes: (re)written atomically
+            if current is None:
+                _prune(folder)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(text, encoding="utf-8")
             os.replace(tmp, path)
