@@ -19,6 +19,7 @@ from lagesh.analysis.dynamics.continuation import (
     Continuation,
     CyclePoint,
     Orbit,
+    SpecialPoint,
 )
 from lagesh.plotting.figures import (
     BISTABLE_COLOR,
@@ -47,14 +48,26 @@ def drawn_branches(result: Continuation) -> list[Branch]:
     return list(result.relevant_branches)
 
 
-def _runs(points: Sequence[CyclePoint]) -> list[tuple[bool, list[CyclePoint]]]:
+def _runs(points: Sequence[CyclePoint], special: Sequence[SpecialPoint] = (),
+          ) -> list[tuple[bool, list[CyclePoint]]]:
     """Consecutive points of equal stability, each run sharing its first point with the
-    previous run's last so the line is unbroken."""
+    previous run's last so the line is unbroken — or, where a located special point lies
+    in the step between them (the stability changes there), both runs meeting at it."""
     runs: list[tuple[bool, list[CyclePoint]]] = []
+    at = {sp.after: sp for sp in special if sp.located}
+    k = 0
     for stable, group in itertools.groupby(points, key=lambda c: c.stable):
         pts = list(group)
         if runs:
-            pts.insert(0, runs[-1][1][-1])
+            sp = at.get(k - 1)
+            if sp is not None:
+                joint = CyclePoint(sp.value, sp.period, sp.amplitude, stable, sp.multipliers,
+                                   sp.x0)
+                runs[-1][1].append(joint)
+                pts.insert(0, joint)
+            else:
+                pts.insert(0, runs[-1][1][-1])
+        k += len(list(pts)) - (1 if runs else 0)
         runs.append((stable, pts))
     return runs
 
@@ -112,7 +125,8 @@ def draw_continuation(ax: Axes, result: Continuation, *, over_simulation: bool =
             shown[bad] = True
     labelled = {True: False, False: False}
     for branch in drawn_branches(result):
-        runs = _runs(branch.points + branch.points[:1] if branch.closed else branch.points)
+        runs = _runs(branch.points + branch.points[:1] if branch.closed else branch.points,
+                     branch.special)
         for k, (stable, pts) in enumerate(runs):
             v = [c.value for c in pts]
             amp = [c.amplitude for c in pts]

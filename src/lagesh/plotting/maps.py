@@ -125,10 +125,11 @@ def draw_stability_map(ax: Axes, result: StabilityMap, bistable: BistableRegion 
     if bistable is not None:
         for c in bistable.curves:
             ax.plot(c.x, c.y, color=FOLD_COLOR, lw=1.4, ls="-.")
-        for c in bistable.special_curves:
+        for i, c in enumerate(bistable.special_curves):
             color, ls, _ = SPECIAL_CURVE_STYLES[c.kind]
             ax.plot(c.x, c.y, color=color, lw=2.0, ls=ls)
-            mid = c.x.size // 2  # which curve: its cycles' period there
+            # Which curve: its cycles' period, at a point of its own (not beside another's).
+            mid = int((c.x.size - 1) * (0.5 + 0.2 * ((i % 3) - 1)))
             ax.annotate(f"T = {1e3 * c.period[mid]:.4g} ms", (c.x[mid], c.y[mid]), xytext=(3, 3),
                         textcoords="offset points", fontsize=7, color=color)
     handles = _map_handles(result, bistable, edges)

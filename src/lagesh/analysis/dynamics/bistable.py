@@ -289,6 +289,8 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
     special: list[SpecialCurve] = []
     others = [(seed, ln.x) for ln in done.values() for seed in ln.special_seeds]
     for k, ((kind, x0, T, y, kappa), xv) in enumerate(others):
+        if not Yax.lo <= y <= Yax.hi:
+            continue  # (a line reaches past the plane: its curve would start outside)
         if any(c.kind == kind and _near(c, xv, y, xr, yr, T) for c in special):
             continue
         at = 0.8 + 0.1 * k / max(len(others), 1)
