@@ -8,6 +8,7 @@ import itertools
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
 from lagesh.analysis.dynamics.special_curves import CurveTracer
@@ -67,3 +68,31 @@ def test_period_doubling_curves_are_drawn_on_the_map_with_their_legend(qtbot, wi
     assert len(drawn) == 1 and np.array_equal(drawn[0].get_ydata(), curve.y)
     assert "1 period-doubling curve(s)" in region_tab.summary.text()
     region_tab.plot.figure.savefig(tmp_path / "map.png")
+
+
+@pytest.mark.slow
+def test_the_bifurcation_tab_shows_the_period_doubled_branches(qtbot, window, dialogs, ui,
+                                                               tmp_path):
+    name = f"pd-{next(_NAMES)}"
+    path = tmp_path / "pd.toml"
+    path.write_text(PD.read_text().replace('"pd-normal-form"', f'"{name}"'))
+    dialogs.model_path = str(path)
+    window.open_model_action.trigger()
+    wait_for_model(window)
+    params = window.tab("parameters")
+    window.tab_widget.setCurrentWidget(params)
+    choose(params.model_field, name)
+    bif = window.tab("bifurcation")
+    window.tab_widget.setCurrentWidget(bif)
+    choose(bif.sweep.choice, "mu")
+    ui.type_into(bif.form["sweep_min"], "-0.5")
+    ui.type_into(bif.form["sweep_max"], "0.7")
+    cont = ui.press(bif, bif.continue_button)
+    doubled = [b for b in cont.relevant_branches if b.doubled_from is not None]
+    assert [b.multiple for b in doubled][:2] == [2, 4]
+    assert abs(doubled[0].start) < 1e-8  # (nu = 0: the doubling at mu = nu² = 0)
+    assert "period-2 branch from the period doubling at" in bif.summary.text()
+    assert "period-4 branch from the period doubling at" in bif.summary.text()
+    texts = [t.get_text() for t in bif.plot.figure.axes[0].texts]
+    assert "period ×2" in texts and "period ×4" in texts
+    bif.plot.figure.savefig(tmp_path / "bifurcation.png")
