@@ -152,7 +152,8 @@ def _jacobian(model: GearModel, args_j: list[Any], x_eq: Array, a: Array, u: Arr
     up = np.broadcast_to(u, (m,) + u.shape).copy()  # (m, …, 2n)
     up[..., :m] += np.einsum("ij,...j->i...j", np.eye(m), h)
     vp, lp = _unpack(up, n, k)
-    Gp = _residual(model, [x[:m] if np.ndim(x) else x for x in args_j],
+    Gp = _residual(model, [np.broadcast_to(x, (m,) + x.shape) if np.ndim(x) else x
+                           for x in args_j],
                    np.broadcast_to(x_eq, (m,) + x_eq.shape),
                    np.broadcast_to(a, (m,) + a.shape), vp, lp, samples)
     gp = np.concatenate([Gp.real, Gp.imag], -1)  # (m, …, 2n)
@@ -180,38 +181,51 @@ def solve_chord(model: GearModel, args: list[Any], x_eq: Array, a: Array, v: CAr
                 ) -> tuple[CArray, CArray, NDArray[np.bool_], Array | None]:
     """:func:`solve_at`, starting from ``jacobian`` (that of the amplitude before, say) if
     given — the first fresh one is then made at step ``CHORD_STEPS`` — and returning the
-    last Jacobian used with v, λ and the converged mask."""
+    Jacobians last used with v, λ and the converged mask. Each step evaluates only the
+    points not yet converged (a point's steps are its own: the same whichever others are
+    solved with it); a point whose residual is not finite is dropped (not converged)."""
     n = v.shape[-1]
-    u = _pack(v, lam, k)
-    P = u.shape[:-1]
-    args_p = [np.broadcast_to(x, P + (1,)) if np.ndim(x) else x for x in args]
-    args_j = [np.broadcast_to(x, (2 * n,) + P + (1,)) if np.ndim(x) else x for x in args_p]
-    converged = np.zeros(P, dtype=bool)
-    Jm = jacobian
+    u0 = _pack(v, lam, k)
+    P = u0.shape[:-1]
+    M = int(np.prod(P))
+    u = u0.reshape(M, 2 * n).copy()
+    a_f = np.broadcast_to(a, P).reshape(M)
+    xe = np.broadcast_to(x_eq, P + (n,)).reshape(M, n)
+    args_f = [np.broadcast_to(x, P + (1,)).reshape(M, 1) if np.ndim(x) else x for x in args]
+    Jm = None if jacobian is None else jacobian.reshape(M, 2 * n, 2 * n).copy()
+    converged = np.zeros(M, dtype=bool)
+    act = np.arange(M)
     for it in range(settings.max_iterations):
-        vv, ll = _unpack(u, n, k)
-        G = _residual(model, args_p, x_eq, a, vv, ll, settings.samples)
+        args_a = [x[act] if np.ndim(x) else x for x in args_f]
+        vv, ll = _unpack(u[act], n, k)
+        G = _residual(model, args_a, xe[act], a_f[act], vv, ll, settings.samples)
         g = np.concatenate([G.real, G.imag], -1)
         scale = np.maximum(abs(ll), 1.0) * np.sqrt(np.sum(abs(vv) ** 2, -1))
         err = np.sqrt(np.sum(g ** 2, -1)) / scale
-        converged = err <= settings.residual_tolerance
-        if converged.all() or not np.isfinite(err).any():
+        done = err <= settings.residual_tolerance
+        converged[act[done]] = True
+        keep = ~done & np.isfinite(err)
+        if not keep.any():
             break
+        act, g, vv = act[keep], g[keep], vv[keep]
+        args_a = [x[keep] if np.ndim(x) else x for x in args_a]
         if Jm is None or (it % CHORD_STEPS == 0 and (it or jacobian is None)):
             # a fresh Jacobian; the steps between reuse it (chord)
-            Jm = _jacobian(model, args_j, x_eq, a, u, g, vv, n, k, settings.samples)
+            if Jm is None:
+                Jm = np.full((M, 2 * n, 2 * n), np.nan)
+            Jm[act] = _jacobian(model, args_a, xe[act], a_f[act], u[act], g, vv, n, k,
+                                settings.samples)
+        J = Jm[act]
         with np.errstate(all="ignore"):
             try:
-                du = np.linalg.solve(Jm, -g[..., None])[..., 0]
+                du = np.linalg.solve(J, -g[..., None])[..., 0]
             except np.linalg.LinAlgError:
-                du = np.stack([np.linalg.lstsq(J, -r, rcond=None)[0] for J, r in
-                               zip(Jm.reshape(-1, 2 * n, 2 * n), g.reshape(-1, 2 * n))]
-                              ).reshape(g.shape)
-        du = np.where(converged[..., None] | ~np.isfinite(du), 0.0, du)
-        u = u + du
-    v, lam = _unpack(u, n, k)
-    ok = converged & np.isfinite(lam)
-    return v, lam, ok, Jm
+                du = np.stack([np.linalg.lstsq(Ji, -r, rcond=None)[0]
+                               for Ji, r in zip(J, g)])
+        u[act] += np.where(np.isfinite(du), du, 0.0)
+    v, lam = _unpack(u.reshape(P + (2 * n,)), n, k)
+    ok = converged.reshape(P) & np.isfinite(lam)
+    return v, lam, ok, None if Jm is None else Jm.reshape(P + (2 * n, 2 * n))
 
 
 def quasi_linear_eigen(model: GearModel, params: GearParameters, amplitudes: Array,
