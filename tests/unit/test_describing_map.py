@@ -184,3 +184,18 @@ def test_no_oscillatory_mode_is_no_prediction():
     assert np.array_equal(m.code == NO_MODE, real_only)
     assert np.isnan(m.amplitude[real_only]).all() and not m.predicted[real_only].any()
     assert "no oscillatory mode" in m.counts_text()
+
+
+@pytest.mark.slow
+def test_workers_give_the_same_arrays():
+    """Two worker processes (two chunks of 260 points) give the arrays of one process (one
+    chunk of 520): the verdicts equal, the amplitudes to the refinement's tolerance (a
+    chunk's crossings are refined together until all have converged: measured ≤ 1.1e-9)."""
+    model = get_model("1dof")
+    params = model.defaults(Fz=10000.0)
+    x, y = GridAxis("e", 0.1, 0.16, 4), GridAxis("V", 60, 180, 130)  # 520 points: 2 chunks
+    one = describing_map(model, params, x, y, SETTINGS)
+    two = describing_map(model, params, x, y, SETTINGS, workers=2)
+    assert two.notes["chunks"] >= 2 and two.notes["workers"] == 2
+    np.testing.assert_array_equal(one.code, two.code)
+    np.testing.assert_allclose(one.amplitude, two.amplitude, rtol=1e-8)

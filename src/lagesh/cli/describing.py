@@ -12,9 +12,11 @@ from lagesh.cli.common import (
     add_json,
     add_model,
     add_parameters,
+    add_scheduler,
     drive,
     emit_json,
     parameters_from,
+    scheduler_of,
 )
 from lagesh.errors import LageshInputError
 
@@ -127,7 +129,8 @@ def describing_map_command(args: argparse.Namespace) -> int:
     settings = DescribingSettings(amplitude_lo=lo, amplitude_hi=hi, amplitudes=n,
                                   samples=args.samples)
     params = parameters_from(args)
-    result = drive(iter_describing_map(model, params, x, y, settings),
+    result = drive(iter_describing_map(model, params, x, y, settings, args.workers,
+                                       scheduler_of(args)),
                    f"describing-function map, {x.n * y.n:,} points × {n} amplitudes")
     if args.csv:
         _write_map_csv(args.csv, result)
@@ -244,6 +247,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=256, metavar="N",
                    help="samples per period for the first harmonic (default 256; fewer is "
                         "faster and coarser)")
+    p.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="parallel worker processes, one chunk of the grid each (default 2; 1 "
+                        "runs in this process; the verdicts do not depend on it)")
+    add_scheduler(p)
     add_parameters(p)
     p.add_argument("--csv", metavar="FILE", help="write one line per grid point to CSV")
     p.add_argument("--png", metavar="FILE",

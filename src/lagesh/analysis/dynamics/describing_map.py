@@ -8,7 +8,8 @@ the critical eigenvalue λ(a) of the quasi-linear system at every ψ amplitude o
 where Re λ(a) crosses zero — stable where it falls — each crossing refined to the same
 tolerance. The whole grid is one vectorised problem: the grid's points are flattened and
 solved together in chunks of at most :data:`CHUNK_ELEMENTS` array elements (to bound the
-memory; no loop over points), the amplitudes one after the other.
+memory; no loop over points), the amplitudes one after the other; the chunks are
+independent, and run in parallel worker processes (or on a Dask cluster) when asked.
 
 What is kept per point: whether any cycle is predicted, the **largest stable** predicted
 amplitude and its frequency, the smallest unstable one (the threshold a disturbance must
@@ -47,7 +48,8 @@ from lagesh.analysis.dynamics.describing import (
 )
 from lagesh.analysis.dynamics.describing_sweep import _refine
 from lagesh.analysis.dynamics.point import scalar_point
-from lagesh.analysis.progress import Work, forward
+from lagesh.analysis.parallel import check_workers, iter_pieces
+from lagesh.analysis.progress import Work, forward, run
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.sweep import GridAxis, check_axis, check_plane
 from lagesh.models import GearModel, GearParameters
@@ -65,6 +67,9 @@ MAX_DESCRIBING_MAP_POINTS = 250_000
 #: Largest array (elements) of a chunk's Jacobian evaluation: points × 2(n − 1) × n × samples.
 #: 2²¹ float64 = 16 MiB; a few such arrays are alive at once.
 CHUNK_ELEMENTS = 1 << 21
+
+#: Fewest points in a chunk run by a worker process (smaller ones cost more per point).
+PARALLEL_MIN_POINTS = 256
 
 #: Status codes of a point (:attr:`DescribingMap.code`).
 STABLE_CYCLE, UNSTABLE_ONLY, DECAYS, GROWS, NOT_CONVERGED, NO_MODE = 0, 1, 2, 3, 4, 5
@@ -247,16 +252,26 @@ def _chunk(model: GearModel, params: GearParameters, settings: DescribingSetting
             "partial": int(np.count_nonzero(finite.any(-1) & ~finite.all(-1)))}
 
 
+def _chunk_piece(model: GearModel, params: GearParameters, settings: DescribingSettings
+                 ) -> dict[str, Any]:
+    """:func:`_chunk` run to the end (module level: worker processes unpickle it by name)."""
+    return run(_chunk(model, params, settings))
+
+
 def iter_describing_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
-                        settings: DescribingSettings = DEFAULT_SETTINGS
-                        ) -> Work[DescribingMap]:
+                        settings: DescribingSettings = DEFAULT_SETTINGS, workers: int = 1,
+                        scheduler: str | None = None) -> Work[DescribingMap]:
     """The describing-function prediction at every point of the x × y grid (see the module
-    doc), yielding the fraction done (closing it cancels); the other parameters in
-    ``params`` are scalars."""
+    doc), yielding the fraction done (closing it cancels: worker processes stop at once);
+    the other parameters in ``params`` are scalars. The chunks are independent: with
+    ``workers`` > 1 (or a Dask ``scheduler``) they run in parallel, one chunk a piece
+    (:func:`lagesh.analysis.parallel.iter_pieces`; the verdicts do not depend on it, the
+    amplitudes only within the refinement's tolerance)."""
     started = time.perf_counter()
     check_describing_map_request(x, y)
     check_axis(model, x)
     check_axis(model, y)
+    check_workers(workers)
     params = scalar_point(model, params, "the fixed parameters of a describing-function map "
                           "must be scalars")
     linear = stability_map(model, params, x, y)
@@ -264,14 +279,22 @@ def iter_describing_map(model: GearModel, params: GearParameters, x: GridAxis, y
     X = np.broadcast_to(x.values[None, :], (y.n, x.n)).ravel()
     Y = np.broadcast_to(y.values[:, None], (y.n, x.n)).ravel()
     size = chunk_points(model, settings)
+    if workers > 1 or scheduler is not None:  # at least two chunks a worker, for the balance
+        size = max(min(size, -(-X.size // (2 * max(workers, 2)))), PARALLEL_MIN_POINTS)
     starts = list(range(0, X.size, size))
+    chunks = [params.replace(**{x.name: X[i: i + size], y.name: Y[i: i + size]})
+              for i in starts]
+    parallel = (workers > 1 or scheduler is not None) and len(chunks) > 1
     parts: list[dict[str, Any]] = []
-    for c, start in enumerate(starts):
-        sl = slice(start, start + size)
-        p = params.replace(**{x.name: X[sl], y.name: Y[sl]})
-        lo = 0.02 + 0.98 * c / len(starts)
-        parts.append((yield from forward(_chunk(model, p, settings), lo,
-                                         lo + 0.98 / len(starts))))
+    if parallel:
+        parts = yield from forward(iter_pieces(_chunk_piece, [(model, p, settings)
+                                                              for p in chunks],
+                                               workers, scheduler), 0.02, 1.0)
+    else:
+        for c, p in enumerate(chunks):
+            lo = 0.02 + 0.98 * c / len(chunks)
+            parts.append((yield from forward(_chunk(model, p, settings), lo,
+                                             lo + 0.98 / len(chunks))))
 
     def whole(key: str) -> Any:
         return np.concatenate([q[key] for q in parts]).reshape(y.n, x.n)
@@ -283,12 +306,13 @@ def iter_describing_map(model: GearModel, params: GearParameters, x: GridAxis, y
         whole("n_stable"), whole("n_unstable"), whole("linear_real"),
         np.asarray(linear.stable, dtype=bool), linear.method,
         sum(q["unconverged"] for q in parts), sum(q["partial"] for q in parts),
-        time.perf_counter() - started, {"chunks": len(starts), "chunk_points": size})
+        time.perf_counter() - started,
+        {"chunks": len(chunks), "chunk_points": size,
+         "workers": (scheduler or workers) if parallel else 1})
 
 
 def describing_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis,
-                   settings: DescribingSettings = DEFAULT_SETTINGS) -> DescribingMap:
+                   settings: DescribingSettings = DEFAULT_SETTINGS, workers: int = 1,
+                   scheduler: str | None = None) -> DescribingMap:
     """:func:`iter_describing_map` run to the end."""
-    from lagesh.analysis.progress import run
-
-    return run(iter_describing_map(model, params, x, y, settings))
+    return run(iter_describing_map(model, params, x, y, settings, workers, scheduler))

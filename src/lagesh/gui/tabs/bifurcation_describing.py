@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from PySide6.QtWidgets import QFormLayout
 
+from lagesh.analysis.dynamics.describing import DEFAULT_SETTINGS
 from lagesh.analysis.dynamics.describing_compare import (
     Comparison,
     compare_cycles,
@@ -42,10 +43,11 @@ TOOLTIP = ("Predict the limit cycles along the sweep by describing functions (th
            "zero, stable where it falls). Seconds, no simulation. With a continuation of the "
            "same gear and range shown, the difference is measured and stated")
 MAP_TOOLTIP = ("Predict the limit cycles by describing functions at every point of the amplitude "
-               "map's plane, the whole grid at once (no simulation; the settling options do "
-               "not apply): the largest stable predicted amplitude of ψ, the linear model's "
-               "stability boundary, and the predicted bistable region (the equilibrium stable "
-               "and a stable cycle predicted) outlined")
+               "map's plane and map the largest stable predicted amplitude of ψ, with the "
+               "linear model's stability boundary and the predicted bistable region (the "
+               "equilibrium stable and a stable cycle predicted) outlined. No simulation: the "
+               "whole grid at once, in chunks on the processes (or the cluster); of the "
+               "settling options only the number of processes applies")
 
 
 @dataclass(frozen=True)
@@ -168,10 +170,12 @@ class DescribingOverlay:
         args = self.tab.collect(self.tab.amplitude_request)
         if args is None:
             return
-        model, params, x, y = args[:4]
+        model, params, x, y, _rule, workers = args
         self.tab.view = "amplitude"  # the plane's inputs are the ones that count
-        self.tab.start(iter_describing_map, model, params, x, y,
-                       label=f"describing-function map, {x.n} × {y.n} points",
+        self.tab.start(iter_describing_map, model, params, x, y, DEFAULT_SETTINGS, workers,
+                       self.tab.session.scheduler,
+                       label=f"describing-function map, {x.n} × {y.n} points on "
+                             f"{self.tab._where(workers)}",
                        on_done=self.show_map)
 
     def show_map(self, result: DescribingMap) -> None:
