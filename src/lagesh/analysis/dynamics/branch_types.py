@@ -79,7 +79,7 @@ class CyclePoint:
     x0: Array = field(repr=False)  #: the state where the cycle crosses its phase plane
     trivial_error: float = 0.0  #: |trivial multiplier − 1| (a check of the computation)
     #: Filled in between two converged cycles (dense output): corrected to the equations by
-    #: chord iterations to :data:`~lagesh.analysis.dynamics.branch.DENSE_TOL`; its
+    #: chord iterations to :data:`~lagesh.analysis.dynamics.branch_dense.DENSE_TOL`; its
     #: multipliers are a converged neighbour's (no stability change in between).
     dense: bool = False
 
