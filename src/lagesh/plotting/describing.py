@@ -160,6 +160,9 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
         handles.append(Line2D([], [], color=BISTABLE_EDGE_COLOR, lw=1.8, ls="--",
                               label=f"predicted bistable: equilibrium stable, a stable cycle "
                                     f"predicted ({int(bistable.sum()):,})"))
+    if result.linear_stable.all():
+        handles.append(Patch(facecolor="none", edgecolor="none",
+                             label="linear: stable everywhere (no boundary)"))
     map_legend(ax, handles, [str(h.get_label()) for h in handles])
     if boundary is not None:
         draw_boundaries(ax, boundary)
