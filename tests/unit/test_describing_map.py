@@ -56,7 +56,8 @@ def test_map_equals_the_sweep_at_its_grid_points(name, extra):
     assert np.array_equal(np.isnan(m.amplitude), np.isnan(amp))
     assert np.array_equal(np.isnan(m.unstable_amplitude), np.isnan(thr))
     assert np.isfinite(amp).sum() >= 10  # cycles at most points: the comparison is not empty
-    # the same method: equal to the refinement's tolerance (measured ≤ 3e-8 relative)
+    # the same method: equal to the refinement's tolerance (1e-7 relative; measured ≤ 2.0e-7
+    # on 1dof, 8.4e-9 on 1dof-friction: a chunk's crossings are refined together)
     np.testing.assert_allclose(m.amplitude, amp, rtol=1e-6)
     np.testing.assert_allclose(m.frequency_hz, freq, rtol=1e-7)
     np.testing.assert_allclose(m.unstable_amplitude, thr, rtol=1e-6)
