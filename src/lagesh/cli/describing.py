@@ -248,7 +248,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="samples per period for the first harmonic (default 256; fewer is "
                         "faster and coarser)")
     p.add_argument("--workers", type=int, default=2, metavar="N",
-                   help="parallel worker processes, one chunk of the grid each (default 2; 1 "
+                   help="parallel worker processes sharing the grid's chunks (default 2; 1 "
                         "runs in this process; the verdicts do not depend on it)")
     add_scheduler(p)
     add_parameters(p)
