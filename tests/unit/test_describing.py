@@ -222,3 +222,17 @@ def test_the_isola_of_friction_20_is_predicted_with_its_folds():
     assert v1 == pytest.approx(70.023721, rel=1e-4)  # measured +0.0025 %
     assert v2 == pytest.approx(148.016379, rel=1e-4)  # measured -0.0026 %
     assert a1 == pytest.approx(0.05027, rel=5e-3) and a2 == pytest.approx(0.03935, rel=5e-3)
+
+
+def test_no_oscillatory_mode_is_said_and_never_a_cycle():
+    """1dof, Fz = 19 kN, e = −0.3 m: at V ≈ 252–258 m/s the linearisation has real
+    eigenvalues only — there is no oscillation to follow, and the sweep says so."""
+    model = get_model("1dof")
+    params = model.defaults(Fz=19000.0, e=-0.3)
+    V = np.array([240.0, 255.0, 270.0])
+    r = describing(model, params, "V", V)
+    A, _ = model.state_matrices(params.replace(V=V))
+    real_only = ~(np.linalg.eigvals(A).imag > 1e-9).any(-1)
+    assert real_only.tolist() == [False, True, False]
+    assert not r.points[1].cycles and "no oscillatory mode" in r.points[1].none_reason
+    assert "no oscillatory mode" not in r.points[0].none_reason

@@ -204,8 +204,10 @@ def _folds(model: GearModel, params: GearParameters, name: str, values: Array, g
     side of the bracket's peak, warm-started from the bracket's solution there."""
     m, _ = _peak(lam.real, grid)
     r0 = lam0.real
+    osc = lam0.imag > 1e-9  # (no fold beside a point with no oscillatory mode)
     i = np.array([k for k in range(values.size - 1) if r0[k] < 0 and r0[k + 1] < 0
-                  and counts[k] != counts[k + 1] and m[k] * m[k + 1] < 0], dtype=int)
+                  and counts[k] != counts[k + 1] and m[k] * m[k + 1] < 0
+                  and osc[k] and osc[k + 1]], dtype=int)
     if not i.size:
         return ()
     k_psi = model.states.index("psi") if "psi" in model.states else 0
@@ -248,14 +250,17 @@ def _predictions(name: str, values: Array, amplitudes: Array, lam: CArray, lam0:
         if not cycles:
             re = lam[i].real
             good = np.isfinite(re)
-            if not good.any():
+            if not lam0[i].imag > 1e-9:
+                reason = ("none: the linearisation has no oscillatory mode (real eigenvalues "
+                          "only), nothing to follow")
+            elif not good.any():
                 reason = "not converged at any amplitude"
             elif np.all(re[good] < 0):
                 reason = f"none: every oscillation of amplitude {rng} decays"
             else:
                 reason = (f"none in {rng}: oscillations grow at every amplitude there (a cycle, "
                           "if any, is larger)")
-            if good.any() and not good.all():
+            if good.any() and not good.all() and lam0[i].imag > 1e-9:
                 reason += f" ({int(np.count_nonzero(~good))} amplitudes not converged)"
         out.append(SweepPrediction(float(value), cycles, float(lam0[i].real), reason))
     return tuple(out)
@@ -287,7 +292,7 @@ def iter_describing(model: GearModel, params: GearParameters, name: str, values:
         a_c, lam_c = _refine(model, args, x_eq, grid, lam, vs, i, j, settings, k)
         slope = (re[i, j + 1] - re[i, j]) / (grid[j + 1] - grid[j])
         for ii, a, lm, sl in zip(i, a_c, lam_c, slope):
-            if np.isfinite(a) and np.isfinite(lm):
+            if np.isfinite(a) and np.isfinite(lm) and lam0[ii].imag > 1e-9:
                 crossings.setdefault(int(ii), []).append((float(a), complex(lm), float(sl)))
     hopf = _hopf(model, params, name, values, lam0.real)
     points = _predictions(name, values, grid, lam, lam0, crossings, settings)
