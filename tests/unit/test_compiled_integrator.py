@@ -191,7 +191,8 @@ def test_limit_cycle_compiled_and_scipy_agree(monkeypatch):
 
 def test_tracked_cycles_compiled_against_scipy_shooting(monkeypatch):
     """The tracking map's Newton by the exact variational equations (compiled): the periods of
-    the continuation's shooting on scipy's DOP853 (an independent path) to 1e-9; the fixed-step
+    the continuation's shooting on scipy's DOP853 (an independent path) to 1e-8 (the map shoots at
+    rtol 1e-9); the fixed-step
     difference shooter (models without kernels) within its 64-steps-a-period accuracy."""
     from lagesh.analysis.dynamics.amplitude_shooting import STEPS_PER_PERIOD, CycleShooter
     from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
@@ -226,7 +227,7 @@ def test_tracked_cycles_compiled_against_scipy_shooting(monkeypatch):
         assert follower.flow.kernels is None
         ref.append(follower.correct_at(x0[:, k], T[k], float(V)).T)
     assert got[2].all() and fixed[2].all()
-    np.testing.assert_allclose(got[1], ref, rtol=1e-9)
+    np.testing.assert_allclose(got[1], ref, rtol=1e-8)
     np.testing.assert_allclose(fixed[1], ref, rtol=1e-4)
 
 

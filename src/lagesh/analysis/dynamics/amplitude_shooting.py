@@ -41,9 +41,16 @@ STEPS_PER_PERIOD = 64
 #: Jacobian of the fixed-step map is a few % off where the tyre saturates, so Newton converges
 #: linearly, by ≈ 0.2 an iteration); at most this many iterations.
 TRACK_TOL = 1e-6
+#: The same with the exact monodromy matrix (compiled path): Newton converges quadratically, so
+#: after a step this small what is left is of its square's order (≈ 1e-10 of the cycle) — one
+#: iteration fewer than waiting for the next step to show it.
+TRACK_TOL_EXACT = 1e-5
 TRACK_ITERATIONS = 10
 #: Relative perturbation of x₀ for the difference monodromy matrix.
 FD_EPS = 1e-7
+#: Relative tolerance of the compiled shooting: a cycle of a map to ≈ 1e-9 (SHOOTING's 1e-10
+#: takes a third more steps for digits a map does not show).
+TRACK_RTOL = 1e-9
 #: Samples of the dense output over one converged period (compiled path), for its amplitude
 #: and the state where ψ is largest.
 AMPLITUDE_SAMPLES = 257
@@ -54,7 +61,7 @@ class CycleShooter:
     model has kernels, else the fixed-step numpy batch with a difference monodromy)."""
 
     def __init__(self, model: GearModel, rule: SettleRule, settings: IntegrationSettings,
-                 steps: int) -> None:
+                 steps: int, workers: int = 1) -> None:
         self.integ = BatchIntegrator(model, rule, settings)
         self.n = model.n_states
         self.yaw = self.integ.yaw
@@ -63,6 +70,8 @@ class CycleShooter:
 
         #: (f, (f, J)) as numba kernels, or None: the numpy batch
         self.kernels = flow_kernels(model, ())
+        self.workers = workers  #: threads of the compiled shooting
+        self.rtol = TRACK_RTOL  #: of the compiled shooting (its atol: SHOOTING's)
 
     def rhs(self, x: Array, work: list[Any]) -> Array:
         return self.integ.rhs(x, work)
@@ -98,6 +107,7 @@ class CycleShooter:
             normal = self.rhs(anchor, work)
             normal = normal / np.linalg.norm(normal, axis=0)
         x0, T = x0.copy(), T.copy()
+        T_guess = T.copy()
         done = np.zeros(P, dtype=bool)
         ok = np.ones(P, dtype=bool)
         mono = np.full((P, n, n), np.nan)
@@ -139,10 +149,12 @@ class CycleShooter:
             bad = ~np.isfinite(size) | ((k >= 2) & (size > 0.9 * prev[act]))
             x0[:, act] += np.where(bad, 0.0, dX[:, :n].T)
             T[act] += np.where(bad, 0.0, dX[:, n])
-            bad |= T[act] <= 0
+            # A period that left [T/2, 2T] of its guess is another orbit, or none (and an
+            # adaptive integration over a runaway period would take without bound).
+            bad |= ~((T[act] > 0.5 * T_guess[act]) & (T[act] < 2.0 * T_guess[act]))
             ok[act[bad]] = False
             prev[act] = size
-            conv = ~bad & (size < TRACK_TOL)
+            conv = ~bad & (size < (TRACK_TOL_EXACT if matrix is not None else TRACK_TOL))
             done[act[conv]] = True
             mono[act[conv]] = M[conv]
         ok &= done
@@ -198,12 +210,9 @@ class CycleShooter:
         Y0 = np.zeros((m, n + n * n))
         Y0[:, :n] = xa.T
         Y0[:, n:] = np.eye(n).ravel()
-        Y = np.empty_like(Y0)
-        status = np.zeros(m, dtype=np.int64)
-        compiled.dop853_batch(self.kernels[1], 1, n, 0, Y0, np.ascontiguousarray(Ta, dtype=float),
-                              np.ascontiguousarray(rows), SHOOTING.rtol, SHOOTING.atol,
-                              SHOOTING.max_step, 0, np.zeros(0, dtype=np.int64), Y,
-                              np.empty((m, 0, 0)), status)
+        Y, _, status = compiled.shoot_batch(self.kernels[1], 1, n, 0, Y0, Ta, rows, self.rtol,
+                                            SHOOTING.atol, SHOOTING.max_step, 0,
+                                            np.zeros(0, dtype=np.int64), self.workers)
         Y[status != compiled.REACHED] = np.nan
         return Y[:, :n].T, Y[:, n:].reshape(m, n, n)
 
@@ -213,13 +222,10 @@ class CycleShooter:
         from lagesh.analysis.integration import compiled
 
         assert self.kernels is not None
-        n, g = self.n, x0.shape[1]
-        samples = np.empty((g, n, AMPLITUDE_SAMPLES))
-        status = np.zeros(g, dtype=np.int64)
-        compiled.dop853_batch(self.kernels[0], 0, n, 0, np.ascontiguousarray(x0.T),
-                              np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(rows),
-                              SHOOTING.rtol, SHOOTING.atol, SHOOTING.max_step, AMPLITUDE_SAMPLES,
-                              np.arange(n, dtype=np.int64), np.empty((g, n)), samples, status)
+        n = self.n
+        _, samples, status = compiled.shoot_batch(
+            self.kernels[0], 0, n, 0, x0.T, T, rows, self.rtol, SHOOTING.atol,
+            SHOOTING.max_step, AMPLITUDE_SAMPLES, np.arange(n, dtype=np.int64), self.workers)
         samples[status != compiled.REACHED] = np.nan
         return np.transpose(samples, (2, 1, 0))
 

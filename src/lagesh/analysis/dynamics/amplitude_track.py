@@ -167,7 +167,7 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
     _, found, lin_stable, max_real = _linear(m, grid, size)
     args = _flat_arguments(m, grid, size)
     args = [np.broadcast_to(a, (size,)).copy() if np.ndim(a) else a for a in args]
-    shooter = CycleShooter(m, rule, settings, steps)
+    shooter = CycleShooter(m, rule, settings, steps, workers if scheduler is None else 1)
     n = m.n_states
     yield 0.02
 

@@ -24,6 +24,7 @@ written into ``samples`` (scipy's dense output, as with ``t_eval``).
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -274,7 +275,7 @@ def _yaw_rates(f: Any, y: Any, fy: Any, p: Any, yaw: int, rate: int, g: Any,
     return fy[yaw], (g[yaw] - fy[yaw]) / eps
 
 
-@numba.njit(_WINDOW_SIGNATURE, cache=True)
+@numba.njit(_WINDOW_SIGNATURE, cache=True, nogil=True)
 def window_batch(f: Any, Y: Any, FY: Any, H: Any, P: Any, t0: float, t_end: float,
                  times: Any, yaw: int, rate: int, psi_eq: Any, rtol: float, atol: float,
                  max_step: float, min_step: float, samples: Any, stuck: Any, blew: Any,
@@ -397,13 +398,14 @@ _BATCH_SIGNATURE = types.void(
     types.int64[::1], types.float64[:, ::1], types.float64[:, :, ::1], types.int64[::1])
 
 
-@numba.njit(_BATCH_SIGNATURE, cache=True)
+@numba.njit(_BATCH_SIGNATURE, cache=True, nogil=True)
 def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rtol: float,
                  atol: float, max_step: float, n_samples: int, rows: Any, Y: Any,
                  samples: Any, status: Any) -> None:
     """:func:`dop853` over [0, T[i]] from every row of Y0 with the parameters P[i]: the end
     states into Y, the ``rows`` of the state at ``n_samples`` evenly spaced times over
-    [0, T[i]] into samples[i] (none if 0), the status into status[i]."""
+    [0, T[i]] into samples[i] (none if 0), the status into status[i]. Runs without the GIL:
+    threads may each take a slice of the rows (:func:`in_threads`)."""
     t_eval = np.empty(n_samples)
     out = np.empty((rows.size, n_samples))
     for i in range(Y0.shape[0]):
@@ -422,3 +424,36 @@ def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rto
         for r in range(rows.size):
             for j in range(n_samples):
                 samples[i, r, j] = out[r, j]
+
+
+
+def shoot_batch(kernel: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rtol: float,
+                atol: float, max_step: float, n_samples: int, rows: Any,
+                workers: int = 1) -> tuple[Any, Any, Any]:
+    """:func:`dop853_batch` with its outputs allocated — (end states, samples (points, rows,
+    n_samples), statuses) — on ``workers`` threads, each a contiguous slice of the points
+    (the compiled loop runs without the GIL, so the threads run at once; each point's result
+    is the same whichever thread ran it)."""
+    Y0 = np.ascontiguousarray(Y0, dtype=np.float64)
+    T = np.ascontiguousarray(T, dtype=np.float64)
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    size = Y0.shape[0]
+    Y = np.empty_like(Y0)
+    samples = np.empty((size, rows.size, n_samples))
+    status = np.zeros(size, dtype=np.int64)
+
+    def run(lo: int, hi: int) -> None:
+        dop853_batch(kernel, mode, n, k, Y0[lo:hi], T[lo:hi], P[lo:hi], rtol, atol, max_step,
+                     n_samples, rows, Y[lo:hi], samples[lo:hi], status[lo:hi])
+
+    if workers <= 1 or size < 2 * workers:
+        run(0, size)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, size, workers + 1).astype(int)
+        with ThreadPoolExecutor(workers) as pool:
+            for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
+                job.result()
+    return Y, samples, status
