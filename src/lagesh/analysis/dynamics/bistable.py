@@ -61,6 +61,7 @@ from lagesh.analysis.dynamics.continuation import (
     ContinuationSettings,
     SpecialPoint,
     continuation,
+    search_range,
 )
 from lagesh.analysis.dynamics.point import scalar_point
 from lagesh.analysis.dynamics.seeds import SeedSearch
@@ -270,10 +271,15 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
     xr, yr = X.hi - X.lo, Yax.hi - Yax.lo
     tracers: dict[str, CurveTracer] = {}
 
+    # A period doubling or torus a line finds beyond the plane (a line's continuation
+    # reaches past it) may lie on a curve that enters the plane: those curves are traced
+    # over the lines' own reach in y (and drawn clipped to the plane).
+    wide = search_range(m, Yax.name, Yax.lo, Yax.hi)
+
     def tracer(kind: str) -> CurveTracer:
         if kind not in tracers:
             tracers[kind] = CurveTracer(m, params, X.name, Yax.name, (X.lo, X.hi),
-                                        (Yax.lo, Yax.hi), kind)
+                                        (Yax.lo, Yax.hi) if kind == "fold" else wide, kind)
         return tracers[kind]
 
     curves: list[FoldCurve] = []
@@ -289,8 +295,8 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
     special: list[SpecialCurve] = []
     others = [(seed, ln.x) for ln in done.values() for seed in ln.special_seeds]
     for k, ((kind, x0, T, y, kappa), xv) in enumerate(others):
-        if not Yax.lo <= y <= Yax.hi:
-            continue  # (a line reaches past the plane: its curve would start outside)
+        if not wide[0] <= y <= wide[1]:
+            continue
         if any(c.kind == kind and _near(c, xv, y, xr, yr, T) for c in special):
             continue
         at = 0.8 + 0.1 * k / max(len(others), 1)
