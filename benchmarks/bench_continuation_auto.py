@@ -177,7 +177,8 @@ def auto_dir(case: Case) -> Path:
     return d
 
 
-def run_auto(case: Case, d: Path) -> tuple[float, int, str]:
+def run_auto(case: Case, d: Path) -> tuple[float, float, int, str]:
+    """(whole process s, AUTO's own "Total Time" of its runs s, cycles, folds)."""
     for f in d.glob("fort.*"):
         f.unlink()
     for f in d.glob("gear.[oe]*"):
@@ -188,10 +189,38 @@ def run_auto(case: Case, d: Path) -> tuple[float, int, str]:
     t = time.perf_counter() - t0
     m = re.search(r"CYCLES (\d+)", out.stdout)
     folds = re.findall(r"^LP (\S+)", out.stdout, re.MULTILINE)
-    return t, int(m.group(1)) if m else 0, ", ".join(f"{float(v):.4f}" for v in folds)
+    compute = sum(float(v) for v in re.findall(r"Total Time\s+(\S+)", out.stdout))
+    return t, compute, int(m.group(1)) if m else 0, ", ".join(f"{float(v):.4f}" for v in folds)
 
 
-def run_lagesh(case: Case, search: bool) -> tuple[float, int, str]:
+def _branch_summary(data: dict) -> tuple[int, str]:
+    branches = [b for b in data["branches"] if b.get("from_hopf") is not None]
+    b = max(branches, key=lambda b: len(b["points"]))
+    folds = ", ".join(f"{s['value']:.4f}" for s in b["special"] if s["kind"] == "fold")
+    return len(b["points"]), folds
+
+
+#: lagesh in one process: the model compiled first (its sympy functions and its numba kernels,
+#: loaded from the cache folder), then only the continuation timed — what AUTO's "Total Time"
+#: counts: its run, not its start or the compiling of its model.
+IN_PROCESS = """
+import json, sys, time
+from lagesh.analysis.dynamics.continuation import DEFAULT_SEARCH, continuation
+from lagesh.analysis.dynamics.shooting import flow_kernels
+from lagesh.models import get_model
+case = json.loads(sys.argv[1])
+m = get_model(case["model"])
+flow_kernels(m, ("V",))
+p = m.defaults(**case["sets"])
+t0 = time.perf_counter()
+r = continuation(m, p, "V", *case["sweep"], search=DEFAULT_SEARCH if case["search"] else None)
+seconds = time.perf_counter() - t0
+print(json.dumps({"seconds": seconds, "result": r.as_dict()}))
+"""
+
+
+def run_lagesh(case: Case, search: bool) -> tuple[float, float, int, str]:
+    """(whole process s of the CLI, the continuation's own s in one process, cycles, folds)."""
     lo, hi = case.sweep
     cmd = LAGESH + ["continuation", "--model", case.model, "--sweep", f"V={lo}:{hi}", "--json"]
     for k, v in case.sets.items():
@@ -201,11 +230,13 @@ def run_lagesh(case: Case, search: bool) -> tuple[float, int, str]:
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=True)
     t = time.perf_counter() - t0
-    data = json.loads(out.stdout)
-    branches = [b for b in data["branches"] if b.get("from_hopf") is not None]
-    b = max(branches, key=lambda b: len(b["points"]))
-    folds = ", ".join(f"{s['value']:.4f}" for s in b["special"] if s["kind"] == "fold")
-    return t, len(b["points"]), folds
+    n, folds = _branch_summary(json.loads(out.stdout))
+    spec = json.dumps({"model": case.model, "sets": case.sets, "sweep": list(case.sweep),
+                       "search": search})
+    inner = subprocess.run([sys.executable, "-c", IN_PROCESS, spec], capture_output=True,
+                           text=True, timeout=600, check=True)
+    compute = json.loads(inner.stdout)["seconds"]
+    return t, compute, n, folds
 
 
 def main() -> None:
@@ -218,7 +249,7 @@ def main() -> None:
     rows = []
     for case in CASES:
         d = auto_dir(case) if have_auto else None
-        best: dict[str, tuple[float, int, str]] = {}
+        best: dict[str, tuple[float, float, int, str]] = {}
         for _ in range(args.repeats):
             runs = {"lagesh": lambda c=case: run_lagesh(c, True),
                     "lagesh --no-search": lambda c=case: run_lagesh(c, False)}
@@ -226,21 +257,30 @@ def main() -> None:
                 runs["AUTO-07p"] = lambda c=case, dd=d: run_auto(c, dd)
             for name, fn in runs.items():
                 r = fn()
-                if name not in best or r[0] < best[name][0]:
+                if name not in best:
                     best[name] = r
+                else:  # the best of each figure
+                    old = best[name]
+                    best[name] = (min(old[0], r[0]), min(old[1], r[1]), r[2], r[3])
         rows.append((case, best))
         if d is not None:
             shutil.rmtree(d, ignore_errors=True)
-    print("| branch | run | time (s) | cycles | folds (m/s) | lagesh/AUTO |")
-    print("|---|---|---|---|---|---|")
+    print("| branch | run | whole process (s) | the continuation itself (s) | cycles | folds (m/s) "
+          "| lagesh/AUTO: whole process | lagesh/AUTO: continuation |")
+    print("|---|---|---|---|---|---|---|---|")
     for case, best in rows:
-        auto_t = best.get("AUTO-07p", (None,))[0]
-        for name, (t, n, folds) in best.items():
-            ratio = "" if auto_t is None or name == "AUTO-07p" else f"{t / auto_t:.2f}"
-            print(f"| {case.label} | {name} | {t:.2f} | {n} | {folds or '–'} | {ratio} |")
-        if auto_t is None:
-            print(f"| {case.label} | AUTO-07p | not installed | | | |")
-    print(f"(best of {args.repeats}, whole processes back to back; the machine's load as it was)")
+        auto = best.get("AUTO-07p")
+        for name, (t, c, n, folds) in best.items():
+            if auto is None or name == "AUTO-07p":
+                ratios = " | "
+            else:
+                ratios = f"{t / auto[0]:.2f} | {c / auto[1]:.2f}"
+            print(f"| {case.label} | {name} | {t:.2f} | {c:.2f} | {n} | {folds or '–'} | {ratios} |")
+        if auto is None:
+            print(f"| {case.label} | AUTO-07p | not installed | | | | | |")
+    print(f"(best of {args.repeats}, back to back; the machine's load as it was. The continuation "
+          "itself: AUTO's own 'Total Time'; lagesh's continuation() in one process after the "
+          "model is compiled)")
 
 
 if __name__ == "__main__":

@@ -188,7 +188,7 @@ def _load(text: str) -> Kernel | None:
         namespace = {}
         exec(compile(text.replace("cache=True", "cache=False"), "<lagesh kernel>", "exec"),  # noqa: S102
              namespace)
-        return namespace["_kernel"]  # type: ignore[no-any-return]
+        return _wrapped(namespace["_kernel"])
     path = folder / f"kernel_{digest}.py"
     try:
         current = path.read_text(encoding="utf-8") if path.exists() else None
@@ -202,7 +202,7 @@ def _load(text: str) -> Kernel | None:
         namespace = {}
         exec(compile(text.replace("cache=True", "cache=False"), "<lagesh kernel>", "exec"),  # noqa: S102
              namespace)
-        return namespace["_kernel"]  # type: ignore[no-any-return]
+        return _wrapped(namespace["_kernel"])
     spec = importlib.util.spec_from_file_location(f"lagesh_kernel_{digest}", path)
     assert spec is not None and spec.loader is not None
     module = sys.modules.get(spec.name)
@@ -210,7 +210,13 @@ def _load(text: str) -> Kernel | None:
         module = importlib.util.module_from_spec(spec)
         sys.modules[spec.name] = module  # numba's cache finds the module by its name
         spec.loader.exec_module(module)  # the text just checked to be the one generated above
-    return module._kernel  # type: ignore[no-any-return]
+    return _wrapped(module._kernel)
+
+
+def _wrapped(dispatcher: Any) -> Kernel:
+    from lagesh.models.kernel_support import Kernel as Compiled
+
+    return Compiled(dispatcher)
 
 
 def _as_kernel(tree: ast.Module, n_states: int) -> ast.Module:
