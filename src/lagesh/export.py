@@ -204,17 +204,20 @@ def write_bifurcation_csv(path: str | os.PathLike[str], result: Bifurcation) -> 
 def write_continuation_csv(path: str | os.PathLike[str], result: Continuation) -> None:
     """One line per continued cycle (kind "cycle") and per special point (fold, …): the
     branch's Hopf value (empty for a family not born at a Hopf point, e.g. an isola), the
-    swept value, amplitude, period, and the cycle's stability."""
+    period doubling it was switched on at and its period multiple (empty and 1 for a branch
+    of period 1), the swept value, amplitude, period, and the cycle's stability."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["from_hopf", "kind", result.name, "amplitude_rad", "period_s", "stable"])
+    w.writerow(["from_hopf", "from_period_doubling", "period_multiple", "kind", result.name,
+                "amplitude_rad", "period_s", "stable"])
     for b in result.relevant_branches:
-        origin = "" if b.hopf is None else f"{b.hopf.value:.12g}"
+        origin = ["" if b.hopf is None else f"{b.hopf.value:.12g}",
+                  "" if b.doubled_from is None else f"{b.doubled_from.value:.12g}", b.multiple]
         for c in b.points:
-            w.writerow([origin, "cycle", f"{c.value:.12g}",
+            w.writerow([*origin, "cycle", f"{c.value:.12g}",
                         f"{c.amplitude:.12g}", f"{c.period:.12g}", int(c.stable)])
         for sp in b.special:
-            w.writerow([origin, sp.kind, f"{sp.value:.12g}",
+            w.writerow([*origin, sp.kind, f"{sp.value:.12g}",
                         f"{sp.amplitude:.12g}", f"{sp.period:.12g}", ""])
     with _atomic(path) as fh:
         fh.write(buf.getvalue())

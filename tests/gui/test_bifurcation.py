@@ -200,7 +200,8 @@ def test_sweep_and_continuation_of_the_same_gear_are_drawn_together(qtbot, bif, 
     assert "stable cycles (continuation)" in labels  # … and the continuation over it
     assert "Continuation:" in bif.summary.text() and "limit cycles at" in bif.summary.text()
     ui.export(bif.plot, tmp_path / "c.csv")
-    assert (tmp_path / "c.csv").read_text().startswith("from_hopf,kind,V,")
+    assert (tmp_path / "c.csv").read_text().startswith(
+        "from_hopf,from_period_doubling,period_multiple,kind,V,")
     # Another gear: the continuation no longer matches, and is dropped from the picture.
     ui.type_into(bif.form["e"], "0.14")
     ui.press(bif, bif.run_button)

@@ -5,6 +5,7 @@ period-2 branch doubling again on mu = nu² + 0.40949 — the model depends on m
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -18,14 +19,15 @@ PD = str(Path(__file__).parent / "model_files" / "pd_normal_form.toml")
 pytestmark = pytest.mark.slow
 
 
-def test_continuation_reports_the_doubled_branches_in_text_and_json(capsys):
+def test_continuation_reports_the_doubled_branches_in_text_json_and_csv(capsys, tmp_path):
     args = ["continuation", "--model", PD, "--set", "nu=0.3", "--sweep", "mu=-0.5:0.7",
             "--search-values", "1", "--search-amplitudes", "1"]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "period-2 branch from the period doubling at mu = 0.09:" in out
     assert "period-4 branch from the period doubling at mu = 0.4994" in out
-    assert main([*args, "--json"]) == 0
+    table = tmp_path / "c.csv"
+    assert main([*args, "--json", "--csv", str(table)]) == 0
     doc = json.loads(capsys.readouterr().out)
     doubled = [b for b in doc["branches"] if "period_multiple" in b]
     assert [b["period_multiple"] for b in doubled][:2] == [2, 4]
@@ -34,6 +36,12 @@ def test_continuation_reports_the_doubled_branches_in_text_and_json(capsys):
     (sp,) = doubled[0]["special"]
     assert sp["kind"] == "period-doubling"
     assert doubled[1]["from_period_doubling"] == pytest.approx(sp["value"], abs=1e-12)
+    rows = list(csv.DictReader(table.open()))
+    assert {r["period_multiple"] for r in rows} >= {"1", "2", "4"}
+    two = [r for r in rows if r["period_multiple"] == "2"]
+    assert all(float(r["from_period_doubling"]) == pytest.approx(0.09, abs=1e-8) for r in two)
+    assert sum(r["kind"] == "cycle" for r in two) == len(doubled[0]["points"])
+    assert all(r["from_period_doubling"] == "" for r in rows if r["period_multiple"] == "1")
 
 
 def test_map_bistable_continues_and_draws_each_period_doubling_curve_once(capsys, tmp_path):
