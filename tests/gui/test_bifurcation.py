@@ -115,7 +115,9 @@ class Recorder:
 @pytest.mark.parametrize("workers", [1, 2])
 def test_cancel_stops_the_sweep(qtbot, bif, ui, monkeypatch, workers):
     rec = Recorder(monkeypatch, count_points=workers == 1)
-    small_sweep(ui, bif, n=12, workers=workers)
+    # Enough points that the sweep cannot end before the click (a compiled run is ~0.05 s).
+    n = 400 if workers == 1 else 12
+    small_sweep(ui, bif, n=n, workers=workers)
     shown = []
     bif.resultShown.connect(shown.append)
     with qtbot.waitSignal(bif.runner.progressed, timeout=60_000):
@@ -127,7 +129,7 @@ def test_cancel_stops_the_sweep(qtbot, bif, ui, monkeypatch, workers):
     qtbot.waitUntil(lambda: rec.closed, timeout=60_000)
     qtbot.waitUntil(lambda: active_workers() == 0, timeout=30_000)
     if workers == 1:  # in-process: the points not yet started never ran
-        assert rec.points < 12
+        assert rec.points < n
     assert shown == [] and bif.result is None and not bif.plot.has_plot
 
 

@@ -408,7 +408,8 @@ def track_map(model: GearModel, params: GearParameters, x: GridAxis, y: GridAxis
 
 
 def iter_map(method: str, *a: Any, **k: Any) -> Work[AmplitudeMap]:
-    """The amplitude map by ``method`` (one of :data:`METHODS`)."""
+    """The amplitude map by ``method`` (one of :data:`METHODS`), as a generator of progress
+    (a bad method is refused at its first step)."""
     from lagesh.analysis.dynamics.amplitude_map import iter_amplitude_map
 
     funcs: dict[str, Callable[..., Work[AmplitudeMap]]] = {
@@ -417,7 +418,7 @@ def iter_map(method: str, *a: Any, **k: Any) -> Work[AmplitudeMap]:
         from lagesh.errors import LageshInputError
 
         raise LageshInputError(f"amplitude-map method {method!r}; allowed: {', '.join(METHODS)}")
-    return funcs[method](*a, **k)
+    return (yield from funcs[method](*a, **k))
 
 
 __all__ = [

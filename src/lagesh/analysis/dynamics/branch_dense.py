@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,10 +19,25 @@ from lagesh.analysis.dynamics.branch_state import _State, _unstable, half_gap
 from lagesh.analysis.dynamics.branch_types import SpecialPoint
 from lagesh.analysis.integration.amplitude import peak_amplitude
 
-if TYPE_CHECKING:
-    from lagesh.analysis.dynamics.branch import BranchFollower
-
 Array = NDArray[np.float64]
+
+
+class BranchFollower(Protocol):
+    """What densifying takes of :class:`~lagesh.analysis.dynamics.branch.BranchFollower` (a
+    protocol, so this module need not import the one that imports it)."""
+
+    flow: shooting.Flow
+    n: int
+    lo: float
+    hi: float
+    w: Array
+    s: Any
+
+    def correct(self, *args: Any) -> Any: ...
+    def equilibrium(self, p: float) -> Array: ...
+    def residual(self, *args: Any, **kwargs: Any) -> Any: ...
+    def state(self, *args: Any) -> _State: ...
+
 
 #: Dense output: a cycle filled in between converged ones is corrected until the chord
 #: step is below this (scaled: states in their units, T over the reference period, p over

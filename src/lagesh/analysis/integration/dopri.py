@@ -89,12 +89,6 @@ def _rows_sum(rows: Array) -> Array:
     return s
 
 
-#: A window of at most this many points runs in compiled code, point by point; a larger one on
-#: numpy arrays, every point at once (there a step costs less per point than a compiled one:
-#: the same steps either way, the same results to rounding).
-COMPILED_MAX_POINTS = 512
-
-
 class BatchIntegrator:
     """The batched DOP853 of one model under one rule (see the module doc)."""
 
@@ -106,8 +100,9 @@ class BatchIntegrator:
         self.rate = m.states.index(rate) if rate is not None else None
         self.rule, self.settings = rule, settings
         self.n_win = rule.window_samples
-        #: f as a numba kernel: a window of few points (:data:`COMPILED_MAX_POINTS`) then runs
-        #: in compiled code, point by point, the same steps (None: always the numpy path)
+        #: f as a numba kernel: every window then runs in compiled code, point by point, the
+        #: same steps (None: the numpy path). Always the one path for a model, so a point's
+        #: result never depends on how many others share its batch.
         self.kernel = rhs_kernel_of(m)
 
     def arguments(self, args: list[Any]) -> list[Any]:
@@ -190,7 +185,7 @@ class BatchIntegrator:
         m = active.size
         samples = np.full((m, last + 1 + pad), np.nan)
         samples[:, 0] = pts.y[yaw, active] - pts.psi_eq[active]
-        if self.kernel is not None and m <= COMPILED_MAX_POINTS:
+        if self.kernel is not None:
             return self._window_compiled(pts, active, t0, t_end, times, samples, min_step)
         stuck_at = np.zeros(m, dtype=bool)  # could not keep the error within tolerance ...
         blew_up = np.zeros(m, dtype=bool)  # ... because the state stopped being finite

@@ -31,8 +31,8 @@ from lagesh.analysis.dynamics.amplitude_map import (
     MAX_AMPLITUDE_MAP_POINTS,
     AmplitudeMap,
     check_amplitude_map_request,
-    iter_amplitude_map,
 )
+from lagesh.analysis.dynamics.amplitude_track import iter_map
 from lagesh.analysis.dynamics.continuation import Continuation, CyclePoint, iter_continuation
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
 from lagesh.analysis.integration.verdict import SettleRule
@@ -159,9 +159,10 @@ class BifurcationTab(AnalysisTab):
 
         plane = self.group("Amplitude map (a plane)",
                            "Amplitude map runs the nonlinear model at every point of this plane "
-                           "until its motion settles (the same rule as the sweep) and maps the "
-                           "limit-cycle amplitude; the operating point's values of the two axes "
-                           "are not used.")
+                           "until its motion settles (the same rule as the sweep), or tracks the "
+                           "cycles along its rows by shooting and runs only the rest (Method), "
+                           "and maps the limit-cycle amplitude; the operating point's values of "
+                           "the two axes are not used.")
         model = self.current_model
         self.amp_x = ChosenAxis(self.form, "amp_x", "x", "e", "of the amplitude map",
                                 model=model, start=DEFAULT_AMPLITUDE_X,
@@ -171,6 +172,15 @@ class BifurcationTab(AnalysisTab):
                                 n_spec=AMPLITUDE_POINTS_SPEC, taken=lambda: [self.amp_x.name])
         for axis in (self.amp_x, self.amp_y):
             add_row(plane, f"{axis.which} axis", axis.choice)
+        self.amp_method = self.form.choice(
+            "amp_method", [("simulate", "simulate every point"),
+                           ("track", "track cycles, simulate the rest")], default="simulate",
+            tooltip="simulate: every point is run from ψ0 until it settles. track: a cycle is "
+            "found once a row and tracked along it by shooting (its Floquet multipliers decide); "
+            "only the points tracking cannot decide (decay, folds, Hopf points, bistable points) "
+            "are simulated — several times faster, the same verdicts but where a run would not "
+            "settle by t_max. No unit.")
+        add_row(plane, "Method", self.amp_method)
         self.amp_ranges = RangeGrid("Amplitude map ranges", "Each axis runs from min to max over "
                                     "the given number of evenly spaced points.",
                                     [self.amp_x, self.amp_y])
@@ -283,9 +293,11 @@ class BifurcationTab(AnalysisTab):
         if args is None:
             return
         x, y, workers = args[2], args[3], args[5]
+        method = self.amp_method.value()
         self.view = "amplitude"
-        self.start(iter_amplitude_map, *args, self.session.scheduler,
-                   label=f"amplitude map, {x.n} × {y.n} points on {self._where(workers)}",
+        self.start(iter_map, method, *args, self.session.scheduler,
+                   label=f"amplitude map ({method}), {x.n} × {y.n} points on "
+                         f"{self._where(workers)}",
                    on_done=self.show_amplitude_map)
 
     def show_amplitude_map(self, result: AmplitudeMap) -> None:
@@ -304,7 +316,8 @@ class BifurcationTab(AnalysisTab):
         self.summary.setText(
             f"<b>{result.model.title}, nonlinear tyre</b>, {result.x.text()} × "
             f"{result.y.text()} from ψ0 = {result.rule.psi0:g} rad: {counts}; <b>{amp}</b>. "
-            f"Computed in {result.seconds:.1f} s. Points that did not settle by t_max are "
+            f"Computed in {result.seconds:.1f} s{_method_words(result)}. Points that did not "
+            "settle by t_max are "
             "marked, never given an amplitude; the line is the linear model's exact "
             "stability boundary.")
         self.feedback.note(f"amplitude map done: {counts}")
@@ -443,3 +456,12 @@ class BifurcationTab(AnalysisTab):
     def apply_settings(self, settings: Any) -> None:
         super().apply_settings(settings)
         self._mark_swept()
+
+
+def _method_words(result: AmplitudeMap) -> str:
+    """", by tracking: N points tracked, M simulated" for a tracked map ("" for a simulated)."""
+    if result.method != "track":
+        return ""
+    notes = result.notes or {}
+    return (f", by tracking cycles: {notes.get('tracked', 0):,} points tracked, "
+            f"{notes.get('simulated', 0):,} simulated")
