@@ -1,4 +1,4 @@
-"""Nonlinear amplitude maps: the batched integrator against one solve_ivp per point.
+"""Nonlinear amplitude maps: the batched integrator against one limit_cycle run per point.
 
 Run: ``python benchmarks/bench_amplitude.py [--quick]``. For the thesis's
 ``1dof`` over e 0…0.3 m × V 1…200 m/s on a 100 × 100 grid (2 worker
@@ -8,7 +8,7 @@ prints
 
 * the wall time of the whole map and the points per second — target:
   under 60 s on this 2-core machine;
-* the agreement with ``limit_cycle`` (one DOP853 solve_ivp per point) at
+* the agreement with ``limit_cycle`` (one DOP853 run per point: the compiled integrator where the model has kernels, else scipy's solve_ivp) at
   ten grid points sampled across the verdicts: verdicts equal, largest
   relative difference of the cycle amplitudes — target: within 1 %;
 * what the map would take point by point: the sampled ``limit_cycle`` runs'
@@ -64,8 +64,8 @@ def bench(Fz: float, n: int, points: int) -> None:
     print(f"  batched map: {wall:.1f} s, {result.n_points / wall:.0f} points/s "
           f"({counts}); target < {TARGET_S:g} s: {'meets' if wall < TARGET_S else 'MISSES'} it")
     print(f"  {'e (m)':>7} {'V (m/s)':>8}  {'batched':<12} {'limit_cycle':<12} "
-          f"{'amp batched':>12} {'amp solve_ivp':>13} {'rel diff':>9} {'run (s)':>8} "
-          f"{'solve_ivp (s)':>13}")
+          f"{'amp batched':>12} {'amp 1 run':>13} {'rel diff':>9} {'run (s)':>8} "
+          f"{'1 run (s)':>13}")
     worst, agree, spent, simulated = 0.0, 0, 0.0, 0.0
     picks = sample(result, points)
     for i, j in picks:
@@ -88,7 +88,7 @@ def bench(Fz: float, n: int, points: int) -> None:
           f"{100 * worst:.2g} % (target 1 %: {'meets' if worst <= 0.01 else 'MISSES'} it)")
     per_second = spent / max(simulated, 1e-9)
     estimate = per_second * float(result.cycles.t_run.sum()) / WORKERS
-    print(f"  one solve_ivp per point instead: {per_second:.3f} s per simulated second × "
+    print(f"  one limit_cycle run per point instead: {per_second:.3f} s per simulated second × "
           f"{result.cycles.t_run.sum():,.0f} s simulated / {WORKERS} workers ≈ "
           f"{estimate:.0f} s ({estimate / wall:.0f}× the batched map)")
 

@@ -41,7 +41,7 @@ def main() -> None:
     x, y = GridAxis("e", -0.1, 0.4, 1000), GridAxis("V", 1.0, 200.0, 1000)
     params = GearParameters(Fz=10000.0)
     for model in ("1dof", "2dof"):
-        t_map, m = best_of(3, lambda model=model: stability_map(model, params, x, y, "routh"))
+        t_map, m = best_of(3, lambda model=model: stability_map(get_model(model), params, x, y, "routh"))
         t_bnd, b = best_of(3, lambda m=m: map_boundary(m))
         pts = sum(b.counts().values())
         measured = (f"{t_map:.2f} s map + {t_bnd:.2f} s boundary = {t_map + t_bnd:.2f} s "
@@ -49,7 +49,8 @@ def main() -> None:
         rows.append((f"{model} 1000×1000 map + exact boundary", measured, "< 2 s",
                      t_map + t_bnd < 2.0))
     for model in ("1dof", "2dof"):
-        t_crit, r = best_of(5, lambda model=model: critical_values(model, SHIMMY, "V", 1.0, 200.0))
+        t_crit, r = best_of(5, lambda model=model: critical_values(get_model(model), SHIMMY, "V", 1.0,
+                                                                 200.0))
         vals = ", ".join(f"{c.value:.6f}" for c in r.crossings)
         rows.append((f"{model} critical speeds V = 1…200 m/s",
                      f"{t_crit * 1000:.1f} ms (V = {vals} m/s)", "< 0.5 s", t_crit < 0.5))

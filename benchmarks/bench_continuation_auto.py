@@ -201,10 +201,12 @@ def _branch_summary(data: dict) -> tuple[int, str]:
 
 
 #: lagesh in one process: the model compiled first (its sympy functions and its numba kernels,
-#: loaded from the cache folder), then only the continuation timed — what AUTO's "Total Time"
-#: counts: its run, not its start or the compiling of its model.
+#: loaded from the cache folder, and the compiled integrator's machine code), then only the
+#: continuation timed — what AUTO's "Total Time" counts: its run, not its start or the
+#: compiling and linking of its model.
 IN_PROCESS = """
 import json, sys, time
+import lagesh.analysis.integration.compiled
 from lagesh.analysis.dynamics.continuation import DEFAULT_SEARCH, continuation
 from lagesh.analysis.dynamics.shooting import flow_kernels
 from lagesh.models import get_model
