@@ -7,6 +7,8 @@ pyplot, and returns the :class:`~lagesh.plotting.plot.Plot` of what it drew.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap, Normalize
@@ -56,6 +58,36 @@ def amplitude_title(result: AmplitudeMap) -> str:
             + fixed_caption(result.fixed, result.model, PACKED, width=PACKED_WIDTH))
 
 
+def classes_and_degrees(ax: Axes, result: Any, code: Any, colors: dict[Any, str], degrees: Any,
+                        label: str) -> tuple[Any, Any]:
+    """The picture of an amplitude over a plane (``result`` has x, y and model): the points
+    of each code in ``colors`` in its colour, ``degrees`` (nan elsewhere) over them in
+    :data:`AMPLITUDE_CMAP` from 0 to its largest, a colour bar labelled ``label``, the axes
+    labelled and limited to the plane. Returns (the amplitude's image, its colour bar)."""
+
+    extent = image_extent(result.x, result.y)
+    kinds = sorted(colors)
+    index = np.full(code.shape, np.nan)  # the points without an amplitude, by kind
+    for i, k in enumerate(kinds):
+        index[code == k] = i
+    ax.imshow(np.ma.masked_invalid(index), cmap=ListedColormap([colors[k] for k in kinds]),
+              vmin=-0.5, vmax=len(kinds) - 0.5, origin="lower", aspect="auto",
+              interpolation="nearest", extent=extent)
+    top = float(np.nanmax(degrees)) if np.isfinite(degrees).any() else 1.0
+    image = ax.imshow(np.ma.masked_invalid(degrees), cmap=AMPLITUDE_CMAP,
+                      norm=Normalize(0.0, top), origin="lower", aspect="auto",
+                      interpolation="nearest", extent=extent)
+    fig = ax.get_figure()
+    assert fig is not None
+    bar = fig.colorbar(image, ax=ax, fraction=0.05, pad=0.02)
+    bar.set_label(label)
+    ax.set_xlabel(axis_label(result.x.name, result.model))
+    ax.set_ylabel(axis_label(result.y.name, result.model))
+    ax.set_xlim(result.x.lo, result.x.hi)
+    ax.set_ylim(result.y.lo, result.y.hi)
+    return image, bar
+
+
 def draw_amplitude_map(ax: Axes, result: AmplitudeMap,
                        boundary: StabilityBoundary | None = None) -> Plot:
     """The cycle amplitude of ψ in degrees over the plane, with a colour bar.
@@ -69,28 +101,10 @@ def draw_amplitude_map(ax: Axes, result: AmplitudeMap,
     amplitude's (its other image the points without a cycle), with its colour bar.
     """
     before = existing(ax)
-    extent = image_extent(result.x, result.y)
     code = result.code
-    kinds = sorted(_CLASS_COLORS)
-    cmap = ListedColormap([_CLASS_COLORS[k] for k in kinds])
-    index = np.full(code.shape, np.nan)  # the points without a cycle, by kind
-    for i, k in enumerate(kinds):
-        index[code == k] = i
-    ax.imshow(np.ma.masked_invalid(index), cmap=cmap, vmin=-0.5, vmax=len(kinds) - 0.5,
-              origin="lower", aspect="auto", interpolation="nearest", extent=extent)
     degrees = np.degrees(np.where(code == LIMIT_CYCLE, result.amplitude, np.nan))
-    top = float(np.nanmax(degrees)) if np.any(code == LIMIT_CYCLE) else 1.0
-    image = ax.imshow(np.ma.masked_invalid(degrees), cmap=AMPLITUDE_CMAP,
-                      norm=Normalize(0.0, top), origin="lower", aspect="auto",
-                      interpolation="nearest", extent=extent)
-    fig = ax.get_figure()
-    assert fig is not None
-    bar = fig.colorbar(image, ax=ax, fraction=0.05, pad=0.02)
-    bar.set_label("limit-cycle amplitude of ψ, half peak-to-peak (°)")
-    ax.set_xlabel(axis_label(result.x.name, result.model))
-    ax.set_ylabel(axis_label(result.y.name, result.model))
-    ax.set_xlim(result.x.lo, result.x.hi)
-    ax.set_ylim(result.y.lo, result.y.hi)
+    image, bar = classes_and_degrees(ax, result, code, _CLASS_COLORS, degrees,
+                                     "limit-cycle amplitude of ψ, half peak-to-peak (°)")
     counts = result.counts()
     handles = [Patch(color=DECAYED_COLOR, label=f"decays to rest ({counts['decayed']:,})"),
                Patch(color=NOT_SETTLED_COLOR,

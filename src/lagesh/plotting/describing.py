@@ -100,7 +100,6 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
     legend, with its count); the predicted bistable region (equilibrium stable, a stable
     cycle predicted) outlined in red; with ``boundary`` (the linear model's exact stability
     boundary on the same plane) its curves. The Plot's ``image`` is the amplitude's."""
-    from matplotlib.colors import ListedColormap, Normalize
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -111,31 +110,15 @@ def draw_describing_map(ax: Axes, result: Any, boundary: Any = None) -> Plot:
         NOT_CONVERGED,
         UNSTABLE_ONLY,
     )
-    from lagesh.plotting.maps import draw_boundaries, image_extent, map_legend
+    from lagesh.plotting.amplitude import classes_and_degrees
+    from lagesh.plotting.maps import draw_boundaries, map_legend
 
     before = existing(ax)
-    extent = image_extent(result.x, result.y)
     colors = {DECAYS: DECAYS_COLOR, UNSTABLE_ONLY: UNSTABLE_ONLY_COLOR, GROWS: GROWS_COLOR,
               NOT_CONVERGED: NOT_CONVERGED_COLOR, NO_MODE: NO_MODE_COLOR}
-    kinds = sorted(colors)
-    index = np.full(result.code.shape, np.nan)
-    for i, k in enumerate(kinds):
-        index[result.code == k] = i
-    ax.imshow(np.ma.masked_invalid(index), cmap=ListedColormap([colors[k] for k in kinds]),
-              vmin=-0.5, vmax=len(kinds) - 0.5, origin="lower", aspect="auto",
-              interpolation="nearest", extent=extent)
-    degrees = np.degrees(result.amplitude)
-    top = float(np.nanmax(degrees)) if np.isfinite(degrees).any() else 1.0
-    image = ax.imshow(np.ma.masked_invalid(degrees), cmap="viridis", norm=Normalize(0.0, top),
-                      origin="lower", aspect="auto", interpolation="nearest", extent=extent)
-    fig = ax.get_figure()
-    assert fig is not None
-    bar = fig.colorbar(image, ax=ax, fraction=0.05, pad=0.02)
-    bar.set_label("largest stable predicted amplitude of ψ, first harmonic (°)")
-    ax.set_xlabel(axis_label(result.x.name, result.model))
-    ax.set_ylabel(axis_label(result.y.name, result.model))
-    ax.set_xlim(result.x.lo, result.x.hi)
-    ax.set_ylim(result.y.lo, result.y.hi)
+    image, bar = classes_and_degrees(
+        ax, result, result.code, colors, np.degrees(result.amplitude),
+        "largest stable predicted amplitude of ψ, first harmonic (°)")
     counts = result.counts()
     s = result.settings
     handles: list[Any] = [

@@ -92,6 +92,16 @@ def _rms(x: Any, scale: Any) -> float:
 
 
 @numba.njit(cache=True)
+def _stage_state(K: Any, a: Any, s: int, y: Any, h: float, out: Any) -> None:
+    """out = y + h·Σ_{j<s} a_j K_j: the state at which stage s is evaluated."""
+    for i in range(y.size):
+        acc = 0.0
+        for j in range(s):
+            acc += K[j, i] * a[j]
+        out[i] = y[i] + acc * h
+
+
+@numba.njit(cache=True)
 def _stages(f: Any, mode: int, n: int, k: int, y: Any, fy: Any, h: float, p: Any, K: Any,
             ytmp: Any, y_new: Any, parts: Any, rtol: float, atol: float) -> tuple[float, float]:
     """One DOP853 step of size h from (y, fy): the stages into K (K[12] = f(y_new)), y_new,
@@ -100,11 +110,7 @@ def _stages(f: Any, mode: int, n: int, k: int, y: Any, fy: Any, h: float, p: Any
     for i in range(dim):
         K[0, i] = fy[i]
     for s in range(1, _STAGES):
-        for i in range(dim):
-            acc = 0.0
-            for j in range(s):
-                acc += K[j, i] * _A[s, j]
-            ytmp[i] = y[i] + acc * h
+        _stage_state(K, _A[s], s, y, h, ytmp)
         _rhs(f, mode, n, k, ytmp, p, K[s], parts)
     for i in range(dim):
         acc = 0.0
@@ -214,12 +220,7 @@ def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: 
         if ie < n_eval and t_eval[ie] <= t_new:
             # scipy's dense output: three more stages, then the 7th-order interpolant
             for s in range(_STAGES + 1, _EXTENDED):
-                a = _A_EXTRA[s - _STAGES - 1]
-                for i in range(dim):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += K[j, i] * a[j]
-                    ytmp[i] = y[i] + acc * h
+                _stage_state(K, _A_EXTRA[s - _STAGES - 1], s, y, h, ytmp)
                 _rhs(f, mode, n, k, ytmp, p, K[s], parts)
                 nfev += 1
             for i in range(dim):
