@@ -4,6 +4,7 @@ values, the cache folder's files checked on load."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -250,3 +251,29 @@ def test_the_cache_folder_is_bounded(cache, monkeypatch):
     m = get_model("1dof")
     K._load(K._module_text(*_kernel_tree(m)))
     assert len(list(cache.glob("kernel_*.py"))) == 8 - 2 + 1
+
+
+def test_a_kernel_numba_cannot_compile_leaves_the_numpy_path(monkeypatch):
+    """Where numba refuses a model's kernel, there is none (None) and shooting takes scipy's
+    path — the same numbers — instead of failing."""
+    from numba.core.errors import TypingError
+
+    src = Path(__file__).parent / "model_files" / "hopf_normal_form.toml"
+    m = load_model_file(src)
+
+    def refuse(_text):
+        raise TypingError("a construct numba does not type")
+
+    monkeypatch.setattr(K, "_load", refuse)
+    cache = m.compiled._parameter_columns
+    try:
+        assert K.rhs_kernel(m.compiled) is None
+        name = m.parameter_names[0]
+        flow = Flow(m, m.defaults(), name)
+        assert flow.kernels is None
+        x0 = np.array(m.linearise(m.defaults()).x, dtype=float) + 0.1
+        x, M, _, _ = flow.shoot(x0, 0.5, float(m.defaults().as_dict([name])[name]), True)
+        assert np.all(np.isfinite(x)) and np.all(np.isfinite(M))
+    finally:  # the model may be shared with other tests: forget the refused kernels
+        for key in [k for k in cache if isinstance(k, tuple) and k[:1] == ("kernel",)]:
+            del cache[key]

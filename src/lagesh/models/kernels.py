@@ -109,7 +109,14 @@ def _compile(compiled: CompiledModel, exprs: list[sp.Expr]) -> Kernel | None:
         return None
     tree = _as_kernel(check_generated(source), len(compiled.states))
     text = _module_text(tree, printer.namespace)
-    return _load(text)
+    from numba.core.errors import NumbaError
+
+    try:
+        return _load(text)
+    except (NumbaError, TypeError, ValueError, OverflowError, RecursionError, MemoryError):
+        # numba could not compile it (a construct it does not type): the numpy/math path
+        # computes the same thing, so the analysis goes on without the kernel.
+        return None
 
 
 #: The first line of every kernel file: what it is and where it comes from.
