@@ -277,3 +277,17 @@ def test_a_kernel_numba_cannot_compile_leaves_the_numpy_path(monkeypatch):
     finally:  # the model may be shared with other tests: forget the refused kernels
         for key in [k for k in cache if isinstance(k, tuple) and k[:1] == ("kernel",)]:
             del cache[key]
+
+
+@pytest.mark.parametrize("t1", [-0.01, math.nan, math.inf])
+def test_a_span_that_is_not_forward_and_finite_is_refused(t1):
+    m = get_model("1dof")
+    a = _args(m, m.defaults())
+    x0 = np.array([0.01, 0.0, 0.0])
+    _y, status, _ = compiled.dop853(K.rhs_kernel(m.compiled), 0, 3, 0, x0, 0.0, t1,
+                                   np.array([*a, 0.0]), 1e-9, 1e-11, math.inf, np.empty(0),
+                                   np.zeros(0, dtype=np.int64), np.empty((0, 0)))
+    assert status == compiled.BAD_SPAN
+    flow = Flow(m, m.defaults(), "V")
+    with pytest.raises(NoConvergence, match="not a finite time"):
+        flow.shoot(x0, t1, 100.0, variational=True)

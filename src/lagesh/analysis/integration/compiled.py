@@ -50,9 +50,13 @@ _EXPONENT = -1.0 / (int(_DOP.error_estimator_order) + 1)
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 
 #: Status codes of :func:`dop853`.
-REACHED, STEP_TOO_SMALL, NOT_FINITE = 0, -1, -2
+REACHED, STEP_TOO_SMALL, NOT_FINITE, TOO_MANY_STEPS, BAD_SPAN = 0, -1, -2, -3, -4
+#: Most steps one integration takes (a runaway time span is refused, never run for hours).
+MAX_STEPS = 2_000_000
 STATUS_WORDS = {STEP_TOO_SMALL: "required step size is less than spacing between numbers",
-                NOT_FINITE: "the state is no longer finite"}
+                NOT_FINITE: "the state is no longer finite",
+                TOO_MANY_STEPS: f"more than {MAX_STEPS:,} steps",
+                BAD_SPAN: "the end time is not a finite time after the start"}
 
 _KERNEL = types.FunctionType(kernel_signature())
 _SIGNATURE = types.Tuple((types.float64[::1], types.int64, types.int64))(
@@ -146,6 +150,8 @@ def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: 
     nfev = 1
     n_eval = t_eval.size
     ie = 0
+    if not (math.isfinite(t1) and t1 >= t0):  # forward only, over a finite span
+        return y, BAD_SPAN, nfev
     interval = abs(t1 - t0)
     if interval == 0.0:
         for ie in range(n_eval):
@@ -175,7 +181,11 @@ def dop853(f: Any, mode: int, n: int, k: int, y0: Any, t0: float, t1: float, p: 
     y_new = np.empty(dim)
     F = np.empty((7, dim))
     t = t0
+    steps = 0
     while t != t1:
+        steps += 1
+        if steps > MAX_STEPS:
+            return y, TOO_MANY_STEPS, nfev
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
             h_abs = max_step
