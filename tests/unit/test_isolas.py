@@ -205,7 +205,8 @@ def test_isola_is_drawn_closed_and_written_to_csv(constructed, tmp_path):
     assert (tmp_path / "isola.png").stat().st_size > 5_000
     write_continuation_csv(tmp_path / "isola.csv", constructed)
     rows = (tmp_path / "isola.csv").read_text().splitlines()
-    assert rows[1].startswith(",cycle,") and sum(",fold," in r for r in rows) == 2
+    # (no Hopf point, no period doubling, period 1)
+    assert rows[1].startswith(",,1,cycle,") and sum(",fold," in r for r in rows) == 2
 
 
 def test_the_cli_search_defaults_are_the_core_defaults():
