@@ -25,9 +25,9 @@ import time
 
 import numpy as np
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import AmplitudeMap, amplitude_map
 from lagesh.analysis.dynamics.limit_cycle import limit_cycle
+from lagesh.analysis.sweep import GridAxis
 from lagesh.models import get_model
 
 WORKERS = 2

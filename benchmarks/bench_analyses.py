@@ -16,11 +16,11 @@ from __future__ import annotations
 import os
 import time
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.models import GearParameters, get_model
 
 SHIMMY = GearParameters(e=0.1325)  # a gear that shimmies between about 88 and 121 m/s

@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.continuation import ContinuationSettings, continuation
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
+from lagesh.analysis.sweep import GridAxis
 from lagesh.models import get_model
 
 

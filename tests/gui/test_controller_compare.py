@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from lagesh.analysis.control.merit import compare_controllers
-from lagesh.plotting.control import merit_rows
 from lagesh.models import get_model
+from lagesh.plotting.control import merit_rows
 
 
 @pytest.fixture(params=["1dof", "2dof"])

@@ -7,10 +7,10 @@ import pytest
 from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.control.designs import design_controller
 from lagesh.analysis.control.envelope import REGION_LABELS, envelope_map, scheduled_map
 from lagesh.analysis.control.settings import MAX_SCHEDULED_POINTS, ControllerSettings
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.tabs import stable_region
 from lagesh.models import get_model
 

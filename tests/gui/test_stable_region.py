@@ -11,10 +11,10 @@ from matplotlib.colors import to_rgba
 from matplotlib.image import AxesImage
 from PySide6.QtCore import Qt, QTimer
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability import maps
 from lagesh.analysis.stability.maps import stability_map
 from lagesh.analysis.stability.verdict import point_stability
+from lagesh.analysis.sweep import GridAxis
 from lagesh.app import maps as app_maps
 from lagesh.gui.fields import round_significant
 from lagesh.gui.worker import active_workers

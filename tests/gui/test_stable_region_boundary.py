@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.boundary import map_boundary, stability_boundary
 from lagesh.analysis.stability.critical import critical_values, describe_unstable_intervals
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.gui.tabs.sweep_fields import default_range
 from lagesh.models import GearParameters, get_model, model_parameters
 from lagesh.plotting.maps import KIND_COLORS

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics import batched_parallel
 from lagesh.analysis.dynamics.amplitude_map import (
     MAX_AMPLITUDE_MAP_POINTS,
     amplitude_map,
     iter_amplitude_map,
 )
+from lagesh.analysis.dynamics.batched_parallel import parallel_limit_cycles
+from lagesh.analysis.dynamics.limit_cycle import limit_cycle
 from lagesh.analysis.integration.amplitude import peak_amplitude, peak_amplitudes
 from lagesh.analysis.integration.batched import (
     PointSet,
@@ -32,11 +33,11 @@ from lagesh.analysis.integration.verdict import (
     LIMIT_CYCLE,
     NOT_SETTLED,
     VERDICTS,
+    SettleRule,
+    judge,
     judge_rows,
 )
-from lagesh.analysis.dynamics.batched_parallel import parallel_limit_cycles
-from lagesh.analysis.dynamics.limit_cycle import limit_cycle
-from lagesh.analysis.integration.verdict import SettleRule, judge
+from lagesh.analysis.sweep import GridAxis
 from lagesh.cli import dynamics as cli_dynamics
 from lagesh.cli.main import main
 from lagesh.errors import LageshInputError

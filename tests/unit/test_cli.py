@@ -14,8 +14,8 @@ import sys
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.cli.main import main
 from lagesh.models import GearParameters, get_model, state_matrices
 from lagesh.project import Project, save_project

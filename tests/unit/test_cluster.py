@@ -17,11 +17,11 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from lagesh.analysis import parallel  # (after the skip: Dask is an extra)
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map, iter_amplitude_map
 from lagesh.analysis.dynamics.limit_cycle import bifurcation
 from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.study import StudyAxis, parameter_study
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
 from lagesh.models import get_model
 

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.bistable import iter_bistable_region
 from lagesh.analysis.dynamics.continuation import (
     FLOQUET_BAND,
@@ -20,6 +19,7 @@ from lagesh.analysis.dynamics.limit_cycle import limit_cycle
 from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.progress import run
 from lagesh.analysis.stability.maps import stability_map
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
 from lagesh.models import get_model, load_model_file
 

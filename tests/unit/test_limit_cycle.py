@@ -7,11 +7,11 @@ import pickle
 import numpy as np
 import pytest
 
-from lagesh.analysis.sweep import GridAxis
 from lagesh.analysis.dynamics.limit_cycle import bifurcation, iter_bifurcation, limit_cycle
 from lagesh.analysis.integration.verdict import SettleRule, judge
 from lagesh.analysis.stability.critical import critical_values
 from lagesh.analysis.stability.verdict import point_stability
+from lagesh.analysis.sweep import GridAxis
 from lagesh.errors import LageshInputError
 from lagesh.models import GearParameters, get_model, nonlinear_rhs, scalar_rhs
 

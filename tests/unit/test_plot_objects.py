@@ -15,11 +15,10 @@ from lagesh.analysis.control.designs import controlled_response, design_lqr
 from lagesh.analysis.control.envelope import envelope_map
 from lagesh.analysis.control.merit import compare_controllers, figures_of_merit
 from lagesh.analysis.dynamics.amplitude_map import amplitude_map
-from lagesh.analysis.integration.verdict import LIMIT_CYCLE
 from lagesh.analysis.dynamics.continuation import continuation
 from lagesh.analysis.dynamics.limit_cycle import bifurcation, limit_cycle
-from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.dynamics.simulation import simulate
+from lagesh.analysis.integration.verdict import LIMIT_CYCLE, SettleRule
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.maps import quick_stability_map, stability_map
 from lagesh.analysis.stability.mode_tracks import mode_tracks
