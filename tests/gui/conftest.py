@@ -6,7 +6,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import pytest
-from PySide6.QtCore import QCoreApplication, QPoint, QSettings, Qt
+from PySide6.QtCore import QCoreApplication, QEvent, QPoint, QSettings, Qt
 from PySide6.QtWidgets import QFileDialog, QLineEdit, QMessageBox, QPushButton
 
 from lagesh.gui import MainWindow, create_main_window
@@ -18,7 +18,12 @@ RESULT_TIMEOUT_MS = 60_000
 
 @pytest.fixture(autouse=True)
 def isolated_qsettings(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    """Every test gets its own, empty QSettings store (never the user's)."""
+    """Every test gets its own, empty QSettings store (never the user's) — and starts after
+    the widgets earlier tests left for deletion are gone: pytest-qt closes a test's window
+    after the test, and Qt deletes it at the next turn of the event loop, which would
+    otherwise be this test's (a window with a 25-million-point map took seconds there)."""
+    if QCoreApplication.instance() is not None:
+        QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
     folder = tmp_path_factory.mktemp("qsettings")
     QSettings.setDefaultFormat(QSettings.Format.IniFormat)
     QSettings.setPath(QSettings.Format.IniFormat, QSettings.Scope.UserScope, str(folder))
