@@ -291,3 +291,22 @@ def test_a_span_that_is_not_forward_and_finite_is_refused(t1):
     flow = Flow(m, m.defaults(), "V")
     with pytest.raises(NoConvergence, match="not a finite time"):
         flow.shoot(x0, t1, 100.0, variational=True)
+
+
+@pytest.mark.parametrize("change", [
+    ("import math\n", "import math\nimport os\n"),
+    ("_f_sin = math.sin", "_f_sin = __import__"),
+    ("_out[0] =", "_out[0] = open('x') or"),
+    ("_a0 = _y[0]", "_a0 = _y[1]"),
+    ("@numba.njit(SIGNATURE, cache=True)", "@numba.njit(SIGNATURE, cache=True, boundscheck=False)"),
+    ("def _kernel(_y, _p, _out):", "def _kernel(_y, _p, _out, x=print):"),
+])
+def test_a_kernel_module_other_than_lagesh_writes_is_refused(change):
+    from lagesh.models.modelfile import ModelFileError
+
+    text = K._module_text(*_kernel_tree(get_model("1dof")))
+    K.check_kernel_module(text)  # what LaGeSh writes passes
+    old, new = change
+    assert old in text
+    with pytest.raises(ModelFileError, match="never writes"):
+        K.check_kernel_module(text.replace(old, new, 1))

@@ -14,12 +14,14 @@ again.
 The source is the DAG printer's (:mod:`lagesh.models.codegen`), checked by
 its whitelist (:func:`~lagesh.models.codegen.check_generated`); that checked
 syntax tree is then rewritten here — its arguments read from ``y`` and ``p``,
-its returned list stored into ``out`` — and printed back (``ast.unparse``)
-into a small module under :func:`cache_dir`, named by the hash of its text,
-where numba keeps the machine code beside it (a later run loads it instead of
-compiling again). Before a kernel file is imported it must be exactly the text
-generated now (else it is rewritten): no text of a model file reaches it, and
-no edited file is run.
+its returned list stored into ``out``. The module holding it is printed
+(``ast.unparse``), checked again as a whole (:func:`check_kernel_module`: its
+imports, bindings and one function of that form, the function's body by the
+same whitelist) and that checked tree is what is compiled. The text is also
+kept under :func:`cache_dir`, named by its hash (written again if the file
+differs), and the module compiled under that file's name, so that numba keeps
+the machine code beside it and a later run loads it instead of compiling: the
+file itself is never run. No text of a model file reaches any of it.
 
 Kernels exist only where numba does and the printer prints every node of the
 model (else :func:`rhs_kernel`/:func:`flow_kernel` return None and callers
@@ -32,10 +34,10 @@ from __future__ import annotations
 
 import ast
 import hashlib
-import importlib.util
 import math
 import os
 import sys
+import types
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -124,13 +126,17 @@ _HEADER = ("# A LaGeSh kernel, generated from a model's checked expressions by "
            "lagesh.models.kernels: do not edit (it is rewritten if it differs).\n")
 
 
+#: The imports of every kernel module (and only these: :func:`check_kernel_module`).
+_IMPORTS = ("import math\nimport numba\n"
+            "from lagesh.models.kernel_support import SIGNATURE, sign\n")
+
+
 def _module_text(tree: ast.Module, namespace: dict[str, Any]) -> str:
     """The kernel as a module: the printer's functions bound by name (only those used),
     then the rewritten, checked function, compiled by numba with :data:`SIGNATURE`."""
     used = sorted({node.id for node in ast.walk(tree)
                    if isinstance(node, ast.Name) and node.id.startswith("_f_")})
-    lines = [_HEADER, "import math\n", "import numba\n",
-             "from lagesh.models.kernel_support import SIGNATURE, sign\n"]
+    lines = [_HEADER, _IMPORTS]
     for nm in used:
         lines.append(f"{nm} = {_binding(nm, namespace.get(nm))}\n")
     lines.append("\n\n@numba.njit(SIGNATURE, cache=True)\n")
@@ -186,38 +192,115 @@ def _prune(folder: Path) -> None:
 
 
 def _load(text: str) -> Kernel | None:
-    """The kernel of module ``text``, from the cache folder (its machine code cached by
-    numba beside it) or, where there is none, compiled in memory."""
+    """The kernel of module ``text``, compiled from its checked syntax tree
+    (:func:`check_kernel_module`) — never from a file's text. With a cache folder the text is
+    also kept there (written again if the file differs), and the module is compiled under that
+    file's name, so numba keeps its machine code beside it and a later run loads that instead
+    of compiling; without one, the kernel is compiled in memory, each time."""
+    tree = check_kernel_module(text)
     digest = hashlib.sha256(text.encode()).hexdigest()[:32]
+    name = f"lagesh_kernel_{digest}"
     folder = cache_dir()
-    namespace: dict[str, Any]
-    if folder is None:
-        namespace = {}
-        exec(compile(text.replace("cache=True", "cache=False"), "<lagesh kernel>", "exec"),  # noqa: S102
-             namespace)
-        return _wrapped(namespace["_kernel"])
-    path = folder / f"kernel_{digest}.py"
-    try:
-        current = path.read_text(encoding="utf-8") if path.exists() else None
-        if current != text:  # new, or not what LaGeSh writes: (re)written atomically
-            if current is None:
-                _prune(folder)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text, encoding="utf-8")
-            os.replace(tmp, path)
-    except OSError:
-        namespace = {}
-        exec(compile(text.replace("cache=True", "cache=False"), "<lagesh kernel>", "exec"),  # noqa: S102
-             namespace)
-        return _wrapped(namespace["_kernel"])
-    spec = importlib.util.spec_from_file_location(f"lagesh_kernel_{digest}", path)
-    assert spec is not None and spec.loader is not None
-    module = sys.modules.get(spec.name)
-    if module is None:
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module  # numba's cache finds the module by its name
-        spec.loader.exec_module(module)  # the text just checked to be the one generated above
+    path = None if folder is None else folder / f"kernel_{digest}.py"
+    if path is not None:
+        try:
+            current = path.read_text(encoding="utf-8") if path.exists() else None
+            if current != text:  # new, or not what LaGeSh writes: (re)written atomically
+                if current is None:
+                    _prune(folder)  # type: ignore[arg-type]
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_text(text, encoding="utf-8")
+                os.replace(tmp, path)
+        except OSError:
+            path = None
+    module = sys.modules.get(name)
+    if module is not None:  # compiled already in this process
+        return _wrapped(module._kernel)
+    if path is None:  # no cache: numba compiles it here, each time
+        tree = check_kernel_module(text.replace("cache=True", "cache=False"))
+    module = types.ModuleType(name)
+    module.__file__ = str(path) if path is not None else "<lagesh kernel>"
+    sys.modules[name] = module  # numba's cache finds the module by its name
+    # The checked tree itself is compiled: only the syntax check_kernel_module allows.
+    exec(compile(tree, module.__file__, "exec"), module.__dict__)  # noqa: S102 — checked
     return _wrapped(module._kernel)
+
+
+def check_kernel_module(text: str) -> ast.Module:
+    """Refuse a kernel module unless its syntax tree is exactly what :func:`_module_text`
+    writes: the three fixed imports, bindings ``_f_<name> = math.<name> | abs | sign``, and one
+    function ``_kernel(_y, _p, _out)`` decorated ``numba.njit(SIGNATURE, cache=…)`` whose body
+    reads its arguments ``_a<k> = _y[k]`` / ``_p[k − n]`` in order, then holds what
+    :func:`~lagesh.models.codegen.check_generated` allows (rebuilt as that function and
+    checked by it), then stores ``_out[i] = …`` in order. Returns the checked tree; raises
+    :class:`~lagesh.models.modelfile.ModelFileError` otherwise."""
+    from lagesh.models.modelfile import ModelFileError
+
+    def refuse(what: str) -> ModelFileError:
+        return ModelFileError(f"a kernel module holds {what}, which LaGeSh never writes; refused")
+
+    tree = ast.parse(text, mode="exec")
+    body = list(tree.body)
+    head = [ast.dump(st) for st in ast.parse(_IMPORTS).body]
+    if [ast.dump(st) for st in body[:len(head)]] != head:
+        raise refuse("imports other than its three")
+    body = body[len(head):]
+    while body and isinstance(body[0], ast.Assign):
+        st = body.pop(0)
+        ok = (len(st.targets) == 1 and isinstance(st.targets[0], ast.Name)
+              and st.targets[0].id.startswith("_f_")
+              and (isinstance(st.value, ast.Name) and st.value.id in ("abs", "sign")
+                   or isinstance(st.value, ast.Attribute) and isinstance(st.value.value, ast.Name)
+                   and st.value.value.id == "math" and st.value.attr.isidentifier()))
+        if not ok:
+            raise refuse("a binding other than of a printed function")
+    if len(body) != 1 or not isinstance(body[0], ast.FunctionDef):
+        raise refuse("something besides one kernel function")
+    fn = body[0]
+    deco = [ast.dump(d) for d in fn.decorator_list]
+    allowed = [ast.dump(ast.parse(f"numba.njit(SIGNATURE, cache={c})", mode="eval").body)
+               for c in (True, False)]
+    if fn.name != "_kernel" or len(deco) != 1 or deco[0] not in allowed \
+            or [a.arg for a in fn.args.args] != ["_y", "_p", "_out"] or fn.args.vararg \
+            or fn.args.kwarg or fn.args.kwonlyargs or fn.args.defaults or fn.returns:
+        raise refuse("a kernel function of another form")
+
+    def item(node: ast.AST, array: str) -> int | None:
+        if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
+                and node.value.id == array and isinstance(node.slice, ast.Constant)
+                and type(node.slice.value) is int):
+            return int(node.slice.value)
+        return None
+
+    stmts = list(fn.body)
+    args: list[str] = []
+    n_states = 0
+    while stmts and isinstance(stmts[0], ast.Assign) and len(stmts[0].targets) == 1 \
+            and isinstance(stmts[0].targets[0], ast.Name) \
+            and stmts[0].targets[0].id == f"_a{len(args)}":
+        k = len(args)
+        y, p = item(stmts[0].value, "_y"), item(stmts[0].value, "_p")
+        if y == k and n_states == k:
+            n_states += 1
+        elif p != k - n_states:
+            raise refuse("an argument read out of order")
+        args.append(stmts.pop(0).targets[0].id)  # type: ignore[union-attr]
+    stores = []
+    while stmts and isinstance(stmts[-1], ast.Assign) and len(stmts[-1].targets) == 1 \
+            and item(stmts[-1].targets[0], "_out") is not None:
+        stores.insert(0, stmts.pop())
+    if [item(st.targets[0], "_out") for st in stores] != list(range(len(stores))):  # type: ignore[attr-defined]
+        raise refuse("results stored out of order")
+    generated = ast.Module(body=[ast.FunctionDef(
+        name="_generated",
+        args=ast.arguments(posonlyargs=[], args=[ast.arg(arg=a) for a in args], vararg=None,
+                           kwonlyargs=[], kw_defaults=[], kwarg=None, defaults=[]),
+        body=[*stmts, ast.Return(value=ast.List(elts=[st.value for st in stores],  # type: ignore[attr-defined]
+                                                ctx=ast.Load()))],
+        decorator_list=[], returns=None,
+        **({"type_params": []} if sys.version_info >= (3, 12) else {}))], type_ignores=[])
+    check_generated(ast.unparse(ast.fix_missing_locations(generated)))
+    return tree
 
 
 def _wrapped(dispatcher: Any) -> Kernel:
