@@ -231,3 +231,17 @@ def finite_or_none(x: float) -> float | None:
 
 def format_poles(poles: Sequence[complex]) -> str:
     return "\n".join(f"  {p.real:+.6g} {p.imag:+.6g}j" for p in poles)
+
+
+def save_plane_png(path: str, draw: Any, result: Any, model: Any, params: GearParameters,
+                   x: Any, y: Any) -> None:
+    """``--png`` of a result over an x × y plane: ``draw(ax, result, boundary)`` with the
+    linear model's exact stability boundary on the same plane, for reference."""
+    from lagesh.analysis.stability.boundary import map_boundary
+    from lagesh.analysis.stability.maps import stability_map
+    from lagesh.plotting.figures import new_figure, save_figure
+
+    boundary = map_boundary(stability_map(model, params, x, y))
+    fig = new_figure(9, 6.5)
+    draw(fig.add_subplot(), result, boundary)
+    save_figure(fig, path)

@@ -16,6 +16,7 @@ from lagesh.cli.common import (
     drive,
     emit_json,
     parameters_from,
+    save_plane_png,
     scheduler_of,
 )
 from lagesh.errors import LageshInputError
@@ -135,15 +136,9 @@ def describing_map_command(args: argparse.Namespace) -> int:
     if args.csv:
         _write_map_csv(args.csv, result)
     if args.png:
-        from lagesh.analysis.stability.boundary import map_boundary
-        from lagesh.analysis.stability.maps import stability_map
         from lagesh.plotting.describing import draw_describing_map
-        from lagesh.plotting.figures import new_figure, save_figure
 
-        boundary = map_boundary(stability_map(model, params, x, y))
-        fig = new_figure(9, 6.5)
-        draw_describing_map(fig.add_subplot(), result, boundary)
-        save_figure(fig, args.png)
+        save_plane_png(args.png, draw_describing_map, result, model, params, x, y)
     if args.json:
         emit_json(result.as_dict())
         return 0

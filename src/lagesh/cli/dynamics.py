@@ -19,6 +19,7 @@ from lagesh.cli.common import (
     emit_json,
     finite_or_none,
     parameters_from,
+    save_plane_png,
     scheduler_of,
 )
 
@@ -194,16 +195,9 @@ def amplitude_map_command(args: argparse.Namespace) -> int:
     if args.csv:
         write_amplitude_map_csv(args.csv, result)
     if args.png:
-        from lagesh.analysis.stability.boundary import map_boundary
-        from lagesh.analysis.stability.maps import stability_map
         from lagesh.plotting.amplitude import draw_amplitude_map
-        from lagesh.plotting.figures import new_figure, save_figure
 
-        # The linear model's exact stability boundary on the same plane, for reference.
-        boundary = map_boundary(stability_map(result.model, params, x, y))
-        fig = new_figure(9, 6.5)
-        draw_amplitude_map(fig.add_subplot(), result, boundary)
-        save_figure(fig, args.png)
+        save_plane_png(args.png, draw_amplitude_map, result, result.model, params, x, y)
     if args.json:
         emit_json(result.as_dict())
         return 0
