@@ -6,6 +6,9 @@ Run: ``.venv/bin/python benchmarks/bench_compiled.py``. In one run, side by side
   with its variational equations and 129 samples of ψ — ``Flow.shoot`` compiled, and on
   scipy's ``solve_ivp`` (the kernels turned off), median of repeats;
 * one ``limit_cycle`` run of 1dof (Fz = 19 kN, V = 100 m/s, the default settle rule) both ways;
+* the right-hand sides one period of a 1dof cycle takes (Fz = 19 kN, e = 0.1 m, V = 100 m/s,
+  variational equations, the tracking map's rtol 1e-9) started 0.03 and 0.15 rad from the
+  equilibrium: the saturating tyre's kinks, crossed only by the larger motion, cost steps;
 * the first compile: the integrator's machine code, and each model's kernels (f and
   f, J, ∂f/∂V) for 1dof-friction, dst7 and mlg-dual — each in a fresh process with empty
   caches (``NUMBA_CACHE_DIR``, ``LAGESH_CACHE_DIR`` in a temporary folder), then again with the
@@ -77,6 +80,28 @@ def simulation() -> tuple[float, float, str]:
     return fast, slow, f"{run.status} after {run.t_run:g} s simulated"
 
 
+def kink_cost() -> list[tuple[float, int]]:
+    from lagesh.analysis.integration import compiled
+    from lagesh.models.kernels import flow_kernel
+
+    m = get_model("1dof")
+    p = m.defaults(Fz=19000.0, e=0.1, V=100.0)
+    n = m.n_states
+    a = [float(v) for v in p.as_dict(list(m.parameter_names)).values()]
+    out = []
+    for dpsi in (0.03, 0.15):
+        y0 = np.zeros(n + n * n)
+        y0[:n] = m.linearise(p).x
+        y0[0] += dpsi
+        y0[n:] = np.eye(n).ravel()
+        _, status, nfev = compiled.dop853(
+            flow_kernel(m.compiled, ()), 1, n, 0, y0, 0.0, 0.0175, np.array([*a, 0.0]), 1e-9,
+            1e-12, np.inf, np.empty(0), np.zeros(0, dtype=np.int64), np.empty((0, 0)))
+        assert status == compiled.REACHED
+        out.append((dpsi, nfev))
+    return out
+
+
 def compile_costs(model: str) -> tuple[tuple[float, float], tuple[float, float]]:
     """((integrator, kernels) cold, (integrator, kernels) warm) in a fresh process each."""
     with tempfile.TemporaryDirectory() as d:
@@ -99,6 +124,8 @@ def main() -> None:
     fast, slow, what = simulation()
     print(f"one limit_cycle run of 1dof, Fz = 19 kN, V = 100 m/s ({what}):")
     print(f"  compiled {fast:.3f} s, scipy solve_ivp {slow:.2f} s: {slow / fast:.0f}× faster")
+    print("one period of 1dof with its variational equations, rtol 1e-9: right-hand sides "
+          + ", ".join(f"{n:,} from ψ* + {d:g} rad" for d, n in kink_cost()))
     print("first compile in a fresh process with empty caches, then with them filled:")
     for model in ("1dof-friction", "dst7", "mlg-dual"):
         (ci, ck), (wi, wk) = compile_costs(model)
