@@ -65,6 +65,10 @@ def bench(Fz: float, n: int, every: int) -> None:
           f"(seeded rows by simulation {nt['seeds']}, waves {nt['waves']}, Newton failed "
           f"{nt['newton_failed']}, a multiplier near 1 {nt['near_one']}, stable cycle beside "
           f"a stable equilibrium {nt['beside_stable']})")
+    print(f"  Newton iterations a point: along the fronts "
+          f"{nt['newton_front'] / max(nt['points_front'], 1):.2f} ({nt['points_front']:,} "
+          f"points), in the columns between {nt['newton_between'] / max(nt['points_between'], 1):.2f}"
+          f" ({nt['points_between']:,} points)")
     a_code, b_code = tr.code[rows], sim.code
     equal = int(np.count_nonzero(a_code == b_code))
     print(f"  verdicts equal: {equal:,} / {b_code.size:,}")

@@ -81,3 +81,78 @@ def test_command_method_track_json(capsys):
     assert out["method"] == "track"
     assert out["track"]["tracked"] + out["track"]["simulated"] == 6
     assert set(np.ravel(out["status"])) <= {"limit cycle", "decayed", "not settled", "diverged"}
+
+
+def test_lagrange_weights_reproduce_polynomials():
+    """Through K nodes the weights give every polynomial of degree < K exactly (absent nodes
+    weigh nothing); one node: its value."""
+    from lagesh.analysis.dynamics.amplitude_track import lagrange_weights
+
+    nodes = np.array([[4, 0, 8, 12], [4, 0, -1, -1], [9, -1, -1, -1], [3, -1, 7, -1]])
+    at = np.array([5.0, 6.0, 11.0, 4.0])
+    w = lagrange_weights(nodes, at)
+    assert np.all(w[nodes < 0] == 0.0)
+    cubic = lambda c: 0.5 - 2.0 * c + 0.25 * c**2 - 0.01 * c**3  # noqa: E731
+    line = lambda c: 3.0 + 0.7 * c  # noqa: E731
+    np.testing.assert_allclose((w[0] * cubic(nodes[0])).sum(), cubic(5.0), rtol=1e-12)
+    np.testing.assert_allclose((w[1] * line(nodes[1])).sum(), line(6.0), rtol=1e-12)  # extrapolated
+    np.testing.assert_allclose(w[2], [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose((w[3] * line(nodes[3])).sum(), line(4.0), rtol=1e-12)
+    # a cubic's value is not a line's: two nodes do not reproduce it
+    two = lagrange_weights(nodes[1:2], at[1:2])
+    assert abs((two[0] * cubic(nodes[1])).sum() - cubic(6.0)) > 1e-3
+
+
+def test_row_nodes_are_the_nearest_cells_within_reach():
+    from lagesh.analysis.dynamics.amplitude_track import row_nodes
+
+    have = np.zeros((2, 20), dtype=bool)
+    have[0, [0, 4, 8, 12, 19]] = True
+    have[1, [2]] = True
+    r = np.array([0, 0, 0, 1, 1])
+    c = np.array([5, 1, 16, 10, 2])
+    got = row_nodes(have, r, c, 8)
+    np.testing.assert_array_equal(got, [[4, 0, 8, 12],    # two each side
+                                        [0, -1, 4, 8],    # the row's start: one to the left
+                                        [12, 8, 19, -1],  # the right end
+                                        [2, -1, -1, -1],  # one only, 8 away
+                                        [-1, -1, -1, -1]])  # itself is not its own node
+    assert np.all(row_nodes(have, r, c, 3)[0] == [4, -1, 8, -1])
+
+
+def test_a_bad_prediction_falls_back_on_the_nearest_cycle():
+    """Newton from a prediction far off the cycle (a corrupted node) fails; the retry from the
+    nearest tracked cycle converges to the same cycle as a plain warm start."""
+    from lagesh.analysis.dynamics.amplitude_shooting import STEPS_PER_PERIOD, CycleShooter
+    from lagesh.analysis.dynamics.amplitude_track import _correct_predicted
+    from lagesh.analysis.integration.settings import BATCHED
+
+    from lagesh.analysis.dynamics.amplitude_track import _seed
+
+    m = get_model("1dof")
+    p = m.defaults(Fz=19000.0, e=0.1)
+    Vs = np.array([100.0, 102.0, 104.0])
+    args = [Vs if nm == "V" else float(v) for nm, v in
+            p.as_dict(list(m.parameter_names)).items()]
+    shooter = CycleShooter(m, RULE, BATCHED, STEPS_PER_PERIOD)
+    grid = m.bind(p.replace(V=Vs))
+    seeded = _seed(m, grid, np.array([0, 1]), RULE, BATCHED, shooter, args)
+    assert all(s is not None for s in seeded)  # simulated from psi0 and corrected
+    X0 = np.full((m.n_states, 3), np.nan)
+    TT = np.full(3, np.nan)
+    for k, (xs, T) in enumerate(seeded):
+        X0[:, k], TT[k] = xs, T
+    pts = np.array([2])
+    target = np.array([2])
+    good = _correct_predicted(shooter, X0, TT, np.array([[1, 0]]), np.array([[1, 0]]), target,
+                              pts, args)
+    assert good[2][0]
+    TT[0] = 10.0 * TT[1]  # a wild node: the line through it predicts a negative period
+    calls = []
+    plain = shooter.correct
+    shooter.correct = lambda *a: calls.append(plain(*a)[2].copy()) or plain(*a)
+    bad = _correct_predicted(shooter, X0, TT, np.array([[1, 0]]), np.array([[1, 0]]), target,
+                             pts, args)
+    assert [c.tolist() for c in calls] == [[False], [True]]  # the prediction failed, the retry not
+    assert bad[2][0]
+    np.testing.assert_allclose(bad[1], good[1], rtol=1e-8)

@@ -310,3 +310,21 @@ def test_a_kernel_module_other_than_lagesh_writes_is_refused(change):
     assert old in text
     with pytest.raises(ModelFileError, match="never writes"):
         K.check_kernel_module(text.replace(old, new, 1))
+
+
+def test_batched_windows_on_threads_equal_one_thread():
+    """A compiled window's points shared by threads: every point's result the same bit for bit
+    (each point's steps are its own)."""
+    from lagesh.analysis.dynamics.batched_parallel import parallel_limit_cycles
+    from lagesh.analysis.integration.verdict import SettleRule
+
+    m = get_model("1dof")
+    p = m.defaults(Fz=19000.0).replace(e=np.linspace(0.02, 0.28, 7)[:, None],
+                                       V=np.linspace(20.0, 190.0, 9)[None, :])
+    rule = SettleRule(t_max=4.0)
+    one = parallel_limit_cycles(m, p, rule, workers=1, threads=1)
+    two = parallel_limit_cycles(m, p, rule, workers=1, threads=2)
+    assert {"limit cycle", "decayed"} <= set(one.status.ravel())
+    np.testing.assert_array_equal(one.status, two.status)
+    np.testing.assert_array_equal(one.amplitude, two.amplitude)
+    np.testing.assert_array_equal(one.steps, two.steps)

@@ -72,6 +72,7 @@ class CycleShooter:
         self.kernels = flow_kernels(model, ())
         self.workers = workers  #: threads of the compiled shooting
         self.rtol = TRACK_RTOL  #: of the compiled shooting (its atol: SHOOTING's)
+        self.iterations = 0  #: Newton iterations so far, summed over the points
 
     def rhs(self, x: Array, work: list[Any]) -> Array:
         return self.integ.rhs(x, work)
@@ -119,6 +120,7 @@ class CycleShooter:
             if act.size == 0:
                 break
             m = act.size
+            self.iterations += m
             xa = x0[:, act]
             if matrix is not None:
                 base, M = self._monodromy_compiled(xa, T[act], matrix[act])

@@ -14,14 +14,18 @@ row and **tracked** along the row instead:
    cycle is stable (the run from ``psi0`` was heading to it).
 3. **Tracking**: from each seed outwards, ``stride`` columns a step both ways,
    every row at once: the cycle at the next point is corrected by Newton
-   (shooting, parameters fixed, unknown period, phase plane through the last
-   tracked cycle's state where ψ is largest, normal to the flow there — as
-   :meth:`~lagesh.analysis.dynamics.branch.BranchFollower.at_peak`), warm-started
-   from that cycle; then every column between, in one batch, from its nearest
-   tracked cycle. A point that cannot be tracked is simulated and the front goes
-   on from its last cycle (:data:`MAX_MISSES` in a row at most). Many points'
-   shooting runs as one batch: a fixed-step DOP853 over one period of every
-   point and of its n perturbed copies (the monodromy matrix by differences).
+   (:class:`~lagesh.analysis.dynamics.amplitude_shooting.CycleShooter`:
+   shooting, parameters fixed, unknown period), warm-started from the
+   polynomial (in the column) through the front's last
+   :data:`PREDICTOR_NODES` tracked cycles — their states where ψ is largest
+   and their periods, both smooth in the parameter —, the phase plane
+   through that prediction normal to the flow there (as
+   :meth:`~lagesh.analysis.dynamics.branch.BranchFollower.at_peak`); then
+   every column between, in one batch, from the cubic through its row's two
+   nearest tracked cycles each side (within 2·``stride``). Where Newton fails
+   from a prediction it is run once more from the nearest tracked cycle
+   itself. A point that cannot be tracked is simulated and the front goes on
+   from its last cycles (:data:`MAX_MISSES` in a row at most).
 4. **Verdicts**. The Floquet multipliers (the eigenvalues of the monodromy
    matrix without the trivial one) decide. A tracked cycle is reported as a
    **limit cycle** only where it is stable beyond :data:`MULTIPLIER_MARGIN`
@@ -45,14 +49,12 @@ attracts too slowly) is reported as the tracked limit cycle where the tracking
 is confident (its multipliers beyond the margin); ``t_run`` is 0 for tracked
 points (nothing was simulated there).
 
-Speed (measured, ``benchmarks/bench_amplitude_map.py``): the tracking itself is
-fast, but the points it leaves to simulation — the decayed region, which only a
-run can call decayed, and the points beside fold/Hopf points and kinks of the
-tyre curve — carry the same long tail of slowly settling runs as the simulation
-map, so on 1dof at Fz = 19 kN the whole map is only ≈ 1.2× faster. The fixed-step
-shooting does not resolve the kinks of the saturating tyre (clip, where): its
-difference Jacobian is a few % off there, Newton converges linearly, and the
-trivial multiplier's distance from 1 is used as the error bound of the others.
+Speed (measured, ``benchmarks/bench_amplitude_map.py``): on 1dof at Fz = 19 kN
+the predictions take Newton ≈ 2 iterations a front step and ≈ 1.4 a column
+between (the benchmark prints them); the points left to simulate —
+mostly the decayed region, which only a run can call decayed — run here on
+threads when they are fewer than :data:`PROCESSES_FROM` (the compiled
+windows run without the GIL), else on the worker processes.
 """
 
 from __future__ import annotations
@@ -97,6 +99,12 @@ MULTIPLIER_MARGIN = 1e-3
 SEED_WINDOWS = 4
 #: A front goes on past this many points in a row that it could not track (then stops).
 MAX_MISSES = 3
+#: A front's warm start: the polynomial (in the column) through its last this many tracked
+#: cycles.
+PREDICTOR_NODES = 3
+#: The points left to simulate are run on worker processes from this many on (fewer: in this
+#: process, on threads).
+PROCESSES_FROM = 2000
 #: The methods of an amplitude map.
 METHODS = ("simulate", "track")
 
@@ -139,6 +147,12 @@ class TrackStats:
     newton_failed: int = 0
     near_one: int = 0  #: cycles with a multiplier within the margin of 1 (or beyond it)
     beside_stable: int = 0  #: stable cycles beside a stable equilibrium (simulated)
+    #: Newton iterations (summed over the points) and points corrected: along the fronts, and
+    #: in the columns between
+    newton_front: int = 0
+    points_front: int = 0
+    newton_between: int = 0
+    points_between: int = 0
     seconds_track: float = 0.0
     seconds_simulate: float = 0.0
 
@@ -235,64 +249,69 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
                                                _subset(args, s_idx))
         live = accept(s_idx, x0, T, ok, mult, amp)
         seeds = seeds[live]
-    # A front: its rows, the column it is at, the column of its last tracked cycle (the warm
-    # start), consecutive misses, its direction. A miss (Newton failed, or a multiplier near 1,
-    # where the equilibrium is still unstable) is simulated and the front goes on from its last
-    # cycle, up to MAX_MISSES in a row; it stops at a stable equilibrium (a Hopf point or
-    # bistability: simulated) or at the edge.
+    # A front: its rows, the column it is at, the columns of its last PREDICTOR_NODES tracked
+    # cycles, newest first (the warm start: the polynomial through them), consecutive misses,
+    # its direction. A miss (Newton failed, or a multiplier near 1, where the equilibrium is
+    # still unstable) is simulated and the front goes on from its last cycles, up to
+    # MAX_MISSES in a row; it stops at a stable equilibrium (a Hopf point or bistability:
+    # simulated) or at the edge.
     fronts = []
     for step in (+1, -1):
-        fronts.append([seeds.copy(), seed_col[seeds].copy(), seed_col[seeds].copy(),
+        last = np.full((seeds.size, PREDICTOR_NODES), -1)
+        last[:, 0] = seed_col[seeds]
+        fronts.append([seeds.copy(), seed_col[seeds].copy(), last,
                        np.zeros(seeds.size, dtype=int), step])
     wave = 0
     while any(f[0].size for f in fronts):
         wave += 1
-        parts = []
         for f in fronts:
-            r, c, good, miss, step = f
+            r, c, last, miss, step = f
             nc = c + step * stride
             inside = (nc >= 0) & (nc < nx)
-            f[0], f[1], f[2], f[3] = r[inside], nc[inside], good[inside], miss[inside]
-            parts.append(f)
-        pts = np.concatenate([idx2[f[0], f[1]] for f in parts])
+            f[:4] = r[inside], nc[inside], last[inside], miss[inside]
+        pts = np.concatenate([idx2[f[0], f[1]] for f in fronts])
         if pts.size == 0:
             break
-        base = np.concatenate([idx2[f[0], f[2]] for f in parts])  # last tracked cycles
-        x0, T, ok, mult, amp = shooter.correct(X0[:, base], TT[base], X0[:, base],
-                                               _subset(args, pts))
+        cols = np.concatenate([f[2] for f in fronts])
+        rows_ = np.concatenate([f[0] for f in fronts])
+        node_pts = np.where(cols >= 0, idx2[rows_[:, None], np.maximum(cols, 0)], -1)
+        target = np.concatenate([f[1] for f in fronts])
+        before = shooter.iterations
+        x0, T, ok, mult, amp = _correct_predicted(shooter, X0, TT, node_pts, cols, target, pts,
+                                                  args)
+        stats.newton_front += shooter.iterations - before
+        stats.points_front += pts.size
         live = accept(pts, x0, T, ok, mult, amp)
         k = 0
-        for f in parts:
-            r, c, good, miss, _ = f
+        for f in fronts:
+            r, c, last, miss, _ = f
             sl = live[k:k + r.size]
             here = pts[k:k + r.size]
             k += r.size
             miss = np.where(sl, 0, miss + 1)
-            good = np.where(sl, c, good)
+            last = np.where(sl[:, None], np.concatenate([c[:, None], last[:, :-1]], axis=1),
+                            last)
             go = (miss < MAX_MISSES) & ~lin_stable[here] & found[here]
-            f[0], f[1], f[2], f[3] = r[go], c[go], good[go], miss[go]
+            f[:4] = r[go], c[go], last[go], miss[go]
         yield 0.15 + 0.5 * min(1.0, wave / max(nx, 1))
     stats.waves = wave
-    # -- the columns between the tracked ones: all at once, each from its nearest cycle ------
+    # -- the columns between the tracked ones: all at once, each from the polynomial through
+    # its row's nearest tracked cycles (two each side, within 2·stride) ------------------------
     if stride > 1:
         codes = code.reshape(ny, nx)
         have = codes == verdict.LIMIT_CYCLE
         todo = (codes == verdict.RUNNING) & (~lin_stable & found).reshape(ny, nx)
         r_, c_ = np.nonzero(todo)
-        best = np.full(r_.size, -1)
-        for d in range(1, stride):
-            for sgn in (-1, 1):
-                cc = c_ + sgn * d
-                inside = (cc >= 0) & (cc < nx) & (best < 0)
-                hit = np.zeros(r_.size, dtype=bool)
-                hit[inside] = have[r_[inside], cc[inside]]
-                best[hit] = cc[hit]
-        use = best >= 0
+        nodes = row_nodes(have, r_, c_, 2 * stride)
+        use = np.any(nodes >= 0, axis=1)
         if np.any(use):
             pts = idx2[r_[use], c_[use]]
-            base = idx2[r_[use], best[use]]
-            x0, T, ok, mult, amp = shooter.correct(X0[:, base], TT[base], X0[:, base],
-                                                   _subset(args, pts))
+            node_pts = np.where(nodes[use] >= 0, idx2[r_[use][:, None], np.maximum(nodes[use], 0)], -1)
+            before = shooter.iterations
+            x0, T, ok, mult, amp = _correct_predicted(shooter, X0, TT, node_pts,
+                                                      nodes[use], c_[use], pts, args)
+            stats.newton_between += shooter.iterations - before
+            stats.points_between += pts.size
             accept(pts, x0, T, ok, mult, amp)
         yield 0.65
     stats.seconds_track = time.perf_counter() - started
@@ -306,9 +325,11 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
     if rest.size:
         sub = m.defaults(**{name: (v if np.ndim(v) == 0 else v[rest])
                             for name, v in _param_columns(m, grid, size).items()})
-        w = workers if rest.size >= 2000 or scheduler is not None else 1
+        # A small remainder here, its compiled windows on ``workers`` threads (starting worker
+        # processes would cost more than it saves); a large one on the worker processes.
+        w = workers if rest.size >= PROCESSES_FROM or scheduler is not None else 1
         gen = iter_parallel_limit_cycles(m, sub, rule, w, scheduler, chunks=chunks,
-                                         settings=settings)
+                                         settings=settings, threads=workers)
         cyc: BatchedCycles = yield from _scaled(gen, 0.65, 0.99)
         code[rest] = cyc.code
         amplitude[rest] = cyc.amplitude
@@ -328,6 +349,67 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
     yield 1.0
     return AmplitudeMap(m, x, y, fixed_values(m, params, (x.name, y.name)), rule, cycles,
                         time.perf_counter() - started, method="track", notes=stats.as_dict())
+
+
+def row_nodes(have: NDArray[np.bool_], r: NDArray[np.intp], c: NDArray[np.intp],
+              reach: int) -> NDArray[np.intp]:
+    """For every point (r[i], c[i]): the columns (P, 4) of its row's two nearest cells of
+    ``have`` on each side (left, left of that, right, right of that) within ``reach`` columns of
+    c[i] (−1 where there is none)."""
+    ny, nx = have.shape
+    col = np.arange(nx)
+    before = np.full((ny, nx + 1), -1)  # before[:, c]: the last column < c that has one
+    before[:, 1:] = np.maximum.accumulate(np.where(have, col, -1), axis=1)
+    after = np.full((ny, nx + 1), -1)  # after[:, c]: the first column > c that has one
+    nxt = np.minimum.accumulate(np.where(have, col, nx)[:, ::-1], axis=1)[:, ::-1]
+    after[:, :nx - 1] = np.where(nxt[:, 1:] < nx, nxt[:, 1:], -1)
+    l1 = before[r, c]
+    l2 = np.where(l1 >= 0, before[r, np.maximum(l1, 0)], -1)
+    r1 = after[r, c]
+    r2 = np.where(r1 >= 0, after[r, np.maximum(r1, 0)], -1)
+    out = np.stack([l1, l2, r1, r2], axis=1)
+    return np.where((out >= 0) & (np.abs(out - c[:, None]) <= reach), out, -1)
+
+
+def lagrange_weights(nodes: Array, at: Array) -> Array:
+    """The weights (P, K) at ``at`` (P,) of the polynomial through each row's nodes (P, K; a
+    node < 0 is absent and weighs 0): Σ w_j·f(node_j) is that polynomial's value (the nearest
+    node's value where there is one node)."""
+    nodes = np.asarray(nodes, dtype=float)
+    present = nodes >= 0
+    w = present.astype(float)
+    K = nodes.shape[1]
+    for j in range(K):
+        for k in range(K):
+            if j != k:
+                both = present[:, j] & present[:, k]
+                den = np.where(both, nodes[:, j] - nodes[:, k], 1.0)
+                w[:, j] *= np.where(both, (at - nodes[:, k]) / den, 1.0)
+    return w
+
+
+def _correct_predicted(shooter: CycleShooter, X0: Array, TT: Array, node_pts: NDArray[np.intp],
+                       node_cols: NDArray[np.intp], target: NDArray[np.intp],
+                       pts: NDArray[np.intp], args: list[Any],
+                       ) -> tuple[Array, Array, NDArray[np.bool_], Array, Array]:
+    """Newton on the cycles at ``pts`` from the polynomial (in the column) through the tracked
+    cycles ``node_pts`` (P, K; −1 none) of their rows — the states where ψ is largest and the
+    periods, both smooth in the parameter —, the phase plane through that prediction; where that
+    fails, once more from the nearest of those cycles (the plain warm start)."""
+    w = lagrange_weights(node_cols, target.astype(float))
+    safe = np.maximum(node_pts, 0)
+    absent = node_pts < 0
+    guess_x = np.einsum("npk,pk->np", np.where(absent, 0.0, X0[:, safe]), w)
+    guess_T = np.einsum("pk,pk->p", np.where(absent, 0.0, TT[safe]), w)
+    x0, T, ok, mult, amp = shooter.correct(guess_x, guess_T, guess_x, _subset(args, pts))
+    dist = np.where(node_pts >= 0, np.abs(node_cols - target[:, None]), np.iinfo(np.int64).max)
+    nearest = node_pts[np.arange(pts.size), np.argmin(dist, axis=1)]
+    again = np.flatnonzero(~ok & (np.count_nonzero(node_pts >= 0, axis=1) > 1))
+    if again.size:
+        b = nearest[again]
+        res = shooter.correct(X0[:, b], TT[b], X0[:, b], _subset(args, pts[again]))
+        x0[:, again], T[again], ok[again], mult[again], amp[again] = res
+    return x0, T, ok, mult, amp
 
 
 def _param_columns(m: GearModel, grid: GearParameters, size: int) -> dict[str, Any]:

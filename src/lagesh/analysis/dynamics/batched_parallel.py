@@ -63,12 +63,13 @@ def first_phase_windows(rule: SettleRule) -> int:
 
 
 def _batch_piece(model: GearModel, params: GearParameters, index: NDArray[np.intp],
-                 rule: SettleRule, settings: IntegrationSettings, until: int) -> PointSet:
+                 rule: SettleRule, settings: IntegrationSettings, until: int,
+                 threads: int = 1) -> PointSet:
     """The points ``index`` of a batch (``params`` holds theirs, flat) up to ``until``
     windows (module level: worker processes unpickle it by name)."""
     pts = start_points(model, params, rule, settings)
     pts.index = index[pts.index]
-    return run(iter_advance(model, pts, rule, settings, until))
+    return run(iter_advance(model, pts, rule, settings, until, threads))
 
 
 def _resume_piece(model: GearModel, pts: PointSet, rule: SettleRule,
@@ -111,7 +112,7 @@ class _Meter:
 
 def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tuple[Any, ...]],
                 size: int, rule: SettleRule, settings: IntegrationSettings, workers: int,
-                scheduler: str | None) -> Work[PointSet]:
+                scheduler: str | None, threads: int = 1) -> Work[PointSet]:
     """Run the first phase's ``pieces`` (``func(*piece)`` returns the piece's points after
     :func:`first_phase_windows`; together they hold ``size`` points, indexed 0…size−1),
     then the later phases; return every point with its verdict."""
@@ -134,7 +135,8 @@ def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tu
                        workers if scheduler is None else len(pieces)))
         running = []
         if n == 1:  # here, window by window (a cancel point after each)
-            with contextlib.closing(iter_advance(m, pts, rule, settings, None)) as inner:
+            with contextlib.closing(iter_advance(m, pts, rule, settings, None,
+                                                 threads)) as inner:
                 for _ in inner:  # (pts is carried on in place)
                     yield meter(finished + [pts], pts.windows)
             finished.append(pts)
@@ -155,12 +157,13 @@ def iter_phases(m: GearModel, func: Callable[..., PointSet], pieces: Sequence[tu
 def iter_parallel_limit_cycles(model: GearModel, params: GearParameters,
                                rule: SettleRule | None = None, workers: int = 2,
                                scheduler: str | None = None, *, chunks: int | None = None,
-                               settings: IntegrationSettings = BATCHED) -> Work[BatchedCycles]:
+                               settings: IntegrationSettings = BATCHED,
+                               threads: int = 1) -> Work[BatchedCycles]:
     """:func:`~lagesh.analysis.integration.batched.iter_batched_limit_cycles` (the same
     ``model``, ``params``, ``rule`` and ``settings``) on ``workers`` processes (1: in this
-    process) or the Dask cluster at ``scheduler``: the same result, whatever ``chunks``
-    (pieces of the first phase; default
-    :data:`~lagesh.analysis.parallel.CHUNKS_PER_WORKER` per worker).
+    process, its compiled windows on ``threads`` threads) or the Dask cluster at
+    ``scheduler``: the same result, whatever ``chunks`` (pieces of the first phase; default
+    :data:`~lagesh.analysis.parallel.CHUNKS_PER_WORKER` per worker) or ``threads``.
 
     Yields the fraction of the work done; returns arrays of the batch's shape.
     """
@@ -173,13 +176,14 @@ def iter_parallel_limit_cycles(model: GearModel, params: GearParameters,
     size = int(np.prod(shape))
     flat = {k: (v if np.ndim(v) == 0 else np.broadcast_to(v, shape).reshape(-1))
             for k, v in params.as_dict().items()}
+    here = threads if workers == 1 and scheduler is None else 1  # threads of this process
     pieces = []
     for index in deal(size, piece_count(size, workers, chunks)):
         sub = m.defaults(**{name: (v if np.ndim(v) == 0 else v[index])
                             for name, v in flat.items()})
-        pieces.append((m, sub, index, rule, settings, first_phase_windows(rule)))
+        pieces.append((m, sub, index, rule, settings, first_phase_windows(rule), here))
     pts = yield from iter_phases(m, _batch_piece, pieces, size, rule, settings, workers,
-                                 scheduler)
+                                 scheduler, here)
     return BatchedCycles.from_points(m, rule, pts, shape, settings)
 
 

@@ -105,14 +105,15 @@ def start_points(model: GearModel, params: GearParameters, rule: SettleRule,
 
 def iter_advance(model: GearModel, pts: PointSet, rule: SettleRule,
                  settings: IntegrationSettings = BATCHED, until: int | None = None,
-                 ) -> Work[PointSet]:
+                 threads: int = 1) -> Work[PointSet]:
     """Carry the running points of ``pts`` on, window by window, until each has its verdict
-    (or, with ``until``, until ``until`` windows have been simulated).
+    (or, with ``until``, until ``until`` windows have been simulated); a compiled window's
+    points shared by ``threads`` threads (the same result for any number).
 
     Yields the fraction of the set's simulated time done after each window (a cancel
     point) and returns ``pts``, updated in place.
     """
-    integ = BatchIntegrator(model, rule, settings)
+    integ = BatchIntegrator(model, rule, settings, threads)
     first = rule.first_judged  # as limit_cycle judges
     grid = np.linspace(0.0, rule.window, integ.n_win + 1)
     stop = math.inf if until is None else until

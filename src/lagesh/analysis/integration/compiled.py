@@ -438,6 +438,21 @@ def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rto
 
 
 
+def in_threads(run: Any, size: int, threads: int) -> None:
+    """``run(lo, hi)`` over contiguous slices of 0…size on ``threads`` threads at once (here,
+    in one call, if 1 or fewer than two points a thread): for the compiled loops that run
+    without the GIL, whose every point's result is the same whichever slice holds it."""
+    if threads <= 1 or size < 2 * threads:
+        run(0, size)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    edges = np.linspace(0, size, threads + 1).astype(int)
+    with ThreadPoolExecutor(threads) as pool:
+        for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
+            job.result()
+
+
 def shoot_batch(kernel: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rtol: float,
                 atol: float, max_step: float, n_samples: int, rows: Any,
                 workers: int = 1) -> tuple[Any, Any, Any]:
@@ -458,13 +473,5 @@ def shoot_batch(kernel: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any,
         dop853_batch(kernel, mode, n, k, Y0[lo:hi], T[lo:hi], P[lo:hi], rtol, atol, max_step,
                      n_samples, rows, Y[lo:hi], samples[lo:hi], status[lo:hi])
 
-    if workers <= 1 or size < 2 * workers:
-        run(0, size)
-    else:
-        from concurrent.futures import ThreadPoolExecutor
-
-        edges = np.linspace(0, size, workers + 1).astype(int)
-        with ThreadPoolExecutor(workers) as pool:
-            for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
-                job.result()
+    in_threads(run, size, workers)
     return Y, samples, status

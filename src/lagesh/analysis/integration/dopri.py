@@ -92,7 +92,8 @@ def _rows_sum(rows: Array) -> Array:
 class BatchIntegrator:
     """The batched DOP853 of one model under one rule (see the module doc)."""
 
-    def __init__(self, m: GearModel, rule: SettleRule, settings: IntegrationSettings) -> None:
+    def __init__(self, m: GearModel, rule: SettleRule, settings: IntegrationSettings,
+                 threads: int = 1) -> None:
         self.hoist, self.fn = batch_parts(m)
         self.n = m.n_states
         self.yaw = yaw_index(m)
@@ -104,6 +105,9 @@ class BatchIntegrator:
         #: same steps (None: the numpy path). Always the one path for a model, so a point's
         #: result never depends on how many others share its batch.
         self.kernel = rhs_kernel_of(m)
+        #: threads sharing a compiled window's points (it runs without the GIL; each point's
+        #: steps are its own, so the result is the same for any number)
+        self.threads = threads
 
     def arguments(self, args: list[Any]) -> list[Any]:
         """The arguments of f after the states, from the model's parameters ``args`` (M = 0,
@@ -259,9 +263,15 @@ class BatchIntegrator:
         steps = np.zeros(m, dtype=np.int64)
         eq = np.ascontiguousarray(pts.psi_eq[active], dtype=float)
         s = self.settings
-        compiled.window_batch(self.kernel, Y, FY, H, P, float(t0), float(t_end), times,
-                              self.yaw, -1 if self.rate is None else self.rate, eq, s.rtol,
-                              s.atol, s.max_step, min_step, samples, stuck, blew, steps)
+
+        def run(lo: int, hi: int) -> None:
+            compiled.window_batch(self.kernel, Y[lo:hi], FY[lo:hi], H[lo:hi], P[lo:hi],
+                                  float(t0), float(t_end), times, self.yaw,
+                                  -1 if self.rate is None else self.rate, eq[lo:hi], s.rtol,
+                                  s.atol, s.max_step, min_step, samples[lo:hi], stuck[lo:hi],
+                                  blew[lo:hi], steps[lo:hi])
+
+        compiled.in_threads(run, m, self.threads)
         pts.y[:, active], pts.f[:, active], pts.h[active] = Y.T, FY.T, H
         pts.steps[active] += steps
         samples = samples[:, :self.n_win + 1]
