@@ -92,8 +92,8 @@ def test_lagrange_weights_reproduce_polynomials():
     at = np.array([5.0, 6.0, 11.0, 4.0])
     w = lagrange_weights(nodes, at)
     assert np.all(w[nodes < 0] == 0.0)
-    cubic = lambda c: 0.5 - 2.0 * c + 0.25 * c**2 - 0.01 * c**3  # noqa: E731
-    line = lambda c: 3.0 + 0.7 * c  # noqa: E731
+    cubic = lambda c: 0.5 - 2.0 * c + 0.25 * c**2 - 0.01 * c**3
+    line = lambda c: 3.0 + 0.7 * c
     np.testing.assert_allclose((w[0] * cubic(nodes[0])).sum(), cubic(5.0), rtol=1e-12)
     np.testing.assert_allclose((w[1] * line(nodes[1])).sum(), line(6.0), rtol=1e-12)  # extrapolated
     np.testing.assert_allclose(w[2], [1.0, 0.0, 0.0, 0.0])
@@ -124,10 +124,8 @@ def test_a_bad_prediction_falls_back_on_the_nearest_cycle():
     """Newton from a prediction far off the cycle (a corrupted node) fails; the retry from the
     nearest tracked cycle converges to the same cycle as a plain warm start."""
     from lagesh.analysis.dynamics.amplitude_shooting import STEPS_PER_PERIOD, CycleShooter
-    from lagesh.analysis.dynamics.amplitude_track import _correct_predicted
+    from lagesh.analysis.dynamics.amplitude_track import _correct_predicted, _seed
     from lagesh.analysis.integration.settings import BATCHED
-
-    from lagesh.analysis.dynamics.amplitude_track import _seed
 
     m = get_model("1dof")
     p = m.defaults(Fz=19000.0, e=0.1)

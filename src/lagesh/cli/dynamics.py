@@ -4,7 +4,10 @@ continuation (cycle branches) and amplitude-map (settled cycle amplitude over a 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +25,10 @@ from lagesh.cli.common import (
     save_plane_png,
     scheduler_of,
 )
+
+if TYPE_CHECKING:
+    from lagesh.analysis.dynamics.map_seeds import MapLine
+    from lagesh.models import GearModel, GearParameters
 
 DEFAULT_BIFURCATION_SWEEP = "V=1:200:50"
 DEFAULT_CONTINUATION_SWEEP = "V=1:200"
@@ -108,6 +115,27 @@ def bifurcation_command(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Largest amplitude-map file read (a 500 × 500 map's JSON is some 15 MB).
+MAX_MAP_BYTES = 64_000_000
+
+
+def read_map_line(path: str | Path, model: GearModel, params: GearParameters, name: str,
+                  lo: float, hi: float) -> MapLine:
+    """:func:`map_line` of the amplitude map JSON in the file ``path`` (at most
+    :data:`MAX_MAP_BYTES`); a missing, unreadable or malformed file is refused with its
+    reason."""
+    from lagesh.analysis.dynamics.map_seeds import map_line, refuse
+    from lagesh.project import read_limited_text
+
+    p = Path(path)
+    text = read_limited_text(p, "JSON amplitude map", MAX_MAP_BYTES)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise refuse(f"{p} is not JSON (line {exc.lineno}: {exc.msg})") from None
+    return map_line(data, model, params, name, lo, hi)
+
+
 def continuation_command(args: argparse.Namespace) -> int:
     from lagesh.analysis.dynamics.continuation import ContinuationSettings, iter_continuation
     from lagesh.analysis.dynamics.seeds import SeedSearch
@@ -120,8 +148,12 @@ def continuation_command(args: argparse.Namespace) -> int:
     search = None if args.no_search or args.search_values == 0 else SeedSearch(
         values=args.search_values, psi0_max=args.search_psi0, amplitudes=args.search_amplitudes,
         t_max=args.search_t_max)
-    result = drive(iter_continuation(args.model, parameters_from(args), name, lo, hi, settings,
-                                     search), "continuation")
+    params = parameters_from(args)
+    line = None
+    if args.seed_map:
+        line = read_map_line(args.seed_map, args.model, params, name, lo, hi)
+    result = drive(iter_continuation(args.model, params, name, lo, hi, settings, search,
+                                     line), "continuation")
     if args.csv:
         write_continuation_csv(args.csv, result)
     if args.png:
@@ -167,10 +199,13 @@ def continuation_command(args: argparse.Namespace) -> int:
         if b.doubled_from is not None and not b.points:
             print(f"  {b.label(name)}: not followed — {b.end}")
     if result.coverage is None:
-        print("  search by simulation: not done (--no-search): only cycles connected to a Hopf "
-              "point are known")
+        print("  search by simulation: not done (--no-search)"
+              + ("" if result.map_coverage is not None else
+                 ": only cycles connected to a Hopf point are known"))
     else:
         print("  search by simulation: " + result.coverage.text(name, unit))
+    if result.map_coverage is not None:
+        print("  seeded from " + result.map_coverage.text(name, unit))
     if result.bistable:
         stretches = ", ".join(f"{a:.6g}–{b:.6g}" for a, b in result.bistable)
         print(f"  bistable (stable, but a large disturbance shimmies): {name} {stretches} {unit}")
@@ -267,6 +302,11 @@ def add_search_options(p: argparse.ArgumentParser) -> None:
                         "settle by then are reported)")
     p.add_argument("--no-search", action="store_true",
                    help="only the branches born at Hopf points (no search by simulation)")
+    p.add_argument("--seed-map", metavar="FILE",
+                   help="also seed from an amplitude map of the same gear (the JSON of "
+                        "`lagesh amplitude-map --json` with the swept parameter as an axis): "
+                        "runs from its cycles along its line through this gear's value of its "
+                        "other axis, the search's settle rule and --search-t-max")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -37,7 +37,9 @@ the kinks without losing accuracy.
   disturbances at sampled values (:mod:`~lagesh.analysis.dynamics.seeds`),
   and each settled cycle that lies on no branch already followed is
   corrected and followed both ways (:mod:`~lagesh.analysis.dynamics.seeded`).
-  What was searched is the result's :attr:`Continuation.coverage`.
+  What was searched is the result's :attr:`Continuation.coverage`. With an
+  amplitude map's line (:mod:`~lagesh.analysis.dynamics.map_seeds`), runs from
+  the map's cycles seed families the same way (:attr:`Continuation.map_coverage`).
 * **Period-doubled branches**: at each located period doubling the branch of twice the
   period is switched onto and followed like any other, down a cascade
   (:mod:`~lagesh.analysis.dynamics.period_doubling`).
@@ -74,6 +76,7 @@ from lagesh.analysis.dynamics.branch import (
     SpecialPoint,
 )
 from lagesh.analysis.dynamics.hopf import HopfPoint, hopf_points
+from lagesh.analysis.dynamics.map_seeds import MapLine, iter_map_seeds
 from lagesh.analysis.dynamics.period_doubling import iter_doubled_branches
 from lagesh.analysis.dynamics.point import scalar_point
 from lagesh.analysis.dynamics.seeded import iter_seeded_branches
@@ -123,6 +126,8 @@ class Continuation:
     searched: tuple[float, float] = (math.nan, math.nan)  #: where Hopf points were looked for
     #: what the search by simulation for cycles not born at a Hopf point covered (None: none)
     coverage: Coverage | None = None
+    #: what the runs from an amplitude map's cycles covered (None: no map given)
+    map_coverage: Coverage | None = None
 
     def in_range(self, value: float) -> bool:
         return self.lo <= value <= self.hi
@@ -184,7 +189,8 @@ class Continuation:
                 "equilibrium_unstable_intervals": [list(iv) for iv in
                                                    self.critical.unstable_intervals],
                 "fixed": self.fixed,
-                "search": None if self.coverage is None else self.coverage.as_dict()}
+                "search": None if self.coverage is None else self.coverage.as_dict(),
+                "map_search": None if self.map_coverage is None else self.map_coverage.as_dict()}
 
 
 
@@ -257,10 +263,13 @@ def search_range(model: GearModel, name: str, lo: float, hi: float) -> tuple[flo
 def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: float,
                       hi: float, settings: ContinuationSettings | None = None,
                       search: SeedSearch | None = DEFAULT_SEARCH,
-                      ) -> Work[Continuation]:
+                      seed_map: MapLine | None = None) -> Work[Continuation]:
     """Hopf points along ``name`` and the branch of cycles from each, for [lo, hi]; then,
     unless ``search`` is None, the families through the stable cycles that simulation from
-    large disturbances finds (:class:`SeedSearch`) on none of those branches.
+    large disturbances finds (:class:`SeedSearch`) on none of those branches; then, with
+    ``seed_map`` (:func:`~lagesh.analysis.dynamics.map_seeds.map_line`), those through the
+    cycles that runs from an amplitude map's cycles along ``name`` settle on (the search's
+    settle rule, or the default search's without one).
 
     Hopf points are looked for over :func:`search_range` (the range and a margin on
     either side), and their branches followed over it too, so that cycles born just
@@ -279,7 +288,7 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
     hopf = hopf_points(m, params, wide, follower.flow)
     follower.hopf = hopf
     branches: list[Branch] = []
-    hopf_share = 0.95 if search is None else 0.49
+    hopf_share = 0.95 if search is None and seed_map is None else 0.49
     for k, h in enumerate(hopf):
         # A branch that ended at this Hopf point is this point's branch too, from its end.
         same = next((b for b in branches if b.ends_at == h.value and b.repeats is None), None)
@@ -300,21 +309,36 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
     hopf_end = 0.02 + hopf_share
     branches.extend((yield from forward(iter_doubled_branches(follower, branches, branches),
                                         hopf_end, hopf_end + 0.01)))
-    coverage = None
-    if search is not None:
-        cov = yield from forward(iter_seeds(m, params, name, lo, hi, search), 0.52, 0.8)
-        seeded, coverage = yield from forward(iter_seeded_branches(follower, cov, branches),
-                                              0.8, 0.97)
+    coverage = map_coverage = None
+    if seed_map is not None and seed_map.name != name:
+        raise LageshInputError(f"the amplitude map's line is along {seed_map.name}; the "
+                               f"continuation sweeps {name}")
+    sources = [(search, False)] if search is not None else []
+    if seed_map is not None:
+        sources.append((search or DEFAULT_SEARCH, True))
+    for k, (how, from_map) in enumerate(sources):
+        lo_k = 0.52 + 0.46 * k / len(sources)
+        share = 0.46 / len(sources)
+        runs = (iter_map_seeds(m, params, seed_map, how) if from_map and seed_map is not None
+                else iter_seeds(m, params, name, lo, hi, how))
+        cov = yield from forward(runs, lo_k, lo_k + 0.6 * share)
+        seeded, cov = yield from forward(iter_seeded_branches(follower, cov, branches),
+                                         lo_k + 0.6 * share, lo_k + 0.95 * share)
         branches.extend(seeded)
         branches.extend((yield from forward(iter_doubled_branches(follower, seeded, branches),
-                                            0.97, 0.98)))
+                                            lo_k + 0.95 * share, lo_k + share)))
+        if from_map:
+            map_coverage = cov
+        else:
+            coverage = cov
     return Continuation(m, name, float(lo), float(hi), fixed_values(m, params, (name,)),
                         critical, hopf, tuple(branches), _bistable(critical, branches), params,
-                        (wide_lo, wide_hi), coverage)
+                        (wide_lo, wide_hi), coverage, map_coverage)
 
 
 def continuation(model: GearModel, params: GearParameters, name: str, lo: float, hi: float,
                  settings: ContinuationSettings | None = None,
-                 search: SeedSearch | None = DEFAULT_SEARCH) -> Continuation:
+                 search: SeedSearch | None = DEFAULT_SEARCH,
+                 seed_map: MapLine | None = None) -> Continuation:
     """Run :func:`iter_continuation` to completion."""
-    return run(iter_continuation(model, params, name, lo, hi, settings, search))
+    return run(iter_continuation(model, params, name, lo, hi, settings, search, seed_map))

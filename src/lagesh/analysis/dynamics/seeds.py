@@ -109,18 +109,28 @@ class Coverage:
     new_families: int = 0  #: branches followed from seeds (not on a branch already known)
     merged: int = 0  #: seeds that lay on a branch already followed
     failed: int = 0  #: seeds whose Newton correction to a cycle did not converge
+    #: where the runs started from: None, the search's sampled values and ψ₀; or the line of an
+    #: amplitude map (:class:`~lagesh.analysis.dynamics.map_seeds.MapLine`)
+    source: Any = None
 
     @property
     def runs(self) -> int:
-        return len(self.values) * self.search.amplitudes
+        return sum(self.verdicts.values())
 
     def text(self, name: str, unit: str) -> str:
         s = self.search
         vals = np.asarray(self.values)
-        head = (f"searched psi0 up to {s.psi0_max:g} rad ({', '.join(f'{a:.3g}' for a in s.psi0s)}) "
-                f"at {vals.size} values of {name} ({vals.min():.4g}–{vals.max():.4g} {unit}), "
-                f"runs of at most {s.t_max:g} s: "
-                + ", ".join(f"{n} {k}" for k, n in self.verdicts.items() if n))
+        if self.source is not None:
+            if not self.runs:
+                return self.source.text() + ": nothing to seed"
+            head = (f"{self.source.text()}; runs from psi0 = {self.source.psi0:g} rad and from "
+                    f"each cycle's amplitude, at most {s.t_max:g} s: "
+                    + ", ".join(f"{n} {k}" for k, n in self.verdicts.items() if n))
+        else:
+            head = (f"searched psi0 up to {s.psi0_max:g} rad "
+                    f"({', '.join(f'{a:.3g}' for a in s.psi0s)}) at {vals.size} values of {name} "
+                    f"({vals.min():.4g}–{vals.max():.4g} {unit}), runs of at most {s.t_max:g} s: "
+                    + ", ".join(f"{n} {k}" for k, n in self.verdicts.items() if n))
         among = " among the runs that settled" if self.not_settled or self.diverged else ""
         if not self.seeds:
             found = "; no other attractor found" + among
@@ -147,7 +157,10 @@ class Coverage:
 
     def as_dict(self) -> dict[str, Any]:
         s = self.search
-        return {"psi0_max": s.psi0_max, "psi0": [float(a) for a in s.psi0s],
+        where: dict[str, Any] = (
+            {"psi0_max": s.psi0_max, "psi0": [float(a) for a in s.psi0s]} if self.source is None
+            else {"amplitude_map": self.source.as_dict()})
+        return {**where,
                 "values": list(self.values), "t_max": s.t_max, "tolerance": s.tolerance,
                 "runs": self.runs, "verdicts": dict(self.verdicts),
                 "seeds": [sd.as_dict() for sd in self.seeds],
@@ -169,10 +182,18 @@ def iter_seeds(model: GearModel, params: GearParameters, name: str, lo: float, h
     pts: PointSet = PointSet.concat(sets)
     rule = search.rule(float(psi0s[-1]))  # (the windows and limits are the same for all)
     pts = yield from iter_advance(model, pts, rule)
-    v_of = np.tile(values, psi0s.size)
-    a_of = np.repeat(psi0s, values.size)
+    return coverage_of(search, tuple(float(v) for v in values), np.tile(values, psi0s.size),
+                       np.repeat(psi0s, values.size), pts)
+
+
+def coverage_of(search: SeedSearch, values: tuple[float, ...], v_of: Array, a_of: Array,
+                pts: PointSet | None, source: Any = None) -> Coverage:
+    """The :class:`Coverage` of the runs ``pts`` (run k at value v_of[k] from ψ₀ a_of[k]; None:
+    no runs) at the sampled ``values``."""
     seeds, not_settled, diverged = [], [], []
-    for k in range(pts.size):
+    size = 0 if pts is None else pts.size
+    for k in range(size):
+        assert pts is not None
         run = (float(v_of[k]), float(a_of[k]))
         code = int(pts.code[k])
         if code == verdict.NOT_SETTLED:
@@ -185,10 +206,10 @@ def iter_seeds(model: GearModel, params: GearParameters, name: str, lo: float, h
             f = float(pts.frequency_hz[k])
             seeds.append(Seed(run[0], run[1], pts.y[:, k].copy(), 1.0 / f if f > 0 else math.nan,
                               float(pts.amplitude[k])))
-    counts = {s: int(np.count_nonzero(pts.code == c)) for c, s in enumerate(verdict.VERDICTS)}
-    return Coverage(search, tuple(float(v) for v in values),
-                    {k: n for k, n in counts.items() if n}, tuple(seeds), tuple(not_settled),
-                    tuple(diverged))
+    counts = ({} if pts is None else
+              {s: int(np.count_nonzero(pts.code == c)) for c, s in enumerate(verdict.VERDICTS)})
+    return Coverage(search, values, {k: n for k, n in counts.items() if n}, tuple(seeds),
+                    tuple(not_settled), tuple(diverged), source=source)
 
 
 def period_of(model: GearModel, params: GearParameters, name: str, seed: Seed,

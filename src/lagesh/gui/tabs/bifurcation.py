@@ -20,6 +20,7 @@ Drawn with :func:`lagesh.plotting.dynamics.draw_bifurcation` and
 
 from __future__ import annotations
 
+import html
 import math
 from typing import Any
 
@@ -33,8 +34,14 @@ from lagesh.analysis.dynamics.amplitude_map import (
     check_amplitude_map_request,
 )
 from lagesh.analysis.dynamics.amplitude_track import iter_map
-from lagesh.analysis.dynamics.continuation import Continuation, CyclePoint, iter_continuation
+from lagesh.analysis.dynamics.continuation import (
+    DEFAULT_SEARCH,
+    Continuation,
+    CyclePoint,
+    iter_continuation,
+)
 from lagesh.analysis.dynamics.limit_cycle import MAX_SWEEP_POINTS, Bifurcation, iter_bifurcation
+from lagesh.analysis.dynamics.map_seeds import MapLine, map_line
 from lagesh.analysis.integration.verdict import SettleRule
 from lagesh.analysis.stability.boundary import map_boundary
 from lagesh.analysis.stability.maps import stability_map
@@ -131,6 +138,7 @@ class BifurcationTab(AnalysisTab):
         super().__init__(ctx, parent)
         self.result: Bifurcation | None = None
         self.continued: Continuation | None = None
+        self.continued_note = ""  #: said of the continuation shown (an amplitude map not used)
         self.cycle_dialog: CycleDialog | None = None
         self.model_group()
 
@@ -354,19 +362,33 @@ class BifurcationTab(AnalysisTab):
         args = self.collect(self.continuation_request)
         if args is None:
             return
-        name, lo, hi = args[2:5]
+        model, params, name, lo, hi = args
+        line, note = self.map_seeds(model, params, name, lo, hi)
         self.view = "sweep"
-        self.start(iter_continuation, *args,
+        self.start(iter_continuation, model, params, name, lo, hi, None, DEFAULT_SEARCH, line,
                    label=f"continuation of the cycles along {name} {lo:g}…{hi:g}",
-                   on_done=self.show_continuation)
+                   on_done=lambda result: self.show_continuation(result, note))
 
     def continuation_request(self) -> tuple[Any, ...]:
         """(model, params, name, lo, hi), checked; raises :class:`LageshInputError`."""
         model, params, sweep, _rule, _workers = self.request()
         return model, params, sweep.name, sweep.lo, sweep.hi
 
-    def show_continuation(self, result: Continuation) -> None:
+    def map_seeds(self, model: Any, params: Any, name: str, lo: float, hi: float,
+                  ) -> tuple[MapLine | None, str]:
+        """The amplitude map's line to seed the continuation from, if the tab has a map that
+        fits (same gear and fixed values, the swept parameter one of its axes); else None and,
+        if there is a map, why it does not fit."""
+        if self.amplitude is None:
+            return None, ""
+        try:
+            return map_line(self.amplitude.as_dict(), model, params, name, lo, hi), ""
+        except LageshInputError as exc:
+            return None, f"the amplitude map was not used to seed it ({exc})"
+
+    def show_continuation(self, result: Continuation, note: str = "") -> None:
         self.continued = result
+        self.continued_note = note
         self.view = "sweep"
         if self.result is not None and not same_gear(self.result, result):
             self.result = None
@@ -398,6 +420,8 @@ class BifurcationTab(AnalysisTab):
             text.append(bifurcation_summary(sweep))
         if cont is not None:
             text.append(continuation_summary(cont))
+            if self.continued_note:
+                text.append(html.escape(self.continued_note))
         if self.describing.summary():
             text.append(self.describing.summary())
         self.summary.setText("<br>".join(text))

@@ -70,6 +70,8 @@ def continuation_summary(result: Continuation) -> str:
         parts.append(text)
     if result.coverage is not None:
         parts.append("search by simulation: " + result.coverage.text(name, unit))
+    if result.map_coverage is not None:
+        parts.append("seeded from " + result.map_coverage.text(name, unit))
     if result.bistable:
         stretches = ", ".join(f"{a:.4g}–{b:.4g}" for a, b in result.bistable)
         parts.append(f"<span style='color:#6a1b9a'><b>bistable — stable, but a large "
