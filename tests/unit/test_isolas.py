@@ -223,3 +223,24 @@ def test_bistable_search_is_refused_without_bistable(capsys):
                  "--bistable-search"])
     err = capsys.readouterr().err
     assert code == 2 and "--bistable-search" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_isola_seeded_next_to_its_fold_closes_after_one_round():
+    """1dof-friction at Fz = 11 kN, M_f = 20 Nm: the search's seed (V = 63.19 m/s) lies near the
+    lower fold, where the amplitude changes fastest along the branch — the straight line over
+    the step that comes back round misses the seed's amplitude by more than 1 %, and the branch
+    used to go round twice (four folds). Checked by Newton at the seed's speed, it closes after
+    one round: each fold once."""
+    m = get_model("1dof-friction")
+    p = m.defaults(e=0.1325, Fz=11000.0, M_f=20.0)
+    got = continuation(m, p, "V", 1.0, 200.0)
+    (isola,) = [b for b in got.relevant_branches if b.closed]
+    folds = sorted(sp.value for sp in isola.special if sp.kind == "fold")
+    assert len(folds) == 2
+    np.testing.assert_allclose(folds, [56.8637, 184.779], atol=1e-3)
+    np.testing.assert_allclose(got.bistable, [folds], atol=1e-9)
+    # one round: the speeds the branch passes are covered once each side (stable above the
+    # folds' line, unstable below), so no speed is crossed more than twice
+    values = np.array([c.value for c in isola.points])
+    crossings = np.count_nonzero(np.diff(np.sign(values - 120.0)) != 0)
+    assert crossings == 2

@@ -52,6 +52,11 @@ from lagesh.models import GearModel, GearParameters
 
 Array = NDArray[np.float64]
 
+#: A step that crosses a seed's p with a cycle within this of the seed's (amplitude and period,
+#: interpolated over the step) may have come back round to it (then checked by Newton) …
+RETURN_NEAR_RTOL = 0.2
+#: … and has, if the cycle corrected there is the seed's to this (both converged to ~1e-7).
+RETURN_SAME_RTOL = 1e-4
 #: The equilibrium at a cycle's p: Newton from the last one, to this relative step.
 EQ_TOL = 1e-13
 EQ_ITERATIONS = 20
@@ -267,7 +272,7 @@ class BranchFollower:
             # Aim at three Newton iterations a step: longer when it converged quicker.
             ds = min(s.step_max, ds * {1: 2.0, 2: 1.5, 3: 1.1}.get(self.iterations, 0.7))
             if closure is not None and any(sp.kind == "fold" for sp in special) \
-                    and _returns(closure, last, st):
+                    and self.returns_to(closure, last, st):
                 ends, closed = "closed on itself (an isola)", True
                 break
             if not self.lo <= st.p <= self.hi:
@@ -286,6 +291,26 @@ class BranchFollower:
                 ends_at = other.value
                 break
         return _Run(points, special, ends, ends_at, closed)
+
+    def returns_to(self, seed: _State, a: _State, b: _State) -> bool:
+        """Whether the step a → b has come back round to the ``seed``'s cycle: it crosses the
+        seed's p with a cycle near the seed's (amplitude and period within
+        :data:`RETURN_NEAR_RTOL`, interpolated over the step — near a fold, where the
+        amplitude changes fastest, a straight line between two cycles can be a few % off),
+        and the cycle corrected at the seed's p from the nearer of a and b is the seed's
+        (within :data:`RETURN_SAME_RTOL`; the other cycle of a fold pair is not)."""
+        if not _returns(seed, a, b, RETURN_NEAR_RTOL):
+            return False
+        near = a if abs(a.p - seed.p) <= abs(b.p - seed.p) else b
+        w = self.w
+        try:
+            st = self.correct_at(near.x0, near.T, seed.p)
+        except shooting.NoConvergence:
+            return _returns(seed, a, b)  # the interpolated test alone
+        finally:
+            self.w = w  # (correct_at sets the weights of its own cycle)
+        return (abs(st.amplitude - seed.amplitude) <= RETURN_SAME_RTOL * seed.amplitude
+                and abs(st.T - seed.T) <= RETURN_SAME_RTOL * seed.T)
 
     def correct_at(self, x0: Array, T: float, p: float) -> _State:
         """The cycle at p (held) nearest the guess (x₀, T), by Newton with the phase plane
