@@ -214,7 +214,10 @@ class BifurcationTab(AnalysisTab):
             "Follow every limit cycle born at a Hopf point over the sweep range, stable or "
             "not (shooting and pseudo-arclength continuation; the number of points and the "
             "settling options do not apply): criticality, folds, period doublings, tori, and "
-            "where a large disturbance starts a shimmy that the linear model calls stable",
+            "where a large disturbance starts a shimmy that the linear model calls stable. "
+            "Cycles not born at a Hopf point (an isola) are searched for by simulation, and "
+            "seeded from the amplitude map shown when it is of this gear with the swept "
+            "parameter as an axis",
             self.run_continuation)
         self.describing = DescribingOverlay(self, run)
         self.amplitude_button = self.action_button(
