@@ -328,3 +328,21 @@ def test_batched_windows_on_threads_equal_one_thread():
     np.testing.assert_array_equal(one.status, two.status)
     np.testing.assert_array_equal(one.amplitude, two.amplitude)
     np.testing.assert_array_equal(one.steps, two.steps)
+
+
+def test_the_search_is_the_same_on_any_number_of_threads(monkeypatch):
+    from lagesh.analysis.dynamics import seeds
+    from lagesh.analysis.progress import run
+
+    m = get_model("1dof-friction")
+    p = m.defaults(e=0.1325, Fz=10000.0, M_f=20.0)
+    search = seeds.SeedSearch(values=6, t_max=3.0)
+    got = []
+    for threads in (1, 3):
+        monkeypatch.setattr(seeds, "SEARCH_THREADS", threads)
+        got.append(run(seeds.iter_seeds(m, p, "V", 40.0, 180.0, search)))
+    one, three = got
+    assert one.verdicts == three.verdicts and one.seeds
+    for a, b in zip(one.seeds, three.seeds):
+        assert (a.value, a.psi0, a.amplitude, a.period) == (b.value, b.psi0, b.amplitude, b.period)
+        np.testing.assert_array_equal(a.x0, b.x0)

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.dynamics.seeds import Coverage, SeedSearch, coverage_of
+from lagesh.analysis.dynamics.seeds import SEARCH_THREADS, Coverage, SeedSearch, coverage_of
 from lagesh.analysis.integration.batched import iter_advance, start_points
 from lagesh.analysis.integration.points import PointSet
 from lagesh.analysis.integration.verdict import VERDICTS
@@ -166,7 +166,8 @@ def iter_map_seeds(model: GearModel, params: GearParameters, line: MapLine,
     sets = [start_points(model, params.replace(**{line.name: np.array([v])}),
                          search.rule(float(a))) for v, a in zip(at, psi0)]
     pts: PointSet = PointSet.concat(sets)
-    pts = yield from iter_advance(model, pts, search.rule(float(psi0[0])))
+    pts = yield from iter_advance(model, pts, search.rule(float(psi0[0])),
+                                  threads=SEARCH_THREADS)
     return coverage_of(search, tuple(float(v) for v in values), at, np.asarray(psi0), pts,
                        source=line)
 

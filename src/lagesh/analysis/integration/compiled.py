@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 from typing import Any
 
 import numba
@@ -438,19 +439,38 @@ def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rto
 
 
 
-def in_threads(run: Any, size: int, threads: int) -> None:
-    """``run(lo, hi)`` over contiguous slices of 0…size on ``threads`` threads at once (here,
-    in one call, if 1 or fewer than two points a thread): for the compiled loops that run
-    without the GIL, whose every point's result is the same whichever slice holds it."""
-    if threads <= 1 or size < 2 * threads:
-        run(0, size)
-        return
+#: Slices a thread takes of a batch in :func:`in_threads` (more than one, so that one slow point
+#: does not leave the other threads idle).
+SLICES_PER_THREAD = 4
+
+
+_POOLS: dict[int, Any] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _pool(threads: int) -> Any:
+    """The process's pool of ``threads`` threads (made once: starting threads for every window
+    would cost more than a small batch's window)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    edges = np.linspace(0, size, threads + 1).astype(int)
-    with ThreadPoolExecutor(threads) as pool:
-        for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
-            job.result()
+    with _POOLS_LOCK:
+        if threads not in _POOLS:
+            _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="lagesh-compiled")
+        return _POOLS[threads]
+
+
+def in_threads(run: Any, size: int, threads: int) -> None:
+    """``run(lo, hi)`` over contiguous slices of 0…size on ``threads`` threads at once (here,
+    in one call, if 1 or fewer than two points): for the compiled loops that run without the
+    GIL, whose every point's result is the same whichever slice holds it. The slices are
+    :data:`SLICES_PER_THREAD` a thread, taken in turn as threads come free."""
+    if threads <= 1 or size < 2:
+        run(0, size)
+        return
+    edges = np.unique(np.linspace(0, size, min(size, threads * SLICES_PER_THREAD) + 1).astype(int))
+    pool = _pool(threads)
+    for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
+        job.result()
 
 
 def shoot_batch(kernel: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rtol: float,
