@@ -200,25 +200,41 @@ def _branch_summary(data: dict) -> tuple[int, str]:
     return len(b["points"]), folds
 
 
-#: lagesh in one process: the model compiled first (its sympy functions and its numba kernels,
-#: loaded from the cache folder, and the compiled integrator's machine code), then only the
-#: continuation timed — what AUTO's "Total Time" counts: its run, not its start or the
-#: compiling and linking of its model.
+#: lagesh in one process: the model compiled first (its sympy functions — the flow's f, J and
+#: ∂f/∂V lambdified once per model and swept parameter, by constructing a Flow — and its numba
+#: kernels, loaded from the cache folder, and the compiled integrator's machine code), then
+#: only the continuation timed — what AUTO's "Total Time" counts: its run, not its start or
+#: the compiling and linking of its model.
 IN_PROCESS = """
 import json, sys, time
 import lagesh.analysis.integration.compiled
 from lagesh.analysis.dynamics.continuation import DEFAULT_SEARCH, continuation
-from lagesh.analysis.dynamics.shooting import flow_kernels
+from lagesh.analysis.dynamics.shooting import Flow
 from lagesh.models import get_model
 case = json.loads(sys.argv[1])
 m = get_model(case["model"])
-flow_kernels(m, ("V",))
 p = m.defaults(**case["sets"])
+Flow(m, p, "V")
 t0 = time.perf_counter()
 r = continuation(m, p, "V", *case["sweep"], search=DEFAULT_SEARCH if case["search"] else None)
 seconds = time.perf_counter() - t0
 print(json.dumps({"seconds": seconds, "result": r.as_dict()}))
 """
+
+
+#: What a lagesh process costs before its continuation: Python started, the continuation's
+#: imports (numpy, scipy, sympy, numba, lagesh), the model compiled as in IN_PROCESS.
+START_ONLY = IN_PROCESS.split("t0 = time.perf_counter()")[0]
+
+
+def start_up(case: Case) -> float:
+    """Seconds of a process that only starts, imports and compiles ``case``'s model."""
+    spec = json.dumps({"model": case.model, "sets": case.sets, "sweep": list(case.sweep),
+                       "search": False})
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", START_ONLY, spec], capture_output=True, text=True,
+                   timeout=600, check=True)
+    return time.perf_counter() - t0
 
 
 def run_lagesh(case: Case, search: bool) -> tuple[float, float, int, str]:
@@ -252,7 +268,9 @@ def main() -> None:
     for case in CASES:
         d = auto_dir(case) if have_auto else None
         best: dict[str, tuple[float, float, int, str]] = {}
+        starts = []
         for _ in range(args.repeats):
+            starts.append(start_up(case))
             runs = {"lagesh": lambda c=case: run_lagesh(c, True),
                     "lagesh --no-search": lambda c=case: run_lagesh(c, False)}
             if d is not None:
@@ -264,13 +282,13 @@ def main() -> None:
                 else:  # the best of each figure
                     old = best[name]
                     best[name] = (min(old[0], r[0]), min(old[1], r[1]), r[2], r[3])
-        rows.append((case, best))
+        rows.append((case, best, min(starts)))
         if d is not None:
             shutil.rmtree(d, ignore_errors=True)
     print("| branch | run | whole process (s) | the continuation itself (s) | cycles | folds (m/s) "
           "| lagesh/AUTO: whole process | lagesh/AUTO: continuation |")
     print("|---|---|---|---|---|---|---|---|")
-    for case, best in rows:
+    for case, best, _ in rows:
         auto = best.get("AUTO-07p")
         for name, (t, c, n, folds) in best.items():
             if auto is None or name == "AUTO-07p":
@@ -283,6 +301,9 @@ def main() -> None:
     print(f"(best of {args.repeats}, back to back; the machine's load as it was. The continuation "
           "itself: AUTO's own 'Total Time'; lagesh's continuation() in one process after the "
           "model is compiled)")
+    for case, _, start in rows:
+        print(f"{case.label}: a lagesh process that only starts, imports and compiles the model "
+              f"takes {start:.2f} s (best of {args.repeats})")
 
 
 if __name__ == "__main__":
