@@ -98,6 +98,9 @@ def _broken(data, **change):
     ({"x": {"name": "M_f", "values": ["a", 1, 2]}}, "its x values are not numbers"),
     ({"y": None}, "its 'y' axis is missing"),
     ({"fixed": None}, "its fixed values are missing"),
+    ({"psi0": -0.1}, "its psi0 = -0.1 rad is not a disturbance"),
+    ({"fixed": {"Fz": 10000.0}}, "its fixed values lack C_f_alpha, C_m_alpha, Iz, K, a"),
+    ({"psi0": "nan"}, "its psi0 = nan rad is not a disturbance"),
 ])
 def test_a_malformed_map_is_refused(isola_map, change, says):
     m, p, data = isola_map

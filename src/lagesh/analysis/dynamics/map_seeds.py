@@ -116,6 +116,8 @@ def map_line(data: Mapping[str, Any], model: GearModel, params: GearParameters, 
         psi0 = float(data["psi0"])
     except (KeyError, TypeError, ValueError):
         raise refuse("its status, amplitude or psi0 is missing or malformed") from None
+    if not (math.isfinite(psi0) and 0.0 < psi0 <= math.pi / 2):
+        raise refuse(f"its psi0 = {psi0:g} rad is not a disturbance (allowed: 0 < psi0 ≤ π/2)")
     if status.shape != (yv.size, xv.size) or amplitude.shape != status.shape:
         raise refuse(f"its arrays are not {yv.size} × {xv.size} (its axes' points)")
     if not set(np.unique(status)) <= set(VERDICTS):
@@ -124,6 +126,9 @@ def map_line(data: Mapping[str, Any], model: GearModel, params: GearParameters, 
     if not isinstance(fixed, Mapping):
         raise refuse("its fixed values are missing")
     ours = fixed_values(model, params, ())
+    lacking = sorted(set(ours) - set(fixed) - {xn, yn})
+    if lacking:
+        raise refuse(f"its fixed values lack {', '.join(lacking)} (its gear cannot be compared)")
     for key, value in fixed.items():
         if key in (xn, yn) or key not in ours:
             continue
