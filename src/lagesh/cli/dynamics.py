@@ -344,7 +344,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "a stable cycle coexists with the stable equilibrium (bistable: a large "
                     "disturbance starts a shimmy that does not stop). Cycles not born at a Hopf "
                     "point (an isola) are searched for by simulating from large disturbances at "
-                    "sampled values; what was searched is reported.")
+                    "sampled values, and from an amplitude map's cycles with --seed-map; what "
+                    "was searched is reported.")
     add_model(p)
     p.add_argument("--sweep", default=DEFAULT_CONTINUATION_SWEEP, metavar="NAME=MIN:MAX",
                    help=f"swept parameter and range (default {DEFAULT_CONTINUATION_SWEEP})")
