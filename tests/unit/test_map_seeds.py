@@ -137,6 +137,9 @@ def test_the_command_seeds_from_a_map_file(isola_map, tmp_path, capsys):
     assert "search by simulation: not done (--no-search)\n" in out
     assert "seeded from the amplitude map's line M_f = 20 (simulate)" in out
     assert "bistable (stable, but a large disturbance shimmies): V 70.0237–148.016 m/s" in out
+    # the runs' length is --search-t-max's, with or without the search
+    assert main(args[:-2] + ["--search-t-max", "2.5", "--seed-map", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["map_search"]["t_max"] == 2.5
     for bad, says in ((tmp_path / "none.json", "no such file"), (tmp_path, "a folder")):
         assert main(args[:-1] + [str(bad)]) == 2
         assert says in capsys.readouterr().err

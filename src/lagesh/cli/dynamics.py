@@ -152,8 +152,9 @@ def continuation_command(args: argparse.Namespace) -> int:
     line = None
     if args.seed_map:
         line = read_map_line(args.seed_map, args.model, params, name, lo, hi)
+    map_runs = SeedSearch(t_max=args.search_t_max) if line is not None else None
     result = drive(iter_continuation(args.model, params, name, lo, hi, settings, search,
-                                     line), "continuation")
+                                     line, map_runs), "continuation")
     if args.csv:
         write_continuation_csv(args.csv, result)
     if args.png:

@@ -263,13 +263,14 @@ def search_range(model: GearModel, name: str, lo: float, hi: float) -> tuple[flo
 def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: float,
                       hi: float, settings: ContinuationSettings | None = None,
                       search: SeedSearch | None = DEFAULT_SEARCH,
-                      seed_map: MapLine | None = None) -> Work[Continuation]:
+                      seed_map: MapLine | None = None,
+                      map_runs: SeedSearch | None = None) -> Work[Continuation]:
     """Hopf points along ``name`` and the branch of cycles from each, for [lo, hi]; then,
     unless ``search`` is None, the families through the stable cycles that simulation from
     large disturbances finds (:class:`SeedSearch`) on none of those branches; then, with
     ``seed_map`` (:func:`~lagesh.analysis.dynamics.map_seeds.map_line`), those through the
-    cycles that runs from an amplitude map's cycles along ``name`` settle on (the search's
-    settle rule, or the default search's without one).
+    cycles that runs from an amplitude map's cycles along ``name`` settle on (the settle rule
+    and length of ``map_runs``, else of ``search``, else of the default search).
 
     Hopf points are looked for over :func:`search_range` (the range and a margin on
     either side), and their branches followed over it too, so that cycles born just
@@ -315,7 +316,7 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
                                f"continuation sweeps {name}")
     sources = [(search, False)] if search is not None else []
     if seed_map is not None:
-        sources.append((search or DEFAULT_SEARCH, True))
+        sources.append((map_runs or search or DEFAULT_SEARCH, True))
     for k, (how, from_map) in enumerate(sources):
         lo_k = 0.52 + 0.46 * k / len(sources)
         share = 0.46 / len(sources)
@@ -339,6 +340,8 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
 def continuation(model: GearModel, params: GearParameters, name: str, lo: float, hi: float,
                  settings: ContinuationSettings | None = None,
                  search: SeedSearch | None = DEFAULT_SEARCH,
-                 seed_map: MapLine | None = None) -> Continuation:
+                 seed_map: MapLine | None = None,
+                 map_runs: SeedSearch | None = None) -> Continuation:
     """Run :func:`iter_continuation` to completion."""
-    return run(iter_continuation(model, params, name, lo, hi, settings, search, seed_map))
+    return run(iter_continuation(model, params, name, lo, hi, settings, search, seed_map,
+                                 map_runs))
