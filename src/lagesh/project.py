@@ -233,6 +233,13 @@ def load_project(path: str | os.PathLike[str]) -> Project:
     """Read and validate a project file; any problem raises :class:`ProjectFileError`."""
     p = Path(path)
     text = read_limited_text(p, "LaGeSh project", MAX_PROJECT_BYTES)
+    return project_from_json(parse_small_json(text, p, "LaGeSh project"), str(p))
+
+
+def parse_small_json(text: str, p: Path, what: str) -> Any:
+    """The JSON document of the small file ``p`` (a ``what``), refused with one line
+    (:class:`ProjectFileError`) if it is not JSON, holds an integer longer than
+    :data:`MAX_INTEGER_DIGITS` digits or is nested deeper than :data:`MAX_PROJECT_DEPTH`."""
     too_deep = False
     try:
         doc = json.loads(text, parse_int=_project_int)
@@ -240,14 +247,14 @@ def load_project(path: str | os.PathLike[str]) -> Project:
         raise ProjectFileError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
     except _IntegerTooLong as exc:
         raise ProjectFileError(f"{p}: holds an integer of {exc.digits:,} digits; not a valid "
-                               f"LaGeSh project (allowed: at most {MAX_INTEGER_DIGITS} digits)"
+                               f"{what} (allowed: at most {MAX_INTEGER_DIGITS} digits)"
                                ) from None
     except RecursionError:
         too_deep = True
     if too_deep or _depth(doc, MAX_PROJECT_DEPTH) > MAX_PROJECT_DEPTH:
         raise ProjectFileError(f"{p}: nested deeper than {MAX_PROJECT_DEPTH} levels; "
-                               "not a LaGeSh project")
-    return project_from_json(doc, str(p))
+                               f"not a {what}")
+    return doc
 
 
 #: Longest integer literal a project file may hold: anything a project stores as an integer

@@ -341,8 +341,54 @@ def test_the_search_is_the_same_on_any_number_of_threads(monkeypatch):
     for threads in (1, 3):
         monkeypatch.setattr(seeds, "SEARCH_THREADS", threads)
         got.append(run(seeds.iter_seeds(m, p, "V", 40.0, 180.0, search)))
+    # and the runs from an amplitude map's cycles
+    from lagesh.analysis.dynamics.map_seeds import MapLine, iter_map_seeds
+
+    line = MapLine("V", "M_f", 20.0, 20.0, 0.2, (90.0, 110.0), (0.11, 0.1), 2, "simulate")
+    maps = []
+    for threads in (1, 3):
+        monkeypatch.setattr(seeds, "SEARCH_THREADS", threads)
+        maps.append(run(iter_map_seeds(m, p, line, search)))
+    assert maps[0].verdicts == maps[1].verdicts and maps[0].seeds
+    for a, b in zip(maps[0].seeds, maps[1].seeds):
+        np.testing.assert_array_equal(a.x0, b.x0)
     one, three = got
     assert one.verdicts == three.verdicts and one.seeds
     for a, b in zip(one.seeds, three.seeds):
         assert (a.value, a.psi0, a.amplitude, a.period) == (b.value, b.psi0, b.amplitude, b.period)
         np.testing.assert_array_equal(a.x0, b.x0)
+
+
+def test_in_threads_runs_inline_on_its_own_threads_and_waits_for_every_slice():
+    """A slice that asks for threads of its own runs them inline (no wait on itself); a slice
+    that fails is raised only after the others have ended."""
+    import threading
+    import time
+
+    from lagesh.analysis.integration.compiled import in_threads
+
+    seen = np.zeros(12, dtype=int)
+
+    def inner(lo, hi):
+        seen[lo:hi] += 1
+
+    def outer(lo, hi):
+        in_threads(lambda a, b: inner(lo + a, lo + b), hi - lo, 2)
+
+    done = threading.Event()
+    t = threading.Thread(target=lambda: (in_threads(outer, 12, 2), done.set()))
+    t.start()
+    t.join(timeout=30)
+    assert done.is_set(), "nested in_threads did not return"
+    assert np.all(seen == 1)
+    ended = []
+
+    def flaky(lo, hi):
+        if lo == 0:
+            raise RuntimeError("slice 0")
+        time.sleep(0.05)
+        ended.append(lo)
+
+    with pytest.raises(RuntimeError, match="slice 0"):
+        in_threads(flaky, 8, 2)
+    assert len(ended) == 7  # 8 slices of one point: every other slice had ended

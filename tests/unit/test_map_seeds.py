@@ -98,7 +98,10 @@ def _broken(data, **change):
     ({"x": {"name": "M_f", "values": ["a", 1, 2]}}, "its x values are not numbers"),
     ({"y": None}, "its 'y' axis is missing"),
     ({"fixed": None}, "its fixed values are missing"),
-    ({"psi0": -0.1}, "its psi0 = -0.1 rad is not a disturbance"),
+    ({"psi0": 0.9}, "its psi0 = 0.9 rad is not a disturbance"),
+    ({"psi0": 10**400}, "its status, amplitude or psi0 is missing or malformed"),
+    ({"x": {"name": "M_f", "values": [10**400, 1, 2]}}, "its x values are not numbers"),
+    ({"x": {"name": "V", "values": [18.0, 20.0, 22.0]}}, "both its axes are V"),
     ({"fixed": {"Fz": 10000.0}}, "its fixed values lack C_f_alpha, C_m_alpha, Iz, K, a"),
     ({"psi0": "nan"}, "its psi0 = nan rad is not a disturbance"),
 ])
@@ -120,6 +123,10 @@ def test_a_map_that_does_not_fit_is_refused(isola_map):
         with pytest.raises(LageshInputError) as exc:
             map_line(data, m, params, name, 0.01, 0.3 if name == "e" else 200.0)
         assert says in str(exc.value)
+    bogus = _broken(data, x={"name": "bogus", "values": [18.0, 20.0, 22.0]},
+                    fixed={**data["fixed"], "M_f": 20.0})
+    with pytest.raises(LageshInputError, match="its axis bogus is not a parameter of '1dof-friction'"):
+        map_line(bogus, m, p, "V", 1.0, 200.0)
     bad = copy.deepcopy(data)
     bad["status"][0][0] = "exploded"
     with pytest.raises(LageshInputError, match="words other than verdicts"):
@@ -143,10 +150,13 @@ def test_the_command_seeds_from_a_map_file(isola_map, tmp_path, capsys):
     for bad, says in ((tmp_path / "none.json", "no such file"), (tmp_path, "a folder")):
         assert main(args[:-1] + [str(bad)]) == 2
         assert says in capsys.readouterr().err
-    (tmp_path / "bad.json").write_text("{not json")
-    assert main(args[:-1] + [str(tmp_path / "bad.json")]) == 2
-    err = capsys.readouterr().err
-    assert "is not JSON (line 1" in err and err.count("\n") == 1
+    for text, says in (("{not json", "not valid JSON (line 1"),
+                       ("[" * 100_000 + "]" * 100_000, "nested deeper than"),
+                       ('{"x": ' + "9" * 5000 + "}", "holds an integer of 5,000 digits")):
+        (tmp_path / "bad.json").write_text(text)
+        assert main(args[:-1] + [str(tmp_path / "bad.json")]) == 2
+        err = capsys.readouterr().err
+        assert says in err and err.count("\n") == 1
 
 
 def test_read_map_line_reads_what_amplitude_map_json_prints(isola_map, tmp_path, capsys):

@@ -4,7 +4,6 @@ continuation (cycle branches) and amplitude-map (settled cycle amplitude over a 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -124,15 +123,12 @@ def read_map_line(path: str | Path, model: GearModel, params: GearParameters, na
     """:func:`map_line` of the amplitude map JSON in the file ``path`` (at most
     :data:`MAX_MAP_BYTES`); a missing, unreadable or malformed file is refused with its
     reason."""
-    from lagesh.analysis.dynamics.map_seeds import map_line, refuse
-    from lagesh.project import read_limited_text
+    from lagesh.analysis.dynamics.map_seeds import map_line
+    from lagesh.project import parse_small_json, read_limited_text
 
     p = Path(path)
     text = read_limited_text(p, "JSON amplitude map", MAX_MAP_BYTES)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise refuse(f"{p} is not JSON (line {exc.lineno}: {exc.msg})") from None
+    data = parse_small_json(text, p, "amplitude map")
     return map_line(data, model, params, name, lo, hi)
 
 

@@ -50,7 +50,7 @@ is confident (its multipliers beyond the margin); ``t_run`` is 0 for tracked
 points (nothing was simulated there).
 
 Speed (measured, ``benchmarks/bench_amplitude_map.py``): on 1dof at Fz = 19 kN
-the predictions take Newton ≈ 2 iterations a front step and ≈ 1.4 a column
+the predictions take Newton ≈ 2.5 iterations a front step and ≈ 1.4 a column
 between (the benchmark prints them); the points left to simulate —
 mostly the decayed region, which only a run can call decayed — run here on
 threads when they are fewer than :data:`PROCESSES_FROM` (the compiled
@@ -167,9 +167,11 @@ def iter_track_map(model: GearModel, params: GearParameters, x: GridAxis, y: Gri
                    steps: int = STEPS_PER_PERIOD, stride: int = 4) -> Work[AmplitudeMap]:
     """The amplitude map of :func:`~lagesh.analysis.dynamics.amplitude_map.iter_amplitude_map`
     (same arguments and result) by tracking cycles along the rows (see the module doc);
-    the points it cannot decide are simulated as there (``workers``, ``scheduler``,
-    ``chunks``). The rows are tracked every ``stride`` columns, the columns between filled in
-    one batch, each from its nearest tracked cycle. Yields the fraction done."""
+    the points it cannot decide are simulated by the same rule (fewer than
+    :data:`PROCESSES_FROM` here, on ``workers`` threads; more on ``workers`` processes or
+    ``scheduler``'s cluster, in ``chunks``). The rows are tracked every ``stride`` columns,
+    the columns between filled in one batch, each from the cubic through its row's nearest
+    tracked cycles. Yields the fraction done."""
     started = time.perf_counter()
     rule = rule or SettleRule()
     m = model

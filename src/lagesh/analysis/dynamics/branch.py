@@ -294,12 +294,17 @@ class BranchFollower:
 
     def returns_to(self, seed: _State, a: _State, b: _State) -> bool:
         """Whether the step a → b has come back round to the ``seed``'s cycle: it crosses the
-        seed's p with a cycle near the seed's (amplitude and period within
+        seed's p the way the branch left the seed, with a cycle near the seed's (amplitude and
+        period within
         :data:`RETURN_NEAR_RTOL`, interpolated over the step — near a fold, where the
         amplitude changes fastest, a straight line between two cycles can be a few % off),
         and the cycle corrected at the seed's p from the nearer of a and b is the seed's
         (within :data:`RETURN_SAME_RTOL`; the other cycle of a fold pair is not)."""
         if not _returns(seed, a, b, RETURN_NEAR_RTOL):
+            return False
+        if (b.p - a.p) * seed.tangent[-1] <= 0:
+            # Crossing the seed's p the other way is the other half of the family (a closed
+            # curve comes back to its start going the way it left it).
             return False
         near = a if abs(a.p - seed.p) <= abs(b.p - seed.p) else b
         w = self.w

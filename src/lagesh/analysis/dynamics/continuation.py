@@ -280,6 +280,9 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
     s = settings or ContinuationSettings()
     m = model
     check_sweep_range(name, lo, hi, m)
+    if seed_map is not None and seed_map.name != name:
+        raise LageshInputError(f"the amplitude map's line is along {seed_map.name}; the "
+                               f"continuation sweeps {name}")
     params = scalar_point(m, params, "the fixed parameters of a continuation must be scalars")
     critical = critical_values(m, params, name, lo, hi)
     wide_lo, wide_hi = search_range(m, name, lo, hi)
@@ -311,9 +314,6 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
     branches.extend((yield from forward(iter_doubled_branches(follower, branches, branches),
                                         hopf_end, hopf_end + 0.01)))
     coverage = map_coverage = None
-    if seed_map is not None and seed_map.name != name:
-        raise LageshInputError(f"the amplitude map's line is along {seed_map.name}; the "
-                               f"continuation sweeps {name}")
     sources = [(search, False)] if search is not None else []
     if seed_map is not None:
         sources.append((map_runs or search or DEFAULT_SEARCH, True))

@@ -7,7 +7,8 @@ continuation's own search samples (8 by default). Its **line** through the
 continuation's value of the map's other axis (the nearest grid line, at most
 half a grid step away) gives, at every value of the swept parameter in the
 range where the map has a cycle, two runs: from the map's own ψ₀ (on the
-map's line itself, that is the map's run) and from the cycle's amplitude. The
+map's line itself, the map's own start, run under the search's settle rule)
+and from the cycle's amplitude. The
 runs (one batch, the search's settle rule) give seeds as the search's do
 (:mod:`~lagesh.analysis.dynamics.seeds`): corrected by Newton, merged with
 the branches already known, followed both ways. A map keeps amplitudes and
@@ -33,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lagesh.analysis.dynamics.seeds import SEARCH_THREADS, Coverage, SeedSearch, coverage_of
+from lagesh.analysis.dynamics.seeds import Coverage, SeedSearch, coverage_of, search_threads
 from lagesh.analysis.integration.batched import iter_advance, start_points
 from lagesh.analysis.integration.points import PointSet
 from lagesh.analysis.integration.verdict import VERDICTS
@@ -46,7 +47,8 @@ Array = NDArray[np.float64]
 
 #: Fixed values of the map and of the continuation are the same when within this (relative).
 SAME_VALUE_RTOL = 1e-9
-#: A cycle's amplitude as a run's ψ₀ is kept below this (rad; the search's own bound).
+#: A run's ψ₀ is at most this in size (rad; the settle rule's bound): a map's own ψ₀ is within
+#: it, a cycle's amplitude as a run's ψ₀ is clipped to it.
 MAX_PSI0 = math.pi / 4
 
 
@@ -88,7 +90,7 @@ def _axis(data: Mapping[str, Any], key: str) -> tuple[str, Array]:
                       "`lagesh amplitude-map --json`)")
     try:
         values = np.asarray(ax.get("values"), dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise refuse(f"its {key} values are not numbers") from None
     if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
         raise refuse(f"its {key} values are not a list of finite numbers")
@@ -107,6 +109,8 @@ def map_line(data: Mapping[str, Any], model: GearModel, params: GearParameters, 
         raise refuse(f"it is of model {data.get('model')!r}, the continuation of "
                       f"{model.name!r}")
     (xn, xv), (yn, yv) = _axis(data, "x"), _axis(data, "y")
+    if xn == yn:
+        raise refuse(f"both its axes are {xn}")
     if name not in (xn, yn):
         raise refuse(f"its axes are {xn} and {yn}; the continuation sweeps {name}")
     try:
@@ -114,10 +118,10 @@ def map_line(data: Mapping[str, Any], model: GearModel, params: GearParameters, 
         amplitude = np.asarray([[math.nan if v is None else v for v in row]
                                 for row in data["amplitude"]], dtype=float)
         psi0 = float(data["psi0"])
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, OverflowError):
         raise refuse("its status, amplitude or psi0 is missing or malformed") from None
-    if not (math.isfinite(psi0) and 0.0 < psi0 <= math.pi / 2):
-        raise refuse(f"its psi0 = {psi0:g} rad is not a disturbance (allowed: 0 < psi0 ≤ π/2)")
+    if not (math.isfinite(psi0) and 0.0 < abs(psi0) <= MAX_PSI0):
+        raise refuse(f"its psi0 = {psi0:g} rad is not a disturbance (allowed: 0 < |psi0| ≤ π/4)")
     if status.shape != (yv.size, xv.size) or amplitude.shape != status.shape:
         raise refuse(f"its arrays are not {yv.size} × {xv.size} (its axes' points)")
     if not set(np.unique(status)) <= set(VERDICTS):
@@ -134,12 +138,14 @@ def map_line(data: Mapping[str, Any], model: GearModel, params: GearParameters, 
             continue
         try:
             theirs = float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise refuse(f"its fixed value of {key} is not a number") from None
         if not math.isclose(theirs, ours[key], rel_tol=SAME_VALUE_RTOL, abs_tol=1e-12):
             raise refuse(f"it was computed at {key} = {theirs:g}, the continuation is at "
                           f"{key} = {ours[key]:g}")
     other, ov = (yn, yv) if name == xn else (xn, xv)
+    if other not in ours:
+        raise refuse(f"its axis {other} is not a parameter of {model.name!r}")
     wanted = ours[other]
     k = int(np.argmin(np.abs(ov - wanted)))
     step = float(np.min(np.diff(np.sort(ov)))) if ov.size > 1 else 0.0
@@ -164,7 +170,7 @@ def iter_map_seeds(model: GearModel, params: GearParameters, line: MapLine,
     returns the :class:`~lagesh.analysis.dynamics.seeds.Coverage` (its seeds, ``source`` the
     line)."""
     values = np.asarray(line.values, dtype=float)
-    psi0 = [min(line.psi0, MAX_PSI0)] * values.size + [min(a, MAX_PSI0) for a in line.amplitudes]
+    psi0 = [line.psi0] * values.size + [min(a, MAX_PSI0) for a in line.amplitudes]
     at = np.concatenate([values, values])
     if at.size == 0:
         return coverage_of(search, (), np.zeros(0), np.zeros(0), None, source=line)
@@ -172,7 +178,7 @@ def iter_map_seeds(model: GearModel, params: GearParameters, line: MapLine,
                          search.rule(float(a))) for v, a in zip(at, psi0)]
     pts: PointSet = PointSet.concat(sets)
     pts = yield from iter_advance(model, pts, search.rule(float(psi0[0])),
-                                  threads=SEARCH_THREADS)
+                                  threads=search_threads())
     return coverage_of(search, tuple(float(v) for v in values), at, np.asarray(psi0), pts,
                        source=line)
 

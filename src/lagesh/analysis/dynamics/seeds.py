@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -46,8 +47,13 @@ from lagesh.models import GearModel, GearParameters
 Array = NDArray[np.float64]
 
 #: Threads sharing the search's compiled windows (they run without the GIL; every run's result
-#: is its own, whatever the number).
+#: is its own, whatever the number) …
 SEARCH_THREADS = max(1, min(4, os.cpu_count() or 1))
+
+
+def search_threads() -> int:
+    """… in the main process; one in a worker process (whose siblings share the cores)."""
+    return 1 if multiprocessing.parent_process() is not None else SEARCH_THREADS
 
 
 @dataclass(frozen=True)
@@ -186,7 +192,7 @@ def iter_seeds(model: GearModel, params: GearParameters, name: str, lo: float, h
     sets = [start_points(model, batch, search.rule(float(a))) for a in psi0s]
     pts: PointSet = PointSet.concat(sets)
     rule = search.rule(float(psi0s[-1]))  # (the windows and limits are the same for all)
-    pts = yield from iter_advance(model, pts, rule, threads=SEARCH_THREADS)
+    pts = yield from iter_advance(model, pts, rule, threads=search_threads())
     return coverage_of(search, tuple(float(v) for v in values), np.tile(values, psi0s.size),
                        np.repeat(psi0s, values.size), pts)
 

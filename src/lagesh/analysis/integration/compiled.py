@@ -444,8 +444,11 @@ def dop853_batch(f: Any, mode: int, n: int, k: int, Y0: Any, T: Any, P: Any, rto
 SLICES_PER_THREAD = 4
 
 
+#: One pool of each size a process asked for (a few at most; their idle threads end with the
+#: process).
 _POOLS: dict[int, Any] = {}
 _POOLS_LOCK = threading.Lock()
+_IN_POOL = threading.local()
 
 
 def _pool(threads: int) -> Any:
@@ -455,21 +458,29 @@ def _pool(threads: int) -> Any:
 
     with _POOLS_LOCK:
         if threads not in _POOLS:
-            _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="lagesh-compiled")
+            _POOLS[threads] = ThreadPoolExecutor(
+                threads, thread_name_prefix="lagesh-compiled",
+                initializer=lambda: setattr(_IN_POOL, "busy", True))
         return _POOLS[threads]
 
 
 def in_threads(run: Any, size: int, threads: int) -> None:
     """``run(lo, hi)`` over contiguous slices of 0…size on ``threads`` threads at once (here,
-    in one call, if 1 or fewer than two points): for the compiled loops that run without the
-    GIL, whose every point's result is the same whichever slice holds it. The slices are
-    :data:`SLICES_PER_THREAD` a thread, taken in turn as threads come free."""
-    if threads <= 1 or size < 2:
+    in one call, if 1, fewer than two points, or already on one of the pool's threads — a
+    slice waiting for slices of its own could wait for ever): for the compiled loops that run
+    without the GIL, whose every point's result is the same whichever slice holds it. The
+    slices are :data:`SLICES_PER_THREAD` a thread, taken in turn as threads come free; every
+    slice has ended before this returns or raises."""
+    if threads <= 1 or size < 2 or getattr(_IN_POOL, "busy", False):
         run(0, size)
         return
+    from concurrent.futures import wait
+
     edges = np.unique(np.linspace(0, size, min(size, threads * SLICES_PER_THREAD) + 1).astype(int))
     pool = _pool(threads)
-    for job in [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]:
+    jobs = [pool.submit(run, lo, hi) for lo, hi in itertools.pairwise(edges)]
+    wait(jobs)
+    for job in jobs:
         job.result()
 
 
