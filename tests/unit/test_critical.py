@@ -204,3 +204,47 @@ def test_laurent_fit_accepts_polynomial_and_refuses_other_dependence():
     assert fitted is not None and (fitted.low, fitted.high) == (-1, 1)
     np.testing.assert_allclose(fitted(np.array([3.0]))[0], A0 + 3 * A1 + Am / 3, rtol=1e-12)
     assert pencil.fit_laurent(lambda p: A0 * np.sin(p)[:, None, None], 0.1, 3.0) is None
+
+
+@pytest.mark.parametrize(("model", "fixed", "name", "lo", "hi"), CASES + [
+    ("1dof-friction", {"e": 0.1325, "Fz": 10000.0, "M_f": 5.0}, "V", 1.0, 200.0),
+    ("dst7", {"phi": 0.2456, "Fz": 60000.0}, "V", 5.0, 98.6),
+])
+def test_within_a_wider_search_equals_the_range_s_own(model, fixed, name, lo, hi):
+    """The stability changes of [lo, hi] taken from a search over a range around it (as the
+    continuation does) are those of [lo, hi]'s own search: the same crossings to 1e-10 of the
+    range, the same verdicts at the ends, stretches and their kinds."""
+    from lagesh.analysis.stability.critical import within
+
+    m = get_model(model)
+    params = m.defaults(**fixed)
+    span = hi - lo
+    for a, b in ((lo, hi), (lo + 0.3 * span, hi - 0.1 * span), (lo + 0.05 * span, lo + 0.5 * span)):
+        wide = critical_values(m, params, name, lo - 0.25 * span if lo - 0.25 * span > 0 or lo <= 0
+                               else lo, hi + 0.25 * span)
+        got = within(wide, params, a, b)
+        own = critical_values(m, params, name, a, b)
+        assert got is not None and own.method == "exact"
+        assert [c.kind for c in got.crossings] == [c.kind for c in own.crossings]
+        np.testing.assert_allclose([c.value for c in got.crossings],
+                                   [c.value for c in own.crossings], rtol=0, atol=1e-10 * span)
+        assert (got.stable_at_lo, got.stable_at_hi) == (own.stable_at_lo, own.stable_at_hi)
+        assert len(got.unstable_intervals) == len(own.unstable_intervals)
+        np.testing.assert_allclose(np.ravel(got.unstable_intervals),
+                                   np.ravel(own.unstable_intervals), rtol=0, atol=1e-10 * span)
+        assert got.interval_kinds == own.interval_kinds
+        assert describe_unstable_intervals(got) == describe_unstable_intervals(own)
+    # not inside the wider range, or a sampled search: the range's own search is needed
+    assert within(wide, params, lo - span, hi) is None
+
+
+def test_within_refuses_a_sampled_search():
+    from dataclasses import replace
+
+    from lagesh.analysis.stability.critical import within
+
+    m = get_model("1dof")
+    params = GearParameters(e=0.1325)
+    wide = critical_values(m, params, "V", 1.0, 200.0)
+    assert within(wide, params, 10.0, 100.0) is not None
+    assert within(replace(wide, method="sampled"), params, 10.0, 100.0) is None

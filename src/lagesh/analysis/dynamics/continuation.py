@@ -84,7 +84,7 @@ from lagesh.analysis.dynamics.seeds import Coverage, SeedSearch, iter_seeds
 from lagesh.analysis.dynamics.shooting import Flow, NoConvergence
 from lagesh.analysis.integration import SHOOTING, integrate
 from lagesh.analysis.progress import Work, forward, run
-from lagesh.analysis.stability.critical import CriticalValues, critical_values
+from lagesh.analysis.stability.critical import CriticalValues, critical_values, within
 from lagesh.analysis.sweep import check_sweep_range
 from lagesh.errors import LageshInputError
 from lagesh.models import GearModel, GearParameters
@@ -284,9 +284,10 @@ def iter_continuation(model: GearModel, params: GearParameters, name: str, lo: f
         raise LageshInputError(f"the amplitude map's line is along {seed_map.name}; the "
                                f"continuation sweeps {name}")
     params = scalar_point(m, params, "the fixed parameters of a continuation must be scalars")
-    critical = critical_values(m, params, name, lo, hi)
     wide_lo, wide_hi = search_range(m, name, lo, hi)
     wide = critical_values(m, params, name, wide_lo, wide_hi)
+    # The range's own: the wide search's crossings in it (an exact search), else its own search.
+    critical = within(wide, params, lo, hi) or critical_values(m, params, name, lo, hi)
     yield 0.02
     follower = BranchFollower(m, params, name, wide_lo, wide_hi, s)
     hopf = hopf_points(m, params, wide, follower.flow)

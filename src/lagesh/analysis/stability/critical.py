@@ -19,7 +19,9 @@ the answer in one sentence.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -205,8 +207,27 @@ def critical_values(model: GearModel, params: GearParameters, name: str, lo: flo
         freq = abs(lam.imag) / (2 * np.pi) if kind == "hopf" else math.nan
         c = Crossing(v, kind, freq, int(before[k]), int(after[k]))
         (crossings if c.changes_stability else others).append(c)
+    stable_lo, stable_hi = _stable_ends(model, at, lo, hi)
+    intervals = _intervals(crossings, stable_lo, lo, hi)
+    check_consistent(name, s.unit, checked, checked_counts, intervals, values, delta_used=
+                      limit if values.size else np.zeros(0))
+    fixed = fixed_values(model, params, (name,))
+    return CriticalValues(
+        model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
+        tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,
+        len(pieces), note, _interval_kinds(model, at, intervals),
+    )
+
+
+def _stable_ends(model: GearModel, at: Any, lo: float, hi: float) -> tuple[bool, bool]:
+    """The eigenvalues' verdicts at both ends (stable: no root in the right half-plane)."""
     ends = eigen_counts(model, at(np.array([lo, hi])))[0]
-    stable_lo, stable_hi = bool(ends[0] == 0), bool(ends[1] == 0)
+    return bool(ends[0] == 0), bool(ends[1] == 0)
+
+
+def _intervals(crossings: Sequence[Crossing], stable_lo: bool, lo: float,
+               hi: float) -> list[tuple[float, float]]:
+    """The unstable stretches of [lo, hi] from its stability changes and the verdict at lo."""
     intervals: list[tuple[float, float]] = []
     start = None if stable_lo else lo
     for c in crossings:
@@ -217,8 +238,13 @@ def critical_values(model: GearModel, params: GearParameters, name: str, lo: flo
             start = None
     if start is not None:
         intervals.append((start, hi))
-    check_consistent(name, s.unit, checked, checked_counts, intervals, values, delta_used=
-                      limit if values.size else np.zeros(0))
+    return intervals
+
+
+def _interval_kinds(model: GearModel, at: Any,
+                    intervals: Sequence[tuple[float, float]]) -> tuple[str, ...]:
+    """Per unstable stretch: "shimmies" (a complex pair in the right half-plane in its
+    middle) or "diverges" (only real roots there)."""
     kinds: list[str] = []
     if intervals:
         w = spectra_at(model, at, np.array([0.5 * (a + b) for a, b in intervals]))
@@ -226,12 +252,37 @@ def critical_values(model: GearModel, params: GearParameters, name: str, lo: flo
             rhp = wi[wi.real > 0]
             kinds.append("shimmies" if np.any(np.abs(rhp.imag) > 1e-9 * np.abs(rhp))
                          else "diverges")
-    fixed = fixed_values(model, params, (name,))
+    return tuple(kinds)
+
+
+def within(result: CriticalValues, params: GearParameters, lo: float,
+           hi: float) -> CriticalValues | None:
+    """The stability changes of ``result`` in [lo, hi] ⊆ its range, as :func:`critical_values`
+    over [lo, hi] would give them (the same crossings — located on the wider range's pieces,
+    so within their tolerance ~1e-13 of their scale —, the verdicts at lo and hi from the
+    eigenvalues there, the unstable stretches and their kinds judged as there); None where that
+    would not be the same search: a sampled one (its resolution is the wider range's) or a
+    range not inside ``result``'s."""
+    if result.method != "exact" or not result.lo <= lo < hi <= result.hi:
+        return None
+    model, name = result.model, result.name
+    params = model.bind(params)
+
+    def at(values: Array) -> GearParameters:
+        return params.replace(**{name: np.clip(values, lo, hi)})
+
+    def inside(v: float) -> bool:
+        return lo <= v <= hi
+
+    crossings = tuple(c for c in result.crossings if inside(c.value))
+    stable_lo, stable_hi = _stable_ends(model, at, lo, hi)
+    intervals = _intervals(crossings, stable_lo, lo, hi)
     return CriticalValues(
-        model, name, float(lo), float(hi), fixed, tuple(crossings), tuple(others),
-        tuple(sorted(tangencies)), stable_lo, stable_hi, tuple(intervals), method, resolution,
-        len(pieces), note, tuple(kinds),
-    )
+        model, name, float(lo), float(hi), dict(result.fixed), crossings,
+        tuple(c for c in result.mode_crossings if inside(c.value)),
+        tuple(v for v in result.tangencies if inside(v)), stable_lo, stable_hi,
+        tuple(intervals), result.method, result.resolution, result.pieces, result.note,
+        _interval_kinds(model, at, intervals))
 
 
 def _fmt(x: float) -> str:
