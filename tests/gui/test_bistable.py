@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from lagesh.gui.tabs.stable_region import CUSTOM
-from tests.gui.helpers import choose, wait_for_model
+from tests.gui.helpers import choose, custom_plane, open_model_copy
 
 BAUTIN = Path(__file__).parents[1] / "unit" / "model_files" / "bautin_normal_form.toml"
 _NAMES = itertools.count()
@@ -17,13 +17,8 @@ _NAMES = itertools.count()
 
 def open_bautin(window, dialogs, tmp_path) -> str:  # type: ignore[no-untyped-def]
     """File ▸ Open Model… on a copy of the Bautin normal form (a name of its own)."""
-    name = f"bautin-{next(_NAMES)}"
-    path = tmp_path / "bautin.toml"
-    path.write_text(BAUTIN.read_text().replace('"bautin-normal-form"', f'"{name}"'))
-    dialogs.model_path = str(path)
-    window.open_model_action.trigger()
-    wait_for_model(window)  # (compiled off the GUI thread)
-    return name
+    return open_model_copy(window, dialogs, tmp_path, BAUTIN, "bautin-normal-form",
+                           f"bautin-{next(_NAMES)}")
 
 
 def test_a_model_without_any_thesis_parameter_works_on_every_tab(qtbot, window, dialogs, ui,
@@ -64,12 +59,7 @@ def test_bistable_region_is_drawn_in_a_third_colour_over_the_map(qtbot, window, 
     region = window.tab("stable_region")
     window.tab_widget.setCurrentWidget(region)
     choose(region.model_field, name)
-    choose(region.plane_field, CUSTOM)
-    choose(region.custom["x"].choice, "beta")
-    choose(region.custom["y"].choice, "mu")
-    for key, text in (("x_min", "0.2"), ("x_max", "1"), ("x_n", "31"),
-                      ("y_min", "-0.3"), ("y_max", "0.1"), ("y_n", "31")):
-        ui.type_into(region.form[key], text)
+    custom_plane(ui, region, ("beta", 0.2, 1.0, 31), ("mu", -0.3, 0.1, 31))
     assert not region.bistable_button.isEnabled()  # nothing to add it to yet
     ui.press(region, region.routh_button)
     assert region.bistable_button.isEnabled()

@@ -11,13 +11,16 @@ import numpy as np
 import pytest
 
 from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
-from lagesh.analysis.dynamics.special_curves import CurveTracer
+from lagesh.analysis.dynamics.special_curves import CurveTracer, traced
 from lagesh.analysis.progress import run
-from lagesh.gui.tabs.stable_region import CUSTOM
-from tests.gui.helpers import choose, wait_for_model
+from tests.gui.helpers import choose, custom_plane, open_model_copy
 
 PD = Path(__file__).parents[1] / "unit" / "model_files" / "pd_normal_form.toml"
 _NAMES = itertools.count()
+
+
+def _open_pd(window, dialogs, tmp_path) -> str:  # type: ignore[no-untyped-def]
+    return open_model_copy(window, dialogs, tmp_path, PD, "pd-normal-form", f"pd-{next(_NAMES)}")
 
 
 def _pd_curve(model):  # type: ignore[no-untyped-def]
@@ -26,32 +29,18 @@ def _pd_curve(model):  # type: ignore[no-untyped-def]
                         ContinuationSettings(dense_cycles=0, max_points=40))
     base = run(fo.follow_from(fo.correct_at(np.array([0.1, 0.0, 0.0]), 0.1, 0.0), None))
     (sp,) = [s for s in base.special if s.kind == "period-doubling"]
-    work = CurveTracer(model, params, "nu", "mu", (-0.6, 0.6), (-0.2, 0.7),
-                       "period-doubling").trace(sp.x0, sp.period, sp.value, 0.3, 1e-3)
-    while True:
-        try:
-            next(work)
-        except StopIteration as stop:
-            return stop.value
+    return run(traced(CurveTracer(model, params, "nu", "mu", (-0.6, 0.6), (-0.2, 0.7),
+                                  "period-doubling").trace(sp.x0, sp.period, sp.value, 0.3,
+                                                           1e-3)))
 
 
 def test_period_doubling_curves_are_drawn_on_the_map_with_their_legend(qtbot, window, dialogs,
                                                                        ui, tmp_path):
-    name = f"pd-{next(_NAMES)}"
-    path = tmp_path / "pd.toml"
-    path.write_text(PD.read_text().replace('"pd-normal-form"', f'"{name}"'))
-    dialogs.model_path = str(path)
-    window.open_model_action.trigger()
-    wait_for_model(window)
+    name = _open_pd(window, dialogs, tmp_path)
     region_tab = window.tab("stable_region")
     window.tab_widget.setCurrentWidget(region_tab)
     choose(region_tab.model_field, name)
-    choose(region_tab.plane_field, CUSTOM)
-    choose(region_tab.custom["x"].choice, "nu")
-    choose(region_tab.custom["y"].choice, "mu")
-    for key, text in (("x_min", "-0.6"), ("x_max", "0.6"), ("x_n", "25"),
-                      ("y_min", "-0.2"), ("y_max", "0.7"), ("y_n", "31")):
-        ui.type_into(region_tab.form[key], text)
+    custom_plane(ui, region_tab, ("nu", -0.6, 0.6, 25), ("mu", -0.2, 0.7, 31))
     result = ui.press(region_tab, region_tab.routh_button)
     ui.press(region_tab, region_tab.bistable_button)  # no Hopf point: the lines find no cycle
     region = region_tab.region
@@ -73,12 +62,7 @@ def test_period_doubling_curves_are_drawn_on_the_map_with_their_legend(qtbot, wi
 @pytest.mark.slow
 def test_the_bifurcation_tab_shows_the_period_doubled_branches(qtbot, window, dialogs, ui,
                                                                tmp_path):
-    name = f"pd-{next(_NAMES)}"
-    path = tmp_path / "pd.toml"
-    path.write_text(PD.read_text().replace('"pd-normal-form"', f'"{name}"'))
-    dialogs.model_path = str(path)
-    window.open_model_action.trigger()
-    wait_for_model(window)
+    name = _open_pd(window, dialogs, tmp_path)
     params = window.tab("parameters")
     window.tab_widget.setCurrentWidget(params)
     choose(params.model_field, name)

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 
 from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
 from lagesh.analysis.dynamics.period_doubling import doubling_gap, iter_doubled_branches
-from lagesh.analysis.dynamics.special_curves import CurveTracer
+from lagesh.analysis.dynamics.special_curves import CurveTracer, traced
 from lagesh.analysis.progress import run
 from lagesh.models import load_model_file
 
@@ -130,7 +130,7 @@ def test_the_period_doubling_curve_is_the_parabola_and_holds_the_points_of_other
     (sp,) = [s for s in base.special if s.kind == "period-doubling"]
     tracer = CurveTracer(model, model.defaults(nu=NU), "nu", "mu", (-0.6, 0.6), (-0.2, 0.7),
                          "period-doubling")
-    curve = run_trace(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3))
+    curve = run(traced(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3)))
     assert curve is not None and curve.kind == "period-doubling" and not curve.closed
     assert curve.ends == ("left the plane", "left the plane")
     assert curve.x.min() < -0.55 and curve.x.max() > 0.55
@@ -155,7 +155,7 @@ def test_the_second_doubling_curve_holds_the_cascade_points_of_other_lines(model
     (sp,) = [s for s in b2.special if s.kind == "period-doubling"]
     tracer = CurveTracer(model, model.defaults(nu=NU), "nu", "mu", (-0.1, 0.6), (-0.2, 1.0),
                          "period-doubling")
-    curve = run_trace(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3))
+    curve = run(traced(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3)))
     assert curve is not None
     assert np.max(np.abs(curve.period - 2 * T)) < 1e-9
     order = np.argsort(curve.x)
@@ -170,13 +170,6 @@ def test_the_second_doubling_curve_holds_the_cascade_points_of_other_lines(model
         assert at.value == pytest.approx(y, abs=1e-6)
         assert period == pytest.approx(2 * T, rel=1e-9)
 
-
-def run_trace(work):
-    while True:
-        try:
-            next(work)
-        except StopIteration as stop:
-            return stop.value
 
 
 def test_no_doubling_with_max_doublings_zero(model):

@@ -16,7 +16,7 @@ import pytest
 
 from lagesh.analysis.dynamics.bistable import _kappa
 from lagesh.analysis.dynamics.branch import BranchFollower, ContinuationSettings
-from lagesh.analysis.dynamics.special_curves import CurveTracer
+from lagesh.analysis.dynamics.special_curves import CurveTracer, traced
 from lagesh.analysis.progress import run
 from lagesh.models import load_model_file
 
@@ -35,13 +35,6 @@ def _torus_point(m, params):
     (sp,) = [s for s in base.special if s.kind == "torus"]
     return base, sp
 
-
-def _trace(work):
-    while True:
-        try:
-            next(work)
-        except StopIteration as stop:
-            return stop.value
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +62,7 @@ def test_the_torus_curve_is_the_parabola_with_kappa_cos_bt_along_it(model, point
     _, sp = point
     tracer = CurveTracer(model, model.defaults(nu=NU), "nu", "mu", (-0.6, 0.6), (-0.2, 0.5),
                          "torus")
-    curve = _trace(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3, _kappa(sp)))
+    curve = run(traced(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3, _kappa(sp))))
     assert curve is not None and curve.kind == "torus"
     assert curve.ends == ("left the plane", "left the plane")
     assert curve.x.min() < -0.55 and curve.x.max() > 0.55
@@ -92,7 +85,7 @@ def test_the_torus_curve_passes_the_1_2_resonance_where_the_angle_is_pi(model):
     params = model.defaults(nu=NU, b1=20.0)
     _, sp = _torus_point(model, params)
     tracer = CurveTracer(model, params, "nu", "mu", (-0.8, 0.8), (-0.2, 0.8), "torus")
-    curve = _trace(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3, _kappa(sp)))
+    curve = run(traced(tracer.trace(sp.x0, sp.period, sp.value, NU, 1e-3, _kappa(sp))))
     assert curve is not None and curve.ends == ("left the plane", "left the plane")
     resonance = math.pi / 2 - 1
     assert curve.x.max() > resonance + 0.1

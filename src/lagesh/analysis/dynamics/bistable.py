@@ -42,7 +42,7 @@ It is found in four steps:
 from __future__ import annotations
 
 import math
-from collections.abc import Generator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -65,7 +65,12 @@ from lagesh.analysis.dynamics.continuation import (
 )
 from lagesh.analysis.dynamics.point import scalar_point
 from lagesh.analysis.dynamics.seeds import SeedSearch
-from lagesh.analysis.dynamics.special_curves import CurveTracer, FoldCurve, SpecialCurve
+from lagesh.analysis.dynamics.special_curves import (
+    CurveTracer,
+    FoldCurve,
+    SpecialCurve,
+    traced,
+)
 from lagesh.analysis.parallel import check_workers, iter_pieces
 from lagesh.analysis.progress import Work, forward
 from lagesh.analysis.stability.maps import StabilityMap
@@ -194,19 +199,6 @@ def _near(curve: SpecialCurve, x: float, y: float, xr: float, yr: float,
     return bool(d.size) and float(d.min()) < SEED_COVERED
 
 
-def _traced(work: Generator[None, None, SpecialCurve | None], at: float, width: float,
-            ) -> Generator[float, None, SpecialCurve | None]:
-    """Drive one curve's trace, yielding ``at`` … ``at + width`` as it goes (a cancel point)."""
-    k = 0
-    while True:
-        try:
-            next(work)
-        except StopIteration as stop:
-            return stop.value
-        k += 1
-        yield at + width * (1.0 - 1.0 / (1.0 + 0.02 * k))
-
-
 # --- steps 3 and 4: pieces of the plane and their classification --------------------
 
 
@@ -288,7 +280,7 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
         if any(_near(c, xv, y, xr, yr) for c in curves):
             continue
         at = 0.6 + 0.2 * k / max(len(seeds), 1)
-        curve = yield from _traced(tracer("fold").trace(x0, T, y, xv, s.start_amplitude),
+        curve = yield from traced(tracer("fold").trace(x0, T, y, xv, s.start_amplitude),
                                    at, 0.2 / max(len(seeds), 1))
         if curve is not None:
             curves.append(curve)
@@ -300,7 +292,7 @@ def iter_bistable_region(model: GearModel, params: GearParameters, stability: St
         if any(c.kind == kind and _near(c, xv, y, xr, yr, T) for c in special):
             continue
         at = 0.8 + 0.1 * k / max(len(others), 1)
-        curve = yield from _traced(
+        curve = yield from traced(
             tracer(kind).trace(x0, T, y, xv, s.start_amplitude,
                                None if math.isnan(kappa) else kappa),
             at, 0.1 / max(len(others), 1))

@@ -379,3 +379,18 @@ class CurveTracer:
         self.cond.border(self._K(M, A, Y))
         Yn, _, _ = self.newton(Y, f / np.linalg.norm(f), Y[:n], tangent, Y, 0.0)
         return float(Yn[n + 1]), float(Yn[n])
+
+
+def traced(work: Generator[None, None, SpecialCurve | None], at: float = 0.0,
+           width: float = 1.0) -> Generator[float, None, SpecialCurve | None]:
+    """Drive one curve's :meth:`CurveTracer.trace` as work, yielding ``at`` … ``at + width``
+    as it goes (a cancel point); returns the curve (``progress.run(traced(…))`` to finish
+    it)."""
+    k = 0
+    while True:
+        try:
+            next(work)
+        except StopIteration as stop:
+            return stop.value
+        k += 1
+        yield at + width * (1.0 - 1.0 / (1.0 + 0.02 * k))
